@@ -1,0 +1,247 @@
+"""Scenarios: every physical and algorithm parameter of drake-clamp, as dataclasses.
+
+Defaults are the thesis's setup (``../shared/reference/thesis.txt``, sections 3.1.1, 4.1.1
+and appendix B).  A scenario file is YAML with the same field names, loaded with Drake's
+``pydrake.common.yaml.yaml_load_typed``; fields left out keep their defaults.  Units are in
+the field names (SI unless the name says otherwise).
+
+World frame of the station: x horizontal, from the robot towards the beam; z up; the arm's
+joints and the beam's bending joints turn about y.  The beam stands on its mount at
+x = ``beam.mount_x_m``, z = ``beam.mount_z_m`` and rises along +z.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from pydrake.common.yaml import yaml_load_typed
+
+
+class ScenarioError(ValueError):
+    """A scenario value that cannot be used.  The message names the field and the reason."""
+
+    def __init__(self, field_name: str, reason: str):
+        super().__init__(f"scenario field '{field_name}': {reason}")
+        self.field_name = field_name
+        self.reason = reason
+
+
+@dataclass
+class BeamConfig:
+    """The 6061-T6 aluminium cantilever and its mount (thesis 3.1.1).
+
+    The beam bends about its thin axis (deflection along world x).  It is modelled as
+    ``num_links`` rigid links between the clamp and the tool guide, joined by revolute
+    springs of stiffness E*I/l placed at the link midpoints (the midpoint rule, which makes
+    the chain's static tip deflection converge to Euler-Bernoulli as 1 - 1/(4 N^2)).
+
+    ``clamp_length_m``: the thesis measured 0.18 N/mm at 415 mm, but Euler-Bernoulli gives
+    3EI/L^3 = 0.142 N/mm for the nominal section at L = 415 mm, and mount compliance can only
+    make the beam softer.  We therefore read the thesis's distance as measured from the base
+    of the mount, with the clamp holding the lowest 31 mm of the beam: the free length at
+    X_w = 415 mm is 384 mm and 3EI/L^3 = 0.180 N/mm.
+
+    ``mount_axial_stiffness_N_per_m``: the thesis's 10.12 N/mm along the beam axis.  The
+    aluminium's own axial stiffness E*A/L is ~1e7 N/m, three orders of magnitude stiffer,
+    so all of the axial compliance is the mount's: a prismatic spring along the beam axis.
+    The mount is rigid in rotation (no rotational compliance is needed to meet the figures).
+
+    ``mount_x_m``, ``mount_z_m``: the mount stands on a 300 mm pedestal, 290 mm in front of
+    the robot's base axis, so that the tool meets the guide about 0.44 m above the shoulder.
+    With all of the arm's compliance in its joints, a robot stiffer across the tool
+    (6.30 N/mm) than along it (5.17 N/mm) needs the shoulder roughly below the tool tip: a
+    vertical force then loads the shoulder little.  ``ArmConfig`` says how the joint
+    stiffnesses follow.
+
+    ``damping_time_constant_s``: stiffness-proportional (Rayleigh) damping, d = tau * k on
+    every bending and mount spring; 1e-3 s gives about 2% of critical damping on the first
+    free-beam bending mode (44 rad/s), typical of a bolted aluminium structure.
+    """
+
+    youngs_modulus_Pa: float = 68.9e9
+    density_kg_per_m3: float = 2700.0
+    width_m: float = 0.0189
+    thickness_m: float = 0.00315
+    length_m: float = 0.600
+    clamp_length_m: float = 0.031
+    num_links: int = 15
+    mount_x_m: float = 0.290
+    mount_z_m: float = 0.300
+    mount_axial_stiffness_N_per_m: float = 10120.0
+    damping_time_constant_s: float = 1e-3
+    guide_thickness_m: float = 0.005
+    guide_mass_kg: float = 0.010
+
+    @property
+    def second_moment_m4(self) -> float:
+        """Area moment of inertia about the thin (bending) axis, b h^3 / 12."""
+        return self.width_m * self.thickness_m**3 / 12.0
+
+    @property
+    def bending_rigidity_Nm2(self) -> float:
+        return self.youngs_modulus_Pa * self.second_moment_m4
+
+    def free_length_m(self, tool_location_m: float) -> float:
+        """Length of beam that bends under a load at the guide, m."""
+        return tool_location_m - self.clamp_length_m
+
+    def euler_bernoulli_stiffness_N_per_m(self, tool_location_m: float) -> float:
+        """3 E I / L^3 at the guide, with L the free length."""
+        return 3.0 * self.bending_rigidity_Nm2 / self.free_length_m(tool_location_m) ** 3
+
+
+@dataclass
+class ArmConfig:
+    """The planar MICO's series-elastic joint servos and the limits of its interface.
+
+    Joint stiffness: solved at build time so that, at the initial pose for
+    ``calibration_location_m``, the tool-tip stiffness is the thesis's 5.17 N/mm along the
+    tool normal and 6.30 N/mm across it (thesis 3.1.1).  Two figures fix two unknowns: the
+    shoulder, which carries the largest moments, has its own stiffness, and the elbow and
+    the wrist share one.  ``drake-clamp calibrate`` then measures the result by probe loads.
+
+    Gravity: Kinova's controller compensates gravity; the station does the same with an
+    inverse-dynamics gravity feed-forward computed on a model of the arm and tool.
+
+    ``min_joint_move_rad``: appendix B, a commanded change smaller than about 0.005 rad
+    produces no motion.  ``joint_velocity_limit_rad_per_s``: Kinova's published maximum
+    joint speeds (36 deg/s for the large actuators, 48 deg/s for the small).  The command
+    period is that of the arm's 100 Hz API.  ``encoder_resolution_rad``: a 16-bit absolute
+    encoder (2 pi / 65536); our assumption, the thesis does not state it.
+    ``joint_damping_ratio``: of each servo about its own joint inertia at the initial pose.
+    """
+
+    tool_stiffness_normal_N_per_mm: float = 5.17
+    tool_stiffness_shear_N_per_mm: float = 6.30
+    calibration_location_m: float = 0.415
+    joint_damping_ratio: float = 0.7
+    min_joint_move_rad: float = 0.005
+    joint_velocity_limit_rad_per_s: list[float] = field(
+        default_factory=lambda: [0.628, 0.628, 0.838])
+    command_period_s: float = 0.01
+    encoder_resolution_rad: float = 2.0 * math.pi / 65536.0
+
+
+@dataclass
+class SensorConfig:
+    """The ATI Mini45 F/T sensor, reporting [F_z, F_x, T_y] in the tool-contact frame.
+
+    Noise model (our choice, documented): white Gaussian noise per channel with standard
+    deviation sigma = sqrt((a * |w| / 1.96)^2 + (r / sqrt(12))^2).  ``accuracy_95_fraction``
+    is the thesis's accuracy (1.00%, 1.25%, 1.50% at 95% confidence, section 4.1.1), read as
+    a fraction of the reading; ``resolution`` is the Mini45's published resolution
+    (1/16 N, 1/16 N, 1/752 N m), which sets a floor so that the sensor is not noise-free at
+    zero load.  The sensor is tared (its offset removed) at ``tare_time_s``, before any
+    controller moves, as one does on the real robot.
+    """
+
+    accuracy_95_fraction: list[float] = field(default_factory=lambda: [0.0100, 0.0125, 0.0150])
+    resolution: list[float] = field(default_factory=lambda: [1 / 16, 1 / 16, 1 / 752])
+    sample_period_s: float = 0.01
+    tare_time_s: float = 0.1
+    seed: int = 0
+
+
+@dataclass
+class StationConfig:
+    """The whole clamping station: arm, beam, sensor and the simulation's time step."""
+
+    tool_location_m: float = 0.415
+    time_step_s: float = 0.005
+    arm: ArmConfig = field(default_factory=ArmConfig)
+    beam: BeamConfig = field(default_factory=BeamConfig)
+    sensor: SensorConfig = field(default_factory=SensorConfig)
+
+
+@dataclass
+class PushConfig:
+    """The scripted push of the demo: the tool moves ``distance_m`` along its own axis
+    (through the Jacobian at the initial pose), ramped over ``duration_s``, then holds."""
+
+    distance_m: float = 0.060
+    duration_s: float = 4.0
+    hold_s: float = 2.0
+
+
+@dataclass
+class Scenario:
+    station: StationConfig = field(default_factory=StationConfig)
+    push: PushConfig = field(default_factory=PushConfig)
+
+
+def load_scenario(path: str | Path | None) -> Scenario:
+    """Loads and validates a scenario file; ``None`` gives the thesis defaults."""
+    if path is None:
+        scenario = Scenario()
+    else:
+        path = Path(path)
+        if not path.is_file():
+            raise ScenarioError(str(path), "scenario file not found")
+        try:
+            scenario = yaml_load_typed(schema=Scenario, filename=str(path), defaults=Scenario())
+        except Exception as error:  # Drake's YAML errors are RuntimeError/TypeError/yaml.
+            reason = " ".join(str(error).split())
+            raise ScenarioError(str(path), f"cannot be read: {reason}") from None
+    validate(scenario)
+    return scenario
+
+
+def _walk(obj, prefix=""):
+    for f in dataclasses.fields(obj):
+        value = getattr(obj, f.name)
+        name = f"{prefix}{f.name}"
+        if dataclasses.is_dataclass(value):
+            yield from _walk(value, name + ".")
+        else:
+            yield name, value
+
+
+_NON_NEGATIVE = {"station.arm.min_joint_move_rad", "station.arm.encoder_resolution_rad",
+                 "station.sensor.tare_time_s", "station.sensor.seed",
+                 "station.sensor.accuracy_95_fraction", "station.sensor.resolution",
+                 "station.push.hold_s", "push.hold_s", "push.distance_m",
+                 "station.beam.clamp_length_m", "station.beam.guide_thickness_m",
+                 "station.beam.guide_mass_kg", "station.beam.damping_time_constant_s"}
+# Fields that may be of either sign.
+_SIGNED = {"station.beam.mount_x_m", "station.beam.mount_z_m"}
+
+
+def validate(scenario: Scenario) -> None:
+    """Raises ScenarioError naming the first bad field: NaN, infinite, wrong sign, or a
+    geometry that cannot be built."""
+    for name, value in _walk(scenario):
+        values = value if isinstance(value, list) else [value]
+        for v in values:
+            if isinstance(v, bool) or not isinstance(v, (int, float)):
+                raise ScenarioError(name, f"must be a number (got {v!r})")
+            if not math.isfinite(v):
+                raise ScenarioError(name, f"must be finite (got {v})")
+            if name in _SIGNED:
+                continue
+            if name in _NON_NEGATIVE:
+                if v < 0:
+                    raise ScenarioError(name, f"must be >= 0 (got {v})")
+            elif v <= 0:
+                raise ScenarioError(name, f"must be > 0 (got {v})")
+    station = scenario.station
+    beam = station.beam
+    if beam.num_links < 2 or int(beam.num_links) != beam.num_links:
+        raise ScenarioError("station.beam.num_links", f"must be an integer >= 2 (got {beam.num_links})")
+    for name in ("arm.joint_velocity_limit_rad_per_s",):
+        if len(station.arm.joint_velocity_limit_rad_per_s) != 3:
+            raise ScenarioError(f"station.{name}", "must list 3 values, one per joint")
+    for name in ("accuracy_95_fraction", "resolution"):
+        if len(getattr(station.sensor, name)) != 3:
+            raise ScenarioError(f"station.sensor.{name}", "must list 3 values: F_z, F_x, T_y")
+    for name, x_w in (("station.tool_location_m", station.tool_location_m),
+                      ("station.arm.calibration_location_m", station.arm.calibration_location_m)):
+        lowest = beam.clamp_length_m + 0.01
+        highest = beam.length_m - 0.01
+        if not lowest <= x_w <= highest:
+            raise ScenarioError(name, f"{x_w} m is outside the beam's free length "
+                                      f"[{lowest:.3f}, {highest:.3f}] m")
+    if station.sensor.sample_period_s > 0.1 or station.arm.command_period_s > 0.1:
+        raise ScenarioError("station.arm.command_period_s", "sample and command periods must be <= 0.1 s")

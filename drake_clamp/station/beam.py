@@ -1,0 +1,122 @@
+"""The flexible beam as compliant links (thesis 3.1.1: 6061-T6, 18.9 mm x 3.15 mm).
+
+Layout, from the mount up (world z), for a guide at height X_w above the mount base:
+
+* ``beam_mount``: the clamped part of the beam (``clamp_length_m``) plus the first half
+  link, on a prismatic joint along the beam axis whose spring is the mount's axial
+  compliance;
+* ``beam_link_0`` ... ``beam_link_{N-1}``: rigid links joined by revolute joints about y at
+  heights clamp + (j + 1/2) l, l = free length / N, each a spring of stiffness E I / l (the
+  midpoint rule: the chain's static deflection at the guide is Euler-Bernoulli's times
+  1 - 1/(4 N^2));
+* the last link carries the guide at X_w and the rest of the beam above it, rigidly: that
+  part carries no bending moment in a static load at the guide, so statics are exact; its
+  own flexural vibration is left out.
+
+Every spring is a PD-controlled joint actuator with desired state zero (``PdControllerGains``
+are implicit in Drake's SAP solver, so stiff springs on light links stay stable at a
+millisecond-scale step where an explicit ``RevoluteSpring`` diverges).  Damping is
+stiffness-proportional: d = tau k.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from pydrake.geometry import Box
+from pydrake.math import RigidTransform, RotationMatrix
+from pydrake.multibody.plant import MultibodyPlant
+from pydrake.multibody.tree import (FixedOffsetFrame, ModelInstanceIndex, PdControllerGains, PrismaticJoint,
+                                    RevoluteJoint, RigidBody, SpatialInertia, UnitInertia)
+
+from drake_clamp.scenario import BeamConfig
+
+BEAM_COLOR = np.array([0.72, 0.75, 0.80, 1.0])
+GUIDE_COLOR = np.array([0.2, 0.45, 0.85, 1.0])
+
+# The guide frame G: origin on the guide's face where the tool tip seats, z into the beam
+# (world +x), y = world y, x = y cross z = world -z.  The same orientation as the tool-contact
+# frame when the tool is seated normal to the guide.
+R_WG = RotationMatrix.MakeYRotation(np.pi / 2)
+
+
+@dataclass
+class Beam:
+    """Handles of a beam added to a plant."""
+
+    instance: ModelInstanceIndex
+    guide_body: RigidBody
+    X_BG: RigidTransform  # the guide frame in the guide body's frame
+    X_WG_rest: RigidTransform  # the guide frame in the world, beam unloaded
+    num_springs: int  # actuated joints: 1 mount slider + N bending joints
+
+
+def _box_body(plant, instance, name, length, mass_extra, config: BeamConfig):
+    """A rigid beam piece of ``length`` along its own +z, body origin at its lower end."""
+    mass = config.density_kg_per_m3 * config.width_m * config.thickness_m * length + mass_extra
+    unit = UnitInertia.SolidBox(config.thickness_m, config.width_m, length)
+    inertia = SpatialInertia(mass, [0, 0, length / 2], unit.ShiftFromCenterOfMass(
+        [0, 0, -length / 2]))
+    body = plant.AddRigidBody(name, instance, inertia)
+    if plant.geometry_source_is_registered():
+        plant.RegisterVisualGeometry(body, RigidTransform([0, 0, length / 2]),
+                                     Box(config.thickness_m, config.width_m, length),
+                                     f"{name}_visual", BEAM_COLOR)
+    return body
+
+
+def add_beam(plant: MultibodyPlant, config: BeamConfig, tool_location_m: float) -> Beam:
+    """Adds the beam, its mount spring and its bending springs to ``plant`` (before Finalize)."""
+    instance = plant.AddModelInstance("beam")
+    n = int(config.num_links)
+    free = config.free_length_m(tool_location_m)
+    link = free / n
+    tau = config.damping_time_constant_s
+
+    mount_length = config.clamp_length_m + link / 2
+    mount = _box_body(plant, instance, "beam_mount", mount_length, 0.0, config)
+    X_W_mount = RigidTransform([config.mount_x_m, 0.0, config.mount_z_m])
+    # Prismatic joint: parent frame at the mount base in the world, axis along the beam (z).
+    base_frame = plant.AddFrame(FixedOffsetFrame("beam_mount_base", plant.world_frame(), X_W_mount))
+    slider = plant.AddJoint(PrismaticJoint("beam_mount_slider", base_frame, mount.body_frame(),
+                                           [0, 0, 1]))
+    k_axial = config.mount_axial_stiffness_N_per_m
+    plant.AddJointActuator("beam_mount_slider", slider).set_controller_gains(
+        PdControllerGains(p=k_axial, d=tau * k_axial))
+
+    k_bend = config.bending_rigidity_Nm2 / link
+    parent, parent_offset = mount, mount_length
+    guide_height_in_last = None
+    for j in range(n):
+        last = j == n - 1
+        start = config.clamp_length_m + (j + 0.5) * link  # height above the mount base
+        length = (config.length_m - start) if last else link
+        body = _box_body(plant, instance, f"beam_link_{j}", length,
+                         config.guide_mass_kg if last else 0.0, config)
+        joint_frame = plant.AddFrame(FixedOffsetFrame(
+            f"beam_joint_{j}_parent", parent.body_frame(), RigidTransform([0, 0, parent_offset])))
+        joint = plant.AddJoint(RevoluteJoint(f"beam_bend_{j}", joint_frame, body.body_frame(),
+                                             [0, 1, 0]))
+        plant.AddJointActuator(f"beam_bend_{j}", joint).set_controller_gains(
+            PdControllerGains(p=k_bend, d=tau * k_bend))
+        parent, parent_offset = body, link
+        if last:
+            guide_height_in_last = tool_location_m - start
+
+    # Guide: its face is guide_thickness in front of the beam's near (robot-side) surface.
+    face_offset = -(config.thickness_m / 2 + config.guide_thickness_m)
+    X_BG = RigidTransform(R_WG, [face_offset, 0.0, guide_height_in_last])
+    guide_body = parent
+    if plant.geometry_source_is_registered():
+        plant.RegisterVisualGeometry(
+            guide_body, RigidTransform([face_offset / 2, 0, guide_height_in_last]),
+            Box(abs(face_offset) * 2, config.width_m * 1.3, 0.03), "guide_visual", GUIDE_COLOR)
+    return Beam(instance, guide_body, X_BG, guide_rest_pose(config, tool_location_m), n + 1)
+
+
+def guide_rest_pose(config: BeamConfig, tool_location_m: float) -> RigidTransform:
+    """The guide frame G in the world with the beam unloaded, for a guide at X_w."""
+    face_offset = -(config.thickness_m / 2 + config.guide_thickness_m)
+    return RigidTransform(R_WG, [config.mount_x_m + face_offset, 0.0,
+                                 config.mount_z_m + tool_location_m])

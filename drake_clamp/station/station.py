@@ -1,0 +1,209 @@
+"""The clamping station: one factory that builds the simulated hardware as a Drake Diagram.
+
+``MakeClampStation(config)`` returns a ``ClampStation`` whose ``diagram`` has these ports:
+
+input
+  ``joint_position_command``   3 joint angles (rad), the arm's position interface
+output
+  ``joint_position_measured``  encoder readings (rad), every command period
+  ``wrench_measured``          [F_z, F_x, T_y] in the tool-contact frame (N, N, N m), noisy
+  ``wrench_true``              the same without noise, for evaluation only
+  ``tool_pose``                [x, z, pitch] of the tool tip in the world (m, m, rad)
+  ``beam_deflection``          [normal, axial, rotation] of the guide from rest (m, m, rad)
+  ``joint_setpoint``           what the servo is holding after the minimum-move deadband
+  ``plant_state``              the MultibodyPlant's full state (for visualization, logs)
+  ``external_force``           (input) spatial forces on bodies, for calibration probes
+
+Inside: command -> MinimumMoveDeadband -> JointRateLimiter -> PD (series-elastic) joints of
+the arm in a discrete MultibodyPlant (SAP), with an inverse-dynamics gravity feed-forward on
+a model of the arm and tool (Kinova's gravity compensation); the tool welded to the beam's
+guide by a SAP weld constraint; encoders, F/T sensor with seeded noise, and the observer.
+
+Why a weld constraint and not a stiff bushing: the constraint is solved implicitly inside
+SAP and stays stable at the default step, where an explicit stiff bushing between a 40 g
+tool and a light beam link diverges.  The tool and guide are in fact bolted-firm (thesis
+3.1.1: "a firm connection is made between the robot and the flexible beam").
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from pydrake.common import RandomDistribution
+from pydrake.geometry import Meshcat, MeshcatVisualizer, MeshcatVisualizerParams, Role
+from pydrake.math import RigidTransform
+from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlant, MultibodyPlantConfig
+from pydrake.multibody.tree import PdControllerGains
+from pydrake.systems.controllers import InverseDynamics
+from pydrake.systems.framework import Context, Diagram, DiagramBuilder
+from pydrake.systems.primitives import ConstantVectorSource, RandomSource
+
+from drake_clamp.scenario import ScenarioError, StationConfig
+from drake_clamp.station.arm import (ARM_JOINTS, SENSOR_JOINT, TOOL_FRAME, ArmKinematics,
+                                     add_arm, joint_stiffness_for_tool_stiffness,
+                                     tool_pose_from_transform)
+from drake_clamp.station.beam import Beam, add_beam, guide_rest_pose
+from drake_clamp.station.devices import (ForceTorqueSensor, JointEncoder, JointRateLimiter,
+                                         MinimumMoveDeadband, StationObserver, WrenchArrow)
+
+
+def initial_joint_angles(kinematics: ArmKinematics, config: StationConfig,
+                         tool_location_m: float, field_name: str) -> np.ndarray:
+    """The station's initial pose: tool tip seated on the unloaded guide at X_w, normal to it.
+
+    Raises ScenarioError naming ``field_name`` where the arm cannot reach."""
+    target = tool_pose_from_transform(guide_rest_pose(config.beam, tool_location_m))
+    try:
+        return kinematics.solve_pose(target)
+    except ValueError as error:
+        raise ScenarioError(field_name, f"X_w = {tool_location_m} m: {error}") from None
+
+
+def arm_joint_stiffness(kinematics: ArmKinematics, config: StationConfig) -> np.ndarray:
+    """Joint stiffnesses (N m/rad) that give the thesis's tool stiffness at the initial pose
+    for ``config.arm.calibration_location_m`` (see ``ArmConfig``)."""
+    arm = config.arm
+    q = initial_joint_angles(kinematics, config, arm.calibration_location_m,
+                             "station.arm.calibration_location_m")
+    try:
+        return joint_stiffness_for_tool_stiffness(
+            kinematics.jacobian(q), arm.tool_stiffness_normal_N_per_mm * 1e3,
+            arm.tool_stiffness_shear_N_per_mm * 1e3)
+    except ValueError as error:
+        raise ScenarioError("station.arm.tool_stiffness_shear_N_per_mm", str(error)) from None
+
+
+@dataclass
+class ClampStation:
+    """The built station: its Diagram and the handles needed to set it up and read it."""
+
+    diagram: Diagram
+    plant: MultibodyPlant
+    config: StationConfig
+    kinematics: ArmKinematics
+    beam: Beam
+    initial_joint_angles: np.ndarray
+    joint_stiffness_Nm_per_rad: np.ndarray
+
+    def set_initial_state(self, station_context: Context) -> None:
+        """Arm at the initial pose, servo holding it, beam unloaded, sensor zeroed.
+
+        ``station_context`` is this station's own context (inside a larger diagram use
+        ``station.diagram.GetMyMutableContextFromRoot(root_context)``)."""
+        q0 = self.initial_joint_angles
+        plant_context = self.plant.GetMyMutableContextFromRoot(station_context)
+        self.plant.SetDefaultContext(plant_context)
+        arm = self.plant.GetModelInstanceByName("mico_planar")
+        self.plant.SetPositions(plant_context, arm, q0)
+        systems = {s.get_name(): s for s in self.diagram.GetSystems()}
+        for name, value in (("deadband", q0), ("rate_limiter", np.concatenate([q0, 0 * q0])),
+                            ("encoder", systems["encoder"].quantize(q0))):
+            systems[name].GetMyMutableContextFromRoot(station_context) \
+                .SetDiscreteState(0, value)
+
+    def create_initialized_context(self, seed: int | None = None) -> Context:
+        """A fresh context in the initial state, with the sensor noise seeded."""
+        from pydrake.common import RandomGenerator
+        context = self.diagram.CreateDefaultContext()
+        self.diagram.SetRandomContext(context, RandomGenerator(
+            self.config.sensor.seed if seed is None else seed))
+        self.set_initial_state(context)
+        return context
+
+
+def MakeClampStation(config: StationConfig, meshcat: Meshcat | None = None,
+                     attach_tool: bool = True) -> ClampStation:
+    """Builds the station for ``config`` (its ``tool_location_m`` is X_w).
+
+    ``attach_tool=False`` leaves the tool free of the guide (for calibration probes of the
+    arm or the beam alone).  With ``meshcat``, adds a MeshcatVisualizer and wrench arrows."""
+    kinematics = ArmKinematics()
+    stiffness = arm_joint_stiffness(kinematics, config)
+    q0 = initial_joint_angles(kinematics, config, config.tool_location_m, "station.tool_location_m")
+
+    builder = DiagramBuilder()
+    plant, scene_graph = AddMultibodyPlant(
+        MultibodyPlantConfig(time_step=config.time_step_s, discrete_contact_approximation="sap"),
+        builder)
+    arm = add_arm(plant)
+    beam = add_beam(plant, config.beam, config.tool_location_m)
+    tool_frame = plant.GetFrameByName(TOOL_FRAME, arm)
+    if attach_tool:
+        plant.AddWeldConstraint(tool_frame.body(), tool_frame.GetFixedPoseInBodyFrame(),
+                                beam.guide_body, beam.X_BG)
+    # Series-elastic servos: PD joint actuators; damping from the joint's own inertia.
+    mass_matrix = kinematics_mass_matrix(kinematics, q0)
+    for i, name in enumerate(ARM_JOINTS):
+        actuator = plant.GetJointActuatorByName(name, arm)
+        k = stiffness[i]
+        d = 2.0 * config.arm.joint_damping_ratio * np.sqrt(k * mass_matrix[i, i])
+        actuator.set_controller_gains(PdControllerGains(p=k, d=d))
+    plant.Finalize()
+
+    period = config.arm.command_period_s
+    n = len(ARM_JOINTS)
+    deadband = builder.AddNamedSystem("deadband", MinimumMoveDeadband(
+        n, config.arm.min_joint_move_rad, period))
+    limiter = builder.AddNamedSystem("rate_limiter", JointRateLimiter(
+        config.arm.joint_velocity_limit_rad_per_s, period))
+    builder.Connect(deadband.get_output_port(), limiter.get_input_port())
+    builder.Connect(limiter.get_output_port(), plant.get_desired_state_input_port(arm))
+    gravity = builder.AddNamedSystem("gravity_compensation", InverseDynamics(
+        kinematics.plant, InverseDynamics.InverseDynamicsMode.kGravityCompensation))
+    builder.Connect(plant.get_state_output_port(arm), gravity.get_input_port_estimated_state())
+    builder.Connect(gravity.get_output_port_generalized_force(),
+                    plant.get_actuation_input_port(arm))
+    beam_rest = builder.AddNamedSystem("beam_rest", ConstantVectorSource(
+        np.zeros(2 * beam.num_springs)))
+    builder.Connect(beam_rest.get_output_port(), plant.get_desired_state_input_port(beam.instance))
+
+    encoder = builder.AddNamedSystem("encoder", JointEncoder(
+        n, config.arm.encoder_resolution_rad, period))
+    builder.Connect(plant.get_state_output_port(arm), encoder.get_input_port())
+
+    sensor_cfg = config.sensor
+    sensor_joint = plant.GetJointByName(SENSOR_JOINT, arm)
+    X_JcT = sensor_joint.frame_on_child().GetFixedPoseInBodyFrame().inverse() \
+        @ tool_frame.GetFixedPoseInBodyFrame()
+    sensor = builder.AddNamedSystem("ft_sensor", ForceTorqueSensor(
+        int(sensor_joint.index()), X_JcT, sensor_cfg.accuracy_95_fraction,
+        sensor_cfg.resolution, sensor_cfg.sample_period_s, sensor_cfg.tare_time_s))
+    noise = builder.AddNamedSystem("ft_noise", RandomSource(
+        RandomDistribution.kGaussian, 3, sensor_cfg.sample_period_s))
+    builder.Connect(plant.get_reaction_forces_output_port(), sensor.GetInputPort("reaction_forces"))
+    builder.Connect(noise.get_output_port(), sensor.GetInputPort("noise"))
+
+    observer = builder.AddNamedSystem("observer", StationObserver(
+        int(tool_frame.body().index()), tool_frame.GetFixedPoseInBodyFrame(),
+        int(beam.guide_body.index()), beam.X_BG, beam.X_WG_rest))
+    builder.Connect(plant.get_body_poses_output_port(), observer.get_input_port())
+
+    builder.ExportInput(deadband.get_input_port(), "joint_position_command")
+    builder.ExportInput(plant.get_applied_spatial_force_input_port(), "external_force")
+    builder.ExportOutput(encoder.get_output_port(), "joint_position_measured")
+    builder.ExportOutput(sensor.GetOutputPort("wrench_measured"), "wrench_measured")
+    builder.ExportOutput(sensor.GetOutputPort("wrench_true"), "wrench_true")
+    builder.ExportOutput(observer.GetOutputPort("tool_pose"), "tool_pose")
+    builder.ExportOutput(observer.GetOutputPort("beam_deflection"), "beam_deflection")
+    builder.ExportOutput(deadband.get_output_port(), "joint_setpoint")
+    builder.ExportOutput(plant.get_state_output_port(), "plant_state")
+    builder.ExportOutput(scene_graph.get_query_output_port(), "query_object")
+
+    if meshcat is not None:
+        MeshcatVisualizer.AddToBuilder(builder, scene_graph, meshcat,
+                                       MeshcatVisualizerParams(role=Role.kIllustration))
+        arrow = builder.AddNamedSystem("wrench_arrow", WrenchArrow(meshcat))
+        builder.Connect(observer.GetOutputPort("tool_pose"), arrow.GetInputPort("tool_pose"))
+        builder.Connect(sensor.GetOutputPort("wrench_measured"), arrow.GetInputPort("wrench"))
+
+    diagram = builder.Build()
+    diagram.set_name("clamp_station")
+    return ClampStation(diagram, plant, config, kinematics, beam, q0, stiffness)
+
+
+def kinematics_mass_matrix(kinematics: ArmKinematics, q) -> np.ndarray:
+    """Mass matrix (kg m^2) of the arm and tool alone at q."""
+    context = kinematics.plant.CreateDefaultContext()
+    kinematics.plant.SetPositions(context, np.asarray(q, dtype=float))
+    return kinematics.plant.CalcMassMatrix(context)
