@@ -37,6 +37,8 @@ class BeamConfig:
     ``num_links`` rigid links between the clamp and the tool guide, joined by revolute
     springs of stiffness E*I/l placed at the link midpoints (the midpoint rule, which makes
     the chain's static tip deflection converge to Euler-Bernoulli as 1 - 1/(4 N^2)).
+    N = 10 (0.25% from Euler-Bernoulli) keeps the closed loop above 20x real time on two
+    cores; N = 15 costs about 20% more wall time for no visible change (``drake-clamp bench``).
 
     ``clamp_length_m``: the thesis measured 0.18 N/mm at 415 mm, but Euler-Bernoulli gives
     3EI/L^3 = 0.142 N/mm for the nominal section at L = 415 mm, and mount compliance can only
@@ -67,7 +69,7 @@ class BeamConfig:
     thickness_m: float = 0.00315
     length_m: float = 0.600
     clamp_length_m: float = 0.031
-    num_links: int = 15
+    num_links: int = 10
     mount_x_m: float = 0.290
     mount_z_m: float = 0.300
     mount_axial_stiffness_N_per_m: float = 10120.0
@@ -161,7 +163,7 @@ class PushConfig:
     """The scripted push of the demo: the tool moves ``distance_m`` along its own axis
     (through the Jacobian at the initial pose), ramped over ``duration_s``, then holds."""
 
-    distance_m: float = 0.060
+    distance_m: float = 0.0155
     duration_s: float = 4.0
     hold_s: float = 2.0
 

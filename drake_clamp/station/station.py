@@ -86,20 +86,20 @@ class ClampStation:
     initial_joint_angles: np.ndarray
     joint_stiffness_Nm_per_rad: np.ndarray
 
-    def set_initial_state(self, station_context: Context) -> None:
+    def set_initial_state(self, root_context: Context) -> None:
         """Arm at the initial pose, servo holding it, beam unloaded, sensor zeroed.
 
-        ``station_context`` is this station's own context (inside a larger diagram use
-        ``station.diagram.GetMyMutableContextFromRoot(root_context)``)."""
+        ``root_context`` is the context of the station's diagram or of any diagram that
+        contains it."""
         q0 = self.initial_joint_angles
-        plant_context = self.plant.GetMyMutableContextFromRoot(station_context)
+        plant_context = self.plant.GetMyMutableContextFromRoot(root_context)
         self.plant.SetDefaultContext(plant_context)
         arm = self.plant.GetModelInstanceByName("mico_planar")
         self.plant.SetPositions(plant_context, arm, q0)
         systems = {s.get_name(): s for s in self.diagram.GetSystems()}
         for name, value in (("deadband", q0), ("rate_limiter", np.concatenate([q0, 0 * q0])),
                             ("encoder", systems["encoder"].quantize(q0))):
-            systems[name].GetMyMutableContextFromRoot(station_context) \
+            systems[name].GetMyMutableContextFromRoot(root_context) \
                 .SetDiscreteState(0, value)
 
     def create_initialized_context(self, seed: int | None = None) -> Context:

@@ -1,0 +1,56 @@
+"""The scripted push of the demo: the tool moves along its own axis, open loop.
+
+At the initial pose, dq = J(q0)^-1 [d, 0, 0] moves the tool tip a distance d along the tool
+axis with no change across it or in pitch (thesis Eq. 4.3).  The command ramps from q0 to
+q0 + dq with a smooth (cubic, zero end slopes) profile after the sensor's tare, then holds.
+No correction of shear or torque: this is the uncorrected push that the thesis's algorithms
+improve on, and it shows how F_x and T_y grow when the tool does not follow the beam.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from pydrake.trajectories import PiecewisePolynomial
+from pydrake.systems.primitives import TrajectorySource
+
+from drake_clamp.experiments.runner import Trace, run_station
+from drake_clamp.scenario import PushConfig, StationConfig
+
+
+def push_command(station, push: PushConfig, start_s: float) -> PiecewisePolynomial:
+    """Joint command trajectory (rad) of the scripted push."""
+    q0 = station.initial_joint_angles
+    dq = np.linalg.solve(station.kinematics.jacobian(q0), [push.distance_m, 0.0, 0.0])
+    end = start_s + push.duration_s
+    times = [0.0, start_s, end, end + push.hold_s + 1.0]
+    knots = np.column_stack([q0, q0, q0 + dq, q0 + dq])
+    return PiecewisePolynomial.CubicShapePreserving(times, knots, zero_end_point_derivatives=True)
+
+
+def run_push(config: StationConfig, push: PushConfig, meshcat=None) -> Trace:
+    """Simulates the scripted push and returns its trace (starts after the sensor tare)."""
+    start = config.sensor.tare_time_s + 0.2
+
+    def add_commander(builder, station):
+        source = builder.AddNamedSystem("push_command", TrajectorySource(
+            push_command(station, push, start)))
+        builder.Connect(source.get_output_port(),
+                        station.diagram.GetInputPort("joint_position_command"))
+
+    trace = run_station(config, add_commander, start + push.duration_s + push.hold_s, meshcat)
+    trace.extra["push_start_s"] = start
+    return trace
+
+
+def push_summary(trace: Trace, push: PushConfig) -> dict:
+    """Figures of a push run: final and peak wrench (noise-free), deflection, speed."""
+    true = trace["wrench_true"]
+    return {
+        "push_distance_m": push.distance_m,
+        "push_duration_s": push.duration_s,
+        "final_normal_force_N": float(true[-1, 0]),
+        "max_abs_shear_N": float(np.max(np.abs(true[:, 1]))),
+        "max_abs_torque_Nm": float(np.max(np.abs(true[:, 2]))),
+        "final_beam_deflection_m": float(trace["beam_deflection"][-1, 0]),
+        "realtime_factor": trace.realtime_factor,
+    }

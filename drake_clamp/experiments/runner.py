@@ -1,0 +1,100 @@
+"""Running the station with a command source or controller, and what a run records.
+
+``run_station`` builds a Diagram of the station plus whatever ``add_commander`` adds (a
+trajectory source or a controller LeafSystem wired to the station's ports), logs every
+station output at the command period, simulates, and returns a ``Trace``.  A run whose
+state becomes non-finite raises ``SimulationDiverged`` instead of returning NaN tables.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from typing import Callable
+
+import numpy as np
+from pydrake.geometry import Meshcat
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import LogVectorOutput
+
+from drake_clamp.scenario import StationConfig
+from drake_clamp.station.station import ClampStation, MakeClampStation
+
+LOGGED_PORTS = ("wrench_measured", "wrench_true", "tool_pose", "beam_deflection",
+                "joint_position_measured", "joint_setpoint")
+
+
+class SimulationDiverged(RuntimeError):
+    """The simulation's state went non-finite (or past a physical bound)."""
+
+
+@dataclass
+class Trace:
+    """Time series of one run, sampled at the station's command period.
+
+    ``time_s`` (n,); each of ``LOGGED_PORTS`` as an (n, 3) array; ``wall_s`` the wall time
+    the simulation took."""
+
+    time_s: np.ndarray
+    signals: dict[str, np.ndarray]
+    wall_s: float
+    extra: dict = field(default_factory=dict)
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        return self.signals[name]
+
+    @property
+    def realtime_factor(self) -> float:
+        return float(self.time_s[-1] / self.wall_s) if self.wall_s > 0 else float("inf")
+
+
+def run_station(config: StationConfig, add_commander: Callable[[DiagramBuilder, ClampStation], object],
+                duration_s: float, meshcat: Meshcat | None = None, seed: int | None = None,
+                check_period_s: float = 0.5) -> Trace:
+    """Builds station + commander, simulates ``duration_s`` and returns the trace.
+
+    ``add_commander(builder, station)`` adds the system(s) that drive the station's
+    ``joint_position_command`` input (the station is already in the builder, named
+    ``station``); it may return a callable ``initialize(root_context)`` for their state."""
+    builder = DiagramBuilder()
+    station = MakeClampStation(config, meshcat=meshcat)
+    builder.AddNamedSystem("station", station.diagram)
+    initialize = add_commander(builder, station)
+    period = config.arm.command_period_s
+    loggers = {name: LogVectorOutput(station.diagram.GetOutputPort(name), builder, period)
+               for name in LOGGED_PORTS}
+    diagram = builder.Build()
+    diagram.set_name("clamp_run")
+
+    simulator = Simulator(diagram)
+    context = simulator.get_mutable_context()
+    from pydrake.common import RandomGenerator
+    diagram.SetRandomContext(context, RandomGenerator(config.sensor.seed if seed is None else seed))
+    station.set_initial_state(context)
+    if callable(initialize):
+        initialize(context)
+    plant_context = station.plant.GetMyContextFromRoot(context)
+    if meshcat is not None:
+        meshcat.StartRecording(set_visualizations_while_recording=False)
+    simulator.Initialize()
+    start = time.perf_counter()
+    t = 0.0
+    while t < duration_s - 1e-12:
+        t = min(t + check_period_s, duration_s)
+        simulator.AdvanceTo(t)
+        state = station.plant.GetPositionsAndVelocities(plant_context)
+        if not np.all(np.isfinite(state)):
+            raise SimulationDiverged(f"the simulation diverged at t = {t:.2f} s "
+                                     f"(non-finite plant state); try a smaller time_step_s")
+    wall = time.perf_counter() - start
+    if meshcat is not None:
+        meshcat.StopRecording()
+        meshcat.PublishRecording()
+    signals = {}
+    times = None
+    for name, logger in loggers.items():
+        log = logger.FindLog(context)
+        times = log.sample_times()
+        signals[name] = log.data().T.copy()
+    return Trace(np.asarray(times), signals, wall, {"station": station})
