@@ -1,8 +1,8 @@
 """Graphviz pictures of the Diagrams, generated from the built Diagrams themselves.
 
 ``diagrams/station.dot`` is the station Diagram at the default scenario (one level deep),
-with Drake's run-dependent system ids renumbered in order of appearance so that the file is
-stable; a test rebuilds it and compares, so it cannot drift from the code.  The SVG beside
+with Drake's run-dependent system ids renumbered in order of appearance and the edges
+sorted, so that the file is stable; a test rebuilds it and compares, so it cannot drift from the code.  The SVG beside
 it is rendered by Graphviz's ``dot`` when that program is installed.
 """
 
@@ -27,7 +27,17 @@ def stable_graphviz(diagram, max_depth: int = 1) -> str:
         number = ids.setdefault(match.group(2), str(len(ids) + 1))
         return match.group(1) + number
 
-    return _ID.sub(renumber, diagram.GetGraphvizString(max_depth=max_depth))
+    lines = _ID.sub(renumber, diagram.GetGraphvizString(max_depth=max_depth)).split("\n")
+    # Drake lists the edges in no fixed order: sort each run of edge lines.
+    out, edges = [], []
+    for line in lines + [""]:
+        if "->" in line:
+            edges.append(line)
+            continue
+        out.extend(sorted(edges))
+        edges = []
+        out.append(line)
+    return "\n".join(out[:-1])
 
 
 def write_station_diagram(config: StationConfig, folder: Path) -> list[Path]:

@@ -10,9 +10,8 @@ joints and the beam's bending joints turn about y.  The beam stands on its mount
 x = ``beam.mount_x_m``, z = ``beam.mount_z_m`` and rises along +z.
 """
 
-from __future__ import annotations
 
-import dataclasses
+import dataclasses  # no "from __future__ import annotations": Drake's YAML reads the real types
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -163,7 +162,7 @@ class PushConfig:
     """The scripted push of the demo: the tool moves ``distance_m`` along its own axis
     (through the Jacobian at the initial pose), ramped over ``duration_s``, then holds."""
 
-    distance_m: float = 0.0155
+    distance_m: float = 0.016
     duration_s: float = 4.0
     hold_s: float = 2.0
 

@@ -84,16 +84,20 @@ def _probe(config: StationConfig, target: str, direction_world: np.ndarray,
     return ProbeResult(force_N, displacement)
 
 
-def measure_stiffness(config: StationConfig, rigid_mount: bool = False) -> dict:
+def beam_normal_stiffness_N_per_mm(config: StationConfig, rigid_mount: bool = False) -> float:
+    """The beam's normal stiffness at the guide (N/mm), by a 0.5 N probe."""
+    config = copy.deepcopy(config)
+    if rigid_mount:
+        config.beam.mount_axial_stiffness_N_per_m = 1e9
+    return _probe(config, "guide", np.array([1.0, 0.0, 0.0]), 0.5).stiffness_N_per_mm
+
+
+def measure_stiffness(config: StationConfig) -> dict:
     """The four calibration figures (N/mm) at the station's initial pose, plus 3EI/L^3.
 
     The robot is probed along the tool normal (world +x at the initial pose) and across it
     (world -z); the beam along its normal (world +x) and its axis (world -z)."""
-    config = copy.deepcopy(config)
-    if rigid_mount:
-        config.beam.mount_axial_stiffness_N_per_m = 1e9
-    tool_pitch = 0.0  # the initial pose seats the tool normal to the guide
-    normal = np.array([np.cos(tool_pitch), 0.0, -np.sin(tool_pitch)])
+    normal = np.array([1.0, 0.0, 0.0])  # the initial pose seats the tool normal to the guide
     across = np.array([0.0, 0.0, -1.0])
     results = {
         "robot_normal_N_per_mm": _probe(config, "tool", normal, 2.0),

@@ -97,4 +97,5 @@ def run_station(config: StationConfig, add_commander: Callable[[DiagramBuilder, 
         log = logger.FindLog(context)
         times = log.sample_times()
         signals[name] = log.data().T.copy()
-    return Trace(np.asarray(times), signals, wall, {"station": station})
+    return Trace(np.asarray(times), signals, wall,
+                 {"station": station, "plant_context": plant_context, "simulator": simulator})

@@ -1,0 +1,106 @@
+"""Each station device LeafSystem built alone, inputs fixed, numbers worked out by hand."""
+
+import numpy as np
+import pytest
+from pydrake.math import RigidTransform, RotationMatrix
+from pydrake.multibody.math import SpatialForce
+
+from drake_clamp.station.devices import (ForceTorqueSensor, JointEncoder, JointRateLimiter,
+                                         MinimumMoveDeadband, StationObserver, wrench_noise_std)
+
+
+def _update(system, context):
+    state = system.EvalUniquePeriodicDiscreteUpdate(context)
+    context.SetDiscreteState(0, state.get_vector(0).get_value())
+    return state.get_vector(0).get_value().copy()
+
+
+def test_deadband_ignores_moves_below_minimum_and_takes_larger_ones():
+    deadband = MinimumMoveDeadband(3, 0.005, 0.01)
+    context = deadband.CreateDefaultContext()
+    context.SetDiscreteState(0, [0.1, 0.2, 0.3])
+    deadband.get_input_port().FixValue(context, [0.104, 0.2 - 0.0049, 0.3 + 0.005])
+    held = _update(deadband, context)
+    assert np.allclose(held, [0.1, 0.2, 0.305])  # only the third joint moved
+    deadband.get_input_port().FixValue(context, [0.1051, 0.2, 0.305])
+    assert np.allclose(_update(deadband, context), [0.1051, 0.2, 0.305])
+    assert np.allclose(deadband.get_output_port().Eval(context), [0.1051, 0.2, 0.305])
+
+
+def test_rate_limiter_moves_at_most_velocity_times_period():
+    limiter = JointRateLimiter([0.5, 1.0, 2.0], 0.01)
+    context = limiter.CreateDefaultContext()
+    limiter.get_input_port().FixValue(context, [1.0, -0.003, 0.01])
+    state = _update(limiter, context)
+    # steps: 0.5*0.01 = 0.005 (limited), -0.003 (within 0.01), 0.01 (within 0.02)
+    assert np.allclose(state[:3], [0.005, -0.003, 0.01])
+    assert np.allclose(state[3:], [0.5, -0.3, 1.0])
+    state = _update(limiter, context)
+    assert np.allclose(state[:3], [0.010, -0.003, 0.01]) and np.allclose(state[3:], [0.5, 0, 0])
+
+
+def test_encoder_samples_and_rounds_to_resolution():
+    encoder = JointEncoder(3, 0.001, 0.01)
+    context = encoder.CreateDefaultContext()
+    encoder.get_input_port().FixValue(context, [0.12345, -0.0004, 2.0006, 9, 9, 9])
+    assert np.allclose(_update(encoder, context), [0.123, -0.0, 2.001])
+
+
+def test_noise_std_by_hand():
+    std = wrench_noise_std([0.0100, 0.0125, 0.0150], [1 / 16, 1 / 16, 1 / 752], [10.0, 0.0, -0.2])
+    assert std[0] == pytest.approx(np.hypot(0.1 / 1.96, (1 / 16) / np.sqrt(12)))
+    assert std[1] == pytest.approx((1 / 16) / np.sqrt(12))
+    assert std[2] == pytest.approx(np.hypot(0.003 / 1.96, (1 / 752) / np.sqrt(12)))
+
+
+def _sensor(tare_time=-1.0):
+    # The tool-contact frame T sits 0.06 m along the joint frame's x axis, with T's z along
+    # Jc's x (the same layout as the arm model).
+    X_JcT = RigidTransform(RotationMatrix.MakeYRotation(np.pi / 2), [0.06, 0, 0])
+    sensor = ForceTorqueSensor(0, X_JcT, [0.01, 0.0125, 0.015], [1 / 16, 1 / 16, 1 / 752],
+                               0.01, tare_time)
+    context = sensor.CreateDefaultContext()
+    return sensor, context
+
+
+def test_sensor_shifts_reaction_to_the_tool_tip_frame():
+    sensor, context = _sensor()
+    # Parent pushes the tool along Jc +x (the tool axis) with 10 N and along Jc -z with 2 N.
+    F = SpatialForce(tau=[0, 0, 0], f=[10.0, 0, -2.0])
+    sensor.GetInputPort("reaction_forces").FixValue(context, [F])
+    sensor.GetInputPort("noise").FixValue(context, [0.0, 0.0, 0.0])
+    _update(sensor, context)
+    # In T: z_T = x_Jc so F_z = 10; x_T = -z_Jc so F_x = +2.  Moment about T of a force
+    # applied at Jc: (p_Jc - p_T) x f = (-0.06, 0, 0) x (10, 0, -2) = (0, -0.12, 0) in Jc;
+    # y_T = y_Jc, so T_y = -0.12 N m.
+    assert np.allclose(sensor.GetOutputPort("wrench_true").Eval(context), [10.0, 2.0, -0.12])
+    sensor.GetInputPort("noise").FixValue(context, [1.0, -1.0, 2.0])
+    _update(sensor, context)
+    std = wrench_noise_std([0.01, 0.0125, 0.015], [1 / 16, 1 / 16, 1 / 752], [10.0, 2.0, -0.12])
+    assert np.allclose(sensor.GetOutputPort("wrench_measured").Eval(context),
+                       [10.0 + std[0], 2.0 - std[1], -0.12 + 2 * std[2]])
+
+
+def test_sensor_tares_before_tare_time_and_keeps_the_offset():
+    sensor, context = _sensor(tare_time=0.1)
+    port = sensor.GetInputPort("reaction_forces")
+    sensor.GetInputPort("noise").FixValue(context, [0.0, 0.0, 0.0])
+    port.FixValue(context, [SpatialForce(tau=[0, 0, 0], f=[0.4, 0, 0])])  # tool weight, say
+    _update(sensor, context)
+    assert np.allclose(sensor.GetOutputPort("wrench_true").Eval(context), 0.0)
+    context.SetTime(0.2)
+    port.FixValue(context, [SpatialForce(tau=[0, 0, 0], f=[5.4, 0, 0])])
+    _update(sensor, context)
+    assert np.allclose(sensor.GetOutputPort("wrench_true").Eval(context), [5.0, 0, 0])
+
+
+def test_observer_reports_tool_pose_and_guide_displacement():
+    X_BT = RigidTransform(RotationMatrix.MakeYRotation(np.pi / 2), [0.06, 0, 0])
+    X_rest = RigidTransform(RotationMatrix.MakeYRotation(np.pi / 2), [0.3, 0, 0.7])
+    observer = StationObserver(0, X_BT, 1, RigidTransform(), X_rest)
+    context = observer.CreateDefaultContext()
+    X_WB_guide = RigidTransform(RotationMatrix.MakeYRotation(np.pi / 2 + 0.1), [0.31, 0, 0.699])
+    observer.get_input_port().FixValue(context, [RigidTransform([0.2, 0, 0.7]), X_WB_guide])
+    assert np.allclose(observer.GetOutputPort("tool_pose").Eval(context), [0.26, 0.7, 0.0])
+    assert np.allclose(observer.GetOutputPort("beam_deflection").Eval(context),
+                       [0.01, -0.001, 0.1])

@@ -1,0 +1,54 @@
+"""Arm kinematics: the planar Jacobian, pose solving and the joint-stiffness design."""
+
+import numpy as np
+import pytest
+
+from drake_clamp.station.arm import ArmKinematics, joint_stiffness_for_tool_stiffness
+
+
+@pytest.fixture(scope="module")
+def kinematics():
+    return ArmKinematics()
+
+
+def test_jacobian_matches_finite_differences_in_tool_frame(kinematics):
+    q = np.array([-1.8, 0.9, 0.9])
+    J = kinematics.jacobian(q)
+    pitch = kinematics.tool_pose(q)[2]
+    # Tool frame axes in world (x, z) coordinates: z_T = tool axis, x_T = shear axis.
+    z_T = np.array([np.cos(pitch), -np.sin(pitch)])
+    x_T = np.array([-np.sin(pitch), -np.cos(pitch)])
+    h = 1e-7
+    for i in range(3):
+        dq = np.zeros(3)
+        dq[i] = h
+        d = (kinematics.tool_pose(q + dq) - kinematics.tool_pose(q - dq)) / (2 * h)
+        assert J[0, i] == pytest.approx(d[:2] @ z_T, abs=1e-6)
+        assert J[1, i] == pytest.approx(d[:2] @ x_T, abs=1e-6)
+        assert J[2, i] == pytest.approx(d[2], abs=1e-6)
+    assert np.allclose(J[2], 1.0)  # planar arm: every joint turns the tool by its own angle
+
+
+def test_solve_pose_reaches_target_and_refuses_the_unreachable(kinematics):
+    target = np.array([0.2834, 0.715, 0.0])
+    q = kinematics.solve_pose(target)
+    assert np.allclose(kinematics.tool_pose(q), target, atol=1e-9)
+    with pytest.raises(ValueError, match="out of the arm's reach"):
+        kinematics.solve_pose(np.array([0.9, 0.9, 0.0]))
+
+
+def test_joint_stiffness_gives_requested_tool_compliance():
+    J = np.array([[0.3, -0.1, 0.0], [0.1, 0.3, 0.2], [1.0, 1.0, 1.0]])
+    k = joint_stiffness_for_tool_stiffness(J, 5000.0, 6000.0)
+    assert k[1] == k[2]
+    C = J @ np.diag(1 / k) @ J.T
+    assert C[0, 0] == pytest.approx(1 / 5000.0)
+    assert C[1, 1] == pytest.approx(1 / 6000.0)
+
+
+def test_joint_stiffness_refuses_impossible_targets():
+    # Shoulder far from the tool tip horizontally: it alone makes the shear direction softer
+    # than the target, so no positive stiffness can meet it.
+    J = np.array([[0.14, -0.12, 0.0], [0.53, 0.40, 0.24], [1.0, 1.0, 1.0]])
+    with pytest.raises(ValueError, match="cannot be met"):
+        joint_stiffness_for_tool_stiffness(J, 5170.0, 6300.0)

@@ -1,0 +1,62 @@
+"""Physics of the whole station: calibration, Euler-Bernoulli, and the scripted push."""
+
+import numpy as np
+import pytest
+
+from drake_clamp.experiments.calibration import (TARGETS_N_PER_MM, beam_normal_stiffness_N_per_mm,
+                                                 measure_stiffness)
+from drake_clamp.experiments.push import run_push
+from drake_clamp.scenario import PushConfig, StationConfig
+from drake_clamp.station.arm import TOOL_FRAME
+
+
+def test_calibration_within_ten_percent_of_the_thesis():
+    summary = measure_stiffness(StationConfig())
+    for key, target in TARGETS_N_PER_MM.items():
+        assert summary[key] == pytest.approx(target, rel=0.10), key
+
+
+def test_chain_converges_to_euler_bernoulli():
+    """The chain's stiffness at the guide over 3EI/L^3 follows the midpoint rule's
+    1 / (1 - 1/(4 N^2)) (6.7% stiff at N = 2, 0.25% at N = 10), times one factor common to
+    every N: the beam's own weight, a compressive load on a standing beam, softens it by
+    about 1%."""
+    config = StationConfig()
+    analytic = config.beam.euler_bernoulli_stiffness_N_per_m(config.tool_location_m) * 1e-3
+    ratios = {}
+    for n in (2, 4, config.beam.num_links):
+        config.beam.num_links = n
+        ratios[n] = beam_normal_stiffness_N_per_mm(config, rigid_mount=True) / analytic
+    n_default = max(ratios)
+    common = [ratios[n] * (1 - 1 / (4 * n * n)) for n in ratios]
+    assert max(common) - min(common) < 0.005
+    assert abs(ratios[2] - ratios[n_default]) > abs(ratios[4] - ratios[n_default])
+    assert abs(ratios[n_default] - 1) < 0.05
+
+
+def _seating_error(trace):
+    station = trace.extra["station"]
+    plant, context = station.plant, trace.extra["plant_context"]
+    X_WT = plant.GetFrameByName(TOOL_FRAME).CalcPoseInWorld(context)
+    X_WG = station.beam.guide_body.EvalPoseInWorld(context) @ station.beam.X_BG
+    return np.linalg.norm(X_WT.translation() - X_WG.translation())
+
+
+def test_push_force_rises_monotonically_with_distance_and_tool_stays_seated():
+    config = StationConfig()
+    finals = []
+    for distance in (0.004, 0.008, 0.012):
+        trace = run_push(config, PushConfig(distance_m=distance, duration_s=1.0, hold_s=1.0))
+        assert all(np.all(np.isfinite(v)) for v in trace.signals.values())
+        finals.append(trace["wrench_true"][-1, 0])
+        assert _seating_error(trace) < 1e-4  # m: the weld holds the tool to the guide
+    assert 0 < finals[0] < finals[1] < finals[2]
+    # Much softer than the robot: the beam takes nearly all of the push (0.18 N/mm alone,
+    # stiffer here because the seated tool also stops the guide from rotating).
+    assert finals[2] / 12.0 < 1.5  # N/mm
+
+
+def test_fast_push_to_ten_newton_stays_finite():
+    trace = run_push(StationConfig(), PushConfig(distance_m=0.016, duration_s=0.3, hold_s=1.0))
+    assert np.all(np.isfinite(trace["wrench_true"]))
+    assert 8.0 < trace["wrench_true"][-1, 0] < 13.0
