@@ -14,31 +14,31 @@ def kinematics():
     return ArmKinematics()
 
 
-def test_push_moves_along_the_tool_axis_through_the_jacobian(kinematics):
-    controller = NormalForcePush(kinematics, target_N=10.0, period_s=0.01, start_s=0.0,
+Q = np.array([-1.83, 0.91, 0.92])
+
+
+def _command_after_one_update(kinematics, wrench, start_s=0.0):
+    """The controller's command after one update from Q, with ``wrench`` measured."""
+    controller = NormalForcePush(kinematics, target_N=10.0, period_s=0.01, start_s=start_s,
                                  gain_m_per_N=2e-4, max_step_m=5e-4)
     context = controller.CreateDefaultContext()
-    q = np.array([-1.83, 0.91, 0.92])
-    context.SetDiscreteState(0, q)
-    controller.GetInputPort("joint_position_measured").FixValue(context, q)
-    controller.GetInputPort("wrench_measured").FixValue(context, [9.0, 0.0, 0.0])
-    command = controller.EvalUniquePeriodicDiscreteUpdate(context).get_vector(0).get_value()
+    context.SetDiscreteState(0, Q)
+    controller.GetInputPort("joint_position_measured").FixValue(context, Q)
+    controller.GetInputPort("wrench_measured").FixValue(context, wrench)
+    return controller.EvalUniquePeriodicDiscreteUpdate(context).get_vector(0).get_value()
+
+
+def test_push_moves_along_the_tool_axis_through_the_jacobian(kinematics):
     # dz = 2e-4 m/N * (10 - 9) N = 0.2 mm along the tool axis, nothing across, no rotation.
-    assert np.allclose(kinematics.jacobian(q) @ (command - q), [2e-4, 0.0, 0.0], atol=1e-12)
-    controller.GetInputPort("wrench_measured").FixValue(context, [0.0, 0.0, 0.0])
-    command = controller.EvalUniquePeriodicDiscreteUpdate(context).get_vector(0).get_value()
-    assert np.allclose(kinematics.jacobian(q) @ (command - q), [5e-4, 0.0, 0.0], atol=1e-12)
+    command = _command_after_one_update(kinematics, [9.0, 0.0, 0.0])
+    assert np.allclose(kinematics.jacobian(Q) @ (command - Q), [2e-4, 0.0, 0.0], atol=1e-12)
+    # 10 N short: 2 mm asked, clipped to the 0.5 mm maximum step.
+    command = _command_after_one_update(kinematics, [0.0, 0.0, 0.0])
+    assert np.allclose(kinematics.jacobian(Q) @ (command - Q), [5e-4, 0.0, 0.0], atol=1e-12)
 
 
 def test_push_waits_for_its_start_time(kinematics):
-    controller = NormalForcePush(kinematics, 10.0, 0.01, start_s=0.5)
-    context = controller.CreateDefaultContext()
-    q = np.array([-1.83, 0.91, 0.92])
-    context.SetDiscreteState(0, q)
-    controller.GetInputPort("joint_position_measured").FixValue(context, q)
-    controller.GetInputPort("wrench_measured").FixValue(context, [0.0, 0.0, 0.0])
-    command = controller.EvalUniquePeriodicDiscreteUpdate(context).get_vector(0).get_value()
-    assert np.array_equal(command, q)
+    assert np.array_equal(_command_after_one_update(kinematics, [0.0, 0.0, 0.0], 0.5), Q)
 
 
 def test_wrench_arrow_draws_into_meshcat():
