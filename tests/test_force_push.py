@@ -48,5 +48,5 @@ def test_wrench_arrow_draws_into_meshcat():
     arrow.GetInputPort("tool_pose").FixValue(context, [0.28, 0.71, 0.0])
     arrow.GetInputPort("wrench").FixValue(context, [5.0, -2.0, 0.0])
     arrow.ForcedPublish(context)
-    assert meshcat.HasPath("/drake/wrench/normal/arrow")
-    assert meshcat.HasPath("/drake/wrench/shear/arrow")
+    assert meshcat.HasPath("/drake/wrench/normal/shift/arrow")
+    assert meshcat.HasPath("/drake/wrench/shear/shift/arrow")

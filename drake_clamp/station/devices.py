@@ -198,9 +198,9 @@ class WrenchArrow(LeafSystem):
         self._pose = self.DeclareVectorInputPort("tool_pose", 3)
         self._wrench = self.DeclareVectorInputPort("wrench", 3)
         for name, color in (("normal", Rgba(0.9, 0.1, 0.1, 1)), ("shear", Rgba(0.1, 0.7, 0.1, 1))):
-            # A unit-length cylinder along its own z, base at the origin; scaled per frame.
-            meshcat.SetObject(f"{path}/{name}/arrow", Cylinder(0.003, 1.0), color)
-            meshcat.SetTransform(f"{path}/{name}/arrow", RigidTransform([0, 0, 0.5]))
+            # {name}: at the tool tip; {name}/shift: moves the arrow's centre out by half its
+            # length; {name}/shift/arrow: a unit-length cylinder along z, scaled per frame.
+            meshcat.SetObject(f"{path}/{name}/shift/arrow", Cylinder(0.003, 1.0), color)
         self.DeclarePeriodicPublishEvent(period_s, 0.0, self._publish)
 
     def _publish(self, context):
@@ -216,8 +216,7 @@ class WrenchArrow(LeafSystem):
             flip = RotationMatrix.MakeXRotation(np.pi) if force < 0 else RotationMatrix()
             X = RigidTransform(R @ flip, [x, 0.0, z])
             self._meshcat.SetTransform(f"{self._path}/{name}", X, t)
-            # Scale the geometry node itself; the parent node only translates it.
-            self._meshcat.SetProperty(f"{self._path}/{name}/arrow/<object>", "scale",
-                                      [1.0, 1.0, length], t)
-            self._meshcat.SetTransform(f"{self._path}/{name}/arrow",
+            self._meshcat.SetTransform(f"{self._path}/{name}/shift",
                                        RigidTransform([0, 0, length / 2]), t)
+            self._meshcat.SetProperty(f"{self._path}/{name}/shift/arrow", "scale",
+                                      [1.0, 1.0, length], t)
