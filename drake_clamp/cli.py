@@ -28,13 +28,12 @@ def _meshcat(args):
     return meshcat
 
 
-def _finish_meshcat(args, meshcat, html_path=None):
+def _finish_meshcat(args, meshcat):
     if meshcat is None:
         return
-    html_path = html_path or args.html
-    if html_path:
-        Path(html_path).write_text(meshcat.StaticHtml())
-        print(f"wrote Meshcat replay {html_path}")
+    if args.html:
+        Path(args.html).write_text(meshcat.StaticHtml())
+        print(f"wrote Meshcat replay {args.html}")
     if args.meshcat and sys.stdin is not None and sys.stdin.isatty():
         input("Meshcat is showing the replay; press Enter to quit. ")
 
@@ -91,8 +90,7 @@ def cmd_demo(args, scenario):
     meshcat = _meshcat(args)
     summary = run_demo(scenario, Path(args.out), meshcat)
     _write_json(args, summary)
-    if args.meshcat:
-        _finish_meshcat(args, meshcat, html_path=None)
+    _finish_meshcat(args, meshcat)
     return 0
 
 

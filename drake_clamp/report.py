@@ -13,7 +13,6 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
 
 MARKER = ".drake-clamp-report"
 
@@ -83,12 +82,3 @@ def plot_deflection(trace, path: Path, title: str) -> Path:
     plt.close(fig)
     return path
 
-
-def markdown_table(rows: list[dict], columns: list[tuple[str, str, str]]) -> str:
-    """Rows of dicts as a Markdown table; columns = (key, header, format)."""
-    lines = ["| " + " | ".join(h for _, h, _ in columns) + " |",
-             "|" + "---|" * len(columns)]
-    for row in rows:
-        lines.append("| " + " | ".join(format(row[k], f) if isinstance(row[k], (int, float, np.floating))
-                                       else str(row[k]) for k, _, f in columns) + " |")
-    return "\n".join(lines)

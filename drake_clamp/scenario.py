@@ -203,7 +203,7 @@ def _walk(obj, prefix=""):
 _NON_NEGATIVE = {"station.arm.min_joint_move_rad", "station.arm.encoder_resolution_rad",
                  "station.sensor.tare_time_s", "station.sensor.seed",
                  "station.sensor.accuracy_95_fraction", "station.sensor.resolution",
-                 "station.push.hold_s", "push.hold_s", "push.distance_m",
+                 "push.hold_s", "push.distance_m",
                  "station.beam.clamp_length_m", "station.beam.guide_thickness_m",
                  "station.beam.guide_mass_kg", "station.beam.damping_time_constant_s"}
 # Fields that may be of either sign.
@@ -244,5 +244,9 @@ def validate(scenario: Scenario) -> None:
         if not lowest <= x_w <= highest:
             raise ScenarioError(name, f"{x_w} m is outside the beam's free length "
                                       f"[{lowest:.3f}, {highest:.3f}] m")
-    if station.sensor.sample_period_s > 0.1 or station.arm.command_period_s > 0.1:
-        raise ScenarioError("station.arm.command_period_s", "sample and command periods must be <= 0.1 s")
+    for name, period in (("station.arm.command_period_s", station.arm.command_period_s),
+                         ("station.sensor.sample_period_s", station.sensor.sample_period_s)):
+        if period > 0.1:
+            raise ScenarioError(name, f"must be <= 0.1 s (got {period})")
+        if period < station.time_step_s - 1e-12:
+            raise ScenarioError(name, f"must be >= time_step_s = {station.time_step_s} s (got {period})")

@@ -54,10 +54,10 @@ def _probe(config: StationConfig, target: str, direction_world: np.ndarray,
     if target == "tool":
         frame = plant.GetFrameByName(TOOL_FRAME)
         body, p_BQ = frame.body(), frame.GetFixedPoseInBodyFrame().translation()
-        output, rows = diagram.GetOutputPort("tool_pose"), [0, 1]
+        output = diagram.GetOutputPort("tool_pose")
     else:
         body, p_BQ = station.beam.guide_body, station.beam.X_BG.translation()
-        output, rows = diagram.GetOutputPort("beam_deflection"), [0, 1]
+        output = diagram.GetOutputPort("beam_deflection")
     direction = np.asarray(direction_world, dtype=float)
     planar_direction = direction[[0, 2]]  # outputs hold world x and z in rows 0 and 1
 
@@ -67,7 +67,7 @@ def _probe(config: StationConfig, target: str, direction_world: np.ndarray,
         samples = []
         for t in np.arange(until - AVERAGE_S, until + 1e-9, 0.05):
             simulator.AdvanceTo(t)
-            samples.append(output.Eval(context)[rows])
+            samples.append(output.Eval(context)[:2])
         return np.mean(samples, axis=0)
 
     unloaded = settled_position(SETTLE_S)

@@ -69,9 +69,7 @@ def run_station(config: StationConfig, add_commander: Callable[[DiagramBuilder, 
 
     simulator = Simulator(diagram)
     context = simulator.get_mutable_context()
-    from pydrake.common import RandomGenerator
-    diagram.SetRandomContext(context, RandomGenerator(config.sensor.seed if seed is None else seed))
-    station.set_initial_state(context)
+    station.set_initial_state(context, seed)
     if callable(initialize):
         initialize(context)
     plant_context = station.plant.GetMyContextFromRoot(context)

@@ -86,6 +86,11 @@ class ArmKinematics:
         v_T = R_TW @ J_W[3:]
         return np.vstack([v_T[2], v_T[0], w_T[1]])
 
+    def mass_matrix(self, q) -> np.ndarray:
+        """Mass matrix (kg m^2) of the arm and tool alone at q."""
+        self._set(q)
+        return self.plant.CalcMassMatrix(self._context)
+
     def gravity_torque(self, q) -> np.ndarray:
         """Joint torques (N m) that hold the arm and tool still against gravity at q."""
         self._set(q)

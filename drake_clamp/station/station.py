@@ -30,9 +30,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from pydrake.common import RandomDistribution
+from pydrake.common import RandomDistribution, RandomGenerator
 from pydrake.geometry import Meshcat, MeshcatVisualizer, MeshcatVisualizerParams, Role
-from pydrake.math import RigidTransform
 from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlant, MultibodyPlantConfig
 from pydrake.multibody.tree import PdControllerGains
 from pydrake.systems.controllers import InverseDynamics
@@ -86,29 +85,31 @@ class ClampStation:
     initial_joint_angles: np.ndarray
     joint_stiffness_Nm_per_rad: np.ndarray
 
-    def set_initial_state(self, root_context: Context) -> None:
-        """Arm at the initial pose, servo holding it, beam unloaded, sensor zeroed.
+    def set_initial_state(self, root_context: Context, seed: int | None = None) -> None:
+        """Arm at the initial pose, servo holding it, beam unloaded, sensor zeroed, and the
+        sensor noise seeded (``seed``, default the scenario's ``sensor.seed``).
 
         ``root_context`` is the context of the station's diagram or of any diagram that
         contains it."""
         q0 = self.initial_joint_angles
+        self.diagram.SetRandomContext(
+            self.diagram.GetMyMutableContextFromRoot(root_context),
+            RandomGenerator(self.config.sensor.seed if seed is None else seed))
         plant_context = self.plant.GetMyMutableContextFromRoot(root_context)
         self.plant.SetDefaultContext(plant_context)
         arm = self.plant.GetModelInstanceByName("mico_planar")
         self.plant.SetPositions(plant_context, arm, q0)
         systems = {s.get_name(): s for s in self.diagram.GetSystems()}
         for name, value in (("deadband", q0), ("rate_limiter", np.concatenate([q0, 0 * q0])),
-                            ("encoder", systems["encoder"].quantize(q0))):
+                            ("encoder", systems["encoder"].quantize(q0)),
+                            ("ft_sensor", np.zeros(9))):
             systems[name].GetMyMutableContextFromRoot(root_context) \
                 .SetDiscreteState(0, value)
 
     def create_initialized_context(self, seed: int | None = None) -> Context:
-        """A fresh context in the initial state, with the sensor noise seeded."""
-        from pydrake.common import RandomGenerator
+        """A fresh context of the station alone, in the initial state."""
         context = self.diagram.CreateDefaultContext()
-        self.diagram.SetRandomContext(context, RandomGenerator(
-            self.config.sensor.seed if seed is None else seed))
-        self.set_initial_state(context)
+        self.set_initial_state(context, seed)
         return context
 
 
@@ -133,7 +134,7 @@ def MakeClampStation(config: StationConfig, meshcat: Meshcat | None = None,
         plant.AddWeldConstraint(tool_frame.body(), tool_frame.GetFixedPoseInBodyFrame(),
                                 beam.guide_body, beam.X_BG)
     # Series-elastic servos: PD joint actuators; damping from the joint's own inertia.
-    mass_matrix = kinematics_mass_matrix(kinematics, q0)
+    mass_matrix = kinematics.mass_matrix(q0)
     for i, name in enumerate(ARM_JOINTS):
         actuator = plant.GetJointActuatorByName(name, arm)
         k = stiffness[i]
@@ -201,9 +202,3 @@ def MakeClampStation(config: StationConfig, meshcat: Meshcat | None = None,
     diagram.set_name("clamp_station")
     return ClampStation(diagram, plant, config, kinematics, beam, q0, stiffness)
 
-
-def kinematics_mass_matrix(kinematics: ArmKinematics, q) -> np.ndarray:
-    """Mass matrix (kg m^2) of the arm and tool alone at q."""
-    context = kinematics.plant.CreateDefaultContext()
-    kinematics.plant.SetPositions(context, np.asarray(q, dtype=float))
-    return kinematics.plant.CalcMassMatrix(context)
