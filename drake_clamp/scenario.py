@@ -50,11 +50,13 @@ class BeamConfig:
     so all of the axial compliance is the mount's: a prismatic spring along the beam axis.
     The mount is rigid in rotation (no rotational compliance is needed to meet the figures).
 
-    ``mount_x_m``, ``mount_z_m``: the mount stands on a 300 mm pedestal, 290 mm in front of
-    the robot's base axis, so that the tool meets the guide about 0.44 m above the shoulder.
-    With all of the arm's compliance in its joints, a robot stiffer across the tool
-    (6.30 N/mm) than along it (5.17 N/mm) needs the shoulder roughly below the tool tip: a
-    vertical force then loads the shoulder little.  ``ArmConfig`` says how the joint
+    ``mount_x_m``, ``mount_z_m``: the mount stands on a 160 mm pedestal, 227 mm in front of
+    the robot's base axis, so that the tool meets the guide 0.30 m above the shoulder at
+    X_w = 415 mm.  With all of the arm's compliance in its joints, a robot stiffer across the
+    tool (6.30 N/mm) than along it (5.17 N/mm) needs the shoulder roughly below the tool
+    tip: a vertical force then loads the shoulder little.  The arm stays folded (elbow 1.9
+    rad at 415 mm, 2.4 rad at 315 mm), far from the stretched-out singularity that the tool's
+    rotation during a clamping would otherwise reach.  ``ArmConfig`` says how the joint
     stiffnesses follow.
 
     ``damping_time_constant_s``: stiffness-proportional (Rayleigh) damping, d = tau * k on
@@ -69,8 +71,8 @@ class BeamConfig:
     length_m: float = 0.600
     clamp_length_m: float = 0.031
     num_links: int = 10
-    mount_x_m: float = 0.290
-    mount_z_m: float = 0.300
+    mount_x_m: float = 0.227
+    mount_z_m: float = 0.160
     mount_axial_stiffness_N_per_m: float = 10120.0
     damping_time_constant_s: float = 1e-3
     guide_thickness_m: float = 0.005
@@ -109,7 +111,11 @@ class ArmConfig:
 
     ``min_joint_move_rad``: appendix B, a commanded change smaller than about 0.005 rad
     produces no motion.  ``joint_velocity_limit_rad_per_s``: Kinova's published maximum
-    joint speeds (36 deg/s for the large actuators, 48 deg/s for the small).  The command
+    joint speeds (36 deg/s for the large actuators, 48 deg/s for the small).
+    ``joint_acceleration_limit_rad_per_s2``: position moves follow a trapezoidal velocity
+    profile, as Kinova's trajectory generator does; 2 rad/s^2 is our choice (the thesis does
+    not state it): a 0.04 rad move then takes 0.3 s instead of jumping at full speed, which
+    would shake the beam with 30 N shear spikes.  The command
     period is that of the arm's 100 Hz API.  ``encoder_resolution_rad``: a 16-bit absolute
     encoder (2 pi / 65536); our assumption, the thesis does not state it.
     ``joint_damping_ratio``: of each servo about its own joint inertia at the initial pose.
@@ -122,6 +128,7 @@ class ArmConfig:
     min_joint_move_rad: float = 0.005
     joint_velocity_limit_rad_per_s: list[float] = field(
         default_factory=lambda: [0.628, 0.628, 0.838])
+    joint_acceleration_limit_rad_per_s2: float = 2.0
     command_period_s: float = 0.01
     encoder_resolution_rad: float = 2.0 * math.pi / 65536.0
 
@@ -168,9 +175,65 @@ class PushConfig:
 
 
 @dataclass
+class HeuristicConfig:
+    """The heuristics-based controlled interaction (Algorithms 1/2, thesis 3.1.2 and 4.1.2).
+
+    Defaults: target 10 N, dz = 2 mm, eps = 0.005 rad, mu = 1 mm (chapter 3) with chapter 4's
+    thresholds |F_x| 7.5 N and |T_y| 0.15 N m, which the thesis derived from the robot's own
+    minimum joint move (section 4.1.2).  Chapter 3's thresholds (2 N, 0.05 N m) are
+    ``diagrams/heuristic_chapter3.yaml``: on this station one minimum joint move changes F_x
+    by about 7 N and T_y by about 0.1-0.2 N m, more than the width of those bands, so
+    Algorithm 2 limit-cycles there (measured: 9 increments and 320 corrections in 400 s)
+    and ``max_steps`` ends the run as failed.
+    Each move travels at the joint speed limits and then waits ``settle_s`` before the sensor
+    is read: the station settles in well under 0.5 s (beam mode about 10 Hz, 2% damping,
+    coupled to a damped robot), and 1.2 s makes a step last about 1.4 s, as the thesis's
+    learning run did (280 s for about 200 steps).  ``hard_limit_*`` stop the run as failed;
+    ``max_steps`` stops one that does not converge.
+    """
+
+    target_normal_force_N: float = 10.0
+    shear_threshold_N: float = 7.5
+    torque_threshold_Nm: float = 0.15
+    increment_m: float = 0.002
+    correction_angle_rad: float = 0.005
+    correction_distance_m: float = 0.001
+    settle_s: float = 1.2
+    start_s: float = 0.3
+    hard_limit_normal_N: float = 15.0
+    hard_limit_shear_N: float = 30.0
+    hard_limit_torque_Nm: float = 1.0
+    max_steps: int = 600
+
+
+@dataclass
+class ReplayConfig:
+    """Replaying a learned pose map from a sigmoid force profile (thesis 3.1.3-3.2).
+
+    ``speeds``: factors s that divide the time scale, 1x = the learning run's duration; the
+    sweep stops at the first unacceptable speed.  Acceptable (thesis 3.2): |F_x| and |T_y|
+    within twice the learning thresholds throughout (``HeuristicConfig``; 4 N and 0.1 N m
+    for chapter 3's, 15 N and 0.3 N m for chapter 4's, which are also chapter 5's replay
+    limits), and F_z over the last second of the hold within ``final_force_tolerance`` of
+    the target.  ``location_offset_m``
+    is appendix A's altered configuration (the contact 2.5 mm towards the mount).
+    """
+
+    speeds: list[float] = field(default_factory=lambda: [1, 2, 3, 4, 6, 8, 12, 16, 24, 32, 48, 64, 96, 128])
+    final_force_tolerance: float = 0.10
+    hold_s: float = 3.0
+    start_s: float = 0.3
+    sigmoid_steepness: float = 10.0
+    loess_frac: float = 0.6666666666666666
+    location_offset_m: float = 0.0025
+
+
+@dataclass
 class Scenario:
     station: StationConfig = field(default_factory=StationConfig)
     push: PushConfig = field(default_factory=PushConfig)
+    heuristic: HeuristicConfig = field(default_factory=HeuristicConfig)
+    replay: ReplayConfig = field(default_factory=ReplayConfig)
 
 
 def load_scenario(path: str | Path | None) -> Scenario:
@@ -203,7 +266,8 @@ def _walk(obj, prefix=""):
 _NON_NEGATIVE = {"station.arm.min_joint_move_rad", "station.arm.encoder_resolution_rad",
                  "station.sensor.tare_time_s", "station.sensor.seed",
                  "station.sensor.accuracy_95_fraction", "station.sensor.resolution",
-                 "push.hold_s", "push.distance_m",
+                 "push.hold_s", "push.distance_m", "heuristic.start_s", "replay.start_s",
+                 "replay.location_offset_m",
                  "station.beam.clamp_length_m", "station.beam.guide_thickness_m",
                  "station.beam.guide_mass_kg", "station.beam.damping_time_constant_s"}
 # Fields that may be of either sign.
@@ -227,6 +291,10 @@ def validate(scenario: Scenario) -> None:
                     raise ScenarioError(name, f"must be >= 0 (got {v})")
             elif v <= 0:
                 raise ScenarioError(name, f"must be > 0 (got {v})")
+    if scenario.heuristic.max_steps != int(scenario.heuristic.max_steps):
+        raise ScenarioError("heuristic.max_steps", "must be an integer")
+    if not scenario.replay.speeds:
+        raise ScenarioError("replay.speeds", "must list at least one speed factor")
     station = scenario.station
     beam = station.beam
     if beam.num_links < 2 or int(beam.num_links) != beam.num_links:

@@ -28,15 +28,36 @@ def test_deadband_ignores_moves_below_minimum_and_takes_larger_ones():
 
 
 def test_rate_limiter_moves_at_most_velocity_times_period():
-    limiter = JointRateLimiter([0.5, 1.0, 2.0], 0.01)
+    limiter = JointRateLimiter([0.5, 1.0, 2.0], 1e9, 0.01)  # acceleration: no limit
     context = limiter.CreateDefaultContext()
     limiter.get_input_port().FixValue(context, [1.0, -0.003, 0.01])
     state = _update(limiter, context)
-    # steps: 0.5*0.01 = 0.005 (limited), -0.003 (within 0.01), 0.01 (within 0.02)
+    # steps: 0.5*0.01 = 0.005 (limited); -0.003 and 0.01 are reached (velocity then 0)
     assert np.allclose(state[:3], [0.005, -0.003, 0.01])
-    assert np.allclose(state[3:], [0.5, -0.3, 1.0])
+    assert np.allclose(state[3:], [0.5, 0, 0])
     state = _update(limiter, context)
     assert np.allclose(state[:3], [0.010, -0.003, 0.01]) and np.allclose(state[3:], [0.5, 0, 0])
+
+
+def test_rate_limiter_accelerates_and_brakes_within_the_acceleration_limit():
+    a, dt = 2.0, 0.01
+    limiter = JointRateLimiter([0.6, 0.6, 0.6], a, dt)
+    context = limiter.CreateDefaultContext()
+    limiter.get_input_port().FixValue(context, [0.04, 0.0, -0.04])
+    q, v = [], []
+    for _ in range(60):
+        state = _update(limiter, context)
+        q.append(state[0])
+        v.append(state[3])
+    assert v[0] == pytest.approx(a * dt)  # first step: one period of acceleration
+    arrival = v.index(0.0)
+    dv = np.abs(np.diff([0.0] + v[:arrival]))
+    assert np.all(dv <= a * dt + 1e-12)
+    assert abs(v[arrival - 1]) <= 2 * a * dt  # it arrives slowly, braking all the way
+    assert max(v) < np.sqrt(a * 0.04) + a * dt  # triangular profile: peak sqrt(a d)
+    assert q[-1] == pytest.approx(0.04) and v[-1] == 0.0
+    # By symmetry the third joint mirrors the first.
+    assert state[2] == pytest.approx(-0.04)
 
 
 def test_encoder_samples_and_rounds_to_resolution():

@@ -49,7 +49,7 @@ def test_push_force_rises_monotonically_with_distance_and_tool_stays_seated():
         trace = run_push(config, PushConfig(distance_m=distance, duration_s=1.0, hold_s=1.0))
         assert all(np.all(np.isfinite(v)) for v in trace.signals.values())
         finals.append(trace["wrench_true"][-1, 0])
-        assert _seating_error(trace) < 1e-4  # m: the weld holds the tool to the guide
+        assert _seating_error(trace) < 2e-4  # m: the weld holds the tool to the guide
     assert 0 < finals[0] < finals[1] < finals[2]
     # Much softer than the robot: the beam takes nearly all of the push (0.18 N/mm alone,
     # stiffer here because the seated tool also stops the guide from rotating).

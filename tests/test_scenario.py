@@ -58,7 +58,7 @@ def test_unknown_key_and_unparsable_file_are_refused(tmp_path):
 
 def test_unreachable_location_is_a_clear_error():
     s = Scenario()
-    s.station.tool_location_m = 0.55  # on the beam, but out of the arm's reach
+    s.station.tool_location_m = 0.045  # on the beam, but too close to the shoulder to reach
     validate(s)
     with pytest.raises(ScenarioError, match="out of the arm's reach") as error:
         MakeClampStation(s.station)

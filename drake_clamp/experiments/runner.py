@@ -51,14 +51,17 @@ class Trace:
 
 def run_station(config: StationConfig, add_commander: Callable[[DiagramBuilder, ClampStation], object],
                 duration_s: float, meshcat: Meshcat | None = None, seed: int | None = None,
-                check_period_s: float = 0.5) -> Trace:
+                check_period_s: float = 0.5, interface: str = "position",
+                recording_fps: float = 32.0,
+                stop: Callable[[object], bool] | None = None) -> Trace:
     """Builds station + commander, simulates ``duration_s`` and returns the trace.
 
-    ``add_commander(builder, station)`` adds the system(s) that drive the station's
-    ``joint_position_command`` input (the station is already in the builder, named
-    ``station``); it may return a callable ``initialize(root_context)`` for their state."""
+    ``add_commander(builder, station)`` adds the system(s) that drive the station's command
+    input (the station, built with ``interface``, is already in the builder, named
+    ``station``); it may return a callable ``initialize(root_context)`` for their state.
+    ``stop(root_context)``, checked every ``check_period_s``, ends the run early."""
     builder = DiagramBuilder()
-    station = MakeClampStation(config, meshcat=meshcat)
+    station = MakeClampStation(config, meshcat=meshcat, interface=interface)
     builder.AddNamedSystem("station", station.diagram)
     initialize = add_commander(builder, station)
     period = config.arm.command_period_s
@@ -74,7 +77,7 @@ def run_station(config: StationConfig, add_commander: Callable[[DiagramBuilder, 
         initialize(context)
     plant_context = station.plant.GetMyContextFromRoot(context)
     if meshcat is not None:
-        meshcat.StartRecording(set_visualizations_while_recording=False)
+        meshcat.StartRecording(recording_fps, set_visualizations_while_recording=False)
     simulator.Initialize()
     start = time.perf_counter()
     t = 0.0
@@ -85,6 +88,8 @@ def run_station(config: StationConfig, add_commander: Callable[[DiagramBuilder, 
         if not np.all(np.isfinite(state)):
             raise SimulationDiverged(f"the simulation diverged at t = {t:.2f} s "
                                      f"(non-finite plant state); try a smaller time_step_s")
+        if stop is not None and stop(context):
+            break
     wall = time.perf_counter() - start
     if meshcat is not None:
         meshcat.StopRecording()
@@ -96,4 +101,5 @@ def run_station(config: StationConfig, add_commander: Callable[[DiagramBuilder, 
         times = log.sample_times()
         signals[name] = log.data().T.copy()
     return Trace(np.asarray(times), signals, wall,
-                 {"station": station, "plant_context": plant_context, "simulator": simulator})
+                 {"station": station, "plant_context": plant_context, "simulator": simulator,
+                  "context": context, "diagram": diagram})

@@ -42,16 +42,20 @@ class MinimumMoveDeadband(LeafSystem):
 
 
 class JointRateLimiter(LeafSystem):
-    """The servo's motor side: moves towards the set-point no faster than the joint
-    velocity limits (rad/s), one step every ``period_s``.
+    """The servo's motor side: moves towards the set-point within the joint velocity limits
+    (rad/s) and acceleration limit (rad/s^2), one step every ``period_s``: a trapezoidal
+    (or, for short moves, triangular) velocity profile that brakes in time to stop at the
+    set-point.
 
     Input ``joint_position_setpoint`` (rad); output ``desired_state`` = [q_motor, v_motor],
     the PD set-point of the series-elastic joints.
     """
 
-    def __init__(self, velocity_limit_rad_per_s, period_s: float):
+    def __init__(self, velocity_limit_rad_per_s, acceleration_limit_rad_per_s2: float,
+                 period_s: float):
         super().__init__()
         self._limit = np.asarray(velocity_limit_rad_per_s, dtype=float)
+        self._accel = float(acceleration_limit_rad_per_s2)
         self._dt = float(period_s)
         n = len(self._limit)
         self._n = n
@@ -61,10 +65,46 @@ class JointRateLimiter(LeafSystem):
         self.DeclareStateOutputPort("desired_state", self._motor)
 
     def _update(self, context, discrete_state):
+        state = context.get_discrete_state(self._motor).get_value()
+        q, v = state[: self._n], state[self._n:]
+        dt, a = self._dt, self._accel
+        error = self._setpoint.Eval(context) - q
+        # The fastest speed from which the joint can still brake to a stop at the set-point,
+        # braking by a * dt each period: v with v dt + (v - a dt) dt + ... = |error|.
+        brake = a * dt / 2
+        stoppable = np.sign(error) * (np.sqrt(2 * a * np.abs(error) + brake**2) - brake)
+        v_new = np.clip(np.clip(stoppable, -self._limit, self._limit), v - a * dt, v + a * dt)
+        arrive = np.abs(v_new * dt) >= np.abs(error)  # reaches the set-point this step
+        q_new = np.where(arrive, q + error, q + v_new * dt)
+        v_new = np.where(arrive, 0.0, v_new)
+        discrete_state.set_value(self._motor, np.concatenate([q_new, v_new]))
+
+
+class JointVelocityIntegrator(LeafSystem):
+    """The arm's joint-velocity interface (thesis 3.1.4 replays "by commanding the robot to
+    move with the prescribed joint velocities"): the motor side integrates the commanded
+    velocity, clipped to the joint velocity limits, every ``period_s``.  A velocity command
+    moves the joint smoothly, so the position interface's minimum-move deadband does not
+    apply here (appendix B measured it for position commands).
+
+    Input ``joint_velocity_command`` (rad/s); output ``desired_state`` = [q_motor, v_motor].
+    """
+
+    def __init__(self, velocity_limit_rad_per_s, period_s: float):
+        super().__init__()
+        self._limit = np.asarray(velocity_limit_rad_per_s, dtype=float)
+        self._dt = float(period_s)
+        n = len(self._limit)
+        self._n = n
+        self._velocity = self.DeclareVectorInputPort("joint_velocity_command", n)
+        self._motor = self.DeclareDiscreteState(2 * n)
+        self.DeclarePeriodicDiscreteUpdateEvent(period_s, 0.0, self._update)
+        self.DeclareStateOutputPort("desired_state", self._motor)
+
+    def _update(self, context, discrete_state):
         q = context.get_discrete_state(self._motor).get_value()[: self._n]
-        max_step = self._limit * self._dt
-        step = np.clip(self._setpoint.Eval(context) - q, -max_step, max_step)
-        discrete_state.set_value(self._motor, np.concatenate([q + step, step / self._dt]))
+        v = np.clip(self._velocity.Eval(context), -self._limit, self._limit)
+        discrete_state.set_value(self._motor, np.concatenate([q + v * self._dt, v]))
 
 
 class JointEncoder(LeafSystem):

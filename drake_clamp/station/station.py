@@ -3,7 +3,9 @@
 ``MakeClampStation(config)`` returns a ``ClampStation`` whose ``diagram`` has these ports:
 
 input
-  ``joint_position_command``   3 joint angles (rad), the arm's position interface
+  ``joint_position_command``   3 joint angles (rad), the arm's position interface, or, for a
+                               station built with ``interface="velocity"``,
+  ``joint_velocity_command``   3 joint velocities (rad/s), the arm's velocity interface
 output
   ``joint_position_measured``  encoder readings (rad), every command period
   ``wrench_measured``          [F_z, F_x, T_y] in the tool-contact frame (N, N, N m), noisy
@@ -14,7 +16,8 @@ output
   ``plant_state``              the MultibodyPlant's full state (for visualization, logs)
   ``external_force``           (input) spatial forces on bodies, for calibration probes
 
-Inside: command -> MinimumMoveDeadband -> JointRateLimiter -> PD (series-elastic) joints of
+Inside: position command -> MinimumMoveDeadband -> JointRateLimiter (or velocity command ->
+JointVelocityIntegrator) -> PD (series-elastic) joints of
 the arm in a discrete MultibodyPlant (SAP), with an inverse-dynamics gravity feed-forward on
 a model of the arm and tool (Kinova's gravity compensation); the tool welded to the beam's
 guide by a SAP weld constraint; encoders, F/T sensor with seeded noise, and the observer.
@@ -36,7 +39,7 @@ from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlant, Multibody
 from pydrake.multibody.tree import PdControllerGains
 from pydrake.systems.controllers import InverseDynamics
 from pydrake.systems.framework import Context, Diagram, DiagramBuilder
-from pydrake.systems.primitives import ConstantVectorSource, RandomSource
+from pydrake.systems.primitives import ConstantVectorSource, Demultiplexer, RandomSource
 
 from drake_clamp.scenario import ScenarioError, StationConfig
 from drake_clamp.station.arm import (ARM_JOINTS, SENSOR_JOINT, TOOL_FRAME, ArmKinematics,
@@ -44,7 +47,8 @@ from drake_clamp.station.arm import (ARM_JOINTS, SENSOR_JOINT, TOOL_FRAME, ArmKi
                                      tool_pose_from_transform)
 from drake_clamp.station.beam import Beam, add_beam, guide_rest_pose
 from drake_clamp.station.devices import (ForceTorqueSensor, JointEncoder, JointRateLimiter,
-                                         MinimumMoveDeadband, StationObserver, WrenchArrow)
+                                         JointVelocityIntegrator, MinimumMoveDeadband,
+                                         StationObserver, WrenchArrow)
 
 
 def initial_joint_angles(kinematics: ArmKinematics, config: StationConfig,
@@ -100,11 +104,14 @@ class ClampStation:
         arm = self.plant.GetModelInstanceByName("mico_planar")
         self.plant.SetPositions(plant_context, arm, q0)
         systems = {s.get_name(): s for s in self.diagram.GetSystems()}
-        for name, value in (("deadband", q0), ("rate_limiter", np.concatenate([q0, 0 * q0])),
+        motor = np.concatenate([q0, 0 * q0])
+        for name, value in (("deadband", q0), ("rate_limiter", motor),
+                            ("velocity_integrator", motor),
                             ("encoder", systems["encoder"].quantize(q0)),
                             ("ft_sensor", np.zeros(9))):
-            systems[name].GetMyMutableContextFromRoot(root_context) \
-                .SetDiscreteState(0, value)
+            if name in systems:
+                systems[name].GetMyMutableContextFromRoot(root_context) \
+                    .SetDiscreteState(0, value)
 
     def create_initialized_context(self, seed: int | None = None) -> Context:
         """A fresh context of the station alone, in the initial state."""
@@ -114,8 +121,11 @@ class ClampStation:
 
 
 def MakeClampStation(config: StationConfig, meshcat: Meshcat | None = None,
-                     attach_tool: bool = True) -> ClampStation:
+                     attach_tool: bool = True, interface: str = "position") -> ClampStation:
     """Builds the station for ``config`` (its ``tool_location_m`` is X_w).
+
+    ``interface``: ``"position"`` (joint angle commands, with the minimum-move deadband and
+    the velocity limits) or ``"velocity"`` (joint velocity commands, velocity limits only).
 
     ``attach_tool=False`` leaves the tool free of the guide (for calibration probes of the
     arm or the beam alone).  With ``meshcat``, adds a MeshcatVisualizer and wrench arrows."""
@@ -144,12 +154,25 @@ def MakeClampStation(config: StationConfig, meshcat: Meshcat | None = None,
 
     period = config.arm.command_period_s
     n = len(ARM_JOINTS)
-    deadband = builder.AddNamedSystem("deadband", MinimumMoveDeadband(
-        n, config.arm.min_joint_move_rad, period))
-    limiter = builder.AddNamedSystem("rate_limiter", JointRateLimiter(
-        config.arm.joint_velocity_limit_rad_per_s, period))
-    builder.Connect(deadband.get_output_port(), limiter.get_input_port())
-    builder.Connect(limiter.get_output_port(), plant.get_desired_state_input_port(arm))
+    limits = config.arm.joint_velocity_limit_rad_per_s
+    if interface == "position":
+        deadband = builder.AddNamedSystem("deadband", MinimumMoveDeadband(
+            n, config.arm.min_joint_move_rad, period))
+        motor = builder.AddNamedSystem("rate_limiter", JointRateLimiter(
+            limits, config.arm.joint_acceleration_limit_rad_per_s2, period))
+        builder.Connect(deadband.get_output_port(), motor.get_input_port())
+        builder.ExportInput(deadband.get_input_port(), "joint_position_command")
+        builder.ExportOutput(deadband.get_output_port(), "joint_setpoint")
+    elif interface == "velocity":
+        motor = builder.AddNamedSystem("velocity_integrator", JointVelocityIntegrator(
+            limits, period))
+        builder.ExportInput(motor.get_input_port(), "joint_velocity_command")
+        setpoint = builder.AddNamedSystem("motor_position", Demultiplexer([n, n]))
+        builder.Connect(motor.get_output_port(), setpoint.get_input_port())
+        builder.ExportOutput(setpoint.get_output_port(0), "joint_setpoint")
+    else:
+        raise ValueError(f"interface must be 'position' or 'velocity' (got {interface!r})")
+    builder.Connect(motor.get_output_port(), plant.get_desired_state_input_port(arm))
     gravity = builder.AddNamedSystem("gravity_compensation", InverseDynamics(
         kinematics.plant, InverseDynamics.InverseDynamicsMode.kGravityCompensation))
     builder.Connect(plant.get_state_output_port(arm), gravity.get_input_port_estimated_state())
@@ -180,14 +203,12 @@ def MakeClampStation(config: StationConfig, meshcat: Meshcat | None = None,
         int(beam.guide_body.index()), beam.X_BG, beam.X_WG_rest))
     builder.Connect(plant.get_body_poses_output_port(), observer.get_input_port())
 
-    builder.ExportInput(deadband.get_input_port(), "joint_position_command")
     builder.ExportInput(plant.get_applied_spatial_force_input_port(), "external_force")
     builder.ExportOutput(encoder.get_output_port(), "joint_position_measured")
     builder.ExportOutput(sensor.GetOutputPort("wrench_measured"), "wrench_measured")
     builder.ExportOutput(sensor.GetOutputPort("wrench_true"), "wrench_true")
     builder.ExportOutput(observer.GetOutputPort("tool_pose"), "tool_pose")
     builder.ExportOutput(observer.GetOutputPort("beam_deflection"), "beam_deflection")
-    builder.ExportOutput(deadband.get_output_port(), "joint_setpoint")
     builder.ExportOutput(plant.get_state_output_port(), "plant_state")
     builder.ExportOutput(scene_graph.get_query_output_port(), "query_object")
 

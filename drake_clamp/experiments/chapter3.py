@@ -1,0 +1,155 @@
+"""Thesis chapter 3: learn a controlled interaction, fit the LOESS pose map, replay it faster.
+
+``learn``: the heuristic controller (Algorithms 1/2) on the position interface at X_w, with
+its interaction log.  ``reproduce``: the LOESS map of the log's accepted points, a sigmoid
+force profile of duration (learning duration / s) through it, commanded as joint velocities
+(thesis 3.1.4) at speed factors s = 1, 2, 3, ... until a replay is unacceptable.
+``appendix_a``: the same map replayed with the contact moved towards the mount.
+"""
+
+from __future__ import annotations
+
+import copy
+from dataclasses import dataclass
+
+import numpy as np
+from pydrake.systems.primitives import LogVectorOutput
+
+from drake_clamp.experiments.runner import Trace, run_station
+from drake_clamp.learning.interaction_log import InteractionLog, rows_to_log
+from drake_clamp.learning.loess import LoessPoseMap
+from drake_clamp.learning.profile import SigmoidForceProfile
+from drake_clamp.scenario import Scenario
+from drake_clamp.systems.heuristic import HeuristicInteractionController, records_from_samples
+from drake_clamp.systems.pose_map_source import PoseMapTrajectorySource
+
+SETTLED_WINDOW_S = 1.0
+
+
+@dataclass
+class LearnResult:
+    trace: Trace
+    log: InteractionLog
+    summary: dict
+
+
+def learn(scenario: Scenario, max_duration_s: float = 1500.0, meshcat=None) -> LearnResult:
+    """Runs the heuristic controlled interaction at ``scenario.station.tool_location_m``."""
+    station_cfg = scenario.station
+    held = {}
+
+    def add_commander(builder, station):
+        controller = builder.AddNamedSystem("controller", HeuristicInteractionController(
+            station.kinematics, scenario.heuristic, station_cfg.arm.joint_velocity_limit_rad_per_s,
+            station_cfg.arm.command_period_s))
+        builder.Connect(controller.GetOutputPort("joint_position_command"),
+                        station.diagram.GetInputPort("joint_position_command"))
+        for name in ("joint_position_measured", "wrench_measured"):
+            builder.Connect(station.diagram.GetOutputPort(name), controller.GetInputPort(name))
+        held["controller"] = controller
+        held["records"] = LogVectorOutput(controller.GetOutputPort("record"), builder,
+                                          station_cfg.arm.command_period_s)
+
+        def initialize(root_context):
+            controller.initialize(controller.GetMyMutableContextFromRoot(root_context),
+                                  station.initial_joint_angles)
+        return initialize
+
+    def finished(root_context):
+        controller = held["controller"]
+        return controller.finished(controller.GetMyContextFromRoot(root_context))
+
+    trace = run_station(station_cfg, add_commander, max_duration_s, meshcat, stop=finished,
+                        check_period_s=1.0, recording_fps=16)
+    context = trace.extra["context"]
+    controller = held["controller"]
+    counters = controller.counters(controller.GetMyContextFromRoot(context))
+    rows = records_from_samples(held["records"].FindLog(context).data().T,
+                                station_cfg.tool_location_m)
+    start = scenario.heuristic.start_s
+    duration = rows[-1]["time_s"] - start
+    if not counters["succeeded"] and not counters["failure_reason"]:
+        counters["failure_reason"] = f"not finished within {max_duration_s:.0f} s"
+    window = trace.time_s >= start
+    measured = trace["wrench_measured"][window]
+    summary = {**counters,
+               "duration_s": float(duration),
+               "final_normal_force_N": float(rows[-1]["F_z_N"]),
+               "max_abs_shear_N": float(np.max(np.abs(measured[:, 1]))),
+               "max_abs_torque_Nm": float(np.max(np.abs(measured[:, 2]))),
+               "recorded_steps": len(rows),
+               "accepted_points": int(sum(r["accepted"] for r in rows)),
+               "tool_location_m": station_cfg.tool_location_m}
+    log = rows_to_log(rows, {"summary": summary, "heuristic": vars(scenario.heuristic),
+                             "tool_location_m": station_cfg.tool_location_m})
+    return LearnResult(trace, log, summary)
+
+
+def replay_limits(scenario: Scenario) -> tuple[float, float]:
+    """(|F_x| limit N, |T_y| limit N m): twice the learning thresholds (thesis 3.2)."""
+    return 2 * scenario.heuristic.shear_threshold_N, 2 * scenario.heuristic.torque_threshold_Nm
+
+
+def replay(scenario: Scenario, pose_map: LoessPoseMap, duration_s: float, speed: float,
+           tool_location_m: float, meshcat=None) -> tuple[Trace, dict]:
+    """One replay of ``pose_map`` at ``speed`` (profile of ``duration_s / speed``)."""
+    config = copy.deepcopy(scenario.station)
+    config.tool_location_m = tool_location_m
+    r = scenario.replay
+    target = scenario.heuristic.target_normal_force_N
+    profile = SigmoidForceProfile(target, duration_s / speed, r.sigmoid_steepness)
+
+    def add_commander(builder, station):
+        source = builder.AddNamedSystem("pose_map_source",
+                                        PoseMapTrajectorySource(pose_map, profile, r.start_s))
+        builder.Connect(source.GetOutputPort("joint_velocity_command"),
+                        station.diagram.GetInputPort("joint_velocity_command"))
+
+    trace = run_station(config, add_commander, r.start_s + profile.duration_s + r.hold_s,
+                        meshcat, interface="velocity")
+    shear_limit, torque_limit = replay_limits(scenario)
+    measured = trace["wrench_measured"][trace.time_s >= r.start_s]
+    settled = trace["wrench_measured"][trace.time_s >= trace.time_s[-1] - SETTLED_WINDOW_S]
+    fraction = float(np.mean(settled[:, 0]) / target)
+    result = {
+        "speed": float(speed),
+        "duration_s": float(profile.duration_s),
+        "max_abs_shear_N": float(np.max(np.abs(measured[:, 1]))),
+        "max_abs_torque_Nm": float(np.max(np.abs(measured[:, 2]))),
+        "final_normal_force_fraction": fraction,
+    }
+    result["shear_ok"] = result["max_abs_shear_N"] <= shear_limit
+    result["torque_ok"] = result["max_abs_torque_Nm"] <= torque_limit
+    result["force_ok"] = abs(fraction - 1) <= r.final_force_tolerance
+    result["acceptable"] = bool(result["shear_ok"] and result["torque_ok"] and result["force_ok"])
+    trace.extra["profile"] = profile
+    return trace, result
+
+
+def reproduce(scenario: Scenario, log: InteractionLog, tool_location_m: float | None = None,
+              progress=print) -> dict:
+    """Fits the map of ``log`` and replays it at the scenario's speeds until one fails.
+
+    Returns ``speeds`` (results), ``fastest_acceptable_speed`` (None if none), the map,
+    the learning duration and the traces."""
+    pose_map = LoessPoseMap.from_log(log, scenario.replay.loess_frac)
+    learning_duration = float(log.metadata["summary"]["duration_s"])
+    location = log.metadata["tool_location_m"] if tool_location_m is None else tool_location_m
+    results, traces = [], []
+    for speed in scenario.replay.speeds:
+        trace, result = replay(scenario, pose_map, learning_duration, speed, location)
+        results.append(result)
+        traces.append(trace)
+        progress(f"  replay {speed:g}x ({result['duration_s']:.1f} s): "
+                 f"max |F_x| {result['max_abs_shear_N']:.2f} N, "
+                 f"max |T_y| {result['max_abs_torque_Nm']:.3f} N m, "
+                 f"F_z {100 * result['final_normal_force_fraction']:.0f}% "
+                 f"-> {'acceptable' if result['acceptable'] else 'unacceptable'}")
+        if not result["acceptable"]:
+            break
+    acceptable = [r["speed"] for r in results if r["acceptable"]]
+    return {"speeds": results,
+            "fastest_acceptable_speed": max(acceptable) if acceptable else None,
+            "learning_duration_s": learning_duration,
+            "tool_location_m": location,
+            "map": pose_map, "traces": traces}

@@ -1,0 +1,161 @@
+"""The heuristics-based controlled interaction (thesis Algorithms 1 and 2).
+
+A step machine that runs once per command period on the station's measurements:
+
+1. wait for ``start_s`` (the sensor's tare), record the initial point;
+2. after each move, wait until the move has travelled (at the joint speed limits) and the
+   station has settled (``settle_s``), then record the measured F_z, F_x, T_y and joint
+   angles, and decide the next move:
+   * in the shear loop (Alg. 2 lines 19-22) while |F_x| > threshold: shear correction
+     dx = -sign(F_x) mu (Eq. 4.2);
+   * else, while |T_y| > threshold: torque correction dtheta_y = -sign(T_y) eps (Eq. 4.1);
+   * else, if |F_x| > threshold: enter the shear loop;
+   * else the point is accepted (a red point of Fig. 3.3): stop if F_z has reached the
+     target, otherwise move forward dz along the tool axis;
+3. every move is dTheta = J(theta_measured)^-1 dP (Eq. 4.3), dP = [dz, dx, dtheta_y] in
+   the tool frame, added to the commanded angles.  J comes from the arm's kinematics at the
+   measured angles, as the robot's API gives it: the only model the algorithm uses.
+
+Safety stop: if F_z, |F_x| or |T_y| passes its hard limit in any period, the controller holds
+its command and the run ends as failed.  All state (phase, loop, counters, timer, commanded
+angles, the last recorded point) lives in the Context's discrete state.  The output port
+``record`` publishes the last recorded point; a logger on it at the command period holds the
+interaction log (``records_from_samples`` turns its samples into rows).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from pydrake.systems.framework import LeafSystem
+
+from drake_clamp.scenario import HeuristicConfig
+from drake_clamp.station.arm import ArmKinematics
+
+WAITING, SETTLING, DONE, FAILED = 0, 1, 2, 3
+TORQUE_LOOP, SHEAR_LOOP = 0, 1
+KINDS = ("initial", "increment", "torque_correction", "shear_correction")
+FAILURES = ("", "normal force over its hard limit", "shear force over its hard limit",
+            "torque over its hard limit", "no convergence within max_steps")
+
+# Discrete state layout: the step machine, the commanded angles, the last record
+# [time, kind, accepted, F_z, F_x, T_y, theta (3), theta_cmd (3)].
+_PHASE, _DECIDE_AT, _LOOP, _STEPS, _INCREMENTS, _CORRECTIONS, _FAILURE, _KIND = range(8)
+_Q = slice(8, 11)
+_RECORD = slice(11, 23)
+STATE_SIZE = 23
+RECORD_SIZE = 12
+
+
+class HeuristicInteractionController(LeafSystem):
+    """Inputs ``joint_position_measured`` (rad) and ``wrench_measured`` ([F_z, F_x, T_y] in
+    N, N, N m); output ``joint_position_command`` (rad), from state.
+
+    ``initialize(context, q0)`` sets the commanded angles to the initial pose."""
+
+    def __init__(self, kinematics: ArmKinematics, config: HeuristicConfig,
+                 velocity_limit_rad_per_s, period_s: float):
+        super().__init__()
+        self._kinematics = kinematics
+        self._config = config
+        self._limits = np.asarray(velocity_limit_rad_per_s, dtype=float)
+        self._q_in = self.DeclareVectorInputPort("joint_position_measured", 3)
+        self._wrench_in = self.DeclareVectorInputPort("wrench_measured", 3)
+        self._state = self.DeclareDiscreteState(STATE_SIZE)
+        self.DeclarePeriodicDiscreteUpdateEvent(period_s, 0.0, self._update)
+        self.DeclareVectorOutputPort("joint_position_command", 3, self._output(_Q),
+                                     {self.xd_ticket()})
+        self.DeclareVectorOutputPort("record", RECORD_SIZE, self._output(_RECORD),
+                                     {self.xd_ticket()})
+
+    # ---- reading the state -------------------------------------------------------------
+    def initialize(self, context, q0) -> None:
+        state = np.zeros(STATE_SIZE)
+        state[_Q] = q0
+        state[_RECORD][0] = -1.0  # no record yet
+        context.SetDiscreteState(0, state)
+
+    def _output(self, part):
+        def calc(context, output):
+            output.SetFromVector(context.get_discrete_state(self._state).get_value()[part])
+        return calc
+
+    def phase(self, context) -> int:
+        return int(context.get_discrete_state(self._state).get_value()[_PHASE])
+
+    def finished(self, context) -> bool:
+        return self.phase(context) in (DONE, FAILED)
+
+    def counters(self, context) -> dict:
+        s = context.get_discrete_state(self._state).get_value()
+        return {"iterations": int(s[_STEPS]), "increments": int(s[_INCREMENTS]),
+                "corrections": int(s[_CORRECTIONS]), "succeeded": int(s[_PHASE]) == DONE,
+                "failure_reason": FAILURES[int(s[_FAILURE])]}
+
+    # ---- the step machine --------------------------------------------------------------
+    def _update(self, context, discrete_state):
+        s = context.get_discrete_state(self._state).get_value().copy()
+        t = context.get_time()
+        c = self._config
+        if s[_PHASE] in (DONE, FAILED):
+            return
+        f_z, f_x, t_y = w = self._wrench_in.Eval(context)
+        for code, over in ((1, f_z > c.hard_limit_normal_N),
+                           (2, abs(f_x) > c.hard_limit_shear_N),
+                           (3, abs(t_y) > c.hard_limit_torque_Nm)):
+            if over and s[_PHASE] != WAITING:
+                s[_PHASE], s[_FAILURE] = FAILED, code
+                discrete_state.set_value(self._state, s)
+                return
+        if s[_PHASE] == WAITING and t < c.start_s - 1e-9:
+            return
+        if s[_PHASE] == SETTLING and t < s[_DECIDE_AT] - 1e-9:
+            return
+        q = self._q_in.Eval(context)
+        within = abs(t_y) <= c.torque_threshold_Nm and abs(f_x) <= c.shear_threshold_N
+        s[_RECORD] = np.concatenate([[t, s[_KIND], float(within)], w, q, s[_Q]])
+        self._decide(t, w, q, s)
+        discrete_state.set_value(self._state, s)
+
+    def _decide(self, t, w, q, s):
+        c = self._config
+        f_z, f_x, t_y = w
+        if s[_STEPS] >= c.max_steps:
+            s[_PHASE], s[_FAILURE] = FAILED, 4
+            return
+        if s[_LOOP] == SHEAR_LOOP and abs(f_x) > c.shear_threshold_N:
+            move, kind = [0.0, -np.sign(f_x) * c.correction_distance_m, 0.0], 3
+        else:
+            s[_LOOP] = TORQUE_LOOP
+            if abs(t_y) > c.torque_threshold_Nm:
+                move, kind = [0.0, 0.0, -np.sign(t_y) * c.correction_angle_rad], 2
+            elif abs(f_x) > c.shear_threshold_N:
+                s[_LOOP] = SHEAR_LOOP
+                move, kind = [0.0, -np.sign(f_x) * c.correction_distance_m, 0.0], 3
+            elif f_z >= c.target_normal_force_N:
+                s[_PHASE] = DONE
+                return
+            else:
+                move, kind = [c.increment_m, 0.0, 0.0], 1
+        dq = np.linalg.solve(self._kinematics.jacobian(q), move)
+        s[_Q] = s[_Q] + dq
+        s[_DECIDE_AT] = t + np.max(np.abs(dq) / self._limits) + c.settle_s
+        s[_PHASE], s[_KIND] = SETTLING, kind
+        s[_STEPS] += 1
+        s[_INCREMENTS if kind == 1 else _CORRECTIONS] += 1
+
+
+def records_from_samples(samples: np.ndarray, tool_location_m: float) -> list[dict]:
+    """Interaction-log rows from logged samples (n, 12) of the ``record`` port: one row per
+    distinct record time."""
+    rows, last = [], None
+    for r in np.asarray(samples):
+        if r[0] < 0 or r[0] == last:
+            continue
+        last = r[0]
+        row = {"time_s": r[0], "tool_location_m": tool_location_m, "F_z_N": r[3], "F_x_N": r[4],
+               "T_y_Nm": r[5], "kind": KINDS[int(r[1])], "accepted": bool(r[2])}
+        for i in range(3):
+            row[f"theta_{i + 1}_rad"] = r[6 + i]
+            row[f"theta_cmd_{i + 1}_rad"] = r[9 + i]
+        rows.append(row)
+    return rows
