@@ -78,6 +78,22 @@ def cmd_push(args, scenario):
     return 0
 
 
+def cmd_learn(args, scenario):
+    from drake_clamp.experiments.chapter3 import run_learn
+    meshcat = _meshcat(args)
+    summary = run_learn(scenario, Path(args.out), meshcat)
+    _finish_meshcat(args, meshcat)
+    _write_json(args, summary)
+    return 0 if summary["succeeded"] else 1
+
+
+def cmd_reproduce(args, scenario):
+    from drake_clamp.experiments.chapter3 import run_reproduce
+    summary = run_reproduce(scenario, Path(args.from_dir), Path(args.out) if args.out else None)
+    _write_json(args, summary)
+    return 0
+
+
 def cmd_diagram(args, scenario):
     from drake_clamp.diagrams import write_station_diagram
     for path in write_station_diagram(scenario.station, Path(args.out)):
@@ -111,6 +127,11 @@ def build_parser() -> argparse.ArgumentParser:
     p = add("demo", cmd_demo, "calibration and a scripted 10 N push, as a report folder", True)
     p.add_argument("--out", default="report", help="report folder (default: report)")
     add("calibrate", cmd_calibrate, "measure the four stiffnesses by probe loads")
+    p = add("learn", cmd_learn, "the heuristic controlled interaction (chapter 3), logged", True)
+    p.add_argument("--out", required=True, help="folder for the log, summary and plots")
+    p = add("reproduce", cmd_reproduce, "fit the LOESS map of a learned log and replay it faster")
+    p.add_argument("--from", dest="from_dir", required=True, help="folder written by `learn`")
+    p.add_argument("--out", help="folder for the plots (default: the --from folder)")
     add("push", cmd_push, "the scripted push along the tool axis", True)
     p = add("bench", cmd_bench, "real-time factor of the station alone and with a controller")
     p.add_argument("--repeats", type=int, default=3, help="runs of each (median kept)")
@@ -121,6 +142,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
+    from drake_clamp.learning.interaction_log import LogError
     from drake_clamp.report import OutputError
     from drake_clamp.experiments.runner import SimulationDiverged
     try:
@@ -133,7 +155,7 @@ def main(argv=None) -> int:
         status = args.func(args, scenario)
         print(f"done in {time.perf_counter() - start:.1f} s")
         return status
-    except (ScenarioError, OutputError) as error:
+    except (ScenarioError, OutputError, LogError) as error:
         print(f"drake-clamp: {error}", file=sys.stderr)
         return 2
     except SimulationDiverged as error:

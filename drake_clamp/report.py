@@ -13,6 +13,7 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
 
 MARKER = ".drake-clamp-report"
 
@@ -82,3 +83,124 @@ def plot_deflection(trace, path: Path, title: str) -> Path:
     plt.close(fig)
     return path
 
+
+
+def plot_learning(trace, log, path: Path, shear_threshold_N: float, torque_threshold_Nm: float,
+                  target_N: float, title: str) -> Path:
+    """Thesis Fig. 3.3: measured F_z, F_x, T_y of the learning run against time, with the
+    recorded steps marked: accepted points (red, about to increment) and the others (blue)."""
+    fig, axes = plt.subplots(3, 1, figsize=(9, 8), sharex=True)
+    bands = (target_N, shear_threshold_N, torque_threshold_Nm)
+    for i, (ax, (label, name)) in enumerate(zip(axes, WRENCH_LABELS)):
+        ax.plot(trace.time_s, trace["wrench_measured"][:, i], lw=0.6, color="0.55",
+                label="measured (100 Hz)")
+        rec = log.wrench[:, i]
+        ax.plot(log.time_s[~log.accepted], rec[~log.accepted], "o", ms=3.5, color="C0",
+                label="correction / increment step")
+        ax.plot(log.time_s[log.accepted], rec[log.accepted], "o", ms=4.5, color="C3",
+                label="accepted point")
+        for level in ([bands[0]] if i == 0 else [bands[i], -bands[i]]):
+            ax.axhline(level, color="C2", lw=1, ls="--")
+        ax.set_ylabel(label)
+        ax.set_title(name, fontsize=9, loc="left")
+        ax.grid(alpha=0.3)
+    axes[0].legend(loc="upper left", fontsize=8)
+    axes[-1].set_xlabel("time (s)")
+    fig.suptitle(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def plot_loess(pose_map, log, path: Path, title: str) -> Path:
+    """Thesis Fig. 3.4: each joint angle against F_z, accepted points and the LOESS fit."""
+    fig, axes = plt.subplots(1, 3, figsize=(12, 3.8))
+    for j, ax in enumerate(axes):
+        ax.plot(log.wrench[~log.accepted, 0], log.theta[~log.accepted, j], ".", color="0.7",
+                label="other steps")
+        ax.plot(log.wrench[log.accepted, 0], log.theta[log.accepted, j], "o", color="C3", ms=4,
+                label="accepted points")
+        ax.plot(pose_map.force_grid_N, pose_map.theta_grid_rad[:, j], color="C0", lw=1.8,
+                label=f"LOESS (frac {pose_map.frac:.2f})")
+        ax.set_xlabel("F_z (N)")
+        ax.set_ylabel(f"theta_{j + 1} (rad)")
+        ax.set_title(f"joint {j + 1}: residual RMS {1e3 * pose_map.residual_rms_rad[j]:.2f} mrad",
+                     fontsize=9)
+        ax.grid(alpha=0.3)
+    axes[0].legend(fontsize=8)
+    fig.suptitle(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def plot_profiles(profiles: dict, path: Path) -> Path:
+    """Thesis Fig. 3.5: the sigmoid normal-force profiles, one per speed factor."""
+    fig, ax = plt.subplots(figsize=(8, 3.6))
+    for speed, profile in profiles.items():
+        t = np.linspace(0, profile.duration_s, 300)
+        ax.plot(t, profile.force(t), label=f"{speed:g}x ({profile.duration_s:.1f} s)")
+    ax.set_xlabel("time (s)")
+    ax.set_ylabel("F_d (N)")
+    ax.set_title("Prescribed sigmoid normal-force profiles")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7, ncol=2)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def plot_joint_velocities(pose_map, profiles: dict, path: Path) -> Path:
+    """Thesis Fig. 3.6: joint velocity trajectories dTheta/dF * dF_d/dt, one per speed."""
+    fig, axes = plt.subplots(3, 1, figsize=(8, 7), sharex=True)
+    for speed, profile in profiles.items():
+        t = np.linspace(0, profile.duration_s, 400)
+        v = pose_map.dtheta_dforce(profile.force(t)) * profile.rate(t)[:, None]
+        for j, ax in enumerate(axes):
+            ax.plot(t, v[:, j], label=f"{speed:g}x")
+    for j, ax in enumerate(axes):
+        ax.set_ylabel(f"dtheta_{j + 1}/dt (rad/s)")
+        ax.grid(alpha=0.3)
+    axes[0].legend(fontsize=7, ncol=4)
+    axes[-1].set_xlabel("time (s)")
+    fig.suptitle("Joint velocity trajectories through the LOESS map")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def plot_replays(traces, results, path: Path, target_N: float, shear_limit_N: float,
+                 torque_limit_Nm: float, title: str, start_s: float) -> Path:
+    """Thesis Figs. 3.7-3.9: measured F_z, T_y and F_x of each replay against time since the
+    profile started, with the acceptance bands."""
+    fig, axes = plt.subplots(3, 1, figsize=(9, 8), sharex=True)
+    order = (0, 2, 1)  # F_z, T_y, F_x as in the thesis
+    for trace, result in zip(traces, results):
+        t = trace.time_s - start_s
+        keep = t >= 0
+        style = "-" if result["acceptable"] else ":"
+        for ax, i in zip(axes, order):
+            ax.plot(t[keep], trace["wrench_measured"][keep, i], style, lw=0.9,
+                    label=f"{result['speed']:g}x ({result['duration_s']:.1f} s)"
+                          + ("" if result["acceptable"] else ", unacceptable"))
+    axes[0].axhline(target_N, color="k", lw=0.8, ls="--")
+    for level in (0.9 * target_N, 1.1 * target_N):
+        axes[0].axhline(level, color="C7", lw=0.8, ls=":")
+    for ax, limit in ((axes[1], torque_limit_Nm), (axes[2], shear_limit_N)):
+        ax.axhline(limit, color="b", lw=1)
+        ax.axhline(-limit, color="b", lw=1)
+    for ax, i in zip(axes, order):
+        ax.set_ylabel(WRENCH_LABELS[i][0])
+        ax.grid(alpha=0.3)
+    axes[0].legend(fontsize=7, ncol=3)
+    axes[-1].set_xlabel("time since the profile started (s)")
+    axes[-1].set_xscale("symlog", linthresh=1.0)
+    fig.suptitle(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path

@@ -126,6 +126,16 @@ def replay(scenario: Scenario, pose_map: LoessPoseMap, duration_s: float, speed:
     return trace, result
 
 
+def velocity_limit_speed(pose_map: LoessPoseMap, profile_1x: SigmoidForceProfile,
+                         velocity_limit_rad_per_s) -> float:
+    """The speed factor at which the replay's peak joint velocity reaches a joint's limit:
+    beyond it the velocity interface clips the command and the arm leaves the learned path."""
+    t = np.linspace(0.0, profile_1x.duration_s, 4001)
+    velocity = pose_map.dtheta_dforce(profile_1x.force(t)) * profile_1x.rate(t)[:, None]
+    peak = np.max(np.abs(velocity), axis=0)
+    return float(np.min(np.asarray(velocity_limit_rad_per_s) / peak))
+
+
 def reproduce(scenario: Scenario, log: InteractionLog, tool_location_m: float | None = None,
               progress=print) -> dict:
     """Fits the map of ``log`` and replays it at the scenario's speeds until one fails.
@@ -149,7 +159,111 @@ def reproduce(scenario: Scenario, log: InteractionLog, tool_location_m: float | 
             break
     acceptable = [r["speed"] for r in results if r["acceptable"]]
     return {"speeds": results,
+            "velocity_limit_speed": velocity_limit_speed(
+                pose_map, SigmoidForceProfile(scenario.heuristic.target_normal_force_N,
+                                              learning_duration, scenario.replay.sigmoid_steepness),
+                scenario.station.arm.joint_velocity_limit_rad_per_s),
             "fastest_acceptable_speed": max(acceptable) if acceptable else None,
             "learning_duration_s": learning_duration,
             "tool_location_m": location,
             "map": pose_map, "traces": traces}
+
+
+# ---- the command-line jobs: learn into a folder, reproduce from it --------------------------
+
+LOG_NAME = "interaction_log.csv"
+
+
+def run_learn(scenario: Scenario, out, meshcat=None) -> dict:
+    """``drake-clamp learn``: the learning run, its log, summary, plot and Meshcat replay."""
+    from pathlib import Path
+
+    from drake_clamp.learning.interaction_log import write_log
+    from drake_clamp.report import plot_learning, prepare_report_dir, write_json
+
+    out = prepare_report_dir(out)
+    if meshcat is None:
+        from pydrake.geometry import Meshcat, MeshcatParams
+        meshcat = Meshcat(MeshcatParams(host="localhost", port=0))
+    h = scenario.heuristic
+    print(f"learning at X_w = {1e3 * scenario.station.tool_location_m:.1f} mm "
+          f"(|F_x| <= {h.shear_threshold_N} N, |T_y| <= {h.torque_threshold_Nm} N m) ...",
+          flush=True)
+    result = learn(scenario, meshcat=meshcat)
+    (out / "learn.html").write_text(meshcat.StaticHtml())
+    log_path = write_log(result.log, Path(out) / LOG_NAME)
+    summary = {**result.summary, "log_path": str(log_path)}
+    plot_learning(result.trace, result.log, out / "learn_wrench.png", h.shear_threshold_N,
+                  h.torque_threshold_Nm, h.target_normal_force_N,
+                  f"Heuristic controlled interaction at X_w = "
+                  f"{1e3 * scenario.station.tool_location_m:.0f} mm: "
+                  f"{summary['increments']} increments, {summary['corrections']} corrections, "
+                  f"{summary['duration_s']:.0f} s")
+    write_json(out / "learn_summary.json", summary)
+    state = "succeeded" if summary["succeeded"] else f"FAILED ({summary['failure_reason']})"
+    print(f"learning {state}: {summary['iterations']} steps ({summary['increments']} increments, "
+          f"{summary['corrections']} corrections) in {summary['duration_s']:.1f} s, "
+          f"final F_z {summary['final_normal_force_N']:.2f} N; log {log_path}")
+    return summary
+
+
+def _public(replays: dict) -> dict:
+    return {k: v for k, v in replays.items() if k not in ("map", "traces")}
+
+
+def run_reproduce(scenario: Scenario, from_dir, out=None) -> dict:
+    """``drake-clamp reproduce``: fit the map of a learned log, replay it faster until it
+    fails, and replay it with the contact moved (appendix A)."""
+    from pathlib import Path
+
+    from drake_clamp.learning.interaction_log import read_log
+    from drake_clamp.report import (plot_joint_velocities, plot_loess, plot_profiles,
+                                    plot_replays, prepare_report_dir, write_json)
+
+    log = read_log(Path(from_dir) / LOG_NAME)
+    out = prepare_report_dir(out if out is not None else from_dir)
+    target = scenario.heuristic.target_normal_force_N
+    shear_limit, torque_limit = replay_limits(scenario)
+    print(f"replaying the map of {len(log)} recorded steps ({int(log.accepted.sum())} accepted) "
+          f"until a replay fails (|F_x| <= {shear_limit:g} N, |T_y| <= {torque_limit:g} N m, "
+          f"F_z within {100 * scenario.replay.final_force_tolerance:.0f}%) ...", flush=True)
+    replays = reproduce(scenario, log)
+    location = replays["tool_location_m"]
+    offset = scenario.replay.location_offset_m
+    print(f"appendix A: the same map with the contact {1e3 * offset:.1f} mm towards the mount ...",
+          flush=True)
+    altered_scenario = copy.deepcopy(scenario)
+    altered_scenario.replay.speeds = [s for s in scenario.replay.speeds if s <= 4]
+    altered = reproduce(altered_scenario, log, tool_location_m=location - offset)
+
+    pose_map = replays["map"]
+    start = scenario.replay.start_s
+    plot_loess(pose_map, log, out / "loess_fit.png", "LOESS pose map Theta(F_z) of the accepted points")
+    profiles = {r["speed"]: t.extra["profile"] for r, t in zip(replays["speeds"], replays["traces"])}
+    plot_profiles(profiles, out / "profiles.png")
+    plot_joint_velocities(pose_map, profiles, out / "joint_velocity.png")
+    plot_replays(replays["traces"], replays["speeds"], out / "replay_wrench.png", target,
+                 shear_limit, torque_limit,
+                 f"Replays at X_w = {1e3 * location:.1f} mm (learned there)", start)
+    plot_replays(altered["traces"], altered["speeds"], out / "appendix_a_wrench.png", target,
+                 shear_limit, torque_limit,
+                 f"Appendix A: replays at X_w = {1e3 * (location - offset):.1f} mm "
+                 f"(learned at {1e3 * location:.1f} mm)", start)
+    fastest = replays["fastest_acceptable_speed"]
+    if fastest is not None:
+        from pydrake.geometry import Meshcat, MeshcatParams
+        meshcat = Meshcat(MeshcatParams(host="localhost", port=0))
+        replay(scenario, pose_map, replays["learning_duration_s"], fastest, location, meshcat)
+        (out / "replay.html").write_text(meshcat.StaticHtml())
+    learning_s = replays["learning_duration_s"]
+    summary = {**_public(replays),
+               "time_saved_s": (learning_s - learning_s / fastest) if fastest else 0.0,
+               "loess_residual_rms_rad": pose_map.residual_rms_rad.tolist(),
+               "appendix_a": {**_public(altered), "location_offset_m": offset}}
+    write_json(out / "reproduce_summary.json", summary)
+    if fastest is None:
+        print("no replay speed was acceptable")
+    else:
+        print(f"fastest acceptable replay: {fastest:g}x ({learning_s / fastest:.1f} s against "
+              f"{learning_s:.1f} s of learning; {summary['time_saved_s']:.1f} s saved)")
+    return summary
