@@ -175,16 +175,17 @@ def plot_joint_velocities(pose_map, profiles: dict, path: Path) -> Path:
 
 def plot_replays(traces, results, path: Path, target_N: float, shear_limit_N: float,
                  torque_limit_Nm: float, title: str, start_s: float) -> Path:
-    """Thesis Figs. 3.7-3.9: measured F_z, T_y and F_x of each replay against time since the
-    profile started, with the acceptance bands."""
+    """Thesis Figs. 3.7-3.9: measured F_z, T_y and F_x of each replay against the time since
+    the profile started, as a fraction of that replay's profile duration (so that all speeds
+    share one axis), with the acceptance bands."""
     fig, axes = plt.subplots(3, 1, figsize=(9, 8), sharex=True)
     order = (0, 2, 1)  # F_z, T_y, F_x as in the thesis
-    for trace, result in zip(traces, results):
-        t = trace.time_s - start_s
-        keep = t >= 0
+    colors = plt.cm.viridis(np.linspace(0, 0.9, max(len(results), 2)))
+    for trace, result, color in zip(traces, results, colors):
+        u = (trace.time_s - start_s) / result["duration_s"]
         style = "-" if result["acceptable"] else ":"
         for ax, i in zip(axes, order):
-            ax.plot(t[keep], trace["wrench_measured"][keep, i], style, lw=0.9,
+            ax.plot(u, trace["wrench_measured"][:, i], style, lw=0.9, color=color,
                     label=f"{result['speed']:g}x ({result['duration_s']:.1f} s)"
                           + ("" if result["acceptable"] else ", unacceptable"))
     axes[0].axhline(target_N, color="k", lw=0.8, ls="--")
@@ -197,8 +198,8 @@ def plot_replays(traces, results, path: Path, target_N: float, shear_limit_N: fl
         ax.set_ylabel(WRENCH_LABELS[i][0])
         ax.grid(alpha=0.3)
     axes[0].legend(fontsize=7, ncol=3)
-    axes[-1].set_xlabel("time since the profile started (s)")
-    axes[-1].set_xscale("symlog", linthresh=1.0)
+    axes[-1].set_xlabel("time since the profile started / profile duration")
+    axes[-1].set_xlim(-0.05, 1.5)
     fig.suptitle(title)
     fig.tight_layout()
     fig.savefig(path, dpi=110)

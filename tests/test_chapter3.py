@@ -1,0 +1,30 @@
+"""Integration: learn at 415 mm with the heuristic, fit the LOESS map, replay it at 2x."""
+
+import numpy as np
+
+from drake_clamp.experiments.chapter3 import learn, replay, replay_limits
+from drake_clamp.learning.loess import LoessPoseMap
+from drake_clamp.scenario import Scenario
+
+
+def test_learn_at_415_and_replay_at_2x_within_the_limits():
+    scenario = Scenario()
+    scenario.heuristic.target_normal_force_N = 4.0  # a short run: about 12 steps
+    result = learn(scenario, max_duration_s=120.0)
+    s = result.summary
+    assert s["succeeded"], s["failure_reason"]
+    assert s["final_normal_force_N"] >= 4.0
+    assert s["iterations"] == s["increments"] + s["corrections"] == len(result.log) - 1
+    final = result.log.wrench[-1]
+    assert abs(final[1]) <= 7.5 and abs(final[2]) <= 0.15  # the thresholds hold at the end
+    assert result.log.accepted[-1] and result.log.kinds[0] == "initial"
+    # Each step takes the move plus the 1.2 s settle time.
+    steps = np.diff(result.log.time_s)
+    assert np.all(steps >= 1.2) and np.all(steps < 1.5)
+
+    pose_map = LoessPoseMap.from_log(result.log)
+    trace, r = replay(scenario, pose_map, s["duration_s"], 2.0, 0.415)
+    shear_limit, torque_limit = replay_limits(scenario)
+    assert r["duration_s"] == s["duration_s"] / 2
+    assert r["max_abs_shear_N"] <= shear_limit and r["max_abs_torque_Nm"] <= torque_limit
+    assert r["acceptable"], r

@@ -1,0 +1,107 @@
+"""HeuristicInteractionController built alone: its phase logic stepped by hand."""
+
+import numpy as np
+import pytest
+
+from drake_clamp.scenario import HeuristicConfig
+from drake_clamp.station.arm import ArmKinematics
+from drake_clamp.systems.heuristic import (DONE, FAILED, SETTLING, HeuristicInteractionController,
+                                           records_from_samples)
+
+Q0 = np.array([-2.313, 1.870, 0.443])
+LIMITS = [0.628, 0.628, 0.838]
+
+
+@pytest.fixture(scope="module")
+def kinematics():
+    return ArmKinematics()
+
+
+def _controller(kinematics, **overrides):
+    config = HeuristicConfig(start_s=0.0, **overrides)
+    controller = HeuristicInteractionController(kinematics, config, LIMITS, 0.01)
+    context = controller.CreateDefaultContext()
+    controller.initialize(context, Q0)
+    controller.GetInputPort("joint_position_measured").FixValue(context, Q0)
+    return controller, context
+
+
+def _step(controller, context, wrench, t=None):
+    if t is not None:
+        context.SetTime(t)
+    controller.GetInputPort("wrench_measured").FixValue(context, wrench)
+    state = controller.EvalUniquePeriodicDiscreteUpdate(context).get_vector(0).get_value()
+    context.SetDiscreteState(0, state)
+    return controller.GetOutputPort("joint_position_command").Eval(context)
+
+
+def _tool_move(kinematics, command):
+    return kinematics.jacobian(Q0) @ (command - Q0)  # [dz, dx, dtheta_y], tool frame
+
+
+def test_torque_over_threshold_rotates_by_exactly_epsilon_against_it(kinematics):
+    controller, context = _controller(kinematics)
+    command = _step(controller, context, [1.0, 0.0, 0.2])  # T_y = +0.2 > 0.15
+    assert np.allclose(_tool_move(kinematics, command), [0.0, 0.0, -0.005], atol=1e-12)
+    controller, context = _controller(kinematics)
+    command = _step(controller, context, [1.0, 0.0, -0.2])
+    assert np.allclose(_tool_move(kinematics, command), [0.0, 0.0, +0.005], atol=1e-12)
+    assert controller.counters(context)["corrections"] == 1
+
+
+def test_shear_over_threshold_moves_mu_against_it_and_stays_in_the_shear_loop(kinematics):
+    controller, context = _controller(kinematics)
+    command = _step(controller, context, [1.0, 8.0, 0.0])
+    assert np.allclose(_tool_move(kinematics, command), [0.0, -0.001, 0.0], atol=1e-12)
+    # Alg. 2 lines 19-22: while |F_x| is over, shear again even though T_y is now over too.
+    decide_at = context.get_discrete_state(0).get_value()[1]
+    command = _step(controller, context, [1.0, 8.0, 0.5], t=decide_at)
+    assert np.allclose(_tool_move(kinematics, command), [0.0, -0.002, 0.0], atol=1e-12)
+
+
+def test_satisfied_step_moves_forward_dz_along_the_tool_axis(kinematics):
+    controller, context = _controller(kinematics)
+    command = _step(controller, context, [1.0, 3.0, -0.1])  # within 7.5 N and 0.15 N m
+    assert np.allclose(_tool_move(kinematics, command), [0.002, 0.0, 0.0], atol=1e-12)
+    assert controller.counters(context)["increments"] == 1
+    assert controller.phase(context) == SETTLING
+
+
+def test_waits_for_the_move_and_the_settle_time_before_reading(kinematics):
+    controller, context = _controller(kinematics)
+    command = _step(controller, context, [1.0, 0.0, 0.0])
+    dq = command - Q0
+    decide_at = context.get_discrete_state(0).get_value()[1]
+    assert decide_at == pytest.approx(np.max(np.abs(dq) / LIMITS) + 1.2)
+    again = _step(controller, context, [1.0, 0.0, 0.0], t=decide_at - 0.05)
+    assert np.array_equal(again, command)  # still settling: no new move
+    assert controller.counters(context)["iterations"] == 1
+
+
+def test_stops_at_target_within_thresholds(kinematics):
+    controller, context = _controller(kinematics)
+    command = _step(controller, context, [10.2, 1.0, 0.01])
+    assert np.array_equal(command, Q0) and controller.phase(context) == DONE
+    assert controller.counters(context)["succeeded"]
+
+
+def test_safety_stop_holds_the_command_and_fails(kinematics):
+    controller, context = _controller(kinematics)
+    command = _step(controller, context, [1.0, 0.0, 0.0])
+    held = _step(controller, context, [16.0, 0.0, 0.0], t=0.05)  # F_z over 15 N
+    assert np.array_equal(held, command)
+    assert controller.phase(context) == FAILED
+    assert controller.counters(context)["failure_reason"] == "normal force over its hard limit"
+    decide_at = context.get_discrete_state(0).get_value()[1]
+    assert np.array_equal(_step(controller, context, [1.0, 0.0, 0.0], t=decide_at + 1), command)
+
+
+def test_records_become_one_row_per_recorded_step():
+    samples = np.array([[-1] + [0] * 11,
+                        [0.3, 0, 1, 0.0, 0.1, 0.0, 1, 2, 3, 1, 2, 3],
+                        [0.3, 0, 1, 0.0, 0.1, 0.0, 1, 2, 3, 1, 2, 3],
+                        [1.5, 1, 0, 1.5, 5.0, -0.3, 1, 2, 3, 1.1, 2, 3]])
+    rows = records_from_samples(samples, 0.415)
+    assert [r["kind"] for r in rows] == ["initial", "increment"]
+    assert [r["accepted"] for r in rows] == [True, False]
+    assert rows[1]["F_x_N"] == 5.0 and rows[1]["theta_cmd_1_rad"] == 1.1

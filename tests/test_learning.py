@@ -1,0 +1,89 @@
+"""The learning layer without Drake: LOESS map, sigmoid profile, interaction log."""
+
+import numpy as np
+import pytest
+from statsmodels.nonparametric.smoothers_lowess import lowess
+
+from drake_clamp.learning.interaction_log import LogError, read_log, rows_to_log, write_log
+from drake_clamp.learning.loess import LoessPoseMap
+from drake_clamp.learning.profile import SigmoidForceProfile
+
+
+def test_loess_recovers_a_line_exactly_and_holds_its_ends():
+    force = np.linspace(0, 10, 21)
+    theta = np.column_stack([0.1 + 0.02 * force, 1.5 - 0.03 * force, 0.4 + 0.0 * force])
+    pose_map = LoessPoseMap.fit(force, theta)
+    # Local linear regression reproduces a straight line whatever its weights.
+    assert np.allclose(pose_map.theta(3.3), [0.166, 1.401, 0.4])
+    assert np.allclose(pose_map.dtheta_dforce(5.0), [0.02, -0.03, 0.0])
+    assert np.allclose(pose_map.residuals_rad, 0.0, atol=1e-12)
+    # Outside the data the map holds its end values and its slope is zero.
+    assert np.allclose(pose_map.theta(-2.0), pose_map.theta(0.0))
+    assert np.allclose(pose_map.theta(12.0), pose_map.theta(10.0))
+    assert np.allclose(pose_map.dtheta_dforce(12.0), 0.0)
+
+
+def test_loess_matches_statsmodels_on_noisy_curved_data():
+    rng = np.random.default_rng(1)
+    force = np.sort(rng.uniform(0, 10, 40))
+    theta = np.column_stack([np.sin(0.3 * force), 0.01 * force**2, -force]) \
+        + rng.normal(0, 0.01, (40, 3))
+    pose_map = LoessPoseMap.fit(force, theta, frac=0.5)
+    query = np.array([1.0, 4.5, 9.0])
+    for j in range(3):
+        expected = lowess(theta[:, j], force, frac=0.5, it=0, xvals=query)
+        assert np.allclose(pose_map.theta(query)[:, j], expected, atol=2e-4)  # grid interpolation
+    assert np.all(pose_map.residual_rms_rad < 0.05)  # 0.01 noise plus the fit's curvature bias
+
+
+def test_loess_needs_three_force_levels():
+    with pytest.raises(ValueError, match="at least 3"):
+        LoessPoseMap.fit([1.0, 1.0, 2.0], np.zeros((3, 3)))
+
+
+def test_sigmoid_starts_at_zero_ends_at_target_and_is_symmetric():
+    p = SigmoidForceProfile(10.0, 20.0)
+    assert p.force(0.0) == 0.0 and p.force(20.0) == pytest.approx(10.0)
+    assert p.force(10.0) == pytest.approx(5.0)
+    assert p.force(5.0) + p.force(15.0) == pytest.approx(10.0)  # point symmetric about T/2
+    assert p.force(-1.0) == 0.0 and p.force(25.0) == pytest.approx(10.0)
+    t = np.linspace(0, 20, 4001)
+    assert np.all(np.diff(p.force(t)) >= 0)
+    assert np.trapezoid(p.rate(t), t) == pytest.approx(10.0, rel=1e-4)
+    # Peak rate at T/2: target * a * s(1-s) / ((s1 - s0) T) with s = 1/2.
+    s1 = 1 / (1 + np.exp(-5.0))
+    assert p.rate(10.0) == pytest.approx(10.0 * 10.0 * 0.25 / ((2 * s1 - 1) * 20.0))
+
+
+def _rows():
+    rows = []
+    for i, (f, kind, ok) in enumerate([(0.0, "initial", True), (1.5, "increment", False),
+                                       (1.2, "torque_correction", True)]):
+        row = {"time_s": 1.2 * i, "tool_location_m": 0.415, "F_z_N": f, "F_x_N": 0.1 * i,
+               "T_y_Nm": -0.01 * i, "kind": kind, "accepted": ok}
+        for j in range(3):
+            row[f"theta_{j + 1}_rad"] = 0.1 * j + 0.01 * i
+            row[f"theta_cmd_{j + 1}_rad"] = 0.1 * j + 0.02 * i
+        rows.append(row)
+    return rows
+
+
+def test_log_round_trip(tmp_path):
+    log = rows_to_log(_rows(), {"tool_location_m": 0.415})
+    path = write_log(log, tmp_path / "log.csv")
+    back = read_log(path)
+    assert np.array_equal(back.values, log.values)
+    assert list(back.kinds) == ["initial", "increment", "torque_correction"]
+    assert list(back.accepted) == [True, False, True]
+    assert back.metadata == {"tool_location_m": 0.415}
+
+
+def test_bad_log_names_line_and_column(tmp_path):
+    path = write_log(rows_to_log(_rows(), {}), tmp_path / "log.csv")
+    text = path.read_text().splitlines()
+    text[2] = text[2].replace(text[2].split(",")[2], "oops", 1)
+    path.write_text("\n".join(text) + "\n")
+    with pytest.raises(LogError, match="line 3: column F_z_N"):
+        read_log(path)
+    with pytest.raises(LogError, match="not found"):
+        read_log(tmp_path / "missing.csv")
