@@ -22,6 +22,6 @@ station:
     accuracy_95_fraction: [0.0100, 0.0125, 0.0150]
     seed: 0
 push:
-  distance_m: 0.016
+  distance_m: 0.014
   duration_s: 4.0
   hold_s: 2.0

@@ -1,7 +1,8 @@
 """``drake-clamp demo``: everything that exists so far, at the default scenario, as a report.
 
-Now: the calibration (four probe loads) and the scripted 10 N push along the tool axis,
-with its plots, a Meshcat replay (``push.html``) and ``summary.json``.  Later experiments add
+Now: the calibration (four probe loads), the scripted 10 N push along the tool axis, and
+chapter 3 (learning with the heuristic controller, the LOESS map, replays at rising speed,
+appendix A), with their plots, Meshcat replays and ``summary.json``.  Later experiments add
 their sections here.
 """
 
@@ -10,6 +11,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from drake_clamp.experiments.calibration import calibration_table, measure_stiffness
+from drake_clamp.experiments.chapter3 import run_learn, run_reproduce
 from drake_clamp.experiments.push import push_summary, run_push
 from drake_clamp.report import plot_deflection, plot_wrench, prepare_report_dir, write_json
 from drake_clamp.scenario import Scenario
@@ -17,11 +19,11 @@ from drake_clamp.scenario import Scenario
 
 def run_demo(scenario: Scenario, out: Path, meshcat=None) -> dict:
     out = prepare_report_dir(out)
-    print("[1/2] calibration: four probe simulations ...", flush=True)
+    print("[1/4] calibration: four probe simulations ...", flush=True)
     calibration = measure_stiffness(scenario.station)
     print(calibration_table(calibration))
 
-    print("[2/2] scripted push along the tool axis ...", flush=True)
+    print("[2/4] scripted push along the tool axis ...", flush=True)
     if meshcat is None:
         from pydrake.geometry import Meshcat, MeshcatParams
         meshcat = Meshcat(MeshcatParams(host="localhost", port=0))
@@ -34,9 +36,16 @@ def run_demo(scenario: Scenario, out: Path, meshcat=None) -> dict:
                 bands=[10.0, None, None])
     plot_deflection(trace, out / "push_deflection.png", "Guide displacement during the push")
 
-    summary = {"calibration": calibration, "push": push}
+    print("[3/4] chapter 3: learning with the heuristic controller ...", flush=True)
+    learned = run_learn(scenario, out)
+    print("[4/4] chapter 3: LOESS map and replays ...", flush=True)
+    reproduced = run_reproduce(scenario, out)
+
+    summary = {"calibration": calibration, "push": push, "learn": learned,
+               "reproduce": reproduced}
     write_json(out / "summary.json", summary)
-    (out / "report.md").write_text(_report(scenario, calibration, push))
+    (out / "report.md").write_text(_report(scenario, calibration, push)
+                                   + _chapter3_report(scenario, learned, reproduced))
     print(f"push: F_z {push['final_normal_force_N']:.2f} N, max |F_x| {push['max_abs_shear_N']:.2f} N, "
           f"max |T_y| {push['max_abs_torque_Nm']:.3f} N m, real-time factor {push['realtime_factor']:.1f}")
     print(f"wrote report {out / 'report.md'}")
@@ -76,4 +85,70 @@ chapters 3 and 4 correct.
 
 Meshcat replay: [push.html](push.html) (self-contained, opens offline; red arrow F_z,
 green arrow F_x, 1 cm per newton).
+"""
+
+
+def _replay_rows(results) -> str:
+    lines = ["| speed | duration (s) | max abs F_x (N) | max abs T_y (N m) | final F_z (% of target) | acceptable |",
+             "|---|---|---|---|---|---|"]
+    for r in results:
+        lines.append(f"| {r['speed']:g}x | {r['duration_s']:.1f} | {r['max_abs_shear_N']:.2f} | "
+                     f"{r['max_abs_torque_Nm']:.3f} | {100 * r['final_normal_force_fraction']:.0f} | "
+                     f"{'yes' if r['acceptable'] else 'no'} |")
+    return "\n".join(lines)
+
+
+def _chapter3_report(scenario, learned, reproduced) -> str:
+    h = scenario.heuristic
+    fastest = reproduced["fastest_acceptable_speed"]
+    learning = reproduced["learning_duration_s"]
+    shear_limit, torque_limit = 2 * h.shear_threshold_N, 2 * h.torque_threshold_Nm
+    appendix = reproduced["appendix_a"]
+    fastest_line = ("no replay was acceptable" if fastest is None else
+                    f"the fastest acceptable replay is **{fastest:g}x ({learning / fastest:.1f} s "
+                    f"against {learning:.1f} s of learning, {reproduced['time_saved_s']:.1f} s saved)**")
+    return f"""
+## Chapter 3: learn the interaction, replay it faster
+
+### Learning run (Algorithm 2)
+
+Target {h.target_normal_force_N:g} N, dz = {1e3 * h.increment_m:g} mm, eps = {h.correction_angle_rad} rad,
+mu = {1e3 * h.correction_distance_m:g} mm, thresholds |F_x| {h.shear_threshold_N} N and |T_y| {h.torque_threshold_Nm} N m;
+each move travels at the joint speed limits and settles {h.settle_s} s before the sensor is read.
+
+| succeeded | steps | increments | corrections | duration (s) | final F_z (N) | max abs F_x (N) | max abs T_y (N m) |
+|---|---|---|---|---|---|---|---|
+| {learned['succeeded']} | {learned['iterations']} | {learned['increments']} | {learned['corrections']} | {learned['duration_s']:.1f} | {learned['final_normal_force_N']:.2f} | {learned['max_abs_shear_N']:.2f} | {learned['max_abs_torque_Nm']:.3f} |
+
+The maxima are over the whole run, 100 Hz, including the transients of each move; the
+thresholds apply to the settled points. Log: `interaction_log.csv` (+ `.json`).
+Meshcat replay: [learn.html](learn.html).
+
+![learning](learn_wrench.png)
+
+![LOESS](loess_fit.png)
+
+### Replays (joint velocity commands from a sigmoid profile through the LOESS map)
+
+Acceptable while |F_x| <= {shear_limit:g} N and |T_y| <= {torque_limit:g} N m throughout (twice the
+learning thresholds) and F_z ends within {100 * scenario.replay.final_force_tolerance:.0f}% of the target;
+1x is the learning run's {learning:.1f} s. {fastest_line}. The commanded joint velocity reaches a joint's
+limit at {reproduced['velocity_limit_speed']:.1f}x: beyond it the velocity interface clips the command
+and the arm leaves the learned path.
+
+{_replay_rows(reproduced['speeds'])}
+
+![profiles](profiles.png)
+
+![joint velocities](joint_velocity.png)
+
+![replays](replay_wrench.png)
+
+Meshcat replay of the fastest acceptable speed: [replay.html](replay.html).
+
+### Appendix A: the map learned at {1e3 * reproduced['tool_location_m']:.1f} mm, contact {1e3 * appendix['location_offset_m']:.1f} mm towards the mount
+
+{_replay_rows(appendix['speeds'])}
+
+![appendix A](appendix_a_wrench.png)
 """

@@ -169,7 +169,7 @@ class PushConfig:
     """The scripted push of the demo: the tool moves ``distance_m`` along its own axis
     (through the Jacobian at the initial pose), ramped over ``duration_s``, then holds."""
 
-    distance_m: float = 0.016
+    distance_m: float = 0.014
     duration_s: float = 4.0
     hold_s: float = 2.0
 
