@@ -181,9 +181,9 @@ class HeuristicConfig:
     Defaults: target 10 N, dz = 2 mm, eps = 0.005 rad, mu = 1 mm (chapter 3) with chapter 4's
     thresholds |F_x| 7.5 N and |T_y| 0.15 N m, which the thesis derived from the robot's own
     minimum joint move (section 4.1.2).  Chapter 3's thresholds (2 N, 0.05 N m) are
-    ``diagrams/heuristic_chapter3.yaml``: on this station one minimum joint move changes F_x
-    by about 7 N and T_y by about 0.1-0.2 N m, more than the width of those bands, so
-    Algorithm 2 limit-cycles there (measured: 9 increments and 320 corrections in 400 s)
+    ``diagrams/heuristic_chapter3.yaml``: on this station one torque correction (eps) changes
+    T_y by about 0.18 N m, more than the width of the 0.1 N m band, so Algorithm 2
+    limit-cycles there (measured: 9 increments and 320 corrections in 400 s)
     and ``max_steps`` ends the run as failed.
     Each move travels at the joint speed limits and then waits ``settle_s`` before the sensor
     is read: the station settles in well under 0.5 s (beam mode about 10 Hz, 2% damping,

@@ -25,12 +25,23 @@ def test_calibrate_json_has_the_documented_keys(tmp_path):
 def test_demo_writes_a_report_and_never_writes_into_a_foreign_folder(tmp_path):
     out = tmp_path / "report"
     assert main(["demo", "--out", str(out)]) == 0
-    for name in ("report.md", "summary.json", "push_wrench.png", "push.html"):
+    for name in ("report.md", "summary.json", "push_wrench.png", "push.html", "learn.html",
+                 "interaction_log.csv", "learn_wrench.png", "loess_fit.png", "replay_wrench.png",
+                 "appendix_a_wrench.png", "replay.html"):
         assert (out / name).stat().st_size > 0
     summary = json.loads((out / "summary.json").read_text())
     assert summary["push"]["final_normal_force_N"] > 5.0
+    learn = summary["learn"]
+    for key in ("iterations", "increments", "corrections", "duration_s", "final_normal_force_N",
+                "max_abs_shear_N", "max_abs_torque_Nm", "succeeded", "log_path"):
+        assert key in learn
+    reproduce = summary["reproduce"]
+    for row in reproduce["speeds"]:
+        assert set(row) >= {"speed", "duration_s", "max_abs_shear_N", "max_abs_torque_Nm",
+                            "final_normal_force_fraction", "acceptable"}
+    # Replay is faster than learning: at least 2x is acceptable.
+    assert reproduce["fastest_acceptable_speed"] >= 2
     assert "<html" in (out / "push.html").read_text()[:2000].lower()
-    assert main(["demo", "--out", str(out)]) == 0  # an earlier report may be replaced
     foreign = tmp_path / "mine"
     foreign.mkdir()
     (foreign / "notes.txt").write_text("keep me")
@@ -50,3 +61,19 @@ def test_station_exports_the_documented_ports(port):
     diagram = MakeClampStation(StationConfig()).diagram
     assert diagram.GetOutputPort(port).size() == 3
     assert diagram.GetInputPort("joint_position_command").size() == 3
+
+
+def test_reproduce_from_a_folder_without_a_log_exits_2(tmp_path, capsys):
+    assert main(["reproduce", "--from", str(tmp_path)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "interaction_log.csv" in err[0] and "not found" in err[0]
+
+
+def test_report_folder_is_reused_only_when_it_is_ours(tmp_path):
+    from drake_clamp.report import OutputError, prepare_report_dir
+    ours = prepare_report_dir(tmp_path / "r")
+    (ours / "old.png").write_text("x")
+    assert prepare_report_dir(ours) == ours  # an earlier report may be replaced
+    (tmp_path / "file").write_text("x")
+    with pytest.raises(OutputError, match="is a file"):
+        prepare_report_dir(tmp_path / "file")
