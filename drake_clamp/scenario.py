@@ -183,12 +183,12 @@ class HeuristicConfig:
     minimum joint move (section 4.1.2).  Chapter 3's thresholds (2 N, 0.05 N m) are
     ``diagrams/heuristic_chapter3.yaml``: on this station one torque correction (eps) changes
     T_y by about 0.18 N m, more than the width of the 0.1 N m band, so Algorithm 2
-    limit-cycles there (measured: 9 increments and 320 corrections in 400 s)
-    and ``max_steps`` ends the run as failed.
+    limit-cycles there (measured with that file: 8 increments and 292 corrections in 365 s,
+    until ``max_steps`` ends the run as failed at F_z = 4.0 N).
     Each move travels at the joint speed limits and then waits ``settle_s`` before the sensor
-    is read: the station settles in well under 0.5 s (beam mode about 10 Hz, 2% damping,
-    coupled to a damped robot), and 1.2 s makes a step last about 1.4 s, as the thesis's
-    learning run did (280 s for about 200 steps).  ``hard_limit_*`` stop the run as failed;
+    is read; the learning plot (``learn_wrench.png``) shows each move's transient dying out
+    well within it, and 1.2 s makes a step last about 1.2-1.3 s, close to the thesis's 1.4 s
+    (280 s for about 200 steps).  ``hard_limit_*`` stop the run as failed;
     ``max_steps`` stops one that does not converge.
     """
 
