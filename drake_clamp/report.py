@@ -43,28 +43,41 @@ def write_json(path: str | Path, summary: dict) -> None:
 WRENCH_LABELS = (("F_z (N)", "normal force"), ("F_x (N)", "shear force"), ("T_y (N m)", "torque"))
 
 
-def plot_wrench(trace, path: Path, title: str, bands=None) -> Path:
-    """F_z, F_x and T_y against time (measured, with the noise-free value), one panel each;
-    ``bands`` = optional [F_z target, |F_x| limit, |T_y| limit] drawn as lines."""
-    fig, axes = plt.subplots(3, 1, figsize=(8, 7.5), sharex=True)
-    t = trace.time_s
-    for i, (ax, (label, name)) in enumerate(zip(axes, WRENCH_LABELS)):
-        ax.plot(t, trace["wrench_measured"][:, i], lw=0.6, color="0.6", label="measured")
-        ax.plot(t, trace["wrench_true"][:, i], lw=1.4, color="C0", label="noise-free")
-        if bands is not None and bands[i] is not None:
-            levels = [bands[i]] if i == 0 else [bands[i], -bands[i]]
-            for level in levels:
-                ax.axhline(level, color="C3", lw=1, ls="--")
-        ax.set_ylabel(label)
-        ax.set_title(name, fontsize=9, loc="left")
-        ax.grid(alpha=0.3)
-    axes[0].legend(loc="lower right", fontsize=8)
-    axes[-1].set_xlabel("time (s)")
-    fig.suptitle(title)
+def _save(fig, path: Path, title: str | None = None) -> Path:
+    """Titles, lays out, writes (PNG, 110 dpi) and closes ``fig``."""
+    if title:
+        fig.suptitle(title)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path
+
+
+def plot_wrench(trace, path: Path, title: str, bands=None, log=None) -> Path:
+    """F_z, F_x and T_y against time (measured, and noise-free unless ``log`` is given), one
+    panel each; ``bands`` = optional [F_z target, |F_x| limit, |T_y| limit] drawn as lines.
+    With an interaction ``log``, its recorded steps are marked as in thesis Fig. 3.3:
+    accepted points (red, about to increment) and the others (blue)."""
+    fig, axes = plt.subplots(3, 1, figsize=(9, 8), sharex=True)
+    t = trace.time_s
+    for i, (ax, (label, name)) in enumerate(zip(axes, WRENCH_LABELS)):
+        ax.plot(t, trace["wrench_measured"][:, i], lw=0.6, color="0.6", label="measured")
+        if log is None:
+            ax.plot(t, trace["wrench_true"][:, i], lw=1.4, color="C0", label="noise-free")
+        else:
+            rec, ok = log.wrench[:, i], log.accepted
+            ax.plot(log.time_s[~ok], rec[~ok], "o", ms=3.5, color="C0",
+                    label="correction / increment step")
+            ax.plot(log.time_s[ok], rec[ok], "o", ms=4.5, color="C3", label="accepted point")
+        if bands is not None and bands[i] is not None:
+            for level in ([bands[i]] if i == 0 else [bands[i], -bands[i]]):
+                ax.axhline(level, color="C2", lw=1, ls="--")
+        ax.set_ylabel(label)
+        ax.set_title(name, fontsize=9, loc="left")
+        ax.grid(alpha=0.3)
+    axes[0].legend(loc="upper left", fontsize=8)
+    axes[-1].set_xlabel("time (s)")
+    return _save(fig, path, title)
 
 
 def plot_deflection(trace, path: Path, title: str) -> Path:
@@ -78,39 +91,8 @@ def plot_deflection(trace, path: Path, title: str) -> Path:
     ax.set_title(title)
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return _save(fig, path)
 
-
-
-def plot_learning(trace, log, path: Path, shear_threshold_N: float, torque_threshold_Nm: float,
-                  target_N: float, title: str) -> Path:
-    """Thesis Fig. 3.3: measured F_z, F_x, T_y of the learning run against time, with the
-    recorded steps marked: accepted points (red, about to increment) and the others (blue)."""
-    fig, axes = plt.subplots(3, 1, figsize=(9, 8), sharex=True)
-    bands = (target_N, shear_threshold_N, torque_threshold_Nm)
-    for i, (ax, (label, name)) in enumerate(zip(axes, WRENCH_LABELS)):
-        ax.plot(trace.time_s, trace["wrench_measured"][:, i], lw=0.6, color="0.55",
-                label="measured (100 Hz)")
-        rec = log.wrench[:, i]
-        ax.plot(log.time_s[~log.accepted], rec[~log.accepted], "o", ms=3.5, color="C0",
-                label="correction / increment step")
-        ax.plot(log.time_s[log.accepted], rec[log.accepted], "o", ms=4.5, color="C3",
-                label="accepted point")
-        for level in ([bands[0]] if i == 0 else [bands[i], -bands[i]]):
-            ax.axhline(level, color="C2", lw=1, ls="--")
-        ax.set_ylabel(label)
-        ax.set_title(name, fontsize=9, loc="left")
-        ax.grid(alpha=0.3)
-    axes[0].legend(loc="upper left", fontsize=8)
-    axes[-1].set_xlabel("time (s)")
-    fig.suptitle(title)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
 
 
 def plot_loess(pose_map, log, path: Path, title: str) -> Path:
@@ -129,11 +111,7 @@ def plot_loess(pose_map, log, path: Path, title: str) -> Path:
                      fontsize=9)
         ax.grid(alpha=0.3)
     axes[0].legend(fontsize=8)
-    fig.suptitle(title)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return _save(fig, path, title)
 
 
 def plot_profiles(profiles: dict, path: Path) -> Path:
@@ -147,10 +125,7 @@ def plot_profiles(profiles: dict, path: Path) -> Path:
     ax.set_title("Prescribed sigmoid normal-force profiles")
     ax.grid(alpha=0.3)
     ax.legend(fontsize=7, ncol=2)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return _save(fig, path)
 
 
 def plot_joint_velocities(pose_map, profiles: dict, path: Path) -> Path:
@@ -167,10 +142,7 @@ def plot_joint_velocities(pose_map, profiles: dict, path: Path) -> Path:
     axes[0].legend(fontsize=7, ncol=4)
     axes[-1].set_xlabel("time (s)")
     fig.suptitle("Joint velocity trajectories through the LOESS map")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return _save(fig, path)
 
 
 def plot_replays(traces, results, path: Path, target_N: float, shear_limit_N: float,
@@ -200,8 +172,4 @@ def plot_replays(traces, results, path: Path, target_N: float, shear_limit_N: fl
     axes[0].legend(fontsize=7, ncol=3)
     axes[-1].set_xlabel("time since the profile started / profile duration")
     axes[-1].set_xlim(-0.05, 1.5)
-    fig.suptitle(title)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return _save(fig, path, title)

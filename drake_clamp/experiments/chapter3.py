@@ -179,7 +179,7 @@ def run_learn(scenario: Scenario, out, meshcat=None) -> dict:
     from pathlib import Path
 
     from drake_clamp.learning.interaction_log import write_log
-    from drake_clamp.report import plot_learning, prepare_report_dir, write_json
+    from drake_clamp.report import plot_wrench, prepare_report_dir, write_json
 
     out = prepare_report_dir(out)
     if meshcat is None:
@@ -193,12 +193,13 @@ def run_learn(scenario: Scenario, out, meshcat=None) -> dict:
     (out / "learn.html").write_text(meshcat.StaticHtml())
     log_path = write_log(result.log, Path(out) / LOG_NAME)
     summary = {**result.summary, "log_path": str(log_path)}
-    plot_learning(result.trace, result.log, out / "learn_wrench.png", h.shear_threshold_N,
-                  h.torque_threshold_Nm, h.target_normal_force_N,
-                  f"Heuristic controlled interaction at X_w = "
+    plot_wrench(result.trace, out / "learn_wrench.png",
+                f"Heuristic controlled interaction at X_w = "
                   f"{1e3 * scenario.station.tool_location_m:.0f} mm: "
                   f"{summary['increments']} increments, {summary['corrections']} corrections, "
-                  f"{summary['duration_s']:.0f} s")
+                f"{summary['duration_s']:.0f} s",
+                bands=[h.target_normal_force_N, h.shear_threshold_N, h.torque_threshold_Nm],
+                log=result.log)
     write_json(out / "learn_summary.json", summary)
     state = "succeeded" if summary["succeeded"] else f"FAILED ({summary['failure_reason']})"
     print(f"learning {state}: {summary['iterations']} steps ({summary['increments']} increments, "
@@ -241,7 +242,9 @@ def run_reproduce(scenario: Scenario, from_dir, out=None) -> dict:
     plot_loess(pose_map, log, out / "loess_fit.png", "LOESS pose map Theta(F_z) of the accepted points")
     profiles = {r["speed"]: t.extra["profile"] for r, t in zip(replays["speeds"], replays["traces"])}
     plot_profiles(profiles, out / "profiles.png")
-    plot_joint_velocities(pose_map, profiles, out / "joint_velocity.png")
+    fastest = replays["fastest_acceptable_speed"]
+    shown = {s: p for s, p in profiles.items() if s <= 4 or s == fastest}  # thesis: 1x-4x
+    plot_joint_velocities(pose_map, shown, out / "joint_velocity.png")
     plot_replays(replays["traces"], replays["speeds"], out / "replay_wrench.png", target,
                  shear_limit, torque_limit,
                  f"Replays at X_w = {1e3 * location:.1f} mm (learned there)", start)
@@ -249,7 +252,6 @@ def run_reproduce(scenario: Scenario, from_dir, out=None) -> dict:
                  shear_limit, torque_limit,
                  f"Appendix A: replays at X_w = {1e3 * (location - offset):.1f} mm "
                  f"(learned at {1e3 * location:.1f} mm)", start)
-    fastest = replays["fastest_acceptable_speed"]
     if fastest is not None:
         from pydrake.geometry import Meshcat, MeshcatParams
         meshcat = Meshcat(MeshcatParams(host="localhost", port=0))
