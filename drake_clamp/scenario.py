@@ -207,6 +207,43 @@ class HeuristicConfig:
 
 
 @dataclass
+class StiffnessConfig:
+    """The stiffness-estimation based controlled interaction (Algorithm 3, thesis 4.1.3).
+
+    ``probes_per_joint``: the initialization (Table 4.1's procedure) moves each joint by
+    ``probe_move_rad`` (the minimum move) forward and back this many times; the spread of
+    the resulting dF/dtheta samples is each element's sigma^2.  ``min_measured_move_rad``:
+    a record gives a joint's column a measurement only if that joint's encoder moved at least
+    this much, so the filter never divides by a near-zero change.  It is 40% of the minimum
+    move, not all of it: the joints are compliant and coupled through the welded workpiece,
+    so a commanded 5 mrad move shows as 2.9 (shoulder), 4.2 (elbow) and 4.7 (wrist) mrad on
+    the encoders at the initial pose, and no move as well under 0.1 mrad.  ``variance_floor``: the smallest sigma^2 per row (F_z, F_x, T_y), for
+    probes that happen to agree.  ``max_condition``, ``max_joint_step_rad``: the guard on
+    K^-1 (see ``stiffness_moves``).  Timing as ``HeuristicConfig``.  Hard limits: Algorithm 3
+    applies each joint's share of a move in turn, and on this station one joint's share alone
+    shears the beam by 15-25 N (at dF_z = 1 N) before the next joint's cancels it, so the
+    shear and torque hard limits are twice the heuristic's.
+    """
+
+    target_normal_force_N: float = 10.0
+    normal_force_increment_N: float = 1.0
+    shear_threshold_N: float = 7.5
+    torque_threshold_Nm: float = 0.15
+    probe_move_rad: float = 0.005
+    probes_per_joint: int = 2
+    min_measured_move_rad: float = 0.002
+    variance_floor: list[float] = field(default_factory=lambda: [1.0, 1.0, 1e-4])
+    max_condition: float = 1e6
+    max_joint_step_rad: float = 0.05
+    settle_s: float = 1.2
+    start_s: float = 0.3
+    hard_limit_normal_N: float = 15.0
+    hard_limit_shear_N: float = 60.0
+    hard_limit_torque_Nm: float = 2.0
+    max_steps: int = 200
+
+
+@dataclass
 class ReplayConfig:
     """Replaying a learned pose map from a sigmoid force profile (thesis 3.1.3-3.2).
 
@@ -233,6 +270,7 @@ class Scenario:
     station: StationConfig = field(default_factory=StationConfig)
     push: PushConfig = field(default_factory=PushConfig)
     heuristic: HeuristicConfig = field(default_factory=HeuristicConfig)
+    stiffness: StiffnessConfig = field(default_factory=StiffnessConfig)
     replay: ReplayConfig = field(default_factory=ReplayConfig)
 
 
@@ -267,6 +305,7 @@ _NON_NEGATIVE = {"station.arm.min_joint_move_rad", "station.arm.encoder_resoluti
                  "station.sensor.tare_time_s", "station.sensor.seed",
                  "station.sensor.accuracy_95_fraction", "station.sensor.resolution",
                  "push.hold_s", "push.distance_m", "heuristic.start_s", "replay.start_s",
+                 "stiffness.start_s",
                  "replay.location_offset_m",
                  "station.beam.clamp_length_m", "station.beam.guide_thickness_m",
                  "station.beam.guide_mass_kg", "station.beam.damping_time_constant_s"}

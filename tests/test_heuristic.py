@@ -5,8 +5,8 @@ import pytest
 
 from drake_clamp.scenario import HeuristicConfig
 from drake_clamp.station.arm import ArmKinematics
-from drake_clamp.systems.heuristic import (DONE, FAILED, SETTLING, HeuristicInteractionController,
-                                           records_from_samples)
+from drake_clamp.systems.heuristic import DONE, FAILED, SETTLING, HeuristicInteractionController
+from drake_clamp.systems.records import records_from_samples
 
 Q0 = np.array([-2.313, 1.870, 0.443])
 LIMITS = [0.628, 0.628, 0.838]

@@ -20,7 +20,8 @@ from drake_clamp.learning.interaction_log import InteractionLog, rows_to_log
 from drake_clamp.learning.loess import LoessPoseMap
 from drake_clamp.learning.profile import SigmoidForceProfile
 from drake_clamp.scenario import Scenario
-from drake_clamp.systems.heuristic import HeuristicInteractionController, records_from_samples
+from drake_clamp.systems.heuristic import HeuristicInteractionController
+from drake_clamp.systems.records import records_from_samples
 from drake_clamp.systems.pose_map_source import PoseMapTrajectorySource
 
 SETTLED_WINDOW_S = 1.0

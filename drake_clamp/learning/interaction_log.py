@@ -19,7 +19,8 @@ from pathlib import Path
 
 import numpy as np
 
-STEP_KINDS = ("initial", "increment", "torque_correction", "shear_correction", "probe")
+STEP_KINDS = ("initial", "increment", "torque_correction", "shear_correction", "probe",
+              "correction")
 NUMERIC_COLUMNS = ("time_s", "tool_location_m", "F_z_N", "F_x_N", "T_y_Nm",
                    "theta_1_rad", "theta_2_rad", "theta_3_rad",
                    "theta_cmd_1_rad", "theta_cmd_2_rad", "theta_cmd_3_rad")

@@ -30,10 +30,11 @@ from pydrake.systems.framework import LeafSystem
 
 from drake_clamp.scenario import HeuristicConfig
 from drake_clamp.station.arm import ArmKinematics
+from drake_clamp.systems.records import NO_RECORD, RECORD_SIZE, make_record
 
 WAITING, SETTLING, DONE, FAILED = 0, 1, 2, 3
 TORQUE_LOOP, SHEAR_LOOP = 0, 1
-KINDS = ("initial", "increment", "torque_correction", "shear_correction")
+KINDS = ("initial", "increment", "torque_correction", "shear_correction")  # in STEP_KINDS
 FAILURES = ("", "normal force over its hard limit", "shear force over its hard limit",
             "torque over its hard limit", "no convergence within max_steps")
 
@@ -41,9 +42,8 @@ FAILURES = ("", "normal force over its hard limit", "shear force over its hard l
 # [time, kind, accepted, F_z, F_x, T_y, theta (3), theta_cmd (3)].
 _PHASE, _DECIDE_AT, _LOOP, _STEPS, _INCREMENTS, _CORRECTIONS, _FAILURE, _KIND = range(8)
 _Q = slice(8, 11)
-_RECORD = slice(11, 23)
-STATE_SIZE = 23
-RECORD_SIZE = 12
+_RECORD = slice(11, 11 + RECORD_SIZE)
+STATE_SIZE = 11 + RECORD_SIZE
 
 
 class HeuristicInteractionController(LeafSystem):
@@ -71,7 +71,7 @@ class HeuristicInteractionController(LeafSystem):
     def initialize(self, context, q0) -> None:
         state = np.zeros(STATE_SIZE)
         state[_Q] = q0
-        state[_RECORD][0] = -1.0  # no record yet
+        state[_RECORD] = NO_RECORD
         context.SetDiscreteState(0, state)
 
     def _output(self, part):
@@ -112,7 +112,7 @@ class HeuristicInteractionController(LeafSystem):
             return
         q = self._q_in.Eval(context)
         within = abs(t_y) <= c.torque_threshold_Nm and abs(f_x) <= c.shear_threshold_N
-        s[_RECORD] = np.concatenate([[t, s[_KIND], float(within)], w, q, s[_Q]])
+        s[_RECORD] = make_record(t, KINDS[int(s[_KIND])], within, w, q, s[_Q])
         self._decide(t, w, q, s)
         discrete_state.set_value(self._state, s)
 
@@ -143,19 +143,3 @@ class HeuristicInteractionController(LeafSystem):
         s[_STEPS] += 1
         s[_INCREMENTS if kind == 1 else _CORRECTIONS] += 1
 
-
-def records_from_samples(samples: np.ndarray, tool_location_m: float) -> list[dict]:
-    """Interaction-log rows from logged samples (n, 12) of the ``record`` port: one row per
-    distinct record time."""
-    rows, last = [], None
-    for r in np.asarray(samples):
-        if r[0] < 0 or r[0] == last:
-            continue
-        last = r[0]
-        row = {"time_s": r[0], "tool_location_m": tool_location_m, "F_z_N": r[3], "F_x_N": r[4],
-               "T_y_Nm": r[5], "kind": KINDS[int(r[1])], "accepted": bool(r[2])}
-        for i in range(3):
-            row[f"theta_{i + 1}_rad"] = r[6 + i]
-            row[f"theta_cmd_{i + 1}_rad"] = r[9 + i]
-        rows.append(row)
-    return rows
