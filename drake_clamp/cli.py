@@ -94,6 +94,16 @@ def cmd_reproduce(args, scenario):
     return 0
 
 
+def cmd_compare_stiffness(args, scenario):
+    from drake_clamp.experiments.chapter4 import run_compare
+    if args.trials < 2:
+        from drake_clamp.report import OutputError
+        raise OutputError(f"--trials: must be at least 2 for a standard deviation (got {args.trials})")
+    summary = run_compare(scenario, Path(args.out), args.trials, args.jobs)
+    _write_json(args, summary)
+    return 0
+
+
 def cmd_diagram(args, scenario):
     from drake_clamp.diagrams import write_station_diagram
     for path in write_station_diagram(scenario.station, Path(args.out)):
@@ -133,6 +143,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--from", dest="from_dir", required=True, help="folder written by `learn`")
     p.add_argument("--out", help="folder for the plots (default: the --from folder)")
     add("push", cmd_push, "the scripted push along the tool axis", True)
+    p = add("compare-stiffness", cmd_compare_stiffness,
+            "heuristic against stiffness estimation over Table 4.2's trials (chapter 4)")
+    p.add_argument("--out", default="compare_stiffness", help="folder for the table and plots")
+    p.add_argument("--trials", type=int, default=7, help="seeded trials per cell (default 7)")
+    p.add_argument("--jobs", type=int, default=2, help="parallel simulations (default 2)")
     p = add("bench", cmd_bench, "real-time factor of the station alone and with a controller")
     p.add_argument("--repeats", type=int, default=3, help="runs of each (median kept)")
     p = add("diagram", cmd_diagram, "write the station Diagram's Graphviz picture")

@@ -173,3 +173,21 @@ def plot_replays(traces, results, path: Path, target_N: float, shear_limit_N: fl
     axes[-1].set_xlabel("time since the profile started / profile duration")
     axes[-1].set_xlim(-0.05, 1.5)
     return _save(fig, path, title)
+
+
+def plot_campaign(summary: dict, key: str, ylabel: str, path: Path, title: str) -> Path:
+    """Thesis Figs. 4.3 (key ``iterations``) and 4.6 (``correction_share_percent``): the cell
+    means with one standard deviation, against the measured normal-force increment."""
+    fig, ax = plt.subplots(figsize=(7, 4))
+    for algorithm, color, label in (("heuristic", "C3", "without stiffness estimation"),
+                                    ("stiffness", "C0", "with stiffness estimation")):
+        rows = [r for r in summary["rows"] if r["algorithm"] == algorithm]
+        ax.errorbar([r["normal_force_increment_N"] for r in rows], [r[f"{key}_mean"] for r in rows],
+                    yerr=[r[f"{key}_std"] for r in rows], fmt="o-", color=color, capsize=3,
+                    label=label)
+    ax.set_xlabel("normal-force increment dF_z (N)")
+    ax.set_ylabel(ylabel)
+    ax.set_ylim(bottom=0)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    return _save(fig, path, title)

@@ -10,80 +10,22 @@ force profile of duration (learning duration / s) through it, commanded as joint
 from __future__ import annotations
 
 import copy
-from dataclasses import dataclass
-
 import numpy as np
-from pydrake.systems.primitives import LogVectorOutput
 
+from drake_clamp.experiments.interaction import InteractionResult, run_interaction
 from drake_clamp.experiments.runner import Trace, run_station
-from drake_clamp.learning.interaction_log import InteractionLog, rows_to_log
+from drake_clamp.learning.interaction_log import InteractionLog
 from drake_clamp.learning.loess import LoessPoseMap
 from drake_clamp.learning.profile import SigmoidForceProfile
 from drake_clamp.scenario import Scenario
-from drake_clamp.systems.heuristic import HeuristicInteractionController
-from drake_clamp.systems.records import records_from_samples
 from drake_clamp.systems.pose_map_source import PoseMapTrajectorySource
 
 SETTLED_WINDOW_S = 1.0
 
 
-@dataclass
-class LearnResult:
-    trace: Trace
-    log: InteractionLog
-    summary: dict
-
-
-def learn(scenario: Scenario, max_duration_s: float = 1500.0, meshcat=None) -> LearnResult:
+def learn(scenario: Scenario, max_duration_s: float = 1500.0, meshcat=None) -> InteractionResult:
     """Runs the heuristic controlled interaction at ``scenario.station.tool_location_m``."""
-    station_cfg = scenario.station
-    held = {}
-
-    def add_commander(builder, station):
-        controller = builder.AddNamedSystem("controller", HeuristicInteractionController(
-            station.kinematics, scenario.heuristic, station_cfg.arm.joint_velocity_limit_rad_per_s,
-            station_cfg.arm.command_period_s))
-        builder.Connect(controller.GetOutputPort("joint_position_command"),
-                        station.diagram.GetInputPort("joint_position_command"))
-        for name in ("joint_position_measured", "wrench_measured"):
-            builder.Connect(station.diagram.GetOutputPort(name), controller.GetInputPort(name))
-        held["controller"] = controller
-        held["records"] = LogVectorOutput(controller.GetOutputPort("record"), builder,
-                                          station_cfg.arm.command_period_s)
-
-        def initialize(root_context):
-            controller.initialize(controller.GetMyMutableContextFromRoot(root_context),
-                                  station.initial_joint_angles)
-        return initialize
-
-    def finished(root_context):
-        controller = held["controller"]
-        return controller.finished(controller.GetMyContextFromRoot(root_context))
-
-    trace = run_station(station_cfg, add_commander, max_duration_s, meshcat, stop=finished,
-                        check_period_s=1.0, recording_fps=16)
-    context = trace.extra["context"]
-    controller = held["controller"]
-    counters = controller.counters(controller.GetMyContextFromRoot(context))
-    rows = records_from_samples(held["records"].FindLog(context).data().T,
-                                station_cfg.tool_location_m)
-    start = scenario.heuristic.start_s
-    duration = rows[-1]["time_s"] - start
-    if not counters["succeeded"] and not counters["failure_reason"]:
-        counters["failure_reason"] = f"not finished within {max_duration_s:.0f} s"
-    window = trace.time_s >= start
-    measured = trace["wrench_measured"][window]
-    summary = {**counters,
-               "duration_s": float(duration),
-               "final_normal_force_N": float(rows[-1]["F_z_N"]),
-               "max_abs_shear_N": float(np.max(np.abs(measured[:, 1]))),
-               "max_abs_torque_Nm": float(np.max(np.abs(measured[:, 2]))),
-               "recorded_steps": len(rows),
-               "accepted_points": int(sum(r["accepted"] for r in rows)),
-               "tool_location_m": station_cfg.tool_location_m}
-    log = rows_to_log(rows, {"summary": summary, "heuristic": vars(scenario.heuristic),
-                             "tool_location_m": station_cfg.tool_location_m})
-    return LearnResult(trace, log, summary)
+    return run_interaction(scenario, "heuristic", max_duration_s, meshcat)
 
 
 def replay_limits(scenario: Scenario) -> tuple[float, float]:
