@@ -114,7 +114,7 @@ def cmd_diagram(args, scenario):
 def cmd_demo(args, scenario):
     from drake_clamp.demo import run_demo
     meshcat = _meshcat(args)
-    summary = run_demo(scenario, Path(args.out), meshcat)
+    summary = run_demo(scenario, Path(args.out), meshcat, full=args.full)
     _write_json(args, summary)
     _finish_meshcat(args, meshcat)
     return 0
@@ -136,6 +136,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = add("demo", cmd_demo, "calibration and a scripted 10 N push, as a report folder", True)
     p.add_argument("--out", default="report", help="report folder (default: report)")
+    p.add_argument("--full", action="store_true",
+                   help="the thesis's complete campaigns (7 trials a cell) instead of short ones")
     add("calibrate", cmd_calibrate, "measure the four stiffnesses by probe loads")
     p = add("learn", cmd_learn, "the heuristic controlled interaction (chapter 3), logged", True)
     p.add_argument("--out", required=True, help="folder for the log, summary and plots")

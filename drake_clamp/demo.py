@@ -12,18 +12,19 @@ from pathlib import Path
 
 from drake_clamp.experiments.calibration import calibration_table, measure_stiffness
 from drake_clamp.experiments.chapter3 import run_learn, run_reproduce
+from drake_clamp.experiments.chapter4 import run_compare, table_markdown
 from drake_clamp.experiments.push import push_summary, run_push
 from drake_clamp.report import plot_deflection, plot_wrench, prepare_report_dir, write_json
 from drake_clamp.scenario import Scenario
 
 
-def run_demo(scenario: Scenario, out: Path, meshcat=None) -> dict:
+def run_demo(scenario: Scenario, out: Path, meshcat=None, full: bool = False) -> dict:
     out = prepare_report_dir(out)
-    print("[1/4] calibration: four probe simulations ...", flush=True)
+    print("[1/5] calibration: four probe simulations ...", flush=True)
     calibration = measure_stiffness(scenario.station)
     print(calibration_table(calibration))
 
-    print("[2/4] scripted push along the tool axis ...", flush=True)
+    print("[2/5] scripted push along the tool axis ...", flush=True)
     if meshcat is None:
         from pydrake.geometry import Meshcat, MeshcatParams
         meshcat = Meshcat(MeshcatParams(host="localhost", port=0))
@@ -36,16 +37,22 @@ def run_demo(scenario: Scenario, out: Path, meshcat=None) -> dict:
                 bands=[10.0, None, None])
     plot_deflection(trace, out / "push_deflection.png", "Guide displacement during the push")
 
-    print("[3/4] chapter 3: learning with the heuristic controller ...", flush=True)
+    print("[3/5] chapter 3: learning with the heuristic controller ...", flush=True)
     learned = run_learn(scenario, out)
-    print("[4/4] chapter 3: LOESS map and replays ...", flush=True)
+    print("[4/5] chapter 3: LOESS map and replays ...", flush=True)
     reproduced = run_reproduce(scenario, out)
 
+    trials = 7 if full else scenario.demo.compare_trials
+    print(f"[5/5] chapter 4: heuristic against stiffness estimation, {trials} trials a cell ...",
+          flush=True)
+    compared = run_compare(scenario, out / "chapter4", trials, scenario.demo.jobs)
+
     summary = {"calibration": calibration, "push": push, "learn": learned,
-               "reproduce": reproduced}
+               "reproduce": reproduced, "compare_stiffness": compared}
     write_json(out / "summary.json", summary)
     (out / "report.md").write_text(_report(scenario, calibration, push)
-                                   + _chapter3_report(scenario, learned, reproduced))
+                                   + _chapter3_report(scenario, learned, reproduced)
+                                   + _chapter4_report(compared, trials))
     print(f"push: F_z {push['final_normal_force_N']:.2f} N, max |F_x| {push['max_abs_shear_N']:.2f} N, "
           f"max |T_y| {push['max_abs_torque_Nm']:.3f} N m, real-time factor {push['realtime_factor']:.1f}")
     print(f"wrote report {out / 'report.md'}")
@@ -151,4 +158,32 @@ Meshcat replay of the fastest acceptable speed: [replay.html](replay.html).
 {_replay_rows(appendix['speeds'])}
 
 ![appendix A](appendix_a_wrench.png)
+"""
+
+
+def _chapter4_report(compared, trials) -> str:
+    t = compared["thresholds"]
+    return f"""
+## Chapter 4: stiffness estimation against the heuristic
+
+Threshold procedure (section 4.1.2, each joint moved by the smallest command, {t['trials']} trials):
+|F_x| per joint {', '.join(f'{v:.2f}' for v in t['per_joint_shear_N'])} N, |T_y| per joint
+{', '.join(f'{v:.3f}' for v in t['per_joint_torque_Nm'])} N m; thresholds (the largest)
+**{t['shear_threshold_N']:.2f} N and {t['torque_threshold_Nm']:.3f} N m** against the thesis's 7.5 N and 0.15 N m.
+
+Table 4.2 in simulation, {trials} seeded trials per cell (`drake-clamp compare-stiffness
+--trials 7` for the thesis's seven):
+
+{table_markdown(compared)}
+
+Iterations at the increments nearest 1 N, heuristic over stiffness estimation:
+**{compared['iteration_ratio_at_1N']:.2f}x** (the thesis: 47.4 / 11.4 = 4.2x).
+
+![iterations](chapter4/iterations.png)
+
+![correction share](chapter4/correction_share.png)
+
+![heuristic trial](chapter4/trial_heuristic.png)
+
+![stiffness trial](chapter4/trial_stiffness.png)
 """

@@ -219,16 +219,23 @@ class StiffnessConfig:
     so a commanded 5 mrad move shows as 2.9 (shoulder), 4.2 (elbow) and 4.7 (wrist) mrad on
     the encoders at the initial pose, and no move as well under 0.1 mrad.  ``variance_floor``: the smallest sigma^2 per row (F_z, F_x, T_y), for
     probes that happen to agree.  ``max_condition``, ``max_joint_step_rad``: the guard on
-    K^-1 (see ``stiffness_moves``).  Timing as ``HeuristicConfig``.  Hard limits: Algorithm 3
+    K^-1 (see ``stiffness_moves``).  ``final_margin_N``: the running force target is capped at
+    the goal plus this margin, so the last increment stops near the goal instead of
+    overshooting it by a whole increment (uncapped, 1.5 N increments pushed F_z past the
+    15 N hard limit), yet still asks enough to cross it.  Timing as ``HeuristicConfig``.  Hard limits: Algorithm 3
     applies each joint's share of a move in turn, and on this station one joint's share alone
-    shears the beam by 15-25 N (at dF_z = 1 N) before the next joint's cancels it, so the
-    shear and torque hard limits are twice the heuristic's.
+    shears the beam by 15-30 N and raises F_z by up to 4 N (at dF_z = 1 N) before the next
+    joint's cancels it, so the shear and torque hard limits are twice the heuristic's and
+    the normal one is 20 N.  ``angle_source``: where Eq. 4.8's dtheta comes from, the joint
+    ``encoders`` (the thesis) or the ``commands`` (see ``StiffnessEstimator``).
     """
 
     target_normal_force_N: float = 10.0
     normal_force_increment_N: float = 1.0
+    final_margin_N: float = 0.5
     shear_threshold_N: float = 7.5
     torque_threshold_Nm: float = 0.15
+    angle_source: str = "encoders"
     probe_move_rad: float = 0.005
     probes_per_joint: int = 2
     min_measured_move_rad: float = 0.002
@@ -237,7 +244,7 @@ class StiffnessConfig:
     max_joint_step_rad: float = 0.05
     settle_s: float = 1.2
     start_s: float = 0.3
-    hard_limit_normal_N: float = 15.0
+    hard_limit_normal_N: float = 20.0
     hard_limit_shear_N: float = 60.0
     hard_limit_torque_Nm: float = 2.0
     max_steps: int = 200
@@ -266,12 +273,22 @@ class ReplayConfig:
 
 
 @dataclass
+class DemoConfig:
+    """What ``drake-clamp demo`` runs of the campaigns: ``compare_trials`` seeded trials per
+    cell of the chapter-4 comparison (``--full`` runs the thesis's 7), on ``jobs`` processes."""
+
+    compare_trials: int = 2
+    jobs: int = 2
+
+
+@dataclass
 class Scenario:
     station: StationConfig = field(default_factory=StationConfig)
     push: PushConfig = field(default_factory=PushConfig)
     heuristic: HeuristicConfig = field(default_factory=HeuristicConfig)
     stiffness: StiffnessConfig = field(default_factory=StiffnessConfig)
     replay: ReplayConfig = field(default_factory=ReplayConfig)
+    demo: DemoConfig = field(default_factory=DemoConfig)
 
 
 def load_scenario(path: str | Path | None) -> Scenario:
@@ -317,6 +334,8 @@ def validate(scenario: Scenario) -> None:
     """Raises ScenarioError naming the first bad field: NaN, infinite, wrong sign, or a
     geometry that cannot be built."""
     for name, value in _walk(scenario):
+        if isinstance(value, str):
+            continue  # the one text field, stiffness.angle_source, is checked below
         values = value if isinstance(value, list) else [value]
         for v in values:
             if isinstance(v, bool) or not isinstance(v, (int, float)):
@@ -332,6 +351,11 @@ def validate(scenario: Scenario) -> None:
                 raise ScenarioError(name, f"must be > 0 (got {v})")
     if scenario.heuristic.max_steps != int(scenario.heuristic.max_steps):
         raise ScenarioError("heuristic.max_steps", "must be an integer")
+    if scenario.demo.compare_trials < 2:
+        raise ScenarioError("demo.compare_trials", "must be at least 2 (a standard deviation)")
+    if scenario.stiffness.angle_source not in ("encoders", "commands"):
+        raise ScenarioError("stiffness.angle_source", "must be 'encoders' or 'commands' "
+                                                      f"(got {scenario.stiffness.angle_source!r})")
     if not scenario.replay.speeds:
         raise ScenarioError("replay.speeds", "must list at least one speed factor")
     station = scenario.station

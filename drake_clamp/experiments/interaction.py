@@ -49,7 +49,7 @@ def run_interaction(scenario: Scenario, algorithm: str = "heuristic",
                 config, limits, period))
             estimator = builder.AddNamedSystem("stiffness_estimator", StiffnessEstimator(
                 controller.probe_records, config.min_measured_move_rad, config.variance_floor,
-                period))
+                period, config.angle_source))
             builder.Connect(controller.GetOutputPort("record"), estimator.GetInputPort("record"))
             builder.Connect(estimator.GetOutputPort("stiffness_estimate"),
                             controller.GetInputPort("stiffness_estimate"))

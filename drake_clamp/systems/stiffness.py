@@ -33,16 +33,26 @@ _E_F, _E_THETA, _E_CMD = slice(4, 7), slice(7, 10), slice(10, 13)
 _E_K, _E_P, _E_Q = slice(13, 22), slice(22, 31), slice(31, 40)
 _E_BUFFER = 40
 MAX_PROBES = 60
+ANGLE_SOURCES = ("encoders", "commands")
 
 
 class StiffnessEstimator(LeafSystem):
     """Input ``record`` (the controller's); outputs ``stiffness_estimate`` (K_m, 9, row-major:
     rows F_z, F_x, T_y in N/rad, N/rad, N m/rad; columns joints) and ``stiffness_variance``
-    (9, its posterior variance P), both zero until the probes are in."""
+    (9, its posterior variance P), both zero until the probes are in.
+
+    ``angle_source``: dtheta of Eq. 4.8 from the joint ``"encoders"`` (the thesis's words,
+    the default) or from the ``"commands"``.  On this station the two differ: the encoders
+    read the link side of compliant joints coupled through the workpiece, and a commanded
+    shoulder move shows as 58% of itself there, so K from the encoders over-predicts what a
+    command does and Algorithm 3 needs extra corrections (see the README's chapter 4)."""
 
     def __init__(self, probe_records: int, min_measured_move_rad: float, variance_floor,
-                 period_s: float):
+                 period_s: float, angle_source: str = "encoders"):
         super().__init__()
+        if angle_source not in ANGLE_SOURCES:
+            raise ValueError(f"angle_source must be one of {ANGLE_SOURCES} (got {angle_source!r})")
+        self._use_commands = angle_source == "commands"
         if not 3 <= probe_records <= MAX_PROBES:
             raise ValueError(f"probe_records must be in [3, {MAX_PROBES}] (got {probe_records})")
         self._probes = int(probe_records)
@@ -73,8 +83,9 @@ class StiffnessEstimator(LeafSystem):
         F, theta, command = r[3:6], r[6:9], r[9:12]
         if s[_E_HAS_PREV]:
             seen = int(s[_E_SEEN])
-            for joint, y in column_measurements(F - s[_E_F], theta - s[_E_THETA],
-                                                command - s[_E_CMD], self._min_move).items():
+            moved = (command - s[_E_CMD]) if self._use_commands else (theta - s[_E_THETA])
+            for joint, y in column_measurements(F - s[_E_F], moved, command - s[_E_CMD],
+                                                self._min_move).items():
                 if seen < self._probes:
                     start = _E_BUFFER + 4 * seen
                     s[start:start + 4] = np.concatenate([y, [joint]])
@@ -232,7 +243,8 @@ class StiffnessBasedController(LeafSystem):
                 s[_PHASE] = DONE
                 return
             if within:  # lines 15-16: raise the target, plan the increment
-                s[_TARGET] += c.normal_force_increment_N
+                s[_TARGET] = min(s[_TARGET] + c.normal_force_increment_N,
+                                 c.target_normal_force_N + c.final_margin_N)
             dF = np.array([s[_TARGET] - w[0], -w[1], -w[2]])
             moves, fallback = stiffness_moves(K, dF, c.max_condition, c.max_joint_step_rad)
             s[_FALLBACKS] += fallback
