@@ -104,6 +104,13 @@ def cmd_compare_stiffness(args, scenario):
     return 0
 
 
+def cmd_pose_map(args, scenario):
+    from drake_clamp.experiments.chapter5 import run_pose_map
+    summary = run_pose_map(scenario, Path(args.out), args.jobs)
+    _write_json(args, summary)
+    return 0
+
+
 def cmd_diagram(args, scenario):
     from drake_clamp.diagrams import write_station_diagram
     for path in write_station_diagram(scenario.station, Path(args.out)):
@@ -150,6 +157,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default="compare_stiffness", help="folder for the table and plots")
     p.add_argument("--trials", type=int, default=7, help="seeded trials per cell (default 7)")
     p.add_argument("--jobs", type=int, default=2, help="parallel simulations (default 2)")
+    p = add("pose-map", cmd_pose_map,
+            "GP pose map, active against linear positioning, replays where nothing was measured")
+    p.add_argument("--out", default="pose_map", help="folder for the maps, plots and cache")
+    p.add_argument("--jobs", type=int, default=2, help="parallel measurements (default 2)")
     p = add("bench", cmd_bench, "real-time factor of the station alone and with a controller")
     p.add_argument("--repeats", type=int, default=3, help="runs of each (median kept)")
     p = add("diagram", cmd_diagram, "write the station Diagram's Graphviz picture")

@@ -191,3 +191,26 @@ def plot_campaign(summary: dict, key: str, ylabel: str, path: Path, title: str) 
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
     return _save(fig, path, title)
+
+
+def plot_sigma_bar(runs: dict, epsilon_rad: float, path: Path) -> Path:
+    """Thesis Fig. 5.4, and beyond it: sigma_bar (the model's own claim, Eq. 5.11) and the
+    true max error over the unexplored locations, against the number of measurements J."""
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4))
+    for (strategy, run), color in zip(runs.items(), ("C0", "C3")):
+        J = np.arange(1, len(run.sigma_bar_rad) + 1)
+        axes[0].semilogy(J[:-1], run.sigma_bar_rad[:-1], "o-", color=color, label=strategy)
+        if run.true_max_error_rad:
+            axes[1].semilogy(J[:-1], run.true_max_error_rad[:-1], "o-", color=color,
+                             label=f"{strategy}, max")
+            axes[1].semilogy(J[:-1], run.true_rms_error_rad[:-1], "s--", color=color, ms=4,
+                             label=f"{strategy}, RMS")
+    for ax, title in zip(axes, ("predicted: sigma_bar (Eq. 5.11)",
+                                "true error at the unexplored locations")):
+        ax.axhline(epsilon_rad, color="k", lw=1, ls="--", label="epsilon")
+        ax.set_xlabel("measurement locations J")
+        ax.set_ylabel("rad")
+        ax.set_title(title, fontsize=10)
+        ax.grid(alpha=0.3, which="both")
+        ax.legend(fontsize=8)
+    return _save(fig, path, "Learning the pose map: active against linear positioning")

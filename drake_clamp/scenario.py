@@ -273,6 +273,34 @@ class ReplayConfig:
 
 
 @dataclass
+class PoseMapConfig:
+    """The GP pose map and its active learning (thesis chapter 5, section 5.2).
+
+    Candidate set S: ``first_location_m`` to ``last_location_m`` every ``location_step_m``
+    (315-415 mm, 11 locations); each measured by the stiffness-based interaction in
+    ``normal_force_increment_N`` steps (0.5 N) to the stiffness target; ``epsilon_rad``
+    (0.01 rad) and ``max_measurements`` (M = 11) stop Algorithm 4.  Replays at the unmeasured
+    ``replay_location_m`` (355 mm) use the map of ``replay_measurements`` (J = 4) locations;
+    1x is a sigmoid of ``measurement_duration_s`` (93 s, section 5.2.2), acceptable while
+    |F_x| < ``shear_limit_N`` (15 N) and |T_y| < ``torque_limit_Nm`` (0.3 N m) and F_z ends
+    within ``replay.final_force_tolerance`` of the target.
+    """
+
+    first_location_m: float = 0.315
+    last_location_m: float = 0.415
+    location_step_m: float = 0.010
+    normal_force_increment_N: float = 0.5
+    epsilon_rad: float = 0.01
+    max_measurements: int = 11
+    replay_location_m: float = 0.355
+    replay_measurements: int = 4
+    measurement_duration_s: float = 93.0
+    replay_speeds: list[float] = field(default_factory=lambda: [1, 2, 4, 8, 16, 32, 64, 128])
+    shear_limit_N: float = 15.0
+    torque_limit_Nm: float = 0.3
+
+
+@dataclass
 class DemoConfig:
     """What ``drake-clamp demo`` runs of the campaigns: ``compare_trials`` seeded trials per
     cell of the chapter-4 comparison (``--full`` runs the thesis's 7), on ``jobs`` processes."""
@@ -288,6 +316,7 @@ class Scenario:
     heuristic: HeuristicConfig = field(default_factory=HeuristicConfig)
     stiffness: StiffnessConfig = field(default_factory=StiffnessConfig)
     replay: ReplayConfig = field(default_factory=ReplayConfig)
+    pose_map: PoseMapConfig = field(default_factory=PoseMapConfig)
     demo: DemoConfig = field(default_factory=DemoConfig)
 
 

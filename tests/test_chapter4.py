@@ -1,6 +1,8 @@
 """Integration: the stiffness-based interaction reaches 10 N at 415 mm inside the thresholds
 in fewer iterations than the heuristic on the same seed; the threshold procedure."""
 
+import pytest
+
 from drake_clamp.experiments.chapter4 import threshold_procedure, trial
 from drake_clamp.scenario import Scenario
 
@@ -24,3 +26,22 @@ def test_threshold_procedure_measures_the_minimum_move_effect():
     assert 3.0 < result["shear_threshold_N"] < 15.0
     assert 0.05 < result["torque_threshold_Nm"] < 0.4
     assert result["shear_threshold_N"] == max(result["per_joint_shear_N"])
+
+
+def test_table_rows_are_means_and_sample_deviations_and_the_ratio_uses_the_nearest_1N():
+    from drake_clamp.experiments.chapter4 import _ratio_at_1N, _row, table_markdown
+
+    def fake(algorithm, increment, iterations, corrections):
+        return {"algorithm": algorithm, "normal_force_increment_N": increment,
+                "iterations": iterations, "correction_share_percent": 100 * corrections / iterations,
+                "final_normal_force_N": 10.1, "max_abs_shear_N": 5.0, "max_abs_torque_Nm": 0.1,
+                "succeeded": True, "failure_reason": ""}
+
+    heuristic = _row("heuristic", 1.03, [fake("heuristic", 1.0, 46, 34), fake("heuristic", 1.1, 50, 38)])
+    assert heuristic["iterations_mean"] == 48 and heuristic["iterations_std"] == pytest.approx(2 ** 1.5)
+    assert heuristic["correction_share_percent_mean"] == pytest.approx((34 / 46 + 38 / 50) * 50)
+    far = _row("heuristic", 1.62, [fake("heuristic", 1.6, 40, 20), fake("heuristic", 1.6, 40, 20)])
+    stiffness = _row("stiffness", 1.0, [fake("stiffness", 1.0, 12, 1), fake("stiffness", 1.0, 12, 1)])
+    assert _ratio_at_1N([heuristic, far, stiffness]) == pytest.approx(4.0)
+    text = table_markdown({"rows": [heuristic, stiffness]})
+    assert "48.00 ± 2.83" in text and "| stiffness | 1.00 | 12.00 ± 0.00" in text

@@ -33,9 +33,13 @@ def replay_limits(scenario: Scenario) -> tuple[float, float]:
     return 2 * scenario.heuristic.shear_threshold_N, 2 * scenario.heuristic.torque_threshold_Nm
 
 
-def replay(scenario: Scenario, pose_map: LoessPoseMap, duration_s: float, speed: float,
-           tool_location_m: float, meshcat=None) -> tuple[Trace, dict]:
-    """One replay of ``pose_map`` at ``speed`` (profile of ``duration_s / speed``)."""
+def replay(scenario: Scenario, pose_map, duration_s: float, speed: float,
+           tool_location_m: float, meshcat=None, limits: tuple[float, float] | None = None,
+           make_source=PoseMapTrajectorySource) -> tuple[Trace, dict]:
+    """One replay of ``pose_map`` at ``speed`` (profile of ``duration_s / speed``) on the
+    velocity interface.  ``limits`` = (|F_x| N, |T_y| N m) for acceptance, by default
+    ``replay_limits(scenario)``; ``make_source(pose_map, profile, start_s)`` builds the
+    trajectory source."""
     config = copy.deepcopy(scenario.station)
     config.tool_location_m = tool_location_m
     r = scenario.replay
@@ -44,13 +48,13 @@ def replay(scenario: Scenario, pose_map: LoessPoseMap, duration_s: float, speed:
 
     def add_commander(builder, station):
         source = builder.AddNamedSystem("pose_map_source",
-                                        PoseMapTrajectorySource(pose_map, profile, r.start_s))
+                                        make_source(pose_map, profile, r.start_s))
         builder.Connect(source.GetOutputPort("joint_velocity_command"),
                         station.diagram.GetInputPort("joint_velocity_command"))
 
     trace = run_station(config, add_commander, r.start_s + profile.duration_s + r.hold_s,
                         meshcat, interface="velocity")
-    shear_limit, torque_limit = replay_limits(scenario)
+    shear_limit, torque_limit = limits or replay_limits(scenario)
     measured = trace["wrench_measured"][trace.time_s >= r.start_s]
     settled = trace["wrench_measured"][trace.time_s >= trace.time_s[-1] - SETTLED_WINDOW_S]
     fraction = float(np.mean(settled[:, 0]) / target)

@@ -9,25 +9,23 @@ swing of a local-linear fit beyond its data).  No Drake here.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 from statsmodels.nonparametric.smoothers_lowess import lowess
 
+from drake_clamp.learning.force_grid import ForceGridMap
 from drake_clamp.learning.interaction_log import InteractionLog
 
 GRID_POINTS = 400
 
 
-@dataclass
-class LoessPoseMap:
+class LoessPoseMap(ForceGridMap):
     """Theta(F_z): ``force_grid_N`` (m,), ``theta_grid_rad`` (m, 3) and the fit's residuals
     at the training points, ``residuals_rad`` (n, 3)."""
 
-    force_grid_N: np.ndarray
-    theta_grid_rad: np.ndarray
-    residuals_rad: np.ndarray
-    frac: float
+    def __init__(self, force_grid_N, theta_grid_rad, residuals_rad, frac: float):
+        super().__init__(force_grid_N, theta_grid_rad)
+        self.residuals_rad = np.asarray(residuals_rad, dtype=float)
+        self.frac = frac
 
     @classmethod
     def fit(cls, force_N, theta_rad, frac: float = 2 / 3) -> "LoessPoseMap":
@@ -49,22 +47,6 @@ class LoessPoseMap:
         """Fits the accepted points of ``log`` (measured F_z against measured angles)."""
         accepted = log.accepted
         return cls.fit(log.wrench[accepted, 0], log.theta[accepted], frac)
-
-    def theta(self, force_N) -> np.ndarray:
-        """Joint angles (rad), shape (..., 3), at normal force(s) ``force_N``."""
-        f = np.asarray(force_N, dtype=float)
-        out = np.stack([np.interp(f, self.force_grid_N, self.theta_grid_rad[:, j])
-                        for j in range(self.theta_grid_rad.shape[1])], axis=-1)
-        return out
-
-    def dtheta_dforce(self, force_N) -> np.ndarray:
-        """d theta / d F_z (rad/N), zero outside the data's range."""
-        f = np.asarray(force_N, dtype=float)
-        slope = np.gradient(self.theta_grid_rad, self.force_grid_N, axis=0)
-        inside = (f >= self.force_grid_N[0]) & (f <= self.force_grid_N[-1])
-        out = np.stack([np.interp(f, self.force_grid_N, slope[:, j])
-                        for j in range(slope.shape[1])], axis=-1)
-        return np.where(inside[..., None], out, 0.0)
 
     @property
     def residual_rms_rad(self) -> np.ndarray:

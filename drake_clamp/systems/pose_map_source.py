@@ -41,3 +41,26 @@ class PoseMapTrajectorySource(LeafSystem):
 
     def _calc_force(self, context, output):
         output.SetFromVector(np.atleast_1d(self._profile.force(self._local_time(context))))
+
+
+class GpPoseMapTrajectorySource(PoseMapTrajectorySource):
+    """The same trajectories through a GP pose map at one location (``PoseMapAtLocation``),
+    with the map's predicted standard deviation at the current force on the extra output
+    ``predicted_std`` (rad, per joint).
+
+    Guard: construction refuses (ValueError) a map whose predicted std anywhere on the
+    profile exceeds ``max_std_rad``; the thesis's epsilon = 0.01 rad is the variation that
+    breaks normality (section 5.2)."""
+
+    def __init__(self, pose_map, profile: SigmoidForceProfile, start_s: float,
+                 max_std_rad: float = np.inf):
+        worst = float(np.max(pose_map.std_grid_rad))
+        if worst > max_std_rad:
+            raise ValueError(f"the pose map's predicted std reaches {worst:.4f} rad at "
+                             f"X_w = {1e3 * pose_map.location_m:.1f} mm, above the bound "
+                             f"{max_std_rad} rad: measure closer to this location first")
+        super().__init__(pose_map, profile, start_s)
+        self.DeclareVectorOutputPort("predicted_std", 3, self._calc_std)
+
+    def _calc_std(self, context, output):
+        output.SetFromVector(self._map.std(self._profile.force(self._local_time(context))))

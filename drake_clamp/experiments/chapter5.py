@@ -1,0 +1,193 @@
+"""Thesis chapter 5: a GP pose map over force and location, measurement locations chosen by
+active learning (Algorithm 4) or in order (linear positioning), and fast replays at a
+location never measured.
+
+A measurement at X_w is the stiffness-based interaction (section 5.1.2) from 0 to 10 N in
+increments of dF_n = 0.5 N, the station in its initial pose for X_w; its accepted points
+are the samples of Theta(F_z, X_w).  Measuring every candidate once gives a ground truth the
+thesis did not have; it is cached on disk and used for evaluation, and as the measurement
+each strategy gets when it asks for a location (the same simulation either way).
+"""
+
+from __future__ import annotations
+
+import copy
+import json
+from pathlib import Path
+
+import numpy as np
+from joblib import Parallel, delayed
+
+from drake_clamp.experiments.chapter3 import replay
+from drake_clamp.experiments.interaction import run_interaction
+from drake_clamp.learning.active import learn_pose_map
+from drake_clamp.learning.gp_pose_map import GpPoseMap, PoseMapAtLocation, station_signature
+from drake_clamp.scenario import Scenario
+from drake_clamp.systems.pose_map_source import GpPoseMapTrajectorySource
+
+GROUND_TRUTH = "ground_truth.npz"
+
+
+def candidates_m(scenario: Scenario) -> list[float]:
+    c = scenario.pose_map
+    n = int(round((c.last_location_m - c.first_location_m) / c.location_step_m)) + 1
+    return [round(c.first_location_m + k * c.location_step_m, 6) for k in range(n)]
+
+
+def force_levels_N(scenario: Scenario) -> np.ndarray:
+    c = scenario.pose_map
+    K = int(round(scenario.stiffness.target_normal_force_N / c.normal_force_increment_N))
+    return np.arange(K + 1) * c.normal_force_increment_N
+
+
+def measure_location(scenario: Scenario, location_m: float) -> dict:
+    """The stiffness-based measurement at ``location_m``: accepted (F_z, theta) samples."""
+    config = copy.deepcopy(scenario)
+    config.station.tool_location_m = location_m
+    config.stiffness.normal_force_increment_N = scenario.pose_map.normal_force_increment_N
+    result = run_interaction(config, "stiffness")
+    log = result.log
+    keep = log.accepted
+    return {"location_m": location_m, "force_N": log.wrench[keep, 0], "theta_rad": log.theta[keep],
+            "succeeded": result.summary["succeeded"],
+            "failure_reason": result.summary["failure_reason"],
+            "iterations": result.summary["iterations"]}
+
+
+def ground_truth(scenario: Scenario, folder: Path, jobs: int = 2, progress=None) -> dict:
+    """All candidates measured once, cached in ``folder/ground_truth.npz`` (reused while the
+    scenario's station, stiffness and pose-map settings are unchanged)."""
+    progress = progress or (lambda line: print(line, flush=True))
+    key = json.dumps({"station": station_signature(scenario.station),
+                      "location": scenario.station.tool_location_m,
+                      "stiffness": vars(scenario.stiffness), "pose_map": vars(scenario.pose_map)},
+                     sort_keys=True, default=str)
+    path = folder / GROUND_TRUTH
+    if path.is_file():
+        with np.load(path, allow_pickle=False) as data:
+            if str(data["key"]) == key:
+                progress(f"  ground truth: reusing {path}")
+                return _unpack(data)
+    locations = candidates_m(scenario)
+    progress(f"  ground truth: measuring {len(locations)} locations on {jobs} jobs ...")
+    results = []
+    for done, result in enumerate(Parallel(n_jobs=jobs, return_as="generator")(
+            delayed(measure_location)(scenario, x) for x in locations), start=1):
+        results.append(result)
+        progress(f"  [{done}/{len(locations)}] X_w = {1e3 * result['location_m']:.0f} mm: "
+                 f"{'ok' if result['succeeded'] else 'FAILED: ' + result['failure_reason']}, "
+                 f"{len(result['force_N'])} poses")
+    arrays = {"key": np.array(key), "locations": np.array(locations),
+              "succeeded": np.array([r["succeeded"] for r in results])}
+    for k, r in enumerate(results):
+        arrays[f"force_{k}"] = r["force_N"]
+        arrays[f"theta_{k}"] = r["theta_rad"]
+    np.savez(path, **arrays)
+    with np.load(path, allow_pickle=False) as data:
+        return _unpack(data)
+
+
+def _unpack(data) -> dict:
+    locations = [float(x) for x in data["locations"]]
+    return {"locations": locations, "succeeded": [bool(s) for s in data["succeeded"]],
+            "samples": {x: (np.array(data[f"force_{k}"]), np.array(data[f"theta_{k}"]))
+                        for k, x in enumerate(locations)}}
+
+
+def true_pose(truth: dict, location_m: float, forces_N) -> np.ndarray:
+    """The measured angles at ``location_m`` interpolated at ``forces_N`` (n, 3)."""
+    F, theta = truth["samples"][location_m]
+    order = np.argsort(F)
+    return np.column_stack([np.interp(forces_N, F[order], theta[order, j]) for j in range(3)])
+
+
+def run_pose_map(scenario: Scenario, out, jobs: int = 2) -> dict:
+    """``drake-clamp pose-map``: both strategies, their sigma_bar and true errors against J,
+    and replays at the unmeasured location with the J-measurement maps."""
+    from drake_clamp.report import prepare_report_dir, write_json
+
+    out = prepare_report_dir(out)
+    c = scenario.pose_map
+    truth = ground_truth(scenario, out, jobs)
+    forces = force_levels_N(scenario)
+    signature = station_signature(scenario.station)
+
+    def measure(x):
+        return truth["samples"][x]
+
+    summary = {"strategies": {}, "replay_location_m": c.replay_location_m,
+               "ground_truth_all_succeeded": all(truth["succeeded"])}
+    runs = {}
+    for strategy in ("active", "linear"):
+        print(f"{strategy} learning ...", flush=True)
+        run = learn_pose_map(measure, truth["locations"], forces, strategy, c.epsilon_rad,
+                             c.max_measurements, truth=lambda x, f: true_pose(truth, x, f),
+                             station=signature)
+        runs[strategy] = run
+        print(f"  sequence {[round(1e3 * x) for x in run.sequence_m]} mm; sigma_bar "
+              f"{[round(s, 4) for s in run.sigma_bar_rad]} rad; epsilon reached at J = "
+              f"{run.measurements_to_epsilon}")
+        J = min(c.replay_measurements, len(run.maps))
+        pose_map = run.maps[J - 1]
+        pose_map.save(out / f"pose_map_{strategy}_J{J}.joblib")
+        replays, traces = _replay_sweep(scenario, pose_map, run.sequence_m[:J])
+        summary["strategies"][strategy] = {
+            "sequence_mm": [1e3 * x for x in run.sequence_m],
+            "sigma_bar_rad": run.sigma_bar_rad,
+            "measurements_to_epsilon": run.measurements_to_epsilon,
+            "true_max_error_rad": run.true_max_error_rad,
+            "true_rms_error_rad": run.true_rms_error_rad,
+            "replay_map_measurements": J,
+            "replay_location_measured": any(abs(x - c.replay_location_m) < 1e-9
+                                            for x in run.sequence_m[:J]),
+            "replay": replays,
+            "fastest_acceptable_speed": max((r["speed"] for r in replays if r["acceptable"]),
+                                            default=None),
+            "kernels": pose_map.kernels(),
+        }
+        summary["strategies"][strategy]["_traces"] = traces
+    active = summary["strategies"]["active"]["measurements_to_epsilon"]
+    linear = summary["strategies"]["linear"]["measurements_to_epsilon"]
+    summary["measurement_saving_percent"] = (100.0 * (linear - active) / linear
+                                             if active and linear else None)
+    _plots(scenario, summary, runs, out)
+    for s in summary["strategies"].values():
+        s.pop("_traces")
+    write_json(out / "pose_map_summary.json", summary)
+    return summary
+
+
+def _replay_sweep(scenario: Scenario, gp: GpPoseMap, measured) -> tuple[list[dict], list]:
+    c = scenario.pose_map
+    at = PoseMapAtLocation(gp, c.replay_location_m, scenario.stiffness.target_normal_force_N)
+
+    def source(pose_map, profile, start_s):
+        return GpPoseMapTrajectorySource(pose_map, profile, start_s)
+
+    results, traces = [], []
+    for speed in c.replay_speeds:
+        trace, result = replay(scenario, at, c.measurement_duration_s, speed, c.replay_location_m,
+                               limits=(c.shear_limit_N, c.torque_limit_Nm), make_source=source)
+        result["predicted_std_max_rad"] = float(at.std_grid_rad.max())
+        results.append(result)
+        traces.append(trace)
+        print(f"  replay at {1e3 * c.replay_location_m:.0f} mm, {speed:g}x "
+              f"({result['duration_s']:.1f} s): max |F_x| {result['max_abs_shear_N']:.2f} N, "
+              f"max |T_y| {result['max_abs_torque_Nm']:.3f} N m, "
+              f"F_z {100 * result['final_normal_force_fraction']:.0f}% -> "
+              f"{'acceptable' if result['acceptable'] else 'unacceptable'}", flush=True)
+        if not result["acceptable"]:
+            break
+    return results, traces
+
+
+def _plots(scenario, summary, runs, out: Path) -> None:
+    from drake_clamp.report import plot_replays, plot_sigma_bar
+
+    c = scenario.pose_map
+    plot_sigma_bar(runs, c.epsilon_rad, out / "sigma_bar.png")
+    for strategy, s in summary["strategies"].items():
+        plot_replays(s["_traces"], s["replay"], out / f"replay_{strategy}.png",
+                     scenario.stiffness.target_normal_force_N, c.shear_limit_N, c.torque_limit_Nm,
+                     f"{strategy} map (J = {s['replay_map_measurements']}) replayed at "
+                     f"X_w = {1e3 * c.replay_location_m:.0f} mm", scenario.replay.start_s)

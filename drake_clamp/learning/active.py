@@ -1,0 +1,100 @@
+"""Choosing where to measure: active learning (Algorithm 4) and linear positioning (thesis
+5.1.4-5.1.5).  No Drake here: a measurement is any callable X_w -> (F_z samples, theta
+samples), so the same code runs on simulated or recorded data.
+
+* sigma_bar (Eq. 5.11): the largest predicted standard deviation over the unexplored
+  locations, all joints and all force levels k dF_n, k = 0..K;
+* the next location (Eq. 5.8): the unexplored location whose predicted joint angles at the
+  force levels have the largest summed variance, trace(Sigma_u);
+* stop when sigma_bar <= epsilon or after M measurements.  ``learn_pose_map`` goes on
+  measuring to M anyway when asked (``continue_to_max``), so that sigma_bar and the true
+  error can be plotted against J for every J; ``measurements_to_epsilon`` is where Algorithm 4
+  itself stops.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Callable
+
+import numpy as np
+
+from drake_clamp.learning.gp_pose_map import GpPoseMap
+
+STRATEGIES = ("active", "linear")
+
+
+def sigma_bar(gp: GpPoseMap, unexplored, forces) -> float:
+    """Eq. 5.11 (rad); 0 when nothing is unexplored."""
+    if len(unexplored) == 0:
+        return 0.0
+    return float(max(gp.predict(forces, x)[1].max() for x in unexplored))
+
+
+def accumulated_variance(gp: GpPoseMap, location: float, forces) -> float:
+    """delta(X_w) of Eq. 5.8: trace of the joint covariance Sigma_u of all joints' angles at
+    the force levels at ``location`` (rad^2)."""
+    return float(np.trace(gp.covariance(forces, location)))
+
+
+def next_location(gp: GpPoseMap, unexplored, forces) -> float:
+    """argmax of Eq. 5.8 over the unexplored locations (the first of equal maxima)."""
+    unexplored = list(unexplored)
+    scores = [accumulated_variance(gp, x, forces) for x in unexplored]
+    return unexplored[int(np.argmax(scores))]
+
+
+@dataclass
+class LearningRun:
+    """One strategy's run: per J = 1, 2, ...: the sequence measured so far, sigma_bar and,
+    with a ground truth, the true max and RMS error over the unexplored locations."""
+
+    strategy: str
+    sequence_m: list[float] = field(default_factory=list)
+    sigma_bar_rad: list[float] = field(default_factory=list)
+    true_max_error_rad: list[float] = field(default_factory=list)
+    true_rms_error_rad: list[float] = field(default_factory=list)
+    maps: list[GpPoseMap] = field(default_factory=list)
+    measurements_to_epsilon: int | None = None
+
+
+def learn_pose_map(measure: Callable[[float], tuple[np.ndarray, np.ndarray]], candidates_m,
+                   forces_N, strategy: str, epsilon_rad: float, max_measurements: int,
+                   truth: Callable[[float, np.ndarray], np.ndarray] | None = None,
+                   station: dict | None = None, continue_to_max: bool = True) -> LearningRun:
+    """Algorithm 4 (``strategy='active'``) or linear positioning (``'linear'``: the
+    candidates in increasing order) from the first candidate.  ``truth(X_w, forces)`` gives
+    the true angles (len(forces), 3) for the error columns."""
+    if strategy not in STRATEGIES:
+        raise ValueError(f"strategy must be one of {STRATEGIES} (got {strategy!r})")
+    candidates = sorted(float(x) for x in candidates_m)
+    forces = np.asarray(forces_N, dtype=float)
+    run = LearningRun(strategy)
+    data_F, data_X, data_theta = [], [], []
+    location = candidates[0]
+    while True:
+        if location in run.sequence_m:
+            raise RuntimeError(f"location {location} m was already measured")
+        F, theta = measure(location)
+        data_F.append(np.asarray(F, dtype=float))
+        data_X.append(np.full(len(F), location))
+        data_theta.append(np.asarray(theta, dtype=float))
+        run.sequence_m.append(location)
+        gp = GpPoseMap.fit(np.concatenate(data_F), np.concatenate(data_X),
+                           np.concatenate(data_theta), station)
+        run.maps.append(gp)
+        unexplored = [x for x in candidates if x not in run.sequence_m]
+        run.sigma_bar_rad.append(sigma_bar(gp, unexplored, forces))
+        if truth is not None:
+            errors = np.concatenate([(gp.predict(forces, x)[0] - truth(x, forces)).ravel()
+                                     for x in unexplored]) if unexplored else np.zeros(1)
+            run.true_max_error_rad.append(float(np.max(np.abs(errors))))
+            run.true_rms_error_rad.append(float(np.sqrt(np.mean(errors**2))))
+        J = len(run.sequence_m)
+        if run.measurements_to_epsilon is None and run.sigma_bar_rad[-1] <= epsilon_rad:
+            run.measurements_to_epsilon = J
+        stop = J >= max_measurements or not unexplored or \
+            (run.measurements_to_epsilon is not None and not continue_to_max)
+        if stop:
+            return run
+        location = next_location(gp, unexplored, forces) if strategy == "active" else unexplored[0]
