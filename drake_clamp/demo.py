@@ -13,6 +13,7 @@ from pathlib import Path
 from drake_clamp.experiments.calibration import calibration_table, measure_stiffness
 from drake_clamp.experiments.chapter3 import run_learn, run_reproduce
 from drake_clamp.experiments.chapter4 import run_compare, table_markdown
+from drake_clamp.experiments.chapter5 import run_pose_map
 from drake_clamp.experiments.push import push_summary, run_push
 from drake_clamp.report import plot_deflection, plot_wrench, prepare_report_dir, write_json
 from drake_clamp.scenario import Scenario
@@ -20,11 +21,11 @@ from drake_clamp.scenario import Scenario
 
 def run_demo(scenario: Scenario, out: Path, meshcat=None, full: bool = False) -> dict:
     out = prepare_report_dir(out)
-    print("[1/5] calibration: four probe simulations ...", flush=True)
+    print("[1/6] calibration: four probe simulations ...", flush=True)
     calibration = measure_stiffness(scenario.station)
     print(calibration_table(calibration))
 
-    print("[2/5] scripted push along the tool axis ...", flush=True)
+    print("[2/6] scripted push along the tool axis ...", flush=True)
     if meshcat is None:
         from pydrake.geometry import Meshcat, MeshcatParams
         meshcat = Meshcat(MeshcatParams(host="localhost", port=0))
@@ -37,22 +38,27 @@ def run_demo(scenario: Scenario, out: Path, meshcat=None, full: bool = False) ->
                 bands=[10.0, None, None])
     plot_deflection(trace, out / "push_deflection.png", "Guide displacement during the push")
 
-    print("[3/5] chapter 3: learning with the heuristic controller ...", flush=True)
+    print("[3/6] chapter 3: learning with the heuristic controller ...", flush=True)
     learned = run_learn(scenario, out)
-    print("[4/5] chapter 3: LOESS map and replays ...", flush=True)
+    print("[4/6] chapter 3: LOESS map and replays ...", flush=True)
     reproduced = run_reproduce(scenario, out)
 
     trials = 7 if full else scenario.demo.compare_trials
-    print(f"[5/5] chapter 4: heuristic against stiffness estimation, {trials} trials a cell ...",
+    print(f"[5/6] chapter 4: heuristic against stiffness estimation, {trials} trials a cell ...",
           flush=True)
     compared = run_compare(scenario, out / "chapter4", trials, scenario.demo.jobs)
 
+    print("[6/6] chapter 5: GP pose map, active learning, replays where nothing was measured ...",
+          flush=True)
+    pose_map = run_pose_map(scenario, out / "chapter5", scenario.demo.jobs)
+
     summary = {"calibration": calibration, "push": push, "learn": learned,
-               "reproduce": reproduced, "compare_stiffness": compared}
+               "reproduce": reproduced, "compare_stiffness": compared, "pose_map": pose_map}
     write_json(out / "summary.json", summary)
     (out / "report.md").write_text(_report(scenario, calibration, push)
                                    + _chapter3_report(scenario, learned, reproduced)
-                                   + _chapter4_report(compared, trials))
+                                   + _chapter4_report(compared, trials)
+                                   + _chapter5_report(scenario, pose_map))
     print(f"push: F_z {push['final_normal_force_N']:.2f} N, max |F_x| {push['max_abs_shear_N']:.2f} N, "
           f"max |T_y| {push['max_abs_torque_Nm']:.3f} N m, real-time factor {push['realtime_factor']:.1f}")
     print(f"wrote report {out / 'report.md'}")
@@ -186,4 +192,48 @@ Iterations at the increments nearest 1 N, heuristic over stiffness estimation:
 ![heuristic trial](chapter4/trial_heuristic.png)
 
 ![stiffness trial](chapter4/trial_stiffness.png)
+"""
+
+
+def _chapter5_report(scenario, summary) -> str:
+    c = scenario.pose_map
+    lines = []
+    for name, s in summary["strategies"].items():
+        lines.append(f"| {name} | {', '.join(f'{x:.0f}' for x in s['sequence_mm'])} | "
+                     f"{s['measurements_to_epsilon']} | "
+                     f"{', '.join(f'{x:.4f}' for x in s['sigma_bar_rad'][:-1])} | "
+                     f"{', '.join(f'{x:.4f}' for x in s['true_max_error_rad'][:-1])} |")
+    replays = []
+    for name, s in summary["strategies"].items():
+        for r in s["replay"]:
+            replays.append(f"| {name} (J = {s['replay_map_measurements']}) | {r['speed']:g}x | "
+                           f"{r['duration_s']:.1f} | {r['max_abs_shear_N']:.2f} | "
+                           f"{r['max_abs_torque_Nm']:.3f} | {100 * r['final_normal_force_fraction']:.0f} | "
+                           f"{'yes' if r['acceptable'] else 'no'} |")
+    saving = summary["measurement_saving_percent"]
+    return f"""
+## Chapter 5: a GP pose map over force and location
+
+Candidates {1e3 * c.first_location_m:.0f}-{1e3 * c.last_location_m:.0f} mm every {1e3 * c.location_step_m:.0f} mm, each
+measured by the stiffness-based interaction in {c.normal_force_increment_N} N steps; epsilon = {c.epsilon_rad} rad.
+The true error is against the ground truth (every candidate measured once), which the thesis did not have.
+
+| strategy | sequence (mm) | measurements to epsilon | sigma_bar per J (rad) | true max error per J (rad) |
+|---|---|---|---|---|
+{chr(10).join(lines)}
+
+Measurement saving of active learning: **{'n/a' if saving is None else f'{saving:.1f}%'}** (the thesis: 77.8%).
+
+![sigma bar](chapter5/sigma_bar.png)
+
+Replays at X_w = {1e3 * c.replay_location_m:.0f} mm (1x = a {c.measurement_duration_s:g} s sigmoid), limits
+|F_x| < {c.shear_limit_N:g} N, |T_y| < {c.torque_limit_Nm:g} N m:
+
+| map | speed | duration (s) | max abs F_x (N) | max abs T_y (N m) | final F_z (%) | acceptable |
+|---|---|---|---|---|---|---|
+{chr(10).join(replays)}
+
+![active replays](chapter5/replay_active.png)
+
+![linear replays](chapter5/replay_linear.png)
 """

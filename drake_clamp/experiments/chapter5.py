@@ -3,8 +3,8 @@ active learning (Algorithm 4) or in order (linear positioning), and fast replays
 location never measured.
 
 A measurement at X_w is the stiffness-based interaction (section 5.1.2) from 0 to 10 N in
-increments of dF_n = 0.5 N, the station in its initial pose for X_w; its accepted points
-are the samples of Theta(F_z, X_w).  Measuring every candidate once gives a ground truth the
+increments of dF_n = 0.5 N, the station in its initial pose for X_w; its settled accepted
+poses (``InteractionLog.settled_poses``) are the samples of Theta(F_z, X_w).  Measuring every candidate once gives a ground truth the
 thesis did not have; it is cached on disk and used for evaluation, and as the measurement
 each strategy gets when it asks for a location (the same simulation either way).
 """
@@ -47,7 +47,7 @@ def measure_location(scenario: Scenario, location_m: float) -> dict:
     config.stiffness.normal_force_increment_N = scenario.pose_map.normal_force_increment_N
     result = run_interaction(config, "stiffness")
     log = result.log
-    keep = log.accepted
+    keep = log.settled_poses
     return {"location_m": location_m, "force_N": log.wrench[keep, 0], "theta_rad": log.theta[keep],
             "succeeded": result.summary["succeeded"],
             "failure_reason": result.summary["failure_reason"],

@@ -6,7 +6,9 @@ in the same columns can be learned from.  No Drake here.
 
 Columns: ``time_s``, ``tool_location_m`` (X_w), ``F_z_N``, ``F_x_N``, ``T_y_Nm`` (measured,
 tool-contact frame), ``theta_1_rad`` .. ``theta_3_rad`` (measured joint angles),
-``theta_cmd_1_rad`` .. ``theta_cmd_3_rad`` (commanded), ``kind`` (one of ``STEP_KINDS``),
+``theta_cmd_1_rad`` .. ``theta_cmd_3_rad`` (commanded), ``kind`` (one of ``STEP_KINDS``;
+Algorithm 3 records each joint of an increment: ``joint_move`` for the first two joints and
+``increment`` for the last, which completes it),
 ``accepted`` (1 where |F_x| and |T_y| are within the thresholds: the thesis's red points).
 """
 
@@ -20,7 +22,7 @@ from pathlib import Path
 import numpy as np
 
 STEP_KINDS = ("initial", "increment", "torque_correction", "shear_correction", "probe",
-              "correction")
+              "correction", "joint_move")
 NUMERIC_COLUMNS = ("time_s", "tool_location_m", "F_z_N", "F_x_N", "T_y_Nm",
                    "theta_1_rad", "theta_2_rad", "theta_3_rad",
                    "theta_cmd_1_rad", "theta_cmd_2_rad", "theta_cmd_3_rad")
@@ -52,6 +54,14 @@ class InteractionLog:
     def wrench(self) -> np.ndarray:
         """(n, 3) [F_z, F_x, T_y]."""
         return self.values[:, 2:5]
+
+    @property
+    def settled_poses(self) -> np.ndarray:
+        """Rows where a whole step is complete and the thresholds hold: the initial point and
+        accepted increments and corrections (not probes, not the first joints of a move)."""
+        complete = np.isin(self.kinds, ("initial", "increment", "torque_correction",
+                                        "shear_correction", "correction"))
+        return complete & self.accepted
 
     @property
     def theta(self) -> np.ndarray:

@@ -120,7 +120,7 @@ FAILURES = ("", "normal force over its hard limit", "shear force over its hard l
 _PENDING, _Q = slice(11, 14), slice(14, 17)
 _RECORD = slice(17, 17 + RECORD_SIZE)
 _SIZE = 17 + RECORD_SIZE
-_KINDS = ("initial", "probe", "increment", "correction")
+_KINDS = ("initial", "probe", "increment", "correction", "joint_move")
 
 
 def stiffness_moves(K: np.ndarray, dF: np.ndarray, max_condition: float,
@@ -234,7 +234,7 @@ class StiffnessBasedController(LeafSystem):
             joint = int(s[_NEXT_JOINT])
             dq[joint] = s[_PENDING][joint]
             s[_NEXT_JOINT] += 1
-            kind = 2
+            kind = 2 if joint == 2 else 4
         else:
             if s[_INCREMENTS] + s[_CORRECTIONS] >= c.max_steps:
                 s[_PHASE], s[_FAILURE] = FAILED, 4
@@ -252,7 +252,7 @@ class StiffnessBasedController(LeafSystem):
                 s[_PENDING], s[_NEXT_JOINT] = moves, 1
                 dq[0] = moves[0]
                 s[_INCREMENTS] += 1
-                kind = 2
+                kind = 4
             else:  # lines 24-27: one correction move of all joints
                 dq = moves
                 s[_CORRECTIONS] += 1
