@@ -226,8 +226,8 @@ class StiffnessConfig:
     applies each joint's share of a move in turn, and on this station one joint's share alone
     shears the beam by 15-30 N and raises F_z by up to 4 N (at dF_z = 1 N) before the next
     joint's cancels it, so the shear and torque hard limits are twice the heuristic's and
-    the normal one is 20 N.  ``angle_source``: where Eq. 4.8's dtheta comes from, the joint
-    ``encoders`` (the thesis) or the ``commands`` (see ``StiffnessEstimator``).
+    the normal one is 20 N.  ``angle_source``: what Eq. 4.8 divides by, the ``commands`` (default)
+    or the joint ``encoders`` (see ``StiffnessEstimator`` for why).
     """
 
     target_normal_force_N: float = 10.0
@@ -235,7 +235,7 @@ class StiffnessConfig:
     final_margin_N: float = 0.5
     shear_threshold_N: float = 7.5
     torque_threshold_Nm: float = 0.15
-    angle_source: str = "encoders"
+    angle_source: str = "commands"
     probe_move_rad: float = 0.005
     probes_per_joint: int = 2
     min_measured_move_rad: float = 0.002

@@ -40,6 +40,12 @@ def test_columns_need_one_commanded_joint_and_a_measured_move():
     assert list(got) == [1] and np.allclose(got[1], dF / 0.004)
     # Commanded but the deadband held it (measured 0.1 mrad): no measurement, no division.
     assert column_measurements(dF, np.array([0, 1e-4, 0]), np.array([0, 0.004, 0]), 0.002) == {}
+    # Divided by the commanded move instead, once the encoder has seen the joint move.
+    got = column_measurements(dF, np.array([-0.001, 0.004, 0.0]), np.array([0, 0.005, 0]), 0.002,
+                              divide_by_command=True)
+    assert np.allclose(got[1], dF / 0.005)
+    assert column_measurements(dF, np.array([0, 1e-4, 0]), np.array([0, 0.005, 0]), 0.002,
+                               divide_by_command=True) == {}
     # A correction moves every joint at once: the columns are confounded.
     assert column_measurements(dF, np.full(3, 0.01), np.full(3, 0.01), 0.002) == {}
 

@@ -47,17 +47,20 @@ def kalman_update(k_hat: float, P_hat: float, y: float, Q: float) -> tuple[float
 
 
 def column_measurements(dF: np.ndarray, dtheta: np.ndarray, dtheta_commanded: np.ndarray,
-                        min_move_rad: float) -> dict:
+                        min_move_rad: float, divide_by_command: bool = False) -> dict:
     """The column one record measures: {joint i: dF / dtheta_i} when the move was commanded
     on joint i alone (Algorithm 3 moves and records each joint in turn; a move of several
     joints at once, line 26, confounds the columns) and joint i's measured change reaches
-    ``min_move_rad``; otherwise nothing.  Never divides by a change below ``min_move_rad``.
-    The other joints' measured angles may move a little too: the joints are compliant and
-    coupled through the workpiece; Eq. 4.8 attributes the change to the commanded joint."""
+    ``min_move_rad``; otherwise nothing.  dtheta_i is the measured change, or the commanded
+    one with ``divide_by_command``; either way nothing is divided by a change the encoder
+    did not see.  The other joints' measured angles may move a little too: the joints are
+    compliant and coupled through the workpiece; Eq. 4.8 attributes the change to the
+    commanded joint."""
     commanded = np.flatnonzero(np.abs(dtheta_commanded) > 1e-12)
     if len(commanded) != 1:
         return {}
     i = int(commanded[0])
     if abs(dtheta[i]) < min_move_rad:
         return {}
-    return {i: np.asarray(dF, dtype=float) / dtheta[i]}
+    divisor = dtheta_commanded[i] if divide_by_command else dtheta[i]
+    return {i: np.asarray(dF, dtype=float) / divisor}
