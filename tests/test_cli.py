@@ -22,12 +22,26 @@ def test_calibrate_json_has_the_documented_keys(tmp_path):
         assert summary[key] > 0
 
 
+QUICK_DEMO = """
+replay:
+  speeds: [1, 8]
+pose_map:
+  location_step_m: 0.05
+  max_measurements: 3
+  replay_location_m: 0.34
+  replay_measurements: 2
+  replay_speeds: [1, 8]
+"""
+
+
 def test_demo_writes_a_report_and_never_writes_into_a_foreign_folder(tmp_path):
     out = tmp_path / "report"
-    assert main(["demo", "--out", str(out)]) == 0
+    config = tmp_path / "quick.yaml"
+    config.write_text(QUICK_DEMO)  # fewer speeds and locations: the same code, sooner
+    assert main(["demo", "--config", str(config), "--out", str(out)]) == 0
     for name in ("report.md", "summary.json", "push_wrench.png", "push.html", "learn.html",
                  "interaction_log.csv", "learn_wrench.png", "loess_fit.png", "replay_wrench.png",
-                 "appendix_a_wrench.png", "replay.html"):
+                 "appendix_a_wrench.png", "replay.html", "chapter5/ground_truth.npz"):
         assert (out / name).stat().st_size > 0
     summary = json.loads((out / "summary.json").read_text())
     assert summary["push"]["final_normal_force_N"] > 5.0
@@ -39,8 +53,18 @@ def test_demo_writes_a_report_and_never_writes_into_a_foreign_folder(tmp_path):
     for row in reproduce["speeds"]:
         assert set(row) >= {"speed", "duration_s", "max_abs_shear_N", "max_abs_torque_Nm",
                             "final_normal_force_fraction", "acceptable"}
-    # Replay is faster than learning: at least 2x is acceptable.
-    assert reproduce["fastest_acceptable_speed"] >= 2
+    # Replay is faster than learning: 8x is acceptable.
+    assert reproduce["fastest_acceptable_speed"] == 8
+    compare = summary["compare_stiffness"]
+    assert {r["algorithm"] for r in compare["rows"]} == {"heuristic", "stiffness"}
+    assert compare["iteration_ratio_at_1N"] > 1.0
+    pose_map = summary["pose_map"]
+    for strategy in ("active", "linear"):
+        s = pose_map["strategies"][strategy]
+        assert len(s["sigma_bar_rad"]) == len(s["sequence_mm"]) == 3
+        assert s["replay"] and "fastest_acceptable_speed" in s
+    for name in ("chapter4/table_4_2.md", "chapter4/iterations.png", "chapter5/sigma_bar.png"):
+        assert (out / name).stat().st_size > 0
     assert "<html" in (out / "push.html").read_text()[:2000].lower()
     foreign = tmp_path / "mine"
     foreign.mkdir()

@@ -26,64 +26,43 @@ interaction log (``records_from_samples`` turns its samples into rows).
 from __future__ import annotations
 
 import numpy as np
-from pydrake.systems.framework import LeafSystem
 
 from drake_clamp.scenario import HeuristicConfig
 from drake_clamp.station.arm import ArmKinematics
 from drake_clamp.systems.records import NO_RECORD, RECORD_SIZE, make_record
+from drake_clamp.systems.step_machine import (DONE, FAILED, FAILURES, SETTLING,  # noqa: F401
+                                              WAITING, StepMachineController)
 
-WAITING, SETTLING, DONE, FAILED = 0, 1, 2, 3
 TORQUE_LOOP, SHEAR_LOOP = 0, 1
 KINDS = ("initial", "increment", "torque_correction", "shear_correction")  # in STEP_KINDS
-FAILURES = ("", "normal force over its hard limit", "shear force over its hard limit",
-            "torque over its hard limit", "no convergence within max_steps")
 
-# Discrete state layout: the step machine, the commanded angles, the last record
-# [time, kind, accepted, F_z, F_x, T_y, theta (3), theta_cmd (3)].
-_PHASE, _DECIDE_AT, _LOOP, _STEPS, _INCREMENTS, _CORRECTIONS, _FAILURE, _KIND = range(8)
+# Discrete state: phase, decide at, failure (the base's), then the loop, counters and the
+# last move's kind, the commanded angles and the last record.
+_PHASE, _DECIDE_AT, _FAILURE, _LOOP, _STEPS, _INCREMENTS, _CORRECTIONS, _KIND = range(8)
 _Q = slice(8, 11)
 _RECORD = slice(11, 11 + RECORD_SIZE)
 STATE_SIZE = 11 + RECORD_SIZE
 
 
-class HeuristicInteractionController(LeafSystem):
+class HeuristicInteractionController(StepMachineController):
     """Inputs ``joint_position_measured`` (rad) and ``wrench_measured`` ([F_z, F_x, T_y] in
-    N, N, N m); output ``joint_position_command`` (rad), from state.
+    N, N, N m); outputs ``joint_position_command`` (rad) and ``record``, from state.
 
     ``initialize(context, q0)`` sets the commanded angles to the initial pose."""
 
+    Q, RECORD = _Q, _RECORD
+
     def __init__(self, kinematics: ArmKinematics, config: HeuristicConfig,
                  velocity_limit_rad_per_s, period_s: float):
-        super().__init__()
         self._kinematics = kinematics
-        self._config = config
         self._limits = np.asarray(velocity_limit_rad_per_s, dtype=float)
-        self._q_in = self.DeclareVectorInputPort("joint_position_measured", 3)
-        self._wrench_in = self.DeclareVectorInputPort("wrench_measured", 3)
-        self._state = self.DeclareDiscreteState(STATE_SIZE)
-        self.DeclarePeriodicDiscreteUpdateEvent(period_s, 0.0, self._update)
-        self.DeclareVectorOutputPort("joint_position_command", 3, self._output(_Q),
-                                     {self.xd_ticket()})
-        self.DeclareVectorOutputPort("record", RECORD_SIZE, self._output(_RECORD),
-                                     {self.xd_ticket()})
+        super().__init__(config, STATE_SIZE, period_s)
 
-    # ---- reading the state -------------------------------------------------------------
     def initialize(self, context, q0) -> None:
         state = np.zeros(STATE_SIZE)
         state[_Q] = q0
         state[_RECORD] = NO_RECORD
         context.SetDiscreteState(0, state)
-
-    def _output(self, part):
-        def calc(context, output):
-            output.SetFromVector(context.get_discrete_state(self._state).get_value()[part])
-        return calc
-
-    def phase(self, context) -> int:
-        return int(context.get_discrete_state(self._state).get_value()[_PHASE])
-
-    def finished(self, context) -> bool:
-        return self.phase(context) in (DONE, FAILED)
 
     def counters(self, context) -> dict:
         s = context.get_discrete_state(self._state).get_value()
@@ -94,26 +73,14 @@ class HeuristicInteractionController(LeafSystem):
     # ---- the step machine --------------------------------------------------------------
     def _update(self, context, discrete_state):
         s = context.get_discrete_state(self._state).get_value().copy()
-        t = context.get_time()
-        c = self._config
-        if s[_PHASE] in (DONE, FAILED):
-            return
-        f_z, f_x, t_y = w = self._wrench_in.Eval(context)
-        for code, over in ((1, f_z > c.hard_limit_normal_N),
-                           (2, abs(f_x) > c.hard_limit_shear_N),
-                           (3, abs(t_y) > c.hard_limit_torque_Nm)):
-            if over and s[_PHASE] != WAITING:
-                s[_PHASE], s[_FAILURE] = FAILED, code
-                discrete_state.set_value(self._state, s)
-                return
-        if s[_PHASE] == WAITING and t < c.start_s - 1e-9:
-            return
-        if s[_PHASE] == SETTLING and t < s[_DECIDE_AT] - 1e-9:
-            return
-        q = self._q_in.Eval(context)
-        within = abs(t_y) <= c.torque_threshold_Nm and abs(f_x) <= c.shear_threshold_N
-        s[_RECORD] = make_record(t, KINDS[int(s[_KIND])], within, w, q, s[_Q])
-        self._decide(t, w, q, s)
+        w = self._gate(context, s)
+        if w is not None:
+            t = context.get_time()
+            c = self._config
+            q = self._q_in.Eval(context)
+            within = abs(w[2]) <= c.torque_threshold_Nm and abs(w[1]) <= c.shear_threshold_N
+            s[_RECORD] = make_record(t, KINDS[int(s[_KIND])], within, w, q, s[_Q])
+            self._decide(t, w, q, s)
         discrete_state.set_value(self._state, s)
 
     def _decide(self, t, w, q, s):
@@ -137,9 +104,8 @@ class HeuristicInteractionController(LeafSystem):
             else:
                 move, kind = [c.increment_m, 0.0, 0.0], 1
         dq = np.linalg.solve(self._kinematics.jacobian(q), move)
-        s[_Q] = s[_Q] + dq
-        s[_DECIDE_AT] = t + np.max(np.abs(dq) / self._limits) + c.settle_s
-        s[_PHASE], s[_KIND] = SETTLING, kind
+        self._start_move(s, t, dq, self._limits)
+        s[_KIND] = kind
         s[_STEPS] += 1
         s[_INCREMENTS if kind == 1 else _CORRECTIONS] += 1
 

@@ -24,6 +24,7 @@ from pydrake.systems.framework import LeafSystem
 from drake_clamp.learning.kalman import column_measurements, initial_estimate, kalman_update
 from drake_clamp.scenario import StiffnessConfig
 from drake_clamp.systems.records import NO_RECORD, RECORD_SIZE, make_record
+from drake_clamp.systems.step_machine import DONE, FAILED, FAILURES, StepMachineController
 
 # ---- the estimator ------------------------------------------------------------------------
 # state: [last record time, has previous, records seen, initialized, previous F (3),
@@ -112,14 +113,11 @@ class StiffnessEstimator(LeafSystem):
 
 
 # ---- the controller ------------------------------------------------------------------------
-WAITING, SETTLING, DONE, FAILED = 0, 1, 2, 3
-FAILURES = ("", "normal force over its hard limit", "shear force over its hard limit",
-            "torque over its hard limit", "no convergence within max_steps")
-# state: [phase, decide at, probes done, next joint of the pending increment (3 = none),
-#         increments, corrections, failure, kind, force target, fallbacks, estimate state
-#         (0 probing, 1 waiting for the estimator's first estimate, 2 ready),
+# state: [phase, decide at, failure (the base's), probes done, next joint of the pending
+#         increment (3 = none), increments, corrections, kind, force target, fallbacks,
+#         estimate state (0 probing, 1 waiting for the estimator's first estimate, 2 ready),
 #         pending dTheta (3), commanded theta (3), record (12)]
-(_PHASE, _DECIDE_AT, _PROBES, _NEXT_JOINT, _INCREMENTS, _CORRECTIONS, _FAILURE, _KIND,
+(_PHASE, _DECIDE_AT, _FAILURE, _PROBES, _NEXT_JOINT, _INCREMENTS, _CORRECTIONS, _KIND,
  _TARGET, _FALLBACKS, _ESTIMATE) = range(11)
 _PENDING, _Q = slice(11, 14), slice(14, 17)
 _RECORD = slice(17, 17 + RECORD_SIZE)
@@ -147,24 +145,17 @@ def stiffness_moves(K: np.ndarray, dF: np.ndarray, max_condition: float,
     return np.clip(dtheta, -max_joint_step_rad, max_joint_step_rad), fallback
 
 
-class StiffnessBasedController(LeafSystem):
+class StiffnessBasedController(StepMachineController):
     """Inputs ``joint_position_measured`` (rad), ``wrench_measured`` ([F_z, F_x, T_y]) and
     ``stiffness_estimate`` (9, from StiffnessEstimator); outputs ``joint_position_command``
     (rad) and ``record``, from state."""
 
+    Q, RECORD = _Q, _RECORD
+
     def __init__(self, config: StiffnessConfig, velocity_limit_rad_per_s, period_s: float):
-        super().__init__()
-        self._config = config
         self._limits = np.asarray(velocity_limit_rad_per_s, dtype=float)
-        self._q_in = self.DeclareVectorInputPort("joint_position_measured", 3)
-        self._wrench_in = self.DeclareVectorInputPort("wrench_measured", 3)
+        super().__init__(config, _SIZE, period_s)
         self._k_in = self.DeclareVectorInputPort("stiffness_estimate", 9)
-        self._state = self.DeclareDiscreteState(_SIZE)
-        self.DeclarePeriodicDiscreteUpdateEvent(period_s, 0.0, self._update)
-        self.DeclareVectorOutputPort("joint_position_command", 3, self._output(_Q),
-                                     {self.xd_ticket()})
-        self.DeclareVectorOutputPort("record", RECORD_SIZE, self._output(_RECORD),
-                                     {self.xd_ticket()})
 
     @property
     def probe_records(self) -> int:
@@ -174,17 +165,6 @@ class StiffnessBasedController(LeafSystem):
         s = np.zeros(_SIZE)
         s[_Q], s[_RECORD], s[_NEXT_JOINT] = q0, NO_RECORD, 3
         context.SetDiscreteState(0, s)
-
-    def _output(self, part):
-        def calc(context, output):
-            output.SetFromVector(context.get_discrete_state(self._state).get_value()[part])
-        return calc
-
-    def phase(self, context) -> int:
-        return int(context.get_discrete_state(self._state).get_value()[_PHASE])
-
-    def finished(self, context) -> bool:
-        return self.phase(context) in (DONE, FAILED)
 
     def counters(self, context) -> dict:
         s = context.get_discrete_state(self._state).get_value()
@@ -196,26 +176,19 @@ class StiffnessBasedController(LeafSystem):
 
     def _update(self, context, discrete_state):
         s = context.get_discrete_state(self._state).get_value().copy()
+        w = self._gate(context, s)
+        if w is not None:
+            self._step(context, w, s)
+        discrete_state.set_value(self._state, s)
+
+    def _step(self, context, w, s):
         c, t = self._config, context.get_time()
-        if s[_PHASE] in (DONE, FAILED):
-            return
-        w = self._wrench_in.Eval(context)
-        for code, over in ((1, w[0] > c.hard_limit_normal_N), (2, abs(w[1]) > c.hard_limit_shear_N),
-                           (3, abs(w[2]) > c.hard_limit_torque_Nm)):
-            if over and s[_PHASE] != WAITING:
-                s[_PHASE], s[_FAILURE] = FAILED, code
-                discrete_state.set_value(self._state, s)
-                return
-        if (s[_PHASE] == WAITING and t < c.start_s - 1e-9) or \
-                (s[_PHASE] == SETTLING and t < s[_DECIDE_AT] - 1e-9):
-            return
         within = abs(w[1]) <= c.shear_threshold_N and abs(w[2]) <= c.torque_threshold_Nm
         K = self._k_in.Eval(context).reshape(3, 3)
         if s[_ESTIMATE] == 1:  # the last probe is recorded; the estimator takes a period
             if np.any(K):
                 s[_ESTIMATE] = 2
                 self._decide(t, w, within, s, K)
-                discrete_state.set_value(self._state, s)
             return
         q = self._q_in.Eval(context)
         s[_RECORD] = make_record(t, _KINDS[int(s[_KIND])], within, w, q, s[_Q])
@@ -223,7 +196,6 @@ class StiffnessBasedController(LeafSystem):
             s[_ESTIMATE] = 1  # decide once the estimator has read this record
         else:
             self._decide(t, w, within, s, K)
-        discrete_state.set_value(self._state, s)
 
     def _decide(self, t, w, within, s, K):
         c = self._config
@@ -261,6 +233,5 @@ class StiffnessBasedController(LeafSystem):
                 dq = moves
                 s[_CORRECTIONS] += 1
                 kind = 3
-        s[_Q] = s[_Q] + dq
-        s[_DECIDE_AT] = t + np.max(np.abs(dq) / self._limits) + c.settle_s
-        s[_PHASE], s[_KIND] = SETTLING, kind
+        self._start_move(s, t, dq, self._limits)
+        s[_KIND] = kind
