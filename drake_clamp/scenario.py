@@ -295,7 +295,7 @@ class PoseMapConfig:
     replay_location_m: float = 0.355
     replay_measurements: int = 4
     measurement_duration_s: float = 93.0
-    replay_speeds: list[float] = field(default_factory=lambda: [1, 2, 4, 8, 16, 32, 64, 128])
+    replay_speeds: list[float] = field(default_factory=lambda: [1, 2, 4, 8, 16, 32, 64, 128, 256, 512])
     shear_limit_N: float = 15.0
     torque_limit_Nm: float = 0.3
 

@@ -18,10 +18,11 @@ from pathlib import Path
 import numpy as np
 from joblib import Parallel, delayed
 
-from drake_clamp.experiments.chapter3 import replay
+from drake_clamp.experiments.chapter3 import replay, velocity_limit_speed
 from drake_clamp.experiments.interaction import run_interaction
 from drake_clamp.learning.active import learn_pose_map
 from drake_clamp.learning.gp_pose_map import GpPoseMap, PoseMapAtLocation, station_signature
+from drake_clamp.learning.profile import SigmoidForceProfile
 from drake_clamp.scenario import Scenario
 from drake_clamp.systems.pose_map_source import GpPoseMapTrajectorySource
 
@@ -56,11 +57,13 @@ def measure_location(scenario: Scenario, location_m: float) -> dict:
 
 def ground_truth(scenario: Scenario, folder: Path, jobs: int = 2, progress=None) -> dict:
     """All candidates measured once, cached in ``folder/ground_truth.npz`` (reused while the
-    scenario's station, stiffness and pose-map settings are unchanged)."""
+    station, the stiffness-based interaction, the candidates and dF_n are unchanged)."""
     progress = progress or (lambda line: print(line, flush=True))
     key = json.dumps({"station": station_signature(scenario.station),
                       "location": scenario.station.tool_location_m,
-                      "stiffness": vars(scenario.stiffness), "pose_map": vars(scenario.pose_map)},
+                      "stiffness": vars(scenario.stiffness),
+                      "candidates_m": candidates_m(scenario),
+                      "increment_N": scenario.pose_map.normal_force_increment_N},
                      sort_keys=True, default=str)
     path = folder / GROUND_TRUTH
     if path.is_file():
@@ -130,7 +133,12 @@ def run_pose_map(scenario: Scenario, out, jobs: int = 2) -> dict:
         J = min(c.replay_measurements, len(run.maps))
         pose_map = run.maps[J - 1]
         pose_map.save(out / f"pose_map_{strategy}_J{J}.joblib")
-        replays, traces = _replay_sweep(scenario, pose_map, run.sequence_m[:J])
+        replays, traces = _replay_sweep(scenario, pose_map)
+        at = PoseMapAtLocation(pose_map, c.replay_location_m, scenario.stiffness.target_normal_force_N)
+        limit_speed = velocity_limit_speed(
+            at, SigmoidForceProfile(scenario.stiffness.target_normal_force_N,
+                                    c.measurement_duration_s, scenario.replay.sigmoid_steepness),
+            scenario.station.arm.joint_velocity_limit_rad_per_s)
         summary["strategies"][strategy] = {
             "sequence_mm": [1e3 * x for x in run.sequence_m],
             "sigma_bar_rad": run.sigma_bar_rad,
@@ -143,6 +151,7 @@ def run_pose_map(scenario: Scenario, out, jobs: int = 2) -> dict:
             "replay": replays,
             "fastest_acceptable_speed": max((r["speed"] for r in replays if r["acceptable"]),
                                             default=None),
+            "velocity_limit_speed": limit_speed,
             "kernels": pose_map.kernels(),
         }
         summary["strategies"][strategy]["_traces"] = traces
@@ -157,7 +166,7 @@ def run_pose_map(scenario: Scenario, out, jobs: int = 2) -> dict:
     return summary
 
 
-def _replay_sweep(scenario: Scenario, gp: GpPoseMap, measured) -> tuple[list[dict], list]:
+def _replay_sweep(scenario: Scenario, gp: GpPoseMap) -> tuple[list[dict], list]:
     c = scenario.pose_map
     at = PoseMapAtLocation(gp, c.replay_location_m, scenario.stiffness.target_normal_force_N)
 
