@@ -1,0 +1,33 @@
+"""Chapters 4 and 5 in a few lines: clamp to 10 N with the Kalman-filtered stiffness
+(Algorithm 3), then learn a GP pose map from two locations and predict a third.
+
+    python examples/stiffness_and_pose_map.py
+"""
+
+import copy
+
+import numpy as np
+
+from drake_clamp.experiments.interaction import run_interaction
+from drake_clamp.learning.gp_pose_map import GpPoseMap
+from drake_clamp.scenario import Scenario
+
+scenario = Scenario()
+scenario.stiffness.normal_force_increment_N = 0.5
+samples = {}
+for location in (0.315, 0.415):
+    config = copy.deepcopy(scenario)
+    config.station.tool_location_m = location
+    result = run_interaction(config, "stiffness")
+    print(f"X_w = {1e3 * location:.0f} mm:",
+          {k: result.summary[k] for k in ("succeeded", "iterations", "corrections")})
+    poses = result.log.settled_poses
+    samples[location] = (result.log.wrench[poses, 0], result.log.theta[poses])
+
+F = np.concatenate([f for f, _ in samples.values()])
+X = np.concatenate([np.full(len(f), x) for x, (f, _) in samples.items()])
+theta = np.concatenate([t for _, t in samples.values()])
+gp = GpPoseMap.fit(F, X, theta)
+mean, std = gp.predict([0.0, 5.0, 10.0], 0.365)
+print("predicted pose at 365 mm (rad), rows 0, 5, 10 N:\n", np.round(mean, 4))
+print("predicted std (rad):\n", np.round(std, 4))
