@@ -10,6 +10,9 @@ station:
     min_joint_move_rad: 0.005   # appendix B
     joint_velocity_limit_rad_per_s: [0.628, 0.628, 0.838]
     command_period_s: 0.01
+    joint_sensor: link          # after the joints' compliance (Kinova: output-side sensor)
+    command_latency_s: 0.01     # one 100 Hz API cycle (assumption)
+    velocity_time_constant_s: [0.04, 0.04, 0.027]  # motor velocity lag (assumption)
   beam:
     youngs_modulus_Pa: 68.9e9   # 6061-T6
     width_m: 0.0189
@@ -21,6 +24,10 @@ station:
   sensor:
     accuracy_95_fraction: [0.0100, 0.0125, 0.0150]
     seed: 0
+safety:                         # the safety stop every controller shares
+  normal_N: 30.0
+  shear_N: 30.0
+  torque_Nm: 1.0
 push:
   distance_m: 0.014
   duration_s: 4.0

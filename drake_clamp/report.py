@@ -194,23 +194,39 @@ def plot_campaign(summary: dict, key: str, ylabel: str, path: Path, title: str) 
 
 
 def plot_sigma_bar(runs: dict, epsilon_rad: float, path: Path) -> Path:
-    """Thesis Fig. 5.4, and beyond it: sigma_bar (the model's own claim, Eq. 5.11) and the
-    true max error over the unexplored locations, against the number of measurements J."""
-    fig, axes = plt.subplots(1, 2, figsize=(11, 4))
+    """Thesis Fig. 5.4, and beyond it, against the number of measurements J = 1..M for both
+    strategies: left, sigma_bar (the model's own claim, Eq. 5.11, the latent std over the
+    unexplored candidates; 0 once none is left, so not drawn there); right, on the fixed
+    evaluation set, the true max error and twice the largest predicted latent std there (the
+    GP's confidence is honest where the first is below the second).  Shared log y axis."""
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4.2), sharey=True)
     for (strategy, run), color in zip(runs.items(), ("C0", "C3")):
         J = np.arange(1, len(run.sigma_bar_rad) + 1)
-        axes[0].semilogy(J[:-1], run.sigma_bar_rad[:-1], "o-", color=color, label=strategy)
+        sigma = np.asarray(run.sigma_bar_rad, dtype=float)
+        drawn = sigma > 0
+        axes[0].semilogy(J[drawn], sigma[drawn], "o-", color=color,
+                         label=f"{strategy}: sigma_bar")
         if run.true_max_error_rad:
-            axes[1].semilogy(J[:-1], run.true_max_error_rad[:-1], "o-", color=color,
-                             label=f"{strategy}, max")
-            axes[1].semilogy(J[:-1], run.true_rms_error_rad[:-1], "s--", color=color, ms=4,
-                             label=f"{strategy}, RMS")
-    for ax, title in zip(axes, ("predicted: sigma_bar (Eq. 5.11)",
-                                "true error at the unexplored locations")):
+            axes[0].semilogy(J, run.true_max_error_rad, "^:", color=color, ms=4, alpha=0.7,
+                             label=f"{strategy}: true max error (evaluation set)")
+            axes[1].semilogy(J, run.true_max_error_rad, "o-", color=color,
+                             label=f"{strategy}: true max error")
+            axes[1].semilogy(J, 2.0 * np.asarray(run.sigma_bar_evaluation_rad), "s--",
+                             color=color, ms=4, label=f"{strategy}: 2 x max predicted std")
+            missed = [j for j, ok in zip(J, run.within_2sigma) if not ok]
+            if missed:
+                axes[1].semilogy(missed, [run.true_max_error_rad[j - 1] for j in missed], "x",
+                                 color="k", ms=9, mew=2)
+        axes[0].set_xticks(J)
+        axes[1].set_xticks(J)
+    if any(not ok for run in runs.values() for ok in run.within_2sigma):
+        axes[1].plot([], [], "x", color="k", ms=9, mew=2, label="error above 2 x std")
+    for ax, title in zip(axes, ("sigma_bar (Eq. 5.11) over the unexplored candidates",
+                                "evaluation set (never measured for training)")):
         ax.axhline(epsilon_rad, color="k", lw=1, ls="--", label="epsilon")
-        ax.set_xlabel("measurement locations J")
-        ax.set_ylabel("rad")
+        ax.set_xlabel("number of measurement locations J")
         ax.set_title(title, fontsize=10)
         ax.grid(alpha=0.3, which="both")
-        ax.legend(fontsize=8)
+        ax.legend(fontsize=7)
+    axes[0].set_ylabel("joint angle std / error (rad)")
     return _save(fig, path, "Learning the pose map: active against linear positioning")

@@ -119,6 +119,30 @@ class ArmConfig:
     period is that of the arm's 100 Hz API.  ``encoder_resolution_rad``: a 16-bit absolute
     encoder (2 pi / 65536); our assumption, the thesis does not state it.
     ``joint_damping_ratio``: of each servo about its own joint inertia at the initial pose.
+
+    ``joint_sensor``: where the joint-angle sensor sits, for every chapter alike (what the
+    controllers, the stiffness estimator and the interaction log read, and what a replay
+    tracks).  ``"link"``: after the joint's compliance, on the link.  ``"motor"``: on the
+    motor side after the gearbox, before the compliance, so it reads the servo's own motion.
+    Kinova's Gen2 actuators (KA-75+ shoulder/elbow, KA-58 wrist) report the angle of an
+    absolute position sensor on the actuator's output, after the harmonic drive: that is why
+    the arm needs no homing at power-up.  The default is therefore ``"link"``, on the
+    assumption that the lumped compliance of the station (the servo's position loop and the
+    harmonic drive's flexspline) lies before that sensor; compliance in the links themselves
+    would lie after it, and ``"motor"`` is the other bound.  Neither placement is chosen for
+    the results it gives; ``compare-stiffness`` reports Table 4.2 for both.
+
+    The actuator model, between the command and the servo's set-point:
+    ``command_latency_s``, the transport delay of a command (a whole number of command
+    periods; assumption: one cycle of the 100 Hz API, the command is applied at the next
+    cycle after it arrives); ``velocity_time_constant_s``, per joint, the first-order lag
+    with which the motor follows its reference motion (velocity-tracking dynamics).  Kinova
+    publishes no velocity-loop bandwidth; 0.04 s (4 Hz) for the large KA-75+ actuators of
+    the shoulder and elbow and 0.027 s (6 Hz) for the small KA-58 of the wrist are our
+    assumption, of the order of a harmonic-drive servo carrying an arm's inertia.  Multi-joint
+    position moves are synchronized: every joint of a move starts and stops together (each
+    joint's speed and acceleration limits scaled down to the slowest joint's duration), the
+    synchronous point-to-point move of industrial controllers.
     """
 
     tool_stiffness_normal_N_per_mm: float = 5.17
@@ -131,6 +155,14 @@ class ArmConfig:
     joint_acceleration_limit_rad_per_s2: float = 2.0
     command_period_s: float = 0.01
     encoder_resolution_rad: float = 2.0 * math.pi / 65536.0
+    joint_sensor: str = "link"
+    command_latency_s: float = 0.01
+    velocity_time_constant_s: list[float] = field(default_factory=lambda: [0.04, 0.04, 0.027])
+
+
+JOINT_SENSORS = ("link", "motor")
+STIFFNESS_VARIANTS = ("joint_by_joint", "synchronized")
+START_POSES = ("kinematic", "map")
 
 
 @dataclass
@@ -175,6 +207,24 @@ class PushConfig:
 
 
 @dataclass
+class SafetyConfig:
+    """The process limits every controller stops at (its safety stop), one set for all.
+
+    If the measured F_z, |F_x| or |T_y| passes its limit in any command period once a run
+    has started, the controller holds its command and the run ends as failed.  The thesis
+    gives no such limits; these are ours: about 3 times the target normal force and 4 and
+    6.7 times chapter 4's shear (7.5 N) and torque (0.15 N m) thresholds, well inside the
+    Mini45's range, so that a correction can still recover from a transient but a run that
+    shears or twists the beam without bound stops.  A target at or above ``normal_N`` is
+    refused by validation.
+    """
+
+    normal_N: float = 30.0
+    shear_N: float = 30.0
+    torque_Nm: float = 1.0
+
+
+@dataclass
 class HeuristicConfig:
     """The heuristics-based controlled interaction (Algorithms 1/2, thesis 3.1.2 and 4.1.2).
 
@@ -188,8 +238,8 @@ class HeuristicConfig:
     Each move travels at the joint speed limits and then waits ``settle_s`` before the sensor
     is read; the learning plot (``learn_wrench.png``) shows each move's transient dying out
     well within it, and 1.2 s makes a step last about 1.2-1.3 s, close to the thesis's 1.4 s
-    (280 s for about 200 steps).  ``hard_limit_*`` stop the run as failed;
-    ``max_steps`` stops one that does not converge.
+    (280 s for about 200 steps).  The safety stop is ``SafetyConfig``'s;
+    ``max_steps`` stops a run that does not converge.
     """
 
     target_normal_force_N: float = 10.0
@@ -200,9 +250,6 @@ class HeuristicConfig:
     correction_distance_m: float = 0.001
     settle_s: float = 1.2
     start_s: float = 0.3
-    hard_limit_normal_N: float = 15.0
-    hard_limit_shear_N: float = 30.0
-    hard_limit_torque_Nm: float = 1.0
     max_steps: int = 600
 
 
@@ -213,21 +260,24 @@ class StiffnessConfig:
     ``probes_per_joint``: the initialization (Table 4.1's procedure) moves each joint by
     ``probe_move_rad`` (the minimum move) forward and back this many times; the spread of
     the resulting dF/dtheta samples is each element's sigma^2.  ``min_measured_move_rad``:
-    a record gives a joint's column a measurement only if that joint's encoder moved at least
-    this much, so the filter never divides by a near-zero change.  It is 40% of the minimum
-    move, not all of it: the joints are compliant and coupled through the welded workpiece,
-    so a commanded 5 mrad move shows as 2.9 (shoulder), 4.2 (elbow) and 4.7 (wrist) mrad on
-    the encoders at the initial pose, and no move as well under 0.1 mrad.  ``variance_floor``: the smallest sigma^2 per row (F_z, F_x, T_y), for
+    a record gives a joint's column a measurement only if that joint's sensed angle changed
+    at least this much, so the filter never divides by a near-zero change (or by a command
+    that the minimum-move deadband held).  It is 40% of the minimum move, not all of it: on
+    a link-side sensor a commanded move shows smaller than itself, because the joints are
+    compliant and coupled through the welded workpiece.  ``variance_floor``: the smallest sigma^2 per row (F_z, F_x, T_y), for
     probes that happen to agree.  ``max_condition``, ``max_joint_step_rad``: the guard on
     K^-1 (see ``stiffness_moves``).  ``final_margin_N``: the running force target is capped at
     the goal plus this margin, so the last increment stops near the goal instead of
     overshooting it by a whole increment (uncapped, 1.5 N increments pushed F_z past the
-    15 N hard limit), yet still asks enough to cross it.  Timing as ``HeuristicConfig``.  Hard limits: Algorithm 3
-    applies each joint's share of a move in turn, and on this station one joint's share alone
-    shears the beam by 15-30 N and raises F_z by up to 4 N (at dF_z = 1 N) before the next
-    joint's cancels it, so the shear and torque hard limits are twice the heuristic's and
-    the normal one is 20 N.  ``angle_source``: what Eq. 4.8 divides by, the ``commands`` (default)
-    or the joint ``encoders`` (see ``StiffnessEstimator`` for why).
+    safety limit), yet still asks enough to cross it.  Timing as ``HeuristicConfig``, safety
+    stop ``SafetyConfig``'s.
+
+    ``variant``: ``"joint_by_joint"`` is Algorithm 3 as written: each joint's share of an
+    increment is applied and recorded in turn, so that each record measures one column of
+    K_m (Eq. 4.8).  ``"synchronized"`` is ours: the whole K^-1 move of an increment is
+    applied to all joints as one synchronized move, which avoids the shear of one joint's
+    share moving alone; since such a move confounds the columns, K_m is then the probes'
+    estimate, refined only by single-joint moves (the probes).
     """
 
     target_normal_force_N: float = 10.0
@@ -235,7 +285,7 @@ class StiffnessConfig:
     final_margin_N: float = 0.5
     shear_threshold_N: float = 7.5
     torque_threshold_Nm: float = 0.15
-    angle_source: str = "commands"
+    variant: str = "joint_by_joint"
     probe_move_rad: float = 0.005
     probes_per_joint: int = 2
     min_measured_move_rad: float = 0.002
@@ -244,9 +294,6 @@ class StiffnessConfig:
     max_joint_step_rad: float = 0.05
     settle_s: float = 1.2
     start_s: float = 0.3
-    hard_limit_normal_N: float = 20.0
-    hard_limit_shear_N: float = 60.0
-    hard_limit_torque_Nm: float = 2.0
     max_steps: int = 200
 
 
@@ -259,8 +306,27 @@ class ReplayConfig:
     within twice the learning thresholds throughout (``HeuristicConfig``; 4 N and 0.1 N m
     for chapter 3's, 15 N and 0.3 N m for chapter 4's, which are also chapter 5's replay
     limits), and F_z over the last second of the hold within ``final_force_tolerance`` of
-    the target.  ``location_offset_m``
-    is appendix A's altered configuration (the contact 2.5 mm towards the mount).
+    the target.  Chapter 3's own thresholds (2 N, 0.05 N m) give the thesis's replay limits
+    ``thesis_shear_limit_N`` (4 N) and ``thesis_torque_limit_Nm`` (0.1 N m); every replay is
+    judged against both sets.  ``location_offset_m`` is appendix A's altered configuration
+    (the contact 2.5 mm towards the mount).
+
+    What a replay commands: a map holds angles of the station's joint sensor
+    (``ArmConfig.joint_sensor``), and the replay tracks them on that sensor through the
+    velocity interface, v = dTheta/dt + ``tracking_gain_per_s`` (Theta_ref(t) - theta_sensed),
+    with Theta_ref(t) = theta_start + Theta(F_d(t)) - Theta(F_0): the map's velocity as
+    feed-forward, and a slow joint-space correction (1/gain = 0.5 s, far below the arm's
+    and the actuator's bandwidth) so that the sensor ends at the map's angles whatever the
+    joints' compliance does to the motor-side motion.  Gain 0 is the thesis's pure
+    feed-forward velocity replay.
+
+    ``start_pose``: where the robot is when the tool and guide are connected.
+    ``"kinematic"``: at the exact inverse-kinematics pose on the true guide, so only the
+    map's dTheta/dF reaches the robot.  ``"map"``: at the map's own prediction
+    Theta(F_0, X_w); the connection is then made quasi-statically: after the sensor's tare
+    the servo moves from the seated pose to the predicted one over ``connection_s`` (a
+    cosine velocity profile), loading the beam as bolting a misplaced tool would, and those
+    forces count against the limits.  The profile starts after the connection in both cases.
     """
 
     speeds: list[float] = field(default_factory=lambda: [1, 2, 3, 4, 6, 8, 12, 16, 24, 32, 48, 64, 96, 128])
@@ -270,6 +336,11 @@ class ReplayConfig:
     sigmoid_steepness: float = 10.0
     loess_frac: float = 0.6666666666666666
     location_offset_m: float = 0.0025
+    thesis_shear_limit_N: float = 4.0
+    thesis_torque_limit_Nm: float = 0.1
+    start_pose: str = "kinematic"
+    connection_s: float = 1.0
+    tracking_gain_per_s: float = 2.0
 
 
 @dataclass
@@ -284,6 +355,11 @@ class PoseMapConfig:
     1x is a sigmoid of ``measurement_duration_s`` (93 s, section 5.2.2), acceptable while
     |F_x| < ``shear_limit_N`` (15 N) and |T_y| < ``torque_limit_Nm`` (0.3 N m) and F_z ends
     within ``replay.final_force_tolerance`` of the target.
+
+    The true error of a map is scored on ``evaluation_locations_m``: fixed locations, none
+    of them a candidate (by default the midpoints 320, 330, ..., 410 mm between them), each
+    measured by its own stiffness-based interaction for the ground truth and never used for
+    training, the same set for both strategies and every J.
     """
 
     first_location_m: float = 0.315
@@ -298,6 +374,13 @@ class PoseMapConfig:
     replay_speeds: list[float] = field(default_factory=lambda: [1, 2, 4, 8, 16, 32, 64, 128, 256, 512])
     shear_limit_N: float = 15.0
     torque_limit_Nm: float = 0.3
+    evaluation_locations_m: list[float] = field(
+        default_factory=lambda: [round(0.320 + 0.010 * k, 6) for k in range(10)])
+
+    def candidate_locations_m(self) -> list[float]:
+        """The candidate set S: first to last location every step (m, rounded to 1 um)."""
+        n = int(round((self.last_location_m - self.first_location_m) / self.location_step_m)) + 1
+        return [round(self.first_location_m + k * self.location_step_m, 6) for k in range(n)]
 
 
 @dataclass
@@ -313,6 +396,7 @@ class DemoConfig:
 class Scenario:
     station: StationConfig = field(default_factory=StationConfig)
     push: PushConfig = field(default_factory=PushConfig)
+    safety: SafetyConfig = field(default_factory=SafetyConfig)
     heuristic: HeuristicConfig = field(default_factory=HeuristicConfig)
     stiffness: StiffnessConfig = field(default_factory=StiffnessConfig)
     replay: ReplayConfig = field(default_factory=ReplayConfig)
@@ -348,6 +432,8 @@ def _walk(obj, prefix=""):
 
 
 _NON_NEGATIVE = {"station.arm.min_joint_move_rad", "station.arm.encoder_resolution_rad",
+                 "station.arm.command_latency_s", "station.arm.velocity_time_constant_s",
+                 "replay.connection_s", "replay.tracking_gain_per_s",
                  "station.sensor.tare_time_s", "station.sensor.seed",
                  "station.sensor.accuracy_95_fraction", "station.sensor.resolution",
                  "push.hold_s", "push.distance_m", "heuristic.start_s", "replay.start_s",
@@ -364,7 +450,7 @@ def validate(scenario: Scenario) -> None:
     geometry that cannot be built."""
     for name, value in _walk(scenario):
         if isinstance(value, str):
-            continue  # the one text field, stiffness.angle_source, is checked below
+            continue  # the text fields are checked against their choices below
         values = value if isinstance(value, list) else [value]
         for v in values:
             if isinstance(v, bool) or not isinstance(v, (int, float)):
@@ -382,9 +468,33 @@ def validate(scenario: Scenario) -> None:
         raise ScenarioError("heuristic.max_steps", "must be an integer")
     if scenario.demo.compare_trials < 2:
         raise ScenarioError("demo.compare_trials", "must be at least 2 (a standard deviation)")
-    if scenario.stiffness.angle_source not in ("encoders", "commands"):
-        raise ScenarioError("stiffness.angle_source", "must be 'encoders' or 'commands' "
-                                                      f"(got {scenario.stiffness.angle_source!r})")
+    for name, value, allowed in (
+            ("station.arm.joint_sensor", scenario.station.arm.joint_sensor, JOINT_SENSORS),
+            ("stiffness.variant", scenario.stiffness.variant, STIFFNESS_VARIANTS),
+            ("replay.start_pose", scenario.replay.start_pose, START_POSES)):
+        if value not in allowed:
+            raise ScenarioError(name, f"must be one of {', '.join(map(repr, allowed))} (got {value!r})")
+    safety = scenario.safety
+    for name, target in (("heuristic.target_normal_force_N", scenario.heuristic.target_normal_force_N),
+                         ("stiffness.target_normal_force_N", scenario.stiffness.target_normal_force_N)):
+        if target >= safety.normal_N:
+            raise ScenarioError(name, f"{target} N is not below the safety limit "
+                                      f"safety.normal_N = {safety.normal_N} N")
+    for name, threshold, limit in (
+            ("heuristic.shear_threshold_N", scenario.heuristic.shear_threshold_N, safety.shear_N),
+            ("stiffness.shear_threshold_N", scenario.stiffness.shear_threshold_N, safety.shear_N),
+            ("heuristic.torque_threshold_Nm", scenario.heuristic.torque_threshold_Nm, safety.torque_Nm),
+            ("stiffness.torque_threshold_Nm", scenario.stiffness.torque_threshold_Nm, safety.torque_Nm)):
+        if threshold >= limit:
+            raise ScenarioError(name, f"{threshold} is not below its safety limit {limit}")
+    arm = scenario.station.arm
+    if len(arm.velocity_time_constant_s) != 3:
+        raise ScenarioError("station.arm.velocity_time_constant_s", "must list 3 values, one per joint")
+    steps = arm.command_latency_s / arm.command_period_s
+    if abs(steps - round(steps)) > 1e-6:
+        raise ScenarioError("station.arm.command_latency_s",
+                            f"must be a whole number of command periods ({arm.command_period_s} s; "
+                            f"got {arm.command_latency_s})")
     if not scenario.replay.speeds:
         raise ScenarioError("replay.speeds", "must list at least one speed factor")
     station = scenario.station
@@ -410,3 +520,17 @@ def validate(scenario: Scenario) -> None:
             raise ScenarioError(name, f"must be <= 0.1 s (got {period})")
         if period < station.time_step_s - 1e-12:
             raise ScenarioError(name, f"must be >= time_step_s = {station.time_step_s} s (got {period})")
+    pose_map = scenario.pose_map
+    if not pose_map.evaluation_locations_m:
+        raise ScenarioError("pose_map.evaluation_locations_m",
+                            "must list at least one location (the true error is scored there)")
+    candidates = pose_map.candidate_locations_m()
+    shared = [x for x in pose_map.evaluation_locations_m
+              if any(abs(x - c) < 1e-6 for c in candidates)]
+    if shared:
+        raise ScenarioError("pose_map.evaluation_locations_m",
+                            f"{', '.join(f'{x:g}' for x in shared)} m {'is' if len(shared) == 1 else 'are'} "
+                            "among the candidates; "
+                            "the evaluation set must be disjoint from the candidates "
+                            f"({pose_map.first_location_m:g}-{pose_map.last_location_m:g} m "
+                            f"every {pose_map.location_step_m:g} m)")

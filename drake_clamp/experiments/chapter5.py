@@ -5,8 +5,11 @@ location never measured.
 A measurement at X_w is the stiffness-based interaction (section 5.1.2) from 0 to 10 N in
 increments of dF_n = 0.5 N, the station in its initial pose for X_w; its settled accepted
 poses (``InteractionLog.settled_poses``) are the samples of Theta(F_z, X_w).  Measuring every candidate once gives a ground truth the
-thesis did not have; it is cached on disk and used for evaluation, and as the measurement
-each strategy gets when it asks for a location (the same simulation either way).
+thesis did not have; it is cached on disk and used as the measurement each strategy gets
+when it asks for a location (the same simulation either way).  The ground truth also
+measures the evaluation locations (``pose_map.evaluation_locations_m``, none of them a
+candidate, each its own simulation); the true error of every map, of both strategies and
+at every J, is scored there and nowhere else.
 """
 
 from __future__ import annotations
@@ -30,9 +33,11 @@ GROUND_TRUTH = "ground_truth.npz"
 
 
 def candidates_m(scenario: Scenario) -> list[float]:
-    c = scenario.pose_map
-    n = int(round((c.last_location_m - c.first_location_m) / c.location_step_m)) + 1
-    return [round(c.first_location_m + k * c.location_step_m, 6) for k in range(n)]
+    return scenario.pose_map.candidate_locations_m()
+
+
+def evaluation_m(scenario: Scenario) -> list[float]:
+    return [round(float(x), 6) for x in scenario.pose_map.evaluation_locations_m]
 
 
 def force_levels_N(scenario: Scenario) -> np.ndarray:
@@ -56,13 +61,16 @@ def measure_location(scenario: Scenario, location_m: float) -> dict:
 
 
 def ground_truth(scenario: Scenario, folder: Path, jobs: int = 2, progress=None) -> dict:
-    """All candidates measured once, cached in ``folder/ground_truth.npz`` (reused while the
-    station, the stiffness-based interaction, the candidates and dF_n are unchanged)."""
+    """All candidates and all evaluation locations measured once each, cached in
+    ``folder/ground_truth.npz`` (reused while the station, the stiffness-based interaction,
+    the candidates, the evaluation locations and dF_n are unchanged).  ``samples`` holds
+    both, keyed by location (the two sets are disjoint)."""
     progress = progress or (lambda line: print(line, flush=True))
     key = json.dumps({"station": station_signature(scenario.station),
                       "location": scenario.station.tool_location_m,
                       "stiffness": vars(scenario.stiffness),
                       "candidates_m": candidates_m(scenario),
+                      "evaluation_m": evaluation_m(scenario),
                       "increment_N": scenario.pose_map.normal_force_increment_N},
                      sort_keys=True, default=str)
     path = folder / GROUND_TRUTH
@@ -71,20 +79,28 @@ def ground_truth(scenario: Scenario, folder: Path, jobs: int = 2, progress=None)
             if str(data["key"]) == key:
                 progress(f"  ground truth: reusing {path}")
                 return _unpack(data)
-    locations = candidates_m(scenario)
-    progress(f"  ground truth: measuring {len(locations)} locations on {jobs} jobs ...")
+    locations, evaluation = candidates_m(scenario), evaluation_m(scenario)
+    every = locations + evaluation
+    progress(f"  ground truth: measuring {len(locations)} candidate and {len(evaluation)} "
+             f"evaluation locations on {jobs} jobs ...")
     results = []
     for done, result in enumerate(Parallel(n_jobs=jobs, return_as="generator")(
-            delayed(measure_location)(scenario, x) for x in locations), start=1):
+            delayed(measure_location)(scenario, x) for x in every), start=1):
         results.append(result)
-        progress(f"  [{done}/{len(locations)}] X_w = {1e3 * result['location_m']:.0f} mm: "
+        kind = "candidate" if done <= len(locations) else "evaluation"
+        progress(f"  [{done}/{len(every)}] X_w = {1e3 * result['location_m']:.0f} mm ({kind}): "
                  f"{'ok' if result['succeeded'] else 'FAILED: ' + result['failure_reason']}, "
                  f"{len(result['force_N'])} poses")
     arrays = {"key": np.array(key), "locations": np.array(locations),
-              "succeeded": np.array([r["succeeded"] for r in results])}
-    for k, r in enumerate(results):
+              "succeeded": np.array([r["succeeded"] for r in results[:len(locations)]]),
+              "evaluation_locations": np.array(evaluation),
+              "evaluation_succeeded": np.array([r["succeeded"] for r in results[len(locations):]])}
+    for k, r in enumerate(results[:len(locations)]):
         arrays[f"force_{k}"] = r["force_N"]
         arrays[f"theta_{k}"] = r["theta_rad"]
+    for k, r in enumerate(results[len(locations):]):
+        arrays[f"evaluation_force_{k}"] = r["force_N"]
+        arrays[f"evaluation_theta_{k}"] = r["theta_rad"]
     np.savez(path, **arrays)
     with np.load(path, allow_pickle=False) as data:
         return _unpack(data)
@@ -92,9 +108,16 @@ def ground_truth(scenario: Scenario, folder: Path, jobs: int = 2, progress=None)
 
 def _unpack(data) -> dict:
     locations = [float(x) for x in data["locations"]]
+    evaluation = [float(x) for x in data["evaluation_locations"]]
+    samples = {x: (np.array(data[f"force_{k}"]), np.array(data[f"theta_{k}"]))
+               for k, x in enumerate(locations)}
+    samples.update({x: (np.array(data[f"evaluation_force_{k}"]),
+                        np.array(data[f"evaluation_theta_{k}"]))
+                    for k, x in enumerate(evaluation)})
     return {"locations": locations, "succeeded": [bool(s) for s in data["succeeded"]],
-            "samples": {x: (np.array(data[f"force_{k}"]), np.array(data[f"theta_{k}"]))
-                        for k, x in enumerate(locations)}}
+            "evaluation_locations": evaluation,
+            "evaluation_succeeded": [bool(s) for s in data["evaluation_succeeded"]],
+            "samples": samples}
 
 
 def true_pose(truth: dict, location_m: float, forces_N) -> np.ndarray:
@@ -119,17 +142,22 @@ def run_pose_map(scenario: Scenario, out, jobs: int = 2) -> dict:
         return truth["samples"][x]
 
     summary = {"strategies": {}, "replay_location_m": c.replay_location_m,
-               "ground_truth_all_succeeded": all(truth["succeeded"])}
+               "evaluation_locations_mm": [1e3 * x for x in truth["evaluation_locations"]],
+               "ground_truth_all_succeeded": all(truth["succeeded"])
+               and all(truth["evaluation_succeeded"])}
     runs = {}
     for strategy in ("active", "linear"):
         print(f"{strategy} learning ...", flush=True)
         run = learn_pose_map(measure, truth["locations"], forces, strategy, c.epsilon_rad,
                              c.max_measurements, truth=lambda x, f: true_pose(truth, x, f),
-                             station=signature)
+                             station=signature, evaluation_m=truth["evaluation_locations"])
         runs[strategy] = run
         print(f"  sequence {[round(1e3 * x) for x in run.sequence_m]} mm; sigma_bar "
               f"{[round(s, 4) for s in run.sigma_bar_rad]} rad; epsilon reached at J = "
               f"{run.measurements_to_epsilon}")
+        print(f"  on the evaluation set: true max error "
+              f"{[round(e, 4) for e in run.true_max_error_rad]} rad; 2 x predicted std "
+              f"{[round(2 * s, 4) for s in run.sigma_bar_evaluation_rad]} rad", flush=True)
         J = min(c.replay_measurements, len(run.maps))
         pose_map = run.maps[J - 1]
         pose_map.save(out / f"pose_map_{strategy}_J{J}.joblib")
@@ -145,6 +173,8 @@ def run_pose_map(scenario: Scenario, out, jobs: int = 2) -> dict:
             "measurements_to_epsilon": run.measurements_to_epsilon,
             "true_max_error_rad": run.true_max_error_rad,
             "true_rms_error_rad": run.true_rms_error_rad,
+            "sigma_bar_evaluation_rad": run.sigma_bar_evaluation_rad,
+            "within_2sigma": run.within_2sigma,
             "replay_map_measurements": J,
             "replay_location_measured": any(abs(x - c.replay_location_m) < 1e-9
                                             for x in run.sequence_m[:J]),

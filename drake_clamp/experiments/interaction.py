@@ -43,13 +43,13 @@ def run_interaction(scenario: Scenario, algorithm: str = "heuristic",
     def add_commander(builder, station):
         if algorithm == "heuristic":
             controller = builder.AddNamedSystem("controller", HeuristicInteractionController(
-                station.kinematics, config, limits, period))
+                station.kinematics, config, scenario.safety, limits, period))
         else:
             controller = builder.AddNamedSystem("controller", StiffnessBasedController(
-                config, limits, period))
+                config, scenario.safety, limits, period))
             estimator = builder.AddNamedSystem("stiffness_estimator", StiffnessEstimator(
                 controller.probe_records, config.min_measured_move_rad, config.variance_floor,
-                period, config.angle_source))
+                period))
             builder.Connect(controller.GetOutputPort("record"), estimator.GetInputPort("record"))
             builder.Connect(estimator.GetOutputPort("stiffness_estimate"),
                             controller.GetInputPort("stiffness_estimate"))

@@ -2,14 +2,22 @@
 5.1.4-5.1.5).  No Drake here: a measurement is any callable X_w -> (F_z samples, theta
 samples), so the same code runs on simulated or recorded data.
 
-* sigma_bar (Eq. 5.11): the largest predicted standard deviation over the unexplored
-  locations, all joints and all force levels k dF_n, k = 0..K;
-* the next location (Eq. 5.8): the unexplored location whose predicted joint angles at the
-  force levels have the largest summed variance, trace(Sigma_u);
+* sigma_bar (Eq. 5.11): the largest predicted standard deviation of the latent joint angles
+  (Eq. 5.7, the fitted measurement noise excluded) over the unexplored locations, all joints
+  and all force levels k dF_n, k = 0..K;
+* the next location (Eq. 5.8): the unexplored location whose predicted latent joint angles
+  at the force levels have the largest summed variance, trace(Sigma_u);
 * stop when sigma_bar <= epsilon or after M measurements.  ``learn_pose_map`` goes on
   measuring to M anyway when asked (``continue_to_max``), so that sigma_bar and the true
   error can be plotted against J for every J; ``measurements_to_epsilon`` is where Algorithm 4
   itself stops.
+
+The true error is scored on one yardstick: a fixed evaluation set of locations, disjoint
+from the candidates and so never measured for training, the same for every strategy and
+every J.  (Over each strategy's own unexplored candidates, the sets would differ between
+strategies and shrink to nothing at J = M.)  Beside it, the GP's own claim there:
+``sigma_bar_evaluation_rad``, the largest predicted latent std over the evaluation set, and
+``within_2sigma``, whether the true max error there is <= twice that claim.
 """
 
 from __future__ import annotations
@@ -25,16 +33,16 @@ STRATEGIES = ("active", "linear")
 
 
 def sigma_bar(gp: GpPoseMap, unexplored, forces) -> float:
-    """Eq. 5.11 (rad); 0 when nothing is unexplored."""
+    """Eq. 5.11 (rad): the latent std (noise excluded); 0 when nothing is unexplored."""
     if len(unexplored) == 0:
         return 0.0
-    return float(max(gp.predict(forces, x)[1].max() for x in unexplored))
+    return float(max(gp.predict(forces, x, include_noise=False)[1].max() for x in unexplored))
 
 
 def accumulated_variance(gp: GpPoseMap, location: float, forces) -> float:
     """delta(X_w) of Eq. 5.8: trace of the joint covariance Sigma_u of all joints' angles at
-    the force levels at ``location`` (rad^2)."""
-    return float(np.trace(gp.covariance(forces, location)))
+    the force levels at ``location`` (rad^2), of the latent angles (noise excluded)."""
+    return float(np.trace(gp.covariance(forces, location, include_noise=False)))
 
 
 def next_location(gp: GpPoseMap, unexplored, forces) -> float:
@@ -46,14 +54,19 @@ def next_location(gp: GpPoseMap, unexplored, forces) -> float:
 
 @dataclass
 class LearningRun:
-    """One strategy's run: per J = 1, 2, ...: the sequence measured so far, sigma_bar and,
-    with a ground truth, the true max and RMS error over the unexplored locations."""
+    """One strategy's run: per J = 1, 2, ...: the sequence measured so far, sigma_bar over
+    the unexplored candidates and, with an evaluation set and its truth, the true max and RMS
+    error over the evaluation set, the largest predicted latent std there, and whether the
+    max error is within twice that."""
 
     strategy: str
     sequence_m: list[float] = field(default_factory=list)
     sigma_bar_rad: list[float] = field(default_factory=list)
     true_max_error_rad: list[float] = field(default_factory=list)
     true_rms_error_rad: list[float] = field(default_factory=list)
+    sigma_bar_evaluation_rad: list[float] = field(default_factory=list)
+    within_2sigma: list[bool] = field(default_factory=list)
+    evaluation_m: list[float] = field(default_factory=list)
     maps: list[GpPoseMap] = field(default_factory=list)
     measurements_to_epsilon: int | None = None
 
@@ -61,15 +74,27 @@ class LearningRun:
 def learn_pose_map(measure: Callable[[float], tuple[np.ndarray, np.ndarray]], candidates_m,
                    forces_N, strategy: str, epsilon_rad: float, max_measurements: int,
                    truth: Callable[[float, np.ndarray], np.ndarray] | None = None,
-                   station: dict | None = None, continue_to_max: bool = True) -> LearningRun:
+                   station: dict | None = None, continue_to_max: bool = True,
+                   evaluation_m=None) -> LearningRun:
     """Algorithm 4 (``strategy='active'``) or linear positioning (``'linear'``: the
-    candidates in increasing order) from the first candidate.  ``truth(X_w, forces)`` gives
-    the true angles (len(forces), 3) for the error columns."""
+    candidates in increasing order) from the first candidate.  With ``evaluation_m`` (fixed
+    locations, none of them a candidate) and ``truth(X_w, forces)``, the true angles
+    (len(forces), 3) there, each J also records the error columns over the evaluation set."""
     if strategy not in STRATEGIES:
         raise ValueError(f"strategy must be one of {STRATEGIES} (got {strategy!r})")
     candidates = sorted(float(x) for x in candidates_m)
+    if (evaluation_m is None) != (truth is None):
+        raise ValueError("the true error needs both an evaluation set and its truth")
+    evaluation = [] if evaluation_m is None else sorted(float(x) for x in evaluation_m)
+    if evaluation_m is not None and not evaluation:
+        raise ValueError("the evaluation set is empty")
+    shared = [x for x in evaluation if any(abs(x - c) < 1e-9 for c in candidates)]
+    if shared:
+        raise ValueError(f"evaluation locations {shared} m are also candidates; the "
+                         "evaluation set must be disjoint from the candidates")
     forces = np.asarray(forces_N, dtype=float)
-    run = LearningRun(strategy)
+    run = LearningRun(strategy, evaluation_m=evaluation)
+    true_at = {x: np.asarray(truth(x, forces), dtype=float) for x in evaluation}
     data_F, data_X, data_theta = [], [], []
     location = candidates[0]
     while True:
@@ -85,11 +110,18 @@ def learn_pose_map(measure: Callable[[float], tuple[np.ndarray, np.ndarray]], ca
         run.maps.append(gp)
         unexplored = [x for x in candidates if x not in run.sequence_m]
         run.sigma_bar_rad.append(sigma_bar(gp, unexplored, forces))
-        if truth is not None:
-            errors = np.concatenate([(gp.predict(forces, x)[0] - truth(x, forces)).ravel()
-                                     for x in unexplored]) if unexplored else np.zeros(1)
-            run.true_max_error_rad.append(float(np.max(np.abs(errors))))
+        if evaluation:
+            errors, stds = [], []
+            for x in evaluation:
+                mean, std = gp.predict(forces, x, include_noise=False)
+                errors.append((mean - true_at[x]).ravel())
+                stds.append(std.ravel())
+            errors, stds = np.concatenate(errors), np.concatenate(stds)
+            max_error, claimed = float(np.max(np.abs(errors))), float(np.max(stds))
+            run.true_max_error_rad.append(max_error)
             run.true_rms_error_rad.append(float(np.sqrt(np.mean(errors**2))))
+            run.sigma_bar_evaluation_rad.append(claimed)
+            run.within_2sigma.append(bool(max_error <= 2.0 * claimed))
         J = len(run.sequence_m)
         if run.measurements_to_epsilon is None and run.sigma_bar_rad[-1] <= epsilon_rad:
             run.measurements_to_epsilon = J

@@ -13,7 +13,11 @@ why:
   mean would pull predictions away from the data towards 0 rad, 2 rad from the real pose.
 
 Predictions give the mean and standard deviation (Eqs. 5.6-5.7) and, for Eq. 5.8, the joint
-covariance over a set of inputs.  No Drake here.
+covariance over a set of inputs.  Both are of the latent function theta_i(W) by default,
+as Eq. 5.7 is: scikit-learn's predictive variance with a ``+ WhiteKernel`` kernel is that of
+a new noisy measurement, k(W, W) including the fitted noise level, so the fitted noise
+(times the ``normalize_y`` scale squared) is taken off again; ``include_noise=True`` keeps
+it.  No Drake here.
 """
 
 from __future__ import annotations
@@ -27,7 +31,7 @@ import joblib
 import numpy as np
 from sklearn.exceptions import ConvergenceWarning
 from sklearn.gaussian_process import GaussianProcessRegressor
-from sklearn.gaussian_process.kernels import RBF, ConstantKernel, WhiteKernel
+from sklearn.gaussian_process.kernels import RBF, ConstantKernel, Sum, WhiteKernel
 
 from drake_clamp.learning.force_grid import ForceGridMap
 
@@ -51,6 +55,24 @@ def _kernel():
     return (ConstantKernel(1.0, (1e-3, 1e3))
             * RBF(length_scale=[1.0, 1.0], length_scale_bounds=(5e-2, 1e2))
             + WhiteKernel(noise_level=1e-4, noise_level_bounds=(1e-8, 1e-1)))
+
+
+def _white_noise_level(kernel) -> float:
+    """The noise level of the WhiteKernel terms summed into ``kernel`` (0 without any); a
+    WhiteKernel inside a product is not additive noise and is not counted."""
+    if isinstance(kernel, WhiteKernel):
+        return float(kernel.noise_level)
+    if isinstance(kernel, Sum):
+        return _white_noise_level(kernel.k1) + _white_noise_level(kernel.k2)
+    return 0.0
+
+
+def fitted_noise_variance(model: GaussianProcessRegressor) -> float:
+    """The fitted white-noise variance of one joint's GP in rad^2: the WhiteKernel's
+    noise_level is in the units of the normalised targets (``normalize_y=True``), so it is
+    scaled by the training std squared, as scikit-learn scales the predictive variance."""
+    scale = float(np.squeeze(getattr(model, "_y_train_std", 1.0)))
+    return _white_noise_level(model.kernel_) * scale**2
 
 
 class GpPoseMap:
@@ -82,17 +104,37 @@ class GpPoseMap:
     def num_joints(self) -> int:
         return len(self.models)
 
-    def predict(self, force_N, location_m) -> tuple[np.ndarray, np.ndarray]:
-        """(mean (n, 3), std (n, 3)) at the inputs (Eqs. 5.6, 5.7)."""
+    def predict(self, force_N, location_m,
+                include_noise: bool = False) -> tuple[np.ndarray, np.ndarray]:
+        """(mean (n, 3), std (n, 3)) at the inputs (Eqs. 5.6, 5.7).  The std is that of the
+        latent angle (Eq. 5.7); ``include_noise=True`` gives that of a new measurement, the
+        fitted white noise added."""
         X = _inputs(force_N, location_m)
-        out = [model.predict(X, return_std=True) for model in self.models]
-        return np.column_stack([m for m, _ in out]), np.column_stack([s for _, s in out])
+        means, stds = [], []
+        for model in self.models:
+            mean, std = model.predict(X, return_std=True)
+            if not include_noise:
+                std = np.sqrt(np.clip(std**2 - fitted_noise_variance(model), 0.0, None))
+            means.append(mean)
+            stds.append(std)
+        return np.column_stack(means), np.column_stack(stds)
 
-    def covariance(self, force_N, location_m) -> np.ndarray:
+    def noise_variance(self) -> np.ndarray:
+        """The fitted white-noise variance sigma^2 of Eq. 5.4 per joint, in rad^2 (3,)."""
+        return np.array([fitted_noise_variance(model) for model in self.models])
+
+    def covariance(self, force_N, location_m, include_noise: bool = False) -> np.ndarray:
         """Joint covariance of all joints' predictions at the inputs: block-diagonal over the
-        joints (independent GPs), (3n, 3n), joint-major as Eq. 5.9's index map."""
+        joints (independent GPs), (3n, 3n), joint-major as Eq. 5.9's index map.  Of the latent
+        angles unless ``include_noise`` (then the fitted noise variance is on the diagonal)."""
         X = _inputs(force_N, location_m)
-        blocks = [model.predict(X, return_cov=True)[1] for model in self.models]
+        blocks = []
+        for model in self.models:
+            block = model.predict(X, return_cov=True)[1]
+            if not include_noise:
+                block = block - fitted_noise_variance(model) * np.eye(len(X))
+                np.fill_diagonal(block, np.clip(np.diag(block), 0.0, None))
+            blocks.append(block)
         n = len(X)
         cov = np.zeros((self.num_joints * n, self.num_joints * n))
         for j, block in enumerate(blocks):

@@ -46,21 +46,23 @@ def kalman_update(k_hat: float, P_hat: float, y: float, Q: float) -> tuple[float
     return k_pred + alpha * innovation, (1.0 - alpha) * P_pred  # (4.14), (4.15)
 
 
-def column_measurements(dF: np.ndarray, dtheta: np.ndarray, dtheta_commanded: np.ndarray,
-                        min_move_rad: float, divide_by_command: bool = False) -> dict:
+def column_measurements(dF: np.ndarray, dtheta_sensed: np.ndarray, dtheta_commanded: np.ndarray,
+                        min_move_rad: float) -> dict:
     """The column one record measures: {joint i: dF / dtheta_i} when the move was commanded
     on joint i alone (Algorithm 3 moves and records each joint in turn; a move of several
-    joints at once, line 26, confounds the columns) and joint i's measured change reaches
-    ``min_move_rad``; otherwise nothing.  dtheta_i is the measured change, or the commanded
-    one with ``divide_by_command``; either way nothing is divided by a change the encoder
-    did not see.  The other joints' measured angles may move a little too: the joints are
-    compliant and coupled through the workpiece; Eq. 4.8 attributes the change to the
-    commanded joint."""
+    joints at once, line 26, confounds the columns) and joint i's sensed change reaches
+    ``min_move_rad``; otherwise nothing.
+
+    dtheta_i is the sensed change (Eq. 4.8: "obtained from robot joint encoders"), never the
+    commanded one: a command that the minimum-move deadband held moves nothing, and the
+    move that finally goes through carries the held remainder with it, so only the sensor
+    knows what the joint did.  The other joints' sensed angles may move a little too (the
+    joints are compliant and coupled through the workpiece); Eq. 4.8 attributes the change
+    to the commanded joint."""
     commanded = np.flatnonzero(np.abs(dtheta_commanded) > 1e-12)
     if len(commanded) != 1:
         return {}
     i = int(commanded[0])
-    if abs(dtheta[i]) < min_move_rad:
+    if abs(dtheta_sensed[i]) < min_move_rad:
         return {}
-    divisor = dtheta_commanded[i] if divide_by_command else dtheta[i]
-    return {i: np.asarray(dF, dtype=float) / divisor}
+    return {i: np.asarray(dF, dtype=float) / dtheta_sensed[i]}

@@ -22,14 +22,16 @@ class MinimumMoveDeadband(LeafSystem):
 
     Every ``period_s`` each joint's held set-point takes the commanded angle only when the
     command differs from it by at least ``min_move_rad``; a smaller change produces no
-    motion.  Input ``joint_position_command`` (rad); output ``joint_position_setpoint`` (rad).
+    motion.  Input ``joint_position_command`` (rad); output ``joint_position_setpoint`` (rad),
+    ``initial_position`` (rad) at construction.
     """
 
-    def __init__(self, num_joints: int, min_move_rad: float, period_s: float):
+    def __init__(self, min_move_rad: float, period_s: float, initial_position):
         super().__init__()
+        q0 = np.asarray(initial_position, dtype=float)
         self._min_move = float(min_move_rad)
-        self._command = self.DeclareVectorInputPort("joint_position_command", num_joints)
-        self._held = self.DeclareDiscreteState(num_joints)
+        self._command = self.DeclareVectorInputPort("joint_position_command", len(q0))
+        self._held = self.DeclareDiscreteState(q0)
         self.DeclarePeriodicDiscreteUpdateEvent(period_s, 0.0, self._update)
         self.DeclareStateOutputPort("joint_position_setpoint", self._held)
 
@@ -41,48 +43,95 @@ class MinimumMoveDeadband(LeafSystem):
         discrete_state.set_value(self._held, np.where(move, command, held))
 
 
-class JointRateLimiter(LeafSystem):
-    """The servo's motor side: moves towards the set-point within the joint velocity limits
-    (rad/s) and acceleration limit (rad/s^2), one step every ``period_s``: a trapezoidal
-    (or, for short moves, triangular) velocity profile that brakes in time to stop at the
-    set-point.
+def lag_factor(time_constant_s, period_s: float) -> np.ndarray:
+    """The exact discrete first-order lag over one period: 1 - exp(-dt / tau); 1 for tau = 0."""
+    tau = np.asarray(time_constant_s, dtype=float)
+    return np.where(tau > 0, -np.expm1(-period_s / np.maximum(tau, 1e-300)), 1.0)
 
-    Input ``joint_position_setpoint`` (rad); output ``desired_state`` = [q_motor, v_motor],
-    the PD set-point of the series-elastic joints.
-    """
 
-    def __init__(self, velocity_limit_rad_per_s, acceleration_limit_rad_per_s2: float,
-                 period_s: float):
+class _ServoMotor(LeafSystem):
+    """What both arm interfaces share: a reference motion (the interface's own, in the
+    ``reference`` state) that the motor follows through a first-order lag of time constant
+    ``velocity_time_constant_s`` per joint (the servo's velocity-tracking dynamics).  The
+    motor state [q_motor, v_motor] is the PD set-point of the series-elastic joints, output
+    ``desired_state``.  Units rad, rad/s."""
+
+    def __init__(self, reference_size: int, velocity_time_constant_s, period_s: float,
+                 initial_position):
         super().__init__()
-        self._limit = np.asarray(velocity_limit_rad_per_s, dtype=float)
-        self._accel = float(acceleration_limit_rad_per_s2)
+        q0 = np.asarray(initial_position, dtype=float)
+        self._n = len(q0)
         self._dt = float(period_s)
-        n = len(self._limit)
-        self._n = n
-        self._setpoint = self.DeclareVectorInputPort("joint_position_setpoint", n)
-        self._motor = self.DeclareDiscreteState(2 * n)
+        self._alpha = lag_factor(velocity_time_constant_s, period_s)
+        self._reference = self.DeclareDiscreteState(
+            np.concatenate([q0, np.zeros(reference_size - self._n)]))
+        self._motor = self.DeclareDiscreteState(np.concatenate([q0, np.zeros(self._n)]))
         self.DeclarePeriodicDiscreteUpdateEvent(period_s, 0.0, self._update)
         self.DeclareStateOutputPort("desired_state", self._motor)
 
+    def _next_reference(self, context, reference: np.ndarray) -> np.ndarray:
+        raise NotImplementedError
+
     def _update(self, context, discrete_state):
-        state = context.get_discrete_state(self._motor).get_value()
-        q, v = state[: self._n], state[self._n:]
-        dt, a = self._dt, self._accel
+        reference = self._next_reference(
+            context, context.get_discrete_state(self._reference).get_value())
+        q_motor = context.get_discrete_state(self._motor).get_value()[: self._n]
+        q_new = q_motor + self._alpha * (reference[: self._n] - q_motor)
+        discrete_state.set_value(self._reference, reference)
+        discrete_state.set_value(self._motor, np.concatenate([q_new, (q_new - q_motor) / self._dt]))
+
+
+def synchronized_move_time(distance, velocity_limit, acceleration_limit) -> np.ndarray:
+    """Rest-to-rest time (s) of a trapezoidal (or, for short moves, triangular) move of
+    ``distance`` (rad, >= 0) under the velocity and acceleration limits."""
+    d = np.asarray(distance, dtype=float)
+    v, a = np.asarray(velocity_limit, dtype=float), float(acceleration_limit)
+    return np.where(d >= v * v / a, d / v + v / a, 2.0 * np.sqrt(d / a))
+
+
+class JointRateLimiter(_ServoMotor):
+    """The position interface's trajectory generator: the reference moves towards the held
+    set-point within the joint velocity limits (rad/s) and the acceleration limit (rad/s^2),
+    one step every ``period_s``, a trapezoidal (or, for short moves, triangular) velocity
+    profile that brakes in time to stop at the set-point.  Joints move synchronized: each
+    joint's limits are scaled so that it takes as long as the slowest joint of the move
+    (velocity by s, acceleration by s^2, s = its own time over the slowest's), so all start
+    and stop together, on a straight line in joint space.
+
+    Input ``joint_position_setpoint`` (rad); output ``desired_state`` = [q_motor, v_motor].
+    """
+
+    def __init__(self, velocity_limit_rad_per_s, acceleration_limit_rad_per_s2: float,
+                 velocity_time_constant_s, period_s: float, initial_position):
+        self._limit = np.asarray(velocity_limit_rad_per_s, dtype=float)
+        self._accel = float(acceleration_limit_rad_per_s2)
+        super().__init__(2 * len(self._limit), velocity_time_constant_s, period_s,
+                         initial_position)
+        self._setpoint = self.DeclareVectorInputPort("joint_position_setpoint", self._n)
+
+    def _next_reference(self, context, reference):
+        n, dt = self._n, self._dt
+        q, v = reference[:n], reference[n:]
         error = self._setpoint.Eval(context) - q
+        times = synchronized_move_time(np.abs(error), self._limit, self._accel)
+        slowest = times.max()
+        scale = times / slowest if slowest > 0 else np.ones(n)
+        limit = self._limit * scale
+        a = np.maximum(self._accel * scale**2, 1e-12)
         # The fastest speed from which the joint can still brake to a stop at the set-point,
         # braking by a * dt each period: v with v dt + (v - a dt) dt + ... = |error|.
         brake = a * dt / 2
         stoppable = np.sign(error) * (np.sqrt(2 * a * np.abs(error) + brake**2) - brake)
-        v_new = np.clip(np.clip(stoppable, -self._limit, self._limit), v - a * dt, v + a * dt)
+        v_new = np.clip(np.clip(stoppable, -limit, limit), v - a * dt, v + a * dt)
         arrive = np.abs(v_new * dt) >= np.abs(error)  # reaches the set-point this step
         q_new = np.where(arrive, q + error, q + v_new * dt)
         v_new = np.where(arrive, 0.0, v_new)
-        discrete_state.set_value(self._motor, np.concatenate([q_new, v_new]))
+        return np.concatenate([q_new, v_new])
 
 
-class JointVelocityIntegrator(LeafSystem):
+class JointVelocityIntegrator(_ServoMotor):
     """The arm's joint-velocity interface (thesis 3.1.4 replays "by commanding the robot to
-    move with the prescribed joint velocities"): the motor side integrates the commanded
+    move with the prescribed joint velocities"): the reference integrates the commanded
     velocity, clipped to the joint velocity limits, every ``period_s``.  A velocity command
     moves the joint smoothly, so the position interface's minimum-move deadband does not
     apply here (appendix B measured it for position commands).
@@ -90,34 +139,31 @@ class JointVelocityIntegrator(LeafSystem):
     Input ``joint_velocity_command`` (rad/s); output ``desired_state`` = [q_motor, v_motor].
     """
 
-    def __init__(self, velocity_limit_rad_per_s, period_s: float):
-        super().__init__()
+    def __init__(self, velocity_limit_rad_per_s, velocity_time_constant_s, period_s: float,
+                 initial_position):
         self._limit = np.asarray(velocity_limit_rad_per_s, dtype=float)
-        self._dt = float(period_s)
-        n = len(self._limit)
-        self._n = n
-        self._velocity = self.DeclareVectorInputPort("joint_velocity_command", n)
-        self._motor = self.DeclareDiscreteState(2 * n)
-        self.DeclarePeriodicDiscreteUpdateEvent(period_s, 0.0, self._update)
-        self.DeclareStateOutputPort("desired_state", self._motor)
+        super().__init__(len(self._limit), velocity_time_constant_s, period_s, initial_position)
+        self._velocity = self.DeclareVectorInputPort("joint_velocity_command", self._n)
 
-    def _update(self, context, discrete_state):
-        q = context.get_discrete_state(self._motor).get_value()[: self._n]
+    def _next_reference(self, context, reference):
         v = np.clip(self._velocity.Eval(context), -self._limit, self._limit)
-        discrete_state.set_value(self._motor, np.concatenate([q + v * self._dt, v]))
+        return reference + v * self._dt
 
 
 class JointEncoder(LeafSystem):
-    """Joint encoders: sample the link-side joint angles every ``period_s`` and round them
-    to ``resolution_rad`` (0 = no rounding).  Input ``state`` = [q, v] of the arm; output
-    ``joint_position_measured`` (rad)."""
+    """Joint encoders: sample joint angles every ``period_s`` and round them to
+    ``resolution_rad`` (0 = no rounding).  Input ``state`` = [q, v] (rad, rad/s) of whatever
+    the sensor sits on: the link side (the plant's arm state) or the motor side (the servo's
+    ``desired_state``); output ``joint_position_measured`` (rad), ``initial_position`` at
+    construction."""
 
-    def __init__(self, num_joints: int, resolution_rad: float, period_s: float):
+    def __init__(self, resolution_rad: float, period_s: float, initial_position):
         super().__init__()
-        self._n = num_joints
+        q0 = np.asarray(initial_position, dtype=float)
+        self._n = num_joints = len(q0)
         self._resolution = float(resolution_rad)
         self._state = self.DeclareVectorInputPort("state", 2 * num_joints)
-        self._reading = self.DeclareDiscreteState(num_joints)
+        self._reading = self.DeclareDiscreteState(self.quantize(q0))
         self.DeclarePeriodicDiscreteUpdateEvent(period_s, 0.0, self._update)
         self.DeclareStateOutputPort("joint_position_measured", self._reading)
 

@@ -7,7 +7,8 @@ input
                                station built with ``interface="velocity"``,
   ``joint_velocity_command``   3 joint velocities (rad/s), the arm's velocity interface
 output
-  ``joint_position_measured``  encoder readings (rad), every command period
+  ``joint_position_measured``  joint sensor readings (rad), every command period, on the
+                               link or the motor side (``ArmConfig.joint_sensor``)
   ``wrench_measured``          [F_z, F_x, T_y] in the tool-contact frame (N, N, N m), noisy
   ``wrench_true``              the same without noise, for evaluation only
   ``tool_pose``                [x, z, pitch] of the tool tip in the world (m, m, rad)
@@ -16,8 +17,9 @@ output
   ``plant_state``              the MultibodyPlant's full state (for visualization, logs)
   ``external_force``           (input) spatial forces on bodies, for calibration probes
 
-Inside: position command -> MinimumMoveDeadband -> JointRateLimiter (or velocity command ->
-JointVelocityIntegrator) -> PD (series-elastic) joints of
+Inside: command -> transport delay (``command_latency_s``) -> MinimumMoveDeadband ->
+JointRateLimiter (or velocity command -> JointVelocityIntegrator), each with the motor's
+velocity-tracking lag -> PD (series-elastic) joints of
 the arm in a discrete MultibodyPlant (SAP), with an inverse-dynamics gravity feed-forward on
 a model of the arm and tool (Kinova's gravity compensation); the tool welded to the beam's
 guide by a SAP weld constraint; encoders, F/T sensor with seeded noise, and the observer.
@@ -39,7 +41,8 @@ from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlant, Multibody
 from pydrake.multibody.tree import PdControllerGains
 from pydrake.systems.controllers import InverseDynamics
 from pydrake.systems.framework import Context, Diagram, DiagramBuilder
-from pydrake.systems.primitives import ConstantVectorSource, Demultiplexer, RandomSource
+from pydrake.systems.primitives import (ConstantVectorSource, Demultiplexer, DiscreteTimeDelay,
+                                        RandomSource)
 
 from drake_clamp.scenario import ScenarioError, StationConfig
 from drake_clamp.station.arm import (ARM_JOINTS, SENSOR_JOINT, TOOL_FRAME, ArmKinematics,
@@ -88,30 +91,27 @@ class ClampStation:
     beam: Beam
     initial_joint_angles: np.ndarray
     joint_stiffness_Nm_per_rad: np.ndarray
+    interface: str
 
     def set_initial_state(self, root_context: Context, seed: int | None = None) -> None:
-        """Arm at the initial pose, servo holding it, beam unloaded, sensor zeroed, and the
-        sensor noise seeded (``seed``, default the scenario's ``sensor.seed``).
+        """Every subsystem at its construction default (arm at the initial pose, servo
+        holding it, beam unloaded, sensor zeroed), the sensor noise seeded (``seed``,
+        default the scenario's ``sensor.seed``), and the command transport delay, if any,
+        filled with the hold command (the initial pose, or zero velocity).
 
         ``root_context`` is the context of the station's diagram or of any diagram that
         contains it."""
-        q0 = self.initial_joint_angles
+        context = self.diagram.GetMyMutableContextFromRoot(root_context)
+        self.diagram.SetDefaultContext(context)
         self.diagram.SetRandomContext(
-            self.diagram.GetMyMutableContextFromRoot(root_context),
-            RandomGenerator(self.config.sensor.seed if seed is None else seed))
-        plant_context = self.plant.GetMyMutableContextFromRoot(root_context)
-        self.plant.SetDefaultContext(plant_context)
-        arm = self.plant.GetModelInstanceByName("mico_planar")
-        self.plant.SetPositions(plant_context, arm, q0)
-        systems = {s.get_name(): s for s in self.diagram.GetSystems()}
-        motor = np.concatenate([q0, 0 * q0])
-        for name, value in (("deadband", q0), ("rate_limiter", motor),
-                            ("velocity_integrator", motor),
-                            ("encoder", systems["encoder"].quantize(q0)),
-                            ("ft_sensor", np.zeros(9))):
-            if name in systems:
-                systems[name].GetMyMutableContextFromRoot(root_context) \
-                    .SetDiscreteState(0, value)
+            context, RandomGenerator(self.config.sensor.seed if seed is None else seed))
+        delay = next((s for s in self.diagram.GetSystems() if s.get_name() == "command_delay"), None)
+        if delay is not None:
+            held = self.initial_joint_angles if self.interface == "position" else \
+                np.zeros(len(self.initial_joint_angles))
+            delay_context = delay.GetMyMutableContextFromRoot(root_context)
+            size = delay_context.get_discrete_state(0).size()
+            delay_context.SetDiscreteState(0, np.resize(held, size))
 
     def create_initialized_context(self, seed: int | None = None) -> Context:
         """A fresh context of the station alone, in the initial state."""
@@ -152,26 +152,38 @@ def MakeClampStation(config: StationConfig, meshcat: Meshcat | None = None,
         actuator.set_controller_gains(PdControllerGains(p=k, d=d))
     plant.Finalize()
 
-    period = config.arm.command_period_s
+    plant.SetDefaultPositions(arm, q0)
+
+    arm_cfg = config.arm
+    period = arm_cfg.command_period_s
     n = len(ARM_JOINTS)
-    limits = config.arm.joint_velocity_limit_rad_per_s
+    limits = arm_cfg.joint_velocity_limit_rad_per_s
     if interface == "position":
+        command_name = "joint_position_command"
         deadband = builder.AddNamedSystem("deadband", MinimumMoveDeadband(
-            n, config.arm.min_joint_move_rad, period))
+            arm_cfg.min_joint_move_rad, period, q0))
         motor = builder.AddNamedSystem("rate_limiter", JointRateLimiter(
-            limits, config.arm.joint_acceleration_limit_rad_per_s2, period))
+            limits, arm_cfg.joint_acceleration_limit_rad_per_s2,
+            arm_cfg.velocity_time_constant_s, period, q0))
         builder.Connect(deadband.get_output_port(), motor.get_input_port())
-        builder.ExportInput(deadband.get_input_port(), "joint_position_command")
+        command_input = deadband.get_input_port()
         builder.ExportOutput(deadband.get_output_port(), "joint_setpoint")
     elif interface == "velocity":
+        command_name = "joint_velocity_command"
         motor = builder.AddNamedSystem("velocity_integrator", JointVelocityIntegrator(
-            limits, period))
-        builder.ExportInput(motor.get_input_port(), "joint_velocity_command")
+            limits, arm_cfg.velocity_time_constant_s, period, q0))
+        command_input = motor.get_input_port()
         setpoint = builder.AddNamedSystem("motor_position", Demultiplexer([n, n]))
         builder.Connect(motor.get_output_port(), setpoint.get_input_port())
         builder.ExportOutput(setpoint.get_output_port(0), "joint_setpoint")
     else:
         raise ValueError(f"interface must be 'position' or 'velocity' (got {interface!r})")
+    latency_steps = int(round(arm_cfg.command_latency_s / period))
+    if latency_steps > 0:
+        delay = builder.AddNamedSystem("command_delay", DiscreteTimeDelay(period, latency_steps, n))
+        builder.Connect(delay.get_output_port(), command_input)
+        command_input = delay.get_input_port()
+    builder.ExportInput(command_input, command_name)
     builder.Connect(motor.get_output_port(), plant.get_desired_state_input_port(arm))
     gravity = builder.AddNamedSystem("gravity_compensation", InverseDynamics(
         kinematics.plant, InverseDynamics.InverseDynamicsMode.kGravityCompensation))
@@ -183,8 +195,10 @@ def MakeClampStation(config: StationConfig, meshcat: Meshcat | None = None,
     builder.Connect(beam_rest.get_output_port(), plant.get_desired_state_input_port(beam.instance))
 
     encoder = builder.AddNamedSystem("encoder", JointEncoder(
-        n, config.arm.encoder_resolution_rad, period))
-    builder.Connect(plant.get_state_output_port(arm), encoder.get_input_port())
+        arm_cfg.encoder_resolution_rad, period, q0))
+    sensed = plant.get_state_output_port(arm) if arm_cfg.joint_sensor == "link" \
+        else motor.get_output_port()
+    builder.Connect(sensed, encoder.get_input_port())
 
     sensor_cfg = config.sensor
     sensor_joint = plant.GetJointByName(SENSOR_JOINT, arm)
@@ -221,5 +235,5 @@ def MakeClampStation(config: StationConfig, meshcat: Meshcat | None = None,
 
     diagram = builder.Build()
     diagram.set_name("clamp_station")
-    return ClampStation(diagram, plant, config, kinematics, beam, q0, stiffness)
+    return ClampStation(diagram, plant, config, kinematics, beam, q0, stiffness, interface)
 

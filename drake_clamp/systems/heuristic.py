@@ -16,7 +16,7 @@ A step machine that runs once per command period on the station's measurements:
    the tool frame, added to the commanded angles.  J comes from the arm's kinematics at the
    measured angles, as the robot's API gives it: the only model the algorithm uses.
 
-Safety stop: if F_z, |F_x| or |T_y| passes its hard limit in any period, the controller holds
+Safety stop: if F_z, |F_x| or |T_y| passes its safety limit (``SafetyConfig``) in any period, the controller holds
 its command and the run ends as failed.  All state (phase, loop, counters, timer, commanded
 angles, the last recorded point) lives in the Context's discrete state.  The output port
 ``record`` publishes the last recorded point; a logger on it at the command period holds the
@@ -27,7 +27,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from drake_clamp.scenario import HeuristicConfig
+from drake_clamp.scenario import HeuristicConfig, SafetyConfig
 from drake_clamp.station.arm import ArmKinematics
 from drake_clamp.systems.records import NO_RECORD, RECORD_SIZE, make_record
 from drake_clamp.systems.step_machine import (DONE, FAILED, FAILURES, SETTLING,  # noqa: F401
@@ -52,11 +52,11 @@ class HeuristicInteractionController(StepMachineController):
 
     Q, RECORD = _Q, _RECORD
 
-    def __init__(self, kinematics: ArmKinematics, config: HeuristicConfig,
+    def __init__(self, kinematics: ArmKinematics, config: HeuristicConfig, safety: SafetyConfig,
                  velocity_limit_rad_per_s, period_s: float):
         self._kinematics = kinematics
         self._limits = np.asarray(velocity_limit_rad_per_s, dtype=float)
-        super().__init__(config, STATE_SIZE, period_s)
+        super().__init__(config, safety, STATE_SIZE, period_s)
 
     def initialize(self, context, q0) -> None:
         state = np.zeros(STATE_SIZE)

@@ -10,8 +10,8 @@ from pydrake.systems.framework import LeafSystem
 from drake_clamp.systems.records import RECORD_SIZE
 
 WAITING, SETTLING, DONE, FAILED = 0, 1, 2, 3
-FAILURES = ("", "normal force over its hard limit", "shear force over its hard limit",
-            "torque over its hard limit", "no convergence within max_steps")
+FAILURES = ("", "normal force over its safety limit", "shear force over its safety limit",
+            "torque over its safety limit", "no convergence within max_steps")
 
 
 class StepMachineController(LeafSystem):
@@ -19,15 +19,17 @@ class StepMachineController(LeafSystem):
     ``wrench_measured`` ([F_z, F_x, T_y]); outputs ``joint_position_command`` (rad) and
     ``record``.  Subclasses lay out their discrete state with the phase at ``PHASE``, the
     decision time at ``DECIDE_AT``, the failure code at ``FAILURE``, the commanded angles at
-    ``Q`` and the record at ``RECORD``."""
+    ``Q`` and the record at ``RECORD``.  ``safety`` (``SafetyConfig``) is the safety stop,
+    one set of limits shared by every controller."""
 
     PHASE, DECIDE_AT, FAILURE = 0, 1, 2
     Q: slice
     RECORD: slice
 
-    def __init__(self, config, state_size: int, period_s: float):
+    def __init__(self, config, safety, state_size: int, period_s: float):
         super().__init__()
         self._config = config
+        self._safety = safety
         self._q_in = self.DeclareVectorInputPort("joint_position_measured", 3)
         self._wrench_in = self.DeclareVectorInputPort("wrench_measured", 3)
         self._state = self.DeclareDiscreteState(state_size)
@@ -51,13 +53,13 @@ class StepMachineController(LeafSystem):
     def _gate(self, context, s) -> np.ndarray | None:
         """The measured wrench if the machine should decide now, else None.  Applies the
         safety stop (in ``s``) in every period once the run has started."""
-        c = self._config
+        c, limits = self._config, self._safety
         if s[self.PHASE] in (DONE, FAILED):
             return None
         w = self._wrench_in.Eval(context)
-        for code, over in ((1, w[0] > c.hard_limit_normal_N),
-                           (2, abs(w[1]) > c.hard_limit_shear_N),
-                           (3, abs(w[2]) > c.hard_limit_torque_Nm)):
+        for code, over in ((1, w[0] > limits.normal_N),
+                           (2, abs(w[1]) > limits.shear_N),
+                           (3, abs(w[2]) > limits.torque_Nm)):
             if over and s[self.PHASE] != WAITING:
                 s[self.PHASE], s[self.FAILURE] = FAILED, code
                 return None

@@ -3,8 +3,8 @@
 ``StiffnessEstimator`` keeps K_m (Eq. 4.7) by one scalar Kalman filter per element
 (``drake_clamp.learning.kalman``), fed by the controller's ``record`` port: every new record
 is compared with the previous one, and a record after a move commanded on one joint alone,
-whose encoder moved at least ``min_measured_move_rad``, gives that joint's column a
-measurement y = dF/dtheta_i (Eq. 4.8, dtheta from the encoders).
+whose sensed angle changed at least ``min_measured_move_rad``, gives that joint's column a
+measurement y = dF/dtheta_i (Eq. 4.8, dtheta from the station's joint sensor).
 The first ``probe_records`` records after the initial point are the initialization probes:
 their samples give K_m's first estimate and each element's variance sigma^2 (Table 4.1's
 procedure), which is the filter's Q and its first prior variance.
@@ -12,8 +12,10 @@ procedure), which is the filter's Q and its first prior variance.
 ``StiffnessBasedController`` runs Algorithm 3: probe each joint (+d, -d, repeated), then per
 step raise the force target by dF_z and command dTheta = K^-1 dF_d (Eq. 4.9) with
 dF_d = [target - F_z, -F_x, -T_y], applying and recording each joint's share in turn so the
-filter gets its column; while |F_x| or |T_y| is over its threshold, correct with one move of
-all joints.  Same timing, safety stop and record port as the heuristic controller.
+filter gets its column (``variant="joint_by_joint"``, as written) or as one synchronized move
+of all joints (``"synchronized"``, ours); while |F_x| or |T_y| is over its threshold, correct
+with one move of all joints.  Same timing, safety stop and record port as the heuristic
+controller.
 """
 
 from __future__ import annotations
@@ -22,7 +24,7 @@ import numpy as np
 from pydrake.systems.framework import LeafSystem
 
 from drake_clamp.learning.kalman import column_measurements, initial_estimate, kalman_update
-from drake_clamp.scenario import StiffnessConfig
+from drake_clamp.scenario import SafetyConfig, StiffnessConfig
 from drake_clamp.systems.records import NO_RECORD, RECORD_SIZE, make_record
 from drake_clamp.systems.step_machine import DONE, FAILED, FAILURES, StepMachineController
 
@@ -34,30 +36,17 @@ _E_F, _E_THETA, _E_CMD = slice(4, 7), slice(7, 10), slice(10, 13)
 _E_K, _E_P, _E_Q = slice(13, 22), slice(22, 31), slice(31, 40)
 _E_BUFFER = 40
 MAX_PROBES = 60
-ANGLE_SOURCES = ("encoders", "commands")
 
 
 class StiffnessEstimator(LeafSystem):
     """Input ``record`` (the controller's); outputs ``stiffness_estimate`` (K_m, 9, row-major:
     rows F_z, F_x, T_y in N/rad, N/rad, N m/rad; columns joints) and ``stiffness_variance``
-    (9, its posterior variance P), both zero until the probes are in.
-
-    ``angle_source``: the dtheta that Eq. 4.8 divides by, the ``"commands"`` (default) or
-    the joint ``"encoders"``; a column is measured only if the encoder saw the joint move.
-    On this station the two differ: the encoders read the link side of compliant joints
-    coupled through the workpiece, and a commanded shoulder move shows as 58% of itself
-    there, so a K from the encoders over-predicts what a command does and Algorithm 3 needs
-    many corrections (22.9 iterations at dF_z = 1 N, 51% corrections).  Divided by the
-    commanded moves it reproduces the thesis's Table 4.2 (10.3 iterations, 0% corrections,
-    against 11.4 and 9%), so we take the thesis's figures as evidence that its encoder
-    readings followed the commanded motion, and default to that."""
+    (9, its posterior variance P), both zero until the probes are in.  dtheta is the change
+    of the record's sensed joint angles (``column_measurements``)."""
 
     def __init__(self, probe_records: int, min_measured_move_rad: float, variance_floor,
-                 period_s: float, angle_source: str = "commands"):
+                 period_s: float):
         super().__init__()
-        if angle_source not in ANGLE_SOURCES:
-            raise ValueError(f"angle_source must be one of {ANGLE_SOURCES} (got {angle_source!r})")
-        self._use_commands = angle_source == "commands"
         if not 3 <= probe_records <= MAX_PROBES:
             raise ValueError(f"probe_records must be in [3, {MAX_PROBES}] (got {probe_records})")
         self._probes = int(probe_records)
@@ -89,8 +78,7 @@ class StiffnessEstimator(LeafSystem):
         if s[_E_HAS_PREV]:
             seen = int(s[_E_SEEN])
             for joint, y in column_measurements(F - s[_E_F], theta - s[_E_THETA],
-                                                command - s[_E_CMD], self._min_move,
-                                                self._use_commands).items():
+                                                command - s[_E_CMD], self._min_move).items():
                 if seen < self._probes:
                     start = _E_BUFFER + 4 * seen
                     s[start:start + 4] = np.concatenate([y, [joint]])
@@ -152,9 +140,11 @@ class StiffnessBasedController(StepMachineController):
 
     Q, RECORD = _Q, _RECORD
 
-    def __init__(self, config: StiffnessConfig, velocity_limit_rad_per_s, period_s: float):
+    def __init__(self, config: StiffnessConfig, safety: SafetyConfig, velocity_limit_rad_per_s,
+                 period_s: float):
         self._limits = np.asarray(velocity_limit_rad_per_s, dtype=float)
-        super().__init__(config, _SIZE, period_s)
+        self._synchronized = config.variant == "synchronized"
+        super().__init__(config, safety, _SIZE, period_s)
         self._k_in = self.DeclareVectorInputPort("stiffness_estimate", 9)
 
     @property
@@ -224,7 +214,11 @@ class StiffnessBasedController(StepMachineController):
             dF = np.array([s[_TARGET] - w[0], -w[1], -w[2]])
             moves, fallback = stiffness_moves(K, dF, c.max_condition, c.max_joint_step_rad)
             s[_FALLBACKS] += fallback
-            if within:
+            if within and self._synchronized:  # ours: the whole move at once
+                dq = moves
+                s[_INCREMENTS] += 1
+                kind = 2
+            elif within:
                 s[_PENDING], s[_NEXT_JOINT] = moves, 1
                 dq[0] = moves[0]
                 s[_INCREMENTS] += 1
