@@ -154,7 +154,7 @@ def plot_replays(traces, results, path: Path, target_N: float, shear_limit_N: fl
     order = (0, 2, 1)  # F_z, T_y, F_x as in the thesis
     colors = plt.cm.viridis(np.linspace(0, 0.9, max(len(results), 2)))
     for trace, result, color in zip(traces, results, colors):
-        u = (trace.time_s - start_s) / result["duration_s"]
+        u = (trace.time_s - trace.extra.get("profile_start_s", start_s)) / result["duration_s"]
         style = "-" if result["acceptable"] else ":"
         for ax, i in zip(axes, order):
             ax.plot(u, trace["wrench_measured"][:, i], style, lw=0.9, color=color,
@@ -171,7 +171,7 @@ def plot_replays(traces, results, path: Path, target_N: float, shear_limit_N: fl
         ax.grid(alpha=0.3)
     axes[0].legend(fontsize=7, ncol=3)
     axes[-1].set_xlabel("time since the profile started / profile duration")
-    axes[-1].set_xlim(-0.05, 1.5)
+    axes[-1].set_xlim(-0.3, 1.5)
     return _save(fig, path, title)
 
 

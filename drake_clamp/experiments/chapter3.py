@@ -33,43 +33,72 @@ def replay_limits(scenario: Scenario) -> tuple[float, float]:
     return 2 * scenario.heuristic.shear_threshold_N, 2 * scenario.heuristic.torque_threshold_Nm
 
 
+def thesis_replay_limits(scenario: Scenario) -> tuple[float, float]:
+    """(|F_x| N, |T_y| N m): chapter 3's own replay limits, twice its 2 N / 0.05 N m."""
+    return scenario.replay.thesis_shear_limit_N, scenario.replay.thesis_torque_limit_Nm
+
+
 def replay(scenario: Scenario, pose_map, duration_s: float, speed: float,
            tool_location_m: float, meshcat=None, limits: tuple[float, float] | None = None,
-           make_source=PoseMapTrajectorySource) -> tuple[Trace, dict]:
+           make_source=PoseMapTrajectorySource,
+           target_N: float | None = None) -> tuple[Trace, dict]:
     """One replay of ``pose_map`` at ``speed`` (profile of ``duration_s / speed``) on the
-    velocity interface.  ``limits`` = (|F_x| N, |T_y| N m) for acceptance, by default
-    ``replay_limits(scenario)``; ``make_source(pose_map, profile, start_s)`` builds the
-    trajectory source."""
+    velocity interface, tracked on the joint sensor and started from
+    ``scenario.replay.start_pose`` (see ``ReplayConfig``).
+
+    Judged from the connection on (its preload counts) against ``limits`` = (|F_x| N,
+    |T_y| N m), by default ``replay_limits(scenario)``, and against the thesis's chapter-3
+    limits (``acceptable_thesis_limits``); F_z over the last second must be within
+    ``replay.final_force_tolerance`` of ``target_N`` (default the heuristic's target).
+    ``make_source(pose_map, profile, start_s, **replay options)`` builds the source."""
     config = copy.deepcopy(scenario.station)
     config.tool_location_m = tool_location_m
     r = scenario.replay
-    target = scenario.heuristic.target_normal_force_N
+    target = scenario.heuristic.target_normal_force_N if target_N is None else target_N
     profile = SigmoidForceProfile(target, duration_s / speed, r.sigmoid_steepness)
+    held = {}
 
     def add_commander(builder, station):
-        source = builder.AddNamedSystem("pose_map_source",
-                                        make_source(pose_map, profile, r.start_s))
+        source = builder.AddNamedSystem("pose_map_source", make_source(
+            pose_map, profile, r.start_s, connection_s=r.connection_s,
+            connect_to_map=r.start_pose == "map", tracking_gain_per_s=r.tracking_gain_per_s,
+            period_s=config.arm.command_period_s))
         builder.Connect(source.GetOutputPort("joint_velocity_command"),
                         station.diagram.GetInputPort("joint_velocity_command"))
+        builder.Connect(station.diagram.GetOutputPort("joint_position_measured"),
+                        source.GetInputPort("joint_position_measured"))
+        held["source"] = source
 
-    trace = run_station(config, add_commander, r.start_s + profile.duration_s + r.hold_s,
+    trace = run_station(config, add_commander,
+                        r.start_s + r.connection_s + profile.duration_s + r.hold_s,
                         meshcat, interface="velocity")
-    shear_limit, torque_limit = limits or replay_limits(scenario)
     measured = trace["wrench_measured"][trace.time_s >= r.start_s]
+    connected = trace["wrench_measured"][
+        np.argmin(np.abs(trace.time_s - held["source"].profile_start_s))]
     settled = trace["wrench_measured"][trace.time_s >= trace.time_s[-1] - SETTLED_WINDOW_S]
     fraction = float(np.mean(settled[:, 0]) / target)
     result = {
         "speed": float(speed),
         "duration_s": float(profile.duration_s),
+        "start_pose": r.start_pose,
         "max_abs_shear_N": float(np.max(np.abs(measured[:, 1]))),
         "max_abs_torque_Nm": float(np.max(np.abs(measured[:, 2]))),
+        "connection_wrench": connected.tolist(),
         "final_normal_force_fraction": fraction,
     }
-    result["shear_ok"] = result["max_abs_shear_N"] <= shear_limit
-    result["torque_ok"] = result["max_abs_torque_Nm"] <= torque_limit
     result["force_ok"] = abs(fraction - 1) <= r.final_force_tolerance
-    result["acceptable"] = bool(result["shear_ok"] and result["torque_ok"] and result["force_ok"])
+    for suffix, (shear_limit, torque_limit) in (("", limits or replay_limits(scenario)),
+                                                ("_thesis_limits", thesis_replay_limits(scenario))):
+        shear_ok = result["max_abs_shear_N"] <= shear_limit
+        torque_ok = result["max_abs_torque_Nm"] <= torque_limit
+        if not suffix:
+            result["shear_ok"], result["torque_ok"] = shear_ok, torque_ok
+        result["acceptable" + suffix] = bool(shear_ok and torque_ok and result["force_ok"])
+        result["failed_on" + suffix] = [name for name, ok in (
+            ("shear", shear_ok), ("torque", torque_ok), ("final normal force", result["force_ok"]))
+            if not ok]
     trace.extra["profile"] = profile
+    trace.extra["profile_start_s"] = held["source"].profile_start_s
     return trace, result
 
 

@@ -1,8 +1,10 @@
 """Joint trajectories from a force profile through a learned pose map (thesis 3.1.3).
 
-theta(t) = Theta(F_d(t - t0)) and its time derivative dTheta/dF * dF_d/dt, the joint velocity
-trajectory of Fig. 3.6.  The station's velocity interface takes the velocity, as the thesis's
-replays did; the position output is there for plots and for the position interface.
+The map's joint velocity trajectory dTheta/dF * dF_d/dt (Fig. 3.6) is the feed-forward of a
+replay on the station's velocity interface, as the thesis's replays commanded joint
+velocities; a slow correction on the joint sensor makes the sensed angles end where the map
+says (see ``ReplayConfig``), and an optional connection move first takes the arm from the
+pose where it was seated to the map's own start pose (``start_pose: map``).
 """
 
 from __future__ import annotations
@@ -14,33 +16,86 @@ from drake_clamp.learning.profile import SigmoidForceProfile
 
 
 class PoseMapTrajectorySource(LeafSystem):
-    """Outputs ``joint_position_command`` (rad) and ``joint_velocity_command`` (rad/s) and
-    ``force_desired`` (N), functions of time only (no state).  ``pose_map`` is any object with
-    ``theta(F)`` and ``dtheta_dforce(F)`` (e.g. ``LoessPoseMap``); the profile starts at
-    ``start_s``."""
+    """A replay of ``pose_map`` along ``profile``, tracked on the joint sensor.
 
-    def __init__(self, pose_map, profile: SigmoidForceProfile, start_s: float):
+    Input ``joint_position_measured`` (rad).  Outputs ``joint_velocity_command`` (rad/s),
+    ``joint_position_reference`` (rad: what the sensed angles should be) and
+    ``force_desired`` (N).  ``pose_map`` is any object with ``theta(F)`` and
+    ``dtheta_dforce(F)`` (e.g. ``LoessPoseMap``).
+
+    Timeline: at ``start_s`` the source latches the sensed angles theta_start (its only
+    state).  Over [start_s, start_s + connection_s] it moves by delta on a cosine velocity
+    profile: delta = Theta(F_0) - theta_start with ``connect_to_map`` (the map's own start
+    pose), 0 without.  The force profile then runs from t_1 = start_s + connection_s:
+    Theta_ref(t) = theta_start + delta c(t) + Theta(F_d(t - t_1)) - Theta(F_0), and
+    v = d Theta_ref/dt + ``tracking_gain_per_s`` (Theta_ref - theta_sensed).  Before
+    ``start_s`` it commands nothing.
+    """
+
+    def __init__(self, pose_map, profile: SigmoidForceProfile, start_s: float,
+                 connection_s: float = 0.0, connect_to_map: bool = False,
+                 tracking_gain_per_s: float = 0.0, period_s: float = 0.01):
         super().__init__()
         self._map = pose_map
         self._profile = profile
         self._start = float(start_s)
-        self.DeclareVectorOutputPort("joint_position_command", 3, self._calc_position)
+        self._connection = float(connection_s)
+        self._connect = bool(connect_to_map)
+        self._gain = float(tracking_gain_per_s)
+        self._theta_0 = np.asarray(pose_map.theta(profile.force(0.0)), dtype=float)
+        self._measured = self.DeclareVectorInputPort("joint_position_measured", 3)
+        # [latched (0/1), theta_start (3)]
+        self._latched = self.DeclareDiscreteState(4)
+        self.DeclarePeriodicDiscreteUpdateEvent(period_s, 0.0, self._latch)
         self.DeclareVectorOutputPort("joint_velocity_command", 3, self._calc_velocity)
+        self.DeclareVectorOutputPort("joint_position_reference", 3, self._calc_reference)
         self.DeclareVectorOutputPort("force_desired", 1, self._calc_force)
 
-    def _local_time(self, context):
-        return context.get_time() - self._start
+    @property
+    def profile_start_s(self) -> float:
+        return self._start + self._connection
 
-    def _calc_position(self, context, output):
-        output.SetFromVector(self._map.theta(self._profile.force(self._local_time(context))))
+    def _latch(self, context, discrete_state):
+        state = context.get_discrete_state(self._latched).get_value()
+        if state[0] == 0 and context.get_time() >= self._start - 1e-9:
+            discrete_state.set_value(self._latched,
+                                     np.concatenate([[1.0], self._measured.Eval(context)]))
+
+    def _reference(self, context) -> tuple[np.ndarray, np.ndarray] | None:
+        """(Theta_ref, dTheta_ref/dt) at the context's time, or None before the start."""
+        state = context.get_discrete_state(self._latched).get_value()
+        if state[0] == 0:
+            return None
+        theta_start = state[1:]
+        t = context.get_time()
+        delta = self._theta_0 - theta_start if self._connect else np.zeros(3)
+        if self._connection > 0:
+            u = np.clip((t - self._start) / self._connection, 0.0, 1.0)
+            c = (1 - np.cos(np.pi * u)) / 2
+            dc = (np.pi / (2 * self._connection)) * np.sin(np.pi * u)
+        else:
+            c, dc = 1.0, 0.0
+        local = t - self.profile_start_s
+        force = self._profile.force(local)
+        theta = theta_start + delta * c + self._map.theta(force) - self._theta_0
+        rate = delta * dc + self._map.dtheta_dforce(force) * self._profile.rate(local)
+        return theta, rate
 
     def _calc_velocity(self, context, output):
-        t = self._local_time(context)
-        f = self._profile.force(t)
-        output.SetFromVector(self._map.dtheta_dforce(f) * self._profile.rate(t))
+        reference = self._reference(context)
+        if reference is None:
+            output.SetFromVector(np.zeros(3))
+            return
+        theta, rate = reference
+        output.SetFromVector(rate + self._gain * (theta - self._measured.Eval(context)))
+
+    def _calc_reference(self, context, output):
+        reference = self._reference(context)
+        output.SetFromVector(self._measured.Eval(context) if reference is None else reference[0])
 
     def _calc_force(self, context, output):
-        output.SetFromVector(np.atleast_1d(self._profile.force(self._local_time(context))))
+        t = context.get_time() - self.profile_start_s
+        output.SetFromVector(np.atleast_1d(self._profile.force(t)))
 
 
 class GpPoseMapTrajectorySource(PoseMapTrajectorySource):
@@ -53,14 +108,15 @@ class GpPoseMapTrajectorySource(PoseMapTrajectorySource):
     breaks normality (section 5.2)."""
 
     def __init__(self, pose_map, profile: SigmoidForceProfile, start_s: float,
-                 max_std_rad: float = np.inf):
+                 max_std_rad: float = np.inf, **replay):
         worst = float(np.max(pose_map.std_grid_rad))
         if worst > max_std_rad:
             raise ValueError(f"the pose map's predicted std reaches {worst:.4f} rad at "
                              f"X_w = {1e3 * pose_map.location_m:.1f} mm, above the bound "
                              f"{max_std_rad} rad: measure closer to this location first")
-        super().__init__(pose_map, profile, start_s)
+        super().__init__(pose_map, profile, start_s, **replay)
         self.DeclareVectorOutputPort("predicted_std", 3, self._calc_std)
 
     def _calc_std(self, context, output):
-        output.SetFromVector(self._map.std(self._profile.force(self._local_time(context))))
+        output.SetFromVector(self._map.std(self._profile.force(context.get_time()
+                                                               - self.profile_start_s)))
