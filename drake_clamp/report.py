@@ -177,14 +177,25 @@ def plot_replays(traces, results, path: Path, target_N: float, shear_limit_N: fl
 
 def plot_campaign(summary: dict, key: str, ylabel: str, path: Path, title: str) -> Path:
     """Thesis Figs. 4.3 (key ``iterations``) and 4.6 (``correction_share_percent``): the cell
-    means with one standard deviation, against the measured normal-force increment."""
+    means with one standard deviation, against the measured normal-force increment; also
+    ``duration_s``.  Cells with a failed trial are drawn hollow."""
     fig, ax = plt.subplots(figsize=(7, 4))
-    for algorithm, color, label in (("heuristic", "C3", "without stiffness estimation"),
-                                    ("stiffness", "C0", "with stiffness estimation")):
-        rows = [r for r in summary["rows"] if r["algorithm"] == algorithm]
-        ax.errorbar([r["normal_force_increment_N"] for r in rows], [r[f"{key}_mean"] for r in rows],
-                    yerr=[r[f"{key}_std"] for r in rows], fmt="o-", color=color, capsize=3,
+    for algorithm, variant, color, label in (
+            ("heuristic", "as_written", "C3", "without stiffness estimation (Alg. 2)"),
+            ("stiffness", "joint_by_joint", "C0", "with stiffness estimation (Alg. 3 as written)"),
+            ("stiffness", "synchronized", "C2", "with stiffness estimation, synchronized (ours)")):
+        rows = [r for r in summary["rows"] if r["algorithm"] == algorithm
+                and r.get("variant", variant) == variant]
+        if not rows:
+            continue
+        x = np.array([r["normal_force_increment_N"] for r in rows])
+        y = np.array([r[f"{key}_mean"] for r in rows])
+        ax.errorbar(x, y, yerr=[r[f"{key}_std"] for r in rows], fmt="-", color=color, capsize=3,
                     label=label)
+        ok = np.array([r["all_succeeded"] for r in rows])
+        ax.plot(x[ok], y[ok], "o", color=color)
+        ax.plot(x[~ok], y[~ok], "o", mfc="white", color=color,
+                label="  (hollow: some trials failed)" if np.any(~ok) else None)
     ax.set_xlabel("normal-force increment dF_z (N)")
     ax.set_ylabel(ylabel)
     ax.set_ylim(bottom=0)

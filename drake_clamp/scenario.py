@@ -258,7 +258,9 @@ class StiffnessConfig:
     """The stiffness-estimation based controlled interaction (Algorithm 3, thesis 4.1.3).
 
     ``probes_per_joint``: the initialization (Table 4.1's procedure) moves each joint by
-    ``probe_move_rad`` (the minimum move) forward and back this many times; the spread of
+    ``probe_move_rad`` forward and back this many times: the minimum move plus the largest
+    spread a joint's deadband may have (``TrialVariationConfig``), so that a probe always
+    moves its joint; the spread of
     the resulting dF/dtheta samples is each element's sigma^2.  ``min_measured_move_rad``:
     a record gives a joint's column a measurement only if that joint's sensed angle changed
     at least this much, so the filter never divides by a near-zero change (or by a command
@@ -277,7 +279,10 @@ class StiffnessConfig:
     K_m (Eq. 4.8).  ``"synchronized"`` is ours: the whole K^-1 move of an increment is
     applied to all joints as one synchronized move, which avoids the shear of one joint's
     share moving alone; since such a move confounds the columns, K_m is then the probes'
-    estimate, refined only by single-joint moves (the probes).
+    estimate, refined only by single-joint moves (the probes).  The default is
+    ``"synchronized"`` because under the shared safety limits (``SafetyConfig``) the
+    as-written variant trips the shear limit in its first increments on the thesis's beam
+    (``drake-clamp compare-stiffness`` runs and reports both).
     """
 
     target_normal_force_N: float = 10.0
@@ -285,8 +290,8 @@ class StiffnessConfig:
     final_margin_N: float = 0.5
     shear_threshold_N: float = 7.5
     torque_threshold_Nm: float = 0.15
-    variant: str = "joint_by_joint"
-    probe_move_rad: float = 0.005
+    variant: str = "synchronized"
+    probe_move_rad: float = 0.006
     probes_per_joint: int = 2
     min_measured_move_rad: float = 0.002
     variance_floor: list[float] = field(default_factory=lambda: [1.0, 1.0, 1e-4])
@@ -393,6 +398,35 @@ class DemoConfig:
 
 
 @dataclass
+class TrialVariationConfig:
+    """What makes one trial differ from the next, each from a named physical source, drawn
+    from the trial's seed (``drake_clamp.station.variation``).  A real cell never repeats
+    exactly; identical simulated trials would claim a robustness that was never tested.
+
+    * ``contact_location_tolerance_m``: the guide is re-clamped on the beam between trials,
+      and the tool seated on it, within +/- this (uniform) of the nominal X_w.  0.5 mm is
+      our assumption: a guide set by hand against a scale with millimetre marks.
+    * ``min_joint_move_spread_rad``: the minimum-move deadband of each joint (appendix B:
+      "approximately +/- 0.005 rad") is drawn uniform within +/- this of
+      ``station.arm.min_joint_move_rad``: backlash and stiction differ from joint to joint
+      and from day to day.  1 mrad (20%) is our assumption, the resolution to which
+      appendix B's figures give the deadband.
+    * ``ft_drift_std_per_s``: after the tare, the F/T offset drifts at a constant rate per
+      channel [F_z N/s, F_x N/s, T_y N m/s], drawn Gaussian with this standard deviation.
+      Our assumption: 2 mN/s and 20 uN m/s, a strain-gauge sensor's thermal drift for a few
+      tenths of a kelvin of warming over a two-minute run (0.2 N, 2 mN m over 100 s).
+
+    ``enabled: false`` (or the CLI's ``--no-variation``) gives identical trials that differ
+    only by the sensor noise, for debugging.  Replays run on the nominal station.
+    """
+
+    enabled: bool = True
+    contact_location_tolerance_m: float = 0.0005
+    min_joint_move_spread_rad: float = 0.001
+    ft_drift_std_per_s: list[float] = field(default_factory=lambda: [0.002, 0.002, 2e-5])
+
+
+@dataclass
 class Scenario:
     station: StationConfig = field(default_factory=StationConfig)
     push: PushConfig = field(default_factory=PushConfig)
@@ -402,6 +436,7 @@ class Scenario:
     replay: ReplayConfig = field(default_factory=ReplayConfig)
     pose_map: PoseMapConfig = field(default_factory=PoseMapConfig)
     demo: DemoConfig = field(default_factory=DemoConfig)
+    variation: TrialVariationConfig = field(default_factory=TrialVariationConfig)
 
 
 def load_scenario(path: str | Path | None) -> Scenario:
@@ -434,6 +469,8 @@ def _walk(obj, prefix=""):
 _NON_NEGATIVE = {"station.arm.min_joint_move_rad", "station.arm.encoder_resolution_rad",
                  "station.arm.command_latency_s", "station.arm.velocity_time_constant_s",
                  "replay.connection_s", "replay.tracking_gain_per_s",
+                 "variation.contact_location_tolerance_m", "variation.min_joint_move_spread_rad",
+                 "variation.ft_drift_std_per_s",
                  "station.sensor.tare_time_s", "station.sensor.seed",
                  "station.sensor.accuracy_95_fraction", "station.sensor.resolution",
                  "push.hold_s", "push.distance_m", "heuristic.start_s", "replay.start_s",
@@ -449,7 +486,7 @@ def validate(scenario: Scenario) -> None:
     """Raises ScenarioError naming the first bad field: NaN, infinite, wrong sign, or a
     geometry that cannot be built."""
     for name, value in _walk(scenario):
-        if isinstance(value, str):
+        if isinstance(value, (str, bool)):
             continue  # the text fields are checked against their choices below
         values = value if isinstance(value, list) else [value]
         for v in values:
@@ -487,6 +524,21 @@ def validate(scenario: Scenario) -> None:
             ("stiffness.torque_threshold_Nm", scenario.stiffness.torque_threshold_Nm, safety.torque_Nm)):
         if threshold >= limit:
             raise ScenarioError(name, f"{threshold} is not below its safety limit {limit}")
+    variation = scenario.variation
+    if variation.min_joint_move_spread_rad > scenario.station.arm.min_joint_move_rad:
+        raise ScenarioError("variation.min_joint_move_spread_rad",
+                            f"must not exceed station.arm.min_joint_move_rad = "
+                            f"{scenario.station.arm.min_joint_move_rad} (got "
+                            f"{variation.min_joint_move_spread_rad})")
+    largest_deadband = scenario.station.arm.min_joint_move_rad + \
+        (variation.min_joint_move_spread_rad if variation.enabled else 0.0)
+    if scenario.stiffness.probe_move_rad < largest_deadband - 1e-12:
+        raise ScenarioError("stiffness.probe_move_rad",
+                            f"{scenario.stiffness.probe_move_rad} rad is below the largest minimum "
+                            f"joint move ({largest_deadband:.4g} rad, with the trial variation): "
+                            "a probe would not move its joint")
+    if len(variation.ft_drift_std_per_s) != 3:
+        raise ScenarioError("variation.ft_drift_std_per_s", "must list 3 values: F_z, F_x, T_y")
     arm = scenario.station.arm
     if len(arm.velocity_time_constant_s) != 3:
         raise ScenarioError("station.arm.velocity_time_constant_s", "must list 3 values, one per joint")

@@ -23,6 +23,7 @@ from drake_clamp.experiments.interaction import run_interaction
 from drake_clamp.learning.interaction_log import InteractionLog
 from drake_clamp.scenario import Scenario
 from drake_clamp.station.station import MakeClampStation
+from drake_clamp.station.variation import trial_variation_summary
 
 HEURISTIC_INCREMENTS_N = (0.67, 0.88, 1.03, 1.20, 1.35, 1.62)  # Table 4.2, without estimation
 STIFFNESS_INCREMENTS_N = (0.5, 0.75, 1.00, 1.25, 1.50, 1.62)  # Table 4.2, with estimation
@@ -37,27 +38,35 @@ def increment_force_changes(log: InteractionLog) -> np.ndarray:
                      if kinds[k] == "increment" and log.accepted[k - 1]])
 
 
-def trial(scenario: Scenario, algorithm: str, increment: float, seed: int) -> dict:
-    """One trial: ``increment`` is dz (m) for the heuristic, dF_z (N) for the stiffness one."""
+METHODS = (("heuristic", "as_written"), ("stiffness", "joint_by_joint"), ("stiffness", "synchronized"))
+
+
+def trial(scenario: Scenario, algorithm: str, increment: float, seed: int,
+          variant: str | None = None) -> dict:
+    """One trial: ``increment`` is dz (m) for the heuristic, dF_z (N) for the stiffness one
+    (``variant``, default the scenario's ``stiffness.variant``).  The seed draws the sensor
+    noise and the trial's variation."""
     scenario = copy.deepcopy(scenario)
     if algorithm == "heuristic":
         scenario.heuristic.increment_m = increment
+        variant = "as_written"
     else:
         scenario.stiffness.normal_force_increment_N = increment
+        scenario.stiffness.variant = variant = variant or scenario.stiffness.variant
     result = run_interaction(scenario, algorithm, seed=seed)
     s = result.summary
     changes = increment_force_changes(result.log) if algorithm == "heuristic" else None
-    return {"algorithm": algorithm, "seed": seed, "increment": increment,
-            "normal_force_increment_N": float(np.mean(changes)) if algorithm == "heuristic"
-            else increment,
+    return {"algorithm": algorithm, "variant": variant, "seed": seed, "increment": increment,
+            "normal_force_increment_N": float(np.mean(changes))
+            if algorithm == "heuristic" and len(changes) else increment,
             "iterations": s["iterations"], "corrections": s["corrections"],
             "correction_share_percent": 100.0 * s["corrections"] / max(s["iterations"], 1),
             "succeeded": s["succeeded"], "failure_reason": s["failure_reason"],
             "final_normal_force_N": s["final_normal_force_N"],
             "final_abs_shear_N": abs(result.log.wrench[-1, 1]),
             "final_abs_torque_Nm": abs(result.log.wrench[-1, 2]),
-            "max_abs_shear_N": s["max_abs_shear_N"], "max_abs_torque_Nm": s["max_abs_torque_Nm"],
-            "duration_s": s["duration_s"]}
+            "peak_abs_shear_N": s["max_abs_shear_N"], "peak_abs_torque_Nm": s["max_abs_torque_Nm"],
+            "duration_s": s["duration_s"], "trial_variation": s["trial_variation"]}
 
 
 def heuristic_force_gain_N_per_m(scenario: Scenario) -> float:
@@ -67,34 +76,46 @@ def heuristic_force_gain_N_per_m(scenario: Scenario) -> float:
 
 
 def campaign(scenario: Scenario, trials: int = 7, jobs: int = 2, progress=None) -> dict:
-    """Table 4.2 in simulation: rows per algorithm and increment, and the iteration ratio."""
+    """Table 4.2 in simulation, for the heuristic and both variants of Algorithm 3, with one
+    set of safety limits: rows per method and increment, and the ratios at about 1 N."""
     progress = progress or (lambda line: print(line, flush=True))
     gain = heuristic_force_gain_N_per_m(scenario)
-    cells = [("heuristic", target / gain, target) for target in HEURISTIC_INCREMENTS_N] + \
-            [("stiffness", target, target) for target in STIFFNESS_INCREMENTS_N]
-    tasks = [(algorithm, increment, target, seed)
-             for algorithm, increment, target in cells for seed in range(trials)]
+    cells = [("heuristic", "as_written", target / gain, target) for target in HEURISTIC_INCREMENTS_N]
+    cells += [("stiffness", variant, target, target) for _, variant in METHODS[1:]
+              for target in STIFFNESS_INCREMENTS_N]
+    tasks = [(algorithm, variant, increment, target, seed)
+             for algorithm, variant, increment, target in cells for seed in range(trials)]
     progress(f"  pilot: heuristic dF_z per mm of dz = {1e-3 * gain:.3f} N/mm; "
              f"{len(tasks)} trials on {jobs} jobs")
     results = []
     runner = Parallel(n_jobs=jobs, return_as="generator")(
-        delayed(trial)(scenario, algorithm, increment, seed)
-        for algorithm, increment, _, seed in tasks)
+        delayed(trial)(scenario, algorithm, increment, seed, variant)
+        for algorithm, variant, increment, _, seed in tasks)
     for done, (result, task) in enumerate(zip(runner, tasks), start=1):
-        result["target_increment_N"] = task[2]
+        result["target_increment_N"] = task[3]
         results.append(result)
         if done % max(1, len(tasks) // 12) == 0 or done == len(tasks):
             progress(f"  [{done}/{len(tasks)}] trials done")
     rows = []
-    for algorithm, _, target in cells:
-        cell = [r for r in results if r["algorithm"] == algorithm and r["target_increment_N"] == target]
-        rows.append(_row(algorithm, target, cell))
-    ratio = _ratio_at_1N(rows)
-    return {"rows": rows, "iteration_ratio_at_1N": ratio, "trials_per_cell": trials,
+    for algorithm, variant, _, target in cells:
+        cell = [r for r in results if r["variant"] == variant and r["algorithm"] == algorithm
+                and r["target_increment_N"] == target]
+        rows.append(_row(algorithm, variant, target, cell))
+    by_variant = {variant: ratios_at_1N(rows, variant) for _, variant in METHODS[1:]}
+    chosen = scenario.stiffness.variant
+    safety = scenario.safety
+    return {"rows": rows, "trials_per_cell": trials,
+            "iteration_ratio_at_1N": by_variant[chosen]["iteration_ratio_at_1N"],
+            "time_ratio_at_1N": by_variant[chosen]["time_ratio_at_1N"],
+            "ratio_variant": chosen, "ratios_by_variant": by_variant,
+            "safety_limits": {"normal_N": safety.normal_N, "shear_N": safety.shear_N,
+                              "torque_Nm": safety.torque_Nm},
+            "joint_sensor": scenario.station.arm.joint_sensor,
+            "trial_variation": trial_variation_summary(scenario.variation),
             "heuristic_force_gain_N_per_mm": 1e-3 * gain, "trials": results}
 
 
-def _row(algorithm: str, target: float, cell: list[dict]) -> dict:
+def _row(algorithm: str, variant: str, target: float, cell: list[dict]) -> dict:
     def stat(key):
         values = np.array([r[key] for r in cell], dtype=float)
         return float(values.mean()), float(values.std(ddof=1)) if len(values) > 1 else 0.0
@@ -102,36 +123,58 @@ def _row(algorithm: str, target: float, cell: list[dict]) -> dict:
     n_mean, n_std = stat("iterations")
     c_mean, c_std = stat("correction_share_percent")
     f_mean, f_std = stat("normal_force_increment_N")
-    return {"algorithm": algorithm, "target_increment_N": target,
+    d_mean, d_std = stat("duration_s")
+    final_mean, final_std = stat("final_normal_force_N")
+    shear_mean, shear_std = stat("peak_abs_shear_N")
+    succeeded = [r["succeeded"] for r in cell]
+    return {"algorithm": algorithm, "variant": variant, "target_increment_N": target,
             "normal_force_increment_N": f_mean, "normal_force_increment_std_N": f_std,
             "iterations_mean": n_mean, "iterations_std": n_std,
             "correction_share_percent_mean": c_mean, "correction_share_percent_std": c_std,
-            "final_normal_force_N_mean": stat("final_normal_force_N")[0],
-            "max_abs_shear_N_mean": stat("max_abs_shear_N")[0],
-            "max_abs_torque_Nm_mean": stat("max_abs_torque_Nm")[0],
-            "trials": len(cell), "all_succeeded": all(r["succeeded"] for r in cell),
+            "duration_s_mean": d_mean, "duration_s_std": d_std,
+            "final_normal_force_N_mean": final_mean, "final_normal_force_N_std": final_std,
+            "peak_abs_shear_N": max(r["peak_abs_shear_N"] for r in cell),
+            "peak_abs_shear_N_mean": shear_mean, "peak_abs_shear_N_std": shear_std,
+            "peak_abs_torque_Nm": max(r["peak_abs_torque_Nm"] for r in cell),
+            "trials": len(cell), "success_rate": float(np.mean(succeeded)),
+            "all_succeeded": all(succeeded),
             "failures": sorted({r["failure_reason"] for r in cell if not r["succeeded"]})}
 
 
-def _ratio_at_1N(rows: list[dict]) -> float:
-    def nearest(algorithm):
-        candidates = [r for r in rows if r["algorithm"] == algorithm]
+def ratios_at_1N(rows: list[dict], variant: str) -> dict:
+    """Heuristic over stiffness-based (``variant``) at the cells nearest 1 N: iterations and
+    time (duration means), or None where a cell has a failed trial (a failed run's count
+    and duration are not the cost of a clamping)."""
+    def nearest(algorithm, name):
+        candidates = [r for r in rows if r["algorithm"] == algorithm and r["variant"] == name]
         return min(candidates, key=lambda r: abs(r["normal_force_increment_N"] - 1.0))
-    return nearest("heuristic")["iterations_mean"] / nearest("stiffness")["iterations_mean"]
+    heuristic, stiffness = nearest("heuristic", "as_written"), nearest("stiffness", variant)
+    valid = heuristic["all_succeeded"] and stiffness["all_succeeded"]
+    return {"iteration_ratio_at_1N": heuristic["iterations_mean"] / stiffness["iterations_mean"]
+            if valid else None,
+            "time_ratio_at_1N": heuristic["duration_s_mean"] / stiffness["duration_s_mean"]
+            if valid else None,
+            "heuristic_increment_N": heuristic["normal_force_increment_N"],
+            "stiffness_increment_N": stiffness["normal_force_increment_N"],
+            "all_succeeded": valid}
 
 
 def table_markdown(summary: dict) -> str:
-    """Table 4.2 as Markdown."""
-    lines = ["| algorithm | dF_z (N) | N_i | N_c (% of N_i) | final F_z (N) | max abs F_x (N) | "
-             "max abs T_y (N m) | trials | all succeeded |", "|---|---|---|---|---|---|---|---|---|"]
+    """Table 4.2 as Markdown, with durations, success rates and whole-run peaks."""
+    lines = ["| method | dF_z (N) | N_i | N_c (% of N_i) | duration (s) | success | "
+             "final F_z (N) | peak abs F_x (N) | peak abs T_y (N m) |",
+             "|---|---|---|---|---|---|---|---|---|"]
     for r in summary["rows"]:
         increment = (f"{r['normal_force_increment_N']:.2f} ± {r['normal_force_increment_std_N']:.2f}"
                      if r["algorithm"] == "heuristic" else f"{r['normal_force_increment_N']:.2f}")
+        method = "heuristic" if r["algorithm"] == "heuristic" else f"stiffness, {r['variant']}"
         lines.append(
-            f"| {r['algorithm']} | {increment} | {r['iterations_mean']:.2f} ± {r['iterations_std']:.2f} | "
-            f"{r['correction_share_percent_mean']:.1f} ± {r['correction_share_percent_std']:.1f} | "
-            f"{r['final_normal_force_N_mean']:.2f} | {r['max_abs_shear_N_mean']:.1f} | "
-            f"{r['max_abs_torque_Nm_mean']:.3f} | {r['trials']} | {r['all_succeeded']} |")
+            f"| {method} | {increment} | {r['iterations_mean']:.1f} ± {r['iterations_std']:.1f} | "
+            f"{r['correction_share_percent_mean']:.0f} ± {r['correction_share_percent_std']:.0f} | "
+            f"{r['duration_s_mean']:.1f} ± {r['duration_s_std']:.1f} | "
+            f"{100 * r['success_rate']:.0f}% | "
+            f"{r['final_normal_force_N_mean']:.2f} ± {r['final_normal_force_N_std']:.2f} | "
+            f"{r['peak_abs_shear_N']:.1f} | {r['peak_abs_torque_Nm']:.2f} |")
     return "\n".join(lines)
 
 
@@ -195,34 +238,46 @@ def run_compare(scenario: Scenario, out, trials: int = 7, jobs: int = 2) -> dict
     thresholds = threshold_procedure(scenario)
     print(f"  thresholds: |F_x| {thresholds['shear_threshold_N']:.2f} N (thesis 7.5), "
           f"|T_y| {thresholds['torque_threshold_Nm']:.3f} N m (thesis 0.15)")
-    print(f"campaign: 2 algorithms x 6 increments x {trials} trials ...", flush=True)
+    print(f"campaign: heuristic and two variants of Algorithm 3 x 6 increments x {trials} trials, "
+          f"joint sensor on the {scenario.station.arm.joint_sensor} side ...", flush=True)
     summary = campaign(scenario, trials, jobs)
     summary["thresholds"] = thresholds
     plot_campaign(summary, "iterations", "iterations N_i", out / "iterations.png",
                   "Iterations to reach 10 N (Fig. 4.3)")
+    plot_campaign(summary, "duration_s", "duration (s)", out / "duration.png",
+                  "Time to reach 10 N")
     plot_campaign(summary, "correction_share_percent", "correction steps N_c (% of N_i)",
                   out / "correction_share.png", "Share of correction steps (Fig. 4.6)")
-    for algorithm, figure in (("heuristic", "4.4"), ("stiffness", "4.5")):
-        row = min((r for r in summary["rows"] if r["algorithm"] == algorithm),
+    for (algorithm, variant), figure in zip(METHODS, ("4.4", "4.5", "4.5")):
+        row = min((r for r in summary["rows"] if r["algorithm"] == algorithm
+                   and r["variant"] == variant),
                   key=lambda r: abs(r["normal_force_increment_N"] - 1.0))
         cell = [t for t in summary["trials"] if t["algorithm"] == algorithm
-                and t["target_increment_N"] == row["target_increment_N"]]
+                and t["variant"] == variant and t["target_increment_N"] == row["target_increment_N"]]
         closest = min(cell, key=lambda t: abs(t["iterations"] - row["iterations_mean"]))
         config = copy.deepcopy(scenario)
         if algorithm == "heuristic":
             config.heuristic.increment_m = closest["increment"]
         else:
             config.stiffness.normal_force_increment_N = closest["increment"]
+            config.stiffness.variant = variant
         result = run_interaction(config, algorithm, seed=closest["seed"])
         c = config.heuristic if algorithm == "heuristic" else config.stiffness
-        plot_wrench(result.trace, out / f"trial_{algorithm}.png",
-                    f"Fig. {figure}: {algorithm}, dF_z = {row['normal_force_increment_N']:.2f} N, "
-                    f"N_i = {closest['iterations']} (trial closest to the mean)",
+        outcome = "succeeded" if closest["succeeded"] else f"failed: {closest['failure_reason']}"
+        plot_wrench(result.trace, out / f"trial_{algorithm}_{variant}.png",
+                    f"Fig. {figure}: {algorithm} ({variant}), dF_z = "
+                    f"{row['normal_force_increment_N']:.2f} N, N_i = {closest['iterations']}, "
+                    f"{outcome}",
                     bands=[c.target_normal_force_N, c.shear_threshold_N, c.torque_threshold_Nm],
                     log=result.log)
     (out / "table_4_2.md").write_text(table_markdown(summary) + "\n")
     public = {k: v for k, v in summary.items() if k != "trials"}
     write_json(out / "compare_stiffness.json", public)
     print(table_markdown(summary))
-    print(f"iteration ratio at 1 N (heuristic / stiffness): {summary['iteration_ratio_at_1N']:.2f}")
+    for variant, ratios in summary["ratios_by_variant"].items():
+        if ratios["all_succeeded"]:
+            print(f"at about 1 N, heuristic / stiffness ({variant}): iterations "
+                  f"{ratios['iteration_ratio_at_1N']:.2f}x, time {ratios['time_ratio_at_1N']:.2f}x")
+        else:
+            print(f"at about 1 N, stiffness ({variant}): not every trial succeeded; no ratio")
     return public

@@ -5,6 +5,7 @@ interaction log and summary."""
 from __future__ import annotations
 
 import copy
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -13,6 +14,7 @@ from pydrake.systems.primitives import LogVectorOutput
 from drake_clamp.experiments.runner import Trace, run_station
 from drake_clamp.learning.interaction_log import InteractionLog, rows_to_log
 from drake_clamp.scenario import Scenario
+from drake_clamp.station.variation import draw_trial
 from drake_clamp.systems.heuristic import HeuristicInteractionController
 from drake_clamp.systems.records import records_from_samples
 from drake_clamp.systems.stiffness import StiffnessBasedController, StiffnessEstimator
@@ -31,7 +33,8 @@ def run_interaction(scenario: Scenario, algorithm: str = "heuristic",
                     max_duration_s: float = 1500.0, meshcat=None,
                     seed: int | None = None) -> InteractionResult:
     """Runs ``algorithm`` at ``scenario.station.tool_location_m`` until it succeeds, fails or
-    ``max_duration_s`` passes.  ``seed`` overrides the sensor noise seed."""
+    ``max_duration_s`` passes.  ``seed`` (default the scenario's ``sensor.seed``) seeds the
+    sensor noise and the trial's variation (``scenario.variation``)."""
     if algorithm not in ALGORITHMS:
         raise ValueError(f"algorithm must be one of {ALGORITHMS} (got {algorithm!r})")
     station_cfg = scenario.station
@@ -70,15 +73,20 @@ def run_interaction(scenario: Scenario, algorithm: str = "heuristic",
         controller = held["controller"]
         return controller.finished(controller.GetMyContextFromRoot(root_context))
 
+    seed = station_cfg.sensor.seed if seed is None else seed
+    draw = draw_trial(scenario.variation, station_cfg, seed)
     trace = run_station(station_cfg, add_commander, max_duration_s, meshcat, seed=seed,
-                        stop=finished, check_period_s=1.0, recording_fps=16)
+                        stop=finished, check_period_s=1.0, recording_fps=16, trial=draw)
     context = trace.extra["context"]
     controller = held["controller"]
     counters = controller.counters(controller.GetMyContextFromRoot(context))
     rows = records_from_samples(held["records"].FindLog(context).data().T,
                                 station_cfg.tool_location_m)
-    if not counters["succeeded"] and not counters["failure_reason"]:
-        counters["failure_reason"] = f"not finished within {max_duration_s:.0f} s"
+    if not counters["succeeded"]:
+        counters["failure_reason"] = explain_failure(
+            algorithm, counters["failure_reason"] or f"not finished within {max_duration_s:.0f} s",
+            counters, rows, trace, controller.GetOutputPort("joint_position_command").Eval(
+                controller.GetMyContextFromRoot(context)), scenario)
     measured = trace["wrench_measured"][trace.time_s >= config.start_s]
     summary = {"algorithm": algorithm, **counters,
                "duration_s": float(rows[-1]["time_s"] - config.start_s),
@@ -87,7 +95,8 @@ def run_interaction(scenario: Scenario, algorithm: str = "heuristic",
                "max_abs_torque_Nm": float(np.max(np.abs(measured[:, 2]))),
                "recorded_steps": len(rows),
                "accepted_points": int(sum(r["accepted"] for r in rows)),
-               "tool_location_m": station_cfg.tool_location_m}
+               "tool_location_m": station_cfg.tool_location_m,
+               "seed": seed, "trial_variation": draw.as_dict()}
     if "estimator" in held:
         estimator = held["estimator"]
         estimator_context = estimator.GetMyContextFromRoot(context)
@@ -96,5 +105,188 @@ def run_interaction(scenario: Scenario, algorithm: str = "heuristic",
         summary["stiffness_variance"] = estimator.GetOutputPort("stiffness_variance") \
             .Eval(estimator_context).reshape(3, 3).tolist()
     log = rows_to_log(rows, {"summary": summary, algorithm: copy.deepcopy(vars(config)),
-                             "tool_location_m": station_cfg.tool_location_m})
+                             "tool_location_m": station_cfg.tool_location_m,
+               "seed": seed, "trial_variation": draw.as_dict()})
     return InteractionResult(trace, log, summary)
+
+
+# ---- why a run failed, in one actionable line ----------------------------------------------
+
+_CHANNELS = ("F_z", "F_x", "T_y")
+_UNITS = ("N", "N", "N m")
+_SAFETY_CHANNEL = {"normal force over its safety limit": 0, "shear force over its safety limit": 1,
+                   "torque over its safety limit": 2}
+
+
+def _plural(n: int, word: str) -> str:
+    return f"{n} {word}{'' if n == 1 else 's'}"
+
+
+def _floor_to(x: float, step: float) -> float:
+    return math.floor(x / step + 1e-9) * step
+
+
+def _ceil_to(x: float, step: float) -> float:
+    return math.ceil(x / step - 1e-9) * step
+
+
+def explain_failure(algorithm: str, reason: str, counters: dict, rows: list[dict], trace: Trace,
+                    command, scenario: Scenario) -> str:
+    """One line: what stopped the run (``reason``, the controller's), what the log measured
+    about the moves that led there, and the setting to change (or why none would help).
+
+    Measured from the interaction log: the change of [F_z, F_x, T_y] across each recorded
+    step, by the kind of move; for a safety stop, the move under way (the controller's last
+    command against the last record's) and its change up to the stop, from the trace."""
+    if not rows:
+        return reason
+    w = np.array([[r["F_z_N"], r["F_x_N"], r["T_y_Nm"]] for r in rows])
+    kinds = [r["kind"] for r in rows]
+    deltas = {}
+    for i in range(1, len(rows)):
+        deltas.setdefault(kinds[i], []).append(w[i] - w[i - 1])
+    last = rows[-1]
+    theta_last = np.array([last[f"theta_{i}_rad"] for i in (1, 2, 3)])
+    command_last = np.array([last[f"theta_cmd_{i}_rad"] for i in (1, 2, 3)])
+    dq = np.asarray(command, dtype=float) - command_last
+    after = trace["wrench_measured"][trace.time_s > last["time_s"] + 1e-9]
+    trip = np.zeros(3)
+    if len(after):  # the largest change of each channel since the last record (signed)
+        change = after - w[-1]
+        trip = change[np.argmax(np.abs(change), axis=0), [0, 1, 2]]
+    head = (f"{reason} after {_plural(counters['increments'], 'increment')} and "
+            f"{_plural(counters['corrections'], 'correction')} (F_z {w[-1, 0]:.1f} N)")
+    kinematics = trace.extra["station"].kinematics
+    min_move = scenario.station.arm.min_joint_move_rad
+    safety = scenario.safety
+    limits = (safety.normal_N, safety.shear_N, safety.torque_Nm)
+    channel = _SAFETY_CHANNEL.get(reason)
+    if algorithm == "heuristic":
+        return _explain_heuristic(head, reason, channel, scenario.heuristic, limits, deltas, w,
+                                  dq, trip, kinematics.jacobian(theta_last), min_move, counters)
+    return _explain_stiffness(head, reason, channel, scenario.stiffness, limits, deltas, w, dq,
+                              trip, counters, min_move)
+
+
+def _steps_text(changes: np.ndarray, channels=(0, 1, 2)) -> str:
+    """'F_z by 10.1 N, F_x by -1.9 N and T_y by -2.01 N m' (the largest change of each)."""
+    worst = changes[np.argmax(np.abs(changes), axis=0), [0, 1, 2]]
+    parts = [f"{_CHANNELS[k]} by {worst[k]:+.{2 if k == 2 else 1}f} {_UNITS[k]}" for k in channels]
+    return ", ".join(parts[:-1]) + " and " + parts[-1] if len(parts) > 1 else parts[0]
+
+
+def _band_advice(name: str, step: float, threshold: float, limit: float, unit: str,
+                 field: str) -> str | None:
+    """When one correction moves a channel by more than its band is wide (2 x threshold), the
+    corrections overshoot and limit-cycle (thesis 4.1.2): the threshold must be at least half
+    a correction's step (with 10% margin), and below the safety limit."""
+    if step <= 2 * threshold:
+        return None
+    needed = _ceil_to(0.55 * step, 0.01)
+    text = (f"each {name} moves {unit[0]} by {step:.2f} {unit[1]}, more than the "
+            f"+/-{threshold:g} {unit[1]} band is wide, so the corrections overshoot it")
+    if needed < limit:
+        return text + f"; try {field} >= {needed:g} (thesis 4.1.2)"
+    return (text + f", and no band below the {limit:g} {unit[1]} safety limit would hold it: the "
+            "workpiece is too stiff for the arm's minimum joint move; try a longer free length "
+            "(station.tool_location_m) or a softer workpiece")
+
+
+def _explain_heuristic(head, reason, channel, c, limits, deltas, w, dq, trip, J, min_move,
+                       counters) -> str:
+    move = J @ dq  # the move under way, in the tool frame [dz, dx, dtheta_y]
+    moving = ("increment" if abs(move[0]) >= 0.5 * c.increment_m else
+              "shear_correction" if abs(move[1]) >= 0.5 * c.correction_distance_m else
+              "torque_correction" if abs(move[2]) >= 0.5 * c.correction_angle_rad else None)
+    torque_steps = np.abs([d[2] for d in deltas.get("torque_correction", [])])
+    shear_steps = np.abs([d[1] for d in deltas.get("shear_correction", [])])
+    if moving == "torque_correction":
+        torque_steps = np.append(torque_steps, abs(trip[2]))
+    if moving == "shear_correction":
+        shear_steps = np.append(shear_steps, abs(trip[1]))
+    band = (_band_advice(f"{c.correction_angle_rad:g} rad torque correction",
+                         float(np.median(torque_steps)), c.torque_threshold_Nm, limits[2],
+                         ("T_y", "N m"), "heuristic.torque_threshold_Nm")
+            if len(torque_steps) else None) or \
+           (_band_advice(f"{1e3 * c.correction_distance_m:g} mm shear correction",
+                         float(np.median(shear_steps)), c.shear_threshold_N, limits[1],
+                         ("F_x", "N"), "heuristic.shear_threshold_N")
+            if len(shear_steps) else None)
+    dz_mm = 1e3 * c.increment_m
+    if channel is not None and moving == "increment":
+        increments = np.array(deltas.get("increment", []) + [trip])
+        rise = float(np.max(np.abs(increments[:, channel])))
+        start = (c.target_normal_force_N if channel == 0 else
+                 c.shear_threshold_N if channel == 1 else c.torque_threshold_Nm)
+        suggested = _floor_to(c.increment_m * (limits[channel] - start) / (2 * rise), 1e-4)
+        # Below this increment no joint's share reaches the minimum move: the deadband holds
+        # the increments back and lets them through together.
+        per_m = np.abs(np.linalg.solve(J, [1.0, 0.0, 0.0]))
+        lumped = min_move / float(np.max(per_m))
+        text = f"{head}: each {dz_mm:g} mm increment changed {_steps_text(increments)}"
+        if suggested >= lumped and suggested > 0:
+            return text + f"; try heuristic.increment_m <= {suggested:.4g} ({1e3 * suggested:.1f} mm)"
+        return (text + f"; a smaller heuristic.increment_m cannot help (below {1e3 * lumped:.1f} mm "
+                f"the arm's {min_move:g} rad minimum joint move lumps increments together): the "
+                "workpiece is too stiff for the heuristic here; try --algorithm stiffness, a "
+                "longer free length (station.tool_location_m) or a softer workpiece")
+    if channel is not None and moving is not None:
+        name = moving.replace("_", " ")
+        text = f"{head}: a {name} changed {_steps_text(trip[None, :])}"
+        return text + (f"; {band}" if band else
+                       "; try --algorithm stiffness, which corrects all channels in one move")
+    if band:
+        return f"{head}: {band}"
+    if reason.startswith(("no convergence", "not finished")) and w[-1, 0] > 0:
+        steps = counters["iterations"]
+        needed = int(_ceil_to(1.2 * steps * c.target_normal_force_N / w[-1, 0], 10))
+        return (f"{head} of {c.target_normal_force_N:g} N: try heuristic.max_steps >= {needed}")
+    return head
+
+
+def _explain_stiffness(head, reason, channel, c, limits, deltas, w, dq, trip, counters,
+                       min_move) -> str:
+    if reason.startswith("an initialization probe"):
+        return reason
+    moved = np.flatnonzero(np.abs(dq) > 1e-12)
+    probing = counters["increments"] + counters["corrections"] == 0
+    if channel is not None and probing and len(moved) == 1:
+        joint = int(moved[0])
+        rise = abs(trip[channel])
+        text = (f"{reason} during the initialization probes: a {c.probe_move_rad:g} rad probe of "
+                f"joint {joint + 1} changed {_CHANNELS[channel]} by {trip[channel]:+.2f} "
+                f"{_UNITS[channel]} (limit {limits[channel]:g})")
+        smaller = _floor_to(c.probe_move_rad * limits[channel] / (2 * rise), 1e-4)
+        if smaller >= min_move:
+            return text + f"; try stiffness.probe_move_rad <= {smaller:g}"
+        return (text + f": the arm's smallest move ({min_move:g} rad) already twists this workpiece "
+                "past the safety limit; try a longer free length (station.tool_location_m) or a "
+                "softer workpiece")
+    if channel is not None:
+        if c.variant == "joint_by_joint":
+            return (f"{head}: one joint's share of a move changed {_steps_text(trip[None, :])}; "
+                    "try stiffness.variant: synchronized")
+        rise = abs(trip[channel])
+        start = (c.target_normal_force_N if channel == 0 else
+                 c.shear_threshold_N if channel == 1 else c.torque_threshold_Nm)
+        smaller = _floor_to(c.normal_force_increment_N * max(limits[channel] - start, 0.0)
+                            / (2 * rise), 0.05)
+        text = f"{head}: a K^-1 move changed {_steps_text(trip[None, :])}"
+        if smaller >= 0.05:
+            return text + f"; try stiffness.normal_force_increment_N <= {smaller:g}"
+        return text + "; try a longer free length (station.tool_location_m) or a softer workpiece"
+    if reason.startswith(("no convergence", "not finished")):
+        changes = np.array(deltas.get("correction", []) or [np.zeros(3)])
+        over = [k for k, thr in ((1, c.shear_threshold_N), (2, c.torque_threshold_Nm))
+                if np.max(np.abs(w[-10:, k])) > thr]
+        if counters["corrections"] > counters["increments"] and over:
+            k = over[0]
+            return (f"{head} of {c.target_normal_force_N:g} N: the corrections left |{_CHANNELS[k]}| "
+                    f"up to {np.max(np.abs(w[-10:, k])):.2f} {_UNITS[k]} outside its "
+                    f"{(c.shear_threshold_N, c.torque_threshold_Nm)[k - 1]:g} {_UNITS[k]} band "
+                    f"(each moved it by up to {np.max(np.abs(changes[:, k])):.2f} {_UNITS[k]}); "
+                    "try a lower target or a shorter free length (station.tool_location_m)")
+        if w[-1, 0] > 0:
+            needed = int(_ceil_to(1.2 * counters["iterations"] * c.target_normal_force_N / w[-1, 0], 10))
+            return f"{head} of {c.target_normal_force_N:g} N: try stiffness.max_steps >= {needed}"
+    return head

@@ -20,6 +20,7 @@ from pydrake.systems.primitives import LogVectorOutput
 
 from drake_clamp.scenario import StationConfig
 from drake_clamp.station.station import ClampStation, MakeClampStation
+from drake_clamp.station.variation import TrialDraw
 
 LOGGED_PORTS = ("wrench_measured", "wrench_true", "tool_pose", "beam_deflection",
                 "joint_position_measured", "joint_setpoint")
@@ -53,15 +54,17 @@ def run_station(config: StationConfig, add_commander: Callable[[DiagramBuilder, 
                 duration_s: float, meshcat: Meshcat | None = None, seed: int | None = None,
                 check_period_s: float = 0.5, interface: str = "position",
                 recording_fps: float = 32.0,
-                stop: Callable[[object], bool] | None = None) -> Trace:
+                stop: Callable[[object], bool] | None = None,
+                trial: TrialDraw | None = None) -> Trace:
     """Builds station + commander, simulates ``duration_s`` and returns the trace.
 
     ``add_commander(builder, station)`` adds the system(s) that drive the station's command
     input (the station, built with ``interface``, is already in the builder, named
     ``station``); it may return a callable ``initialize(root_context)`` for their state.
-    ``stop(root_context)``, checked every ``check_period_s``, ends the run early."""
+    ``stop(root_context)``, checked every ``check_period_s``, ends the run early.  ``trial``:
+    the station's trial variation (default nominal)."""
     builder = DiagramBuilder()
-    station = MakeClampStation(config, meshcat=meshcat, interface=interface)
+    station = MakeClampStation(config, meshcat=meshcat, interface=interface, trial=trial)
     builder.AddNamedSystem("station", station.diagram)
     initialize = add_commander(builder, station)
     period = config.arm.command_period_s

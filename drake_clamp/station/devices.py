@@ -22,14 +22,15 @@ class MinimumMoveDeadband(LeafSystem):
 
     Every ``period_s`` each joint's held set-point takes the commanded angle only when the
     command differs from it by at least ``min_move_rad``; a smaller change produces no
-    motion.  Input ``joint_position_command`` (rad); output ``joint_position_setpoint`` (rad),
-    ``initial_position`` (rad) at construction.
+    motion; ``min_move_rad`` is one value or one per joint.  Input ``joint_position_command``
+    (rad); output ``joint_position_setpoint`` (rad), ``initial_position`` (rad) at
+    construction.
     """
 
-    def __init__(self, min_move_rad: float, period_s: float, initial_position):
+    def __init__(self, min_move_rad, period_s: float, initial_position):
         super().__init__()
         q0 = np.asarray(initial_position, dtype=float)
-        self._min_move = float(min_move_rad)
+        self._min_move = np.broadcast_to(np.asarray(min_move_rad, dtype=float), q0.shape).copy()
         self._command = self.DeclareVectorInputPort("joint_position_command", len(q0))
         self._held = self.DeclareDiscreteState(q0)
         self.DeclarePeriodicDiscreteUpdateEvent(period_s, 0.0, self._update)
@@ -194,14 +195,16 @@ class ForceTorqueSensor(LeafSystem):
     and moment the tool applies to the workpiece, F_z > 0 when pushing into it.
 
     Until ``tare_time_s`` the sensor tares: the offset follows the noise-free reading (tool
-    weight and any preload), and it is frozen after.  Outputs, every ``period_s``:
-    ``wrench_measured`` = w - offset + sigma(w - offset) * noise, and ``wrench_true`` =
-    w - offset without noise (for evaluation only).
+    weight and any preload), and it is frozen after; from then on the sensor's own offset
+    drifts at ``drift_per_s`` (N/s, N/s, N m/s).  Outputs, every ``period_s``:
+    ``wrench_measured`` = w - offset + drift (t - tare) + sigma(w - offset) * noise, and
+    ``wrench_true`` = w - offset without drift or noise (for evaluation only).
     """
 
     def __init__(self, joint_index: int, X_JcT: RigidTransform, accuracy_95_fraction,
-                 resolution, period_s: float, tare_time_s: float):
+                 resolution, period_s: float, tare_time_s: float, drift_per_s=(0.0, 0.0, 0.0)):
         super().__init__()
+        self._drift = np.asarray(drift_per_s, dtype=float)
         self._joint_index = int(joint_index)
         self._p_JcT_Jc = X_JcT.translation().copy()
         self._R_TJc = X_JcT.rotation().inverse()
@@ -226,10 +229,12 @@ class ForceTorqueSensor(LeafSystem):
     def _update(self, context, discrete_state):
         state = context.get_discrete_state(self._state).get_value()
         raw = self.contact_wrench(self._reactions.Eval(context)[self._joint_index])
-        offset = raw if context.get_time() <= self._tare_time + 1e-12 else state[6:]
+        t = context.get_time()
+        offset = raw if t <= self._tare_time + 1e-12 else state[6:]
         true = raw - offset
         std = wrench_noise_std(self._accuracy, self._resolution, true)
-        measured = true + std * self._noise.Eval(context)
+        drift = self._drift * max(t - self._tare_time, 0.0)
+        measured = true + drift + std * self._noise.Eval(context)
         discrete_state.set_value(self._state, np.concatenate([true, measured, offset]))
 
     def _output(self, start):

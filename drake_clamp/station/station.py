@@ -49,6 +49,7 @@ from drake_clamp.station.arm import (ARM_JOINTS, SENSOR_JOINT, TOOL_FRAME, ArmKi
                                      add_arm, joint_stiffness_for_tool_stiffness,
                                      tool_pose_from_transform)
 from drake_clamp.station.beam import Beam, add_beam, guide_rest_pose
+from drake_clamp.station.variation import TrialDraw, nominal_draw
 from drake_clamp.station.devices import (ForceTorqueSensor, JointEncoder, JointRateLimiter,
                                          JointVelocityIntegrator, MinimumMoveDeadband,
                                          StationObserver, WrenchArrow)
@@ -64,6 +65,53 @@ def initial_joint_angles(kinematics: ArmKinematics, config: StationConfig,
         return kinematics.solve_pose(target)
     except ValueError as error:
         raise ScenarioError(field_name, f"X_w = {tool_location_m} m: {error}") from None
+
+
+def check_reach(scenario) -> None:
+    """Refuses, before anything is simulated, pose-map locations (chapter 5) where the station
+    cannot clamp: off the beam's free length (the rule ``validate`` applies to
+    ``station.tool_location_m``) or out of the arm's reach in their initial pose.
+
+    Checked: every candidate (``pose_map.first_location_m`` to ``last_location_m`` every
+    ``location_step_m``), ``pose_map.replay_location_m`` and, where the scenario has them,
+    ``pose_map.evaluation_locations_m``; each also at the trial variation's contact tolerance
+    either side (``variation.contact_location_tolerance_m``, where enabled), since a trial's
+    guide may sit there.  Raises ScenarioError naming the field: a candidate names the bound
+    of the range nearer to it."""
+    beam = scenario.station.beam
+    c = scenario.pose_map
+    if c.first_location_m > c.last_location_m:
+        raise ScenarioError("pose_map.last_location_m",
+                            f"{c.last_location_m} m is below pose_map.first_location_m = "
+                            f"{c.first_location_m} m")
+    checks = []
+    for x in c.candidate_locations_m():
+        nearer = "first" if x - c.first_location_m <= c.last_location_m - x else "last"
+        checks.append((f"pose_map.{nearer}_location_m", x,
+                       f"candidate X_w = {x:g} m (of {c.first_location_m:g}-{c.last_location_m:g} m "
+                       f"every {c.location_step_m:g} m)"))
+    checks.append(("pose_map.replay_location_m", c.replay_location_m,
+                   f"replay location X_w = {c.replay_location_m:g} m"))
+    for x in getattr(c, "evaluation_locations_m", None) or []:
+        checks.append(("pose_map.evaluation_locations_m", x, f"evaluation location X_w = {x:g} m"))
+    variation = getattr(scenario, "variation", None)
+    tolerance = variation.contact_location_tolerance_m \
+        if variation is not None and getattr(variation, "enabled", False) else 0.0
+    lowest, highest = beam.clamp_length_m + 0.01, beam.length_m - 0.01
+    kinematics = ArmKinematics()
+    for name, x, what in checks:
+        for at in ([x, x - tolerance, x + tolerance] if tolerance else [x]):
+            if not lowest - 1e-12 <= at <= highest + 1e-12:
+                raise ScenarioError(name, f"{what} is off the beam: the guide must be within its "
+                                          f"free length [{lowest:.3f}, {highest:.3f}] m"
+                                          + (f" (also {1e3 * tolerance:g} mm either side, the "
+                                             "trial variation's contact tolerance)" if at != x else ""))
+            try:
+                kinematics.solve_pose(tool_pose_from_transform(guide_rest_pose(beam, at)))
+            except ValueError as error:
+                raise ScenarioError(name, f"{what}: {error}"
+                                    + (f" (at {at:g} m, within the trial variation's contact "
+                                       "tolerance)" if at != x else "")) from None
 
 
 def arm_joint_stiffness(kinematics: ArmKinematics, config: StationConfig) -> np.ndarray:
@@ -121,24 +169,30 @@ class ClampStation:
 
 
 def MakeClampStation(config: StationConfig, meshcat: Meshcat | None = None,
-                     attach_tool: bool = True, interface: str = "position") -> ClampStation:
+                     attach_tool: bool = True, interface: str = "position",
+                     trial: TrialDraw | None = None) -> ClampStation:
     """Builds the station for ``config`` (its ``tool_location_m`` is X_w).
 
     ``interface``: ``"position"`` (joint angle commands, with the minimum-move deadband and
     the velocity limits) or ``"velocity"`` (joint velocity commands, velocity limits only).
+    ``trial``: one trial's variation (``drake_clamp.station.variation``), default nominal:
+    the guide sits ``contact_offset_m`` from X_w (and the tool is seated on it there), each
+    joint has its own deadband, and the F/T offset drifts.
 
     ``attach_tool=False`` leaves the tool free of the guide (for calibration probes of the
     arm or the beam alone).  With ``meshcat``, adds a MeshcatVisualizer and wrench arrows."""
+    trial = trial or nominal_draw(config)
     kinematics = ArmKinematics()
     stiffness = arm_joint_stiffness(kinematics, config)
-    q0 = initial_joint_angles(kinematics, config, config.tool_location_m, "station.tool_location_m")
+    location = config.tool_location_m + trial.contact_offset_m
+    q0 = initial_joint_angles(kinematics, config, location, "station.tool_location_m")
 
     builder = DiagramBuilder()
     plant, scene_graph = AddMultibodyPlant(
         MultibodyPlantConfig(time_step=config.time_step_s, discrete_contact_approximation="sap"),
         builder)
     arm = add_arm(plant)
-    beam = add_beam(plant, config.beam, config.tool_location_m)
+    beam = add_beam(plant, config.beam, location)
     tool_frame = plant.GetFrameByName(TOOL_FRAME, arm)
     if attach_tool:
         plant.AddWeldConstraint(tool_frame.body(), tool_frame.GetFixedPoseInBodyFrame(),
@@ -161,7 +215,7 @@ def MakeClampStation(config: StationConfig, meshcat: Meshcat | None = None,
     if interface == "position":
         command_name = "joint_position_command"
         deadband = builder.AddNamedSystem("deadband", MinimumMoveDeadband(
-            arm_cfg.min_joint_move_rad, period, q0))
+            trial.min_joint_move_rad, period, q0))
         motor = builder.AddNamedSystem("rate_limiter", JointRateLimiter(
             limits, arm_cfg.joint_acceleration_limit_rad_per_s2,
             arm_cfg.velocity_time_constant_s, period, q0))
@@ -206,7 +260,8 @@ def MakeClampStation(config: StationConfig, meshcat: Meshcat | None = None,
         @ tool_frame.GetFixedPoseInBodyFrame()
     sensor = builder.AddNamedSystem("ft_sensor", ForceTorqueSensor(
         int(sensor_joint.index()), X_JcT, sensor_cfg.accuracy_95_fraction,
-        sensor_cfg.resolution, sensor_cfg.sample_period_s, sensor_cfg.tare_time_s))
+        sensor_cfg.resolution, sensor_cfg.sample_period_s, sensor_cfg.tare_time_s,
+        trial.ft_drift_per_s))
     noise = builder.AddNamedSystem("ft_noise", RandomSource(
         RandomDistribution.kGaussian, 3, sensor_cfg.sample_period_s))
     builder.Connect(plant.get_reaction_forces_output_port(), sensor.GetInputPort("reaction_forces"))

@@ -11,7 +11,10 @@ from drake_clamp.systems.records import RECORD_SIZE
 
 WAITING, SETTLING, DONE, FAILED = 0, 1, 2, 3
 FAILURES = ("", "normal force over its safety limit", "shear force over its safety limit",
-            "torque over its safety limit", "no convergence within max_steps")
+            "torque over its safety limit", "no convergence within max_steps",
+            "an initialization probe did not move its joint (is stiffness.probe_move_rad "
+            "above the joint's minimum move?)")
+PROBE_FAILURE = 5
 
 
 class StepMachineController(LeafSystem):

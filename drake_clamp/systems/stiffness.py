@@ -26,7 +26,8 @@ from pydrake.systems.framework import LeafSystem
 from drake_clamp.learning.kalman import column_measurements, initial_estimate, kalman_update
 from drake_clamp.scenario import SafetyConfig, StiffnessConfig
 from drake_clamp.systems.records import NO_RECORD, RECORD_SIZE, make_record
-from drake_clamp.systems.step_machine import DONE, FAILED, FAILURES, StepMachineController
+from drake_clamp.systems.step_machine import (DONE, FAILED, FAILURES, PROBE_FAILURE,
+                                              StepMachineController)
 
 # ---- the estimator ------------------------------------------------------------------------
 # state: [last record time, has previous, records seen, initialized, previous F (3),
@@ -41,7 +42,8 @@ MAX_PROBES = 60
 class StiffnessEstimator(LeafSystem):
     """Input ``record`` (the controller's); outputs ``stiffness_estimate`` (K_m, 9, row-major:
     rows F_z, F_x, T_y in N/rad, N/rad, N m/rad; columns joints) and ``stiffness_variance``
-    (9, its posterior variance P), both zero until the probes are in.  dtheta is the change
+    (9, its posterior variance P), both zero until the probes are in, and NaN if a joint's
+    probes never moved it.  dtheta is the change
     of the record's sensed joint angles (``column_measurements``)."""
 
     def __init__(self, probe_records: int, min_measured_move_rad: float, variance_floor,
@@ -92,8 +94,11 @@ class StiffnessEstimator(LeafSystem):
             if s[_E_SEEN] == self._probes and not s[_E_INIT]:
                 buffer = s[_E_BUFFER:_E_BUFFER + 4 * self._probes].reshape(-1, 4)
                 measured = np.any(buffer != 0, axis=1)
-                K0, sigma2 = initial_estimate(buffer[measured, :3], buffer[measured, 3],
-                                              self._floor)
+                try:
+                    K0, sigma2 = initial_estimate(buffer[measured, :3], buffer[measured, 3],
+                                                  self._floor)
+                except ValueError:  # a joint's probes never moved it: no estimate (NaN)
+                    K0 = sigma2 = np.full((3, 3), np.nan)
                 s[_E_K], s[_E_P], s[_E_Q] = K0.ravel(), sigma2.ravel(), sigma2.ravel()
                 s[_E_INIT] = 1.0
         s[_E_F], s[_E_THETA], s[_E_CMD], s[_E_HAS_PREV] = F, theta, command, 1.0
@@ -176,6 +181,9 @@ class StiffnessBasedController(StepMachineController):
         within = abs(w[1]) <= c.shear_threshold_N and abs(w[2]) <= c.torque_threshold_Nm
         K = self._k_in.Eval(context).reshape(3, 3)
         if s[_ESTIMATE] == 1:  # the last probe is recorded; the estimator takes a period
+            if np.any(np.isnan(K)):
+                s[_PHASE], s[_FAILURE] = FAILED, PROBE_FAILURE
+                return
             if np.any(K):
                 s[_ESTIMATE] = 2
                 self._decide(t, w, within, s, K)
