@@ -6,7 +6,8 @@ from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.math import SpatialForce
 
 from drake_clamp.station.devices import (ForceTorqueSensor, JointEncoder, JointRateLimiter,
-                                         MinimumMoveDeadband, StationObserver, wrench_noise_std)
+                                         JointVelocityIntegrator, MinimumMoveDeadband,
+                                         StationObserver, wrench_noise_std)
 
 
 def _update(system, context):
@@ -16,9 +17,8 @@ def _update(system, context):
 
 
 def test_deadband_ignores_moves_below_minimum_and_takes_larger_ones():
-    deadband = MinimumMoveDeadband(3, 0.005, 0.01)
+    deadband = MinimumMoveDeadband(0.005, 0.01, [0.1, 0.2, 0.3])
     context = deadband.CreateDefaultContext()
-    context.SetDiscreteState(0, [0.1, 0.2, 0.3])
     deadband.get_input_port().FixValue(context, [0.104, 0.2 - 0.0049, 0.3 + 0.005])
     held = _update(deadband, context)
     assert np.allclose(held, [0.1, 0.2, 0.305])  # only the third joint moved
@@ -27,32 +27,57 @@ def test_deadband_ignores_moves_below_minimum_and_takes_larger_ones():
     assert np.allclose(deadband.get_output_port().Eval(context), [0.1051, 0.2, 0.305])
 
 
+def _motor_update(system, context):
+    """One period of a servo (reference, then motor state); returns [q_motor, v_motor]."""
+    state = system.EvalUniquePeriodicDiscreteUpdate(context)
+    for group in range(2):
+        context.SetDiscreteState(group, state.get_vector(group).get_value())
+    return state.get_vector(1).get_value().copy()
+
+
 def test_rate_limiter_moves_at_most_velocity_times_period():
-    limiter = JointRateLimiter([0.5, 1.0, 2.0], 1e9, 0.01)  # acceleration: no limit
+    # acceleration: no limit; no lag.  Synchronized: every joint takes the slowest's time.
+    limiter = JointRateLimiter([0.5, 1.0, 2.0], 1e9, [0, 0, 0], 0.01, np.zeros(3))
     context = limiter.CreateDefaultContext()
-    limiter.get_input_port().FixValue(context, [1.0, -0.003, 0.01])
-    state = _update(limiter, context)
-    # steps: 0.5*0.01 = 0.005 (limited); -0.003 and 0.01 are reached (velocity then 0)
-    assert np.allclose(state[:3], [0.005, -0.003, 0.01])
-    assert np.allclose(state[3:], [0.5, 0, 0])
-    state = _update(limiter, context)
-    assert np.allclose(state[:3], [0.010, -0.003, 0.01]) and np.allclose(state[3:], [0.5, 0, 0])
+    limiter.get_input_port().FixValue(context, [1.0, 0.0, 0.0])
+    state = _motor_update(limiter, context)
+    # one joint moving: 0.5 * 0.01 = 0.005 (limited)
+    assert np.allclose(state[:3], [0.005, 0.0, 0.0]) and np.allclose(state[3:], [0.5, 0, 0])
+    state = _motor_update(limiter, context)
+    assert np.allclose(state[:3], [0.010, 0.0, 0.0])
+
+
+def test_synchronized_move_starts_and_stops_every_joint_together_on_a_line():
+    a, dt = 2.0, 0.01
+    limiter = JointRateLimiter([0.6, 0.6, 0.8], a, [0, 0, 0], dt, np.zeros(3))
+    context = limiter.CreateDefaultContext()
+    target = np.array([0.04, -0.01, 0.002])
+    limiter.get_input_port().FixValue(context, target)
+    path = np.array([_motor_update(limiter, context)[:3] for _ in range(60)])
+    arrived = [int(np.argmax(np.isclose(path[:, j], target[j], atol=1e-12))) for j in range(3)]
+    # The long joint alone: triangular, 2 sqrt(d / a) = 0.283 s; the others are slowed to it.
+    assert max(arrived) - min(arrived) <= 2 and 0.27 <= (max(arrived) + 1) * dt <= 0.31
+    fraction = path / target
+    assert np.allclose(fraction[:, 1], fraction[:, 0], atol=0.02)  # a straight joint-space line
+    assert np.allclose(fraction[:, 2], fraction[:, 0], atol=0.02)
 
 
 def test_rate_limiter_accelerates_and_brakes_within_the_acceleration_limit():
     a, dt = 2.0, 0.01
-    limiter = JointRateLimiter([0.6, 0.6, 0.6], a, dt)
+    limiter = JointRateLimiter([0.6, 0.6, 0.6], a, [0, 0, 0], dt, np.zeros(3))
     context = limiter.CreateDefaultContext()
     limiter.get_input_port().FixValue(context, [0.04, 0.0, -0.04])
     q, v = [], []
     for _ in range(60):
-        state = _update(limiter, context)
+        state = _motor_update(limiter, context)
         q.append(state[0])
         v.append(state[3])
     assert v[0] == pytest.approx(a * dt)  # first step: one period of acceleration
     arrival = v.index(0.0)
     dv = np.abs(np.diff([0.0] + v[:arrival]))
-    assert np.all(dv <= a * dt + 1e-12)
+    # Every period changes the speed by at most a dt, but the last, which lands on the
+    # set-point (the remainder of a period's travel).
+    assert np.all(dv[:-1] <= a * dt + 1e-12) and dv[-1] <= 1.5 * a * dt
     assert abs(v[arrival - 1]) <= 2 * a * dt  # it arrives slowly, braking all the way
     assert max(v) < np.sqrt(a * 0.04) + a * dt  # triangular profile: peak sqrt(a d)
     assert q[-1] == pytest.approx(0.04) and v[-1] == 0.0
@@ -60,8 +85,28 @@ def test_rate_limiter_accelerates_and_brakes_within_the_acceleration_limit():
     assert state[2] == pytest.approx(-0.04)
 
 
+def test_motor_lags_its_reference_by_the_velocity_time_constant():
+    """A constant velocity command through the lag: after a long time the motor runs at the
+    commanded speed, tau behind the reference (a first-order lag's ramp error v tau)."""
+    tau, dt, v = 0.04, 0.01, 0.1
+    servo = JointVelocityIntegrator([1.0, 1.0, 1.0], [tau, tau, 0.0], dt, np.zeros(3))
+    context = servo.CreateDefaultContext()
+    servo.get_input_port().FixValue(context, [v, v, v])
+    first = _motor_update(servo, context)
+    alpha = 1 - np.exp(-dt / tau)
+    assert first[0] == pytest.approx(alpha * v * dt) and first[2] == pytest.approx(v * dt)
+    for _ in range(199):
+        state = _motor_update(servo, context)
+    reference = 200 * v * dt
+    assert state[3] == pytest.approx(v, rel=1e-6)
+    # Discrete lag: the motor trails the reference by v dt (1 - alpha) / alpha ~ v tau.
+    assert reference - state[0] == pytest.approx(v * dt * (1 - alpha) / alpha, rel=1e-6)
+    assert reference - state[0] == pytest.approx(v * tau, rel=0.15)
+    assert state[2] == pytest.approx(reference)  # tau = 0: no lag
+
+
 def test_encoder_samples_and_rounds_to_resolution():
-    encoder = JointEncoder(3, 0.001, 0.01)
+    encoder = JointEncoder(0.001, 0.01, np.zeros(3))
     context = encoder.CreateDefaultContext()
     encoder.get_input_port().FixValue(context, [0.12345, -0.0004, 2.0006, 9, 9, 9])
     assert np.allclose(_update(encoder, context), [0.123, -0.0, 2.001])

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from drake_clamp.scenario import HeuristicConfig
+from drake_clamp.scenario import HeuristicConfig, SafetyConfig
 from drake_clamp.station.arm import ArmKinematics
 from drake_clamp.systems.heuristic import DONE, FAILED, SETTLING, HeuristicInteractionController
 from drake_clamp.systems.records import records_from_samples
@@ -17,9 +17,10 @@ def kinematics():
     return ArmKinematics()
 
 
-def _controller(kinematics, **overrides):
+def _controller(kinematics, safety=None, **overrides):
     config = HeuristicConfig(start_s=0.0, **overrides)
-    controller = HeuristicInteractionController(kinematics, config, LIMITS, 0.01)
+    controller = HeuristicInteractionController(kinematics, config, safety or SafetyConfig(),
+                                                LIMITS, 0.01)
     context = controller.CreateDefaultContext()
     controller.initialize(context, Q0)
     controller.GetInputPort("joint_position_measured").FixValue(context, Q0)
@@ -86,12 +87,14 @@ def test_stops_at_target_within_thresholds(kinematics):
 
 
 def test_safety_stop_holds_the_command_and_fails(kinematics):
-    controller, context = _controller(kinematics)
+    controller, context = _controller(kinematics, SafetyConfig(normal_N=15.0))
     command = _step(controller, context, [1.0, 0.0, 0.0])
-    held = _step(controller, context, [16.0, 0.0, 0.0], t=0.05)  # F_z over 15 N
+    below = _step(controller, context, [14.9, 0.0, 0.0], t=0.05)  # settling: no decision yet
+    assert np.array_equal(below, command) and controller.phase(context) == SETTLING
+    held = _step(controller, context, [15.1, 0.0, 0.0], t=0.06)  # F_z over the shared 15 N
     assert np.array_equal(held, command)
     assert controller.phase(context) == FAILED
-    assert controller.counters(context)["failure_reason"] == "normal force over its hard limit"
+    assert controller.counters(context)["failure_reason"] == "normal force over its safety limit"
     decide_at = context.get_discrete_state(0).get_value()[1]
     assert np.array_equal(_step(controller, context, [1.0, 0.0, 0.0], t=decide_at + 1), command)
 

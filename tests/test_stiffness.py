@@ -4,7 +4,8 @@ import numpy as np
 import pytest
 
 from drake_clamp.learning.kalman import column_measurements, initial_estimate, kalman_update
-from drake_clamp.scenario import StiffnessConfig
+from drake_clamp.scenario import SafetyConfig, StiffnessConfig
+from drake_clamp.station.devices import MinimumMoveDeadband
 from drake_clamp.systems.records import make_record
 from drake_clamp.systems.stiffness import (StiffnessBasedController, StiffnessEstimator,
                                            stiffness_moves)
@@ -35,19 +36,36 @@ def test_initial_estimate_is_mean_and_sample_variance_with_a_floor():
 
 def test_columns_need_one_commanded_joint_and_a_measured_move():
     dF = np.array([1.0, 10.0, 0.2])
-    # Joint 2 commanded alone and moved 4 mrad (others coupled a little): column 2.
+    # Joint 2 commanded alone and sensed 4 mrad (others coupled a little): column 2, divided
+    # by the sensed change, not the commanded 5 mrad.
     got = column_measurements(dF, np.array([-0.001, 0.004, 0.0]), np.array([0, 0.005, 0]), 0.002)
     assert list(got) == [1] and np.allclose(got[1], dF / 0.004)
-    # Commanded but the deadband held it (measured 0.1 mrad): no measurement, no division.
+    # Commanded but the deadband held it (sensed 0.1 mrad): no measurement, no division.
     assert column_measurements(dF, np.array([0, 1e-4, 0]), np.array([0, 0.004, 0]), 0.002) == {}
-    # Divided by the commanded move instead, once the encoder has seen the joint move.
-    got = column_measurements(dF, np.array([-0.001, 0.004, 0.0]), np.array([0, 0.005, 0]), 0.002,
-                              divide_by_command=True)
-    assert np.allclose(got[1], dF / 0.005)
-    assert column_measurements(dF, np.array([0, 1e-4, 0]), np.array([0, 0.005, 0]), 0.002,
-                               divide_by_command=True) == {}
     # A correction moves every joint at once: the columns are confounded.
     assert column_measurements(dF, np.full(3, 0.01), np.full(3, 0.01), 0.002) == {}
+
+
+def test_a_held_deadband_remainder_is_divided_with_the_move_that_releases_it():
+    """Deadband 5 mrad, motor-side sensor: a 3 mrad command is held (nothing moves), the
+    next +4 mrad releases 7 mrad.  The column is dF / 7 mrad, not dF / 4 mrad."""
+    deadband = MinimumMoveDeadband(0.005, 0.01, [0.0, 0.0, 0.0])
+    context = deadband.CreateDefaultContext()
+
+    def setpoint(command):
+        deadband.get_input_port().FixValue(context, command)
+        state = deadband.EvalUniquePeriodicDiscreteUpdate(context).get_vector(0).get_value()
+        context.SetDiscreteState(0, state)
+        return state.copy()
+
+    held = setpoint([0.0, 0.003, 0.0])
+    assert np.allclose(held, 0.0)
+    released = setpoint([0.0, 0.007, 0.0])
+    assert np.allclose(released, [0.0, 0.007, 0.0])
+    dF = np.array([0.7, 14.0, 0.07])
+    # The controller's record: commanded change 4 mrad on joint 2, sensed change 7 mrad.
+    got = column_measurements(dF, released - held, np.array([0.0, 0.004, 0.0]), 0.002)
+    assert np.allclose(got[1], [100.0, 2000.0, 10.0])
 
 
 def _record(estimator, context, t, F, theta, command):
@@ -99,8 +117,8 @@ def test_stiffness_moves_solve_and_fall_back_on_a_singular_matrix():
 
 
 def test_controller_commands_K_inverse_dF_one_joint_at_a_time():
-    config = StiffnessConfig(start_s=0.0, probes_per_joint=1)
-    controller = StiffnessBasedController(config, [0.628, 0.628, 0.838], 0.01)
+    config = StiffnessConfig(start_s=0.0, probes_per_joint=1, variant="joint_by_joint")
+    controller = StiffnessBasedController(config, SafetyConfig(), [0.628, 0.628, 0.838], 0.01)
     context = controller.CreateDefaultContext()
     q0 = np.array([-2.3, 1.9, 0.4])
     controller.initialize(context, q0)
@@ -134,3 +152,50 @@ def test_controller_commands_K_inverse_dF_one_joint_at_a_time():
     fourth = step(w_bad)
     assert np.allclose(fourth - third, np.linalg.solve(K, [1.0 - 0.9, -9.0, 0.0]))
     assert controller.counters(context)["corrections"] == 1
+
+
+def test_synchronized_variant_applies_the_whole_move_at_once_and_the_safety_stop_is_shared():
+    config = StiffnessConfig(start_s=0.0, probes_per_joint=1, variant="synchronized")
+    safety = SafetyConfig(normal_N=30.0, shear_N=12.0, torque_Nm=1.0)
+    controller = StiffnessBasedController(config, safety, [0.628, 0.628, 0.838], 0.01)
+    context = controller.CreateDefaultContext()
+    q0 = np.array([-2.3, 1.9, 0.4])
+    controller.initialize(context, q0)
+    K = np.array([[100.0, -100.0, -150.0], [1400.0, 1800.0, 900.0], [-4.0, 37.0, 42.0]])
+    controller.GetInputPort("joint_position_measured").FixValue(context, q0)
+    controller.GetInputPort("stiffness_estimate").FixValue(context, K.ravel())
+
+    def step(wrench):
+        controller.GetInputPort("wrench_measured").FixValue(context, wrench)
+        state = controller.EvalUniquePeriodicDiscreteUpdate(context).get_vector(0).get_value()
+        context.SetDiscreteState(0, state)
+        context.SetTime(context.get_time() + 5.0)
+        return controller.GetOutputPort("joint_position_command").Eval(context).copy()
+
+    for _ in range(7):  # six probes and the wait for the estimator
+        step([0.0, 0.0, 0.0])
+    w = np.array([0.2, 3.0, -0.05])
+    first = step(w)
+    assert np.allclose(first - q0, np.linalg.solve(K, [1.0 - 0.2, -3.0, 0.05]))
+    assert controller.counters(context)["increments"] == 1
+    # 12.5 N of shear passes the shared safety limit of 12 N: the run stops as failed.
+    step([5.0, 12.5, 0.0])
+    counters = controller.counters(context)
+    assert not counters["succeeded"] and counters["failure_reason"].startswith("shear force")
+
+
+def test_a_probe_that_never_moves_its_joint_fails_the_run_with_a_reason():
+    config = StiffnessConfig(start_s=0.0, probes_per_joint=1)
+    controller = StiffnessBasedController(config, SafetyConfig(), [0.628, 0.628, 0.838], 0.01)
+    context = controller.CreateDefaultContext()
+    q0 = np.array([-2.3, 1.9, 0.4])
+    controller.initialize(context, q0)
+    controller.GetInputPort("joint_position_measured").FixValue(context, q0)
+    controller.GetInputPort("stiffness_estimate").FixValue(context, np.full(9, np.nan))
+    controller.GetInputPort("wrench_measured").FixValue(context, np.zeros(3))
+    for _ in range(8):
+        state = controller.EvalUniquePeriodicDiscreteUpdate(context).get_vector(0).get_value()
+        context.SetDiscreteState(0, state)
+        context.SetTime(context.get_time() + 5.0)
+    counters = controller.counters(context)
+    assert not counters["succeeded"] and "probe did not move" in counters["failure_reason"]
