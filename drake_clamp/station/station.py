@@ -234,7 +234,10 @@ def MakeClampStation(config: StationConfig, meshcat: Meshcat | None = None,
         raise ValueError(f"interface must be 'position' or 'velocity' (got {interface!r})")
     latency_steps = int(round(arm_cfg.command_latency_s / period))
     if latency_steps > 0:
-        delay = builder.AddNamedSystem("command_delay", DiscreteTimeDelay(period, latency_steps, n))
+        # Drake's delay of t steps holds t + 1 samples: its output, read by the next device in
+        # that device's update, is the command of latency_steps periods before.
+        delay = builder.AddNamedSystem("command_delay", DiscreteTimeDelay(
+            period, latency_steps - 1, n))
         builder.Connect(delay.get_output_port(), command_input)
         command_input = delay.get_input_port()
     builder.ExportInput(command_input, command_name)

@@ -1,0 +1,131 @@
+"""The station's model of the arm interface, each property on a short whole-station run: where
+the joint sensor sits, the command latency, the start pose of a replay, and the trial
+variation."""
+
+import copy
+
+import numpy as np
+import pytest
+from pydrake.systems.primitives import TrajectorySource
+from pydrake.trajectories import PiecewisePolynomial
+
+from drake_clamp.experiments.chapter3 import replay
+from drake_clamp.experiments.interaction import run_interaction
+from drake_clamp.experiments.runner import run_station
+from drake_clamp.learning.force_grid import ForceGridMap
+from drake_clamp.scenario import Scenario, StationConfig, TrialVariationConfig
+from drake_clamp.station.station import MakeClampStation
+from drake_clamp.station.variation import draw_trial
+
+
+def _push_at(config: StationConfig, distance_m: float, at_s=0.3, duration_s=2.0):
+    """Steps the command at ``at_s`` to the joint move that pushes the tool ``distance_m``
+    along its axis (Eq. 4.3), on the position interface; returns (trace, station)."""
+    held = {}
+
+    def add(builder, station):
+        q0 = station.initial_joint_angles
+        dq = np.linalg.solve(station.kinematics.jacobian(q0), [distance_m, 0.0, 0.0])
+        step = PiecewisePolynomial.ZeroOrderHold([0.0, at_s, duration_s + 1],
+                                                 np.column_stack([q0, q0 + dq, q0 + dq]))
+        source = builder.AddNamedSystem("command", TrajectorySource(step))
+        builder.Connect(source.get_output_port(),
+                        station.diagram.GetInputPort("joint_position_command"))
+        held["station"] = station
+    return run_station(config, add, duration_s), held["station"]
+
+
+@pytest.mark.parametrize("sensor", ["link", "motor"])
+def test_the_joint_sensor_reads_its_own_side_of_the_compliance(sensor):
+    """Pushing into the beam loads the compliant joints.  The motor side stands at the
+    set-point; the link side is deflected from it by the load's joint torques over the joint
+    stiffnesses, dtheta = -K^-1 J^T dw (the principle of virtual work through Eq. 4.3's J)."""
+    config = StationConfig()
+    config.arm.joint_sensor = sensor
+    trace, station = _push_at(config, 0.008)
+    before = np.argmin(np.abs(trace.time_s - 0.25))
+    deflection = trace["joint_position_measured"] - trace["joint_setpoint"]
+    d_deflection = deflection[-1] - deflection[before]
+    d_wrench = trace["wrench_true"][-1] - trace["wrench_true"][before]
+    assert d_wrench[0] > 4.0  # the push loads the beam
+    resolution = config.arm.encoder_resolution_rad
+    if sensor == "motor":
+        assert np.all(np.abs(deflection[-1]) <= resolution)
+    else:
+        J = station.kinematics.jacobian(trace["joint_position_measured"][-1])
+        expected = -(J.T @ d_wrench) / station.joint_stiffness_Nm_per_rad
+        assert np.all(expected > 4 * resolution)
+        assert np.allclose(d_deflection, expected, rtol=0.1, atol=resolution)
+
+
+def test_latency_delays_the_measured_response_by_its_value():
+    """A velocity step at 0.3 s: on the motor-side sensor the joint first moves one period
+    after the command is applied, and 50 ms of transport latency moves that onset by 50 ms."""
+    onsets = {}
+    for latency in (0.0, 0.05):
+        config = StationConfig()
+        config.arm.joint_sensor = "motor"
+        config.arm.command_latency_s = latency
+
+        def add(builder, station):
+            step = PiecewisePolynomial.ZeroOrderHold([0.0, 0.3, 2.0],
+                                                     np.array([[0, 0.05, 0.05], [0, 0, 0], [0, 0, 0]]))
+            source = builder.AddNamedSystem("command", TrajectorySource(step))
+            builder.Connect(source.get_output_port(),
+                            station.diagram.GetInputPort("joint_velocity_command"))
+        trace = run_station(config, add, 0.6, interface="velocity")
+        moved = np.abs(trace["joint_position_measured"][:, 0]
+                       - trace["joint_position_measured"][0, 0]) > 0
+        onsets[latency] = trace.time_s[np.argmax(moved)]
+    assert onsets[0.05] - onsets[0.0] == pytest.approx(0.05, abs=1e-6)
+    assert 0.3 < onsets[0.0] <= 0.33
+
+
+def test_map_start_pose_preloads_the_beam_in_proportion_to_the_maps_error():
+    """A map that is right but for a constant offset of the first joint: started from the
+    kinematic pose its error never matters; started from the map's own pose, the connection
+    loads the beam, and twice the error gives about twice the preload (a linear station)."""
+    scenario = Scenario()
+    scenario.heuristic.target_normal_force_N = 4.0
+    location = scenario.station.tool_location_m
+    q0 = MakeClampStation(scenario.station).initial_joint_angles
+
+    def offset_map(offset):
+        force = np.linspace(0.0, 4.0, 9)
+        # Theta(F): the seated pose plus a small push along the first joint, plus the error.
+        theta = q0 + np.outer(force, [0.004, 0.0, 0.0]) + [offset, 0.0, 0.0]
+        return ForceGridMap(force, theta)
+
+    preload = {}
+    for start_pose, offset in (("kinematic", 0.004), ("map", 0.002), ("map", 0.004)):
+        s = copy.deepcopy(scenario)
+        s.replay.start_pose = start_pose
+        s.replay.hold_s = 0.5
+        _, result = replay(s, offset_map(offset), 2.0, 1.0, location)
+        preload[(start_pose, offset)] = np.abs(result["connection_wrench"])
+    assert np.all(preload[("kinematic", 0.004)][:2] < 0.3)  # N: sensor noise and drift only
+    shear_1, shear_2 = preload[("map", 0.002)][1], preload[("map", 0.004)][1]
+    assert shear_1 > 1.0
+    assert shear_2 / shear_1 == pytest.approx(2.0, rel=0.15)
+
+
+def test_two_seeds_differ_within_the_tolerances_and_one_seed_repeats_exactly():
+    variation = TrialVariationConfig()
+    station = StationConfig()
+    draws = [draw_trial(variation, station, seed) for seed in range(20)]
+    offsets = np.array([d.contact_offset_m for d in draws])
+    moves = np.array([d.min_joint_move_rad for d in draws])
+    assert len(set(offsets)) == 20
+    assert np.all(np.abs(offsets) <= variation.contact_location_tolerance_m)
+    assert np.all(np.abs(moves - station.arm.min_joint_move_rad) <= variation.min_joint_move_spread_rad)
+    assert draw_trial(variation, station, 3) == draws[3]
+    off = draw_trial(TrialVariationConfig(enabled=False), station, 3)
+    assert off.contact_offset_m == 0.0 and off.ft_drift_per_s == (0.0, 0.0, 0.0)
+
+    scenario = Scenario()
+    scenario.stiffness.target_normal_force_N = 2.0
+    runs = [run_interaction(scenario, "stiffness", seed=seed) for seed in (1, 1, 2)]
+    assert np.array_equal(runs[0].log.values, runs[1].log.values)
+    assert runs[0].summary["trial_variation"] != runs[2].summary["trial_variation"]
+    # The seated pose follows the guide: different contact, different initial angles.
+    assert not np.allclose(runs[0].log.theta[0], runs[2].log.theta[0])
