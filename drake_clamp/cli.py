@@ -81,7 +81,7 @@ def cmd_push(args, scenario):
 def cmd_learn(args, scenario):
     from drake_clamp.experiments.chapter3 import run_learn
     meshcat = _meshcat(args)
-    summary = run_learn(scenario, Path(args.out), meshcat)
+    summary = run_learn(scenario, Path(args.out), meshcat, algorithm=args.algorithm)
     _finish_meshcat(args, meshcat)
     _write_json(args, summary)
     return 0 if summary["succeeded"] else 1
@@ -135,6 +135,9 @@ def build_parser() -> argparse.ArgumentParser:
         p = sub.add_parser(name, help=help_text)
         p.add_argument("--config", help="scenario YAML file (defaults: the thesis's setup)")
         p.add_argument("--json", help="write a JSON summary to this path")
+        p.add_argument("--no-variation", action="store_true",
+                       help="identical trials that differ only by sensor noise "
+                            "(sets variation.enabled: false)")
         if simulates:
             p.add_argument("--meshcat", action="store_true", help="open a live Meshcat session")
             p.add_argument("--html", help="write a self-contained Meshcat replay (HTML)")
@@ -146,8 +149,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--full", action="store_true",
                    help="the thesis's complete campaigns (7 trials a cell) instead of short ones")
     add("calibrate", cmd_calibrate, "measure the four stiffnesses by probe loads")
-    p = add("learn", cmd_learn, "the heuristic controlled interaction (chapter 3), logged", True)
+    p = add("learn", cmd_learn, "one controlled interaction at X_w (chapter 3 or 4), logged; "
+            "exits 1 if it fails", True)
     p.add_argument("--out", required=True, help="folder for the log, summary and plots")
+    p.add_argument("--algorithm", choices=("heuristic", "stiffness"), default="heuristic",
+                   help="heuristic (Algorithms 1/2, the default) or stiffness (Algorithm 3, "
+                        "in the scenario's stiffness.variant)")
     p = add("reproduce", cmd_reproduce, "fit the LOESS map of a learned log and replay it faster")
     p.add_argument("--from", dest="from_dir", required=True, help="folder written by `learn`")
     p.add_argument("--out", help="folder for the plots (default: the --from folder)")
@@ -175,6 +182,8 @@ def main(argv=None) -> int:
     from drake_clamp.experiments.runner import SimulationDiverged
     try:
         scenario = load_scenario(args.config)
+        if args.no_variation:
+            scenario.variation.enabled = False
         if args.json and Path(args.json).is_dir():
             raise OutputError(f"--json '{args.json}': is a folder, not a file")
         if getattr(args, "html", None) and Path(args.html).is_dir():

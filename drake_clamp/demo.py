@@ -102,12 +102,14 @@ green arrow F_x, 1 cm per newton).
 
 
 def _replay_rows(results) -> str:
-    lines = ["| speed | duration (s) | max abs F_x (N) | max abs T_y (N m) | final F_z (% of target) | acceptable |",
-             "|---|---|---|---|---|---|"]
+    lines = ["| speed | duration (s) | max abs F_x (N) | max abs T_y (N m) | final F_z (% of target) "
+             "| acceptable | within the thesis's limits |",
+             "|---|---|---|---|---|---|---|"]
     for r in results:
         lines.append(f"| {r['speed']:g}x | {r['duration_s']:.1f} | {r['max_abs_shear_N']:.2f} | "
                      f"{r['max_abs_torque_Nm']:.3f} | {100 * r['final_normal_force_fraction']:.0f} | "
-                     f"{'yes' if r['acceptable'] else 'no'} |")
+                     f"{'yes' if r['acceptable'] else 'no'} | "
+                     f"{'yes' if r['acceptable_thesis_limits'] else 'no'} |")
     return "\n".join(lines)
 
 
@@ -145,7 +147,10 @@ Meshcat replay: [learn.html](learn.html).
 
 Acceptable while |F_x| <= {shear_limit:g} N and |T_y| <= {torque_limit:g} N m throughout (twice the
 learning thresholds) and F_z ends within {100 * scenario.replay.final_force_tolerance:.0f}% of the target;
-1x is the learning run's {learning:.1f} s. {fastest_line}. The commanded joint velocity reaches a joint's
+1x is the learning run's {learning:.1f} s. {fastest_line}. Under the thesis's own chapter-3 limits
+(|F_x| <= {reproduced['thesis_limits']['shear_N']:g} N, |T_y| <= {reproduced['thesis_limits']['torque_Nm']:g} N m):
+{f"fastest acceptable {reproduced['fastest_acceptable_speed_thesis_limits']:g}x" if reproduced['fastest_acceptable_speed_thesis_limits'] else reproduced['thesis_limits_reason']}.
+Start pose: {reproduced['start_pose']}. The commanded joint velocity reaches a joint's
 limit at {reproduced['velocity_limit_speed']:.1f}x: beyond it the velocity interface clips the command
 and the arm leaves the learned path.
 
@@ -161,9 +166,18 @@ Meshcat replay of the fastest acceptable speed: [replay.html](replay.html).
 
 ### Appendix A: the map learned at {1e3 * reproduced['tool_location_m']:.1f} mm, contact {1e3 * appendix['location_offset_m']:.1f} mm towards the mount
 
-{_replay_rows(appendix['speeds'])}
+Started from the exact kinematic pose on the moved guide (only the map's dTheta/dF reaches the robot):
 
-![appendix A](appendix_a_wrench.png)
+{_replay_rows(appendix['start_poses']['kinematic']['speeds'])}
+
+![appendix A, kinematic start](appendix_a_kinematic_wrench.png)
+
+Started from the map's own pose, the tool connected to the moved guide from there (the thesis's
+situation: the robot went to the learned pose):
+
+{_replay_rows(appendix['start_poses']['map']['speeds'])}
+
+![appendix A, map start](appendix_a_map_wrench.png)
 """
 
 
@@ -182,17 +196,38 @@ Table 4.2 in simulation, {trials} seeded trials per cell (`drake-clamp compare-s
 
 {table_markdown(compared)}
 
-Iterations at the increments nearest 1 N, heuristic over stiffness estimation:
-**{compared['iteration_ratio_at_1N']:.2f}x** (the thesis: 47.4 / 11.4 = 4.2x).
+Safety limits shared by every controller: F_z {compared['safety_limits']['normal_N']:g} N,
+|F_x| {compared['safety_limits']['shear_N']:g} N, |T_y| {compared['safety_limits']['torque_Nm']:g} N m;
+joint sensor on the {compared['joint_sensor']} side.
+
+{_ratio_lines(compared)}
 
 ![iterations](chapter4/iterations.png)
 
+![duration](chapter4/duration.png)
+
 ![correction share](chapter4/correction_share.png)
 
-![heuristic trial](chapter4/trial_heuristic.png)
+![heuristic trial](chapter4/trial_heuristic_as_written.png)
 
-![stiffness trial](chapter4/trial_stiffness.png)
+![stiffness trial, as written](chapter4/trial_stiffness_joint_by_joint.png)
+
+![stiffness trial, synchronized](chapter4/trial_stiffness_synchronized.png)
 """
+
+
+def _ratio_lines(compared) -> str:
+    lines = []
+    for variant, r in compared["ratios_by_variant"].items():
+        if r["all_succeeded"]:
+            lines.append(f"- heuristic over stiffness estimation ({variant}) at the cells nearest 1 N: "
+                         f"**{r['iteration_ratio_at_1N']:.2f}x** fewer iterations, "
+                         f"**{r['time_ratio_at_1N']:.2f}x** less time (the thesis: 4.2x iterations, "
+                         "\"four times faster\").")
+        else:
+            lines.append(f"- stiffness estimation ({variant}): not every trial at about 1 N succeeded "
+                         "under the shared limits, so no ratio.")
+    return "\n".join(lines)
 
 
 def _chapter5_report(scenario, summary) -> str:

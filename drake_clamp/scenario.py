@@ -36,8 +36,8 @@ class BeamConfig:
     ``num_links`` rigid links between the clamp and the tool guide, joined by revolute
     springs of stiffness E*I/l placed at the link midpoints (the midpoint rule, which makes
     the chain's static tip deflection converge to Euler-Bernoulli as 1 - 1/(4 N^2)).
-    N = 10 (0.25% from Euler-Bernoulli) keeps the closed loop above 20x real time on two
-    cores; N = 15 costs about 20% more wall time for no visible change (``drake-clamp bench``).
+    N = 10 is 0.25% from Euler-Bernoulli by that rule, below the other modelling errors;
+    more links cost wall time (``drake-clamp bench`` measures it).
 
     ``clamp_length_m``: the thesis measured 0.18 N/mm at 415 mm, but Euler-Bernoulli gives
     3EI/L^3 = 0.142 N/mm for the nominal section at L = 415 mm, and mount compliance can only
@@ -231,14 +231,13 @@ class HeuristicConfig:
     Defaults: target 10 N, dz = 2 mm, eps = 0.005 rad, mu = 1 mm (chapter 3) with chapter 4's
     thresholds |F_x| 7.5 N and |T_y| 0.15 N m, which the thesis derived from the robot's own
     minimum joint move (section 4.1.2).  Chapter 3's thresholds (2 N, 0.05 N m) are
-    ``diagrams/heuristic_chapter3.yaml``: on this station one torque correction (eps) changes
-    T_y by about 0.18 N m, more than the width of the 0.1 N m band, so Algorithm 2
-    limit-cycles there (measured with that file: 8 increments and 292 corrections in 365 s,
-    until ``max_steps`` ends the run as failed at F_z = 4.0 N).
+    ``diagrams/heuristic_chapter3.yaml``: when one torque correction (eps) changes T_y by
+    more than the width of the 0.1 N m band, Algorithm 2 limit-cycles there until
+    ``max_steps`` ends the run as failed (the README gives the figures and the command).
     Each move travels at the joint speed limits and then waits ``settle_s`` before the sensor
-    is read; the learning plot (``learn_wrench.png``) shows each move's transient dying out
-    well within it, and 1.2 s makes a step last about 1.2-1.3 s, close to the thesis's 1.4 s
-    (280 s for about 200 steps).  The safety stop is ``SafetyConfig``'s;
+    is read, long enough for a move's transient to die out (``learn_wrench.png`` shows it);
+    1.2 s is chosen so that a step lasts about as long as the thesis's 1.4 s (280 s for
+    about 200 steps).  The safety stop is ``SafetyConfig``'s;
     ``max_steps`` stops a run that does not converge.
     """
 

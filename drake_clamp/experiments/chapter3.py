@@ -17,10 +17,11 @@ from drake_clamp.experiments.runner import Trace, run_station
 from drake_clamp.learning.interaction_log import InteractionLog
 from drake_clamp.learning.loess import LoessPoseMap
 from drake_clamp.learning.profile import SigmoidForceProfile
-from drake_clamp.scenario import Scenario
+from drake_clamp.scenario import START_POSES, Scenario
 from drake_clamp.systems.pose_map_source import PoseMapTrajectorySource
 
 SETTLED_WINDOW_S = 1.0
+APPENDIX_A_MAX_SPEED = 4  # the thesis replayed appendix A at 1x-4x
 
 
 def learn(scenario: Scenario, max_duration_s: float = 1500.0, meshcat=None) -> InteractionResult:
@@ -126,15 +127,26 @@ def reproduce(scenario: Scenario, log: InteractionLog, tool_location_m: float | 
         trace, result = replay(scenario, pose_map, learning_duration, speed, location)
         results.append(result)
         traces.append(trace)
-        progress(f"  replay {speed:g}x ({result['duration_s']:.1f} s): "
+        progress(f"  replay {speed:g}x ({result['duration_s']:.1f} s, {result['start_pose']} start): "
                  f"max |F_x| {result['max_abs_shear_N']:.2f} N, "
                  f"max |T_y| {result['max_abs_torque_Nm']:.3f} N m, "
                  f"F_z {100 * result['final_normal_force_fraction']:.0f}% "
-                 f"-> {'acceptable' if result['acceptable'] else 'unacceptable'}")
+                 f"-> {'acceptable' if result['acceptable'] else 'unacceptable'}"
+                 f"{' (also under the thesis limits)' if result['acceptable_thesis_limits'] else ''}")
         if not result["acceptable"]:
             break
     acceptable = [r["speed"] for r in results if r["acceptable"]]
+    thesis = [r["speed"] for r in results if r["acceptable_thesis_limits"]]
+    shear_limit, torque_limit = thesis_replay_limits(scenario)
     return {"speeds": results,
+            "start_pose": scenario.replay.start_pose,
+            "fastest_acceptable_speed_thesis_limits": max(thesis) if thesis else None,
+            "thesis_limits": {"shear_N": shear_limit, "torque_Nm": torque_limit},
+            "thesis_limits_reason": None if thesis else
+            f"no replay within |F_x| <= {shear_limit:g} N and |T_y| <= {torque_limit:g} N m: "
+            f"at {results[0]['speed']:g}x it failed on "
+            f"{', '.join(results[0]['failed_on_thesis_limits'])} (max |F_x| "
+            f"{results[0]['max_abs_shear_N']:.2f} N, max |T_y| {results[0]['max_abs_torque_Nm']:.3f} N m)",
             "velocity_limit_speed": velocity_limit_speed(
                 pose_map, SigmoidForceProfile(scenario.heuristic.target_normal_force_N,
                                               learning_duration, scenario.replay.sigmoid_steepness),
@@ -150,37 +162,48 @@ def reproduce(scenario: Scenario, log: InteractionLog, tool_location_m: float | 
 LOG_NAME = "interaction_log.csv"
 
 
-def run_learn(scenario: Scenario, out, meshcat=None) -> dict:
-    """``drake-clamp learn``: the learning run, its log, summary, plot and Meshcat replay."""
+def run_learn(scenario: Scenario, out, meshcat=None, algorithm: str = "heuristic") -> dict:
+    """``drake-clamp learn``: one controlled interaction at X_w, its log, summary, plot and
+    Meshcat replay.  ``algorithm``: ``"heuristic"`` (Algorithms 1/2, chapter 3) or
+    ``"stiffness"`` (Algorithm 3, chapter 4, in ``stiffness.variant``).  The summary
+    (``learn_summary.json``) names the ``algorithm``; ``failure_reason`` is one line saying
+    why a failed run stopped and what to change (empty when it succeeded)."""
     from pathlib import Path
 
+    from drake_clamp.experiments.interaction import ALGORITHMS
     from drake_clamp.learning.interaction_log import write_log
     from drake_clamp.report import plot_wrench, prepare_report_dir, write_json
 
+    if algorithm not in ALGORITHMS:
+        raise ValueError(f"algorithm must be one of {ALGORITHMS} (got {algorithm!r})")
     out = prepare_report_dir(out)
     if meshcat is None:
         from pydrake.geometry import Meshcat, MeshcatParams
         meshcat = Meshcat(MeshcatParams(host="localhost", port=0))
-    h = scenario.heuristic
-    print(f"learning at X_w = {1e3 * scenario.station.tool_location_m:.1f} mm "
+    h = scenario.heuristic if algorithm == "heuristic" else scenario.stiffness
+    name = ("Heuristic" if algorithm == "heuristic" else
+            f"Stiffness-based ({scenario.stiffness.variant.replace('_', '-')})")
+    print(f"learning ({algorithm}) at X_w = {1e3 * scenario.station.tool_location_m:.1f} mm "
+          f"to {h.target_normal_force_N:g} N "
           f"(|F_x| <= {h.shear_threshold_N} N, |T_y| <= {h.torque_threshold_Nm} N m) ...",
           flush=True)
-    result = learn(scenario, meshcat=meshcat)
+    result = run_interaction(scenario, algorithm, meshcat=meshcat)
     (out / "learn.html").write_text(meshcat.StaticHtml())
     log_path = write_log(result.log, Path(out) / LOG_NAME)
-    summary = {**result.summary, "log_path": str(log_path)}
+    summary = {**result.summary, "algorithm": algorithm, "log_path": str(log_path)}
     plot_wrench(result.trace, out / "learn_wrench.png",
-                f"Heuristic controlled interaction at X_w = "
+                f"{name} controlled interaction at X_w = "
                   f"{1e3 * scenario.station.tool_location_m:.0f} mm: "
                   f"{summary['increments']} increments, {summary['corrections']} corrections, "
                 f"{summary['duration_s']:.0f} s",
                 bands=[h.target_normal_force_N, h.shear_threshold_N, h.torque_threshold_Nm],
                 log=result.log)
     write_json(out / "learn_summary.json", summary)
-    state = "succeeded" if summary["succeeded"] else f"FAILED ({summary['failure_reason']})"
-    print(f"learning {state}: {summary['iterations']} steps ({summary['increments']} increments, "
-          f"{summary['corrections']} corrections) in {summary['duration_s']:.1f} s, "
-          f"final F_z {summary['final_normal_force_N']:.2f} N; log {log_path}")
+    state = "succeeded" if summary["succeeded"] else f"FAILED: {summary['failure_reason']}"
+    print(f"learning ({algorithm}) {state}\n  {summary['iterations']} steps "
+          f"({summary['increments']} increments, {summary['corrections']} corrections) in "
+          f"{summary['duration_s']:.1f} s, final F_z {summary['final_normal_force_N']:.2f} N; "
+          f"log {log_path}")
     return summary
 
 
@@ -207,12 +230,15 @@ def run_reproduce(scenario: Scenario, from_dir, out=None) -> dict:
     replays = reproduce(scenario, log)
     location = replays["tool_location_m"]
     offset = scenario.replay.location_offset_m
-    print(f"appendix A: the same map with the contact {1e3 * offset:.1f} mm towards the mount ...",
-          flush=True)
-    altered_scenario = copy.deepcopy(scenario)
-    altered_scenario.replay.speeds = [s for s in scenario.replay.speeds if s <= 4]
-    altered = reproduce(altered_scenario, log, tool_location_m=location - offset)
-
+    altered = {}
+    for start_pose in START_POSES:
+        print(f"appendix A: the same map with the contact {1e3 * offset:.1f} mm towards the mount, "
+              f"{start_pose} start pose ...", flush=True)
+        altered_scenario = copy.deepcopy(scenario)
+        altered_scenario.replay.speeds = [s for s in scenario.replay.speeds
+                                          if s <= APPENDIX_A_MAX_SPEED]
+        altered_scenario.replay.start_pose = start_pose
+        altered[start_pose] = reproduce(altered_scenario, log, tool_location_m=location - offset)
     pose_map = replays["map"]
     start = scenario.replay.start_s
     plot_loess(pose_map, log, out / "loess_fit.png", "LOESS pose map Theta(F_z) of the accepted points")
@@ -224,10 +250,11 @@ def run_reproduce(scenario: Scenario, from_dir, out=None) -> dict:
     plot_replays(replays["traces"], replays["speeds"], out / "replay_wrench.png", target,
                  shear_limit, torque_limit,
                  f"Replays at X_w = {1e3 * location:.1f} mm (learned there)", start)
-    plot_replays(altered["traces"], altered["speeds"], out / "appendix_a_wrench.png", target,
-                 shear_limit, torque_limit,
-                 f"Appendix A: replays at X_w = {1e3 * (location - offset):.1f} mm "
-                 f"(learned at {1e3 * location:.1f} mm)", start)
+    for start_pose, result in altered.items():
+        plot_replays(result["traces"], result["speeds"], out / f"appendix_a_{start_pose}_wrench.png",
+                     target, shear_limit, torque_limit,
+                     f"Appendix A: replays at X_w = {1e3 * (location - offset):.1f} mm "
+                     f"(learned at {1e3 * location:.1f} mm), {start_pose} start pose", start)
     if fastest is not None:
         from pydrake.geometry import Meshcat, MeshcatParams
         meshcat = Meshcat(MeshcatParams(host="localhost", port=0))
@@ -237,8 +264,12 @@ def run_reproduce(scenario: Scenario, from_dir, out=None) -> dict:
     summary = {**_public(replays),
                "time_saved_s": (learning_s - learning_s / fastest) if fastest else 0.0,
                "loess_residual_rms_rad": pose_map.residual_rms_rad.tolist(),
-               "appendix_a": {**_public(altered), "location_offset_m": offset}}
+               "appendix_a": {"location_offset_m": offset,
+                              "start_poses": {pose: _public(r) for pose, r in altered.items()}}}
     write_json(out / "reproduce_summary.json", summary)
+    thesis_fastest = replays["fastest_acceptable_speed_thesis_limits"]
+    print("under the thesis's chapter-3 limits: " + (
+        f"fastest acceptable {thesis_fastest:g}x" if thesis_fastest else replays["thesis_limits_reason"]))
     if fastest is None:
         print("no replay speed was acceptable")
     else:

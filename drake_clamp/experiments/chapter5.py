@@ -26,7 +26,7 @@ from drake_clamp.experiments.interaction import run_interaction
 from drake_clamp.learning.active import learn_pose_map
 from drake_clamp.learning.gp_pose_map import GpPoseMap, PoseMapAtLocation, station_signature
 from drake_clamp.learning.profile import SigmoidForceProfile
-from drake_clamp.scenario import Scenario
+from drake_clamp.scenario import START_POSES, Scenario
 from drake_clamp.systems.pose_map_source import GpPoseMapTrajectorySource
 
 GROUND_TRUTH = "ground_truth.npz"
@@ -131,7 +131,9 @@ def run_pose_map(scenario: Scenario, out, jobs: int = 2) -> dict:
     """``drake-clamp pose-map``: both strategies, their sigma_bar and true errors against J,
     and replays at the unmeasured location with the J-measurement maps."""
     from drake_clamp.report import prepare_report_dir, write_json
+    from drake_clamp.station.station import check_reach
 
+    check_reach(scenario)  # every location reachable and on the beam, before any simulation
     out = prepare_report_dir(out)
     c = scenario.pose_map
     truth = ground_truth(scenario, out, jobs)
@@ -142,6 +144,7 @@ def run_pose_map(scenario: Scenario, out, jobs: int = 2) -> dict:
         return truth["samples"][x]
 
     summary = {"strategies": {}, "replay_location_m": c.replay_location_m,
+               "replay_start_pose": scenario.replay.start_pose,
                "evaluation_locations_mm": [1e3 * x for x in truth["evaluation_locations"]],
                "ground_truth_all_succeeded": all(truth["succeeded"])
                and all(truth["evaluation_succeeded"])}
@@ -161,7 +164,8 @@ def run_pose_map(scenario: Scenario, out, jobs: int = 2) -> dict:
         J = min(c.replay_measurements, len(run.maps))
         pose_map = run.maps[J - 1]
         pose_map.save(out / f"pose_map_{strategy}_J{J}.joblib")
-        replays, traces = _replay_sweep(scenario, pose_map)
+        by_start_pose = {pose: _replay_sweep(scenario, pose_map, pose) for pose in START_POSES}
+        replays, traces = by_start_pose[scenario.replay.start_pose]
         at = PoseMapAtLocation(pose_map, c.replay_location_m, scenario.stiffness.target_normal_force_N)
         limit_speed = velocity_limit_speed(
             at, SigmoidForceProfile(scenario.stiffness.target_normal_force_N,
@@ -179,8 +183,10 @@ def run_pose_map(scenario: Scenario, out, jobs: int = 2) -> dict:
             "replay_location_measured": any(abs(x - c.replay_location_m) < 1e-9
                                             for x in run.sequence_m[:J]),
             "replay": replays,
-            "fastest_acceptable_speed": max((r["speed"] for r in replays if r["acceptable"]),
-                                            default=None),
+            "fastest_acceptable_speed": _fastest(replays),
+            "replays_by_start_pose": {pose: results for pose, (results, _) in by_start_pose.items()},
+            "fastest_acceptable_speed_by_start_pose": {
+                pose: _fastest(results) for pose, (results, _) in by_start_pose.items()},
             "velocity_limit_speed": limit_speed,
             "kernels": pose_map.kernels(),
         }
@@ -196,21 +202,31 @@ def run_pose_map(scenario: Scenario, out, jobs: int = 2) -> dict:
     return summary
 
 
-def _replay_sweep(scenario: Scenario, gp: GpPoseMap) -> tuple[list[dict], list]:
-    c = scenario.pose_map
-    at = PoseMapAtLocation(gp, c.replay_location_m, scenario.stiffness.target_normal_force_N)
+def _fastest(results: list[dict]):
+    return max((r["speed"] for r in results if r["acceptable"]), default=None)
 
-    def source(pose_map, profile, start_s):
-        return GpPoseMapTrajectorySource(pose_map, profile, start_s)
+
+def _replay_sweep(scenario: Scenario, gp: GpPoseMap, start_pose: str) -> tuple[list[dict], list]:
+    """Replays of ``gp`` at the replay location at rising speed until one is unacceptable,
+    started from ``start_pose``."""
+    c = scenario.pose_map
+    target = scenario.stiffness.target_normal_force_N
+    at = PoseMapAtLocation(gp, c.replay_location_m, target)
+    scenario = copy.deepcopy(scenario)
+    scenario.replay.start_pose = start_pose
+
+    def source(pose_map, profile, start_s, **replay_options):
+        return GpPoseMapTrajectorySource(pose_map, profile, start_s, **replay_options)
 
     results, traces = [], []
     for speed in c.replay_speeds:
         trace, result = replay(scenario, at, c.measurement_duration_s, speed, c.replay_location_m,
-                               limits=(c.shear_limit_N, c.torque_limit_Nm), make_source=source)
+                               limits=(c.shear_limit_N, c.torque_limit_Nm), make_source=source,
+                               target_N=target)
         result["predicted_std_max_rad"] = float(at.std_grid_rad.max())
         results.append(result)
         traces.append(trace)
-        print(f"  replay at {1e3 * c.replay_location_m:.0f} mm, {speed:g}x "
+        print(f"  replay at {1e3 * c.replay_location_m:.0f} mm, {start_pose} start, {speed:g}x "
               f"({result['duration_s']:.1f} s): max |F_x| {result['max_abs_shear_N']:.2f} N, "
               f"max |T_y| {result['max_abs_torque_Nm']:.3f} N m, "
               f"F_z {100 * result['final_normal_force_fraction']:.0f}% -> "

@@ -1,0 +1,102 @@
+"""How the fastest acceptable replay depends on the arm's command latency (issue: speed limits
+that come from physics).
+
+For each latency: the chapter-3 learning run (heuristic, Algorithm 2) at the learned location
+and its LOESS map replayed there at rising speed; and a GP map from the stiffness-based
+measurements at ``gp_locations_m`` replayed at chapter 5's unmeasured ``replay_location_m``.
+Each sweep runs until the first unacceptable speed; what failed there (shear, torque, final
+force) and the speed at which the map's peak joint velocity reaches a joint's limit say what
+binds.  The station, the maps and the replays all see the same latency.
+"""
+
+from __future__ import annotations
+
+import copy
+
+import numpy as np
+from joblib import Parallel, delayed
+
+from drake_clamp.experiments.chapter3 import replay, velocity_limit_speed
+from drake_clamp.experiments.chapter5 import measure_location
+from drake_clamp.experiments.interaction import run_interaction
+from drake_clamp.learning.gp_pose_map import GpPoseMap, PoseMapAtLocation
+from drake_clamp.learning.loess import LoessPoseMap
+from drake_clamp.learning.profile import SigmoidForceProfile
+from drake_clamp.scenario import Scenario
+from drake_clamp.systems.pose_map_source import GpPoseMapTrajectorySource, PoseMapTrajectorySource
+
+LATENCIES_S = (0.0, 0.01, 0.02, 0.05)
+GP_LOCATIONS_M = (0.315, 0.415, 0.365, 0.335)  # four measured locations around 355 mm
+SPEEDS = (1, 2, 4, 8, 16, 24, 32, 48, 64, 96, 128, 192, 256, 384, 512)
+
+
+def _sweep(scenario, pose_map, duration_s, location_m, target_N, make_source, limits=None):
+    results = []
+    for speed in SPEEDS:
+        _, result = replay(scenario, pose_map, duration_s, speed, location_m, limits=limits,
+                           make_source=make_source, target_N=target_N)
+        results.append(result)
+        if not result["acceptable"]:
+            break
+    fastest = max((r["speed"] for r in results if r["acceptable"]), default=None)
+    first_failure = next((r for r in results if not r["acceptable"]), None)
+    return {"fastest_acceptable_speed": fastest,
+            "failed_at_speed": first_failure["speed"] if first_failure else None,
+            "failed_on": first_failure["failed_on"] if first_failure else [],
+            "replays": results}
+
+
+def one_latency(scenario: Scenario, latency_s: float) -> dict:
+    """Both sweeps at one command latency (s)."""
+    scenario = copy.deepcopy(scenario)
+    scenario.station.arm.command_latency_s = latency_s
+    limits_v = scenario.station.arm.joint_velocity_limit_rad_per_s
+    learned = run_interaction(scenario, "heuristic")
+    loess = LoessPoseMap.from_log(learned.log, scenario.replay.loess_frac)
+    duration = learned.summary["duration_s"]
+    target = scenario.heuristic.target_normal_force_N
+    location = scenario.station.tool_location_m
+    chapter3 = _sweep(scenario, loess, duration, location, target, PoseMapTrajectorySource)
+    chapter3["velocity_limit_speed"] = velocity_limit_speed(
+        loess, SigmoidForceProfile(target, duration, scenario.replay.sigmoid_steepness), limits_v)
+
+    c = scenario.pose_map
+    samples = [measure_location(scenario, x) for x in GP_LOCATIONS_M]
+    gp = GpPoseMap.fit(np.concatenate([m["force_N"] for m in samples]),
+                       np.concatenate([np.full(len(m["force_N"]), m["location_m"]) for m in samples]),
+                       np.concatenate([m["theta_rad"] for m in samples]))
+    target5 = scenario.stiffness.target_normal_force_N
+    at = PoseMapAtLocation(gp, c.replay_location_m, target5)
+    chapter5 = _sweep(scenario, at, c.measurement_duration_s, c.replay_location_m, target5,
+                      GpPoseMapTrajectorySource, limits=(c.shear_limit_N, c.torque_limit_Nm))
+    chapter5["velocity_limit_speed"] = velocity_limit_speed(
+        at, SigmoidForceProfile(target5, c.measurement_duration_s, scenario.replay.sigmoid_steepness),
+        limits_v)
+    return {"latency_s": latency_s, "learned_location": chapter3, "unmeasured_location": chapter5,
+            "learning_succeeded": learned.summary["succeeded"],
+            "gp_measurements_succeeded": all(m["succeeded"] for m in samples)}
+
+
+def latency_sensitivity(scenario: Scenario, latencies_s=LATENCIES_S, jobs: int = 2) -> dict:
+    """The fastest acceptable replay at each latency, at the learned location (LOESS) and at
+    the unmeasured one (GP)."""
+    rows = Parallel(n_jobs=jobs)(delayed(one_latency)(scenario, latency) for latency in latencies_s)
+    return {"rows": rows, "speeds": list(SPEEDS), "gp_locations_m": list(GP_LOCATIONS_M)}
+
+
+def sensitivity_markdown(summary: dict) -> str:
+    def cell(sweep):
+        fastest = sweep["fastest_acceptable_speed"]
+        if sweep["failed_at_speed"] is None:
+            binds = f"none up to {SPEEDS[-1]}x"
+        else:
+            binds = f"{', '.join(sweep['failed_on'])} at {sweep['failed_at_speed']:g}x"
+        return f"{'none' if fastest is None else f'{fastest:g}x'} | {binds} | {sweep['velocity_limit_speed']:.0f}x"
+
+    lines = ["| latency (ms) | learned location: fastest | fails on | velocity-limit speed "
+             "| 355 mm (GP): fastest | fails on | velocity-limit speed |",
+             "|---|---|---|---|---|---|---|"]
+    for row in summary["rows"]:
+        lines.append(f"| {1e3 * row['latency_s']:.0f} | {cell(row['learned_location'])} | "
+                     f"{cell(row['unmeasured_location'])} |")
+    return "\n".join(lines)
