@@ -33,6 +33,15 @@ def test_yaml_overrides_only_what_it_names(tmp_path):
     ("station:\n  time_step_s: .nan\n", "station.time_step_s"),
     ("station:\n  beam:\n    num_links: 1\n", "station.beam.num_links"),
     ("station:\n  tool_location_m: 0.7\n", "station.tool_location_m"),
+    ("station:\n  arm:\n    joint_sensor: elbow\n", "station.arm.joint_sensor"),
+    ("station:\n  arm:\n    command_latency_s: 0.015\n", "station.arm.command_latency_s"),
+    ("stiffness:\n  variant: fast\n", "stiffness.variant"),
+    ("replay:\n  start_pose: guess\n", "replay.start_pose"),
+    ("stiffness:\n  target_normal_force_N: 30.0\n", "stiffness.target_normal_force_N"),
+    ("heuristic:\n  target_normal_force_N: 35.0\n", "heuristic.target_normal_force_N"),
+    ("safety:\n  shear_N: 5.0\n", "heuristic.shear_threshold_N"),
+    ("stiffness:\n  probe_move_rad: 0.005\n", "stiffness.probe_move_rad"),
+    ("variation:\n  min_joint_move_spread_rad: 0.01\n", "variation.min_joint_move_spread_rad"),
 ])
 def test_bad_values_name_the_field(tmp_path, text, field):
     path = tmp_path / "bad.yaml"
@@ -80,3 +89,9 @@ def test_euler_bernoulli_formula_by_hand():
     k = 3 * 68.9e9 * inertia / 0.384**3
     assert math.isclose(beam.euler_bernoulli_stiffness_N_per_m(0.415), k)
     assert 175 < k < 185  # the thesis's 0.18 N/mm
+
+
+def test_a_probe_at_the_nominal_minimum_move_is_fine_without_trial_variation(tmp_path):
+    path = tmp_path / "s.yaml"
+    path.write_text("stiffness:\n  probe_move_rad: 0.005\nvariation:\n  enabled: false\n")
+    assert load_scenario(path).stiffness.probe_move_rad == 0.005
