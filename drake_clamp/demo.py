@@ -1,9 +1,10 @@
-"""``drake-clamp demo``: everything that exists so far, at the default scenario, as a report.
+"""``drake-clamp demo``: every chapter at the default scenario, as one report folder.
 
-Now: the calibration (four probe loads), the scripted 10 N push along the tool axis, and
-chapter 3 (learning with the heuristic controller, the LOESS map, replays at rising speed,
-appendix A), with their plots, Meshcat replays and ``summary.json``.  Later experiments add
-their sections here.
+The calibration (four probe loads), the scripted 10 N push along the tool axis, chapter 3
+(learning with the heuristic controller, the LOESS map, replays at rising speed, appendix A
+from both start poses), chapter 4 (Table 4.2 with short campaigns, ``--full`` for the
+thesis's seven trials a cell) and chapter 5 (ground truth, active and linear learning,
+replays at an unmeasured location), with plots, Meshcat replays and ``summary.json``.
 """
 
 from __future__ import annotations
@@ -46,7 +47,8 @@ def run_demo(scenario: Scenario, out: Path, meshcat=None, full: bool = False) ->
     trials = 7 if full else scenario.demo.compare_trials
     print(f"[5/6] chapter 4: heuristic against stiffness estimation, {trials} trials a cell ...",
           flush=True)
-    compared = run_compare(scenario, out / "chapter4", trials, scenario.demo.jobs)
+    compared = run_compare(scenario, out / "chapter4", trials, scenario.demo.jobs,
+                           cells_per_method=6 if full else scenario.demo.compare_cells)
 
     print("[6/6] chapter 5: GP pose map, active learning, replays where nothing was measured ...",
           flush=True)

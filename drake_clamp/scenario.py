@@ -390,9 +390,12 @@ class PoseMapConfig:
 @dataclass
 class DemoConfig:
     """What ``drake-clamp demo`` runs of the campaigns: ``compare_trials`` seeded trials per
-    cell of the chapter-4 comparison (``--full`` runs the thesis's 7), on ``jobs`` processes."""
+    cell of the chapter-4 comparison (``--full`` runs the thesis's 7), at the
+    ``compare_cells`` increments per method nearest 1 N (of Table 4.2's six), on ``jobs``
+    processes."""
 
     compare_trials: int = 2
+    compare_cells: int = 6
     jobs: int = 2
 
 
@@ -502,6 +505,8 @@ def validate(scenario: Scenario) -> None:
                 raise ScenarioError(name, f"must be > 0 (got {v})")
     if scenario.heuristic.max_steps != int(scenario.heuristic.max_steps):
         raise ScenarioError("heuristic.max_steps", "must be an integer")
+    if not 1 <= scenario.demo.compare_cells <= 6:
+        raise ScenarioError("demo.compare_cells", f"must be 1 to 6 (got {scenario.demo.compare_cells})")
     if scenario.demo.compare_trials < 2:
         raise ScenarioError("demo.compare_trials", "must be at least 2 (a standard deviation)")
     for name, value, allowed in (

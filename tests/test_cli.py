@@ -23,6 +23,8 @@ def test_calibrate_json_has_the_documented_keys(tmp_path):
 
 
 QUICK_DEMO = """
+demo:
+  compare_cells: 1
 replay:
   speeds: [1, 8]
 pose_map:
@@ -41,7 +43,8 @@ def test_demo_writes_a_report_and_never_writes_into_a_foreign_folder(tmp_path):
     assert main(["demo", "--config", str(config), "--out", str(out)]) == 0
     for name in ("report.md", "summary.json", "push_wrench.png", "push.html", "learn.html",
                  "interaction_log.csv", "learn_wrench.png", "loess_fit.png", "replay_wrench.png",
-                 "appendix_a_wrench.png", "replay.html", "chapter5/ground_truth.npz"):
+                 "appendix_a_kinematic_wrench.png", "appendix_a_map_wrench.png", "replay.html",
+                 "chapter5/ground_truth.npz"):
         assert (out / name).stat().st_size > 0
     summary = json.loads((out / "summary.json").read_text())
     assert summary["push"]["final_normal_force_N"] > 5.0
@@ -55,14 +58,26 @@ def test_demo_writes_a_report_and_never_writes_into_a_foreign_folder(tmp_path):
                             "final_normal_force_fraction", "acceptable"}
     # Replay is faster than learning: 8x is acceptable.
     assert reproduce["fastest_acceptable_speed"] == 8
+    assert reproduce["start_pose"] == "kinematic"
+    assert {"fastest_acceptable_speed_thesis_limits"} <= set(reproduce)
+    assert all("acceptable_thesis_limits" in row for row in reproduce["speeds"])
     compare = summary["compare_stiffness"]
-    assert {r["algorithm"] for r in compare["rows"]} == {"heuristic", "stiffness"}
-    assert compare["iteration_ratio_at_1N"] > 1.0
+    assert {(r["algorithm"], r["variant"]) for r in compare["rows"]} == {
+        ("heuristic", "as_written"), ("stiffness", "joint_by_joint"), ("stiffness", "synchronized")}
+    assert compare["safety_limits"] == {"normal_N": 30.0, "shear_N": 30.0, "torque_Nm": 1.0}
+    assert compare["joint_sensor"] == "link" and compare["trial_variation"]["enabled"]
+    for row in compare["rows"]:
+        assert {"duration_s_mean", "duration_s_std", "peak_abs_shear_N", "peak_abs_torque_Nm",
+                "success_rate", "final_normal_force_N_std", "iterations_std"} <= set(row)
+    # the synchronized variant: at least twice the heuristic's speed at about 1 N
+    assert compare["time_ratio_at_1N"] > 2.0 and compare["iteration_ratio_at_1N"] > 2.0
     pose_map = summary["pose_map"]
     for strategy in ("active", "linear"):
         s = pose_map["strategies"][strategy]
         assert len(s["sigma_bar_rad"]) == len(s["sequence_mm"]) == 3
         assert s["replay"] and "fastest_acceptable_speed" in s
+        assert set(s["replays_by_start_pose"]) == {"kinematic", "map"}
+    assert pose_map["replay_start_pose"] == "kinematic"
     for name in ("chapter4/table_4_2.md", "chapter4/iterations.png", "chapter5/sigma_bar.png"):
         assert (out / name).stat().st_size > 0
     assert "<html" in (out / "push.html").read_text()[:2000].lower()
@@ -101,3 +116,30 @@ def test_report_folder_is_reused_only_when_it_is_ours(tmp_path):
     (tmp_path / "file").write_text("x")
     with pytest.raises(OutputError, match="is a file"):
         prepare_report_dir(tmp_path / "file")
+
+
+def test_learn_runs_either_algorithm_and_exits_1_with_one_reason_when_it_fails(tmp_path):
+    # A short target (3 N) keeps both runs to a few seconds of wall time.
+    config = tmp_path / "short.yaml"
+    config.write_text("heuristic:\n  target_normal_force_N: 3.0\n"
+                      "stiffness:\n  target_normal_force_N: 3.0\n  variant: synchronized\n")
+    for algorithm in ("heuristic", "stiffness"):
+        out = tmp_path / algorithm
+        assert main(["learn", "--algorithm", algorithm, "--config", str(config),
+                     "--out", str(out)]) == 0
+        summary = json.loads((out / "learn_summary.json").read_text())
+        assert summary["algorithm"] == algorithm and summary["succeeded"]
+        assert summary["final_normal_force_N"] >= 3.0
+        assert (out / "interaction_log.csv").stat().st_size > 0
+        assert (out / "learn_wrench.png").stat().st_size > 0
+    # A beam twice as thick (8x as stiff): the first 2 mm increment twists it past the
+    # torque limit.  The run stops safely, exits 1, and says why in one line.
+    stiff = tmp_path / "stiff.yaml"
+    stiff.write_text(config.read_text() + "station:\n  beam:\n    thickness_m: 0.0063\n")
+    out = tmp_path / "stiff"
+    assert main(["learn", "--config", str(stiff), "--out", str(out)]) == 1
+    summary = json.loads((out / "learn_summary.json").read_text())
+    assert summary["algorithm"] == "heuristic" and not summary["succeeded"]
+    reason = summary["failure_reason"]
+    assert "\n" not in reason and reason.startswith("torque over its safety limit after 1 increment")
+    assert "mm increment changed" in reason and "try " in reason

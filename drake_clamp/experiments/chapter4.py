@@ -75,14 +75,22 @@ def heuristic_force_gain_N_per_m(scenario: Scenario) -> float:
     return float(np.mean(increment_force_changes(result.log)) / scenario.heuristic.increment_m)
 
 
-def campaign(scenario: Scenario, trials: int = 7, jobs: int = 2, progress=None) -> dict:
+def nearest_increments(increments, count: int) -> list[float]:
+    """The ``count`` increments nearest 1 N, in increasing order."""
+    return sorted(sorted(increments, key=lambda f: abs(f - 1.0))[:count])
+
+
+def campaign(scenario: Scenario, trials: int = 7, jobs: int = 2, progress=None,
+             cells_per_method: int = 6) -> dict:
     """Table 4.2 in simulation, for the heuristic and both variants of Algorithm 3, with one
-    set of safety limits: rows per method and increment, and the ratios at about 1 N."""
+    set of safety limits: rows per method and increment, and the ratios at about 1 N.
+    ``cells_per_method`` < 6 keeps only the increments nearest 1 N (a shorter campaign)."""
     progress = progress or (lambda line: print(line, flush=True))
     gain = heuristic_force_gain_N_per_m(scenario)
-    cells = [("heuristic", "as_written", target / gain, target) for target in HEURISTIC_INCREMENTS_N]
+    cells = [("heuristic", "as_written", target / gain, target)
+             for target in nearest_increments(HEURISTIC_INCREMENTS_N, cells_per_method)]
     cells += [("stiffness", variant, target, target) for _, variant in METHODS[1:]
-              for target in STIFFNESS_INCREMENTS_N]
+              for target in nearest_increments(STIFFNESS_INCREMENTS_N, cells_per_method)]
     tasks = [(algorithm, variant, increment, target, seed)
              for algorithm, variant, increment, target in cells for seed in range(trials)]
     progress(f"  pilot: heuristic dF_z per mm of dz = {1e-3 * gain:.3f} N/mm; "
@@ -227,7 +235,8 @@ def threshold_procedure(scenario: Scenario, trials: int = THRESHOLD_TRIALS,
             "trials": trials, "thesis_shear_threshold_N": 7.5, "thesis_torque_threshold_Nm": 0.15}
 
 
-def run_compare(scenario: Scenario, out, trials: int = 7, jobs: int = 2) -> dict:
+def run_compare(scenario: Scenario, out, trials: int = 7, jobs: int = 2,
+                cells_per_method: int = 6) -> dict:
     """``drake-clamp compare-stiffness``: the campaign, Table 4.2 (Markdown and JSON), the
     threshold procedure, and Figs. 4.3-4.6 in ``out``."""
     from drake_clamp.report import plot_campaign, plot_wrench, prepare_report_dir, write_json
@@ -240,7 +249,7 @@ def run_compare(scenario: Scenario, out, trials: int = 7, jobs: int = 2) -> dict
           f"|T_y| {thresholds['torque_threshold_Nm']:.3f} N m (thesis 0.15)")
     print(f"campaign: heuristic and two variants of Algorithm 3 x 6 increments x {trials} trials, "
           f"joint sensor on the {scenario.station.arm.joint_sensor} side ...", flush=True)
-    summary = campaign(scenario, trials, jobs)
+    summary = campaign(scenario, trials, jobs, cells_per_method=cells_per_method)
     summary["thresholds"] = thresholds
     plot_campaign(summary, "iterations", "iterations N_i", out / "iterations.png",
                   "Iterations to reach 10 N (Fig. 4.3)")
