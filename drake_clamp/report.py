@@ -232,7 +232,11 @@ def plot_sigma_bar(runs: dict, epsilon_rad: float, path: Path) -> Path:
         axes[1].set_xticks(J)
     if any(not ok for run in runs.values() for ok in run.within_2sigma):
         axes[1].plot([], [], "x", color="k", ms=9, mew=2, label="error above 2 x std")
-    for ax, title in zip(axes, ("sigma_bar (Eq. 5.11) over the unexplored candidates",
+    empty = sorted({j + 1 for run in runs.values() for j, v in enumerate(run.sigma_bar_rad)
+                    if v <= 0})
+    left = "sigma_bar (Eq. 5.11) over the unexplored candidates" + (
+        f"\n(none left at J = {', '.join(map(str, empty))}: not drawn)" if empty else "")
+    for ax, title in zip(axes, (left,
                                 "evaluation set (never measured for training)")):
         ax.axhline(epsilon_rad, color="k", lw=1, ls="--", label="epsilon")
         ax.set_xlabel("number of measurement locations J")

@@ -98,7 +98,11 @@ def test_gp_source_outputs_the_mean_and_std_and_guards_the_std():
     source = GpPoseMapTrajectorySource(at, profile, start_s=0.0)
     context = source.CreateDefaultContext()
     context.SetTime(2.0)  # F_d = 5 N
-    assert np.allclose(source.GetOutputPort("joint_position_command").Eval(context),
+    # Latched at the map's own start pose Theta(0): the reference is then the map's mean.
+    theta_0 = gp.predict([0.0], 0.365)[0][0]
+    source.GetInputPort("joint_position_measured").FixValue(context, theta_0)
+    context.SetDiscreteState(np.concatenate([[1.0], theta_0]))
+    assert np.allclose(source.GetOutputPort("joint_position_reference").Eval(context),
                        gp.predict([5.0], 0.365)[0][0], atol=1e-6)
     assert np.allclose(source.GetOutputPort("predicted_std").Eval(context),
                        gp.predict([5.0], 0.365)[1][0], atol=1e-6)

@@ -179,6 +179,7 @@ def run_pose_map(scenario: Scenario, out, jobs: int = 2) -> dict:
             "true_rms_error_rad": run.true_rms_error_rad,
             "sigma_bar_evaluation_rad": run.sigma_bar_evaluation_rad,
             "within_2sigma": run.within_2sigma,
+            "noise_std_rad": run.noise_std_rad,
             "replay_map_measurements": J,
             "replay_location_measured": any(abs(x - c.replay_location_m) < 1e-9
                                             for x in run.sequence_m[:J]),

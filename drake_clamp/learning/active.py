@@ -57,7 +57,8 @@ class LearningRun:
     """One strategy's run: per J = 1, 2, ...: the sequence measured so far, sigma_bar over
     the unexplored candidates and, with an evaluation set and its truth, the true max and RMS
     error over the evaluation set, the largest predicted latent std there, and whether the
-    max error is within twice that."""
+    max error is within twice that; and the fitted white-noise std per joint (Eq. 5.4's
+    sigma, what the latent std leaves out)."""
 
     strategy: str
     sequence_m: list[float] = field(default_factory=list)
@@ -67,6 +68,7 @@ class LearningRun:
     sigma_bar_evaluation_rad: list[float] = field(default_factory=list)
     within_2sigma: list[bool] = field(default_factory=list)
     evaluation_m: list[float] = field(default_factory=list)
+    noise_std_rad: list[list[float]] = field(default_factory=list)
     maps: list[GpPoseMap] = field(default_factory=list)
     measurements_to_epsilon: int | None = None
 
@@ -108,6 +110,7 @@ def learn_pose_map(measure: Callable[[float], tuple[np.ndarray, np.ndarray]], ca
         gp = GpPoseMap.fit(np.concatenate(data_F), np.concatenate(data_X),
                            np.concatenate(data_theta), station)
         run.maps.append(gp)
+        run.noise_std_rad.append([float(v) for v in np.sqrt(gp.noise_variance())])
         unexplored = [x for x in candidates if x not in run.sequence_m]
         run.sigma_bar_rad.append(sigma_bar(gp, unexplored, forces))
         if evaluation:
