@@ -236,38 +236,47 @@ def _chapter5_report(scenario, summary) -> str:
     c = scenario.pose_map
     lines = []
     for name, s in summary["strategies"].items():
-        lines.append(f"| {name} | {', '.join(f'{x:.0f}' for x in s['sequence_mm'])} | "
-                     f"{s['measurements_to_epsilon']} | "
-                     f"{', '.join(f'{x:.4f}' for x in s['sigma_bar_rad'][:-1])} | "
-                     f"{', '.join(f'{x:.4f}' for x in s['true_max_error_rad'][:-1])} |")
+        for J, (sigma, error, rms, honest) in enumerate(zip(
+                s["sigma_bar_rad"], s["true_max_error_rad"], s["true_rms_error_rad"],
+                s["within_2sigma"]), start=1):
+            lines.append(f"| {name} | {J} | {s['sequence_mm'][J - 1]:.0f} | {sigma:.4f} | "
+                         f"{error:.4f} | {rms:.4f} | {'yes' if honest else 'no'} |")
     replays = []
     for name, s in summary["strategies"].items():
-        for r in s["replay"]:
-            replays.append(f"| {name} (J = {s['replay_map_measurements']}) | {r['speed']:g}x | "
-                           f"{r['duration_s']:.1f} | {r['max_abs_shear_N']:.2f} | "
-                           f"{r['max_abs_torque_Nm']:.3f} | {100 * r['final_normal_force_fraction']:.0f} | "
-                           f"{'yes' if r['acceptable'] else 'no'} |")
+        for pose, results in s["replays_by_start_pose"].items():
+            for r in results:
+                replays.append(f"| {name} (J = {s['replay_map_measurements']}) | {pose} | {r['speed']:g}x | "
+                               f"{r['duration_s']:.1f} | {r['max_abs_shear_N']:.2f} | "
+                               f"{r['max_abs_torque_Nm']:.3f} | {100 * r['final_normal_force_fraction']:.0f} | "
+                               f"{'yes' if r['acceptable'] else 'no'} |")
     saving = summary["measurement_saving_percent"]
+    sequences = "; ".join(f"{name}: {', '.join(f'{x:.0f}' for x in s['sequence_mm'])} mm, epsilon at "
+                          f"J = {s['measurements_to_epsilon']}" for name, s in summary["strategies"].items())
+    evaluation = ", ".join(f"{x:.0f}" for x in summary["evaluation_locations_mm"])
     return f"""
 ## Chapter 5: a GP pose map over force and location
 
 Candidates {1e3 * c.first_location_m:.0f}-{1e3 * c.last_location_m:.0f} mm every {1e3 * c.location_step_m:.0f} mm, each
 measured by the stiffness-based interaction in {c.normal_force_increment_N} N steps; epsilon = {c.epsilon_rad} rad.
-The true error is against the ground truth (every candidate measured once), which the thesis did not have.
+Sequences: {sequences}. Measurement saving of active learning:
+**{'n/a' if saving is None else f'{saving:.1f}%'}** (the thesis: 77.8%).
 
-| strategy | sequence (mm) | measurements to epsilon | sigma_bar per J (rad) | true max error per J (rad) |
-|---|---|---|---|---|
+sigma_bar is Eq. 5.11 over the unexplored candidates, of the latent function (noise excluded).
+The true errors are over one fixed evaluation set that is never a candidate ({evaluation} mm),
+each location its own simulation; "honest" says whether the true max error there is within
+twice the largest predicted std there.
+
+| strategy | J | measured (mm) | sigma_bar (rad) | true max error (rad) | true RMS error (rad) | honest |
+|---|---|---|---|---|---|---|
 {chr(10).join(lines)}
-
-Measurement saving of active learning: **{'n/a' if saving is None else f'{saving:.1f}%'}** (the thesis: 77.8%).
 
 ![sigma bar](chapter5/sigma_bar.png)
 
 Replays at X_w = {1e3 * c.replay_location_m:.0f} mm (1x = a {c.measurement_duration_s:g} s sigmoid), limits
-|F_x| < {c.shear_limit_N:g} N, |T_y| < {c.torque_limit_Nm:g} N m:
+|F_x| < {c.shear_limit_N:g} N, |T_y| < {c.torque_limit_Nm:g} N m, from both start poses:
 
-| map | speed | duration (s) | max abs F_x (N) | max abs T_y (N m) | final F_z (%) | acceptable |
-|---|---|---|---|---|---|---|
+| map | start pose | speed | duration (s) | max abs F_x (N) | max abs T_y (N m) | final F_z (%) | acceptable |
+|---|---|---|---|---|---|---|---|
 {chr(10).join(replays)}
 
 ![active replays](chapter5/replay_active.png)
