@@ -1,0 +1,28 @@
+#!/usr/bin/env bash
+# Regenerates every figure the README quotes, into one folder (default readme_figures/):
+#   bash examples/readme_figures.sh [OUT]
+# About 1.5 hours on 2 cores.  Each step's JSON (and report folder) is named after the
+# README section that quotes it; nothing outside OUT is written.
+set -euo pipefail
+OUT=${1:-readme_figures}
+HERE="$(cd "$(dirname "$0")/.." && pwd)"
+mkdir -p "$OUT"
+run() { echo "== $*"; "$@"; }
+
+run drake-clamp calibrate --json "$OUT/calibrate.json"
+run drake-clamp push --json "$OUT/push.json"
+run drake-clamp bench --json "$OUT/bench.json"
+# Chapter 3: learning at the defaults, the replays, and chapter 3's own thresholds (this
+# run fails by design: exit status 1 is expected and reported in its JSON).
+run drake-clamp learn --out "$OUT/chapter3" --json "$OUT/learn.json"
+run drake-clamp reproduce --from "$OUT/chapter3" --json "$OUT/reproduce.json"
+drake-clamp learn --config "$HERE/diagrams/heuristic_chapter3.yaml" --out "$OUT/chapter3_thesis_thresholds" \
+    --json "$OUT/learn_chapter3_thresholds.json" || echo "(failed, as the README says)"
+# Chapter 4: Table 4.2 for both placements of the joint sensor.
+run drake-clamp compare-stiffness --out "$OUT/chapter4_link" --json "$OUT/compare_stiffness_link.json"
+run drake-clamp compare-stiffness --config "$HERE/diagrams/joint_sensor_motor.yaml" \
+    --out "$OUT/chapter4_motor" --json "$OUT/compare_stiffness_motor.json"
+# Chapter 5, the latency table and the workpiece table.
+run drake-clamp pose-map --out "$OUT/chapter5" --json "$OUT/pose_map.json"
+run python "$HERE/examples/latency_sensitivity.py" --json "$OUT/latency.json"
+run python "$HERE/examples/workpiece_range.py" --out "$OUT/workpieces.md"
