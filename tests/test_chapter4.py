@@ -65,3 +65,4 @@ def test_table_rows_are_means_and_sample_deviations_and_the_ratios_use_the_neare
     assert ratios_at_1N(rows, "joint_by_joint")["time_ratio_at_1N"] is None
     text = table_markdown({"rows": [heuristic, synchronized]})
     assert "48.0 ± 2.8" in text and "| stiffness, synchronized | 1.00 | 12.0 ± 0.0" in text
+    assert "| 5.5 (5.5 ± 0.0) |" in text  # peak shear: the worst trial, then mean ± std

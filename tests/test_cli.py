@@ -33,6 +33,7 @@ pose_map:
   replay_location_m: 0.34
   replay_measurements: 2
   replay_speeds: [1, 8]
+  evaluation_locations_m: [0.39]
 """
 
 
@@ -142,4 +143,4 @@ def test_learn_runs_either_algorithm_and_exits_1_with_one_reason_when_it_fails(t
     assert summary["algorithm"] == "heuristic" and not summary["succeeded"]
     reason = summary["failure_reason"]
     assert "\n" not in reason and reason.startswith("torque over its safety limit after 1 increment")
-    assert "mm increment changed" in reason and "try " in reason
+    assert "2 mm increment changed" in reason and "try " in reason

@@ -116,15 +116,20 @@ def test_stiffness_moves_solve_and_fall_back_on_a_singular_matrix():
     assert fallback and np.allclose(moves, 0.0)
 
 
-def test_controller_commands_K_inverse_dF_one_joint_at_a_time():
-    config = StiffnessConfig(start_s=0.0, probes_per_joint=1, variant="joint_by_joint")
-    controller = StiffnessBasedController(config, SafetyConfig(), [0.628, 0.628, 0.838], 0.01)
+Q0 = np.array([-2.3, 1.9, 0.4])
+K_TEST = np.array([[100.0, -100.0, -150.0], [1400.0, 1800.0, 900.0], [-4.0, 37.0, 42.0]])
+
+
+def _controller(variant, safety=None, K=K_TEST):
+    """A controller with one probe per joint, at Q0, fed ``K``; returns (controller, step),
+    ``step(wrench)`` running one decision and returning the commanded angles."""
+    config = StiffnessConfig(start_s=0.0, probes_per_joint=1, variant=variant)
+    controller = StiffnessBasedController(config, safety or SafetyConfig(), [0.628, 0.628, 0.838],
+                                          0.01)
     context = controller.CreateDefaultContext()
-    q0 = np.array([-2.3, 1.9, 0.4])
-    controller.initialize(context, q0)
-    K = np.array([[100.0, -100.0, -150.0], [1400.0, 1800.0, 900.0], [-4.0, 37.0, 42.0]])
-    controller.GetInputPort("joint_position_measured").FixValue(context, q0)
-    controller.GetInputPort("stiffness_estimate").FixValue(context, K.ravel())
+    controller.initialize(context, Q0)
+    controller.GetInputPort("joint_position_measured").FixValue(context, Q0)
+    controller.GetInputPort("stiffness_estimate").FixValue(context, np.asarray(K).ravel())
 
     def step(wrench):
         controller.GetInputPort("wrench_measured").FixValue(context, wrench)
@@ -132,6 +137,12 @@ def test_controller_commands_K_inverse_dF_one_joint_at_a_time():
         context.SetDiscreteState(0, state)
         context.SetTime(context.get_time() + 5.0)  # past every settle time
         return controller.GetOutputPort("joint_position_command").Eval(context).copy()
+    return controller, context, step
+
+
+def test_controller_commands_K_inverse_dF_one_joint_at_a_time():
+    controller, context, step = _controller("joint_by_joint")
+    q0, K = Q0, K_TEST
 
     command = q0
     for probe in range(6):  # joint 1 +, -, joint 2 +, -, joint 3 +, -
@@ -155,23 +166,9 @@ def test_controller_commands_K_inverse_dF_one_joint_at_a_time():
 
 
 def test_synchronized_variant_applies_the_whole_move_at_once_and_the_safety_stop_is_shared():
-    config = StiffnessConfig(start_s=0.0, probes_per_joint=1, variant="synchronized")
     safety = SafetyConfig(normal_N=30.0, shear_N=12.0, torque_Nm=1.0)
-    controller = StiffnessBasedController(config, safety, [0.628, 0.628, 0.838], 0.01)
-    context = controller.CreateDefaultContext()
-    q0 = np.array([-2.3, 1.9, 0.4])
-    controller.initialize(context, q0)
-    K = np.array([[100.0, -100.0, -150.0], [1400.0, 1800.0, 900.0], [-4.0, 37.0, 42.0]])
-    controller.GetInputPort("joint_position_measured").FixValue(context, q0)
-    controller.GetInputPort("stiffness_estimate").FixValue(context, K.ravel())
-
-    def step(wrench):
-        controller.GetInputPort("wrench_measured").FixValue(context, wrench)
-        state = controller.EvalUniquePeriodicDiscreteUpdate(context).get_vector(0).get_value()
-        context.SetDiscreteState(0, state)
-        context.SetTime(context.get_time() + 5.0)
-        return controller.GetOutputPort("joint_position_command").Eval(context).copy()
-
+    controller, context, step = _controller("synchronized", safety)
+    q0, K = Q0, K_TEST
     for _ in range(7):  # six probes and the wait for the estimator
         step([0.0, 0.0, 0.0])
     w = np.array([0.2, 3.0, -0.05])
@@ -185,17 +182,8 @@ def test_synchronized_variant_applies_the_whole_move_at_once_and_the_safety_stop
 
 
 def test_a_probe_that_never_moves_its_joint_fails_the_run_with_a_reason():
-    config = StiffnessConfig(start_s=0.0, probes_per_joint=1)
-    controller = StiffnessBasedController(config, SafetyConfig(), [0.628, 0.628, 0.838], 0.01)
-    context = controller.CreateDefaultContext()
-    q0 = np.array([-2.3, 1.9, 0.4])
-    controller.initialize(context, q0)
-    controller.GetInputPort("joint_position_measured").FixValue(context, q0)
-    controller.GetInputPort("stiffness_estimate").FixValue(context, np.full(9, np.nan))
-    controller.GetInputPort("wrench_measured").FixValue(context, np.zeros(3))
+    controller, context, step = _controller("synchronized", K=np.full(9, np.nan))
     for _ in range(8):
-        state = controller.EvalUniquePeriodicDiscreteUpdate(context).get_vector(0).get_value()
-        context.SetDiscreteState(0, state)
-        context.SetTime(context.get_time() + 5.0)
+        step(np.zeros(3))
     counters = controller.counters(context)
     assert not counters["succeeded"] and "probe did not move" in counters["failure_reason"]

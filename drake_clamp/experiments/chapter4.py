@@ -170,7 +170,7 @@ def ratios_at_1N(rows: list[dict], variant: str) -> dict:
 def table_markdown(summary: dict) -> str:
     """Table 4.2 as Markdown, with durations, success rates and whole-run peaks."""
     lines = ["| method | dF_z (N) | N_i | N_c (% of N_i) | duration (s) | success | "
-             "final F_z (N) | peak abs F_x (N) | peak abs T_y (N m) |",
+             "final F_z (N) | peak abs F_x (N): max (mean ± std) | peak abs T_y (N m) |",
              "|---|---|---|---|---|---|---|---|---|"]
     for r in summary["rows"]:
         increment = (f"{r['normal_force_increment_N']:.2f} ± {r['normal_force_increment_std_N']:.2f}"
@@ -182,7 +182,8 @@ def table_markdown(summary: dict) -> str:
             f"{r['duration_s_mean']:.1f} ± {r['duration_s_std']:.1f} | "
             f"{100 * r['success_rate']:.0f}% | "
             f"{r['final_normal_force_N_mean']:.2f} ± {r['final_normal_force_N_std']:.2f} | "
-            f"{r['peak_abs_shear_N']:.1f} | {r['peak_abs_torque_Nm']:.2f} |")
+            f"{r['peak_abs_shear_N']:.1f} ({r['peak_abs_shear_N_mean']:.1f} ± "
+            f"{r['peak_abs_shear_N_std']:.1f}) | {r['peak_abs_torque_Nm']:.2f} |")
     return "\n".join(lines)
 
 
