@@ -142,7 +142,7 @@ def reproduce(scenario: Scenario, log: InteractionLog, tool_location_m: float | 
             "start_pose": scenario.replay.start_pose,
             "fastest_acceptable_speed_thesis_limits": max(thesis) if thesis else None,
             "thesis_limits": {"shear_N": shear_limit, "torque_Nm": torque_limit},
-            "thesis_limits_reason": None if thesis else
+            "thesis_limits_reason": None if thesis or not results else
             f"no replay within |F_x| <= {shear_limit:g} N and |T_y| <= {torque_limit:g} N m: "
             f"at {results[0]['speed']:g}x it failed on "
             f"{', '.join(results[0]['failed_on_thesis_limits'])} (max |F_x| "
