@@ -154,8 +154,11 @@ def explain_failure(algorithm: str, reason: str, counters: dict, rows: list[dict
     if len(after):  # the largest change of each channel since the last record (signed)
         change = after - w[-1]
         trip = change[np.argmax(np.abs(change), axis=0), [0, 1, 2]]
+    config_target = (scenario.heuristic if algorithm == "heuristic" else
+                     scenario.stiffness).target_normal_force_N
     head = (f"{reason} after {_plural(counters['increments'], 'increment')} and "
-            f"{_plural(counters['corrections'], 'correction')} (F_z {w[-1, 0]:.1f} N)")
+            f"{_plural(counters['corrections'], 'correction')} (F_z {round(w[-1, 0], 1) + 0.0:.1f} N of "
+            f"{config_target:g} N)")
     kinematics = trace.extra["station"].kinematics
     min_move = scenario.station.arm.min_joint_move_rad
     safety = scenario.safety
@@ -169,7 +172,7 @@ def explain_failure(algorithm: str, reason: str, counters: dict, rows: list[dict
 
 
 def _steps_text(changes: np.ndarray, channels=(0, 1, 2)) -> str:
-    """'F_z by 10.1 N, F_x by -1.9 N and T_y by -2.01 N m' (the largest change of each)."""
+    """'F_z by +10.1 N, F_x by -1.9 N and T_y by -2.01 N m' (the largest change of each)."""
     worst = changes[np.argmax(np.abs(changes), axis=0), [0, 1, 2]]
     parts = [f"{_CHANNELS[k]} by {worst[k]:+.{2 if k == 2 else 1}f} {_UNITS[k]}" for k in channels]
     return ", ".join(parts[:-1]) + " and " + parts[-1] if len(parts) > 1 else parts[0]
@@ -218,12 +221,13 @@ def _explain_heuristic(head, reason, channel, c, limits, deltas, w, dq, trip, J,
         rise = float(np.max(np.abs(increments[:, channel])))
         start = (c.target_normal_force_N if channel == 0 else
                  c.shear_threshold_N if channel == 1 else c.torque_threshold_Nm)
-        suggested = _floor_to(c.increment_m * (limits[channel] - start) / (2 * rise), 1e-4)
+        suggested = _floor_to(c.increment_m * (limits[channel] - start)
+                              / (2 * max(rise, 1e-9)), 1e-4)
         # Below this increment no joint's share reaches the minimum move: the deadband holds
         # the increments back and lets them through together.
         per_m = np.abs(np.linalg.solve(J, [1.0, 0.0, 0.0]))
         lumped = min_move / float(np.max(per_m))
-        text = f"{head}: each {dz_mm:g} mm increment changed {_steps_text(increments)}"
+        text = f"{head}: a {dz_mm:g} mm increment changed {_steps_text(increments)}"
         if suggested >= lumped and suggested > 0:
             return text + f"; try heuristic.increment_m <= {suggested:.4g} ({1e3 * suggested:.1f} mm)"
         return (text + f"; a smaller heuristic.increment_m cannot help (below {1e3 * lumped:.1f} mm "
@@ -240,7 +244,7 @@ def _explain_heuristic(head, reason, channel, c, limits, deltas, w, dq, trip, J,
     if reason.startswith(("no convergence", "not finished")) and w[-1, 0] > 0:
         steps = counters["iterations"]
         needed = int(_ceil_to(1.2 * steps * c.target_normal_force_N / w[-1, 0], 10))
-        return (f"{head} of {c.target_normal_force_N:g} N: try heuristic.max_steps >= {needed}")
+        return f"{head}: try heuristic.max_steps >= {needed}"
     return head
 
 
@@ -256,37 +260,55 @@ def _explain_stiffness(head, reason, channel, c, limits, deltas, w, dq, trip, co
         text = (f"{reason} during the initialization probes: a {c.probe_move_rad:g} rad probe of "
                 f"joint {joint + 1} changed {_CHANNELS[channel]} by {trip[channel]:+.2f} "
                 f"{_UNITS[channel]} (limit {limits[channel]:g})")
-        smaller = _floor_to(c.probe_move_rad * limits[channel] / (2 * rise), 1e-4)
+        smaller = _floor_to(c.probe_move_rad * limits[channel] / (2 * max(rise, 1e-9)), 1e-4)
         if smaller >= min_move:
             return text + f"; try stiffness.probe_move_rad <= {smaller:g}"
         return (text + f": the arm's smallest move ({min_move:g} rad) already twists this workpiece "
                 "past the safety limit; try a longer free length (station.tool_location_m) or a "
                 "softer workpiece")
+    # What the smallest move does here: the probes are single-joint moves of probe_move_rad.
+    probes = np.abs(np.array(deltas.get("probe", []) or [np.zeros(3)]))
+    probe_step = probes.max(axis=0)
+    bands = (np.inf, 2 * c.shear_threshold_N, 2 * c.torque_threshold_Nm)
+    coarse = [k for k in (1, 2) if probe_step[k] > bands[k]]
+
+    def too_coarse(k):
+        return (f"each probe ({c.probe_move_rad:g} rad of one joint) moved {_CHANNELS[k]} by up to "
+                f"{probe_step[k]:.2f} {_UNITS[k]}, more than its +/-{bands[k] / 2:g} {_UNITS[k]} band "
+                f"is wide: the arm's {min_move:g} rad minimum joint move is too coarse for this "
+                "workpiece; try a longer free length (station.tool_location_m) or a softer workpiece")
+
     if channel is not None:
         if c.variant == "joint_by_joint":
             return (f"{head}: one joint's share of a move changed {_steps_text(trip[None, :])}; "
                     "try stiffness.variant: synchronized")
-        rise = abs(trip[channel])
-        start = (c.target_normal_force_N if channel == 0 else
-                 c.shear_threshold_N if channel == 1 else c.torque_threshold_Nm)
-        smaller = _floor_to(c.normal_force_increment_N * max(limits[channel] - start, 0.0)
-                            / (2 * rise), 0.05)
         text = f"{head}: a K^-1 move changed {_steps_text(trip[None, :])}"
-        if smaller >= 0.05:
-            return text + f"; try stiffness.normal_force_increment_N <= {smaller:g}"
-        return text + "; try a longer free length (station.tool_location_m) or a softer workpiece"
+        if coarse:
+            return f"{text}; {too_coarse(channel if channel in coarse else coarse[0])}"
+        if channel == 0:  # the move overshot the (capped) force target
+            rise = abs(trip[0])
+            smaller = _floor_to(c.normal_force_increment_N
+                                * max(limits[0] - c.target_normal_force_N, 0.0)
+                                / (2 * max(rise, 1e-9)), 0.05)
+            if smaller >= 0.05:
+                return text + f"; try stiffness.normal_force_increment_N <= {smaller:g}"
+        return (text + " where it planned to bring F_x and T_y to zero: the probes' estimate of "
+                "K does not hold here; try stiffness.probes_per_joint > "
+                f"{c.probes_per_joint} or a longer free length (station.tool_location_m)")
     if reason.startswith(("no convergence", "not finished")):
         changes = np.array(deltas.get("correction", []) or [np.zeros(3)])
         over = [k for k, thr in ((1, c.shear_threshold_N), (2, c.torque_threshold_Nm))
                 if np.max(np.abs(w[-10:, k])) > thr]
         if counters["corrections"] > counters["increments"] and over:
             k = over[0]
-            return (f"{head} of {c.target_normal_force_N:g} N: the corrections left |{_CHANNELS[k]}| "
+            if k in coarse:
+                return f"{head}: {too_coarse(k)}"
+            return (f"{head}: the corrections left |{_CHANNELS[k]}| "
                     f"up to {np.max(np.abs(w[-10:, k])):.2f} {_UNITS[k]} outside its "
                     f"{(c.shear_threshold_N, c.torque_threshold_Nm)[k - 1]:g} {_UNITS[k]} band "
                     f"(each moved it by up to {np.max(np.abs(changes[:, k])):.2f} {_UNITS[k]}); "
                     "try a lower target or a shorter free length (station.tool_location_m)")
         if w[-1, 0] > 0:
             needed = int(_ceil_to(1.2 * counters["iterations"] * c.target_normal_force_N / w[-1, 0], 10))
-            return f"{head} of {c.target_normal_force_N:g} N: try stiffness.max_steps >= {needed}"
+            return f"{head}: try stiffness.max_steps >= {needed}"
     return head
