@@ -46,12 +46,14 @@ def force_levels_N(scenario: Scenario) -> np.ndarray:
     return np.arange(K + 1) * c.normal_force_increment_N
 
 
-def measure_location(scenario: Scenario, location_m: float) -> dict:
-    """The stiffness-based measurement at ``location_m``: accepted (F_z, theta) samples."""
+def measure_location(scenario: Scenario, location_m: float, seed: int | None = None) -> dict:
+    """The stiffness-based measurement at ``location_m``: accepted (F_z, theta) samples.
+    ``seed`` (default the scenario's sensor seed) draws the noise and the trial variation:
+    give each measurement its own, as each re-clamping of the guide is its own."""
     config = copy.deepcopy(scenario)
     config.station.tool_location_m = location_m
     config.stiffness.normal_force_increment_N = scenario.pose_map.normal_force_increment_N
-    result = run_interaction(config, "stiffness")
+    result = run_interaction(config, "stiffness", seed=seed)
     log = result.log
     keep = log.settled_poses
     return {"location_m": location_m, "force_N": log.wrench[keep, 0], "theta_rad": log.theta[keep],
@@ -71,7 +73,8 @@ def ground_truth(scenario: Scenario, folder: Path, jobs: int = 2, progress=None)
                       "stiffness": vars(scenario.stiffness),
                       "candidates_m": candidates_m(scenario),
                       "evaluation_m": evaluation_m(scenario),
-                      "increment_N": scenario.pose_map.normal_force_increment_N},
+                      "increment_N": scenario.pose_map.normal_force_increment_N,
+                      "variation": vars(scenario.variation), "seed": scenario.station.sensor.seed},
                      sort_keys=True, default=str)
     path = folder / GROUND_TRUTH
     if path.is_file():
@@ -85,7 +88,8 @@ def ground_truth(scenario: Scenario, folder: Path, jobs: int = 2, progress=None)
              f"evaluation locations on {jobs} jobs ...")
     results = []
     for done, result in enumerate(Parallel(n_jobs=jobs, return_as="generator")(
-            delayed(measure_location)(scenario, x) for x in every), start=1):
+            delayed(measure_location)(scenario, x, scenario.station.sensor.seed + k)
+            for k, x in enumerate(every)), start=1):
         results.append(result)
         kind = "candidate" if done <= len(locations) else "evaluation"
         progress(f"  [{done}/{len(every)}] X_w = {1e3 * result['location_m']:.0f} mm ({kind}): "
