@@ -65,8 +65,10 @@ def measure_location(scenario: Scenario, location_m: float, seed: int | None = N
 def ground_truth(scenario: Scenario, folder: Path, jobs: int = 2, progress=None) -> dict:
     """All candidates and all evaluation locations measured once each, cached in
     ``folder/ground_truth.npz`` (reused while the station, the stiffness-based interaction,
-    the candidates, the evaluation locations and dF_n are unchanged).  ``samples`` holds
-    both, keyed by location (the two sets are disjoint)."""
+    the candidates, the evaluation locations, dF_n, the trial variation and the seed are
+    unchanged).  Each location is measured with its own seed (the scenario's plus its
+    index), as each re-clamping of the guide is its own.  ``samples`` holds both, keyed by
+    location (the two sets are disjoint)."""
     progress = progress or (lambda line: print(line, flush=True))
     key = json.dumps({"station": station_signature(scenario.station),
                       "location": scenario.station.tool_location_m,
