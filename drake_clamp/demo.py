@@ -224,8 +224,8 @@ def _ratio_lines(compared) -> str:
         if r["all_succeeded"]:
             lines.append(f"- heuristic over stiffness estimation ({variant}) at the cells nearest 1 N: "
                          f"**{r['iteration_ratio_at_1N']:.2f}x** fewer iterations, "
-                         f"**{r['time_ratio_at_1N']:.2f}x** less time (the thesis: 4.2x iterations, "
-                         "\"four times faster\").")
+                         f"**{r['time_ratio_at_1N']:.2f}x** less time (the thesis: 4.2x, "
+                         "\"approximately four times fewer iterations\").")
         else:
             lines.append(f"- stiffness estimation ({variant}): not every trial at about 1 N succeeded "
                          "under the shared limits, so no ratio.")
