@@ -136,7 +136,7 @@ def build_parser() -> argparse.ArgumentParser:
         p.add_argument("--config", help="scenario YAML file (defaults: the thesis's setup)")
         p.add_argument("--json", help="write a JSON summary to this path")
         p.add_argument("--no-variation", action="store_true",
-                       help="identical trials that differ only by sensor noise "
+                       help="trials that differ only by the sensor noise "
                             "(sets variation.enabled: false)")
         if simulates:
             p.add_argument("--meshcat", action="store_true", help="open a live Meshcat session")

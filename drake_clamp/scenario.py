@@ -418,7 +418,7 @@ class TrialVariationConfig:
       Our assumption: 2 mN/s and 20 uN m/s, a strain-gauge sensor's thermal drift for a few
       tenths of a kelvin of warming over a two-minute run (0.2 N, 2 mN m over 100 s).
 
-    ``enabled: false`` (or the CLI's ``--no-variation``) gives identical trials that differ
+    ``enabled: false`` (or the CLI's ``--no-variation``) gives trials that differ
     only by the sensor noise, for debugging.  Replays run on the nominal station.
     """
 
