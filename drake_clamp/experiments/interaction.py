@@ -105,8 +105,7 @@ def run_interaction(scenario: Scenario, algorithm: str = "heuristic",
         summary["stiffness_variance"] = estimator.GetOutputPort("stiffness_variance") \
             .Eval(estimator_context).reshape(3, 3).tolist()
     log = rows_to_log(rows, {"summary": summary, algorithm: copy.deepcopy(vars(config)),
-                             "tool_location_m": station_cfg.tool_location_m,
-               "seed": seed, "trial_variation": draw.as_dict()})
+                             "tool_location_m": station_cfg.tool_location_m})
     return InteractionResult(trace, log, summary)
 
 
