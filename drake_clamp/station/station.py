@@ -73,7 +73,7 @@ def check_reach(scenario) -> None:
     ``station.tool_location_m``) or out of the arm's reach in their initial pose.
 
     Checked: every candidate (``pose_map.first_location_m`` to ``last_location_m`` every
-    ``location_step_m``), ``pose_map.replay_location_m`` and, where the scenario has them,
+    ``location_step_m``), ``pose_map.replay_location_m`` and
     ``pose_map.evaluation_locations_m``; each also at the trial variation's contact tolerance
     either side (``variation.contact_location_tolerance_m``, where enabled), since a trial's
     guide may sit there.  Raises ScenarioError naming the field: a candidate names the bound
@@ -92,11 +92,10 @@ def check_reach(scenario) -> None:
                        f"every {c.location_step_m:g} m)"))
     checks.append(("pose_map.replay_location_m", c.replay_location_m,
                    f"replay location X_w = {c.replay_location_m:g} m"))
-    for x in getattr(c, "evaluation_locations_m", None) or []:
+    for x in c.evaluation_locations_m:
         checks.append(("pose_map.evaluation_locations_m", x, f"evaluation location X_w = {x:g} m"))
-    variation = getattr(scenario, "variation", None)
-    tolerance = variation.contact_location_tolerance_m \
-        if variation is not None and getattr(variation, "enabled", False) else 0.0
+    variation = scenario.variation
+    tolerance = variation.contact_location_tolerance_m if variation.enabled else 0.0
     lowest, highest = beam.clamp_length_m + 0.01, beam.length_m - 0.01
     kinematics = ArmKinematics()
     for name, x, what in checks:
