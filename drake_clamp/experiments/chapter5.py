@@ -252,4 +252,5 @@ def _plots(scenario, summary, runs, out: Path) -> None:
         plot_replays(s["_traces"], s["replay"], out / f"replay_{strategy}.png",
                      scenario.stiffness.target_normal_force_N, c.shear_limit_N, c.torque_limit_Nm,
                      f"{strategy} map (J = {s['replay_map_measurements']}) replayed at "
-                     f"X_w = {1e3 * c.replay_location_m:.0f} mm", scenario.replay.start_s)
+                     f"X_w = {1e3 * c.replay_location_m:.0f} mm, {scenario.replay.start_pose} "
+                     "start pose", scenario.replay.start_s)
