@@ -5,6 +5,12 @@ and appendix B).  A scenario file is YAML with the same field names, loaded with
 ``pydrake.common.yaml.yaml_load_typed``; fields left out keep their defaults.  Units are in
 the field names (SI unless the name says otherwise).
 
+Each field declares its constraint beside it (``positive(0.1)``, ``integer(10, minimum=2)``,
+``choice(JOINT_SENSORS, "link")``, ...); ``validate`` applies them and then each section's
+``check`` method, which holds the constraints between fields.  ``load_scenario`` first walks
+the plain YAML against the dataclasses, so an unknown key or a wrongly typed value gets a
+message naming its field; a file that cannot be used at all raises ``ConfigFileError``.
+
 World frame of the station: x horizontal, from the robot towards the beam; z up; the arm's
 joints and the beam's bending joints turn about y.  The beam stands on its mount at
 x = ``beam.mount_x_m``, z = ``beam.mount_z_m`` and rises along +z.
@@ -12,20 +18,175 @@ x = ``beam.mount_x_m``, z = ``beam.mount_z_m`` and rises along +z.
 
 
 import dataclasses  # no "from __future__ import annotations": Drake's YAML reads the real types
+import difflib
 import math
-from dataclasses import dataclass, field
+import typing
+from dataclasses import MISSING, dataclass, field
 from pathlib import Path
 
-from pydrake.common.yaml import yaml_load_typed
+from pydrake.common.yaml import yaml_load_data, yaml_load_typed
 
 
 class ScenarioError(ValueError):
-    """A scenario value that cannot be used.  The message names the field and the reason."""
+    """A scenario value that cannot be used.  The message names the field and the reason.
+
+    The one exception type the CLI catches for a bad scenario (``ConfigFileError`` is one
+    too); its ``str()`` is the message."""
 
     def __init__(self, field_name: str, reason: str):
-        super().__init__(f"scenario field '{field_name}': {reason}")
+        super().__init__(self._message(field_name, reason))
         self.field_name = field_name
         self.reason = reason
+
+    @staticmethod
+    def _message(field_name: str, reason: str) -> str:
+        return f"scenario field '{field_name}': {reason}"
+
+
+class ConfigFileError(ScenarioError):
+    """A scenario file that cannot be used as a whole: not found, unreadable, or not a
+    mapping of sections.  ``field_name`` is the file's path."""
+
+    @staticmethod
+    def _message(field_name: str, reason: str) -> str:
+        return f"config file '{field_name}': {reason}"
+
+
+# ---------------------------------------------------------------------------------------
+# Per-field constraints, declared beside each field: ``x: float = positive(1.0)``.  The
+# generic ``validate`` applies every field's ``Check`` and then calls each section's
+# ``check(scenario, prefix)`` method for the constraints that span fields.
+
+CHECK = "check"  # the key of a field's Check in its dataclasses.field metadata
+
+# What the 3 values of a 3-list are (``length3=``), as the error message says it.
+PER_JOINT = ", one per joint"
+PER_CHANNEL = ": F_z, F_x, T_y"
+
+
+@dataclass(frozen=True)
+class Check:
+    """The constraint on one field's value (each element's, for a list).
+
+    ``kind``: ``"number"`` (of ``sign`` ``"positive"`` > 0, ``"non_negative"`` >= 0 or
+    ``"signed"``, finite in every case), ``"integer"`` (``minimum`` to ``maximum``),
+    ``"choice"`` (one of ``choices``) or ``"flag"`` (a bool).  For a list:
+    ``length3`` (if not empty: exactly 3 values, described by it) and ``at_least_one``
+    (if not empty: not empty, what one value is)."""
+
+    kind: str
+    sign: str = "positive"
+    minimum: int | None = None
+    maximum: int | None = None
+    why: str = ""
+    choices: tuple = ()
+    length3: str = ""
+    at_least_one: str = ""
+
+    def __call__(self, name: str, value) -> None:
+        """Raises ScenarioError naming ``name`` if ``value`` breaks this constraint."""
+        if self.kind == "choice":
+            if not isinstance(value, str) or value not in self.choices:
+                raise ScenarioError(name, f"must be one of {', '.join(map(repr, self.choices))} "
+                                          f"(got {value!r})")
+            return
+        if self.kind == "flag":
+            if not isinstance(value, bool):
+                raise ScenarioError(name, f"must be true or false (got {value!r})")
+            return
+        if isinstance(value, list):
+            if self.length3 and len(value) != 3:
+                raise ScenarioError(name, f"must list 3 values{self.length3}")
+            if self.at_least_one and not value:
+                raise ScenarioError(name, f"must list at least one {self.at_least_one}")
+            values = value
+        else:
+            values = [value]
+        for v in values:
+            if self.kind == "integer":
+                self._check_integer(name, v)
+            else:
+                self._check_number(name, v)
+
+    def _check_number(self, name, v):
+        if isinstance(v, bool) or not isinstance(v, (int, float)):
+            raise ScenarioError(name, f"must be a number (got {v!r})")
+        if not math.isfinite(v):
+            raise ScenarioError(name, f"must be finite (got {v})")
+        if self.sign == "non_negative" and v < 0:
+            raise ScenarioError(name, f"must be >= 0 (got {v})")
+        if self.sign == "positive" and v <= 0:
+            raise ScenarioError(name, f"must be > 0 (got {v})")
+
+    def _check_integer(self, name, v):
+        if isinstance(v, bool) or not isinstance(v, (int, float)):
+            raise ScenarioError(name, f"must be an integer (got {v!r})")
+        low = self.minimum if self.minimum is not None else -math.inf
+        high = self.maximum if self.maximum is not None else math.inf
+        if not (math.isfinite(v) and v == int(v) and low <= v <= high):
+            if self.minimum is not None and self.maximum is not None:
+                bounds = f" from {self.minimum} to {self.maximum}"
+            elif self.minimum is not None:
+                bounds = f" >= {self.minimum}"
+            else:
+                bounds = ""
+            why = f": {self.why}" if self.why else ""
+            raise ScenarioError(name, f"must be an integer{bounds} (got {v}){why}")
+
+
+def _checked(check: Check, default, default_factory):
+    if (default is MISSING) == (default_factory is MISSING):
+        raise TypeError("give exactly one of a default and a default_factory")
+    return field(default=default, default_factory=default_factory, metadata={CHECK: check})
+
+
+def positive(default=MISSING, *, factory=MISSING, length3: str = "", at_least_one: str = ""):
+    """A number (or list of numbers) > 0."""
+    return _checked(Check("number", "positive", length3=length3, at_least_one=at_least_one),
+                    default, factory)
+
+
+def non_negative(default=MISSING, *, factory=MISSING, length3: str = "", at_least_one: str = ""):
+    """A number (or list of numbers) >= 0."""
+    return _checked(Check("number", "non_negative", length3=length3, at_least_one=at_least_one),
+                    default, factory)
+
+
+def signed(default=MISSING, *, factory=MISSING, length3: str = "", at_least_one: str = ""):
+    """A finite number (or list of numbers) of either sign."""
+    return _checked(Check("number", "signed", length3=length3, at_least_one=at_least_one),
+                    default, factory)
+
+
+def integer(default: int, *, minimum: int, maximum: int | None = None, why: str = ""):
+    """A whole number from ``minimum`` (to ``maximum``); ``why`` explains the bounds."""
+    return _checked(Check("integer", minimum=minimum, maximum=maximum, why=why), default, MISSING)
+
+
+def choice(choices: tuple, default: str):
+    """One of the strings ``choices``."""
+    return _checked(Check("choice", choices=tuple(choices)), default, MISSING)
+
+
+def flag(default: bool):
+    """true or false."""
+    return _checked(Check("flag"), default, MISSING)
+
+
+JOINT_SENSORS = ("link", "motor")
+STIFFNESS_VARIANTS = ("joint_by_joint", "synchronized")
+START_POSES = ("kinematic", "map")
+
+
+def _after_tare(scenario, name: str, start_s: float) -> None:
+    """A start time must come after the sensor's tare: a command sent before it would
+    load the sensor while it tares, and that force would be tared away."""
+    tare = scenario.station.sensor.tare_time_s
+    if not start_s > tare:
+        raise ScenarioError(name, f"{start_s} s is not after the sensor's tare at "
+                                  f"station.sensor.tare_time_s = {tare} s: a command sent "
+                                  "before the tare loads the sensor while it tares, and that "
+                                  "force is tared away")
 
 
 @dataclass
@@ -64,19 +225,19 @@ class BeamConfig:
     free-beam bending mode (44 rad/s), typical of a bolted aluminium structure.
     """
 
-    youngs_modulus_Pa: float = 68.9e9
-    density_kg_per_m3: float = 2700.0
-    width_m: float = 0.0189
-    thickness_m: float = 0.00315
-    length_m: float = 0.600
-    clamp_length_m: float = 0.031
-    num_links: int = 10
-    mount_x_m: float = 0.227
-    mount_z_m: float = 0.160
-    mount_axial_stiffness_N_per_m: float = 10120.0
-    damping_time_constant_s: float = 1e-3
-    guide_thickness_m: float = 0.005
-    guide_mass_kg: float = 0.010
+    youngs_modulus_Pa: float = positive(68.9e9)
+    density_kg_per_m3: float = positive(2700.0)
+    width_m: float = positive(0.0189)
+    thickness_m: float = positive(0.00315)
+    length_m: float = positive(0.600)
+    clamp_length_m: float = non_negative(0.031)
+    num_links: int = integer(10, minimum=2)
+    mount_x_m: float = signed(0.227)
+    mount_z_m: float = signed(0.160)
+    mount_axial_stiffness_N_per_m: float = positive(10120.0)
+    damping_time_constant_s: float = non_negative(1e-3)
+    guide_thickness_m: float = non_negative(0.005)
+    guide_mass_kg: float = non_negative(0.010)
 
     @property
     def second_moment_m4(self) -> float:
@@ -145,24 +306,27 @@ class ArmConfig:
     synchronous point-to-point move of industrial controllers.
     """
 
-    tool_stiffness_normal_N_per_mm: float = 5.17
-    tool_stiffness_shear_N_per_mm: float = 6.30
-    calibration_location_m: float = 0.415
-    joint_damping_ratio: float = 0.7
-    min_joint_move_rad: float = 0.005
-    joint_velocity_limit_rad_per_s: list[float] = field(
-        default_factory=lambda: [0.628, 0.628, 0.838])
-    joint_acceleration_limit_rad_per_s2: float = 2.0
-    command_period_s: float = 0.01
-    encoder_resolution_rad: float = 2.0 * math.pi / 65536.0
-    joint_sensor: str = "link"
-    command_latency_s: float = 0.01
-    velocity_time_constant_s: list[float] = field(default_factory=lambda: [0.04, 0.04, 0.027])
+    tool_stiffness_normal_N_per_mm: float = positive(5.17)
+    tool_stiffness_shear_N_per_mm: float = positive(6.30)
+    calibration_location_m: float = positive(0.415)
+    joint_damping_ratio: float = positive(0.7)
+    min_joint_move_rad: float = non_negative(0.005)
+    joint_velocity_limit_rad_per_s: list[float] = positive(
+        factory=lambda: [0.628, 0.628, 0.838], length3=PER_JOINT)
+    joint_acceleration_limit_rad_per_s2: float = positive(2.0)
+    command_period_s: float = positive(0.01)
+    encoder_resolution_rad: float = non_negative(2.0 * math.pi / 65536.0)
+    joint_sensor: str = choice(JOINT_SENSORS, "link")
+    command_latency_s: float = non_negative(0.01)
+    velocity_time_constant_s: list[float] = non_negative(
+        factory=lambda: [0.04, 0.04, 0.027], length3=PER_JOINT)
 
-
-JOINT_SENSORS = ("link", "motor")
-STIFFNESS_VARIANTS = ("joint_by_joint", "synchronized")
-START_POSES = ("kinematic", "map")
+    def check(self, scenario, prefix: str) -> None:
+        steps = self.command_latency_s / self.command_period_s
+        if abs(steps - round(steps)) > 1e-6:
+            raise ScenarioError(f"{prefix}command_latency_s",
+                                f"must be a whole number of command periods ({self.command_period_s} s; "
+                                f"got {self.command_latency_s})")
 
 
 @dataclass
@@ -178,32 +342,60 @@ class SensorConfig:
     controller moves, as one does on the real robot.
     """
 
-    accuracy_95_fraction: list[float] = field(default_factory=lambda: [0.0100, 0.0125, 0.0150])
-    resolution: list[float] = field(default_factory=lambda: [1 / 16, 1 / 16, 1 / 752])
-    sample_period_s: float = 0.01
-    tare_time_s: float = 0.1
-    seed: int = 0
+    accuracy_95_fraction: list[float] = non_negative(
+        factory=lambda: [0.0100, 0.0125, 0.0150], length3=PER_CHANNEL)
+    resolution: list[float] = non_negative(
+        factory=lambda: [1 / 16, 1 / 16, 1 / 752], length3=PER_CHANNEL)
+    sample_period_s: float = positive(0.01)
+    tare_time_s: float = non_negative(0.1)
+    seed: int = integer(0, minimum=0)
 
 
 @dataclass
 class StationConfig:
     """The whole clamping station: arm, beam, sensor and the simulation's time step."""
 
-    tool_location_m: float = 0.415
-    time_step_s: float = 0.005
+    tool_location_m: float = positive(0.415)
+    time_step_s: float = positive(0.005)
     arm: ArmConfig = field(default_factory=ArmConfig)
     beam: BeamConfig = field(default_factory=BeamConfig)
     sensor: SensorConfig = field(default_factory=SensorConfig)
+
+    def check(self, scenario, prefix: str) -> None:
+        beam = self.beam
+        for name, x_w in (("tool_location_m", self.tool_location_m),
+                          ("arm.calibration_location_m", self.arm.calibration_location_m)):
+            lowest = beam.clamp_length_m + 0.01
+            highest = beam.length_m - 0.01
+            if not lowest <= x_w <= highest:
+                raise ScenarioError(prefix + name, f"{x_w} m is outside the beam's free length "
+                                                   f"[{lowest:.3f}, {highest:.3f}] m")
+        for name, period in (("arm.command_period_s", self.arm.command_period_s),
+                             ("sensor.sample_period_s", self.sensor.sample_period_s)):
+            if period > 0.1:
+                raise ScenarioError(prefix + name, f"must be <= 0.1 s (got {period})")
+            if period < self.time_step_s - 1e-12:
+                raise ScenarioError(prefix + name,
+                                    f"must be >= time_step_s = {self.time_step_s} s (got {period})")
 
 
 @dataclass
 class PushConfig:
     """The scripted push of the demo: the tool moves ``distance_m`` along its own axis
-    (through the Jacobian at the initial pose), ramped over ``duration_s``, then holds."""
+    (through the Jacobian at the initial pose), ramped over ``duration_s``, then holds.
 
-    distance_m: float = 0.014
-    duration_s: float = 4.0
-    hold_s: float = 2.0
+    ``start_s``: when the push starts, s of simulated time; 0.3 s is 0.2 s after the
+    sensor's tare (``station.sensor.tare_time_s``, 0.1 s), so the tare sees the unloaded
+    tool.  It must come after the tare, which would take away any force applied before it.
+    """
+
+    distance_m: float = non_negative(0.014)
+    duration_s: float = positive(4.0)
+    hold_s: float = non_negative(2.0)
+    start_s: float = non_negative(0.3)
+
+    def check(self, scenario, prefix: str) -> None:
+        _after_tare(scenario, f"{prefix}start_s", self.start_s)
 
 
 @dataclass
@@ -219,13 +411,57 @@ class SafetyConfig:
     refused by validation.
     """
 
-    normal_N: float = 30.0
-    shear_N: float = 30.0
-    torque_Nm: float = 1.0
+    normal_N: float = positive(30.0)
+    shear_N: float = positive(30.0)
+    torque_Nm: float = positive(1.0)
 
 
 @dataclass
-class HeuristicConfig:
+class InteractionConfig:
+    """What both controlled interactions share (``HeuristicConfig``, ``StiffnessConfig``).
+
+    ``target_normal_force_N``: the goal F_z, N; the thesis's 10 N.
+    ``shear_threshold_N``, ``torque_threshold_Nm``: the bands |F_x| (N) and |T_y| (N m)
+    that a correction keeps the wrench in; chapter 4's 7.5 N and 0.15 N m, which the thesis
+    derived from the robot's own minimum joint move (section 4.1.2).  Each must be below
+    its ``SafetyConfig`` limit, and the target below ``safety.normal_N``.
+    ``settle_s``: how long, s, each move waits before the sensor is read, long enough for a
+    move's transient to die out (``learn_wrench.png`` shows it); 1.2 s is chosen so that a
+    heuristic step lasts about as long as the thesis's 1.4 s (280 s for about 200 steps).
+    ``start_s``: when the interaction starts, s of simulated time; 0.3 s is 0.2 s after the
+    sensor's tare (0.1 s), which it must follow (the tare would take away a force applied
+    before it).  ``max_steps``: the number of steps (each class its own default) after
+    which a run that has not converged ends as failed.
+    ``max_duration_s``: the cap on one interaction's simulated time, s, the backstop behind
+    ``max_steps``; 1500 s is about five times the thesis's 280 s learning run and longer
+    than 600 heuristic steps of about 1.4 s take, so normally ``max_steps`` ends a stuck run
+    first.
+    """
+
+    target_normal_force_N: float = positive(10.0)
+    shear_threshold_N: float = positive(7.5)
+    torque_threshold_Nm: float = positive(0.15)
+    settle_s: float = positive(1.2)
+    start_s: float = non_negative(0.3)
+    max_steps: int = integer(600, minimum=1)
+    max_duration_s: float = positive(1500.0)
+
+    def check(self, scenario, prefix: str) -> None:
+        safety = scenario.safety
+        if self.target_normal_force_N >= safety.normal_N:
+            raise ScenarioError(f"{prefix}target_normal_force_N",
+                                f"{self.target_normal_force_N} N is not below the safety limit "
+                                f"safety.normal_N = {safety.normal_N} N")
+        for name, threshold, limit in (
+                ("shear_threshold_N", self.shear_threshold_N, safety.shear_N),
+                ("torque_threshold_Nm", self.torque_threshold_Nm, safety.torque_Nm)):
+            if threshold >= limit:
+                raise ScenarioError(prefix + name, f"{threshold} is not below its safety limit {limit}")
+        _after_tare(scenario, f"{prefix}start_s", self.start_s)
+
+
+@dataclass
+class HeuristicConfig(InteractionConfig):
     """The heuristics-based controlled interaction (Algorithms 1/2, thesis 3.1.2 and 4.1.2).
 
     Defaults: target 10 N, dz = 2 mm, eps = 0.005 rad, mu = 1 mm (chapter 3) with chapter 4's
@@ -235,25 +471,19 @@ class HeuristicConfig:
     more than the width of the 0.1 N m band, Algorithm 2 limit-cycles there until
     ``max_steps`` ends the run as failed (the README gives the figures and the command).
     Each move travels at the joint speed limits and then waits ``settle_s`` before the sensor
-    is read, long enough for a move's transient to die out (``learn_wrench.png`` shows it);
-    1.2 s is chosen so that a step lasts about as long as the thesis's 1.4 s (280 s for
-    about 200 steps).  The safety stop is ``SafetyConfig``'s;
-    ``max_steps`` stops a run that does not converge.
+    is read (``InteractionConfig`` has the shared fields).  The safety stop is
+    ``SafetyConfig``'s; ``max_steps`` (600, three times the thesis's about 200 steps) stops
+    a run that does not converge.
     """
 
-    target_normal_force_N: float = 10.0
-    shear_threshold_N: float = 7.5
-    torque_threshold_Nm: float = 0.15
-    increment_m: float = 0.002
-    correction_angle_rad: float = 0.005
-    correction_distance_m: float = 0.001
-    settle_s: float = 1.2
-    start_s: float = 0.3
-    max_steps: int = 600
+    increment_m: float = positive(0.002)
+    correction_angle_rad: float = positive(0.005)
+    correction_distance_m: float = positive(0.001)
+    max_steps: int = integer(600, minimum=1)
 
 
 @dataclass
-class StiffnessConfig:
+class StiffnessConfig(InteractionConfig):
     """The stiffness-estimation based controlled interaction (Algorithm 3, thesis 4.1.3).
 
     ``probes_per_joint``: the initialization (Table 4.1's procedure) moves each joint by
@@ -270,8 +500,9 @@ class StiffnessConfig:
     K^-1 (see ``stiffness_moves``).  ``final_margin_N``: the running force target is capped at
     the goal plus this margin, so the last increment stops near the goal instead of
     overshooting it by a whole increment (uncapped, 1.5 N increments pushed F_z past the
-    safety limit), yet still asks enough to cross it.  Timing as ``HeuristicConfig``, safety
-    stop ``SafetyConfig``'s.
+    safety limit), yet still asks enough to cross it.  Timing, target and thresholds are
+    ``InteractionConfig``'s, safety stop ``SafetyConfig``'s; ``max_steps`` (increments and
+    corrections together) is 200 here.
 
     ``variant``: ``"joint_by_joint"`` is Algorithm 3 as written: each joint's share of an
     increment is applied and recorded in turn, so that each record measures one column of
@@ -284,21 +515,29 @@ class StiffnessConfig:
     (``drake-clamp compare-stiffness`` runs and reports both).
     """
 
-    target_normal_force_N: float = 10.0
-    normal_force_increment_N: float = 1.0
-    final_margin_N: float = 0.5
-    shear_threshold_N: float = 7.5
-    torque_threshold_Nm: float = 0.15
-    variant: str = "synchronized"
-    probe_move_rad: float = 0.006
-    probes_per_joint: int = 2
-    min_measured_move_rad: float = 0.002
-    variance_floor: list[float] = field(default_factory=lambda: [1.0, 1.0, 1e-4])
-    max_condition: float = 1e6
-    max_joint_step_rad: float = 0.05
-    settle_s: float = 1.2
-    start_s: float = 0.3
-    max_steps: int = 200
+    normal_force_increment_N: float = positive(1.0)
+    final_margin_N: float = positive(0.5)
+    variant: str = choice(STIFFNESS_VARIANTS, "synchronized")
+    probe_move_rad: float = positive(0.006)
+    probes_per_joint: int = integer(2, minimum=1)
+    min_measured_move_rad: float = positive(0.002)
+    variance_floor: list[float] = positive(factory=lambda: [1.0, 1.0, 1e-4], length3=PER_CHANNEL)
+    max_condition: float = positive(1e6)
+    max_joint_step_rad: float = positive(0.05)
+    max_steps: int = integer(200, minimum=1)
+
+    def check(self, scenario, prefix: str) -> None:
+        super().check(scenario, prefix)
+        variation = scenario.variation
+        # The bound below reads the variation's spread: report a bad spread as its own.
+        variation.check(scenario, "variation.")
+        largest_deadband = scenario.station.arm.min_joint_move_rad + \
+            (variation.min_joint_move_spread_rad if variation.enabled else 0.0)
+        if self.probe_move_rad < largest_deadband - 1e-12:
+            raise ScenarioError(f"{prefix}probe_move_rad",
+                                f"{self.probe_move_rad} rad is below the largest minimum "
+                                f"joint move ({largest_deadband:.4g} rad, with the trial variation): "
+                                "a probe would not move its joint")
 
 
 @dataclass
@@ -331,20 +570,30 @@ class ReplayConfig:
     the servo moves from the seated pose to the predicted one over ``connection_s`` (a
     cosine velocity profile), loading the beam as bolting a misplaced tool would, and those
     forces count against the limits.  The profile starts after the connection in both cases.
+    ``start_s``: when the replay starts (s of simulated time), after the sensor's tare.
+
+    ``thesis_max_speed``: the fastest speed factor the thesis replayed (dimensionless, a
+    factor of 1x); 4 because appendix A's speeds and the thesis's joint-velocity plot stop
+    at 4x, so comparisons with the thesis go up to it and speeds beyond are our extension.
     """
 
-    speeds: list[float] = field(default_factory=lambda: [1, 2, 3, 4, 6, 8, 12, 16, 24, 32, 48, 64, 96, 128])
-    final_force_tolerance: float = 0.10
-    hold_s: float = 3.0
-    start_s: float = 0.3
-    sigmoid_steepness: float = 10.0
-    loess_frac: float = 0.6666666666666666
-    location_offset_m: float = 0.0025
-    thesis_shear_limit_N: float = 4.0
-    thesis_torque_limit_Nm: float = 0.1
-    start_pose: str = "kinematic"
-    connection_s: float = 1.0
-    tracking_gain_per_s: float = 2.0
+    speeds: list[float] = positive(factory=lambda: [1, 2, 3, 4, 6, 8, 12, 16, 24, 32, 48, 64, 96, 128],
+                                   at_least_one="speed factor")
+    final_force_tolerance: float = positive(0.10)
+    hold_s: float = positive(3.0)
+    start_s: float = non_negative(0.3)
+    sigmoid_steepness: float = positive(10.0)
+    loess_frac: float = positive(0.6666666666666666)
+    location_offset_m: float = non_negative(0.0025)
+    thesis_shear_limit_N: float = positive(4.0)
+    thesis_torque_limit_Nm: float = positive(0.1)
+    start_pose: str = choice(START_POSES, "kinematic")
+    connection_s: float = non_negative(1.0)
+    tracking_gain_per_s: float = non_negative(2.0)
+    thesis_max_speed: float = positive(4.0)
+
+    def check(self, scenario, prefix: str) -> None:
+        _after_tare(scenario, f"{prefix}start_s", self.start_s)
 
 
 @dataclass
@@ -366,25 +615,39 @@ class PoseMapConfig:
     training, the same set for both strategies and every J.
     """
 
-    first_location_m: float = 0.315
-    last_location_m: float = 0.415
-    location_step_m: float = 0.010
-    normal_force_increment_N: float = 0.5
-    epsilon_rad: float = 0.01
-    max_measurements: int = 11
-    replay_location_m: float = 0.355
-    replay_measurements: int = 4
-    measurement_duration_s: float = 93.0
-    replay_speeds: list[float] = field(default_factory=lambda: [1, 2, 4, 8, 16, 32, 64, 128, 256, 512])
-    shear_limit_N: float = 15.0
-    torque_limit_Nm: float = 0.3
-    evaluation_locations_m: list[float] = field(
-        default_factory=lambda: [round(0.320 + 0.010 * k, 6) for k in range(10)])
+    first_location_m: float = positive(0.315)
+    last_location_m: float = positive(0.415)
+    location_step_m: float = positive(0.010)
+    normal_force_increment_N: float = positive(0.5)
+    epsilon_rad: float = positive(0.01)
+    max_measurements: int = integer(11, minimum=1)
+    replay_location_m: float = positive(0.355)
+    replay_measurements: int = integer(4, minimum=1)
+    measurement_duration_s: float = positive(93.0)
+    replay_speeds: list[float] = positive(factory=lambda: [1, 2, 4, 8, 16, 32, 64, 128, 256, 512],
+                                          at_least_one="speed factor")
+    shear_limit_N: float = positive(15.0)
+    torque_limit_Nm: float = positive(0.3)
+    evaluation_locations_m: list[float] = positive(
+        factory=lambda: [round(0.320 + 0.010 * k, 6) for k in range(10)],
+        at_least_one="location (the true error is scored there)")
 
     def candidate_locations_m(self) -> list[float]:
         """The candidate set S: first to last location every step (m, rounded to 1 um)."""
         n = int(round((self.last_location_m - self.first_location_m) / self.location_step_m)) + 1
         return [round(self.first_location_m + k * self.location_step_m, 6) for k in range(n)]
+
+    def check(self, scenario, prefix: str) -> None:
+        candidates = self.candidate_locations_m()
+        shared = [x for x in self.evaluation_locations_m
+                  if any(abs(x - c) < 1e-6 for c in candidates)]
+        if shared:
+            raise ScenarioError(f"{prefix}evaluation_locations_m",
+                                f"{', '.join(f'{x:g}' for x in shared)} m "
+                                f"{'is' if len(shared) == 1 else 'are'} among the candidates; "
+                                "the evaluation set must be disjoint from the candidates "
+                                f"({self.first_location_m:g}-{self.last_location_m:g} m "
+                                f"every {self.location_step_m:g} m)")
 
 
 @dataclass
@@ -394,9 +657,47 @@ class DemoConfig:
     ``compare_cells`` increments per method nearest 1 N (of Table 4.2's six), on ``jobs``
     processes."""
 
-    compare_trials: int = 2
-    compare_cells: int = 6
-    jobs: int = 2
+    compare_trials: int = integer(2, minimum=2, why="a standard deviation needs two trials")
+    compare_cells: int = integer(6, minimum=1, maximum=6, why="Table 4.2 has six increments per method")
+    jobs: int = integer(2, minimum=1)
+
+
+@dataclass
+class CompareConfig:
+    """The chapter-4 comparison (``drake-clamp compare-stiffness``, Table 4.2) and its
+    threshold procedure (section 4.1.2).
+
+    ``trials``: seeded trials per cell of Table 4.2 (a count); the thesis's 7.  At least 2,
+    for a standard deviation.  ``cells_per_method``: how many of Table 4.2's increments per
+    method are run (a count, 1 to 6); all six by default, as in the thesis.
+    ``threshold_trials``: trials of the threshold procedure of section 4.1.2 (a count); 5,
+    the thesis's.  ``threshold_settle_s``: how long, s, the procedure waits after each
+    minimum joint move before it reads the sensor; 1.5 s, longer than an interaction's
+    1.2 s ``settle_s`` so that the reading is of the settled wrench it measures.
+    ``threshold_start_s``: when the procedure starts, s of simulated time; 0.3 s, 0.2 s after
+    the sensor's tare, which it must follow.
+    """
+
+    trials: int = integer(7, minimum=2, why="a standard deviation needs two trials")
+    cells_per_method: int = integer(6, minimum=1, maximum=6, why="Table 4.2 has six increments per method")
+    threshold_trials: int = integer(5, minimum=1)
+    threshold_settle_s: float = positive(1.5)
+    threshold_start_s: float = non_negative(0.3)
+
+    def check(self, scenario, prefix: str) -> None:
+        _after_tare(scenario, f"{prefix}threshold_start_s", self.threshold_start_s)
+
+
+@dataclass
+class VisualizationConfig:
+    """What the Meshcat views record (``--meshcat``).
+
+    ``recording_fps``: the frame rate of a Meshcat recording, frames per s of simulated
+    time; 16 is smooth enough for the arm's slow moves (a move lasts 0.3 s or more) and
+    keeps the recording of a several-minute interaction small enough for a browser.
+    """
+
+    recording_fps: float = positive(16.0)
 
 
 @dataclass
@@ -422,14 +723,69 @@ class TrialVariationConfig:
     only by the sensor noise, for debugging.  Replays run on the nominal station.
     """
 
-    enabled: bool = True
-    contact_location_tolerance_m: float = 0.0005
-    min_joint_move_spread_rad: float = 0.001
-    ft_drift_std_per_s: list[float] = field(default_factory=lambda: [0.002, 0.002, 2e-5])
+    enabled: bool = flag(True)
+    contact_location_tolerance_m: float = non_negative(0.0005)
+    min_joint_move_spread_rad: float = non_negative(0.001)
+    ft_drift_std_per_s: list[float] = non_negative(
+        factory=lambda: [0.002, 0.002, 2e-5], length3=PER_CHANNEL)
+
+    def check(self, scenario, prefix: str) -> None:
+        min_move = scenario.station.arm.min_joint_move_rad
+        if self.min_joint_move_spread_rad > min_move:
+            raise ScenarioError(f"{prefix}min_joint_move_spread_rad",
+                                f"must not exceed station.arm.min_joint_move_rad = {min_move} "
+                                f"(got {self.min_joint_move_spread_rad})")
+
+
+@dataclass
+class AdmittanceConfig:
+    """The admittance-control baseline (``drake_clamp.systems.admittance``): what a
+    practitioner would run (ros2_control's admittance_controller, FZI's
+    cartesian_controllers) on the arm's velocity interface.  Per tool axis k in
+    (z, x, theta_y): M_k dv_k/dt + D_k v_k + K_k x_k = -e_k, with e = [F_z - F_d(t), F_x, T_y].
+
+    ``bandwidth_rad_per_s``: omega of the tuning rule (``admittance_gains``): each axis is
+    tuned once, critically damped at omega on its own contact stiffness k_k
+    (M_k = k_k / omega^2, D_k = 2 k_k / omega).  4 rad/s is about 1 / (4 x the loop's lag):
+    0.01 s command latency + 0.04 s motor velocity lag + 0.01 s F/T sample period = 0.06 s.
+    The loop then keeps a gain margin of about 13 dB even for the faster of the modes the
+    z-theta_y coupling makes, enough for the beam up to 2.5 times stiffer at 315 mm than at
+    the 415 mm where the stiffness is identified.
+    ``spring_stiffness``: K_k per axis [z N/m, x N/m, theta_y N m/rad]; 0 (the default for
+    all three) makes an axis pure force tracking (F_z to F_d, F_x and T_y to 0); K_k > 0
+    makes it yield, settling at e_k = -K_k x_k instead of e_k = 0.
+    ``target_normal_force_N``: the goal F_z, N; the thesis's 10 N (below
+    ``safety.normal_N``).  The reference F_d(t) is a sigmoid (``SigmoidForceProfile``,
+    steepness ``sigmoid_steepness``, dimensionless, the replays' 10) from 0 at ``start_s``
+    to the target over ``ramp_duration_s``, then held ``hold_s`` (s).  23.25 s is the
+    thesis's fastest replay (93 s at 4x, ``ReplayConfig.thesis_max_speed``), so the
+    baseline is compared with the learned maps at the speed the thesis reached.
+    ``start_s``: when the controller starts, s of simulated time; 0.3 s as the other
+    controllers, after the sensor's tare (0.1 s), which it must follow: a command before
+    the tare would load the sensor while it tares, and that force is tared away.
+    """
+
+    bandwidth_rad_per_s: float = positive(4.0)
+    spring_stiffness: list[float] = non_negative(factory=lambda: [0.0, 0.0, 0.0],
+                                                 length3=PER_CHANNEL)
+    target_normal_force_N: float = positive(10.0)
+    ramp_duration_s: float = positive(23.25)
+    sigmoid_steepness: float = positive(10.0)
+    hold_s: float = non_negative(5.0)
+    start_s: float = non_negative(0.3)
+
+    def check(self, scenario, prefix: str) -> None:
+        if self.target_normal_force_N >= scenario.safety.normal_N:
+            raise ScenarioError(f"{prefix}target_normal_force_N",
+                                f"{self.target_normal_force_N} N is not below the safety limit "
+                                f"safety.normal_N = {scenario.safety.normal_N} N")
+        _after_tare(scenario, f"{prefix}start_s", self.start_s)
 
 
 @dataclass
 class Scenario:
+    """A whole scenario, one section per dataclass; a YAML file names the same sections."""
+
     station: StationConfig = field(default_factory=StationConfig)
     push: PushConfig = field(default_factory=PushConfig)
     safety: SafetyConfig = field(default_factory=SafetyConfig)
@@ -439,154 +795,152 @@ class Scenario:
     pose_map: PoseMapConfig = field(default_factory=PoseMapConfig)
     demo: DemoConfig = field(default_factory=DemoConfig)
     variation: TrialVariationConfig = field(default_factory=TrialVariationConfig)
+    compare: CompareConfig = field(default_factory=CompareConfig)
+    visualization: VisualizationConfig = field(default_factory=VisualizationConfig)
+    admittance: AdmittanceConfig = field(default_factory=AdmittanceConfig)
 
 
 def load_scenario(path: str | Path | None) -> Scenario:
-    """Loads and validates a scenario file; ``None`` gives the thesis defaults."""
+    """Loads and validates a scenario file; ``None`` gives the thesis defaults.
+
+    The file is first read as plain YAML and walked against the dataclasses, so that an
+    unknown key or a value of the wrong type gets a message naming its field (and, for a
+    misspelt key, the nearest valid name); Drake's ``yaml_load_typed`` then loads it."""
     if path is None:
         scenario = Scenario()
     else:
         path = Path(path)
         if not path.is_file():
-            raise ScenarioError(str(path), "scenario file not found")
+            raise ConfigFileError(str(path), "not found")
         try:
-            scenario = yaml_load_typed(schema=Scenario, filename=str(path), defaults=Scenario())
-        except Exception as error:  # Drake's YAML errors are RuntimeError/TypeError/yaml.
-            reason = " ".join(str(error).split())
-            raise ScenarioError(str(path), f"cannot be read: {reason}") from None
+            with open(path) as stream:  # a stream, so that a YAML error names the file
+                data = yaml_load_data(stream)
+        except Exception as error:  # OSError, UnicodeDecodeError, yaml.YAMLError
+            raise ConfigFileError(str(path), f"cannot be read: {_one_line(error)}") from None
+        if data is None:
+            data = {}  # an empty file (or only comments): every default
+        if not isinstance(data, dict):
+            raise ConfigFileError(str(path), "not a mapping of sections (such as 'station:'); "
+                                             f"got {_describe(data)}")
+        check_yaml(data)
+        try:
+            scenario = yaml_load_typed(schema=Scenario, filename=str(path), defaults=Scenario()) \
+                if data else Scenario()
+        except Exception as error:  # Drake's YAML errors are RuntimeError/TypeError/ValueError.
+            raise ConfigFileError(str(path), f"cannot be read: {_one_line(error)}") from None
     validate(scenario)
     return scenario
 
 
-def _walk(obj, prefix=""):
+def _one_line(error: Exception) -> str:
+    return " ".join(str(error).split())
+
+
+def _describe(value) -> str:
+    if value is None:
+        return "nothing"
+    if isinstance(value, dict):
+        return "a mapping"
+    if isinstance(value, list):
+        return f"a list {value!r}" if len(repr(value)) <= 40 else "a list"
+    return repr(value)
+
+
+def check_yaml(data: dict, schema=Scenario, prefix: str = "") -> None:
+    """Walks plain YAML ``data`` (as PyYAML reads it) against the dataclass ``schema``.
+
+    Raises ScenarioError naming the field for an unknown key (with the nearest valid name,
+    or the section's valid names) and for a value that Drake's loader could not convert to
+    the field's type: a mapping where a value is expected, text where a number is, a value
+    where a section is."""
+    fields = {f.name: f for f in dataclasses.fields(schema)}
+    where = f"the fields of {prefix[:-1]} are" if prefix else "the sections are"
+    for key, value in data.items():
+        name = f"{prefix}{key}"
+        if key not in fields:
+            close = difflib.get_close_matches(str(key), list(fields), n=1)
+            hint = f"did you mean {close[0]}?" if close else \
+                f"{where} {', '.join(fields)}"
+            raise ScenarioError(name, f"unknown; {hint}")
+        f = fields[key]
+        kind = f.type
+        if dataclasses.is_dataclass(kind):
+            if not isinstance(value, dict):
+                raise ScenarioError(name, f"is a section: must be a mapping of its fields "
+                                          f"(got {_describe(value)})")
+            check_yaml(value, kind, name + ".")
+        elif typing.get_origin(kind) is list:
+            (element,) = typing.get_args(kind)
+            if not isinstance(value, list):
+                raise ScenarioError(name, f"must be a list of {_KINDS[element][1]} "
+                                          f"(got {_describe(value)})")
+            for i, v in enumerate(value):
+                if not _converts(v, element):
+                    raise ScenarioError(name, f"must be a list of {_KINDS[element][1]} "
+                                              f"(got {_describe(v)} at position {i + 1})")
+        elif not _converts(value, kind):
+            check = f.metadata.get(CHECK)
+            if check is not None and check.kind == "choice":
+                check(name, value)  # raises the choice's own message
+            raise ScenarioError(name, f"must be {_KINDS[kind][0]} (got {_describe(value)})")
+
+
+# How a message names a value of each field type, one and many.
+_KINDS = {float: ("a number", "numbers"), int: ("an integer", "integers"),
+          str: ("text", "texts"), bool: ("true or false", "true or false values")}
+
+
+def _converts(value, kind) -> bool:
+    """Whether Drake's loader converts the plain YAML ``value`` to ``kind`` (its rules:
+    int to float, an integral float to int, text through float()/int(), and text
+    "true"/"false" to bool)."""
+    if kind is bool:
+        return isinstance(value, bool) or value in ("true", "false")
+    if isinstance(value, bool) or value is None or isinstance(value, (dict, list)):
+        return False
+    if kind is str:
+        return isinstance(value, str)
+    if kind is float:
+        if isinstance(value, (int, float)):
+            return True
+    if kind is int:
+        if isinstance(value, int) or (isinstance(value, float) and value.is_integer()):
+            return True
+    if isinstance(value, str):
+        try:
+            kind(value)
+        except ValueError:
+            return False
+        return True
+    return False
+
+
+def _sections(obj, prefix: str = ""):
+    """(prefix, dataclass) for ``obj`` and every dataclass inside it, parents first."""
+    yield prefix, obj
     for f in dataclasses.fields(obj):
         value = getattr(obj, f.name)
-        name = f"{prefix}{f.name}"
         if dataclasses.is_dataclass(value):
-            yield from _walk(value, name + ".")
-        else:
-            yield name, value
-
-
-_NON_NEGATIVE = {"station.arm.min_joint_move_rad", "station.arm.encoder_resolution_rad",
-                 "station.arm.command_latency_s", "station.arm.velocity_time_constant_s",
-                 "replay.connection_s", "replay.tracking_gain_per_s",
-                 "variation.contact_location_tolerance_m", "variation.min_joint_move_spread_rad",
-                 "variation.ft_drift_std_per_s",
-                 "station.sensor.tare_time_s", "station.sensor.seed",
-                 "station.sensor.accuracy_95_fraction", "station.sensor.resolution",
-                 "push.hold_s", "push.distance_m", "heuristic.start_s", "replay.start_s",
-                 "stiffness.start_s",
-                 "replay.location_offset_m",
-                 "station.beam.clamp_length_m", "station.beam.guide_thickness_m",
-                 "station.beam.guide_mass_kg", "station.beam.damping_time_constant_s"}
-# Fields that may be of either sign.
-_SIGNED = {"station.beam.mount_x_m", "station.beam.mount_z_m"}
+            yield from _sections(value, f"{prefix}{f.name}.")
 
 
 def validate(scenario: Scenario) -> None:
-    """Raises ScenarioError naming the first bad field: NaN, infinite, wrong sign, or a
-    geometry that cannot be built."""
-    for name, value in _walk(scenario):
-        if isinstance(value, (str, bool)):
-            continue  # the text fields are checked against their choices below
-        values = value if isinstance(value, list) else [value]
-        for v in values:
-            if isinstance(v, bool) or not isinstance(v, (int, float)):
-                raise ScenarioError(name, f"must be a number (got {v!r})")
-            if not math.isfinite(v):
-                raise ScenarioError(name, f"must be finite (got {v})")
-            if name in _SIGNED:
+    """Raises ScenarioError naming the first bad field: NaN, infinite, wrong sign, not
+    among its choices, or a geometry that cannot be built.
+
+    First every field's own ``Check`` (declared beside it), then each section's ``check``
+    method for the constraints between fields."""
+    sections = list(_sections(scenario))
+    for prefix, section in sections:
+        for f in dataclasses.fields(section):
+            value = getattr(section, f.name)
+            if dataclasses.is_dataclass(value):
                 continue
-            if name in _NON_NEGATIVE:
-                if v < 0:
-                    raise ScenarioError(name, f"must be >= 0 (got {v})")
-            elif v <= 0:
-                raise ScenarioError(name, f"must be > 0 (got {v})")
-    if scenario.heuristic.max_steps != int(scenario.heuristic.max_steps):
-        raise ScenarioError("heuristic.max_steps", "must be an integer")
-    if not 1 <= scenario.demo.compare_cells <= 6:
-        raise ScenarioError("demo.compare_cells", f"must be 1 to 6 (got {scenario.demo.compare_cells})")
-    if scenario.demo.compare_trials < 2:
-        raise ScenarioError("demo.compare_trials", "must be at least 2 (a standard deviation)")
-    for name, value, allowed in (
-            ("station.arm.joint_sensor", scenario.station.arm.joint_sensor, JOINT_SENSORS),
-            ("stiffness.variant", scenario.stiffness.variant, STIFFNESS_VARIANTS),
-            ("replay.start_pose", scenario.replay.start_pose, START_POSES)):
-        if value not in allowed:
-            raise ScenarioError(name, f"must be one of {', '.join(map(repr, allowed))} (got {value!r})")
-    safety = scenario.safety
-    for name, target in (("heuristic.target_normal_force_N", scenario.heuristic.target_normal_force_N),
-                         ("stiffness.target_normal_force_N", scenario.stiffness.target_normal_force_N)):
-        if target >= safety.normal_N:
-            raise ScenarioError(name, f"{target} N is not below the safety limit "
-                                      f"safety.normal_N = {safety.normal_N} N")
-    for name, threshold, limit in (
-            ("heuristic.shear_threshold_N", scenario.heuristic.shear_threshold_N, safety.shear_N),
-            ("stiffness.shear_threshold_N", scenario.stiffness.shear_threshold_N, safety.shear_N),
-            ("heuristic.torque_threshold_Nm", scenario.heuristic.torque_threshold_Nm, safety.torque_Nm),
-            ("stiffness.torque_threshold_Nm", scenario.stiffness.torque_threshold_Nm, safety.torque_Nm)):
-        if threshold >= limit:
-            raise ScenarioError(name, f"{threshold} is not below its safety limit {limit}")
-    variation = scenario.variation
-    if variation.min_joint_move_spread_rad > scenario.station.arm.min_joint_move_rad:
-        raise ScenarioError("variation.min_joint_move_spread_rad",
-                            f"must not exceed station.arm.min_joint_move_rad = "
-                            f"{scenario.station.arm.min_joint_move_rad} (got "
-                            f"{variation.min_joint_move_spread_rad})")
-    largest_deadband = scenario.station.arm.min_joint_move_rad + \
-        (variation.min_joint_move_spread_rad if variation.enabled else 0.0)
-    if scenario.stiffness.probe_move_rad < largest_deadband - 1e-12:
-        raise ScenarioError("stiffness.probe_move_rad",
-                            f"{scenario.stiffness.probe_move_rad} rad is below the largest minimum "
-                            f"joint move ({largest_deadband:.4g} rad, with the trial variation): "
-                            "a probe would not move its joint")
-    if len(variation.ft_drift_std_per_s) != 3:
-        raise ScenarioError("variation.ft_drift_std_per_s", "must list 3 values: F_z, F_x, T_y")
-    arm = scenario.station.arm
-    if len(arm.velocity_time_constant_s) != 3:
-        raise ScenarioError("station.arm.velocity_time_constant_s", "must list 3 values, one per joint")
-    steps = arm.command_latency_s / arm.command_period_s
-    if abs(steps - round(steps)) > 1e-6:
-        raise ScenarioError("station.arm.command_latency_s",
-                            f"must be a whole number of command periods ({arm.command_period_s} s; "
-                            f"got {arm.command_latency_s})")
-    if not scenario.replay.speeds:
-        raise ScenarioError("replay.speeds", "must list at least one speed factor")
-    station = scenario.station
-    beam = station.beam
-    if beam.num_links < 2 or int(beam.num_links) != beam.num_links:
-        raise ScenarioError("station.beam.num_links", f"must be an integer >= 2 (got {beam.num_links})")
-    for name in ("arm.joint_velocity_limit_rad_per_s",):
-        if len(station.arm.joint_velocity_limit_rad_per_s) != 3:
-            raise ScenarioError(f"station.{name}", "must list 3 values, one per joint")
-    for name in ("accuracy_95_fraction", "resolution"):
-        if len(getattr(station.sensor, name)) != 3:
-            raise ScenarioError(f"station.sensor.{name}", "must list 3 values: F_z, F_x, T_y")
-    for name, x_w in (("station.tool_location_m", station.tool_location_m),
-                      ("station.arm.calibration_location_m", station.arm.calibration_location_m)):
-        lowest = beam.clamp_length_m + 0.01
-        highest = beam.length_m - 0.01
-        if not lowest <= x_w <= highest:
-            raise ScenarioError(name, f"{x_w} m is outside the beam's free length "
-                                      f"[{lowest:.3f}, {highest:.3f}] m")
-    for name, period in (("station.arm.command_period_s", station.arm.command_period_s),
-                         ("station.sensor.sample_period_s", station.sensor.sample_period_s)):
-        if period > 0.1:
-            raise ScenarioError(name, f"must be <= 0.1 s (got {period})")
-        if period < station.time_step_s - 1e-12:
-            raise ScenarioError(name, f"must be >= time_step_s = {station.time_step_s} s (got {period})")
-    pose_map = scenario.pose_map
-    if not pose_map.evaluation_locations_m:
-        raise ScenarioError("pose_map.evaluation_locations_m",
-                            "must list at least one location (the true error is scored there)")
-    candidates = pose_map.candidate_locations_m()
-    shared = [x for x in pose_map.evaluation_locations_m
-              if any(abs(x - c) < 1e-6 for c in candidates)]
-    if shared:
-        raise ScenarioError("pose_map.evaluation_locations_m",
-                            f"{', '.join(f'{x:g}' for x in shared)} m {'is' if len(shared) == 1 else 'are'} "
-                            "among the candidates; "
-                            "the evaluation set must be disjoint from the candidates "
-                            f"({pose_map.first_location_m:g}-{pose_map.last_location_m:g} m "
-                            f"every {pose_map.location_step_m:g} m)")
+            check = f.metadata.get(CHECK)
+            if check is None:
+                raise TypeError(f"{type(section).__name__}.{f.name} declares no check")
+            check(prefix + f.name, value)
+    for prefix, section in sections:
+        method = getattr(section, "check", None)
+        if method is not None:
+            method(scenario, prefix)

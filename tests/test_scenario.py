@@ -1,11 +1,14 @@
 """Scenario loading: defaults are the thesis's, and every bad value names its field."""
 
+import dataclasses
 import math
 
 import pytest
 
 from drake_clamp.cli import main
-from drake_clamp.scenario import Scenario, ScenarioError, load_scenario, validate
+from drake_clamp.scenario import (CHECK, Check, CompareConfig, ConfigFileError, HeuristicConfig,
+                                  InteractionConfig, Scenario, ScenarioError, StiffnessConfig,
+                                  load_scenario, validate)
 from drake_clamp.station.station import MakeClampStation
 
 
@@ -42,6 +45,18 @@ def test_yaml_overrides_only_what_it_names(tmp_path):
     ("safety:\n  shear_N: 5.0\n", "heuristic.shear_threshold_N"),
     ("stiffness:\n  probe_move_rad: 0.005\n", "stiffness.probe_move_rad"),
     ("variation:\n  min_joint_move_spread_rad: 0.01\n", "variation.min_joint_move_spread_rad"),
+    ("heuristic:\n  max_steps: 0\n", "heuristic.max_steps"),
+    ("stiffness:\n  max_duration_s: 0.0\n", "stiffness.max_duration_s"),
+    ("stiffness:\n  variance_floor: [1.0, 1.0]\n", "stiffness.variance_floor"),
+    ("replay:\n  speeds: []\n", "replay.speeds"),
+    ("replay:\n  thesis_max_speed: 0\n", "replay.thesis_max_speed"),
+    ("compare:\n  trials: 1\n", "compare.trials"),
+    ("compare:\n  cells_per_method: 7\n", "compare.cells_per_method"),
+    ("compare:\n  cells_per_method: 0\n", "compare.cells_per_method"),
+    ("compare:\n  threshold_trials: 0\n", "compare.threshold_trials"),
+    ("compare:\n  threshold_settle_s: 0.0\n", "compare.threshold_settle_s"),
+    ("visualization:\n  recording_fps: 0\n", "visualization.recording_fps"),
+    ("demo:\n  compare_trials: 1\n", "demo.compare_trials"),
 ])
 def test_bad_values_name_the_field(tmp_path, text, field):
     path = tmp_path / "bad.yaml"
@@ -52,17 +67,180 @@ def test_bad_values_name_the_field(tmp_path, text, field):
     assert field in str(error.value)
 
 
-def test_unknown_key_and_unparsable_file_are_refused(tmp_path):
-    unknown = tmp_path / "unknown.yaml"
-    unknown.write_text("station:\n  beam:\n    thicknes_m: 0.003\n")
-    with pytest.raises(ScenarioError, match="thicknes_m"):
-        load_scenario(unknown)
+def _error(tmp_path, text) -> ScenarioError:
+    path = tmp_path / "s.yaml"
+    path.write_text(text)
+    with pytest.raises(ScenarioError) as error:
+        load_scenario(path)
+    return error.value
+
+
+def test_an_unknown_key_names_its_section_and_the_nearest_name(tmp_path):
+    error = _error(tmp_path, "station:\n  beam:\n    thicknes_m: 0.003\n")
+    assert str(error) == "scenario field 'station.beam.thicknes_m': unknown; did you mean thickness_m?"
+    assert error.field_name == "station.beam.thicknes_m"
+    assert str(_error(tmp_path, "heuristc:\n  max_steps: 3\n")) == \
+        "scenario field 'heuristc': unknown; did you mean heuristic?"
+    # An inherited field is a valid name of its section; a sibling's field is not.
+    assert "did you mean max_steps?" in str(_error(tmp_path, "stiffness:\n  max_step: 3\n"))
+    assert "'stiffness.increment_m': unknown" in str(_error(tmp_path, "stiffness:\n  increment_m: 1\n"))
+
+
+def test_an_unknown_key_without_a_close_match_lists_the_section(tmp_path):
+    error = _error(tmp_path, "visualization:\n  zzz: 1\n")
+    assert str(error) == ("scenario field 'visualization.zzz': unknown; the fields of "
+                          "visualization are recording_fps")
+    error = _error(tmp_path, "qqqq: 1\n")
+    assert str(error).startswith("scenario field 'qqqq': unknown; the sections are station, push,")
+    assert "compare, visualization" in str(error)
+
+
+@pytest.mark.parametrize("text, message", [
+    ("station:\n  beam:\n    thickness_m: {a: 1}\n",
+     "scenario field 'station.beam.thickness_m': must be a number (got a mapping)"),
+    ("station:\n  beam:\n    thickness_m: thin\n",
+     "scenario field 'station.beam.thickness_m': must be a number (got 'thin')"),
+    ("station:\n  beam:\n    num_links: 2.5\n",
+     "scenario field 'station.beam.num_links': must be an integer (got 2.5)"),
+    ("station:\n  beam: 3\n",
+     "scenario field 'station.beam': is a section: must be a mapping of its fields (got 3)"),
+    ("station:\n", "scenario field 'station': is a section: must be a mapping of its fields (got nothing)"),
+    ("station:\n  arm:\n    joint_sensor: 3\n",
+     "scenario field 'station.arm.joint_sensor': must be one of 'link', 'motor' (got 3)"),
+    ("variation:\n  enabled: maybe\n",
+     "scenario field 'variation.enabled': must be true or false (got 'maybe')"),
+    ("replay:\n  speeds: 4\n", "scenario field 'replay.speeds': must be a list of numbers (got 4)"),
+    ("replay:\n  speeds: [1, fast]\n",
+     "scenario field 'replay.speeds': must be a list of numbers (got 'fast' at position 2)"),
+])
+def test_a_value_of_the_wrong_type_names_its_field(tmp_path, text, message):
+    assert str(_error(tmp_path, text)) == message
+
+
+def test_values_that_drakes_loader_converts_are_accepted(tmp_path):
+    path = tmp_path / "s.yaml"
+    # PyYAML reads 68.9e9 and 1e-4 as text; Drake's loader converts them, so must we.
+    path.write_text("station:\n  beam:\n    youngs_modulus_Pa: 68.9e9\n    num_links: 8.0\n"
+                    "stiffness:\n  variance_floor: [1, 1, 1e-4]\nvariation:\n  enabled: false\n")
+    s = load_scenario(path)
+    assert s.station.beam.youngs_modulus_Pa == 68.9e9 and s.station.beam.num_links == 8
+    assert s.stiffness.variance_floor == [1.0, 1.0, 1e-4] and s.variation.enabled is False
+
+
+def test_file_level_errors_name_the_file(tmp_path):
+    missing = tmp_path / "missing.yaml"
+    with pytest.raises(ConfigFileError) as error:
+        load_scenario(missing)
+    assert str(error.value) == f"config file '{missing}': not found"
     broken = tmp_path / "broken.yaml"
     broken.write_text("station: [unclosed\n")
-    with pytest.raises(ScenarioError, match="cannot be read"):
+    with pytest.raises(ConfigFileError) as error:
         load_scenario(broken)
-    with pytest.raises(ScenarioError, match="not found"):
-        load_scenario(tmp_path / "missing.yaml")
+    assert str(error.value).startswith(f"config file '{broken}': cannot be read: ")
+    assert "broken.yaml" in str(error.value).split("cannot be read", 1)[1]  # where in the file
+    listed = tmp_path / "list.yaml"
+    listed.write_text("- station\n")
+    with pytest.raises(ConfigFileError) as error:
+        load_scenario(listed)
+    assert str(error.value).startswith(f"config file '{listed}': not a mapping of sections")
+    assert isinstance(error.value, ScenarioError)  # the one type the CLI catches
+    assert "scenario field" not in str(error.value)
+
+
+def test_an_empty_file_is_the_defaults(tmp_path):
+    path = tmp_path / "empty.yaml"
+    path.write_text("# nothing changed\n")
+    assert load_scenario(path) == Scenario()
+
+
+def test_cli_names_a_missing_config_file(tmp_path, capsys):
+    assert main(["calibrate", "--config", str(tmp_path / "nope.yaml")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == [f"drake-clamp: config file '{tmp_path / 'nope.yaml'}': not found"]
+
+
+def _leaf_fields(schema=Scenario, prefix=""):
+    for f in dataclasses.fields(schema):
+        if dataclasses.is_dataclass(f.type):
+            yield from _leaf_fields(f.type, f"{prefix}{f.name}.")
+        else:
+            yield f"{prefix}{f.name}", f
+
+
+def test_every_field_declares_its_constraint():
+    """A new field without a check fails here (and in validate), so none goes unchecked."""
+    leaves = list(_leaf_fields())
+    assert len(leaves) > 100
+    missing = [name for name, f in leaves if not isinstance(f.metadata.get(CHECK), Check)]
+    assert missing == []
+    numeric = [name for name, f in leaves if f.type in (int, float, list[float])]
+    assert all(_leaf_check(name).kind in ("number", "integer") for name in numeric)
+
+
+def _leaf_check(name):
+    return dict(_leaf_fields())[name].metadata[CHECK]
+
+
+def test_the_interactions_share_their_common_fields_through_the_base():
+    names = lambda cls: {f.name for f in dataclasses.fields(cls)}  # noqa: E731
+    shared = names(HeuristicConfig) & names(StiffnessConfig)
+    assert shared == names(InteractionConfig)
+    assert {"target_normal_force_N", "shear_threshold_N", "torque_threshold_Nm", "settle_s",
+            "start_s", "max_steps", "max_duration_s"} == shared
+    assert HeuristicConfig().max_steps == 600 and StiffnessConfig().max_steps == 200
+    assert HeuristicConfig().max_duration_s == StiffnessConfig().max_duration_s == 1500.0
+    assert issubclass(HeuristicConfig, InteractionConfig) and issubclass(StiffnessConfig, InteractionConfig)
+
+
+def test_yaml_sets_inherited_fields(tmp_path):
+    path = tmp_path / "s.yaml"
+    path.write_text("heuristic:\n  target_normal_force_N: 8.0\n  max_duration_s: 900\n"
+                    "  increment_m: 0.001\nstiffness:\n  settle_s: 0.8\n  max_steps: 50\n")
+    s = load_scenario(path)
+    assert s.heuristic.target_normal_force_N == 8.0 and s.heuristic.max_duration_s == 900.0
+    assert s.heuristic.increment_m == 0.001 and s.heuristic.max_steps == 600
+    assert s.stiffness.settle_s == 0.8 and s.stiffness.max_steps == 50
+    assert s.stiffness.target_normal_force_N == 10.0
+
+
+def test_new_constants_default_to_the_thesis():
+    s = Scenario()
+    assert s.push.start_s == 0.3
+    assert s.compare == CompareConfig(trials=7, cells_per_method=6, threshold_trials=5,
+                                      threshold_settle_s=1.5, threshold_start_s=0.3)
+    assert s.replay.thesis_max_speed == 4
+    assert s.visualization.recording_fps == 16.0
+    assert (s.demo.compare_trials, s.demo.compare_cells, s.demo.jobs) == (2, 6, 2)
+
+
+@pytest.mark.parametrize("section, name", [
+    ("push", "start_s"), ("heuristic", "start_s"), ("stiffness", "start_s"),
+    ("replay", "start_s"), ("compare", "threshold_start_s")])
+def test_every_start_comes_after_the_tare(tmp_path, section, name):
+    error = _error(tmp_path, f"{section}:\n  {name}: 0.1\n")
+    assert error.field_name == f"{section}.{name}"
+    assert "station.sensor.tare_time_s = 0.1 s" in str(error) and "tared away" in str(error)
+    path = tmp_path / "later.yaml"
+    path.write_text(f"{section}:\n  {name}: 0.05\nstation:\n  sensor:\n    tare_time_s: 0.01\n")
+    assert getattr(getattr(load_scenario(path), section), name) == 0.05
+
+
+def test_integer_bounds_say_why(tmp_path):
+    assert str(_error(tmp_path, "compare:\n  trials: 1\n")) == (
+        "scenario field 'compare.trials': must be an integer >= 2 (got 1): "
+        "a standard deviation needs two trials")
+    assert str(_error(tmp_path, "compare:\n  cells_per_method: 7\n")) == (
+        "scenario field 'compare.cells_per_method': must be an integer from 1 to 6 (got 7): "
+        "Table 4.2 has six increments per method")
+    s = Scenario()
+    s.heuristic.max_steps = 2.5
+    with pytest.raises(ScenarioError, match="'heuristic.max_steps': must be an integer >= 1"):
+        validate(s)
+
+
+def test_the_readme_message_for_a_zero_thickness(tmp_path):
+    assert str(_error(tmp_path, "station:\n  beam:\n    thickness_m: 0.0\n")) == \
+        "scenario field 'station.beam.thickness_m': must be > 0 (got 0.0)"
 
 
 def test_unreachable_location_is_a_clear_error():
