@@ -5,9 +5,11 @@ import pytest
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.math import SpatialForce
 
-from drake_clamp.station.devices import (ForceTorqueSensor, JointEncoder, JointRateLimiter,
-                                         JointVelocityIntegrator, MinimumMoveDeadband,
-                                         StationObserver, wrench_noise_std)
+from pydrake.systems.primitives import DiscreteTimeDelay
+
+from drake_clamp.station.devices import (CommandDelay, ForceTorqueSensor, JointEncoder,
+                                         JointRateLimiter, JointVelocityIntegrator,
+                                         MinimumMoveDeadband, StationObserver, wrench_noise_std)
 
 
 def _update(system, context):
@@ -25,6 +27,31 @@ def test_deadband_ignores_moves_below_minimum_and_takes_larger_ones():
     deadband.get_input_port().FixValue(context, [0.1051, 0.2, 0.305])
     assert np.allclose(_update(deadband, context), [0.1051, 0.2, 0.305])
     assert np.allclose(deadband.get_output_port().Eval(context), [0.1051, 0.2, 0.305])
+
+
+def test_command_delay_starts_holding_its_initial_value_and_matches_drakes_delay():
+    """latency_steps samples: the output is the input of latency_steps updates before, and
+    before that the construction-time hold value (Drake's delay of latency_steps - 1 steps
+    would start from zeros)."""
+    hold = np.array([0.1, 0.2, 0.3])
+    delay = CommandDelay(0.01, 3, hold)
+    drake_delay = DiscreteTimeDelay(0.01, 2, 3)
+    context, drake_context = delay.CreateDefaultContext(), drake_delay.CreateDefaultContext()
+    drake_context.SetDiscreteState(0, np.tile(hold, 3))
+    outputs = []
+    for k in range(6):
+        command = hold + k + 1.0
+        for system, c in ((delay, context), (drake_delay, drake_context)):
+            system.get_input_port().FixValue(c, command)
+        assert np.array_equal(delay.get_output_port().Eval(context),
+                              drake_delay.get_output_port().Eval(drake_context))
+        outputs.append(delay.get_output_port().Eval(context).copy())
+        _update(delay, context)
+        _update(drake_delay, drake_context)
+    assert np.array_equal(outputs[:3], [hold] * 3)
+    assert np.array_equal(outputs[3], hold + 1.0)  # the first command, 3 updates later
+    with pytest.raises(ValueError, match="latency_steps"):
+        CommandDelay(0.01, 0, hold)
 
 
 def _motor_update(system, context):

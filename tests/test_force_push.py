@@ -20,9 +20,8 @@ Q = np.array([-1.83, 0.91, 0.92])
 def _command_after_one_update(kinematics, wrench, start_s=0.0):
     """The controller's command after one update from Q, with ``wrench`` measured."""
     controller = NormalForcePush(kinematics, target_N=10.0, period_s=0.01, start_s=start_s,
-                                 gain_m_per_N=2e-4, max_step_m=5e-4)
+                                 initial_position=Q, gain_m_per_N=2e-4, max_step_m=5e-4)
     context = controller.CreateDefaultContext()
-    context.SetDiscreteState(0, Q)
     controller.GetInputPort("joint_position_measured").FixValue(context, Q)
     controller.GetInputPort("wrench_measured").FixValue(context, wrench)
     return controller.EvalUniquePeriodicDiscreteUpdate(context).get_vector(0).get_value()

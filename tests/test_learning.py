@@ -1,11 +1,17 @@
 """The learning layer without Drake: LOESS map, sigmoid profile, interaction log."""
 
+import subprocess
+import sys
+
 import numpy as np
 import pytest
 from statsmodels.nonparametric.smoothers_lowess import lowess
 
-from drake_clamp.learning.interaction_log import LogError, read_log, rows_to_log, write_log
+from drake_clamp.learning.interaction_log import (NUMERIC_COLUMNS, LogError, read_log,
+                                                  rows_to_log, write_log)
 from drake_clamp.learning.loess import LoessPoseMap
+from drake_clamp.learning.record import (RECORD_FIELDS, STEP_KINDS, StepKind, is_pose,
+                                         make_record, records_from_samples)
 from drake_clamp.learning.profile import SigmoidForceProfile
 
 
@@ -76,6 +82,56 @@ def test_log_round_trip(tmp_path):
     assert list(back.kinds) == ["initial", "increment", "torque_correction"]
     assert list(back.accepted) == [True, False, True]
     assert back.metadata == {"tool_location_m": 0.415}
+
+
+def test_log_reads_duration_and_location_from_its_columns(tmp_path):
+    log = rows_to_log(_rows(), {})
+    assert log.duration_s == pytest.approx(2.4) and log.tool_location_m == 0.415
+    # A log written before the location lived only in the column: its sidecar still reads.
+    old_sidecar = {"tool_location_m": 0.415, "summary": {"duration_s": 2.4}}
+    path = write_log(rows_to_log(_rows(), old_sidecar), tmp_path / "old.csv")
+    back = read_log(path)
+    assert back.tool_location_m == 0.415 and back.duration_s == pytest.approx(2.4)
+    assert np.array_equal(back.wrench, back.values[:, 2:5])
+    assert np.array_equal(back.theta_cmd[:, 0], back.column("theta_cmd_1_rad"))
+
+
+def test_one_record_layout_for_the_port_and_the_log():
+    """The record's fields are the log's columns, and a record vector becomes one log row."""
+    assert set(RECORD_FIELDS) - {"kind", "accepted"} < set(NUMERIC_COLUMNS)
+    assert STEP_KINDS[StepKind.SHEAR_CORRECTION] == "shear_correction"
+    record = make_record(1.5, StepKind.CORRECTION, True, [1.0, 2.0, 3.0], [4.0, 5.0, 6.0],
+                         [7.0, 8.0, 9.0])
+    (row,) = records_from_samples(np.vstack([record, record]), 0.4)
+    assert row["kind"] == "correction" and row["accepted"] and row["T_y_Nm"] == 3.0
+    assert row["theta_2_rad"] == 5.0 and row["theta_cmd_3_rad"] == 9.0
+    assert row["tool_location_m"] == 0.4
+
+
+def test_settled_poses_are_the_loess_maps_samples():
+    """One rule: complete, accepted steps; probes and the first joints of a move are not poses."""
+    kinds = ["initial", "probe", "joint_move", "increment", "correction", "increment"]
+    accepted = [True, True, True, True, True, False]
+    assert list(is_pose(kinds, accepted)) == [True, False, False, True, True, False]
+    rows = []
+    for i, (kind, ok) in enumerate(zip(kinds * 2, accepted * 2)):
+        row = {"time_s": float(i), "tool_location_m": 0.4, "F_z_N": float(i), "F_x_N": 0.0,
+               "T_y_Nm": 0.0, "kind": kind, "accepted": ok}
+        for j in range(3):
+            row[f"theta_{j + 1}_rad"] = 0.1 * i + j if kind != "probe" else 9.0
+            row[f"theta_cmd_{j + 1}_rad"] = 0.0
+        rows.append(row)
+    log = rows_to_log(rows, {})
+    pose_map = LoessPoseMap.fit(log.wrench[log.settled_poses, 0], log.theta[log.settled_poses])
+    assert np.array_equal(LoessPoseMap.from_log(log).theta_grid_rad, pose_map.theta_grid_rad)
+    assert np.allclose(LoessPoseMap.from_log(log).residuals_rad, 0.0, atol=1e-12)  # no probe
+
+
+def test_the_learning_layer_imports_no_drake():
+    code = ("import sys, drake_clamp.learning.interaction_log, drake_clamp.learning.loess, "
+            "drake_clamp.learning.record; "
+            "assert not any(m.startswith('pydrake') for m in sys.modules)")
+    subprocess.run([sys.executable, "-c", code], check=True)
 
 
 def test_bad_log_names_line_and_column(tmp_path):

@@ -6,12 +6,12 @@ import copy
 
 import numpy as np
 import pytest
-from pydrake.systems.primitives import TrajectorySource
+from pydrake.systems.primitives import ConstantVectorSource, TrajectorySource
 from pydrake.trajectories import PiecewisePolynomial
 
-from drake_clamp.experiments.chapter3 import replay
 from drake_clamp.experiments.interaction import run_interaction
-from drake_clamp.experiments.runner import run_station
+from drake_clamp.experiments.replay import replay
+from drake_clamp.experiments.runner import SimulationDiverged, run_station
 from drake_clamp.learning.force_grid import ForceGridMap
 from drake_clamp.scenario import Scenario, StationConfig, TrialVariationConfig
 from drake_clamp.station.station import MakeClampStation
@@ -55,7 +55,7 @@ def test_the_joint_sensor_reads_its_own_side_of_the_compliance(sensor):
         J = station.kinematics.jacobian(trace["joint_position_measured"][-1])
         expected = -(J.T @ d_wrench) / station.joint_stiffness_Nm_per_rad
         assert np.all(expected > 4 * resolution)
-        assert np.allclose(d_deflection, expected, rtol=0.1, atol=resolution)
+        assert np.allclose(d_deflection, expected, rtol=0.02, atol=resolution)
 
 
 def test_latency_delays_the_measured_response_by_its_value():
@@ -81,6 +81,54 @@ def test_latency_delays_the_measured_response_by_its_value():
     assert 0.3 < onsets[0.0] <= 0.33
 
 
+def test_a_default_context_holds_the_initial_pose_in_the_command_delay():
+    """No set-up after Build: the delay starts holding the hold command (the initial pose, or
+    zero velocity)."""
+    config = StationConfig()
+    config.arm.command_latency_s = 0.03
+    for interface in ("position", "velocity"):
+        station = MakeClampStation(config, interface=interface)
+        context = station.diagram.CreateDefaultContext()
+        delay = station.diagram.GetSubsystemByName("command_delay")
+        held = delay.get_output_port().Eval(delay.GetMyContextFromRoot(context))
+        assert np.array_equal(held, station.initial_joint_angles if interface == "position"
+                              else np.zeros(3))
+
+
+def _hold(builder, station):
+    source = builder.AddNamedSystem("hold", ConstantVectorSource(station.initial_joint_angles))
+    builder.Connect(source.get_output_port(),
+                    station.diagram.GetInputPort("joint_position_command"))
+
+
+def test_the_monitor_stops_at_the_first_check_after_stop_and_raises_on_a_non_finite_state():
+    asked = []
+
+    def stop(root_context):
+        asked.append(root_context.get_time())
+        return root_context.get_time() > 0.7
+
+    trace = run_station(StationConfig(), _hold, 3.0, stop=stop, check_period_s=0.5)
+    assert asked == [0.5, 1.0] and trace.time_s[-1] == 1.0 and len(trace.time_s) == 101
+
+    def diverging(builder, station):  # the plant's state reads NaN from t = 0.6 s on
+        _hold(builder, station)
+        plant = station.plant
+
+        class NanPlant:
+            def GetMyContextFromRoot(self, root_context):
+                return plant.GetMyContextFromRoot(root_context)
+
+            def GetPositionsAndVelocities(self, context):
+                state = plant.GetPositionsAndVelocities(context)
+                return state * np.nan if context.get_time() > 0.6 else state
+        station.plant = NanPlant()
+
+    with pytest.raises(SimulationDiverged, match=r"diverged at t = 1\.00 s \(non-finite plant "
+                                                  r"state\); try a smaller time_step_s"):
+        run_station(StationConfig(), diverging, 3.0, check_period_s=0.5)
+
+
 def test_map_start_pose_preloads_the_beam_in_proportion_to_the_maps_error():
     """A map that is right but for a constant offset of the first joint: started from the
     kinematic pose its error never matters; started from the map's own pose, the connection
@@ -101,8 +149,8 @@ def test_map_start_pose_preloads_the_beam_in_proportion_to_the_maps_error():
         s = copy.deepcopy(scenario)
         s.replay.start_pose = start_pose
         s.replay.hold_s = 0.5
-        _, result = replay(s, offset_map(offset), 2.0, 1.0, location)
-        preload[(start_pose, offset)] = np.abs(result["connection_wrench"])
+        result = replay(s, offset_map(offset), 2.0, 1.0, location)
+        preload[(start_pose, offset)] = np.abs(result.summary["connection_wrench"])
     assert np.all(preload[("kinematic", 0.004)][:2] < 0.3)  # N: sensor noise and drift only
     shear_1, shear_2 = preload[("map", 0.002)][1], preload[("map", 0.004)][1]
     assert shear_1 > 1.0

@@ -6,8 +6,9 @@ import pytest
 from drake_clamp.learning.kalman import column_measurements, initial_estimate, kalman_update
 from drake_clamp.scenario import SafetyConfig, StiffnessConfig
 from drake_clamp.station.devices import MinimumMoveDeadband
-from drake_clamp.systems.records import make_record
-from drake_clamp.systems.stiffness import (StiffnessBasedController, StiffnessEstimator,
+from drake_clamp.learning.record import StepKind, make_record
+from drake_clamp.systems.records import Record
+from drake_clamp.systems.stiffness import (Estimate, StiffnessBasedController, StiffnessEstimator,
                                            stiffness_moves)
 
 
@@ -69,10 +70,10 @@ def test_a_held_deadband_remainder_is_divided_with_the_move_that_releases_it():
 
 
 def _record(estimator, context, t, F, theta, command):
-    estimator.get_input_port().FixValue(context, make_record(t, "probe", True, F, theta, command))
+    estimator.get_input_port().FixValue(
+        context, make_record(t, StepKind.PROBE, True, F, theta, command))
     context.SetTime(t)
-    state = estimator.EvalUniquePeriodicDiscreteUpdate(context).get_vector(0).get_value()
-    context.SetDiscreteState(0, state)
+    context.SetDiscreteState(estimator.EvalUniquePeriodicDiscreteUpdate(context))
 
 
 def test_estimator_converges_to_the_stiffness_of_a_linear_spring_system():
@@ -125,16 +126,14 @@ def _controller(variant, safety=None, K=K_TEST):
     ``step(wrench)`` running one decision and returning the commanded angles."""
     config = StiffnessConfig(start_s=0.0, probes_per_joint=1, variant=variant)
     controller = StiffnessBasedController(config, safety or SafetyConfig(), [0.628, 0.628, 0.838],
-                                          0.01)
+                                          0.01, Q0)
     context = controller.CreateDefaultContext()
-    controller.initialize(context, Q0)
     controller.GetInputPort("joint_position_measured").FixValue(context, Q0)
     controller.GetInputPort("stiffness_estimate").FixValue(context, np.asarray(K).ravel())
 
     def step(wrench):
         controller.GetInputPort("wrench_measured").FixValue(context, wrench)
-        state = controller.EvalUniquePeriodicDiscreteUpdate(context).get_vector(0).get_value()
-        context.SetDiscreteState(0, state)
+        context.SetDiscreteState(controller.EvalUniquePeriodicDiscreteUpdate(context))
         context.SetTime(context.get_time() + 5.0)  # past every settle time
         return controller.GetOutputPort("joint_position_command").Eval(context).copy()
     return controller, context, step
@@ -148,7 +147,10 @@ def test_controller_commands_K_inverse_dF_one_joint_at_a_time():
     for probe in range(6):  # joint 1 +, -, joint 2 +, -, joint 3 +, -
         command = step([0.0, 0.0, 0.0])
     assert np.allclose(command, q0)
+    record = Record(controller.GetOutputPort("record").Eval(context))
+    assert record.kind == StepKind.PROBE and controller.state(context).probes == 6
     step([0.0, 0.0, 0.0])  # last probe recorded: waits for the estimator
+    assert controller.state(context).estimate == Estimate.AWAITING
     w = np.array([0.2, 3.0, -0.05])  # within thresholds, below target
     first = step(w)
     expected = np.linalg.solve(K, [1.0 - 0.2, -3.0, 0.05])  # target 0 + dF_z = 1 N
@@ -156,7 +158,9 @@ def test_controller_commands_K_inverse_dF_one_joint_at_a_time():
     second = step(w)
     third = step(w)
     assert np.allclose(second - q0, [expected[0], expected[1], 0])
+    assert Record(controller.GetOutputPort("record").Eval(context)).kind == StepKind.JOINT_MOVE
     assert np.allclose(third - q0, expected)
+    assert controller.state(context).next_joint == 3
     assert controller.counters(context)["increments"] == 1
     # Out of threshold: one correction of all joints, dF_d = [target - F_z, -F_x, -T_y].
     w_bad = np.array([0.9, 9.0, 0.0])

@@ -29,11 +29,10 @@ class InteractionResult:
     summary: dict
 
 
-def run_interaction(scenario: Scenario, algorithm: str = "heuristic",
-                    max_duration_s: float = 1500.0, meshcat=None,
+def run_interaction(scenario: Scenario, algorithm: str = "heuristic", meshcat=None,
                     seed: int | None = None) -> InteractionResult:
     """Runs ``algorithm`` at ``scenario.station.tool_location_m`` until it succeeds, fails or
-    ``max_duration_s`` passes.  ``seed`` (default the scenario's ``sensor.seed``) seeds the
+    its config's ``max_duration_s`` passes.  ``seed`` (default the scenario's ``sensor.seed``) seeds the
     sensor noise and the trial's variation (``scenario.variation``)."""
     if algorithm not in ALGORITHMS:
         raise ValueError(f"algorithm must be one of {ALGORITHMS} (got {algorithm!r})")
@@ -46,10 +45,11 @@ def run_interaction(scenario: Scenario, algorithm: str = "heuristic",
     def add_commander(builder, station):
         if algorithm == "heuristic":
             controller = builder.AddNamedSystem("controller", HeuristicInteractionController(
-                station.kinematics, config, scenario.safety, limits, period))
+                station.kinematics, config, scenario.safety, limits, period,
+                station.initial_joint_angles))
         else:
             controller = builder.AddNamedSystem("controller", StiffnessBasedController(
-                config, scenario.safety, limits, period))
+                config, scenario.safety, limits, period, station.initial_joint_angles))
             estimator = builder.AddNamedSystem("stiffness_estimator", StiffnessEstimator(
                 controller.probe_records, config.min_measured_move_rad, config.variance_floor,
                 period))
@@ -64,20 +64,17 @@ def run_interaction(scenario: Scenario, algorithm: str = "heuristic",
         held["controller"] = controller
         held["records"] = LogVectorOutput(controller.GetOutputPort("record"), builder, period)
 
-        def initialize(root_context):
-            controller.initialize(controller.GetMyMutableContextFromRoot(root_context),
-                                  station.initial_joint_angles)
-        return initialize
-
     def finished(root_context):
         controller = held["controller"]
         return controller.finished(controller.GetMyContextFromRoot(root_context))
 
     seed = station_cfg.sensor.seed if seed is None else seed
     draw = draw_trial(scenario.variation, station_cfg, seed)
+    max_duration_s = config.max_duration_s
     trace = run_station(station_cfg, add_commander, max_duration_s, meshcat, seed=seed,
-                        stop=finished, check_period_s=1.0, recording_fps=16, trial=draw)
-    context = trace.extra["context"]
+                        stop=finished, check_period_s=1.0,
+                        recording_fps=scenario.visualization.recording_fps, trial=draw)
+    context = trace.context
     controller = held["controller"]
     counters = controller.counters(controller.GetMyContextFromRoot(context))
     rows = records_from_samples(held["records"].FindLog(context).data().T,
@@ -88,14 +85,14 @@ def run_interaction(scenario: Scenario, algorithm: str = "heuristic",
             counters, rows, trace, controller.GetOutputPort("joint_position_command").Eval(
                 controller.GetMyContextFromRoot(context)), scenario)
     measured = trace["wrench_measured"][trace.time_s >= config.start_s]
+    log = rows_to_log(rows, {})
     summary = {"algorithm": algorithm, **counters,
-               "duration_s": float(rows[-1]["time_s"] - config.start_s),
+               "duration_s": log.duration_s,
                "final_normal_force_N": float(rows[-1]["F_z_N"]),
                "max_abs_shear_N": float(np.max(np.abs(measured[:, 1]))),
                "max_abs_torque_Nm": float(np.max(np.abs(measured[:, 2]))),
                "recorded_steps": len(rows),
                "accepted_points": int(sum(r["accepted"] for r in rows)),
-               "tool_location_m": station_cfg.tool_location_m,
                "seed": seed, "trial_variation": draw.as_dict()}
     if "estimator" in held:
         estimator = held["estimator"]
@@ -104,8 +101,7 @@ def run_interaction(scenario: Scenario, algorithm: str = "heuristic",
             .Eval(estimator_context).reshape(3, 3).tolist()
         summary["stiffness_variance"] = estimator.GetOutputPort("stiffness_variance") \
             .Eval(estimator_context).reshape(3, 3).tolist()
-    log = rows_to_log(rows, {"summary": summary, algorithm: copy.deepcopy(vars(config)),
-                             "tool_location_m": station_cfg.tool_location_m})
+    log.metadata.update({"summary": summary, algorithm: copy.deepcopy(vars(config))})
     return InteractionResult(trace, log, summary)
 
 
@@ -158,7 +154,7 @@ def explain_failure(algorithm: str, reason: str, counters: dict, rows: list[dict
     head = (f"{reason} after {_plural(counters['increments'], 'increment')} and "
             f"{_plural(counters['corrections'], 'correction')} (F_z {round(w[-1, 0], 1) + 0.0:.1f} N of "
             f"{config_target:g} N)")
-    kinematics = trace.extra["station"].kinematics
+    kinematics = trace.station.kinematics
     min_move = scenario.station.arm.min_joint_move_rad
     safety = scenario.safety
     limits = (safety.normal_N, safety.shear_N, safety.torque_Nm)

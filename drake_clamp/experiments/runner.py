@@ -2,23 +2,24 @@
 
 ``run_station`` builds a Diagram of the station plus whatever ``add_commander`` adds (a
 trajectory source or a controller LeafSystem wired to the station's ports), logs every
-station output at the command period, simulates, and returns a ``Trace``.  A run whose
-state becomes non-finite raises ``SimulationDiverged`` instead of returning NaN tables.
+station output at the command period, simulates, and returns a ``Trace``.  A Simulator
+monitor ends the run early when the caller's ``stop`` says so, and a run whose state becomes
+non-finite raises ``SimulationDiverged`` instead of returning NaN tables.
 """
 
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Callable
 
 import numpy as np
 from pydrake.geometry import Meshcat
 from pydrake.systems.analysis import Simulator
-from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.framework import Context, DiagramBuilder, EventStatus
 from pydrake.systems.primitives import LogVectorOutput
 
-from drake_clamp.scenario import StationConfig
+from drake_clamp.scenario import StationConfig, VisualizationConfig
 from drake_clamp.station.station import ClampStation, MakeClampStation
 from drake_clamp.station.variation import TrialDraw
 
@@ -35,15 +36,22 @@ class Trace:
     """Time series of one run, sampled at the station's command period.
 
     ``time_s`` (n,); each of ``LOGGED_PORTS`` as an (n, 3) array; ``wall_s`` the wall time
-    the simulation took."""
+    the simulation took; ``station`` the station that ran and ``context`` the run's root
+    context at its end (read the commander's state or loggers from it)."""
 
     time_s: np.ndarray
     signals: dict[str, np.ndarray]
     wall_s: float
-    extra: dict = field(default_factory=dict)
+    station: ClampStation
+    context: Context
 
     def __getitem__(self, name: str) -> np.ndarray:
         return self.signals[name]
+
+    @property
+    def plant_context(self) -> Context:
+        """The station plant's context at the end of the run."""
+        return self.station.plant.GetMyContextFromRoot(self.context)
 
     @property
     def realtime_factor(self) -> float:
@@ -53,20 +61,22 @@ class Trace:
 def run_station(config: StationConfig, add_commander: Callable[[DiagramBuilder, ClampStation], object],
                 duration_s: float, meshcat: Meshcat | None = None, seed: int | None = None,
                 check_period_s: float = 0.5, interface: str = "position",
-                recording_fps: float = 32.0,
-                stop: Callable[[object], bool] | None = None,
+                recording_fps: float | None = None,
+                stop: Callable[[Context], bool] | None = None,
                 trial: TrialDraw | None = None) -> Trace:
-    """Builds station + commander, simulates ``duration_s`` and returns the trace.
+    """Builds station + commander, simulates ``duration_s`` (s) and returns the trace.
 
     ``add_commander(builder, station)`` adds the system(s) that drive the station's command
     input (the station, built with ``interface``, is already in the builder, named
-    ``station``); it may return a callable ``initialize(root_context)`` for their state.
-    ``stop(root_context)``, checked every ``check_period_s``, ends the run early.  ``trial``:
-    the station's trial variation (default nominal)."""
+    ``station``); their initial state is their construction default, and what it returns is
+    ignored.  Every ``check_period_s`` (s) of simulated time a Simulator monitor checks that
+    the plant's state is finite and asks ``stop(root_context)`` whether to end the run early.
+    ``seed`` seeds the sensor noise (default the scenario's); ``trial``: the station's trial
+    variation (default nominal)."""
     builder = DiagramBuilder()
     station = MakeClampStation(config, meshcat=meshcat, interface=interface, trial=trial)
     builder.AddNamedSystem("station", station.diagram)
-    initialize = add_commander(builder, station)
+    add_commander(builder, station)
     period = config.arm.command_period_s
     loggers = {name: LogVectorOutput(station.diagram.GetOutputPort(name), builder, period)
                for name in LOGGED_PORTS}
@@ -76,23 +86,37 @@ def run_station(config: StationConfig, add_commander: Callable[[DiagramBuilder, 
     simulator = Simulator(diagram)
     context = simulator.get_mutable_context()
     station.set_initial_state(context, seed)
-    if callable(initialize):
-        initialize(context)
-    plant_context = station.plant.GetMyContextFromRoot(context)
+    plant = station.plant
+    next_check = [check_period_s]
+    diverged = []
+
+    def monitor(root_context):
+        t = root_context.get_time()
+        if t < min(next_check[0], duration_s) - 1e-9:
+            return EventStatus.DidNothing()
+        checked = min(next_check[0], duration_s)
+        next_check[0] += check_period_s
+        state = plant.GetPositionsAndVelocities(plant.GetMyContextFromRoot(root_context))
+        if not np.all(np.isfinite(state)):
+            diverged.append(f"the simulation diverged at t = {checked:.2f} s "
+                            f"(non-finite plant state); try a smaller time_step_s")
+            return EventStatus.Failed(diagram, diverged[-1])
+        if stop is not None and stop(root_context):
+            return EventStatus.ReachedTermination(diagram, "the commander finished")
+        return EventStatus.DidNothing()
+
+    simulator.set_monitor(monitor)
     if meshcat is not None:
-        meshcat.StartRecording(recording_fps, set_visualizations_while_recording=False)
+        meshcat.StartRecording(recording_fps or VisualizationConfig().recording_fps,
+                               set_visualizations_while_recording=False)
     simulator.Initialize()
     start = time.perf_counter()
-    t = 0.0
-    while t < duration_s - 1e-12:
-        t = min(t + check_period_s, duration_s)
-        simulator.AdvanceTo(t)
-        state = station.plant.GetPositionsAndVelocities(plant_context)
-        if not np.all(np.isfinite(state)):
-            raise SimulationDiverged(f"the simulation diverged at t = {t:.2f} s "
-                                     f"(non-finite plant state); try a smaller time_step_s")
-        if stop is not None and stop(context):
-            break
+    try:
+        simulator.AdvanceTo(duration_s)
+    except RuntimeError:
+        if diverged:
+            raise SimulationDiverged(diverged[-1]) from None
+        raise
     wall = time.perf_counter() - start
     if meshcat is not None:
         meshcat.StopRecording()
@@ -103,6 +127,4 @@ def run_station(config: StationConfig, add_commander: Callable[[DiagramBuilder, 
         log = logger.FindLog(context)
         times = log.sample_times()
         signals[name] = log.data().T.copy()
-    return Trace(np.asarray(times), signals, wall,
-                 {"station": station, "plant_context": plant_context, "simulator": simulator,
-                  "context": context, "diagram": diagram})
+    return Trace(np.asarray(times), signals, wall, station, context)

@@ -1,15 +1,16 @@
 """The interaction log: one row per recorded step of a controlled interaction.
 
-One writer (``write_log``), one reader (``read_log``).  CSV with a JSON sidecar
-(``<name>.json``) holding the scenario and summary, so that a log recorded on a real robot
-in the same columns can be learned from.  No Drake here.
+One writer (``write_log``), one reader (``read_log``).  CSV with an optional JSON sidecar
+(``<name>.json``) holding the scenario and summary; the columns alone are enough to learn
+from, so that a log recorded on a real robot in the same columns can be used.  No Drake here.
 
-Columns: ``time_s``, ``tool_location_m`` (X_w), ``F_z_N``, ``F_x_N``, ``T_y_Nm`` (measured,
+Columns: ``time_s``, ``tool_location_m`` (X_w, m; one location per log), then the record's
+fields (``drake_clamp.learning.record``): ``F_z_N``, ``F_x_N``, ``T_y_Nm`` (measured,
 tool-contact frame), ``theta_1_rad`` .. ``theta_3_rad`` (measured joint angles),
 ``theta_cmd_1_rad`` .. ``theta_cmd_3_rad`` (commanded), ``kind`` (one of ``STEP_KINDS``;
 Algorithm 3 records each joint of an increment: ``joint_move`` for the first two joints and
-``increment`` for the last, which completes it),
-``accepted`` (1 where |F_x| and |T_y| are within the thresholds: the thesis's red points).
+``increment`` for the last, which completes it), ``accepted`` (1 where |F_x| and |T_y| are
+within the thresholds: the thesis's red points).
 """
 
 from __future__ import annotations
@@ -21,11 +22,10 @@ from pathlib import Path
 
 import numpy as np
 
-STEP_KINDS = ("initial", "increment", "torque_correction", "shear_correction", "probe",
-              "correction", "joint_move")
-NUMERIC_COLUMNS = ("time_s", "tool_location_m", "F_z_N", "F_x_N", "T_y_Nm",
-                   "theta_1_rad", "theta_2_rad", "theta_3_rad",
-                   "theta_cmd_1_rad", "theta_cmd_2_rad", "theta_cmd_3_rad")
+from drake_clamp.learning.record import (STEP_KINDS, THETA_CMD_FIELDS, THETA_FIELDS,
+                                         WRENCH_FIELDS, is_pose)
+
+NUMERIC_COLUMNS = ("time_s", "tool_location_m") + WRENCH_FIELDS + THETA_FIELDS + THETA_CMD_FIELDS
 COLUMNS = NUMERIC_COLUMNS + ("kind", "accepted")
 
 
@@ -36,7 +36,7 @@ class LogError(ValueError):
 @dataclass
 class InteractionLog:
     """Recorded steps as arrays: ``values`` (n, 11) in NUMERIC_COLUMNS order, ``kinds`` (n,)
-    strings, ``accepted`` (n,) bools, and ``metadata`` (the sidecar's contents)."""
+    strings, ``accepted`` (n,) bools, and ``metadata`` (the sidecar's contents, {} without)."""
 
     values: np.ndarray
     kinds: np.ndarray
@@ -46,27 +46,50 @@ class InteractionLog:
     def column(self, name: str) -> np.ndarray:
         return self.values[:, NUMERIC_COLUMNS.index(name)]
 
+    def columns(self, names) -> np.ndarray:
+        """(n, len(names)) of the named numeric columns."""
+        return self.values[:, [NUMERIC_COLUMNS.index(name) for name in names]]
+
     @property
-    def time_s(self):
+    def time_s(self) -> np.ndarray:
         return self.column("time_s")
 
     @property
-    def wrench(self) -> np.ndarray:
-        """(n, 3) [F_z, F_x, T_y]."""
-        return self.values[:, 2:5]
+    def duration_s(self) -> float:
+        """Time (s) from the first record (the initial point, at the controller's start) to
+        the last."""
+        t = self.time_s
+        return float(t[-1] - t[0])
 
     @property
-    def settled_poses(self) -> np.ndarray:
-        """Rows where a whole step is complete and the thresholds hold: the initial point and
-        accepted increments and corrections (not probes, not the first joints of a move)."""
-        complete = np.isin(self.kinds, ("initial", "increment", "torque_correction",
-                                        "shear_correction", "correction"))
-        return complete & self.accepted
+    def tool_location_m(self) -> float:
+        """X_w (m), the log's ``tool_location_m`` column (one location per log)."""
+        locations = np.unique(self.column("tool_location_m"))
+        if len(locations) != 1:
+            raise ValueError(f"the log holds {len(locations)} tool locations, not one")
+        return float(locations[0])
+
+    @property
+    def wrench(self) -> np.ndarray:
+        """(n, 3) measured [F_z, F_x, T_y] (N, N, N m), tool-contact frame."""
+        return self.columns(WRENCH_FIELDS)
 
     @property
     def theta(self) -> np.ndarray:
-        """(n, 3) measured joint angles."""
-        return self.values[:, 5:8]
+        """(n, 3) measured joint angles (rad)."""
+        return self.columns(THETA_FIELDS)
+
+    @property
+    def theta_cmd(self) -> np.ndarray:
+        """(n, 3) commanded joint angles (rad)."""
+        return self.columns(THETA_CMD_FIELDS)
+
+    @property
+    def settled_poses(self) -> np.ndarray:
+        """(n,) bools: the rows that are poses, the samples of a pose map
+        (``drake_clamp.learning.record.is_pose``): the initial point and accepted increments
+        and corrections, not probes, not the first joints of a move."""
+        return is_pose(self.kinds, self.accepted)
 
     def __len__(self):
         return len(self.kinds)

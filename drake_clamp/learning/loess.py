@@ -1,10 +1,11 @@
 """The LOESS pose map of thesis 3.1.3: joint angles as a function of the normal force.
 
 Fitted by statsmodels' ``lowess`` (locally weighted linear regression, tricube weights) to
-the accepted points of an interaction log, one fit per joint.  The fit is evaluated on a
-dense grid over the data's force range; between grid points it is interpolated linearly,
-and outside the data's range it holds its end values (``monotone-safe``: no extrapolated
-swing of a local-linear fit beyond its data).  No Drake here.
+the settled poses of an interaction log (``InteractionLog.settled_poses``), one fit per
+joint.  The fit is evaluated on a dense grid over the data's force range; between grid
+points it is interpolated linearly, and outside the data's range it holds its end values
+(``monotone-safe``: no extrapolated swing of a local-linear fit beyond its data).  No Drake
+here.
 """
 
 from __future__ import annotations
@@ -44,9 +45,10 @@ class LoessPoseMap(ForceGridMap):
 
     @classmethod
     def from_log(cls, log: InteractionLog, frac: float = 2 / 3) -> "LoessPoseMap":
-        """Fits the accepted points of ``log`` (measured F_z against measured angles)."""
-        accepted = log.accepted
-        return cls.fit(log.wrench[accepted, 0], log.theta[accepted], frac)
+        """Fits the settled poses of ``log`` (``InteractionLog.settled_poses``: measured F_z
+        against measured angles)."""
+        poses = log.settled_poses
+        return cls.fit(log.wrench[poses, 0], log.theta[poses], frac)
 
     @property
     def residual_rms_rad(self) -> np.ndarray:

@@ -91,11 +91,6 @@ class ArmKinematics:
         self._set(q)
         return self.plant.CalcMassMatrix(self._context)
 
-    def gravity_torque(self, q) -> np.ndarray:
-        """Joint torques (N m) that hold the arm and tool still against gravity at q."""
-        self._set(q)
-        return -self.plant.CalcGravityGeneralizedForces(self._context)
-
     def solve_pose(self, target: np.ndarray) -> np.ndarray:
         """Joint angles that put the tool tip at ``target`` = [x, z, pitch] (elbow up).
 

@@ -32,7 +32,7 @@ from pydrake.multibody.tree import (FixedOffsetFrame, ModelInstanceIndex, PdCont
 
 from drake_clamp.scenario import BeamConfig
 
-BEAM_COLOR = np.array([0.72, 0.75, 0.80, 1.0])
+BEAM_COLOR = np.array([0.50, 0.12, 0.60, 1.0])  # purple, against Meshcat's pale background
 GUIDE_COLOR = np.array([0.2, 0.45, 0.85, 1.0])
 
 # The guide frame G: origin on the guide's face where the tool tip seats, z into the beam

@@ -44,6 +44,37 @@ class MinimumMoveDeadband(LeafSystem):
         discrete_state.set_value(self._held, np.where(move, command, held))
 
 
+class CommandDelay(LeafSystem):
+    """The command's transport latency: ``latency_steps`` (>= 1) command periods.
+
+    Every ``period_s`` the input is sampled into a buffer of ``latency_steps`` samples and the
+    output is the oldest sample, so a device that reads the output in its own update of the
+    same period gets the command of ``latency_steps`` periods before (as Drake's
+    ``DiscreteTimeDelay`` with ``latency_steps - 1`` steps, whose buffer holds one sample more
+    than its steps).  The buffer starts full of ``initial_value`` (the hold command).  Input
+    ``command``, output ``delayed_command``, both of ``len(initial_value)``."""
+
+    def __init__(self, period_s: float, latency_steps: int, initial_value):
+        super().__init__()
+        if latency_steps < 1:
+            raise ValueError(f"latency_steps must be >= 1 (got {latency_steps})")
+        initial = np.asarray(initial_value, dtype=float)
+        self._n = n = len(initial)
+        self._input = self.DeclareVectorInputPort("command", n)
+        self._buffer = self.DeclareDiscreteState(np.tile(initial, latency_steps))
+        self.DeclarePeriodicDiscreteUpdateEvent(period_s, 0.0, self._update)
+        self.DeclareVectorOutputPort("delayed_command", n, self._calc_output,
+                                     {self.xd_ticket()})
+
+    def _update(self, context, discrete_state):
+        buffer = context.get_discrete_state(self._buffer).get_value()
+        discrete_state.set_value(self._buffer, np.concatenate(
+            [buffer[self._n:], self._input.Eval(context)]))
+
+    def _calc_output(self, context, output):
+        output.SetFromVector(context.get_discrete_state(self._buffer).get_value()[: self._n])
+
+
 def lag_factor(time_constant_s, period_s: float) -> np.ndarray:
     """The exact discrete first-order lag over one period: 1 - exp(-dt / tau); 1 for tau = 0."""
     tau = np.asarray(time_constant_s, dtype=float)

@@ -41,8 +41,7 @@ from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlant, Multibody
 from pydrake.multibody.tree import PdControllerGains
 from pydrake.systems.controllers import InverseDynamics
 from pydrake.systems.framework import Context, Diagram, DiagramBuilder
-from pydrake.systems.primitives import (ConstantVectorSource, Demultiplexer, DiscreteTimeDelay,
-                                        RandomSource)
+from pydrake.systems.primitives import ConstantVectorSource, Demultiplexer, RandomSource
 
 from drake_clamp.scenario import ScenarioError, StationConfig
 from drake_clamp.station.arm import (ARM_JOINTS, SENSOR_JOINT, TOOL_FRAME, ArmKinematics,
@@ -50,9 +49,9 @@ from drake_clamp.station.arm import (ARM_JOINTS, SENSOR_JOINT, TOOL_FRAME, ArmKi
                                      tool_pose_from_transform)
 from drake_clamp.station.beam import Beam, add_beam, guide_rest_pose
 from drake_clamp.station.variation import TrialDraw, nominal_draw
-from drake_clamp.station.devices import (ForceTorqueSensor, JointEncoder, JointRateLimiter,
-                                         JointVelocityIntegrator, MinimumMoveDeadband,
-                                         StationObserver, WrenchArrow)
+from drake_clamp.station.devices import (CommandDelay, ForceTorqueSensor, JointEncoder,
+                                         JointRateLimiter, JointVelocityIntegrator,
+                                         MinimumMoveDeadband, StationObserver, WrenchArrow)
 
 
 def initial_joint_angles(kinematics: ArmKinematics, config: StationConfig,
@@ -127,6 +126,24 @@ def arm_joint_stiffness(kinematics: ArmKinematics, config: StationConfig) -> np.
         raise ScenarioError("station.arm.tool_stiffness_shear_N_per_mm", str(error)) from None
 
 
+CAMERA_FOV_DEG = 75.0  # Meshcat's default perspective camera, vertical field of view
+CAMERA_DIRECTION = np.array([0.5, -0.85, 0.15])  # from the scene towards the camera (world)
+ARM_REACH_M = 0.26  # the arm's links reach about this far behind its base (world -x)
+
+
+def frame_camera(meshcat: Meshcat, config: StationConfig, fill: float = 0.7) -> None:
+    """Points Meshcat's camera at the station so that the arm (base at the world origin) and
+    the beam (up to ``mount_z_m + length_m``) take roughly ``fill`` of the view's height.
+    The camera looks at the arm's plane (world x-z) from the front, 30 degrees round towards
+    the beam's wide face (world +x) and a little from above."""
+    beam = config.beam
+    top = beam.mount_z_m + beam.length_m
+    target = np.array([(beam.mount_x_m - ARM_REACH_M) / 2, 0.0, top / 2])
+    distance = (top / 2 / fill) / np.tan(np.radians(CAMERA_FOV_DEG) / 2)
+    direction = CAMERA_DIRECTION / np.linalg.norm(CAMERA_DIRECTION)
+    meshcat.SetCameraPose(target + distance * direction, target)
+
+
 @dataclass
 class ClampStation:
     """The built station: its Diagram and the handles needed to set it up and read it."""
@@ -141,24 +158,15 @@ class ClampStation:
     interface: str
 
     def set_initial_state(self, root_context: Context, seed: int | None = None) -> None:
-        """Every subsystem at its construction default (arm at the initial pose, servo
-        holding it, beam unloaded, sensor zeroed), the sensor noise seeded (``seed``,
-        default the scenario's ``sensor.seed``), and the command transport delay, if any,
-        filled with the hold command (the initial pose, or zero velocity).
+        """Every subsystem at its construction default (arm at the initial pose, servo and
+        command delay holding it, beam unloaded, sensor zeroed) and the sensor noise seeded
+        (``seed``, default the scenario's ``sensor.seed``), by ``SetRandomContext``.
 
         ``root_context`` is the context of the station's diagram or of any diagram that
         contains it."""
         context = self.diagram.GetMyMutableContextFromRoot(root_context)
-        self.diagram.SetDefaultContext(context)
         self.diagram.SetRandomContext(
             context, RandomGenerator(self.config.sensor.seed if seed is None else seed))
-        delay = next((s for s in self.diagram.GetSystems() if s.get_name() == "command_delay"), None)
-        if delay is not None:
-            held = self.initial_joint_angles if self.interface == "position" else \
-                np.zeros(len(self.initial_joint_angles))
-            delay_context = delay.GetMyMutableContextFromRoot(root_context)
-            size = delay_context.get_discrete_state(0).size()
-            delay_context.SetDiscreteState(0, np.resize(held, size))
 
     def create_initialized_context(self, seed: int | None = None) -> Context:
         """A fresh context of the station alone, in the initial state."""
@@ -233,10 +241,10 @@ def MakeClampStation(config: StationConfig, meshcat: Meshcat | None = None,
         raise ValueError(f"interface must be 'position' or 'velocity' (got {interface!r})")
     latency_steps = int(round(arm_cfg.command_latency_s / period))
     if latency_steps > 0:
-        # Drake's delay of t steps holds t + 1 samples: its output, read by the next device in
-        # that device's update, is the command of latency_steps periods before.
-        delay = builder.AddNamedSystem("command_delay", DiscreteTimeDelay(
-            period, latency_steps - 1, n))
+        # Read by the next device in that device's update: the command of latency_steps
+        # periods before; it starts holding the initial pose (or zero velocity).
+        hold = q0 if interface == "position" else np.zeros(n)
+        delay = builder.AddNamedSystem("command_delay", CommandDelay(period, latency_steps, hold))
         builder.Connect(delay.get_output_port(), command_input)
         command_input = delay.get_input_port()
     builder.ExportInput(command_input, command_name)
@@ -286,6 +294,7 @@ def MakeClampStation(config: StationConfig, meshcat: Meshcat | None = None,
     if meshcat is not None:
         MeshcatVisualizer.AddToBuilder(builder, scene_graph, meshcat,
                                        MeshcatVisualizerParams(role=Role.kIllustration))
+        frame_camera(meshcat, config)
         arrow = builder.AddNamedSystem("wrench_arrow", WrenchArrow(meshcat))
         builder.Connect(observer.GetOutputPort("tool_pose"), arrow.GetInputPort("tool_pose"))
         builder.Connect(sensor.GetOutputPort("wrench_measured"), arrow.GetInputPort("wrench"))

@@ -16,10 +16,12 @@ from drake_clamp.station.arm import ArmKinematics
 
 class NormalForcePush(LeafSystem):
     """Inputs ``joint_position_measured`` (rad) and ``wrench_measured`` ([F_z, F_x, T_y]);
-    output ``joint_position_command`` (rad), from state.  Starts at ``start_s``."""
+    output ``joint_position_command`` (rad), from state, ``initial_position`` (rad) until
+    ``start_s`` (s)."""
 
     def __init__(self, kinematics: ArmKinematics, target_N: float, period_s: float,
-                 start_s: float, gain_m_per_N: float = 2e-4, max_step_m: float = 5e-4):
+                 start_s: float, initial_position, gain_m_per_N: float = 2e-4,
+                 max_step_m: float = 5e-4):
         super().__init__()
         self._kinematics = kinematics
         self._target = float(target_N)
@@ -28,7 +30,7 @@ class NormalForcePush(LeafSystem):
         self._max_step = float(max_step_m)
         self._q = self.DeclareVectorInputPort("joint_position_measured", 3)
         self._wrench = self.DeclareVectorInputPort("wrench_measured", 3)
-        self._command = self.DeclareDiscreteState(3)
+        self._command = self.DeclareDiscreteState(np.asarray(initial_position, dtype=float))
         self.DeclarePeriodicDiscreteUpdateEvent(period_s, 0.0, self._update)
         self.DeclareStateOutputPort("joint_position_command", self._command)
 

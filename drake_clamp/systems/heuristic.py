@@ -16,96 +16,92 @@ A step machine that runs once per command period on the station's measurements:
    the tool frame, added to the commanded angles.  J comes from the arm's kinematics at the
    measured angles, as the robot's API gives it: the only model the algorithm uses.
 
-Safety stop: if F_z, |F_x| or |T_y| passes its safety limit (``SafetyConfig``) in any period, the controller holds
-its command and the run ends as failed.  All state (phase, loop, counters, timer, commanded
-angles, the last recorded point) lives in the Context's discrete state.  The output port
-``record`` publishes the last recorded point; a logger on it at the command period holds the
-interaction log (``records_from_samples`` turns its samples into rows).
+Safety stop: if F_z, |F_x| or |T_y| passes its safety limit (``SafetyConfig``) in any period,
+the controller holds its command and the run ends as failed.  All state (phase, loop,
+counters, timer, commanded angles, the last recorded point) lives in the Context's discrete
+state, named (``HeuristicInteractionController.State``) and initialized at construction.  The
+output port ``record`` publishes the last recorded point; a logger on it at the command
+period holds the interaction log (``records_from_samples`` turns its samples into rows).
 """
 
 from __future__ import annotations
 
-import numpy as np
+from enum import IntEnum
 
+import numpy as np
+from pydrake.common.containers import namedview
+
+from drake_clamp.learning.record import Failure, Phase, StepKind, make_record
 from drake_clamp.scenario import HeuristicConfig, SafetyConfig
 from drake_clamp.station.arm import ArmKinematics
-from drake_clamp.systems.records import NO_RECORD, RECORD_SIZE, make_record
-from drake_clamp.systems.step_machine import (DONE, FAILED, FAILURES, SETTLING,  # noqa: F401
-                                              WAITING, StepMachineController)
+from drake_clamp.systems.step_machine import MACHINE_FIELDS, StepMachineController
 
-TORQUE_LOOP, SHEAR_LOOP = 0, 1
-KINDS = ("initial", "increment", "torque_correction", "shear_correction")  # in STEP_KINDS
 
-# Discrete state: phase, decide at, failure (the base's), then the loop, counters and the
-# last move's kind, the commanded angles and the last record.
-_PHASE, _DECIDE_AT, _FAILURE, _LOOP, _STEPS, _INCREMENTS, _CORRECTIONS, _KIND = range(8)
-_Q = slice(8, 11)
-_RECORD = slice(11, 11 + RECORD_SIZE)
-STATE_SIZE = 11 + RECORD_SIZE
+class Loop(IntEnum):
+    """Which correction loop of Algorithm 2 the heuristic is in."""
+
+    TORQUE = 0
+    SHEAR = 1  # lines 19-22: shear corrections while |F_x| is over its threshold
 
 
 class HeuristicInteractionController(StepMachineController):
     """Inputs ``joint_position_measured`` (rad) and ``wrench_measured`` ([F_z, F_x, T_y] in
-    N, N, N m); outputs ``joint_position_command`` (rad) and ``record``, from state.
+    N, N, N m); outputs ``joint_position_command`` (rad, from ``initial_position``) and
+    ``record``, from state.  ``velocity_limit_rad_per_s``: the joint speed limits (rad/s)
+    that time each move.
 
-    ``initialize(context, q0)`` sets the commanded angles to the initial pose."""
+    ``State``: the base's fields, then ``loop`` (Loop), ``steps``, ``increments`` and
+    ``corrections`` (counts)."""
 
-    Q, RECORD = _Q, _RECORD
+    State = namedview("HeuristicState",
+                      MACHINE_FIELDS + ("loop", "steps", "increments", "corrections"))
 
     def __init__(self, kinematics: ArmKinematics, config: HeuristicConfig, safety: SafetyConfig,
-                 velocity_limit_rad_per_s, period_s: float):
+                 velocity_limit_rad_per_s, period_s: float, initial_position):
         self._kinematics = kinematics
         self._limits = np.asarray(velocity_limit_rad_per_s, dtype=float)
-        super().__init__(config, safety, STATE_SIZE, period_s)
-
-    def initialize(self, context, q0) -> None:
-        state = np.zeros(STATE_SIZE)
-        state[_Q] = q0
-        state[_RECORD] = NO_RECORD
-        context.SetDiscreteState(0, state)
+        super().__init__(config, safety, period_s, initial_position)
 
     def counters(self, context) -> dict:
-        s = context.get_discrete_state(self._state).get_value()
-        return {"iterations": int(s[_STEPS]), "increments": int(s[_INCREMENTS]),
-                "corrections": int(s[_CORRECTIONS]), "succeeded": int(s[_PHASE]) == DONE,
-                "failure_reason": FAILURES[int(s[_FAILURE])]}
+        s = self.state(context)
+        return {"iterations": int(s.steps), "increments": int(s.increments),
+                "corrections": int(s.corrections), **self._counters(s)}
 
     # ---- the step machine --------------------------------------------------------------
-    def _update(self, context, discrete_state):
-        s = context.get_discrete_state(self._state).get_value().copy()
-        w = self._gate(context, s)
-        if w is not None:
-            t = context.get_time()
-            c = self._config
-            q = self._q_in.Eval(context)
-            within = abs(w[2]) <= c.torque_threshold_Nm and abs(w[1]) <= c.shear_threshold_N
-            s[_RECORD] = make_record(t, KINDS[int(s[_KIND])], within, w, q, s[_Q])
-            self._decide(t, w, q, s)
-        discrete_state.set_value(self._state, s)
+    def _step(self, context, w, s, q_cmd, record, discrete_state):
+        t = context.get_time()
+        c = self._config
+        q = self._q_in.Eval(context)
+        within = abs(w[2]) <= c.torque_threshold_Nm and abs(w[1]) <= c.shear_threshold_N
+        record[:] = make_record(t, StepKind(int(s.kind)), within, w, q, q_cmd)
+        self._decide(t, w, q, s, q_cmd)
 
-    def _decide(self, t, w, q, s):
+    def _decide(self, t, w, q, s, q_cmd):
         c = self._config
         f_z, f_x, t_y = w
-        if s[_STEPS] >= c.max_steps:
-            s[_PHASE], s[_FAILURE] = FAILED, 4
+        if s.steps >= c.max_steps:
+            self._fail(s, Failure.NO_CONVERGENCE)
             return
-        if s[_LOOP] == SHEAR_LOOP and abs(f_x) > c.shear_threshold_N:
-            move, kind = [0.0, -np.sign(f_x) * c.correction_distance_m, 0.0], 3
+        shear = [0.0, -np.sign(f_x) * c.correction_distance_m, 0.0]
+        if s.loop == Loop.SHEAR and abs(f_x) > c.shear_threshold_N:
+            move, kind = shear, StepKind.SHEAR_CORRECTION
         else:
-            s[_LOOP] = TORQUE_LOOP
+            s.loop = Loop.TORQUE
             if abs(t_y) > c.torque_threshold_Nm:
-                move, kind = [0.0, 0.0, -np.sign(t_y) * c.correction_angle_rad], 2
+                move, kind = [0.0, 0.0, -np.sign(t_y) * c.correction_angle_rad], \
+                    StepKind.TORQUE_CORRECTION
             elif abs(f_x) > c.shear_threshold_N:
-                s[_LOOP] = SHEAR_LOOP
-                move, kind = [0.0, -np.sign(f_x) * c.correction_distance_m, 0.0], 3
+                s.loop = Loop.SHEAR
+                move, kind = shear, StepKind.SHEAR_CORRECTION
             elif f_z >= c.target_normal_force_N:
-                s[_PHASE] = DONE
+                s.phase = Phase.DONE
                 return
             else:
-                move, kind = [c.increment_m, 0.0, 0.0], 1
+                move, kind = [c.increment_m, 0.0, 0.0], StepKind.INCREMENT
         dq = np.linalg.solve(self._kinematics.jacobian(q), move)
-        self._start_move(s, t, dq, self._limits)
-        s[_KIND] = kind
-        s[_STEPS] += 1
-        s[_INCREMENTS if kind == 1 else _CORRECTIONS] += 1
-
+        self._start_move(s, q_cmd, t, dq, self._limits, kind)
+        s.steps += 1
+        if kind == StepKind.INCREMENT:
+            s.increments += 1
+        else:
+            s.corrections += 1

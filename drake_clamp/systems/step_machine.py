@@ -1,80 +1,109 @@
 """What the two controlled-interaction controllers share: a step machine that runs once per
 command period, waits for each move to travel and settle, stops on hard limits, and
-publishes its commanded angles and last record from its discrete state."""
+publishes its commanded angles and last record from its discrete state.
+
+The codes in the state (``Phase``, ``StepKind``, ``Failure``) are defined once, in
+``drake_clamp.learning.record``, and re-exported here.
+"""
 
 from __future__ import annotations
 
 import numpy as np
 from pydrake.systems.framework import LeafSystem
 
-from drake_clamp.systems.records import RECORD_SIZE
+from drake_clamp.learning.record import NO_RECORD, Failure, Phase, StepKind  # noqa: F401
 
-WAITING, SETTLING, DONE, FAILED = 0, 1, 2, 3
-FAILURES = ("", "normal force over its safety limit", "shear force over its safety limit",
-            "torque over its safety limit", "no convergence within max_steps",
-            "an initialization probe did not move its joint (is stiffness.probe_move_rad "
-            "above the joint's minimum move?)")
-PROBE_FAILURE = 5
+# The fields every controller's ``machine`` state starts with.
+MACHINE_FIELDS = ("phase", "decide_at", "failure", "kind")
 
 
 class StepMachineController(LeafSystem):
     """Base of the controllers: inputs ``joint_position_measured`` (rad) and
-    ``wrench_measured`` ([F_z, F_x, T_y]); outputs ``joint_position_command`` (rad) and
-    ``record``.  Subclasses lay out their discrete state with the phase at ``PHASE``, the
-    decision time at ``DECIDE_AT``, the failure code at ``FAILURE``, the commanded angles at
-    ``Q`` and the record at ``RECORD``.  ``safety`` (``SafetyConfig``) is the safety stop,
-    one set of limits shared by every controller."""
+    ``wrench_measured`` ([F_z, F_x, T_y] in N, N, N m, tool-contact frame); outputs
+    ``joint_position_command`` (rad) and ``record`` (``drake_clamp.systems.records.Record``),
+    each a discrete state group.
 
-    PHASE, DECIDE_AT, FAILURE = 0, 1, 2
-    Q: slice
-    RECORD: slice
+    Discrete state, all initialized at construction: ``machine`` (a ``namedview``, the
+    subclass's ``State``: ``phase`` (Phase), ``decide_at`` (s), ``failure`` (Failure),
+    ``kind`` (StepKind of the move under way), then the subclass's own fields; zero but where
+    ``machine_defaults`` says), the commanded angles (``initial_position``, rad) and the last
+    record (none yet).  ``safety`` (``SafetyConfig``) is the safety stop, one set of limits
+    shared by every controller."""
 
-    def __init__(self, config, safety, state_size: int, period_s: float):
+    State: type  # namedview of the machine group; its fields start with MACHINE_FIELDS
+
+    def __init__(self, config, safety, period_s: float, initial_position,
+                 machine_defaults: dict | None = None):
         super().__init__()
         self._config = config
         self._safety = safety
         self._q_in = self.DeclareVectorInputPort("joint_position_measured", 3)
         self._wrench_in = self.DeclareVectorInputPort("wrench_measured", 3)
-        self._state = self.DeclareDiscreteState(state_size)
+        machine = self.State.Zero()
+        for name, value in (machine_defaults or {}).items():
+            setattr(machine, name, value)
+        self._machine = self.DeclareDiscreteState(np.asarray(machine[:], dtype=float))
+        self._command = self.DeclareDiscreteState(np.asarray(initial_position, dtype=float))
+        self._record = self.DeclareDiscreteState(NO_RECORD)
         self.DeclarePeriodicDiscreteUpdateEvent(period_s, 0.0, self._update)
-        self.DeclareVectorOutputPort("joint_position_command", 3, self._output(self.Q),
-                                     {self.xd_ticket()})
-        self.DeclareVectorOutputPort("record", RECORD_SIZE, self._output(self.RECORD),
-                                     {self.xd_ticket()})
+        self.DeclareStateOutputPort("joint_position_command", self._command)
+        self.DeclareStateOutputPort("record", self._record)
 
-    def _output(self, part):
-        def calc(context, output):
-            output.SetFromVector(context.get_discrete_state(self._state).get_value()[part])
-        return calc
+    # ---- reading the state ---------------------------------------------------------------
+    def state(self, context):
+        """The machine state (a copy, as ``State``: read ``.phase``, ``.decide_at``, ...)."""
+        return self.State(context.get_discrete_state(self._machine).get_value().copy())
 
-    def phase(self, context) -> int:
-        return int(context.get_discrete_state(self._state).get_value()[self.PHASE])
+    def phase(self, context) -> Phase:
+        return Phase(int(self.state(context).phase))
 
     def finished(self, context) -> bool:
-        return self.phase(context) in (DONE, FAILED)
+        return self.phase(context) in (Phase.DONE, Phase.FAILED)
+
+    def _counters(self, s) -> dict:
+        return {"succeeded": int(s.phase) == Phase.DONE,
+                "failure_reason": Failure(int(s.failure)).reason}
+
+    # ---- the step machine ------------------------------------------------------------------
+    def _update(self, context, discrete_state):
+        s = self.State(discrete_state.get_mutable_value(self._machine))
+        q_cmd = discrete_state.get_mutable_value(self._command)
+        record = discrete_state.get_mutable_value(self._record)
+        w = self._gate(context, s)
+        if w is not None:
+            self._step(context, w, s, q_cmd, record, discrete_state)
+
+    def _step(self, context, w, s, q_cmd, record, discrete_state) -> None:
+        """One decision with the measured wrench ``w``; ``s``, ``q_cmd`` and ``record`` alias
+        the next state, to be changed in place."""
+        raise NotImplementedError
+
+    def _fail(self, s, failure: Failure) -> None:
+        s.phase, s.failure = Phase.FAILED, failure
 
     def _gate(self, context, s) -> np.ndarray | None:
         """The measured wrench if the machine should decide now, else None.  Applies the
         safety stop (in ``s``) in every period once the run has started."""
         c, limits = self._config, self._safety
-        if s[self.PHASE] in (DONE, FAILED):
+        if s.phase in (Phase.DONE, Phase.FAILED):
             return None
         w = self._wrench_in.Eval(context)
-        for code, over in ((1, w[0] > limits.normal_N),
-                           (2, abs(w[1]) > limits.shear_N),
-                           (3, abs(w[2]) > limits.torque_Nm)):
-            if over and s[self.PHASE] != WAITING:
-                s[self.PHASE], s[self.FAILURE] = FAILED, code
+        for failure, over in ((Failure.NORMAL_LIMIT, w[0] > limits.normal_N),
+                              (Failure.SHEAR_LIMIT, abs(w[1]) > limits.shear_N),
+                              (Failure.TORQUE_LIMIT, abs(w[2]) > limits.torque_Nm)):
+            if over and s.phase != Phase.WAITING:
+                self._fail(s, failure)
                 return None
         t = context.get_time()
-        if (s[self.PHASE] == WAITING and t < c.start_s - 1e-9) or \
-                (s[self.PHASE] == SETTLING and t < s[self.DECIDE_AT] - 1e-9):
+        if (s.phase == Phase.WAITING and t < c.start_s - 1e-9) or \
+                (s.phase == Phase.SETTLING and t < s.decide_at - 1e-9):
             return None
         return w
 
-    def _start_move(self, s, t, dq, limits) -> None:
-        """Adds ``dq`` to the commanded angles and sets when to decide next: after the move
-        has travelled at the joint speed limits and settled."""
-        s[self.Q] = s[self.Q] + dq
-        s[self.DECIDE_AT] = t + np.max(np.abs(dq) / limits) + self._config.settle_s
-        s[self.PHASE] = SETTLING
+    def _start_move(self, s, q_cmd, t, dq, limits, kind: StepKind) -> None:
+        """Adds ``dq`` (rad) to the commanded angles ``q_cmd`` and sets when to decide next:
+        after the move has travelled at the joint speed ``limits`` (rad/s) and settled."""
+        q_cmd += dq
+        s.decide_at = t + np.max(np.abs(dq) / limits) + self._config.settle_s
+        s.phase = Phase.SETTLING
+        s.kind = kind

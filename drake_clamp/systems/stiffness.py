@@ -20,31 +20,34 @@ controller.
 
 from __future__ import annotations
 
+from enum import IntEnum
+
 import numpy as np
+from pydrake.common.containers import namedview
 from pydrake.systems.framework import LeafSystem
 
 from drake_clamp.learning.kalman import column_measurements, initial_estimate, kalman_update
+from drake_clamp.learning.record import (NO_RECORD, RECORD_SIZE, THETA, THETA_CMD, WRENCH,
+                                         Failure, Phase, StepKind, make_record)
 from drake_clamp.scenario import SafetyConfig, StiffnessConfig
-from drake_clamp.systems.records import NO_RECORD, RECORD_SIZE, make_record
-from drake_clamp.systems.step_machine import (DONE, FAILED, FAILURES, PROBE_FAILURE,
-                                              StepMachineController)
+from drake_clamp.systems.records import Record
+from drake_clamp.systems.step_machine import MACHINE_FIELDS, StepMachineController
 
 # ---- the estimator ------------------------------------------------------------------------
-# state: [last record time, has previous, records seen, initialized, previous F (3),
-#         previous theta (3), previous theta_cmd (3), K (9), P (9), Q (9), probes (max x 4)]
-_E_TIME, _E_HAS_PREV, _E_SEEN, _E_INIT = range(4)
-_E_F, _E_THETA, _E_CMD = slice(4, 7), slice(7, 10), slice(10, 13)
-_E_K, _E_P, _E_Q = slice(13, 22), slice(22, 31), slice(31, 40)
-_E_BUFFER = 40
 MAX_PROBES = 60
+EstimatorState = namedview("EstimatorState", ("seen", "initialized"))
 
 
 class StiffnessEstimator(LeafSystem):
     """Input ``record`` (the controller's); outputs ``stiffness_estimate`` (K_m, 9, row-major:
     rows F_z, F_x, T_y in N/rad, N/rad, N m/rad; columns joints) and ``stiffness_variance``
     (9, its posterior variance P), both zero until the probes are in, and NaN if a joint's
-    probes never moved it.  dtheta is the change
-    of the record's sensed joint angles (``column_measurements``)."""
+    probes never moved it.  dtheta is the change of the record's sensed joint angles
+    (``column_measurements``).
+
+    Discrete state: ``progress`` (``EstimatorState``: records ``seen`` after the first,
+    ``initialized`` 0/1), ``previous`` (the last record read, a ``Record``), K, P, Q (9 each,
+    row-major) and the probes' measurements (``MAX_PROBES`` x [y (3), joint])."""
 
     def __init__(self, probe_records: int, min_measured_move_rad: float, variance_floor,
                  period_s: float):
@@ -55,67 +58,56 @@ class StiffnessEstimator(LeafSystem):
         self._min_move = float(min_measured_move_rad)
         self._floor = np.asarray(variance_floor, dtype=float)
         self._record = self.DeclareVectorInputPort("record", RECORD_SIZE)
-        size = _E_BUFFER + 4 * MAX_PROBES
-        state = np.zeros(size)
-        state[_E_TIME] = -1.0
-        self._state = self.DeclareDiscreteState(state)
+        self._progress = self.DeclareDiscreteState(2)
+        self._previous = self.DeclareDiscreteState(NO_RECORD)
+        self._K, self._P, self._Q = (self.DeclareDiscreteState(9) for _ in range(3))
+        self._buffer = self.DeclareDiscreteState(4 * MAX_PROBES)
         self.DeclarePeriodicDiscreteUpdateEvent(period_s, 0.0, self._update)
-        self.DeclareVectorOutputPort("stiffness_estimate", 9, self._output(_E_K),
-                                     {self.xd_ticket()})
-        self.DeclareVectorOutputPort("stiffness_variance", 9, self._output(_E_P),
-                                     {self.xd_ticket()})
-
-    def _output(self, part):
-        def calc(context, output):
-            output.SetFromVector(context.get_discrete_state(self._state).get_value()[part])
-        return calc
+        self.DeclareStateOutputPort("stiffness_estimate", self._K)
+        self.DeclareStateOutputPort("stiffness_variance", self._P)
 
     def _update(self, context, discrete_state):
-        s = context.get_discrete_state(self._state).get_value().copy()
-        r = self._record.Eval(context)
-        if r[0] < 0 or r[0] == s[_E_TIME]:
+        r = Record(self._record.Eval(context))
+        previous = Record(discrete_state.get_mutable_value(self._previous))
+        if r.time_s < 0 or r.time_s == previous.time_s:
             return
-        s[_E_TIME] = r[0]
-        F, theta, command = r[3:6], r[6:9], r[9:12]
-        if s[_E_HAS_PREV]:
-            seen = int(s[_E_SEEN])
-            for joint, y in column_measurements(F - s[_E_F], theta - s[_E_THETA],
-                                                command - s[_E_CMD], self._min_move).items():
+        progress = EstimatorState(discrete_state.get_mutable_value(self._progress))
+        K, P, Q = (discrete_state.get_mutable_value(group).reshape(3, 3)
+                   for group in (self._K, self._P, self._Q))
+        buffer = discrete_state.get_mutable_value(self._buffer).reshape(MAX_PROBES, 4)
+        if previous.time_s >= 0:
+            seen = int(progress.seen)
+            for joint, y in column_measurements(r[WRENCH] - previous[WRENCH],
+                                                r[THETA] - previous[THETA],
+                                                r[THETA_CMD] - previous[THETA_CMD],
+                                                self._min_move).items():
                 if seen < self._probes:
-                    start = _E_BUFFER + 4 * seen
-                    s[start:start + 4] = np.concatenate([y, [joint]])
-                elif s[_E_INIT]:
-                    K, P, Q = (s[p].reshape(3, 3) for p in (_E_K, _E_P, _E_Q))
+                    buffer[seen] = np.concatenate([y, [joint]])
+                elif progress.initialized:
                     for row in range(3):
                         K[row, joint], P[row, joint] = kalman_update(
                             K[row, joint], P[row, joint], y[row], Q[row, joint])
-                    s[_E_K], s[_E_P] = K.ravel(), P.ravel()
-            s[_E_SEEN] = seen + 1
-            if s[_E_SEEN] == self._probes and not s[_E_INIT]:
-                buffer = s[_E_BUFFER:_E_BUFFER + 4 * self._probes].reshape(-1, 4)
-                measured = np.any(buffer != 0, axis=1)
+            progress.seen = seen + 1
+            if progress.seen == self._probes and not progress.initialized:
+                probes = buffer[:self._probes]
+                measured = np.any(probes != 0, axis=1)
                 try:
-                    K0, sigma2 = initial_estimate(buffer[measured, :3], buffer[measured, 3],
+                    K0, sigma2 = initial_estimate(probes[measured, :3], probes[measured, 3],
                                                   self._floor)
                 except ValueError:  # a joint's probes never moved it: no estimate (NaN)
                     K0 = sigma2 = np.full((3, 3), np.nan)
-                s[_E_K], s[_E_P], s[_E_Q] = K0.ravel(), sigma2.ravel(), sigma2.ravel()
-                s[_E_INIT] = 1.0
-        s[_E_F], s[_E_THETA], s[_E_CMD], s[_E_HAS_PREV] = F, theta, command, 1.0
-        discrete_state.set_value(self._state, s)
+                K[:], P[:], Q[:] = K0, sigma2, sigma2
+                progress.initialized = 1.0
+        previous[:] = r[:]
 
 
 # ---- the controller ------------------------------------------------------------------------
-# state: [phase, decide at, failure (the base's), probes done, next joint of the pending
-#         increment (3 = none), increments, corrections, kind, force target, fallbacks,
-#         estimate state (0 probing, 1 waiting for the estimator's first estimate, 2 ready),
-#         pending dTheta (3), commanded theta (3), record (12)]
-(_PHASE, _DECIDE_AT, _FAILURE, _PROBES, _NEXT_JOINT, _INCREMENTS, _CORRECTIONS, _KIND,
- _TARGET, _FALLBACKS, _ESTIMATE) = range(11)
-_PENDING, _Q = slice(11, 14), slice(14, 17)
-_RECORD = slice(17, 17 + RECORD_SIZE)
-_SIZE = 17 + RECORD_SIZE
-_KINDS = ("initial", "probe", "increment", "correction", "joint_move")
+class Estimate(IntEnum):
+    """Where the controller is with the estimator's K."""
+
+    PROBING = 0
+    AWAITING = 1  # the last probe is recorded; the estimator takes a period
+    READY = 2
 
 
 def stiffness_moves(K: np.ndarray, dF: np.ndarray, max_condition: float,
@@ -139,101 +131,95 @@ def stiffness_moves(K: np.ndarray, dF: np.ndarray, max_condition: float,
 
 
 class StiffnessBasedController(StepMachineController):
-    """Inputs ``joint_position_measured`` (rad), ``wrench_measured`` ([F_z, F_x, T_y]) and
-    ``stiffness_estimate`` (9, from StiffnessEstimator); outputs ``joint_position_command``
-    (rad) and ``record``, from state."""
+    """Inputs ``joint_position_measured`` (rad), ``wrench_measured`` ([F_z, F_x, T_y] in N,
+    N, N m) and ``stiffness_estimate`` (9, from StiffnessEstimator); outputs
+    ``joint_position_command`` (rad, from ``initial_position``) and ``record``, from state.
 
-    Q, RECORD = _Q, _RECORD
+    ``State``: the base's fields, then ``probes`` (done), ``next_joint`` (of the pending
+    increment, 3 = none), ``increments``, ``corrections``, ``target`` (the force target, N),
+    ``fallbacks`` (damped solves) and ``estimate`` (Estimate); a further state group holds
+    the pending increment dTheta (rad)."""
+
+    State = namedview("StiffnessState", MACHINE_FIELDS + (
+        "probes", "next_joint", "increments", "corrections", "target", "fallbacks", "estimate"))
 
     def __init__(self, config: StiffnessConfig, safety: SafetyConfig, velocity_limit_rad_per_s,
-                 period_s: float):
+                 period_s: float, initial_position):
         self._limits = np.asarray(velocity_limit_rad_per_s, dtype=float)
         self._synchronized = config.variant == "synchronized"
-        super().__init__(config, safety, _SIZE, period_s)
+        super().__init__(config, safety, period_s, initial_position, {"next_joint": 3})
+        self._pending = self.DeclareDiscreteState(3)
         self._k_in = self.DeclareVectorInputPort("stiffness_estimate", 9)
 
     @property
     def probe_records(self) -> int:
         return 2 * 3 * self._config.probes_per_joint
 
-    def initialize(self, context, q0) -> None:
-        s = np.zeros(_SIZE)
-        s[_Q], s[_RECORD], s[_NEXT_JOINT] = q0, NO_RECORD, 3
-        context.SetDiscreteState(0, s)
-
     def counters(self, context) -> dict:
-        s = context.get_discrete_state(self._state).get_value()
-        iterations = int(s[_INCREMENTS] + s[_CORRECTIONS])
-        return {"iterations": iterations, "increments": int(s[_INCREMENTS]),
-                "corrections": int(s[_CORRECTIONS]), "probes": int(s[_PROBES]),
-                "fallbacks": int(s[_FALLBACKS]), "succeeded": int(s[_PHASE]) == DONE,
-                "failure_reason": FAILURES[int(s[_FAILURE])]}
+        s = self.state(context)
+        iterations = int(s.increments + s.corrections)
+        return {"iterations": iterations, "increments": int(s.increments),
+                "corrections": int(s.corrections), "probes": int(s.probes),
+                "fallbacks": int(s.fallbacks), **self._counters(s)}
 
-    def _update(self, context, discrete_state):
-        s = context.get_discrete_state(self._state).get_value().copy()
-        w = self._gate(context, s)
-        if w is not None:
-            self._step(context, w, s)
-        discrete_state.set_value(self._state, s)
-
-    def _step(self, context, w, s):
+    def _step(self, context, w, s, q_cmd, record, discrete_state):
         c, t = self._config, context.get_time()
         within = abs(w[1]) <= c.shear_threshold_N and abs(w[2]) <= c.torque_threshold_Nm
         K = self._k_in.Eval(context).reshape(3, 3)
-        if s[_ESTIMATE] == 1:  # the last probe is recorded; the estimator takes a period
+        pending = discrete_state.get_mutable_value(self._pending)
+        if s.estimate == Estimate.AWAITING:
             if np.any(np.isnan(K)):
-                s[_PHASE], s[_FAILURE] = FAILED, PROBE_FAILURE
+                self._fail(s, Failure.PROBE_DID_NOT_MOVE)
                 return
             if np.any(K):
-                s[_ESTIMATE] = 2
-                self._decide(t, w, within, s, K)
+                s.estimate = Estimate.READY
+                self._decide(t, w, within, s, q_cmd, pending, K)
             return
         q = self._q_in.Eval(context)
-        s[_RECORD] = make_record(t, _KINDS[int(s[_KIND])], within, w, q, s[_Q])
-        if s[_ESTIMATE] == 0 and s[_PROBES] >= self.probe_records:
-            s[_ESTIMATE] = 1  # decide once the estimator has read this record
+        record[:] = make_record(t, StepKind(int(s.kind)), within, w, q, q_cmd)
+        if s.estimate == Estimate.PROBING and s.probes >= self.probe_records:
+            s.estimate = Estimate.AWAITING  # decide once the estimator has read this record
         else:
-            self._decide(t, w, within, s, K)
+            self._decide(t, w, within, s, q_cmd, pending, K)
 
-    def _decide(self, t, w, within, s, K):
+    def _decide(self, t, w, within, s, q_cmd, pending, K):
         c = self._config
         dq = np.zeros(3)
-        if s[_PROBES] < self.probe_records:  # Algorithm 3 lines 8-12, repeated for sigma^2
-            p = int(s[_PROBES])
+        if s.probes < self.probe_records:  # Algorithm 3 lines 8-12, repeated for sigma^2
+            p = int(s.probes)
             joint, sign = p // (2 * c.probes_per_joint), 1.0 if p % 2 == 0 else -1.0
             dq[joint] = sign * c.probe_move_rad
-            s[_PROBES] += 1
-            kind = 1
-        elif s[_NEXT_JOINT] < 3:  # the rest of an increment, one joint at a time (lines 17-20)
-            joint = int(s[_NEXT_JOINT])
-            dq[joint] = s[_PENDING][joint]
-            s[_NEXT_JOINT] += 1
-            kind = 2 if joint == 2 else 4
+            s.probes += 1
+            kind = StepKind.PROBE
+        elif s.next_joint < 3:  # the rest of an increment, one joint at a time (lines 17-20)
+            joint = int(s.next_joint)
+            dq[joint] = pending[joint]
+            s.next_joint += 1
+            kind = StepKind.INCREMENT if joint == 2 else StepKind.JOINT_MOVE
         else:
-            if s[_INCREMENTS] + s[_CORRECTIONS] >= c.max_steps:
-                s[_PHASE], s[_FAILURE] = FAILED, 4
+            if s.increments + s.corrections >= c.max_steps:
+                self._fail(s, Failure.NO_CONVERGENCE)
                 return
             if within and w[0] >= c.target_normal_force_N:
-                s[_PHASE] = DONE
+                s.phase = Phase.DONE
                 return
             if within:  # lines 15-16: raise the target, plan the increment
-                s[_TARGET] = min(s[_TARGET] + c.normal_force_increment_N,
-                                 c.target_normal_force_N + c.final_margin_N)
-            dF = np.array([s[_TARGET] - w[0], -w[1], -w[2]])
+                s.target = min(s.target + c.normal_force_increment_N,
+                               c.target_normal_force_N + c.final_margin_N)
+            dF = np.array([s.target - w[0], -w[1], -w[2]])
             moves, fallback = stiffness_moves(K, dF, c.max_condition, c.max_joint_step_rad)
-            s[_FALLBACKS] += fallback
+            s.fallbacks += fallback
             if within and self._synchronized:  # ours: the whole move at once
                 dq = moves
-                s[_INCREMENTS] += 1
-                kind = 2
+                s.increments += 1
+                kind = StepKind.INCREMENT
             elif within:
-                s[_PENDING], s[_NEXT_JOINT] = moves, 1
+                pending[:], s.next_joint = moves, 1
                 dq[0] = moves[0]
-                s[_INCREMENTS] += 1
-                kind = 4
+                s.increments += 1
+                kind = StepKind.JOINT_MOVE
             else:  # lines 24-27: one correction move of all joints
                 dq = moves
-                s[_CORRECTIONS] += 1
-                kind = 3
-        self._start_move(s, t, dq, self._limits)
-        s[_KIND] = kind
+                s.corrections += 1
+                kind = StepKind.CORRECTION
+        self._start_move(s, q_cmd, t, dq, self._limits, kind)
