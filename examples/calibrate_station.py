@@ -5,7 +5,8 @@
 
 import sys
 
-from drake_clamp.experiments.calibration import calibration_table, measure_stiffness
+from drake_clamp.experiments.calibration import measure_stiffness
+from drake_clamp.report.markdown import calibration_table
 from drake_clamp.scenario import StationConfig
 
 config = StationConfig()

@@ -8,7 +8,8 @@ About 10 minutes on 2 cores."""
 import argparse
 import json
 
-from drake_clamp.experiments.sensitivity import latency_sensitivity, sensitivity_markdown
+from drake_clamp.experiments.sensitivity import latency_sensitivity
+from drake_clamp.report.markdown import sensitivity_markdown
 from drake_clamp.scenario import Scenario
 
 parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])

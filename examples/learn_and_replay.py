@@ -4,7 +4,8 @@ pose map of the accepted points, and replay it 8x faster as joint velocities.
     python examples/learn_and_replay.py
 """
 
-from drake_clamp.experiments.chapter3 import learn, replay
+from drake_clamp.experiments.chapter3 import learn
+from drake_clamp.experiments.replay import replay
 from drake_clamp.learning.loess import LoessPoseMap
 from drake_clamp.scenario import Scenario
 
@@ -13,6 +14,6 @@ learned = learn(scenario)
 print({k: learned.summary[k] for k in ("succeeded", "iterations", "corrections", "duration_s")})
 
 pose_map = LoessPoseMap.from_log(learned.log)  # theta(F_z) from the red points of Fig. 3.3
-trace, result = replay(scenario, pose_map, learned.summary["duration_s"], speed=8.0,
-                       tool_location_m=scenario.station.tool_location_m)
-print(result)
+result = replay(scenario, pose_map, learned.summary["duration_s"], speed=8.0,
+                tool_location_m=scenario.station.tool_location_m)
+print(result.summary)

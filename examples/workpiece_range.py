@@ -29,7 +29,7 @@ from pathlib import Path
 import numpy as np
 
 from drake_clamp.experiments.calibration import beam_normal_stiffness_N_per_mm
-from drake_clamp.experiments.chapter3 import replay
+from drake_clamp.experiments.replay import replay
 from drake_clamp.experiments.chapter5 import measure_location
 from drake_clamp.experiments.interaction import run_interaction
 from drake_clamp.learning.gp_pose_map import GpPoseMap, PoseMapAtLocation
@@ -122,9 +122,9 @@ def _gp_map(scenario, case, measured, limits, out, progress) -> None:
     for key, location in (("gp_replay_measured", case.gp_locations_m[0]),
                           ("gp_replay", case.location_m)):
         at = PoseMapAtLocation(gp, location, case.target_N)
-        _, out[key] = replay(scenario, at, scenario.pose_map.measurement_duration_s, GP_SPEED,
-                             location, limits=limits, target_N=case.target_N,
-                             make_source=GpPoseMapTrajectorySource)
+        out[key] = replay(scenario, at, scenario.pose_map.measurement_duration_s, GP_SPEED,
+                          location, limits=limits, target_N=case.target_N,
+                          make_source=GpPoseMapTrajectorySource).summary
         out[key]["location_m"] = location
         progress(f"  GP replay at {1e3 * location:.0f} mm: {_replay_text(out[key])}")
 
@@ -160,8 +160,8 @@ def run_case(case: Workpiece, heuristic: bool = False, probe: bool = True,
     lap("stiffness")
     if run.summary["succeeded"]:
         loess = LoessPoseMap.from_log(run.log, scenario.replay.loess_frac)
-        _, out["loess_replay"] = replay(scenario, loess, run.summary["duration_s"], LOESS_SPEED,
-                                        case.location_m, limits=limits, target_N=case.target_N)
+        out["loess_replay"] = replay(scenario, loess, run.summary["duration_s"], LOESS_SPEED,
+                                     case.location_m, limits=limits, target_N=case.target_N).summary
         progress(f"  LOESS replay at X_w: {_replay_text(out['loess_replay'])}")
         lap("loess_replay")
     # The GP map of two measurements, GP_OFFSET_M either side of X_w.

@@ -2,7 +2,8 @@
 
 import numpy as np
 
-from drake_clamp.experiments.chapter3 import learn, replay, replay_limits
+from drake_clamp.experiments.chapter3 import learn
+from drake_clamp.experiments.replay import replay, replay_limits
 from drake_clamp.learning.loess import LoessPoseMap
 from drake_clamp.scenario import Scenario
 
@@ -10,7 +11,8 @@ from drake_clamp.scenario import Scenario
 def test_learn_at_415_and_replay_at_2x_within_the_limits():
     scenario = Scenario()
     scenario.heuristic.target_normal_force_N = 4.0  # a short run: about 12 steps
-    result = learn(scenario, max_duration_s=120.0)
+    scenario.heuristic.max_duration_s = 120.0
+    result = learn(scenario)
     s = result.summary
     assert s["succeeded"], s["failure_reason"]
     assert s["final_normal_force_N"] >= 4.0
@@ -23,7 +25,7 @@ def test_learn_at_415_and_replay_at_2x_within_the_limits():
     assert np.all(steps >= 1.2) and np.all(steps < 1.5)
 
     pose_map = LoessPoseMap.from_log(result.log)
-    trace, r = replay(scenario, pose_map, s["duration_s"], 2.0, 0.415)
+    r = replay(scenario, pose_map, s["duration_s"], 2.0, 0.415).summary
     shear_limit, torque_limit = replay_limits(scenario)
     assert r["duration_s"] == s["duration_s"] / 2
     assert r["max_abs_shear_N"] <= shear_limit and r["max_abs_torque_Nm"] <= torque_limit

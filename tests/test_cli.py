@@ -1,11 +1,13 @@
 """The command line as a user runs it: JSON keys, report folders, the diagram picture."""
 
 import json
+import os
 from pathlib import Path
 
 import pytest
 
-from drake_clamp.cli import main
+from drake_clamp import __version__
+from drake_clamp.cli import build_parser, main, resolve_jobs
 from drake_clamp.diagrams import stable_graphviz
 from drake_clamp.scenario import StationConfig
 from drake_clamp.station.station import MakeClampStation
@@ -37,6 +39,7 @@ pose_map:
 """
 
 
+@pytest.mark.slow  # every chapter, about 5 minutes; the chapters' own tests cover the parts
 def test_demo_writes_a_report_and_never_writes_into_a_foreign_folder(tmp_path):
     out = tmp_path / "report"
     config = tmp_path / "quick.yaml"
@@ -110,7 +113,7 @@ def test_reproduce_from_a_folder_without_a_log_exits_2(tmp_path, capsys):
 
 
 def test_report_folder_is_reused_only_when_it_is_ours(tmp_path):
-    from drake_clamp.report import OutputError, prepare_report_dir
+    from drake_clamp.report.output import OutputError, prepare_report_dir
     ours = prepare_report_dir(tmp_path / "r")
     (ours / "old.png").write_text("x")
     assert prepare_report_dir(ours) == ours  # an earlier report may be replaced
@@ -144,3 +147,58 @@ def test_learn_runs_either_algorithm_and_exits_1_with_one_reason_when_it_fails(t
     reason = summary["failure_reason"]
     assert "\n" not in reason and reason.startswith("torque over its safety limit after 1 increment")
     assert "2 mm increment changed" in reason and "try " in reason
+
+
+def _one_line_exit_2(capsys, argv) -> str:
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("drake-clamp: "), err
+    return err[0]
+
+
+@pytest.mark.parametrize("command", ["compare-stiffness", "pose-map"])
+def test_bad_jobs_exit_2_before_any_folder_is_made(tmp_path, capsys, command):
+    out = tmp_path / "out"
+    for jobs in ("0", "-3"):
+        line = _one_line_exit_2(capsys, [command, "--jobs", jobs, "--out", str(out)])
+        assert f"--jobs: must be a positive number" in line and f"(got {jobs})" in line
+        assert not out.exists()
+
+
+def test_jobs_minus_one_means_every_core(capsys):
+    import os
+    assert resolve_jobs(-1) == (os.cpu_count() or 1)
+    assert "all" in capsys.readouterr().out and resolve_jobs(3) == 3
+
+
+def test_unwritable_outputs_exit_2_before_simulating(tmp_path, capsys):
+    missing = tmp_path / "nodir" / "x.json"
+    line = _one_line_exit_2(capsys, ["push", "--json", str(missing)])
+    assert "--json" in line and "does not exist" in line
+    line = _one_line_exit_2(capsys, ["learn", "--out", str(tmp_path), "--html", str(tmp_path)])
+    assert "--html" in line and "is a folder" in line
+    (tmp_path / "afile").write_text("keep me")
+    line = _one_line_exit_2(capsys, ["learn", "--out", str(tmp_path / "afile" / "run")])
+    assert "--out" in line and "is a file, not a folder" in line
+    locked = tmp_path / "locked"
+    locked.mkdir()
+    locked.chmod(0o500)
+    try:
+        if not os.access(locked, os.W_OK):  # root may write anywhere
+            line = _one_line_exit_2(capsys, ["compare-stiffness", "--out", str(locked / "r")])
+            assert "not writable" in line
+    finally:
+        locked.chmod(0o700)
+    assert (tmp_path / "afile").read_text() == "keep me"
+
+
+def test_version_and_help_read_as_plain_text(capsys):
+    with pytest.raises(SystemExit) as exit_:
+        main(["--version"])
+    assert exit_.value.code == 0 and capsys.readouterr().out.strip() == f"drake-clamp {__version__}"
+    text = build_parser().format_help()
+    assert "``" not in text and "demo" in text
+    with pytest.raises(SystemExit):
+        main(["demo", "--help"])
+    demo = " ".join(capsys.readouterr().out.split())
+    assert all(part in demo for part in ("calibration", "chapter 3", "chapter 4", "chapter 5"))

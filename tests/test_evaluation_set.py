@@ -3,30 +3,17 @@ set disjoint from the candidates, and the true errors learn_pose_map records on 
 
 import numpy as np
 import pytest
-from sklearn.gaussian_process import GaussianProcessRegressor
-from sklearn.gaussian_process.kernels import RBF, ConstantKernel, WhiteKernel
 
 from drake_clamp.learning.active import learn_pose_map, sigma_bar
-from drake_clamp.learning.gp_pose_map import GpPoseMap, _inputs
+from drake_clamp.learning.gp_pose_map import GpPoseMap
 from drake_clamp.scenario import Scenario, ScenarioError, load_scenario, validate
 
 
-def _fixed_map():
-    """Three GPs with fixed hyperparameters (c = 1, RBF length 0.5, white noise n = 0.25 in
-    normalised units) on two points 6 scaled units apart (uncorrelated: exp(-72))."""
-    X = _inputs([0.0, 0.0], [0.3, 0.9])
-    models = []
-    for y in ([0.0, 0.2], [1.0, 1.4], [-0.5, -0.5]):
-        kernel = ConstantKernel(1.0, "fixed") * RBF(0.5, "fixed") + WhiteKernel(0.25, "fixed")
-        models.append(GaussianProcessRegressor(kernel, normalize_y=True, optimizer=None).fit(X, y))
-    return GpPoseMap(models)
-
-
-def test_latent_std_by_hand_on_a_map_with_fixed_hyperparameters():
+def test_latent_std_by_hand_on_a_map_with_fixed_hyperparameters(fixed_gp_map):
     # At a training point, in normalised units: latent var = c - c^2/(c + n) = 1 - 1/1.25 =
     # 0.2, and a new measurement's var = 0.2 + n = 0.45; times the targets' std^2 (0.1^2,
     # 0.2^2, and 1 for the constant third joint, whose zero std scikit-learn takes as 1).
-    gp = _fixed_map()
+    gp = fixed_gp_map
     mean, latent = gp.predict([0.0], 0.3)
     _, total = gp.predict([0.0], 0.3, include_noise=True)
     assert mean[0] == pytest.approx([0.1 - 0.1 * 0.8, 1.2 - 0.2 * 0.8, -0.5])

@@ -48,10 +48,23 @@ def test_sigma_bar_and_the_argmax_of_eq_5_8_on_a_fixed_set():
     deltas = [accumulated_variance(gp, x, FORCES) for x in unexplored]
     assert deltas[0] < deltas[1] < deltas[2]  # farther from the data, more variance
     assert next_location(gp, unexplored, FORCES) == 0.415
-    worst = max(gp.predict(FORCES, x)[1].max() for x in unexplored)
-    assert sigma_bar(gp, unexplored, FORCES) == pytest.approx(worst)
-    assert deltas[2] == pytest.approx(np.sum(gp.predict(FORCES, 0.415)[1] ** 2), rel=1e-6)
     assert sigma_bar(gp, [], FORCES) == 0.0
+
+
+def test_sigma_bar_and_eq_5_8_by_hand_on_a_map_with_fixed_hyperparameters(fixed_gp_map):
+    # Far from both training points (X_w = 0.6 m, 3 scaled units from each: correlation
+    # exp(-18)) the latent variance is the prior's, c = 1 times each joint's target variance
+    # (0.1^2, 0.2^2, and 1 for the constant third joint): sigma_bar = 1 rad there.  At a
+    # training point (F = 0, X_w = 0.3) it is 1 - 1/1.25 = 0.2 of that: sqrt(0.2) rad.
+    gp = fixed_gp_map
+    assert sigma_bar(gp, [0.6], [0.0]) == pytest.approx(1.0, rel=1e-6)
+    assert sigma_bar(gp, [0.3], [0.0]) == pytest.approx(0.2 ** 0.5, rel=1e-9)
+    assert sigma_bar(gp, [0.3, 0.6], [0.0]) == pytest.approx(1.0, rel=1e-6)  # the worst
+    # Eq. 5.8 at 0.6 m over F = 0 and 5 N: the trace of the latent covariance, 2 forces x
+    # (0.01 + 0.04 + 1) rad^2; at 0.3 m and F = 0 alone, 0.2 x 1.05.
+    assert accumulated_variance(gp, 0.6, [0.0, 5.0]) == pytest.approx(2 * 1.05, rel=1e-6)
+    assert accumulated_variance(gp, 0.3, [0.0]) == pytest.approx(0.2 * 1.05, rel=1e-9)
+    assert next_location(gp, [0.3, 0.6, 0.9], [0.0]) == 0.6
 
 
 def test_active_learner_stops_at_epsilon_and_never_measures_twice():

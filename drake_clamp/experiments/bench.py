@@ -14,36 +14,36 @@ import statistics
 
 from drake_clamp.experiments.push import run_push
 from drake_clamp.experiments.runner import run_station
-from drake_clamp.scenario import PushConfig, StationConfig
+from drake_clamp.scenario import PushConfig, Scenario, StationConfig
 from drake_clamp.systems.force_push import NormalForcePush
 
 
-def run_closed_loop(config: StationConfig, duration_s: float, target_N: float = 10.0):
+def run_closed_loop(config: StationConfig, duration_s: float, start_s: float,
+                    target_N: float = 10.0):
     """The station with the NormalForcePush controller in the loop."""
 
     def add_commander(builder, station):
         controller = builder.AddNamedSystem("controller", NormalForcePush(
             station.kinematics, target_N, config.arm.command_period_s,
-            start_s=config.sensor.tare_time_s + 0.2))
+            start_s=start_s, initial_position=station.initial_joint_angles))
         builder.Connect(controller.get_output_port(),
                         station.diagram.GetInputPort("joint_position_command"))
         for name in ("joint_position_measured", "wrench_measured"):
             builder.Connect(station.diagram.GetOutputPort(name), controller.GetInputPort(name))
 
-        def initialize(root_context):
-            controller.GetMyMutableContextFromRoot(root_context).SetDiscreteState(
-                0, station.initial_joint_angles)
-        return initialize
-
     return run_station(config, add_commander, duration_s)
 
 
-def benchmark(config: StationConfig, duration_s: float = 10.0, repeats: int = 3) -> dict:
-    push = PushConfig(duration_s=duration_s * 0.6, hold_s=duration_s * 0.4 - 0.3)
+def benchmark(scenario: Scenario, duration_s: float = 10.0, repeats: int = 3) -> dict:
+    """Median real-time factors over ``repeats`` runs of ``duration_s`` simulated seconds
+    each: the scripted push (starting at ``push.start_s``) and the closed loop."""
+    config = scenario.station
+    push = PushConfig(start_s=scenario.push.start_s, duration_s=duration_s * 0.6,
+                      hold_s=duration_s * 0.4 - scenario.push.start_s)
     station_runs, loop_runs = [], []
     for _ in range(repeats):
         station_runs.append(run_push(config, push))
-        loop_runs.append(run_closed_loop(config, duration_s))
+        loop_runs.append(run_closed_loop(config, duration_s, scenario.push.start_s))
     station_rtf = statistics.median(t.realtime_factor for t in station_runs)
     loop_rtf = statistics.median(t.realtime_factor for t in loop_runs)
     return {

@@ -25,6 +25,7 @@ from drake_clamp.station.station import MakeClampStation
 # Thesis section 3.1.1, at the initial pose with the guide at 415 mm.
 TARGETS_N_PER_MM = {"robot_normal_N_per_mm": 5.17, "robot_shear_N_per_mm": 6.30,
                     "beam_normal_N_per_mm": 0.18, "beam_axial_N_per_mm": 10.12}
+TARGETS_LOCATION_M = 0.415
 
 SETTLE_S = 1.0
 HOLD_S = 6.0
@@ -112,16 +113,3 @@ def measure_stiffness(config: StationConfig) -> dict:
         3 * config.beam.bending_rigidity_Nm2 / config.tool_location_m**3 * 1e-3)
     summary["tool_location_m"] = config.tool_location_m
     return summary
-
-
-def calibration_table(summary: dict) -> str:
-    """Markdown table of measured figures beside the thesis's targets."""
-    lines = ["| quantity | measured (N/mm) | thesis (N/mm) | error |", "|---|---|---|---|"]
-    for key, target in TARGETS_N_PER_MM.items():
-        value = summary[key]
-        lines.append(f"| {key} | {value:.3f} | {target:.2f} | {100 * (value / target - 1):+.1f}% |")
-    lines.append(f"| Euler-Bernoulli 3EI/L^3, free length | "
-                 f"{summary['beam_normal_analytic_N_per_mm']:.3f} | | |")
-    lines.append(f"| Euler-Bernoulli 3EI/X_w^3, nominal length | "
-                 f"{summary['beam_normal_analytic_nominal_length_N_per_mm']:.3f} | | |")
-    return "\n".join(lines)

@@ -11,6 +11,7 @@ corrections' share of N_i in percent, both exactly as Table 4.2 defines them.
 from __future__ import annotations
 
 import copy
+from typing import Callable
 
 import numpy as np
 from joblib import Parallel, delayed
@@ -19,7 +20,7 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput, TrajectorySource
 from pydrake.trajectories import PiecewisePolynomial
 
-from drake_clamp.experiments.interaction import run_interaction
+from drake_clamp.experiments.interaction import InteractionResult, run_interaction
 from drake_clamp.learning.interaction_log import InteractionLog
 from drake_clamp.scenario import Scenario
 from drake_clamp.station.station import MakeClampStation
@@ -27,7 +28,6 @@ from drake_clamp.station.variation import trial_variation_summary
 
 HEURISTIC_INCREMENTS_N = (0.67, 0.88, 1.03, 1.20, 1.35, 1.62)  # Table 4.2, without estimation
 STIFFNESS_INCREMENTS_N = (0.5, 0.75, 1.00, 1.25, 1.50, 1.62)  # Table 4.2, with estimation
-THRESHOLD_TRIALS = 5
 
 
 def increment_force_changes(log: InteractionLog) -> np.ndarray:
@@ -80,12 +80,16 @@ def nearest_increments(increments, count: int) -> list[float]:
     return sorted(sorted(increments, key=lambda f: abs(f - 1.0))[:count])
 
 
-def campaign(scenario: Scenario, trials: int = 7, jobs: int = 2, progress=None,
-             cells_per_method: int = 6) -> dict:
+def campaign(scenario: Scenario, trials: int | None = None, jobs: int = 2,
+             progress: Callable[[str], None] = lambda line: None,
+             cells_per_method: int | None = None) -> dict:
     """Table 4.2 in simulation, for the heuristic and both variants of Algorithm 3, with one
     set of safety limits: rows per method and increment, and the ratios at about 1 N.
-    ``cells_per_method`` < 6 keeps only the increments nearest 1 N (a shorter campaign)."""
-    progress = progress or (lambda line: print(line, flush=True))
+    ``trials`` per cell and ``cells_per_method`` (< 6 keeps only the increments nearest 1 N)
+    default to ``scenario.compare``."""
+    trials = scenario.compare.trials if trials is None else trials
+    cells_per_method = scenario.compare.cells_per_method if cells_per_method is None \
+        else cells_per_method
     gain = heuristic_force_gain_N_per_m(scenario)
     cells = [("heuristic", "as_written", target / gain, target)
              for target in nearest_increments(HEURISTIC_INCREMENTS_N, cells_per_method)]
@@ -108,7 +112,7 @@ def campaign(scenario: Scenario, trials: int = 7, jobs: int = 2, progress=None,
     for algorithm, variant, _, target in cells:
         cell = [r for r in results if r["variant"] == variant and r["algorithm"] == algorithm
                 and r["target_increment_N"] == target]
-        rows.append(_row(algorithm, variant, target, cell))
+        rows.append(cell_row(algorithm, variant, target, cell))
     by_variant = {variant: ratios_at_1N(rows, variant) for _, variant in METHODS[1:]}
     chosen = scenario.stiffness.variant
     safety = scenario.safety
@@ -123,7 +127,8 @@ def campaign(scenario: Scenario, trials: int = 7, jobs: int = 2, progress=None,
             "heuristic_force_gain_N_per_mm": 1e-3 * gain, "trials": results}
 
 
-def _row(algorithm: str, variant: str, target: float, cell: list[dict]) -> dict:
+def cell_row(algorithm: str, variant: str, target: float, cell: list[dict]) -> dict:
+    """One row of Table 4.2: means and sample deviations over a cell's trials."""
     def stat(key):
         values = np.array([r[key] for r in cell], dtype=float)
         return float(values.mean()), float(values.std(ddof=1)) if len(values) > 1 else 0.0
@@ -167,33 +172,15 @@ def ratios_at_1N(rows: list[dict], variant: str) -> dict:
             "all_succeeded": valid}
 
 
-def table_markdown(summary: dict) -> str:
-    """Table 4.2 as Markdown, with durations, success rates and whole-run peaks."""
-    lines = ["| method | dF_z (N) | N_i | N_c (% of N_i) | duration (s) | success | "
-             "final F_z (N) | peak abs F_x (N): max (mean ± std) | peak abs T_y (N m) |",
-             "|---|---|---|---|---|---|---|---|---|"]
-    for r in summary["rows"]:
-        increment = (f"{r['normal_force_increment_N']:.2f} ± {r['normal_force_increment_std_N']:.2f}"
-                     if r["algorithm"] == "heuristic" else f"{r['normal_force_increment_N']:.2f}")
-        method = "heuristic" if r["algorithm"] == "heuristic" else f"stiffness, {r['variant']}"
-        lines.append(
-            f"| {method} | {increment} | {r['iterations_mean']:.1f} ± {r['iterations_std']:.1f} | "
-            f"{r['correction_share_percent_mean']:.0f} ± {r['correction_share_percent_std']:.0f} | "
-            f"{r['duration_s_mean']:.1f} ± {r['duration_s_std']:.1f} | "
-            f"{100 * r['success_rate']:.0f}% | "
-            f"{r['final_normal_force_N_mean']:.2f} ± {r['final_normal_force_N_std']:.2f} | "
-            f"{r['peak_abs_shear_N']:.1f} ({r['peak_abs_shear_N_mean']:.1f} ± "
-            f"{r['peak_abs_shear_N_std']:.1f}) | {r['peak_abs_torque_Nm']:.2f} |")
-    return "\n".join(lines)
-
-
-def threshold_procedure(scenario: Scenario, trials: int = THRESHOLD_TRIALS,
-                        settle_s: float = 1.5) -> dict:
+def threshold_procedure(scenario: Scenario, trials: int | None = None) -> dict:
     """Section 4.1.2: move each joint by the smallest command from the initial pose (and
-    back), and average the resulting |F_x| and |T_y| over ``trials`` seeded trials.
+    back), and average the resulting |F_x| and |T_y| over ``trials`` seeded trials (default
+    ``compare.threshold_trials``), each move held ``compare.threshold_settle_s``.
 
     Returns per-joint means and the thresholds: the largest per-joint mean, so that after
     any single minimum move a correction can land inside the band."""
+    trials = scenario.compare.threshold_trials if trials is None else trials
+    settle_s = scenario.compare.threshold_settle_s
     eps = scenario.station.arm.min_joint_move_rad
     station_cfg = scenario.station
     shear = np.zeros((trials, 3))
@@ -203,7 +190,7 @@ def threshold_procedure(scenario: Scenario, trials: int = THRESHOLD_TRIALS,
         station = MakeClampStation(station_cfg)
         builder.AddNamedSystem("station", station.diagram)
         q0 = station.initial_joint_angles
-        start = station_cfg.sensor.tare_time_s + 0.2
+        start = scenario.compare.threshold_start_s
         times, knots = [0.0], [q0]
         for i in range(3):
             moved = q0.copy()
@@ -236,29 +223,12 @@ def threshold_procedure(scenario: Scenario, trials: int = THRESHOLD_TRIALS,
             "trials": trials, "thesis_shear_threshold_N": 7.5, "thesis_torque_threshold_Nm": 0.15}
 
 
-def run_compare(scenario: Scenario, out, trials: int = 7, jobs: int = 2,
-                cells_per_method: int = 6) -> dict:
-    """``drake-clamp compare-stiffness``: the campaign, Table 4.2 (Markdown and JSON), the
-    threshold procedure, and Figs. 4.3-4.6 in ``out``."""
-    from drake_clamp.report import plot_campaign, plot_wrench, prepare_report_dir, write_json
-
-    out = prepare_report_dir(out)
-    print("threshold procedure (section 4.1.2): each joint moved by the smallest command, "
-          f"{THRESHOLD_TRIALS} trials ...", flush=True)
-    thresholds = threshold_procedure(scenario)
-    print(f"  thresholds: |F_x| {thresholds['shear_threshold_N']:.2f} N (thesis 7.5), "
-          f"|T_y| {thresholds['torque_threshold_Nm']:.3f} N m (thesis 0.15)")
-    print(f"campaign: heuristic and two variants of Algorithm 3 x 6 increments x {trials} trials, "
-          f"joint sensor on the {scenario.station.arm.joint_sensor} side ...", flush=True)
-    summary = campaign(scenario, trials, jobs, cells_per_method=cells_per_method)
-    summary["thresholds"] = thresholds
-    plot_campaign(summary, "iterations", "iterations N_i", out / "iterations.png",
-                  "Iterations to reach 10 N (Fig. 4.3)")
-    plot_campaign(summary, "duration_s", "duration (s)", out / "duration.png",
-                  "Time to reach 10 N")
-    plot_campaign(summary, "correction_share_percent", "correction steps N_c (% of N_i)",
-                  out / "correction_share.png", "Share of correction steps (Fig. 4.6)")
-    for (algorithm, variant), figure in zip(METHODS, ("4.4", "4.5", "4.5")):
+def example_trials(scenario: Scenario, summary: dict) -> list[tuple[dict, dict, InteractionResult]]:
+    """Figs. 4.4 and 4.5: for each method, the cell nearest 1 N and, in it, the trial whose
+    iteration count is nearest the cell's mean, rerun on its seed (the same run).  Returns
+    (row, trial, result) per method in ``METHODS`` order."""
+    examples = []
+    for algorithm, variant in METHODS:
         row = min((r for r in summary["rows"] if r["algorithm"] == algorithm
                    and r["variant"] == variant),
                   key=lambda r: abs(r["normal_force_increment_N"] - 1.0))
@@ -271,23 +241,5 @@ def run_compare(scenario: Scenario, out, trials: int = 7, jobs: int = 2,
         else:
             config.stiffness.normal_force_increment_N = closest["increment"]
             config.stiffness.variant = variant
-        result = run_interaction(config, algorithm, seed=closest["seed"])
-        c = config.heuristic if algorithm == "heuristic" else config.stiffness
-        outcome = "succeeded" if closest["succeeded"] else f"failed: {closest['failure_reason']}"
-        plot_wrench(result.trace, out / f"trial_{algorithm}_{variant}.png",
-                    f"Fig. {figure}: {algorithm} ({variant}), dF_z = "
-                    f"{row['normal_force_increment_N']:.2f} N, N_i = {closest['iterations']}, "
-                    f"{outcome}",
-                    bands=[c.target_normal_force_N, c.shear_threshold_N, c.torque_threshold_Nm],
-                    log=result.log)
-    (out / "table_4_2.md").write_text(table_markdown(summary) + "\n")
-    public = {k: v for k, v in summary.items() if k != "trials"}
-    write_json(out / "compare_stiffness.json", public)
-    print(table_markdown(summary))
-    for variant, ratios in summary["ratios_by_variant"].items():
-        if ratios["all_succeeded"]:
-            print(f"at about 1 N, heuristic / stiffness ({variant}): iterations "
-                  f"{ratios['iteration_ratio_at_1N']:.2f}x, time {ratios['time_ratio_at_1N']:.2f}x")
-        else:
-            print(f"at about 1 N, stiffness ({variant}): not every trial succeeded; no ratio")
-    return public
+        examples.append((row, closest, run_interaction(config, algorithm, seed=closest["seed"])))
+    return examples

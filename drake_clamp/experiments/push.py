@@ -27,9 +27,11 @@ def push_command(station, push: PushConfig, start_s: float) -> PiecewisePolynomi
     return PiecewisePolynomial.CubicShapePreserving(times, knots, zero_end_point_derivatives=True)
 
 
-def run_push(config: StationConfig, push: PushConfig, meshcat=None) -> Trace:
-    """Simulates the scripted push and returns its trace (starts after the sensor tare)."""
-    start = config.sensor.tare_time_s + 0.2
+def run_push(config: StationConfig, push: PushConfig, meshcat=None,
+             recording_fps: float | None = None) -> Trace:
+    """Simulates the scripted push and returns its trace (starts at ``push.start_s``, after
+    the sensor's tare)."""
+    start = push.start_s
 
     def add_commander(builder, station):
         source = builder.AddNamedSystem("push_command", TrajectorySource(
@@ -37,9 +39,8 @@ def run_push(config: StationConfig, push: PushConfig, meshcat=None) -> Trace:
         builder.Connect(source.get_output_port(),
                         station.diagram.GetInputPort("joint_position_command"))
 
-    trace = run_station(config, add_commander, start + push.duration_s + push.hold_s, meshcat)
-    trace.extra["push_start_s"] = start
-    return trace
+    return run_station(config, add_commander, start + push.duration_s + push.hold_s, meshcat,
+                       recording_fps=recording_fps)
 
 
 def push_summary(trace: Trace, push: PushConfig) -> dict:

@@ -16,7 +16,7 @@ import copy
 import numpy as np
 from joblib import Parallel, delayed
 
-from drake_clamp.experiments.chapter3 import replay, velocity_limit_speed
+from drake_clamp.experiments.replay import fastest_acceptable_speed, sweep, velocity_limit_speed
 from drake_clamp.experiments.chapter5 import measure_location
 from drake_clamp.experiments.interaction import run_interaction
 from drake_clamp.learning.gp_pose_map import GpPoseMap, PoseMapAtLocation
@@ -31,19 +31,13 @@ SPEEDS = (1, 2, 4, 8, 16, 24, 32, 48, 64, 96, 128, 192, 256, 384, 512)
 
 
 def _sweep(scenario, pose_map, duration_s, location_m, target_N, make_source, limits=None):
-    results = []
-    for speed in SPEEDS:
-        _, result = replay(scenario, pose_map, duration_s, speed, location_m, limits=limits,
-                           make_source=make_source, target_N=target_N)
-        results.append(result)
-        if not result["acceptable"]:
-            break
-    fastest = max((r["speed"] for r in results if r["acceptable"]), default=None)
-    first_failure = next((r for r in results if not r["acceptable"]), None)
-    return {"fastest_acceptable_speed": fastest,
+    results = sweep(scenario, pose_map, duration_s, SPEEDS, location_m, limits=limits,
+                    make_source=make_source, target_N=target_N)
+    first_failure = next((r.summary for r in results if not r.acceptable), None)
+    return {"fastest_acceptable_speed": fastest_acceptable_speed(results),
             "failed_at_speed": first_failure["speed"] if first_failure else None,
             "failed_on": first_failure["failed_on"] if first_failure else [],
-            "replays": results}
+            "replays": [r.summary for r in results]}
 
 
 def one_latency(scenario: Scenario, latency_s: float) -> dict:
@@ -82,21 +76,3 @@ def latency_sensitivity(scenario: Scenario, latencies_s=LATENCIES_S, jobs: int =
     the unmeasured one (GP)."""
     rows = Parallel(n_jobs=jobs)(delayed(one_latency)(scenario, latency) for latency in latencies_s)
     return {"rows": rows, "speeds": list(SPEEDS), "gp_locations_m": list(GP_LOCATIONS_M)}
-
-
-def sensitivity_markdown(summary: dict) -> str:
-    def cell(sweep):
-        fastest = sweep["fastest_acceptable_speed"]
-        if sweep["failed_at_speed"] is None:
-            binds = f"none up to {SPEEDS[-1]}x"
-        else:
-            binds = f"{', '.join(sweep['failed_on'])} at {sweep['failed_at_speed']:g}x"
-        return f"{'none' if fastest is None else f'{fastest:g}x'} | {binds} | {sweep['velocity_limit_speed']:.0f}x"
-
-    lines = ["| latency (ms) | learned location: fastest | fails on | velocity-limit speed "
-             "| 355 mm (GP): fastest | fails on | velocity-limit speed |",
-             "|---|---|---|---|---|---|---|"]
-    for row in summary["rows"]:
-        lines.append(f"| {1e3 * row['latency_s']:.0f} | {cell(row['learned_location'])} | "
-                     f"{cell(row['unmeasured_location'])} |")
-    return "\n".join(lines)

@@ -45,7 +45,9 @@ class PoseMapFileError(ValueError):
     for another station."""
 
 
-def _inputs(force_N, location_m) -> np.ndarray:
+def scaled_inputs(force_N, location_m) -> np.ndarray:
+    """The GP's inputs (n, 2): [F_z / FORCE_SCALE_N, X_w / LOCATION_SCALE_M], dimensionless;
+    a scalar ``location_m`` is broadcast to every force."""
     force = np.atleast_1d(np.asarray(force_N, dtype=float))
     location = np.broadcast_to(np.asarray(location_m, dtype=float), force.shape)
     return np.column_stack([force / FORCE_SCALE_N, location / LOCATION_SCALE_M])
@@ -87,7 +89,7 @@ class GpPoseMap:
     def fit(cls, force_N, location_m, theta_rad, station: dict | None = None,
             seed: int = 0) -> "GpPoseMap":
         """Trains one GP per joint on samples (F_z, X_w) -> theta (n, 3)."""
-        X = _inputs(force_N, location_m)
+        X = scaled_inputs(force_N, location_m)
         theta = np.asarray(theta_rad, dtype=float).reshape(len(X), -1)
         models = []
         with warnings.catch_warnings():
@@ -109,7 +111,7 @@ class GpPoseMap:
         """(mean (n, 3), std (n, 3)) at the inputs (Eqs. 5.6, 5.7).  The std is that of the
         latent angle (Eq. 5.7); ``include_noise=True`` gives that of a new measurement, the
         fitted white noise added."""
-        X = _inputs(force_N, location_m)
+        X = scaled_inputs(force_N, location_m)
         means, stds = [], []
         for model in self.models:
             mean, std = model.predict(X, return_std=True)
@@ -127,7 +129,7 @@ class GpPoseMap:
         """Joint covariance of all joints' predictions at the inputs: block-diagonal over the
         joints (independent GPs), (3n, 3n), joint-major as Eq. 5.9's index map.  Of the latent
         angles unless ``include_noise`` (then the fitted noise variance is on the diagonal)."""
-        X = _inputs(force_N, location_m)
+        X = scaled_inputs(force_N, location_m)
         blocks = []
         for model in self.models:
             block = model.predict(X, return_cov=True)[1]

@@ -1,12 +1,9 @@
-"""Report folders: plots (PNG), a Markdown report, the Meshcat replay and a JSON summary.
-
-A report folder is marked with ``.drake-clamp-report``; an existing folder without that mark
-is never written into, so nothing a user had there is overwritten.
-"""
+"""The report's plots (PNG, 110 dpi), one function per figure, each named after the thesis
+figure it reproduces where there is one.  Wrench channels are [F_z, F_x, T_y] in the
+tool-contact frame of thesis Fig. 3.2 (N, N, N m)."""
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import matplotlib
@@ -14,31 +11,6 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
-
-MARKER = ".drake-clamp-report"
-
-
-class OutputError(ValueError):
-    """An output path that cannot be written without losing something the user had."""
-
-
-def prepare_report_dir(path: str | Path) -> Path:
-    """Creates ``path`` or reuses an earlier drake-clamp report there; refuses any other
-    non-empty folder (or a file) with OutputError."""
-    path = Path(path)
-    if path.exists() and not path.is_dir():
-        raise OutputError(f"output '{path}': is a file, not a folder")
-    if path.is_dir() and any(path.iterdir()) and not (path / MARKER).exists():
-        raise OutputError(f"output '{path}': folder exists and is not a drake-clamp report; "
-                          "choose another --out")
-    path.mkdir(parents=True, exist_ok=True)
-    (path / MARKER).write_text("written by drake-clamp\n")
-    return path
-
-
-def write_json(path: str | Path, summary: dict) -> None:
-    Path(path).write_text(json.dumps(summary, indent=2, sort_keys=True) + "\n")
-
 
 WRENCH_LABELS = (("F_z (N)", "normal force"), ("F_x (N)", "shear force"), ("T_y (N m)", "torque"))
 
@@ -55,23 +27,33 @@ def _save(fig, path: Path, title: str | None = None) -> Path:
 
 def plot_wrench(trace, path: Path, title: str, bands=None, log=None) -> Path:
     """F_z, F_x and T_y against time (measured, and noise-free unless ``log`` is given), one
-    panel each; ``bands`` = optional [F_z target, |F_x| limit, |T_y| limit] drawn as lines.
-    With an interaction ``log``, its recorded steps are marked as in thesis Fig. 3.3:
-    accepted points (red, about to increment) and the others (blue)."""
+    panel each; ``bands`` = optional [F_z target, |F_x| threshold, |T_y| threshold] drawn
+    as dashed lines.  With an interaction ``log``, its recorded steps are marked as in thesis
+    Fig. 3.3: accepted points (red, about to increment) and the others (blue); the
+    stiffness-based interaction's initialization probes (not counted in N_i) are orange on
+    a shaded span."""
     fig, axes = plt.subplots(3, 1, figsize=(9, 8), sharex=True)
     t = trace.time_s
+    probes = np.zeros(0, dtype=bool) if log is None else np.asarray(log.kinds) == "probe"
     for i, (ax, (label, name)) in enumerate(zip(axes, WRENCH_LABELS)):
         ax.plot(t, trace["wrench_measured"][:, i], lw=0.6, color="0.6", label="measured")
         if log is None:
             ax.plot(t, trace["wrench_true"][:, i], lw=1.4, color="C0", label="noise-free")
         else:
             rec, ok = log.wrench[:, i], log.accepted
-            ax.plot(log.time_s[~ok], rec[~ok], "o", ms=3.5, color="C0",
+            steps = ~ok & ~probes
+            if probes.any():
+                ax.axvspan(log.time_s[0], log.time_s[probes][-1], color="C1", alpha=0.12,
+                           label="initialization probes")
+                ax.plot(log.time_s[probes], rec[probes], "o", ms=3.5, color="C1",
+                        label=f"probe ({int(probes.sum())}, not counted in N_i)")
+            ax.plot(log.time_s[steps], rec[steps], "o", ms=3.5, color="C0",
                     label="correction / increment step")
             ax.plot(log.time_s[ok], rec[ok], "o", ms=4.5, color="C3", label="accepted point")
         if bands is not None and bands[i] is not None:
-            for level in ([bands[i]] if i == 0 else [bands[i], -bands[i]]):
-                ax.axhline(level, color="C2", lw=1, ls="--")
+            for k, level in enumerate([bands[i]] if i == 0 else [bands[i], -bands[i]]):
+                ax.axhline(level, color="C2", lw=1, ls="--",
+                           label=("target" if i == 0 else "threshold") if k == 0 else None)
         ax.set_ylabel(label)
         ax.set_title(name, fontsize=9, loc="left")
         ax.grid(alpha=0.3)
@@ -145,27 +127,31 @@ def plot_joint_velocities(pose_map, profiles: dict, path: Path) -> Path:
     return _save(fig, path)
 
 
-def plot_replays(traces, results, path: Path, target_N: float, shear_limit_N: float,
-                 torque_limit_Nm: float, title: str, start_s: float) -> Path:
-    """Thesis Figs. 3.7-3.9: measured F_z, T_y and F_x of each replay against the time since
-    the profile started, as a fraction of that replay's profile duration (so that all speeds
-    share one axis), with the acceptance bands."""
+def plot_replays(replays, path: Path, target_N: float, final_force_tolerance: float,
+                 shear_limit_N: float, torque_limit_Nm: float, title: str) -> Path:
+    """Thesis Figs. 3.7-3.9: measured F_z, T_y and F_x of each replay (``ReplayResult``s)
+    against the time since its profile started, as a fraction of that replay's profile
+    duration (so that all speeds share one axis), with the target, the final-force band
+    (target +/- ``final_force_tolerance``, a fraction) and the shear and torque limits."""
     fig, axes = plt.subplots(3, 1, figsize=(9, 8), sharex=True)
     order = (0, 2, 1)  # F_z, T_y, F_x as in the thesis
-    colors = plt.cm.viridis(np.linspace(0, 0.9, max(len(results), 2)))
-    for trace, result, color in zip(traces, results, colors):
-        u = (trace.time_s - trace.extra.get("profile_start_s", start_s)) / result["duration_s"]
-        style = "-" if result["acceptable"] else ":"
+    colors = plt.cm.viridis(np.linspace(0, 0.9, max(len(replays), 2)))
+    for result, color in zip(replays, colors):
+        s = result.summary
+        u = (result.trace.time_s - result.profile_start_s) / s["duration_s"]
+        style = "-" if s["acceptable"] else ":"
         for ax, i in zip(axes, order):
-            ax.plot(u, trace["wrench_measured"][:, i], style, lw=0.9, color=color,
-                    label=f"{result['speed']:g}x ({result['duration_s']:.1f} s)"
-                          + ("" if result["acceptable"] else ", unacceptable"))
-    axes[0].axhline(target_N, color="k", lw=0.8, ls="--")
-    for level in (0.9 * target_N, 1.1 * target_N):
-        axes[0].axhline(level, color="C7", lw=0.8, ls=":")
-    for ax, limit in ((axes[1], torque_limit_Nm), (axes[2], shear_limit_N)):
-        ax.axhline(limit, color="b", lw=1)
+            ax.plot(u, result.trace["wrench_measured"][:, i], style, lw=0.9, color=color,
+                    label=f"{s['speed']:g}x ({s['duration_s']:.1f} s)"
+                          + ("" if s["acceptable"] else ", unacceptable"))
+    axes[0].axhline(target_N, color="k", lw=0.8, ls="--", label=f"target {target_N:g} N")
+    axes[0].axhspan((1 - final_force_tolerance) * target_N, (1 + final_force_tolerance) * target_N,
+                    color="C7", alpha=0.15,
+                    label=f"final F_z band (+/-{100 * final_force_tolerance:.0f}%)")
+    for ax, limit, unit in ((axes[1], torque_limit_Nm, "N m"), (axes[2], shear_limit_N, "N")):
+        ax.axhline(limit, color="b", lw=1, label=f"limit +/-{limit:g} {unit}")
         ax.axhline(-limit, color="b", lw=1)
+        ax.legend(fontsize=7, loc="upper left")
     for ax, i in zip(axes, order):
         ax.set_ylabel(WRENCH_LABELS[i][0])
         ax.grid(alpha=0.3)

@@ -1,0 +1,166 @@
+"""Replaying a pose map: a sigmoid force profile through the map, commanded as joint
+velocities (thesis 3.1.4), judged against shear, torque and final-force limits.
+
+Shared by chapter 3 (the LOESS map at the learned location and appendix A), chapter 5 (the GP
+map at a location never measured) and the latency study: one replay, one sweep at rising
+speed, one judgement.
+"""
+
+from __future__ import annotations
+
+import copy
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+
+from drake_clamp.experiments.runner import Trace, run_station
+from drake_clamp.learning.profile import SigmoidForceProfile
+from drake_clamp.scenario import Scenario
+from drake_clamp.systems.pose_map_source import PoseMapTrajectorySource
+
+SETTLED_WINDOW_S = 1.0  # the final normal force is the mean over the replay's last second
+
+
+@dataclass
+class ReplayResult:
+    """One replay.  ``summary``: the JSON keys (``speed``, ``duration_s``, ``start_pose``,
+    ``max_abs_shear_N``, ``max_abs_torque_Nm``, ``connection_wrench`` [F_z, F_x, T_y] when
+    the profile starts, ``final_normal_force_fraction``, ``force_ok``, ``shear_ok``,
+    ``torque_ok``, ``acceptable``, ``failed_on`` and the same two under the thesis's
+    chapter-3 limits); ``trace`` the run; ``profile`` the force profile, which started at
+    ``profile_start_s`` (s of simulated time)."""
+
+    summary: dict
+    trace: Trace
+    profile: SigmoidForceProfile
+    profile_start_s: float
+
+    @property
+    def acceptable(self) -> bool:
+        return bool(self.summary["acceptable"])
+
+    @property
+    def speed(self) -> float:
+        return float(self.summary["speed"])
+
+
+def replay_limits(scenario: Scenario) -> tuple[float, float]:
+    """(|F_x| limit N, |T_y| limit N m): twice the learning thresholds (thesis 3.2)."""
+    return 2 * scenario.heuristic.shear_threshold_N, 2 * scenario.heuristic.torque_threshold_Nm
+
+
+def thesis_replay_limits(scenario: Scenario) -> tuple[float, float]:
+    """(|F_x| N, |T_y| N m): chapter 3's own replay limits, twice its 2 N / 0.05 N m."""
+    return scenario.replay.thesis_shear_limit_N, scenario.replay.thesis_torque_limit_Nm
+
+
+def replay(scenario: Scenario, pose_map, duration_s: float, speed: float,
+           tool_location_m: float, meshcat=None, limits: tuple[float, float] | None = None,
+           make_source=PoseMapTrajectorySource, target_N: float | None = None) -> ReplayResult:
+    """One replay of ``pose_map`` at ``speed`` (a profile of ``duration_s / speed``) on the
+    velocity interface, tracked on the joint sensor and started from
+    ``scenario.replay.start_pose`` (see ``ReplayConfig``).
+
+    Judged from the connection on (its preload counts) against ``limits`` = (|F_x| N,
+    |T_y| N m), by default ``replay_limits(scenario)``, and against the thesis's chapter-3
+    limits (``acceptable_thesis_limits``); F_z over the last second must be within
+    ``replay.final_force_tolerance`` of ``target_N`` (default the heuristic's target).
+    ``make_source(pose_map, profile, start_s, **replay options)`` builds the source
+    (``PoseMapTrajectorySource`` or ``GpPoseMapTrajectorySource``)."""
+    config = copy.deepcopy(scenario.station)
+    config.tool_location_m = tool_location_m
+    r = scenario.replay
+    target = scenario.heuristic.target_normal_force_N if target_N is None else target_N
+    profile = SigmoidForceProfile(target, duration_s / speed, r.sigmoid_steepness)
+    sources = []
+
+    def add_commander(builder, station):
+        source = builder.AddNamedSystem("pose_map_source", make_source(
+            pose_map, profile, r.start_s, connection_s=r.connection_s,
+            connect_to_map=r.start_pose == "map", tracking_gain_per_s=r.tracking_gain_per_s,
+            period_s=config.arm.command_period_s))
+        builder.Connect(source.GetOutputPort("joint_velocity_command"),
+                        station.diagram.GetInputPort("joint_velocity_command"))
+        builder.Connect(station.diagram.GetOutputPort("joint_position_measured"),
+                        source.GetInputPort("joint_position_measured"))
+        sources.append(source)
+
+    trace = run_station(config, add_commander,
+                        r.start_s + r.connection_s + profile.duration_s + r.hold_s,
+                        meshcat, interface="velocity",
+                        recording_fps=scenario.visualization.recording_fps)
+    profile_start_s = sources[0].profile_start_s
+    summary = judge(scenario, trace, profile, profile_start_s, speed, target,
+                    limits or replay_limits(scenario))
+    return ReplayResult(summary, trace, profile, profile_start_s)
+
+
+def judge(scenario: Scenario, trace: Trace, profile: SigmoidForceProfile, profile_start_s: float,
+          speed: float, target_N: float, limits: tuple[float, float]) -> dict:
+    """The replay's figures and verdicts (see ``ReplayResult``), from the measured wrench
+    after ``replay.start_s``."""
+    r = scenario.replay
+    wrench = trace["wrench_measured"]
+    measured = wrench[trace.time_s >= r.start_s]
+    connected = wrench[np.argmin(np.abs(trace.time_s - profile_start_s))]
+    settled = wrench[trace.time_s >= trace.time_s[-1] - SETTLED_WINDOW_S]
+    fraction = float(np.mean(settled[:, 0]) / target_N)
+    result = {
+        "speed": float(speed),
+        "duration_s": float(profile.duration_s),
+        "start_pose": r.start_pose,
+        "max_abs_shear_N": float(np.max(np.abs(measured[:, 1]))),
+        "max_abs_torque_Nm": float(np.max(np.abs(measured[:, 2]))),
+        "connection_wrench": connected.tolist(),
+        "final_normal_force_fraction": fraction,
+        "force_ok": bool(abs(fraction - 1) <= r.final_force_tolerance),
+    }
+    for suffix, (shear_limit, torque_limit) in (("", limits),
+                                                ("_thesis_limits", thesis_replay_limits(scenario))):
+        shear_ok = result["max_abs_shear_N"] <= shear_limit
+        torque_ok = result["max_abs_torque_Nm"] <= torque_limit
+        if not suffix:
+            result["shear_ok"], result["torque_ok"] = bool(shear_ok), bool(torque_ok)
+        result["acceptable" + suffix] = bool(shear_ok and torque_ok and result["force_ok"])
+        result["failed_on" + suffix] = [name for name, ok in (
+            ("shear", shear_ok), ("torque", torque_ok), ("final normal force", result["force_ok"]))
+            if not ok]
+    return result
+
+
+def sweep(scenario: Scenario, pose_map, duration_s: float, speeds, tool_location_m: float,
+          progress: Callable[[str], None] = lambda line: None, label: str = "replay",
+          **replay_options) -> list[ReplayResult]:
+    """Replays at each of ``speeds`` in order until one is unacceptable (that one included).
+    ``replay_options`` go to ``replay``; ``progress`` gets one line per replay."""
+    results = []
+    for speed in speeds:
+        result = replay(scenario, pose_map, duration_s, speed, tool_location_m, **replay_options)
+        results.append(result)
+        s = result.summary
+        progress(f"  {label} {speed:g}x ({s['duration_s']:.1f} s, {s['start_pose']} start): "
+                 f"max |F_x| {s['max_abs_shear_N']:.2f} N, "
+                 f"max |T_y| {s['max_abs_torque_Nm']:.3f} N m, "
+                 f"F_z {100 * s['final_normal_force_fraction']:.0f}% -> "
+                 f"{'acceptable' if s['acceptable'] else 'unacceptable'}"
+                 f"{' (also under the thesis limits)' if s['acceptable_thesis_limits'] else ''}")
+        if not result.acceptable:
+            break
+    return results
+
+
+def fastest_acceptable_speed(results: list[ReplayResult], key: str = "acceptable") -> float | None:
+    """The largest speed whose replay is ``key`` (``acceptable`` or
+    ``acceptable_thesis_limits``); None if none is."""
+    return max((r.speed for r in results if r.summary[key]), default=None)
+
+
+def velocity_limit_speed(pose_map, profile_1x: SigmoidForceProfile,
+                         velocity_limit_rad_per_s) -> float:
+    """The speed factor at which the replay's peak joint velocity reaches a joint's limit:
+    beyond it the velocity interface clips the command and the arm leaves the learned path."""
+    t = np.linspace(0.0, profile_1x.duration_s, 4001)
+    velocity = pose_map.dtheta_dforce(profile_1x.force(t)) * profile_1x.rate(t)[:, None]
+    peak = np.max(np.abs(velocity), axis=0)
+    return float(np.min(np.asarray(velocity_limit_rad_per_s) / peak))

@@ -1,0 +1,340 @@
+"""The jobs the command line runs: each runs experiments (``drake_clamp.experiments``, which
+return results and write nothing) and writes what a user reads (``drake_clamp.report``) into
+a report folder, printing progress as it goes.  Each returns the JSON summary that
+``--json`` writes.
+
+Output paths are checked by ``drake_clamp.cli`` before any job starts.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from drake_clamp.report.output import (offline_meshcat, prepare_report_dir, write_json,
+                                       write_meshcat_html)
+from drake_clamp.scenario import Scenario
+
+LOG_NAME = "interaction_log.csv"
+GROUND_TRUTH_NAME = "ground_truth.npz"
+
+
+def say(line: str) -> None:
+    """Progress on the console, flushed at once (jobs run for minutes)."""
+    print(line, flush=True)
+
+
+# ---- the station ---------------------------------------------------------------------------
+
+def calibrate(scenario: Scenario) -> dict:
+    """The four stiffnesses by probe loads, printed as a table."""
+    from drake_clamp.experiments.calibration import measure_stiffness
+    from drake_clamp.report.markdown import calibration_table
+
+    say("calibrating: four probe simulations ...")
+    summary = measure_stiffness(scenario.station)
+    say(calibration_table(summary))
+    return summary
+
+
+def push(scenario: Scenario, meshcat=None) -> dict:
+    """The scripted push along the tool axis; its figures printed."""
+    from drake_clamp.experiments.push import push_summary, run_push
+
+    trace = run_push(scenario.station, scenario.push, meshcat,
+                     recording_fps=scenario.visualization.recording_fps)
+    summary = push_summary(trace, scenario.push)
+    say(push_line(summary))
+    return summary
+
+
+def push_line(summary: dict) -> str:
+    return (f"push: F_z {summary['final_normal_force_N']:.2f} N, max |F_x| "
+            f"{summary['max_abs_shear_N']:.2f} N, max |T_y| {summary['max_abs_torque_Nm']:.3f} N m, "
+            f"guide deflection {1e3 * summary['final_beam_deflection_m']:.1f} mm, "
+            f"real-time factor {summary['realtime_factor']:.1f}")
+
+
+def bench(scenario: Scenario, repeats: int) -> dict:
+    """Real-time factors of the station alone and with a Python controller, side by side."""
+    from drake_clamp.experiments.bench import benchmark
+
+    say(f"benchmarking: station alone and with a Python controller, {repeats} runs each ...")
+    summary = benchmark(scenario, repeats=repeats)
+    say(f"real-time factor, station alone:             {summary['realtime_factor_station']:.1f}")
+    say(f"real-time factor, Python controller in loop: {summary['realtime_factor_closed_loop']:.1f}")
+    say(f"closed-loop cost ratio: {summary['closed_loop_cost_ratio']:.2f}  ({summary['machine']})")
+    return summary
+
+
+def diagram(scenario: Scenario, out: Path) -> list[Path]:
+    """The station Diagram's Graphviz picture (``station.dot``, ``station.svg``)."""
+    from drake_clamp.diagrams import write_station_diagram
+
+    paths = write_station_diagram(scenario.station, Path(out))
+    for path in paths:
+        say(f"wrote {path}")
+    return paths
+
+
+# ---- chapter 3 -----------------------------------------------------------------------------
+
+def learn(scenario: Scenario, out: Path, algorithm: str = "heuristic", meshcat=None) -> dict:
+    """One controlled interaction at X_w into ``out``: ``interaction_log.csv``,
+    ``learn_summary.json``, ``learn_wrench.png`` (thesis Fig. 3.3) and ``learn.html``.
+    ``algorithm``: ``heuristic`` (Algorithms 1/2) or ``stiffness`` (Algorithm 3 in
+    ``stiffness.variant``).  The summary names the ``algorithm``; ``failure_reason`` is one
+    line saying why a failed run stopped and what to change (empty when it succeeded)."""
+    from drake_clamp.experiments.interaction import run_interaction
+    from drake_clamp.learning.interaction_log import write_log
+    from drake_clamp.report.plots import plot_wrench
+
+    out = prepare_report_dir(out)
+    meshcat = meshcat or offline_meshcat()
+    c = scenario.heuristic if algorithm == "heuristic" else scenario.stiffness
+    name = ("Heuristic" if algorithm == "heuristic" else
+            f"Stiffness-based ({scenario.stiffness.variant.replace('_', '-')})")
+    location_mm = 1e3 * scenario.station.tool_location_m
+    say(f"learning ({algorithm}) at X_w = {location_mm:.1f} mm to {c.target_normal_force_N:g} N "
+        f"(|F_x| <= {c.shear_threshold_N} N, |T_y| <= {c.torque_threshold_Nm} N m) ...")
+    result = run_interaction(scenario, algorithm, meshcat=meshcat)
+    write_meshcat_html(meshcat, out / "learn.html")
+    log_path = write_log(result.log, out / LOG_NAME)
+    summary = {**result.summary, "algorithm": algorithm, "log_path": str(log_path)}
+    plot_wrench(result.trace, out / "learn_wrench.png",
+                f"{name} controlled interaction at X_w = {location_mm:.0f} mm: "
+                f"{summary['increments']} increments, {summary['corrections']} corrections, "
+                f"{summary['duration_s']:.0f} s",
+                bands=[c.target_normal_force_N, c.shear_threshold_N, c.torque_threshold_Nm],
+                log=result.log)
+    write_json(out / "learn_summary.json", summary)
+    state = "succeeded" if summary["succeeded"] else f"FAILED: {summary['failure_reason']}"
+    say(f"learning ({algorithm}) {state}\n  {summary['iterations']} steps "
+        f"({summary['increments']} increments, {summary['corrections']} corrections) in "
+        f"{summary['duration_s']:.1f} s, final F_z {summary['final_normal_force_N']:.2f} N; "
+        f"log {log_path}")
+    return summary
+
+
+def read_learned_log(from_dir: Path):
+    """The interaction log that ``learn`` wrote into ``from_dir`` (LogError if missing/bad)."""
+    from drake_clamp.learning.interaction_log import read_log
+    return read_log(Path(from_dir) / LOG_NAME)
+
+
+def reproduce(scenario: Scenario, log, out: Path) -> dict:
+    """Chapter 3's replays of ``log`` into ``out``: ``loess_fit.png`` (Fig. 3.4),
+    ``profiles.png`` (3.5), ``joint_velocity.png`` (3.6), ``replay_wrench.png`` (3.7-3.9),
+    appendix A for both start poses, ``replay.html`` (the fastest acceptable speed) and
+    ``reproduce_summary.json``."""
+    from drake_clamp.experiments.chapter3 import reproduce as run_reproduce
+    from drake_clamp.experiments.replay import replay, replay_limits
+    from drake_clamp.report import plots
+
+    out = prepare_report_dir(out)
+    result = run_reproduce(scenario, log, say)
+    summary = result.summary
+    r = scenario.replay
+    target = scenario.heuristic.target_normal_force_N
+    shear_limit, torque_limit = replay_limits(scenario)
+    location, offset = summary["tool_location_m"], r.location_offset_m
+    plots.plot_loess(result.pose_map, log, out / "loess_fit.png",
+                     "LOESS pose map Theta(F_z) of the accepted points")
+    fastest = summary["fastest_acceptable_speed"]
+    profiles = {x.speed: x.profile for x in result.replays}
+    plots.plot_profiles(profiles, out / "profiles.png")
+    plots.plot_joint_velocities(result.pose_map, {s: p for s, p in profiles.items()
+                                                  if s <= r.thesis_max_speed or s == fastest},
+                                out / "joint_velocity.png")
+    plots.plot_replays(result.replays, out / "replay_wrench.png", target, r.final_force_tolerance,
+                       shear_limit, torque_limit,
+                       f"Replays at X_w = {1e3 * location:.1f} mm (learned there), "
+                       f"{r.start_pose} start pose")
+    for start_pose, replays in result.appendix_a.items():
+        plots.plot_replays(replays, out / f"appendix_a_{start_pose}_wrench.png", target,
+                           r.final_force_tolerance, shear_limit, torque_limit,
+                           f"Appendix A: replays at X_w = {1e3 * (location - offset):.1f} mm "
+                           f"(learned at {1e3 * location:.1f} mm), {start_pose} start pose")
+    if fastest is not None:
+        meshcat = offline_meshcat()
+        replay(scenario, result.pose_map, summary["learning_duration_s"], fastest, location, meshcat)
+        write_meshcat_html(meshcat, out / "replay.html")
+    write_json(out / "reproduce_summary.json", summary)
+    thesis_fastest = summary["fastest_acceptable_speed_thesis_limits"]
+    say("under the thesis's chapter-3 limits: " + (
+        f"fastest acceptable {thesis_fastest:g}x" if thesis_fastest else summary["thesis_limits_reason"]))
+    learning_s = summary["learning_duration_s"]
+    say("no replay speed was acceptable" if fastest is None else
+        f"fastest acceptable replay: {fastest:g}x ({learning_s / fastest:.1f} s against "
+        f"{learning_s:.1f} s of learning; {summary['time_saved_s']:.1f} s saved)")
+    return summary
+
+
+# ---- chapter 4 -----------------------------------------------------------------------------
+
+def compare_stiffness(scenario: Scenario, out: Path, trials: int, jobs: int,
+                      cells_per_method: int) -> dict:
+    """Table 4.2 (``table_4_2.md``, ``compare_stiffness.json``), the threshold procedure and
+    Figs. 4.3-4.6 into ``out``."""
+    from drake_clamp.experiments.chapter4 import campaign, example_trials, threshold_procedure
+    from drake_clamp.report.markdown import table_markdown
+    from drake_clamp.report.plots import plot_campaign, plot_wrench
+
+    out = prepare_report_dir(out)
+    say(f"threshold procedure (section 4.1.2): each joint moved by the smallest command, "
+        f"{scenario.compare.threshold_trials} trials ...")
+    thresholds = threshold_procedure(scenario)
+    say(f"  thresholds: |F_x| {thresholds['shear_threshold_N']:.2f} N (thesis 7.5), "
+        f"|T_y| {thresholds['torque_threshold_Nm']:.3f} N m (thesis 0.15)")
+    say(f"campaign: heuristic and two variants of Algorithm 3 x {cells_per_method} increments x "
+        f"{trials} trials, joint sensor on the {scenario.station.arm.joint_sensor} side ...")
+    summary = campaign(scenario, trials, jobs, say, cells_per_method)
+    summary["thresholds"] = thresholds
+    target = scenario.stiffness.target_normal_force_N
+    plot_campaign(summary, "iterations", "iterations N_i", out / "iterations.png",
+                  f"Iterations to reach {target:g} N (Fig. 4.3)")
+    plot_campaign(summary, "duration_s", "duration (s)", out / "duration.png",
+                  f"Time to reach {target:g} N")
+    plot_campaign(summary, "correction_share_percent", "correction steps N_c (% of N_i)",
+                  out / "correction_share.png", "Share of correction steps (Fig. 4.6)")
+    for (row, trial, result), figure in zip(example_trials(scenario, summary), ("4.4", "4.5", "4.5")):
+        c = scenario.heuristic if trial["algorithm"] == "heuristic" else scenario.stiffness
+        outcome = "succeeded" if trial["succeeded"] else f"failed: {trial['failure_reason']}"
+        plot_wrench(result.trace, out / f"trial_{trial['algorithm']}_{trial['variant']}.png",
+                    f"Fig. {figure}: {trial['algorithm']} ({trial['variant']}), dF_z = "
+                    f"{row['normal_force_increment_N']:.2f} N, N_i = {trial['iterations']}, "
+                    f"{outcome}",
+                    bands=[c.target_normal_force_N, c.shear_threshold_N, c.torque_threshold_Nm],
+                    log=result.log)
+    public = {k: v for k, v in summary.items() if k != "trials"}
+    (out / "table_4_2.md").write_text(table_markdown(public) + "\n")
+    write_json(out / "compare_stiffness.json", public)
+    say(table_markdown(public))
+    for variant, ratios in summary["ratios_by_variant"].items():
+        say(f"at about 1 N, heuristic / stiffness ({variant}): iterations "
+            f"{ratios['iteration_ratio_at_1N']:.2f}x, time {ratios['time_ratio_at_1N']:.2f}x"
+            if ratios["all_succeeded"] else
+            f"at about 1 N, stiffness ({variant}): not every trial succeeded; no ratio")
+    return public
+
+
+# ---- chapter 5 -----------------------------------------------------------------------------
+
+def cached_ground_truth(scenario: Scenario, path: Path, jobs: int) -> dict:
+    """Chapter 5's ground truth, read from ``path`` (npz) if it was measured for the same
+    ``ground_truth_key``, otherwise measured and written there."""
+    from drake_clamp.experiments.chapter5 import ground_truth, ground_truth_key
+
+    key = ground_truth_key(scenario)
+    if path.is_file():
+        with np.load(path, allow_pickle=False) as data:
+            if str(data["key"]) == key:
+                say(f"  ground truth: reusing {path}")
+                return _unpack_ground_truth(data)
+    truth = ground_truth(scenario, jobs, say)
+    arrays = {"key": np.array(key), "locations": np.array(truth["locations"]),
+              "succeeded": np.array(truth["succeeded"]),
+              "evaluation_locations": np.array(truth["evaluation_locations"]),
+              "evaluation_succeeded": np.array(truth["evaluation_succeeded"])}
+    for prefix, locations in (("", truth["locations"]),
+                              ("evaluation_", truth["evaluation_locations"])):
+        for k, x in enumerate(locations):
+            arrays[f"{prefix}force_{k}"], arrays[f"{prefix}theta_{k}"] = truth["samples"][x]
+    np.savez(path, **arrays)
+    with np.load(path, allow_pickle=False) as data:
+        return _unpack_ground_truth(data)
+
+
+def _unpack_ground_truth(data) -> dict:
+    truth = {"locations": [float(x) for x in data["locations"]],
+             "succeeded": [bool(s) for s in data["succeeded"]],
+             "evaluation_locations": [float(x) for x in data["evaluation_locations"]],
+             "evaluation_succeeded": [bool(s) for s in data["evaluation_succeeded"]],
+             "samples": {}}
+    for prefix, key in (("", "locations"), ("evaluation_", "evaluation_locations")):
+        for k, x in enumerate(truth[key]):
+            truth["samples"][x] = (np.array(data[f"{prefix}force_{k}"]),
+                                   np.array(data[f"{prefix}theta_{k}"]))
+    return truth
+
+
+def pose_map(scenario: Scenario, out: Path, jobs: int) -> dict:
+    """Chapter 5 into ``out``: the ground truth (cached), both strategies, ``sigma_bar.png``
+    (Fig. 5.4), the J-measurement maps (``pose_map_<strategy>_J<J>.joblib``), their replays
+    at the unmeasured location and ``pose_map_summary.json``."""
+    from drake_clamp.experiments.chapter5 import pose_map_study
+    from drake_clamp.report.plots import plot_replays, plot_sigma_bar
+    from drake_clamp.station.station import check_reach
+
+    check_reach(scenario)  # every location reachable and on the beam, before any simulation
+    out = prepare_report_dir(out)
+    truth = cached_ground_truth(scenario, out / GROUND_TRUTH_NAME, jobs)
+    study = pose_map_study(scenario, truth, say)
+    c = scenario.pose_map
+    plot_sigma_bar(study.runs, c.epsilon_rad, out / "sigma_bar.png")
+    for strategy, gp in study.replay_maps.items():
+        J = study.summary["strategies"][strategy]["replay_map_measurements"]
+        gp.save(out / f"pose_map_{strategy}_J{J}.joblib")
+        for start_pose, replays in study.replays[strategy].items():
+            suffix = "" if start_pose == scenario.replay.start_pose else f"_{start_pose}"
+            plot_replays(replays, out / f"replay_{strategy}{suffix}.png",
+                         scenario.stiffness.target_normal_force_N,
+                         scenario.replay.final_force_tolerance, c.shear_limit_N, c.torque_limit_Nm,
+                         f"{strategy} map (J = {J}) replayed at X_w = "
+                         f"{1e3 * c.replay_location_m:.0f} mm, {start_pose} start pose")
+    write_json(out / "pose_map_summary.json", study.summary)
+    return study.summary
+
+
+# ---- every chapter -------------------------------------------------------------------------
+
+def demo(scenario: Scenario, out: Path, meshcat=None, full: bool = False) -> dict:
+    """Every chapter as one report folder: calibration, the scripted push, chapter 3 (learn,
+    reproduce), chapter 4 (short campaigns; ``full``: ``compare.trials`` a cell over
+    ``compare.cells_per_method`` increments) and chapter 5, with ``report.md`` and
+    ``summary.json``."""
+    from drake_clamp.experiments.push import push_summary, run_push
+    from drake_clamp.report import markdown
+    from drake_clamp.report.plots import plot_deflection, plot_wrench
+
+    out = prepare_report_dir(out)
+    say("[1/6] calibration: four probe simulations ...")
+    calibration = calibrate(scenario)
+
+    say("[2/6] scripted push along the tool axis ...")
+    meshcat = meshcat or offline_meshcat()
+    trace = run_push(scenario.station, scenario.push, meshcat,
+                     recording_fps=scenario.visualization.recording_fps)
+    write_meshcat_html(meshcat, out / "push.html")
+    pushed = push_summary(trace, scenario.push)
+    say(push_line(pushed))
+    plot_wrench(trace, out / "push_wrench.png",
+                f"Scripted push of {1e3 * scenario.push.distance_m:.1f} mm along the tool axis, "
+                f"X_w = {1e3 * scenario.station.tool_location_m:.0f} mm (no corrections)",
+                bands=[scenario.heuristic.target_normal_force_N, None, None])
+    plot_deflection(trace, out / "push_deflection.png", "Guide displacement during the push")
+
+    say("[3/6] chapter 3: learning with the heuristic controller ...")
+    learned = learn(scenario, out)
+    say("[4/6] chapter 3: LOESS map and replays ...")
+    reproduced = reproduce(scenario, read_learned_log(out), out)
+
+    trials = scenario.compare.trials if full else scenario.demo.compare_trials
+    cells = scenario.compare.cells_per_method if full else scenario.demo.compare_cells
+    say(f"[5/6] chapter 4: heuristic against stiffness estimation, {trials} trials a cell ...")
+    compared = compare_stiffness(scenario, out / "chapter4", trials, scenario.demo.jobs, cells)
+
+    say("[6/6] chapter 5: GP pose map, active learning, replays where nothing was measured ...")
+    mapped = pose_map(scenario, out / "chapter5", scenario.demo.jobs)
+
+    summary = {"calibration": calibration, "push": pushed, "learn": learned,
+               "reproduce": reproduced, "compare_stiffness": compared, "pose_map": mapped}
+    write_json(out / "summary.json", summary)
+    (out / "report.md").write_text(markdown.demo_header(scenario, calibration, pushed)
+                                   + markdown.chapter3_section(scenario, learned, reproduced)
+                                   + markdown.chapter4_section(compared, trials)
+                                   + markdown.chapter5_section(scenario, mapped))
+    say(f"wrote report {out / 'report.md'}")
+    return summary
+

@@ -1,0 +1,290 @@
+"""Markdown: the tables of every chapter and the demo's ``report.md``, from the results'
+JSON summaries (the same dictionaries the ``--json`` files hold)."""
+
+from __future__ import annotations
+
+from drake_clamp.experiments.calibration import TARGETS_LOCATION_M, TARGETS_N_PER_MM
+
+CALIBRATION_LABELS = {
+    "robot_normal_N_per_mm": "robot, along the tool (normal to the beam)",
+    "robot_shear_N_per_mm": "robot, across the tool (shear)",
+    "beam_normal_N_per_mm": "beam, normal to it at the guide",
+    "beam_axial_N_per_mm": "beam, along its axis (mount)",
+}
+
+
+def calibration_table(summary: dict) -> str:
+    """The four measured stiffnesses beside the thesis's (measured at X_w = 415 mm; the
+    error column is only given at that location) and Euler-Bernoulli's 3EI/L^3."""
+    location = summary["tool_location_m"]
+    at_thesis = abs(location - TARGETS_LOCATION_M) < 1e-9
+    lines = [f"| stiffness at X_w = {1e3 * location:.0f} mm | measured (N/mm) | "
+             f"thesis at X_w = 415 mm (N/mm) | measured vs thesis |", "|---|---|---|---|"]
+    for key, target in TARGETS_N_PER_MM.items():
+        value = summary[key]
+        error = f"{100 * (value / target - 1):+.1f}%" if at_thesis else "n/a (other X_w)"
+        lines.append(f"| {CALIBRATION_LABELS[key]} | {value:.3f} | {target:.2f} | {error} |")
+    lines.append(f"| beam normal, Euler-Bernoulli 3EI/L^3 on the free length | "
+                 f"{summary['beam_normal_analytic_N_per_mm']:.3f} | | |")
+    lines.append(f"| beam normal, Euler-Bernoulli 3EI/X_w^3 | "
+                 f"{summary['beam_normal_analytic_nominal_length_N_per_mm']:.3f} | | |")
+    return "\n".join(lines)
+
+
+def table_markdown(summary: dict) -> str:
+    """Table 4.2 as Markdown, with durations, success rates and whole-run peaks."""
+    lines = ["| method | dF_z (N) | N_i | N_c (% of N_i) | duration (s) | success | "
+             "final F_z (N) | peak abs F_x (N): max (mean ± std) | peak abs T_y (N m) |",
+             "|---|---|---|---|---|---|---|---|---|"]
+    for r in summary["rows"]:
+        increment = (f"{r['normal_force_increment_N']:.2f} ± {r['normal_force_increment_std_N']:.2f}"
+                     if r["algorithm"] == "heuristic" else f"{r['normal_force_increment_N']:.2f}")
+        method = "heuristic" if r["algorithm"] == "heuristic" else f"stiffness, {r['variant']}"
+        lines.append(
+            f"| {method} | {increment} | {r['iterations_mean']:.1f} ± {r['iterations_std']:.1f} | "
+            f"{r['correction_share_percent_mean']:.0f} ± {r['correction_share_percent_std']:.0f} | "
+            f"{r['duration_s_mean']:.1f} ± {r['duration_s_std']:.1f} | "
+            f"{100 * r['success_rate']:.0f}% | "
+            f"{r['final_normal_force_N_mean']:.2f} ± {r['final_normal_force_N_std']:.2f} | "
+            f"{r['peak_abs_shear_N']:.1f} ({r['peak_abs_shear_N_mean']:.1f} ± "
+            f"{r['peak_abs_shear_N_std']:.1f}) | {r['peak_abs_torque_Nm']:.2f} |")
+    return "\n".join(lines)
+
+
+def sensitivity_markdown(summary: dict) -> str:
+    """The latency study (``experiments.sensitivity``) as one table."""
+    speeds = summary["speeds"]
+
+    def cell(sweep):
+        fastest = sweep["fastest_acceptable_speed"]
+        if sweep["failed_at_speed"] is None:
+            binds = f"none up to {speeds[-1]}x"
+        else:
+            binds = f"{', '.join(sweep['failed_on'])} at {sweep['failed_at_speed']:g}x"
+        return f"{'none' if fastest is None else f'{fastest:g}x'} | {binds} | {sweep['velocity_limit_speed']:.0f}x"
+
+    lines = ["| latency (ms) | learned location: fastest | fails on | velocity-limit speed "
+             "| 355 mm (GP): fastest | fails on | velocity-limit speed |",
+             "|---|---|---|---|---|---|---|"]
+    for row in summary["rows"]:
+        lines.append(f"| {1e3 * row['latency_s']:.0f} | {cell(row['learned_location'])} | "
+                     f"{cell(row['unmeasured_location'])} |")
+    return "\n".join(lines)
+
+
+def demo_header(scenario, calibration, push) -> str:
+    station = scenario.station
+    return f"""# drake-clamp demo report
+
+Scenario: guide at X_w = {1e3 * station.tool_location_m:.0f} mm, beam of {station.beam.num_links} links,
+time step {1e3 * station.time_step_s:.1f} ms, sensor seed {station.sensor.seed}.
+
+## Calibration (thesis section 3.1.1)
+
+Probe loads in simulation at the initial pose, tool free of the guide
+(`drake-clamp calibrate`):
+
+{calibration_table(calibration)}
+
+## Scripted push along the tool axis
+
+The tool moves {1e3 * scenario.push.distance_m:.1f} mm along its own axis over
+{scenario.push.duration_s:.1f} s (joint command through the Jacobian at the initial pose), then
+holds for {scenario.push.hold_s:.1f} s. There is no correction: the beam's tip rotates while the
+tool keeps its orientation, so torque and shear build up, and each 0.005 rad step of the
+minimum-move deadband shows as a jump in F_x. This is what the controlled interactions of
+chapters 3 and 4 correct.
+
+| final F_z (N) | max abs F_x (N) | max abs T_y (N m) | guide deflection (mm) | real-time factor |
+|---|---|---|---|---|
+| {push['final_normal_force_N']:.2f} | {push['max_abs_shear_N']:.2f} | {push['max_abs_torque_Nm']:.3f} | {1e3 * push['final_beam_deflection_m']:.1f} | {push['realtime_factor']:.1f} |
+
+![wrench](push_wrench.png)
+
+![deflection](push_deflection.png)
+
+Meshcat replay: [push.html](push.html) (self-contained, opens offline; red arrow F_z,
+green arrow F_x, 1 cm per newton).
+"""
+
+
+def replay_rows(results) -> str:
+    lines = ["| speed | duration (s) | max abs F_x (N) | max abs T_y (N m) | final F_z (% of target) "
+             "| acceptable | within the thesis's limits |",
+             "|---|---|---|---|---|---|---|"]
+    for r in results:
+        lines.append(f"| {r['speed']:g}x | {r['duration_s']:.1f} | {r['max_abs_shear_N']:.2f} | "
+                     f"{r['max_abs_torque_Nm']:.3f} | {100 * r['final_normal_force_fraction']:.0f} | "
+                     f"{'yes' if r['acceptable'] else 'no'} | "
+                     f"{'yes' if r['acceptable_thesis_limits'] else 'no'} |")
+    return "\n".join(lines)
+
+
+def chapter3_section(scenario, learned, reproduced) -> str:
+    h = scenario.heuristic
+    fastest = reproduced["fastest_acceptable_speed"]
+    learning = reproduced["learning_duration_s"]
+    shear_limit, torque_limit = 2 * h.shear_threshold_N, 2 * h.torque_threshold_Nm
+    appendix = reproduced["appendix_a"]
+    fastest_line = ("no replay was acceptable" if fastest is None else
+                    f"the fastest acceptable replay is **{fastest:g}x ({learning / fastest:.1f} s "
+                    f"against {learning:.1f} s of learning, {reproduced['time_saved_s']:.1f} s saved)**")
+    return f"""
+## Chapter 3: learn the interaction, replay it faster
+
+### Learning run (Algorithm 2)
+
+Target {h.target_normal_force_N:g} N, dz = {1e3 * h.increment_m:g} mm, eps = {h.correction_angle_rad} rad,
+mu = {1e3 * h.correction_distance_m:g} mm, thresholds |F_x| {h.shear_threshold_N} N and |T_y| {h.torque_threshold_Nm} N m;
+each move travels at the joint speed limits and settles {h.settle_s} s before the sensor is read.
+
+| succeeded | steps | increments | corrections | duration (s) | final F_z (N) | max abs F_x (N) | max abs T_y (N m) |
+|---|---|---|---|---|---|---|---|
+| {learned['succeeded']} | {learned['iterations']} | {learned['increments']} | {learned['corrections']} | {learned['duration_s']:.1f} | {learned['final_normal_force_N']:.2f} | {learned['max_abs_shear_N']:.2f} | {learned['max_abs_torque_Nm']:.3f} |
+
+The maxima are over the whole run, 100 Hz, including the transients of each move; the
+thresholds apply to the settled points. Log: `interaction_log.csv` (+ `.json`).
+Meshcat replay: [learn.html](learn.html).
+
+![learning](learn_wrench.png)
+
+![LOESS](loess_fit.png)
+
+### Replays (joint velocity commands from a sigmoid profile through the LOESS map)
+
+Acceptable while |F_x| <= {shear_limit:g} N and |T_y| <= {torque_limit:g} N m throughout (twice the
+learning thresholds) and F_z ends within {100 * scenario.replay.final_force_tolerance:.0f}% of the target;
+1x is the learning run's {learning:.1f} s. {fastest_line}. Under the thesis's own chapter-3 limits
+(|F_x| <= {reproduced['thesis_limits']['shear_N']:g} N, |T_y| <= {reproduced['thesis_limits']['torque_Nm']:g} N m):
+{f"fastest acceptable {reproduced['fastest_acceptable_speed_thesis_limits']:g}x" if reproduced['fastest_acceptable_speed_thesis_limits'] else reproduced['thesis_limits_reason']}.
+Start pose: {reproduced['start_pose']}. The commanded joint velocity reaches a joint's
+limit at {reproduced['velocity_limit_speed']:.1f}x: beyond it the velocity interface clips the command
+and the arm leaves the learned path.
+
+{replay_rows(reproduced['speeds'])}
+
+![profiles](profiles.png)
+
+![joint velocities](joint_velocity.png)
+
+![replays](replay_wrench.png)
+
+Meshcat replay of the fastest acceptable speed: [replay.html](replay.html).
+
+### Appendix A: the map learned at {1e3 * reproduced['tool_location_m']:.1f} mm, contact {1e3 * appendix['location_offset_m']:.1f} mm towards the mount
+
+Started from the exact kinematic pose on the moved guide (only the map's dTheta/dF reaches the robot):
+
+{replay_rows(appendix['start_poses']['kinematic']['speeds'])}
+
+![appendix A, kinematic start](appendix_a_kinematic_wrench.png)
+
+Started from the map's own pose, the tool connected to the moved guide from there (the thesis's
+situation: the robot went to the learned pose):
+
+{replay_rows(appendix['start_poses']['map']['speeds'])}
+
+![appendix A, map start](appendix_a_map_wrench.png)
+"""
+
+
+def chapter4_section(compared, trials) -> str:
+    t = compared["thresholds"]
+    return f"""
+## Chapter 4: stiffness estimation against the heuristic
+
+Threshold procedure (section 4.1.2, each joint moved by the smallest command, {t['trials']} trials):
+|F_x| per joint {', '.join(f'{v:.2f}' for v in t['per_joint_shear_N'])} N, |T_y| per joint
+{', '.join(f'{v:.3f}' for v in t['per_joint_torque_Nm'])} N m; thresholds (the largest)
+**{t['shear_threshold_N']:.2f} N and {t['torque_threshold_Nm']:.3f} N m** against the thesis's 7.5 N and 0.15 N m.
+
+Table 4.2 in simulation, {trials} seeded trials per cell (`drake-clamp compare-stiffness
+--trials 7` for the thesis's seven):
+
+{table_markdown(compared)}
+
+Safety limits shared by every controller: F_z {compared['safety_limits']['normal_N']:g} N,
+|F_x| {compared['safety_limits']['shear_N']:g} N, |T_y| {compared['safety_limits']['torque_Nm']:g} N m;
+joint sensor on the {compared['joint_sensor']} side.
+
+{ratio_lines(compared)}
+
+![iterations](chapter4/iterations.png)
+
+![duration](chapter4/duration.png)
+
+![correction share](chapter4/correction_share.png)
+
+![heuristic trial](chapter4/trial_heuristic_as_written.png)
+
+![stiffness trial, as written](chapter4/trial_stiffness_joint_by_joint.png)
+
+![stiffness trial, synchronized](chapter4/trial_stiffness_synchronized.png)
+"""
+
+
+def ratio_lines(compared) -> str:
+    lines = []
+    for variant, r in compared["ratios_by_variant"].items():
+        if r["all_succeeded"]:
+            lines.append(f"- heuristic over stiffness estimation ({variant}) at the cells nearest 1 N: "
+                         f"**{r['iteration_ratio_at_1N']:.2f}x** fewer iterations, "
+                         f"**{r['time_ratio_at_1N']:.2f}x** less time (the thesis: 4.2x, "
+                         "\"approximately four times fewer iterations\").")
+        else:
+            lines.append(f"- stiffness estimation ({variant}): not every trial at about 1 N succeeded "
+                         "under the shared limits, so no ratio.")
+    return "\n".join(lines)
+
+
+def chapter5_section(scenario, summary) -> str:
+    c = scenario.pose_map
+    lines = []
+    for name, s in summary["strategies"].items():
+        for J, (sigma, error, rms, honest) in enumerate(zip(
+                s["sigma_bar_rad"], s["true_max_error_rad"], s["true_rms_error_rad"],
+                s["within_2sigma"]), start=1):
+            lines.append(f"| {name} | {J} | {s['sequence_mm'][J - 1]:.0f} | {sigma:.4f} | "
+                         f"{error:.4f} | {rms:.4f} | {'yes' if honest else 'no'} |")
+    replays = []
+    for name, s in summary["strategies"].items():
+        for pose, results in s["replays_by_start_pose"].items():
+            for r in results:
+                replays.append(f"| {name} (J = {s['replay_map_measurements']}) | {pose} | {r['speed']:g}x | "
+                               f"{r['duration_s']:.1f} | {r['max_abs_shear_N']:.2f} | "
+                               f"{r['max_abs_torque_Nm']:.3f} | {100 * r['final_normal_force_fraction']:.0f} | "
+                               f"{'yes' if r['acceptable'] else 'no'} |")
+    saving = summary["measurement_saving_percent"]
+    sequences = "; ".join(f"{name}: {', '.join(f'{x:.0f}' for x in s['sequence_mm'])} mm, epsilon at "
+                          f"J = {s['measurements_to_epsilon']}" for name, s in summary["strategies"].items())
+    evaluation = ", ".join(f"{x:.0f}" for x in summary["evaluation_locations_mm"])
+    return f"""
+## Chapter 5: a GP pose map over force and location
+
+Candidates {1e3 * c.first_location_m:.0f}-{1e3 * c.last_location_m:.0f} mm every {1e3 * c.location_step_m:.0f} mm, each
+measured by the stiffness-based interaction in {c.normal_force_increment_N} N steps; epsilon = {c.epsilon_rad} rad.
+Sequences: {sequences}. Measurement saving of active learning:
+**{'n/a' if saving is None else f'{saving:.1f}%'}** (the thesis: 77.8%).
+
+sigma_bar is Eq. 5.11 over the unexplored candidates, of the latent function (noise excluded).
+The true errors are over one fixed evaluation set that is never a candidate ({evaluation} mm),
+each location its own simulation; "honest" says whether the true max error there is within
+twice the largest predicted std there.
+
+| strategy | J | measured (mm) | sigma_bar (rad) | true max error (rad) | true RMS error (rad) | honest |
+|---|---|---|---|---|---|---|
+{chr(10).join(lines)}
+
+![sigma bar](chapter5/sigma_bar.png)
+
+Replays at X_w = {1e3 * c.replay_location_m:.0f} mm (1x = a {c.measurement_duration_s:g} s sigmoid), limits
+|F_x| < {c.shear_limit_N:g} N, |T_y| < {c.torque_limit_Nm:g} N m, from both start poses:
+
+| map | start pose | speed | duration (s) | max abs F_x (N) | max abs T_y (N m) | final F_z (%) | acceptable |
+|---|---|---|---|---|---|---|---|
+{chr(10).join(replays)}
+
+![active replays](chapter5/replay_active.png)
+
+![linear replays](chapter5/replay_linear.png)
+"""

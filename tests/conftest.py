@@ -1,0 +1,20 @@
+"""Shared fixtures."""
+
+import pytest
+from sklearn.gaussian_process import GaussianProcessRegressor
+from sklearn.gaussian_process.kernels import RBF, ConstantKernel, WhiteKernel
+
+from drake_clamp.learning.gp_pose_map import GpPoseMap, scaled_inputs
+
+
+@pytest.fixture
+def fixed_gp_map() -> GpPoseMap:
+    """Three GPs with fixed hyperparameters (c = 1, RBF length 0.5, white noise n = 0.25 in
+    normalised units) on two points (F = 0 N at X_w = 0.3 and 0.9 m), 6 scaled units apart
+    (uncorrelated: exp(-72)); targets [0, 0.2], [1, 1.4] and [-0.5, -0.5] rad."""
+    X = scaled_inputs([0.0, 0.0], [0.3, 0.9])
+    models = []
+    for y in ([0.0, 0.2], [1.0, 1.4], [-0.5, -0.5]):
+        kernel = ConstantKernel(1.0, "fixed") * RBF(0.5, "fixed") + WhiteKernel(0.25, "fixed")
+        models.append(GaussianProcessRegressor(kernel, normalize_y=True, optimizer=None).fit(X, y))
+    return GpPoseMap(models)
