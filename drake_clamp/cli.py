@@ -97,6 +97,8 @@ def run(args, scenario) -> tuple[dict | None, int]:
         cells = args.cells or scenario.compare.cells_per_method
         return jobs.compare_stiffness(scenario, Path(args.out), args.trials or scenario.compare.trials,
                                       args.jobs, cells), 0
+    if command == "compare-control":
+        return jobs.compare_control(scenario, Path(args.out), args.jobs), 0
     if command == "pose-map":
         return jobs.pose_map(scenario, Path(args.out), args.jobs), 0
     if command == "reproduce":
@@ -139,7 +141,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = add("demo", "every chapter as one report folder: calibration, the scripted push, "
             "chapter 3 (learn, LOESS map, replays, appendix A), chapter 4 (Table 4.2, short "
-            "campaigns) and chapter 5 (GP pose map, active learning, replays)", True)
+            "campaigns), chapter 5 (GP pose map, active learning, replays) and the control "
+            "comparison (admittance, time-optimal bound)", True)
     p.add_argument("--out", default="report", help="report folder (default: report)")
     p.add_argument("--full", action="store_true",
                    help="chapter 4 with the thesis's 7 trials a cell over all 6 increments")
@@ -165,6 +168,11 @@ def build_parser() -> argparse.ArgumentParser:
     p = add("pose-map", "GP pose map, active against linear positioning, replays where "
             "nothing was measured (chapter 5)")
     p.add_argument("--out", default="pose_map", help="folder for the maps, plots and cache")
+    jobs_option(p)
+    p = add("compare-control", "heuristic, stiffness, map replay, admittance and map + "
+            "admittance at the learned, an unmeasured and a shifted contact, against the "
+            "time-optimal bound")
+    p.add_argument("--out", default="compare_control", help="folder for the table and plots")
     jobs_option(p)
     p = add("bench", "real-time factor of the station alone and with a Python controller")
     p.add_argument("--repeats", type=int, default=3, help="runs of each (the median is kept)")

@@ -287,22 +287,65 @@ def pose_map(scenario: Scenario, out: Path, jobs: int) -> dict:
     return study.summary
 
 
+# ---- against what practitioners use ----------------------------------------------------------
+
+def compare_control(scenario: Scenario, out: Path, jobs: int, speeds=None) -> dict:
+    """The control comparison into ``out``: ``compare_control.md`` (the table and every
+    run), ``compare_control.json``, one plot per case (``control_<case>.png``) and
+    ``control.html``, the Meshcat replay of the fastest acceptable map + admittance run at
+    the unmeasured location.  ``speeds``: default ``control.speeds``."""
+    from drake_clamp.experiments.control import METHODS, admittance_run
+    from drake_clamp.experiments.control import compare_control as run_comparison
+    from drake_clamp.experiments.replay import replay_limits
+    from drake_clamp.report.markdown import control_rows, control_table
+    from drake_clamp.report.plots import plot_control_case
+
+    out = prepare_report_dir(out)
+    result = run_comparison(scenario, jobs, speeds, say)
+    summary = result.summary
+    shear_limit, torque_limit = replay_limits(scenario)
+    for case in result.cases:
+        shown = {}
+        for method in METHODS:
+            runs = result.runs[(method, case.name)]
+            acceptable = [r for r in runs if r.row["acceptable"]]
+            shown[method] = min(acceptable, key=lambda r: r.row["time_to_target_s"]) \
+                if acceptable else runs[-1]
+        plot_control_case(case.name, shown, out / f"control_{case.name}.png",
+                          (scenario.stiffness if case.gp else scenario.heuristic).target_normal_force_N,
+                          scenario.replay.final_force_tolerance, shear_limit, torque_limit,
+                          f"Clamping at X_w = {1e3 * case.location_m:.1f} mm ({case.name}): each "
+                          "method's fastest acceptable run")
+    unmeasured = next(case for case in result.cases if case.name == "unmeasured")
+    best = [r for r in result.runs[("map_admittance", "unmeasured")] if r.row["acceptable"]]
+    if best:
+        fastest = min(best, key=lambda r: r.row["time_to_target_s"])
+        meshcat = offline_meshcat()
+        admittance_run(scenario, unmeasured, fastest.row["speed"], result.gains, True, meshcat)
+        write_meshcat_html(meshcat, out / "control.html")
+    text = control_table(summary)
+    (out / "compare_control.md").write_text(f"{text}\n\n{control_rows(summary)}\n")
+    write_json(out / "compare_control.json", summary)
+    say(text)
+    return summary
+
+
 # ---- every chapter -------------------------------------------------------------------------
 
 def demo(scenario: Scenario, out: Path, meshcat=None, full: bool = False) -> dict:
     """Every chapter as one report folder: calibration, the scripted push, chapter 3 (learn,
     reproduce), chapter 4 (short campaigns; ``full``: ``compare.trials`` a cell over
-    ``compare.cells_per_method`` increments) and chapter 5, with ``report.md`` and
-    ``summary.json``."""
+    ``compare.cells_per_method`` increments), chapter 5 and the control comparison (at
+    ``demo.control_speeds``), with ``report.md`` and ``summary.json``."""
     from drake_clamp.experiments.push import push_summary, run_push
     from drake_clamp.report import markdown
     from drake_clamp.report.plots import plot_deflection, plot_wrench
 
     out = prepare_report_dir(out)
-    say("[1/6] calibration: four probe simulations ...")
+    say("[1/7] calibration: four probe simulations ...")
     calibration = calibrate(scenario)
 
-    say("[2/6] scripted push along the tool axis ...")
+    say("[2/7] scripted push along the tool axis ...")
     meshcat = meshcat or offline_meshcat()
     trace = run_push(scenario.station, scenario.push, meshcat,
                      recording_fps=scenario.visualization.recording_fps)
@@ -315,26 +358,33 @@ def demo(scenario: Scenario, out: Path, meshcat=None, full: bool = False) -> dic
                 bands=[scenario.heuristic.target_normal_force_N, None, None])
     plot_deflection(trace, out / "push_deflection.png", "Guide displacement during the push")
 
-    say("[3/6] chapter 3: learning with the heuristic controller ...")
+    say("[3/7] chapter 3: learning with the heuristic controller ...")
     learned = learn(scenario, out)
-    say("[4/6] chapter 3: LOESS map and replays ...")
+    say("[4/7] chapter 3: LOESS map and replays ...")
     reproduced = reproduce(scenario, read_learned_log(out), out)
 
     trials = scenario.compare.trials if full else scenario.demo.compare_trials
     cells = scenario.compare.cells_per_method if full else scenario.demo.compare_cells
-    say(f"[5/6] chapter 4: heuristic against stiffness estimation, {trials} trials a cell ...")
+    say(f"[5/7] chapter 4: heuristic against stiffness estimation, {trials} trials a cell ...")
     compared = compare_stiffness(scenario, out / "chapter4", trials, scenario.demo.jobs, cells)
 
-    say("[6/6] chapter 5: GP pose map, active learning, replays where nothing was measured ...")
+    say("[6/7] chapter 5: GP pose map, active learning, replays where nothing was measured ...")
     mapped = pose_map(scenario, out / "chapter5", scenario.demo.jobs)
 
+    say(f"[7/7] against what practitioners use: admittance control and the time-optimal bound, "
+        f"at {', '.join(f'{s:g}x' for s in scenario.demo.control_speeds)} ...")
+    controlled = compare_control(scenario, out / "control", scenario.demo.jobs,
+                                 scenario.demo.control_speeds)
+
     summary = {"calibration": calibration, "push": pushed, "learn": learned,
-               "reproduce": reproduced, "compare_stiffness": compared, "pose_map": mapped}
+               "reproduce": reproduced, "compare_stiffness": compared, "pose_map": mapped,
+               "compare_control": controlled}
     write_json(out / "summary.json", summary)
     (out / "report.md").write_text(markdown.demo_header(scenario, calibration, pushed)
                                    + markdown.chapter3_section(scenario, learned, reproduced)
                                    + markdown.chapter4_section(compared, trials)
-                                   + markdown.chapter5_section(scenario, mapped))
+                                   + markdown.chapter5_section(scenario, mapped)
+                                   + markdown.control_section(controlled))
     say(f"wrote report {out / 'report.md'}")
     return summary
 

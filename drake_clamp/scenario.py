@@ -655,11 +655,29 @@ class DemoConfig:
     """What ``drake-clamp demo`` runs of the campaigns: ``compare_trials`` seeded trials per
     cell of the chapter-4 comparison (``--full`` runs the thesis's 7), at the
     ``compare_cells`` increments per method nearest 1 N (of Table 4.2's six), on ``jobs``
-    processes."""
+    processes; the control comparison at ``control_speeds`` only (``control.speeds`` for
+    ``drake-clamp compare-control``)."""
 
     compare_trials: int = integer(2, minimum=2, why="a standard deviation needs two trials")
     compare_cells: int = integer(6, minimum=1, maximum=6, why="Table 4.2 has six increments per method")
     jobs: int = integer(2, minimum=1)
+    control_speeds: list[float] = positive(factory=lambda: [1.0, 4.0, 16.0],
+                                           at_least_one="speed factor")
+
+
+@dataclass
+class ControlConfig:
+    """The comparison with what practitioners use (``drake-clamp compare-control``,
+    ``drake_clamp.experiments.control``).
+
+    ``speeds``: the speed factors each swept method (map, admittance, map + admittance) is
+    run at, in order, until one is unacceptable; s means a force profile of (the case's 1x
+    duration) / s.  Doubling from 1x to 128x brackets the replays' fastest (64x at X_w) and
+    the time-optimal bound of the map's joint path (about 120x the learning run's time).
+    """
+
+    speeds: list[float] = positive(factory=lambda: [1.0, 2.0, 4.0, 8.0, 16.0, 32.0, 64.0, 128.0],
+                                   at_least_one="speed factor")
 
 
 @dataclass
@@ -798,6 +816,7 @@ class Scenario:
     compare: CompareConfig = field(default_factory=CompareConfig)
     visualization: VisualizationConfig = field(default_factory=VisualizationConfig)
     admittance: AdmittanceConfig = field(default_factory=AdmittanceConfig)
+    control: ControlConfig = field(default_factory=ControlConfig)
 
 
 def load_scenario(path: str | Path | None) -> Scenario:

@@ -4,7 +4,10 @@ import pytest
 from sklearn.gaussian_process import GaussianProcessRegressor
 from sklearn.gaussian_process.kernels import RBF, ConstantKernel, WhiteKernel
 
+from drake_clamp.experiments.chapter3 import learn
+from drake_clamp.experiments.contact_stiffness import tool_contact_stiffness
 from drake_clamp.learning.gp_pose_map import GpPoseMap, scaled_inputs
+from drake_clamp.scenario import Scenario
 
 
 @pytest.fixture
@@ -18,3 +21,20 @@ def fixed_gp_map() -> GpPoseMap:
         kernel = ConstantKernel(1.0, "fixed") * RBF(0.5, "fixed") + WhiteKernel(0.25, "fixed")
         models.append(GaussianProcessRegressor(kernel, normalize_y=True, optimizer=None).fit(X, y))
     return GpPoseMap(models)
+
+
+@pytest.fixture(scope="session")
+def learned_4N():
+    """(scenario, InteractionResult): the heuristic learning run at X_w = 415 mm to 4 N
+    (about 12 steps, 16 s simulated), the thresholds and everything else the defaults."""
+    scenario = Scenario()
+    for config in (scenario.heuristic, scenario.stiffness):
+        config.target_normal_force_N = 4.0
+    scenario.heuristic.max_duration_s = 120.0
+    return scenario, learn(scenario)
+
+
+@pytest.fixture(scope="session")
+def contact_stiffness():
+    """The tool-frame contact stiffness dW/dP (3x3) of the default station at X_w = 415 mm."""
+    return tool_contact_stiffness(Scenario())

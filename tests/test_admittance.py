@@ -6,7 +6,6 @@ import dataclasses
 import numpy as np
 import pytest
 
-from drake_clamp.experiments.contact_stiffness import tool_contact_stiffness
 from drake_clamp.experiments.runner import run_station
 from drake_clamp.learning.profile import SigmoidForceProfile
 from drake_clamp.scenario import AdmittanceConfig, Scenario, ScenarioError, load_scenario, validate
@@ -222,11 +221,6 @@ def test_admittance_section_defaults_and_checks(tmp_path):
 
 
 # ---- the station: contact stiffness and a closed-loop run --------------------------------------
-@pytest.fixture(scope="module")
-def contact_stiffness():
-    return tool_contact_stiffness(Scenario())
-
-
 def test_contact_stiffness_matches_the_calibrated_springs_in_series(contact_stiffness):
     """Measured here (default scenario, X_w = 415 mm, sensor seed 0):
         K = [[ 701.7,  -72.1, -136.8],      rows F_z, F_x, T_y;

@@ -2,17 +2,12 @@
 
 import numpy as np
 
-from drake_clamp.experiments.chapter3 import learn
 from drake_clamp.experiments.replay import replay, replay_limits
 from drake_clamp.learning.loess import LoessPoseMap
-from drake_clamp.scenario import Scenario
 
 
-def test_learn_at_415_and_replay_at_2x_within_the_limits():
-    scenario = Scenario()
-    scenario.heuristic.target_normal_force_N = 4.0  # a short run: about 12 steps
-    scenario.heuristic.max_duration_s = 120.0
-    result = learn(scenario)
+def test_learn_at_415_and_replay_at_2x_within_the_limits(learned_4N):
+    scenario, result = learned_4N  # to 4 N: a short run, about 12 steps
     s = result.summary
     assert s["succeeded"], s["failure_reason"]
     assert s["final_normal_force_N"] >= 4.0

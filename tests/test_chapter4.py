@@ -8,7 +8,6 @@ import numpy as np
 import pytest
 
 from drake_clamp.experiments.chapter4 import cell_row, ratios_at_1N, threshold_procedure, trial
-from drake_clamp.experiments.contact_stiffness import tool_contact_stiffness
 from drake_clamp.report.markdown import table_markdown
 from drake_clamp.scenario import Scenario
 from drake_clamp.station.station import MakeClampStation
@@ -34,7 +33,7 @@ def test_stiffness_estimation_needs_fewer_iterations_and_less_time_than_the_heur
     assert heuristic["duration_s"] >= 2.5 * stiffness["duration_s"]
 
 
-def test_threshold_procedure_agrees_with_the_contact_stiffness_and_is_linear_in_the_move():
+def test_threshold_procedure_agrees_with_the_contact_stiffness_and_is_linear_in_the_move(contact_stiffness):
     """Section 4.1.2 measures |dF_x| and |dT_y| after one minimum move of each joint.  An
     independent experiment, the tool-frame contact stiffness K = dW/dP from three tool-frame
     probes, predicts them: dW = K J e_i eps.  And doubling the minimum move doubles them."""
@@ -42,7 +41,7 @@ def test_threshold_procedure_agrees_with_the_contact_stiffness_and_is_linear_in_
     result = threshold_procedure(scenario, trials=2)
     station = MakeClampStation(scenario.station)
     J = station.kinematics.jacobian(station.initial_joint_angles)
-    K = tool_contact_stiffness(scenario)
+    K = contact_stiffness
     eps = scenario.station.arm.min_joint_move_rad
     predicted = np.abs(K @ J * eps)  # column i: the wrench change after joint i's move
     # Torque of joint 1 is a few mN m, at the sensor's noise floor: compared by size only.

@@ -27,6 +27,7 @@ def test_calibrate_json_has_the_documented_keys(tmp_path):
 QUICK_DEMO = """
 demo:
   compare_cells: 1
+  control_speeds: [8]
 replay:
   speeds: [1, 8]
 pose_map:
@@ -82,7 +83,13 @@ def test_demo_writes_a_report_and_never_writes_into_a_foreign_folder(tmp_path):
         assert s["replay"] and "fastest_acceptable_speed" in s
         assert set(s["replays_by_start_pose"]) == {"kinematic", "map"}
     assert pose_map["replay_start_pose"] == "kinematic"
-    for name in ("chapter4/table_4_2.md", "chapter4/iterations.png", "chapter5/sigma_bar.png"):
+    control = summary["compare_control"]
+    assert {(r["method"], r["case"]) for r in control["rows"]} == {
+        (m, c) for m in ("heuristic", "stiffness", "map", "admittance", "map_admittance")
+        for c in ("learned", "unmeasured", "shifted")}
+    assert set(control["time_optimal_bound_s"]) == {"learned", "unmeasured", "shifted"}
+    for name in ("chapter4/table_4_2.md", "chapter4/iterations.png", "chapter5/sigma_bar.png",
+                 "control/compare_control.md", "control/control_shifted.png"):
         assert (out / name).stat().st_size > 0
     assert "<html" in (out / "push.html").read_text()[:2000].lower()
     foreign = tmp_path / "mine"
@@ -161,7 +168,7 @@ def test_bad_jobs_exit_2_before_any_folder_is_made(tmp_path, capsys, command):
     out = tmp_path / "out"
     for jobs in ("0", "-3"):
         line = _one_line_exit_2(capsys, [command, "--jobs", jobs, "--out", str(out)])
-        assert f"--jobs: must be a positive number" in line and f"(got {jobs})" in line
+        assert "--jobs: must be a positive number" in line and f"(got {jobs})" in line
         assert not out.exists()
 
 

@@ -13,10 +13,10 @@ from pydrake.systems.primitives import LogVectorOutput
 
 from drake_clamp.experiments.runner import Trace, run_station
 from drake_clamp.learning.interaction_log import InteractionLog, rows_to_log
+from drake_clamp.learning.record import records_from_samples
 from drake_clamp.scenario import Scenario
 from drake_clamp.station.variation import draw_trial
 from drake_clamp.systems.heuristic import HeuristicInteractionController
-from drake_clamp.systems.records import records_from_samples
 from drake_clamp.systems.stiffness import StiffnessBasedController, StiffnessEstimator
 
 ALGORITHMS = ("heuristic", "stiffness")

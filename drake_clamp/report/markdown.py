@@ -288,3 +288,67 @@ Replays at X_w = {1e3 * c.replay_location_m:.0f} mm (1x = a {c.measurement_durat
 
 ![linear replays](chapter5/replay_linear.png)
 """
+
+
+def control_table(summary: dict) -> str:
+    """The control comparison: per method and case, its fastest acceptable time to target
+    (s), beside the time-optimal bound of the case's map path."""
+    cases = list(summary["time_optimal_bound_s"])
+    lines = ["| method | " + " | ".join(f"{case} (s)" for case in cases) + " |",
+             "|---|" + "---|" * len(cases)]
+    for method, by_case in summary["fastest"].items():
+        cells = []
+        for case in cases:
+            runs = [r for r in summary["rows"] if r["method"] == method and r["case"] == case]
+            best = by_case[case]
+            if best is None:
+                failed = runs[-1]["failed_on"] if runs else []
+                cells.append("fails" + (f" ({', '.join(failed)})" if failed else ""))
+            else:
+                cells.append(f"{best:.1f} ({best / summary['time_optimal_bound_s'][case]:.0f}x the bound)")
+        lines.append(f"| {method} | " + " | ".join(cells) + " |")
+    lines.append("| time-optimal bound | " + " | ".join(
+        f"{summary['time_optimal_bound_s'][case]:.2f}" for case in cases) + " |")
+    return "\n".join(lines)
+
+
+def control_rows(summary: dict) -> str:
+    """Every run of the control comparison, one row each."""
+    lines = ["| method | case | speed | time to target (s) | max abs F_x (N) | max abs T_y (N m) "
+             "| final F_z (%) | acceptable |", "|---|---|---|---|---|---|---|---|"]
+    for r in summary["rows"]:
+        reached = "-" if r["time_to_target_s"] is None else f"{r['time_to_target_s']:.1f}"
+        speed = "-" if r["speed"] is None else f"{r['speed']:g}x"
+        lines.append(f"| {r['method']} | {r['case']} | {speed} | {reached} | "
+                     f"{r['max_abs_shear_N']:.2f} | {r['max_abs_torque_Nm']:.3f} | "
+                     f"{100 * r['final_normal_force_fraction']:.0f} | "
+                     f"{'yes' if r['acceptable'] else 'no: ' + ', '.join(r['failed_on'])} |")
+    return "\n".join(lines)
+
+
+def control_section(summary: dict) -> str:
+    """The demo report's control comparison."""
+    cases = ", ".join(f"{name} at {1e3 * c['location_m']:.1f} mm ({c['map']} map, "
+                      f"{c['start_pose']} start, 1x = {c['duration_1x_s']:.1f} s)"
+                      for name, c in summary["cases"].items())
+    gains = summary["admittance_gains"]
+    return f"""
+## Against what practitioners use: admittance control and the time-optimal bound
+
+Cases: {cases}. Every method under the replays' limits (|F_x| <= {summary['limits']['shear_N']:g} N,
+|T_y| <= {summary['limits']['torque_Nm']:g} N m, final F_z within
+{100 * summary['limits']['final_force_tolerance']:.0f}%); the swept methods at
+{', '.join(f'{s:g}x' for s in summary['speeds'])} until one fails. The admittance controller is
+critically damped at {gains['bandwidth_rad_per_s']:g} rad/s on the contact stiffness measured at X_w.
+Time to target: from the motion's start until F_z stays within the band.
+
+{control_table(summary)}
+
+{control_rows(summary)}
+
+![learned](control/control_learned.png)
+
+![unmeasured](control/control_unmeasured.png)
+
+![shifted](control/control_shifted.png)
+"""

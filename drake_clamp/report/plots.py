@@ -231,3 +231,42 @@ def plot_sigma_bar(runs: dict, epsilon_rad: float, path: Path) -> Path:
         ax.legend(fontsize=7)
     axes[0].set_ylabel("joint angle std / error (rad)")
     return _save(fig, path, "Learning the pose map: active against linear positioning")
+
+
+def plot_control_case(case: str, runs_by_method: dict, path: Path, target_N: float,
+                      final_force_tolerance: float, shear_limit_N: float, torque_limit_Nm: float,
+                      title: str) -> Path:
+    """The control comparison at one case: measured F_z, F_x and T_y against the time since
+    each run's motion started, one line per method (``runs_by_method``: method -> the
+    ``ControlRun`` shown, its fastest acceptable run or else its first unacceptable one,
+    dotted), with the target, the final-force band and the limits."""
+    fig, axes = plt.subplots(3, 1, figsize=(9, 8), sharex=True)
+    colors = {"heuristic": "C3", "stiffness": "C0", "map": "C1", "admittance": "C4",
+              "map_admittance": "C2"}
+    longest = 0.0
+    for method, run in runs_by_method.items():
+        row = run.row
+        speed = "" if row["speed"] is None else f" {row['speed']:g}x"
+        reached = row["time_to_target_s"]
+        label = (f"{method}{speed}: " + (f"{reached:.1f} s" if row["acceptable"] else
+                                         "unacceptable (" + ", ".join(row["failed_on"]) + ")"))
+        for i, ax in enumerate(axes):
+            ax.plot(run.time_s, run.wrench[:, i], "-" if row["acceptable"] else ":", lw=1.0,
+                    color=colors.get(method), label=label if i == 0 else None)
+        longest = max(longest, float(run.time_s[-1]))
+    axes[0].axhline(target_N, color="k", lw=0.8, ls="--", label=f"target {target_N:g} N")
+    axes[0].axhspan((1 - final_force_tolerance) * target_N, (1 + final_force_tolerance) * target_N,
+                    color="C7", alpha=0.15, label=f"+/-{100 * final_force_tolerance:.0f}% band")
+    for ax, limit, unit in ((axes[1], shear_limit_N, "N"), (axes[2], torque_limit_Nm, "N m")):
+        ax.axhline(limit, color="b", lw=1, label=f"limit +/-{limit:g} {unit}")
+        ax.axhline(-limit, color="b", lw=1)
+        ax.legend(fontsize=7, loc="upper right")
+    for i, ax in enumerate(axes):
+        ax.set_ylabel(WRENCH_LABELS[i][0])
+        ax.set_title(WRENCH_LABELS[i][1], fontsize=9, loc="left")
+        ax.grid(alpha=0.3)
+    axes[0].legend(fontsize=7, loc="lower right")
+    axes[-1].set_xlabel(f"time since the motion started (s), case '{case}'")
+    axes[-1].set_xscale("symlog", linthresh=1.0)
+    axes[-1].set_xlim(-1.0, longest)
+    return _save(fig, path, title)

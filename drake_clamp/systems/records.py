@@ -11,7 +11,6 @@ from __future__ import annotations
 
 from pydrake.common.containers import namedview
 
-from drake_clamp.learning.record import (NO_RECORD, RECORD_FIELDS, RECORD_SIZE,  # noqa: F401
-                                         make_record, records_from_samples)
+from drake_clamp.learning.record import RECORD_FIELDS
 
 Record = namedview("Record", RECORD_FIELDS)
