@@ -86,6 +86,18 @@ def run(args, scenario) -> tuple[dict | None, int]:
     from drake_clamp import jobs
 
     command = args.command
+    if command in ("fit", "next-location", "trajectory", "replay"):
+        from drake_clamp import hardware
+    if command == "fit":
+        return hardware.fit(scenario, args.log, args.out_file, args.method), 0
+    if command == "next-location":
+        return hardware.next_location(scenario, args.log, args.candidates, args.range,
+                                      args.epsilon, args.target), 0
+    if command == "trajectory":
+        return hardware.trajectory(scenario, args.map, args.location, args.speed, args.out_file,
+                                   args.target, args.rate, args.max_std), 0
+    if command == "replay":
+        return hardware.replay(scenario, args.trajectory)
     if command == "calibrate":
         return jobs.calibrate(scenario), 0
     if command == "bench":
@@ -178,6 +190,45 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--repeats", type=int, default=3, help="runs of each (the median is kept)")
     p = add("diagram", "write the station Diagram's Graphviz picture")
     p.add_argument("--out", default="diagrams", help="folder (default: diagrams)")
+    # With a real robot (drake_clamp.hardware): logs in, maps and joint trajectories out.
+    p = add("fit", "learn a pose map from interaction logs (a robot's or drake-clamp's): "
+            "LOESS at one location, a GP over several; writes a versioned JSON map file")
+    p.add_argument("--log", action="append", required=True, metavar="LOG.csv",
+                   help="an interaction log (repeat for several)")
+    p.add_argument("--out", dest="out_file", required=True, metavar="MAP.json",
+                   help="the map file to write")
+    p.add_argument("--method", choices=("loess", "gp"),
+                   help="default: loess for one location, gp for several")
+    p = add("next-location", "where to measure next (Algorithm 4) from the logs so far, "
+            "with sigma_bar and whether epsilon is met")
+    p.add_argument("--log", action="append", required=True, metavar="LOG.csv",
+                   help="an interaction log (repeat for several)")
+    where = p.add_mutually_exclusive_group(required=True)
+    where.add_argument("--candidates", metavar="FIRST:LAST:STEP",
+                       help="discrete candidate locations in m, e.g. 0.315:0.415:0.010")
+    where.add_argument("--range", metavar="LOW,HIGH",
+                       help="a continuous range in m, e.g. 0.315,0.415 (thesis 6.2)")
+    p.add_argument("--epsilon", type=float, help="sigma_bar threshold in rad "
+                   "(default pose_map.epsilon_rad, 0.01)")
+    p.add_argument("--target", type=float, help="the highest force level in N (default "
+                   "stiffness.target_normal_force_N; levels every pose_map.normal_force_increment_N)")
+    p = add("trajectory", "joint positions and velocities at the command rate along a "
+            "sigmoid force profile, from a map file, for a robot (CSV or ROS-shaped JSON)")
+    p.add_argument("--map", required=True, metavar="MAP.json", help="written by drake-clamp fit")
+    p.add_argument("--location", type=float, required=True, help="X_w in m")
+    p.add_argument("--speed", type=float, required=True,
+                   help="speed factor: a profile of (the map's 1x duration) / speed")
+    p.add_argument("--target", type=float, help="final normal force in N (default the "
+                   "scenario's target)")
+    p.add_argument("--rate", type=float, help="points per second (default the command rate, 100)")
+    p.add_argument("--max-std", type=float, default=0.02,
+                   help="refuse if the map's predicted std exceeds this, rad (default 0.02)")
+    p.add_argument("--out", dest="out_file", required=True, metavar="TRAJ.csv|TRAJ.json",
+                   help="the trajectory file to write")
+    p = add("replay", "play a trajectory file on the simulated station and judge it as the "
+            "replays are; exits 1 if it is unacceptable")
+    p.add_argument("--trajectory", required=True, metavar="TRAJ.csv|TRAJ.json",
+                   help="written by drake-clamp trajectory")
     return parser
 
 

@@ -24,6 +24,8 @@ run drake-clamp compare-stiffness --config "$HERE/diagrams/joint_sensor_motor.ya
     --out "$OUT/chapter4_motor" --json "$OUT/compare_stiffness_motor.json"
 # Chapter 5, the latency table and the workpiece table.
 run drake-clamp pose-map --out "$OUT/chapter5" --json "$OUT/pose_map.json"
+# Against what practitioners use: admittance control, map + admittance, the time-optimal bound.
+run drake-clamp compare-control --out "$OUT/control" --json "$OUT/compare_control.json"
 run python "$HERE/examples/trial_spread.py" | tee "$OUT/trial_spread.txt"
 run python "$HERE/examples/latency_sensitivity.py" --json "$OUT/latency.json"
 run python "$HERE/examples/workpiece_range.py" --out "$OUT/workpieces.md"

@@ -1,5 +1,6 @@
 """The learning layer without Drake: LOESS map, sigmoid profile, interaction log."""
 
+import re
 import subprocess
 import sys
 
@@ -129,7 +130,8 @@ def test_settled_poses_are_the_loess_maps_samples():
 
 def test_the_learning_layer_imports_no_drake():
     code = ("import sys, drake_clamp.learning.interaction_log, drake_clamp.learning.loess, "
-            "drake_clamp.learning.record; "
+            "drake_clamp.learning.record, drake_clamp.learning.map_file, "
+            "drake_clamp.learning.trajectory; "
             "assert not any(m.startswith('pydrake') for m in sys.modules)")
     subprocess.run([sys.executable, "-c", code], check=True)
 
@@ -143,3 +145,76 @@ def test_bad_log_names_line_and_column(tmp_path):
         read_log(path)
     with pytest.raises(LogError, match="not found"):
         read_log(tmp_path / "missing.csv")
+
+
+def _robot_csv(tmp_path, header="", columns=None, rows=None, name="robot.csv"):
+    """A hand-written log: ``columns`` (default every required column, no commanded angles)."""
+    columns = columns or ["time_s", "tool_location_m", "F_z_N", "F_x_N", "T_y_Nm",
+                          "theta_1_rad", "theta_2_rad", "theta_3_rad", "kind", "accepted"]
+    rows = rows or [["0", "0.365", "0.0", "0.1", "0.0", "-2.3", "1.9", "0.4", "initial", "1"],
+                    ["2.5", "0.365", "1.1", "0.2", "0.01", "-2.29", "1.89", "0.41", "increment", "TRUE"],
+                    ["4.0", "0.365", "1.3", "0.3", "0.2", "-2.28", "1.88", "0.42", "torque_correction", "false"]]
+    path = tmp_path / name
+    path.write_text(header + ",".join(columns) + "\n" + "\n".join(",".join(r) for r in rows) + "\n")
+    return path
+
+
+def test_a_robot_log_needs_no_sidecar_and_no_commanded_angles(tmp_path):
+    path = _robot_csv(tmp_path, header="# robot: Kinova MICO\n# sensor: ATI Mini45\n# a comment\n")
+    log = read_log(path)
+    assert log.metadata == {"robot": "Kinova MICO", "sensor": "ATI Mini45"}
+    assert list(log.accepted) == [True, True, False] and log.tool_location_m == 0.365
+    assert np.all(np.isnan(log.theta_cmd)) and list(log.settled_poses) == [True, True, False]
+    # extra columns and any column order are fine
+    columns = ["kind", "accepted", "time_s", "tool_location_m", "F_z_N", "F_x_N", "T_y_Nm",
+               "theta_1_rad", "theta_2_rad", "theta_3_rad", "gripper_temp_C"]
+    rows = [["initial", "1", "0", "0.4", "0", "0", "0", "1", "2", "3", "31.5"]]
+    assert read_log(_robot_csv(tmp_path, columns=columns, rows=rows, name="o.csv")).theta[0, 2] == 3.0
+    # the location from a header line (X_w, m) instead of the column
+    no_column = [c for c in columns if c != "tool_location_m"]
+    rows = [["initial", "1", "0", "0", "0", "0", "1", "2", "3", "31.5"]]
+    log = read_log(_robot_csv(tmp_path, "# X_w: 0.38\n", no_column, rows, name="x.csv"))
+    assert log.tool_location_m == 0.38 and log.metadata["X_w"] == 0.38
+
+
+def test_every_bad_cell_names_file_line_and_column(tmp_path):
+    base = [["0", "0.365", "0.0", "0.1", "0.0", "-2.3", "1.9", "0.4", "initial", "1"]]
+    cases = [
+        (0, 8, "nudge", "line 2: column kind: 'nudge' is not one of"),
+        (0, 9, "yes", "line 2: column accepted: 'yes' is not 1/0"),
+        (0, 2, "", "line 2: column F_z_N is not a number ('')"),
+        (0, 6, "nan", "line 2: column theta_2_rad is not finite"),
+        (0, 1, "-0.4", "line 2: column tool_location_m must be a positive location"),
+    ]
+    for row, column, value, message in cases:
+        rows = [list(r) for r in base]
+        rows[row][column] = value
+        with pytest.raises(LogError, match=re.escape(message)):
+            read_log(_robot_csv(tmp_path, rows=rows))
+    rows = base + [["1", "0.366", "0.0", "0.1", "0.0", "-2.3", "1.9", "0.4", "increment", "1"]]
+    with pytest.raises(LogError, match="line 3: column tool_location_m = 0.366 m differs"):
+        read_log(_robot_csv(tmp_path, rows=rows))
+    with pytest.raises(LogError, match="line 2: 9 cells, the column row has 10"):
+        read_log(_robot_csv(tmp_path, rows=[base[0][:9]]))
+    with pytest.raises(LogError, match="line 1: missing column T_y_Nm; a log needs"):
+        read_log(_robot_csv(tmp_path, columns=["time_s", "tool_location_m", "F_z_N", "F_x_N",
+                                               "Ty", "theta_1_rad", "theta_2_rad",
+                                               "theta_3_rad", "kind", "accepted"]))
+    with pytest.raises(LogError, match="missing column tool_location_m .*X_w"):
+        read_log(_robot_csv(tmp_path, columns=["time_s", "F_z_N", "F_x_N", "T_y_Nm",
+                                               "theta_1_rad", "theta_2_rad", "theta_3_rad",
+                                               "kind", "accepted"], rows=[["0"] * 7 + ["initial", "1"]]))
+    with pytest.raises(LogError, match="disagrees with the sidecar"):
+        path = _robot_csv(tmp_path, header="# robot: A\n")
+        path.with_suffix(".json").write_text('{"robot": "B"}')
+        read_log(path)
+    with pytest.raises(LogError, match="is not JSON"):
+        path.with_suffix(".json").write_text("{oops")
+        read_log(path)
+    path.with_suffix(".json").unlink()
+    with pytest.raises(LogError, match="line 1: X_w must be a positive tool location"):
+        read_log(_robot_csv(tmp_path, header="# X_w: left\n"))
+    with pytest.raises(LogError, match="differs from the metadata's X_w"):
+        read_log(_robot_csv(tmp_path, header="# X_w: 0.4\n"))
+    with pytest.raises(LogError, match="no rows"):
+        read_log(_robot_csv(tmp_path, rows=[["# only a comment"]]))

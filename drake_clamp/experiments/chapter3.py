@@ -75,13 +75,14 @@ def reproduce(scenario: Scenario, log: InteractionLog,
              f"{torque_limit:g} N m, F_z within {100 * r.final_force_tolerance:.0f}%) ...")
     replays = sweep(scenario, pose_map, learning_s, r.speeds, location, progress)
     appendix = {}
+    # The thesis replayed appendix A at 1x-4x; a scenario without such speeds gets its slowest.
+    appendix_speeds = [s for s in r.speeds if s <= r.thesis_max_speed] or sorted(r.speeds)[:1]
     for start_pose in START_POSES:
         progress(f"appendix A: the same map with the contact {1e3 * r.location_offset_m:.1f} mm "
                  f"towards the mount, {start_pose} start pose ...")
         moved = copy.deepcopy(scenario)
         moved.replay.start_pose = start_pose
-        appendix[start_pose] = sweep(moved, pose_map, learning_s,
-                                     [s for s in r.speeds if s <= r.thesis_max_speed],
+        appendix[start_pose] = sweep(moved, pose_map, learning_s, appendix_speeds,
                                      location - r.location_offset_m, progress)
     fastest = fastest_acceptable_speed(replays)
     summary = {**replay_sweep_summary(scenario, replays),

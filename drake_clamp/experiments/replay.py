@@ -57,7 +57,8 @@ def thesis_replay_limits(scenario: Scenario) -> tuple[float, float]:
 
 def replay(scenario: Scenario, pose_map, duration_s: float, speed: float,
            tool_location_m: float, meshcat=None, limits: tuple[float, float] | None = None,
-           make_source=PoseMapTrajectorySource, target_N: float | None = None) -> ReplayResult:
+           make_source=PoseMapTrajectorySource, target_N: float | None = None,
+           profile=None) -> ReplayResult:
     """One replay of ``pose_map`` at ``speed`` (a profile of ``duration_s / speed``) on the
     velocity interface, tracked on the joint sensor and started from
     ``scenario.replay.start_pose`` (see ``ReplayConfig``).
@@ -67,12 +68,15 @@ def replay(scenario: Scenario, pose_map, duration_s: float, speed: float,
     limits (``acceptable_thesis_limits``); F_z over the last second must be within
     ``replay.final_force_tolerance`` of ``target_N`` (default the heuristic's target).
     ``make_source(pose_map, profile, start_s, **replay options)`` builds the source
-    (``PoseMapTrajectorySource`` or ``GpPoseMapTrajectorySource``)."""
+    (``PoseMapTrajectorySource`` or ``GpPoseMapTrajectorySource``); ``profile`` (anything
+    with ``force(t)``, ``rate(t)`` and ``duration_s``), default the sigmoid to the target
+    over ``duration_s / speed``."""
     config = copy.deepcopy(scenario.station)
     config.tool_location_m = tool_location_m
     r = scenario.replay
     target = scenario.heuristic.target_normal_force_N if target_N is None else target_N
-    profile = SigmoidForceProfile(target, duration_s / speed, r.sigmoid_steepness)
+    if profile is None:
+        profile = SigmoidForceProfile(target, duration_s / speed, r.sigmoid_steepness)
     sources = []
 
     def add_commander(builder, station):

@@ -1,21 +1,54 @@
 """The interaction log: one row per recorded step of a controlled interaction.
 
-One writer (``write_log``), one reader (``read_log``).  CSV with an optional JSON sidecar
-(``<name>.json``) holding the scenario and summary; the columns alone are enough to learn
-from, so that a log recorded on a real robot in the same columns can be used.  No Drake here.
+One writer (``write_log``), one reader (``read_log``).  A CSV whose columns alone are enough
+to learn from, so that a log recorded on a real robot can be used as it is; metadata is
+optional, in a JSON sidecar (``<name>.json``) or in ``# key: value`` lines before the
+column header.  No Drake here.
 
-Columns: ``time_s``, ``tool_location_m`` (X_w, m; one location per log), then the record's
-fields (``drake_clamp.learning.record``): ``F_z_N``, ``F_x_N``, ``T_y_Nm`` (measured,
-tool-contact frame), ``theta_1_rad`` .. ``theta_3_rad`` (measured joint angles),
-``theta_cmd_1_rad`` .. ``theta_cmd_3_rad`` (commanded), ``kind`` (one of ``STEP_KINDS``;
-Algorithm 3 records each joint of an increment: ``joint_move`` for the first two joints and
-``increment`` for the last, which completes it), ``accepted`` (1 where |F_x| and |T_y| are
-within the thresholds: the thesis's red points).
+**The format** (what a hardware logger writes):
+
+* optional header lines ``# key: value`` before the column row: ``robot``, ``sensor`` (free
+  text, recorded in a pose map's signature) and ``X_w`` (m, the tool location; stands in
+  for the ``tool_location_m`` column).  Other keys are kept as text; a line ``# text``
+  without a colon is a comment.  Lines starting with ``#`` after the column row are
+  comments.
+* one column row, then one row per recorded step.  Columns, in any order (extra columns are
+  ignored):
+
+  ===================================== ======== ==========================================
+  column                                unit     meaning
+  ===================================== ======== ==========================================
+  ``time_s``                            s        when the step was recorded (settled)
+  ``tool_location_m``                   m        X_w, one value per log (may be left out if
+                                                 the metadata gives ``X_w``)
+  ``F_z_N``, ``F_x_N``                  N        measured normal / shear force, tool frame
+  ``T_y_Nm``                            N m      measured torque about the tool's y axis
+  ``theta_1_rad`` .. ``theta_3_rad``    rad      measured joint angles (MICO joints 2, 3, 5)
+  ``theta_cmd_1_rad`` ..                rad      commanded angles; optional (NaN if absent:
+  ``theta_cmd_3_rad``                            no pose map reads them)
+  ``kind``                                       the move that led to the row, one of
+                                                 ``STEP_KINDS``: ``initial``, ``increment``,
+                                                 ``torque_correction``, ``shear_correction``,
+                                                 ``probe``, ``correction``, ``joint_move``
+  ``accepted``                                   ``1``/``0`` (or ``true``/``false``): |F_x|
+                                                 and |T_y| within the thresholds (the
+                                                 thesis's red points)
+  ===================================== ======== ==========================================
+
+  The settled poses (the samples of a pose map) are the accepted rows of kind ``initial``,
+  ``increment``, ``torque_correction``, ``shear_correction`` or ``correction``
+  (``InteractionLog.settled_poses``).  Algorithm 3 records each joint of an increment:
+  ``joint_move`` for the first two joints and ``increment`` for the last, which completes it.
+
+Every cell is checked: a missing column, a cell that is not a finite number, an unknown
+kind, an accepted flag that is not 0/1, a second tool location in one log or an ``X_w`` that
+disagrees with the column raise ``LogError`` naming the file, the line and the column.
 """
 
 from __future__ import annotations
 
 import csv
+import io
 import json
 from dataclasses import dataclass
 from pathlib import Path
@@ -27,6 +60,11 @@ from drake_clamp.learning.record import (STEP_KINDS, THETA_CMD_FIELDS, THETA_FIE
 
 NUMERIC_COLUMNS = ("time_s", "tool_location_m") + WRENCH_FIELDS + THETA_FIELDS + THETA_CMD_FIELDS
 COLUMNS = NUMERIC_COLUMNS + ("kind", "accepted")
+OPTIONAL_COLUMNS = THETA_CMD_FIELDS
+REQUIRED_COLUMNS = tuple(c for c in COLUMNS if c not in OPTIONAL_COLUMNS)
+LOCATION_KEYS = ("X_w", "tool_location_m")  # metadata keys that give the tool location (m)
+TRUE_FLAGS, FALSE_FLAGS = ("1", "true"), ("0", "false")
+SAME_LOCATION_M = 1e-6  # one log, one tool location: every row's X_w within 1 um
 
 
 class LogError(ValueError):
@@ -36,7 +74,8 @@ class LogError(ValueError):
 @dataclass
 class InteractionLog:
     """Recorded steps as arrays: ``values`` (n, 11) in NUMERIC_COLUMNS order, ``kinds`` (n,)
-    strings, ``accepted`` (n,) bools, and ``metadata`` (the sidecar's contents, {} without)."""
+    strings, ``accepted`` (n,) bools, and ``metadata`` (the sidecar's and header lines'
+    contents, {} without)."""
 
     values: np.ndarray
     kinds: np.ndarray
@@ -64,10 +103,10 @@ class InteractionLog:
     @property
     def tool_location_m(self) -> float:
         """X_w (m), the log's ``tool_location_m`` column (one location per log)."""
-        locations = np.unique(self.column("tool_location_m"))
-        if len(locations) != 1:
-            raise ValueError(f"the log holds {len(locations)} tool locations, not one")
-        return float(locations[0])
+        locations = self.column("tool_location_m")
+        if np.ptp(locations) > SAME_LOCATION_M:
+            raise ValueError(f"the log holds {len(np.unique(locations))} tool locations, not one")
+        return float(np.median(locations))
 
     @property
     def wrench(self) -> np.ndarray:
@@ -81,7 +120,7 @@ class InteractionLog:
 
     @property
     def theta_cmd(self) -> np.ndarray:
-        """(n, 3) commanded joint angles (rad)."""
+        """(n, 3) commanded joint angles (rad); NaN where the log did not record them."""
         return self.columns(THETA_CMD_FIELDS)
 
     @property
@@ -96,8 +135,9 @@ class InteractionLog:
 
 
 def rows_to_log(rows: list[dict], metadata: dict) -> InteractionLog:
-    """From a list of row dicts (keys COLUMNS)."""
-    values = np.array([[float(r[c]) for c in NUMERIC_COLUMNS] for r in rows]).reshape(-1, len(NUMERIC_COLUMNS))
+    """From a list of row dicts (keys COLUMNS; the optional columns may be left out)."""
+    values = np.array([[float(r[c]) if c in r else np.nan for c in NUMERIC_COLUMNS]
+                       for r in rows]).reshape(-1, len(NUMERIC_COLUMNS))
     return InteractionLog(values, np.array([r["kind"] for r in rows], dtype=object),
                           np.array([bool(r["accepted"]) for r in rows]), metadata)
 
@@ -114,35 +154,142 @@ def write_log(log: InteractionLog, path: str | Path) -> Path:
     return path
 
 
-def read_log(path: str | Path) -> InteractionLog:
-    """Reads a log written by ``write_log`` (or by hand on a robot, same columns).
+def _header_value(value: str):
+    """A header line's value: a number where it reads as one, else the text."""
+    try:
+        return float(value)
+    except ValueError:
+        return value
 
-    Raises LogError naming the file, row and column of the first bad value."""
+
+def _read_sidecar(path: Path) -> dict:
+    sidecar = path.with_suffix(".json")
+    if not sidecar.is_file():
+        return {}
+    try:
+        metadata = json.loads(sidecar.read_text())
+    except (UnicodeDecodeError, json.JSONDecodeError) as error:
+        raise LogError(f"log '{path}': sidecar '{sidecar}' is not JSON ({error})") from None
+    if not isinstance(metadata, dict):
+        raise LogError(f"log '{path}': sidecar '{sidecar}' is not a JSON object")
+    return metadata
+
+
+def _location_from_metadata(path: Path, metadata: dict, where: dict) -> float | None:
+    """X_w (m) from the metadata's ``X_w`` or ``tool_location_m``, if any; both must agree."""
+    found = {}
+    for key in LOCATION_KEYS:
+        if key in metadata:
+            value = metadata[key]
+            try:
+                value = float(value)
+            except (TypeError, ValueError):
+                value = float("nan")
+            if not np.isfinite(value) or value <= 0:
+                raise LogError(f"log '{path}' {where.get(key, 'metadata')}: {key} must be a "
+                               f"positive tool location in m (got {metadata[key]!r})")
+            found[key] = value
+    if len(found) == 2 and abs(found["X_w"] - found["tool_location_m"]) > SAME_LOCATION_M:
+        raise LogError(f"log '{path}': metadata X_w = {found['X_w']} m and tool_location_m = "
+                       f"{found['tool_location_m']} m disagree")
+    return next(iter(found.values()), None)
+
+
+def read_log(path: str | Path) -> InteractionLog:
+    """Reads a log written by ``write_log`` or by a robot's logger (the module's format;
+    the sidecar is optional).
+
+    Raises LogError naming the file, line and column of the first bad value."""
     path = Path(path)
     if not path.is_file():
         raise LogError(f"log '{path}': file not found")
-    with path.open(newline="") as f:
-        reader = csv.DictReader(f)
-        missing = [c for c in COLUMNS if c not in (reader.fieldnames or [])]
-        if missing:
-            raise LogError(f"log '{path}': missing columns {missing}")
-        rows = []
-        for number, row in enumerate(reader, start=2):
-            for c in NUMERIC_COLUMNS:
-                try:
-                    value = float(row[c])
-                except (TypeError, ValueError):
-                    raise LogError(f"log '{path}' line {number}: column {c} is not a number "
-                                   f"({row[c]!r})") from None
-                if not np.isfinite(value):
-                    raise LogError(f"log '{path}' line {number}: column {c} is not finite")
-            if row["kind"] not in STEP_KINDS:
-                raise LogError(f"log '{path}' line {number}: kind {row['kind']!r} is not one "
-                               f"of {STEP_KINDS}")
-            row["accepted"] = row["accepted"].strip() in ("1", "true", "True")
-            rows.append(row)
+    try:
+        lines = path.read_text().splitlines()
+    except UnicodeDecodeError:
+        raise LogError(f"log '{path}': not a text (CSV) file") from None
+    # Header lines (# key: value) before the column row.
+    metadata, where, number = _read_sidecar(path), {}, 0
+    sidecar = dict(metadata)
+    while number < len(lines) and (lines[number].startswith("#") or not lines[number].strip()):
+        text = lines[number].lstrip("#").strip()
+        number += 1
+        if ":" not in text:
+            continue
+        key, value = (part.strip() for part in text.split(":", 1))
+        if not key:
+            continue
+        value = _header_value(value)
+        if key in sidecar and sidecar[key] != value:
+            raise LogError(f"log '{path}' line {number}: header {key} = {value!r} disagrees "
+                           f"with the sidecar's {sidecar[key]!r}")
+        metadata[key] = value
+        where[key] = f"line {number}"
+    if number == len(lines):
+        raise LogError(f"log '{path}': no column row (expected {', '.join(REQUIRED_COLUMNS)})")
+    header_line = number + 1
+    fieldnames = next(csv.reader([lines[number]]))
+    fieldnames = [name.strip() for name in fieldnames]
+    duplicated = sorted({c for c in fieldnames if fieldnames.count(c) > 1 and c in COLUMNS})
+    if duplicated:
+        raise LogError(f"log '{path}' line {header_line}: column {duplicated[0]} appears twice")
+    location = _location_from_metadata(path, metadata, where)
+    missing = [c for c in REQUIRED_COLUMNS if c not in fieldnames
+               and not (c == "tool_location_m" and location is not None)]
+    if missing:
+        hint = (" (or give the location as a '# X_w: <m>' header line or in the sidecar)"
+                if "tool_location_m" in missing else "")
+        raise LogError(f"log '{path}' line {header_line}: missing column"
+                       f"{'s' if len(missing) > 1 else ''} {', '.join(missing)}{hint}; "
+                       f"a log needs {', '.join(REQUIRED_COLUMNS)}")
+    numeric = [c for c in NUMERIC_COLUMNS if c in fieldnames]
+    index = {c: fieldnames.index(c) for c in fieldnames if c in COLUMNS}
+    rows = []
+    for line_number, text in enumerate(lines[number + 1:], start=header_line + 1):
+        if not text.strip() or text.startswith("#"):
+            continue
+        cells = next(csv.reader(io.StringIO(text)))
+        if len(cells) < len(fieldnames):
+            raise LogError(f"log '{path}' line {line_number}: {len(cells)} cells, the column "
+                           f"row has {len(fieldnames)} (column {fieldnames[len(cells)]} is missing)")
+        if len(cells) > len(fieldnames):
+            raise LogError(f"log '{path}' line {line_number}: {len(cells)} cells, the column "
+                           f"row has {len(fieldnames)}")
+        row = {}
+        for c in numeric:
+            cell = cells[index[c]].strip()
+            try:
+                value = float(cell)
+            except ValueError:
+                raise LogError(f"log '{path}' line {line_number}: column {c} is not a number "
+                               f"({cell!r})") from None
+            if not np.isfinite(value):
+                raise LogError(f"log '{path}' line {line_number}: column {c} is not finite "
+                               f"({cell!r})")
+            row[c] = value
+        kind = cells[index["kind"]].strip()
+        if kind not in STEP_KINDS:
+            raise LogError(f"log '{path}' line {line_number}: column kind: {kind!r} is not one "
+                           f"of {', '.join(STEP_KINDS)}")
+        row["kind"] = kind
+        flag = cells[index["accepted"]].strip().lower()
+        if flag not in TRUE_FLAGS + FALSE_FLAGS:
+            raise LogError(f"log '{path}' line {line_number}: column accepted: {flag!r} is not "
+                           "1/0 (or true/false)")
+        row["accepted"] = flag in TRUE_FLAGS
+        if "tool_location_m" in row:
+            if row["tool_location_m"] <= 0:
+                raise LogError(f"log '{path}' line {line_number}: column tool_location_m must "
+                               f"be a positive location in m (got {row['tool_location_m']})")
+            reference = location if location is not None else rows[0]["tool_location_m"] \
+                if rows else row["tool_location_m"]
+            if abs(row["tool_location_m"] - reference) > SAME_LOCATION_M:
+                said = "the metadata's X_w" if location is not None else "the first row's"
+                raise LogError(f"log '{path}' line {line_number}: column tool_location_m = "
+                               f"{row['tool_location_m']} m differs from {said} {reference} m; "
+                               "one log holds one tool location")
+        else:
+            row["tool_location_m"] = location
+        rows.append(row)
     if not rows:
         raise LogError(f"log '{path}': no rows")
-    sidecar = path.with_suffix(".json")
-    metadata = json.loads(sidecar.read_text()) if sidecar.is_file() else {}
     return rows_to_log(rows, metadata)

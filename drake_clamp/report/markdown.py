@@ -305,7 +305,7 @@ def control_table(summary: dict) -> str:
                 failed = runs[-1]["failed_on"] if runs else []
                 cells.append("fails" + (f" ({', '.join(failed)})" if failed else ""))
             else:
-                cells.append(f"{best:.1f} ({best / summary['time_optimal_bound_s'][case]:.0f}x the bound)")
+                cells.append(f"{best:.1f} ({best / summary['time_optimal_bound_s'][case]:.1f}x the bound)")
         lines.append(f"| {method} | " + " | ".join(cells) + " |")
     lines.append("| time-optimal bound | " + " | ".join(
         f"{summary['time_optimal_bound_s'][case]:.2f}" for case in cases) + " |")

@@ -40,8 +40,9 @@ def plot_wrench(trace, path: Path, title: str, bands=None, log=None) -> Path:
         if log is None:
             ax.plot(t, trace["wrench_true"][:, i], lw=1.4, color="C0", label="noise-free")
         else:
-            rec, ok = log.wrench[:, i], log.accepted
-            steps = ~ok & ~probes
+            rec = log.wrench[:, i]
+            ok = log.accepted & ~probes
+            steps = ~log.accepted & ~probes
             if probes.any():
                 ax.axvspan(log.time_s[0], log.time_s[probes][-1], color="C1", alpha=0.12,
                            label="initialization probes")
@@ -140,10 +141,10 @@ def plot_replays(replays, path: Path, target_N: float, final_force_tolerance: fl
         s = result.summary
         u = (result.trace.time_s - result.profile_start_s) / s["duration_s"]
         style = "-" if s["acceptable"] else ":"
-        for ax, i in zip(axes, order):
+        for k, (ax, i) in enumerate(zip(axes, order)):
             ax.plot(u, result.trace["wrench_measured"][:, i], style, lw=0.9, color=color,
-                    label=f"{s['speed']:g}x ({s['duration_s']:.1f} s)"
-                          + ("" if s["acceptable"] else ", unacceptable"))
+                    label=None if k else f"{s['speed']:g}x ({s['duration_s']:.1f} s)"
+                    + ("" if s["acceptable"] else ", unacceptable"))
     axes[0].axhline(target_N, color="k", lw=0.8, ls="--", label=f"target {target_N:g} N")
     axes[0].axhspan((1 - final_force_tolerance) * target_N, (1 + final_force_tolerance) * target_N,
                     color="C7", alpha=0.15,

@@ -1,0 +1,278 @@
+"""The jobs of the commands for a real robot: learn from recorded logs, choose where to
+measure next, export a joint trajectory, and play a trajectory file on the simulated
+station (``drake-clamp fit``, ``next-location``, ``trajectory``, ``replay``).
+
+Each checks its options and paths before it reads, fits or simulates anything, prints what
+it did, and returns the JSON summary that ``--json`` writes.  Bad input (a log cell, a map
+or trajectory file, an option, a refused request) raises a ``LogError`` subclass, which the
+command line reports in one line with status 2.  The log format is documented in
+``drake_clamp.learning.interaction_log``, the map file in ``drake_clamp.learning.map_file``,
+the trajectory files in ``drake_clamp.learning.trajectory``.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+
+from drake_clamp.learning.interaction_log import LogError, read_log
+from drake_clamp.learning.map_file import PoseMapFile, Samples, log_signature
+from drake_clamp.scenario import Scenario
+
+# The continuous search (--range): a dense grid of the accumulated variance, then a bounded
+# scalar refinement between the best grid point's neighbours.
+RANGE_GRID_POINTS = 201
+RANGE_TOLERANCE_M = 1e-5
+
+
+class OptionError(LogError):
+    """An option of a hardware command that cannot be used (exit status 2, one line)."""
+
+
+def say(line: str) -> None:
+    print(line, flush=True)
+
+
+def _positive(name: str, value: float) -> float:
+    if value is None or not (math.isfinite(value) and value > 0):
+        raise OptionError(f"{name}: must be a positive number (got {value})")
+    return float(value)
+
+
+def _check_out(path, suffixes: tuple[str, ...]) -> Path:
+    from drake_clamp.report.output import check_output_file
+    path = Path(path)
+    if path.suffix not in suffixes:
+        raise OptionError(f"--out '{path}': must end in {' or '.join(suffixes)}")
+    return check_output_file(path, "--out")
+
+
+def _read_logs(paths) -> tuple[list, list[str]]:
+    if not paths:
+        raise OptionError("--log: give at least one interaction log")
+    names = [str(p) for p in paths]
+    return [read_log(p) for p in paths], names
+
+
+def _simulated_signature(scenario: Scenario) -> dict:
+    from drake_clamp.learning.gp_pose_map import station_signature
+    return station_signature(scenario.station)
+
+
+# ---- fit -----------------------------------------------------------------------------------
+
+def fit(scenario: Scenario, log_paths, out, method: str | None = None) -> dict:
+    """``drake-clamp fit``: the pose map of the logs into the map file ``out`` (JSON)."""
+    out = _check_out(out, (".json",))
+    logs, names = _read_logs(log_paths)
+    signature = log_signature(logs, names, _simulated_signature(scenario))
+    map_file = PoseMapFile.fit(logs, names, method, signature,
+                               scenario.pose_map.measurement_duration_s,
+                               scenario.replay.loess_frac)
+    map_file.save(out)
+    lo, hi = map_file.force_range_N
+    summary = {"map_path": str(out), "method": map_file.method,
+               "locations_m": map_file.locations_m, "samples": len(map_file.samples.force_N),
+               "force_range_N": [lo, hi], "duration_1x_s": map_file.duration_1x_s,
+               "support": map_file.support(), "robot": signature.get("robot")}
+    where = ", ".join(f"{1e3 * x:.1f}" for x in map_file.locations_m)
+    say(f"{map_file.method.upper()} map of {summary['samples']} settled poses from "
+        f"{len(logs)} log{'s' if len(logs) > 1 else ''} at X_w = {where} mm, F_z "
+        f"{lo:.2f} to {hi:.2f} N at every location; 1x = {map_file.duration_1x_s:.1f} s "
+        f"({map_file.duration_1x_source})")
+    if map_file.method == "loess":
+        summary["loess_residual_rms_rad"] = map_file.pose_map.residual_rms_rad.tolist()
+        say(f"  residual RMS {', '.join(f'{1e3 * v:.1f}' for v in summary['loess_residual_rms_rad'])} mrad")
+    else:
+        summary["kernels"] = map_file.pose_map.kernels()
+        summary["noise_std_rad"] = np.sqrt(map_file.pose_map.noise_variance()).tolist()
+        say(f"  fitted noise std {', '.join(f'{1e3 * v:.1f}' for v in summary['noise_std_rad'])} mrad")
+    say(f"wrote {out}")
+    return summary
+
+
+# ---- next-location -------------------------------------------------------------------------
+
+def parse_candidates(text: str) -> list[float]:
+    """``first:last:step`` (m) -> the candidates first, first + step, ... last (to 1 um)."""
+    try:
+        first, last, step = (float(v) for v in text.split(":"))
+    except ValueError:
+        raise OptionError(f"--candidates: expected first:last:step in m, e.g. "
+                          f"0.315:0.415:0.010 (got {text!r})") from None
+    if not all(math.isfinite(v) for v in (first, last, step)) or step <= 0 or last < first \
+            or first <= 0:
+        raise OptionError(f"--candidates {text}: needs 0 < first <= last and step > 0")
+    n = int(math.floor((last - first) / step + 1e-6)) + 1
+    if n > 10000:
+        raise OptionError(f"--candidates {text}: {n} candidates; use --range for a continuous set")
+    return [round(first + k * step, 6) for k in range(n)]
+
+
+def parse_range(text: str) -> tuple[float, float]:
+    try:
+        lo, hi = (float(v) for v in text.split(","))
+    except ValueError:
+        raise OptionError(f"--range: expected low,high in m, e.g. 0.315,0.415 (got {text!r})") from None
+    if not (math.isfinite(lo) and math.isfinite(hi) and 0 < lo < hi):
+        raise OptionError(f"--range {text}: needs 0 < low < high")
+    return lo, hi
+
+
+def force_levels_N(target_N: float, step_N: float) -> np.ndarray:
+    """k dF_n for k = 0..K, K dF_n the largest level <= the target (Eq. 5.11's forces)."""
+    K = int(math.floor(target_N / step_N + 1e-9))
+    return np.arange(K + 1) * step_N
+
+
+def _max_std(gp, locations, forces) -> float:
+    """The largest predicted latent std over every (force, location) pair (Eq. 5.11)."""
+    locations = np.asarray(locations, dtype=float)
+    if len(locations) == 0:
+        return 0.0
+    F = np.tile(forces, len(locations))
+    X = np.repeat(locations, len(forces))
+    return float(gp.predict(F, X, include_noise=False)[1].max())
+
+
+def search_range(gp, low: float, high: float, forces) -> tuple[float, float]:
+    """The location in [low, high] that maximizes the accumulated variance (Eq. 5.8), by a
+    dense grid (``RANGE_GRID_POINTS``; there the trace is the sum of the latent variances,
+    from one prediction) and a bounded Brent refinement between the best grid
+    point's neighbours (scipy ``minimize_scalar``, to ``RANGE_TOLERANCE_M``); and sigma_bar
+    over the range (Eq. 5.11 on the grid and the chosen point)."""
+    from scipy.optimize import minimize_scalar
+
+    from drake_clamp.learning.active import accumulated_variance
+    grid = np.linspace(low, high, RANGE_GRID_POINTS)
+    # On the grid in one prediction: the trace of Sigma_u is the sum of the latent variances.
+    F, X = np.tile(forces, len(grid)), np.repeat(grid, len(forces))
+    variance = gp.predict(F, X, include_noise=False)[1] ** 2
+    scores = variance.reshape(len(grid), len(forces), -1).sum(axis=(1, 2))
+    k = int(np.argmax(scores))
+    best, best_score = float(grid[k]), float(scores[k])
+    a, b = grid[max(k - 1, 0)], grid[min(k + 1, len(grid) - 1)]
+    refined = minimize_scalar(lambda x: -accumulated_variance(gp, x, forces), bounds=(a, b),
+                              method="bounded", options={"xatol": RANGE_TOLERANCE_M})
+    if refined.success and -refined.fun > best_score:
+        best = float(refined.x)
+    sigma = float(np.sqrt(variance.max()))
+    return best, max(sigma, _max_std(gp, [best], forces))
+
+
+def next_location(scenario: Scenario, log_paths, candidates: str | None = None,
+                  location_range: str | None = None, epsilon_rad: float | None = None,
+                  target_N: float | None = None) -> dict:
+    """``drake-clamp next-location``: Algorithm 4's next location among ``candidates``
+    (``first:last:step``), or the maximizer of the accumulated variance over the continuous
+    ``location_range`` (``low,high``, thesis 6.2), from a GP of the logs; with sigma_bar and
+    whether it is within ``epsilon_rad`` (default ``pose_map.epsilon_rad``)."""
+    from drake_clamp.learning.active import next_location as algorithm_4_next
+    from drake_clamp.learning.gp_pose_map import GpPoseMap
+
+    if (candidates is None) == (location_range is None):
+        raise OptionError("give exactly one of --candidates first:last:step and --range low,high")
+    epsilon = _positive("--epsilon", scenario.pose_map.epsilon_rad if epsilon_rad is None
+                        else epsilon_rad)
+    target = _positive("--target", scenario.stiffness.target_normal_force_N if target_N is None
+                       else target_N)
+    step = scenario.pose_map.normal_force_increment_N
+    discrete = parse_candidates(candidates) if candidates is not None else None
+    span = parse_range(location_range) if location_range is not None else None
+    logs, names = _read_logs(log_paths)
+    samples = Samples.from_logs(logs, names)
+    measured = samples.locations_m()
+    forces = force_levels_N(target, step)
+    gp = GpPoseMap.fit(samples.force_N, samples.location_m, samples.theta_rad)
+    if discrete is not None:
+        spacing = min(np.diff(discrete)) if len(discrete) > 1 else np.inf
+        tol = min(5e-4, spacing / 2)
+        unexplored = [x for x in discrete if all(abs(x - m) > tol for m in measured)]
+        sigma = _max_std(gp, unexplored, forces)
+        chosen = float(algorithm_4_next(gp, unexplored, forces)) if unexplored else None
+        how = (f"Algorithm 4 over {len(unexplored)} unexplored of {len(discrete)} candidates"
+               if unexplored else "every candidate is measured")
+    else:
+        chosen, sigma = search_range(gp, *span, forces)
+        how = (f"the maximum of the accumulated variance over {1e3 * span[0]:.1f}-"
+               f"{1e3 * span[1]:.1f} mm (dense grid + bounded refinement)")
+    met = bool(sigma <= epsilon)
+    summary = {"next_location_m": chosen, "sigma_bar_rad": sigma, "epsilon_met": met,
+               "epsilon_rad": epsilon, "measured_locations_m": measured,
+               "force_levels_N": forces.tolist(),
+               "mode": "candidates" if discrete is not None else "range"}
+    say(f"measured at {', '.join(f'{1e3 * x:.1f}' for x in measured)} mm; sigma_bar = "
+        f"{sigma:.4f} rad over the unexplored locations (F_z 0-{forces[-1]:g} N every {step:g} N)")
+    say(f"epsilon {epsilon:g} rad {'met: Algorithm 4 would stop here' if met else 'not met'}")
+    if chosen is not None:
+        say(f"next location: {1e3 * chosen:.1f} mm ({how})")
+    else:
+        say(f"no next location: {how}")
+    return summary
+
+
+# ---- trajectory ----------------------------------------------------------------------------
+
+def trajectory(scenario: Scenario, map_path, location_m: float, speed: float, out,
+               target_N: float | None = None, rate_hz: float | None = None,
+               max_std_rad: float = 0.02) -> dict:
+    """``drake-clamp trajectory``: the joint trajectory at ``location_m`` and ``speed`` into
+    ``out`` (``.csv`` or ``.json``, see ``drake_clamp.learning.trajectory``)."""
+    from drake_clamp.learning.trajectory import make_trajectory, write_trajectory
+
+    out = _check_out(out, (".csv", ".json"))
+    _positive("--location", location_m)
+    map_file = PoseMapFile.load(map_path)
+    if target_N is None:
+        target_N = (scenario.heuristic if map_file.method == "loess"
+                    else scenario.stiffness).target_normal_force_N
+    rate = 1.0 / scenario.station.arm.command_period_s if rate_hz is None else rate_hz
+    tr = make_trajectory(map_file, location_m, speed, target_N, rate, max_std_rad,
+                         scenario.replay.sigmoid_steepness)
+    write_trajectory(tr, out)
+    summary = {**tr.summary(), "trajectory_path": str(out)}
+    say(f"{tr.speed:g}x at X_w = {1e3 * location_m:.1f} mm to {target_N:g} N: {len(tr.time_s)} "
+        f"points at {rate:g} Hz over {tr.duration_s:.2f} s; peak joint velocity "
+        f"{', '.join(f'{v:.3f}' for v in tr.peak_joint_velocity_rad_per_s)} rad/s; max predicted "
+        f"std {tr.max_predicted_std_rad:.4f} rad")
+    limits = np.asarray(scenario.station.arm.joint_velocity_limit_rad_per_s)
+    over = [j + 1 for j, v in enumerate(tr.peak_joint_velocity_rad_per_s) if v > limits[j]]
+    if over:
+        say(f"  warning: joint{'s' if len(over) > 1 else ''} {', '.join(map(str, over))} exceed "
+            f"the arm's velocity limit ({', '.join(f'{v:g}' for v in limits)} rad/s); the robot "
+            "will clip the command and leave the learned path: choose a lower --speed")
+    say(f"wrote {out}")
+    return summary
+
+
+# ---- replay --------------------------------------------------------------------------------
+
+def replay(scenario: Scenario, trajectory_path) -> tuple[dict, int]:
+    """``drake-clamp replay``: plays the trajectory file on the simulated station and judges
+    it (``experiments.replay.judge``); status 0 if acceptable, 1 if not."""
+    from drake_clamp.experiments.replay import replay_limits
+    from drake_clamp.experiments.trajectory_replay import replay_trajectory
+    from drake_clamp.learning.trajectory import read_trajectory
+
+    tr = read_trajectory(trajectory_path)
+    signature = tr.metadata.get("signature") or {}
+    station = signature.get("station")
+    if station is not None and station != _simulated_signature(scenario):
+        ours = _simulated_signature(scenario)
+        differ = sorted(k for k in set(station) | set(ours) if station.get(k) != ours.get(k))
+        say(f"note: the map was learned on another simulated station (differs in "
+            f"{', '.join(differ)}); replaying on this one")
+    elif station is None:
+        say(f"note: the map was learned on {signature.get('robot', 'an unnamed robot')}; "
+            "replaying on the simulated station")
+    shear, torque = replay_limits(scenario)
+    say(f"replaying {trajectory_path} ({tr.speed:g}x, {tr.duration_s:.2f} s, X_w = "
+        f"{1e3 * tr.tool_location_m:.1f} mm, {scenario.replay.start_pose} start pose) ...")
+    s = replay_trajectory(scenario, tr).summary
+    verdict = "acceptable" if s["acceptable"] else f"unacceptable ({', '.join(s['failed_on'])})"
+    say(f"  max |F_x| {s['max_abs_shear_N']:.2f} N (limit {shear:g}), max |T_y| "
+        f"{s['max_abs_torque_Nm']:.3f} N m (limit {torque:g}), F_z "
+        f"{100 * s['final_normal_force_fraction']:.0f}% of {tr.target_N:g} N -> {verdict}")
+    return s, 0 if s["acceptable"] else 1
