@@ -176,6 +176,7 @@ def flag(default: bool):
 JOINT_SENSORS = ("link", "motor")
 STIFFNESS_VARIANTS = ("joint_by_joint", "synchronized")
 START_POSES = ("kinematic", "map")
+PRIOR_MEANS = ("zero", "kinematic")  # pose_map.prior_mean
 
 
 def _after_tare(scenario, name: str, start_s: float) -> None:
@@ -613,6 +614,10 @@ class PoseMapConfig:
     of them a candidate (by default the midpoints 320, 330, ..., 410 mm between them), each
     measured by its own stiffness-based interaction for the ground truth and never used for
     training, the same set for both strategies and every J.
+
+    ``prior_mean``: the GP's prior mean, ``zero`` (the thesis's zero-mean GP on the
+    normalized angles) or ``kinematic`` (the seated pose of the unloaded contact at X_w, from
+    the arm's kinematics and the beam's nominal geometry; the GP models the residual).
     """
 
     first_location_m: float = positive(0.315)
@@ -631,6 +636,7 @@ class PoseMapConfig:
     evaluation_locations_m: list[float] = positive(
         factory=lambda: [round(0.320 + 0.010 * k, 6) for k in range(10)],
         at_least_one="location (the true error is scored there)")
+    prior_mean: str = choice(PRIOR_MEANS, "zero")
 
     def candidate_locations_m(self) -> list[float]:
         """The candidate set S: first to last location every step (m, rounded to 1 um)."""
@@ -761,6 +767,8 @@ class AdmittanceConfig:
     practitioner would run (ros2_control's admittance_controller, FZI's
     cartesian_controllers) on the arm's velocity interface.  Per tool axis k in
     (z, x, theta_y): M_k dv_k/dt + D_k v_k + K_k x_k = -e_k, with e = [F_z - F_d(t), F_x, T_y].
+    The reference F_d(t) is the force profile of the run it serves (``compare-control``: the
+    case's sigmoid, as the replays').
 
     ``bandwidth_rad_per_s``: omega of the tuning rule (``admittance_gains``): each axis is
     tuned once, critically damped at omega on its own contact stiffness k_k
@@ -772,12 +780,6 @@ class AdmittanceConfig:
     ``spring_stiffness``: K_k per axis [z N/m, x N/m, theta_y N m/rad]; 0 (the default for
     all three) makes an axis pure force tracking (F_z to F_d, F_x and T_y to 0); K_k > 0
     makes it yield, settling at e_k = -K_k x_k instead of e_k = 0.
-    ``target_normal_force_N``: the goal F_z, N; the thesis's 10 N (below
-    ``safety.normal_N``).  The reference F_d(t) is a sigmoid (``SigmoidForceProfile``,
-    steepness ``sigmoid_steepness``, dimensionless, the replays' 10) from 0 at ``start_s``
-    to the target over ``ramp_duration_s``, then held ``hold_s`` (s).  23.25 s is the
-    thesis's fastest replay (93 s at 4x, ``ReplayConfig.thesis_max_speed``), so the
-    baseline is compared with the learned maps at the speed the thesis reached.
     ``start_s``: when the controller starts, s of simulated time; 0.3 s as the other
     controllers, after the sensor's tare (0.1 s), which it must follow: a command before
     the tare would load the sensor while it tares, and that force is tared away.
@@ -786,17 +788,9 @@ class AdmittanceConfig:
     bandwidth_rad_per_s: float = positive(4.0)
     spring_stiffness: list[float] = non_negative(factory=lambda: [0.0, 0.0, 0.0],
                                                  length3=PER_CHANNEL)
-    target_normal_force_N: float = positive(10.0)
-    ramp_duration_s: float = positive(23.25)
-    sigmoid_steepness: float = positive(10.0)
-    hold_s: float = non_negative(5.0)
     start_s: float = non_negative(0.3)
 
     def check(self, scenario, prefix: str) -> None:
-        if self.target_normal_force_N >= scenario.safety.normal_N:
-            raise ScenarioError(f"{prefix}target_normal_force_N",
-                                f"{self.target_normal_force_N} N is not below the safety limit "
-                                f"safety.normal_N = {scenario.safety.normal_N} N")
         _after_tare(scenario, f"{prefix}start_s", self.start_s)
 
 

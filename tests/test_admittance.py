@@ -1,8 +1,6 @@
 """The admittance baseline: the controller built alone and stepped by hand, its tuning rule,
 its scenario section, the contact-stiffness probe, and one short closed-loop run."""
 
-import dataclasses
-
 import numpy as np
 import pytest
 
@@ -199,10 +197,6 @@ def test_admittance_section_defaults_and_checks(tmp_path):
     with pytest.raises(ScenarioError, match="admittance.start_s"):
         validate(bad)
     bad = Scenario()
-    bad.admittance.target_normal_force_N = 40.0
-    with pytest.raises(ScenarioError, match="admittance.target_normal_force_N"):
-        validate(bad)
-    bad = Scenario()
     bad.admittance.spring_stiffness = [0.0, 1.0]
     with pytest.raises(ScenarioError, match="admittance.spring_stiffness"):
         validate(bad)
@@ -264,12 +258,13 @@ def test_closed_loop_reaches_the_force_with_small_shear_and_torque(contact_stiff
     no overshoot, max |T_y| 0.33 N m during the ramp (bound 0.39), 0.04 N m at the end,
     max |F_x| 0.05 N (bound 0.21); about 2.5 s of wall time for 11.3 s simulated."""
     scenario = Scenario()
-    config = dataclasses.replace(scenario.admittance, target_normal_force_N=4.0,
-                                 ramp_duration_s=3.0)
+    config = scenario.admittance
+    profile = SigmoidForceProfile(4.0, 3.0, scenario.replay.sigmoid_steepness)
     gains = admittance_gains(config, contact_stiffness)
     K = contact_stiffness
     trace = run_station(scenario.station,
-                        lambda builder, station: add_admittance(builder, station, config, gains),
+                        lambda builder, station: add_admittance(builder, station, config, gains,
+                                                                profile),
                         config.start_s + 3.0 + 8.0, interface="velocity")
     t, measured, true = trace.time_s, trace["wrench_measured"], trace["wrench_true"]
     final = measured[t > t[-1] - 1.0, 0].mean()

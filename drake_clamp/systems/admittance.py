@@ -104,13 +104,6 @@ def saturation_scale(joint_velocity, limits) -> float:
     return float(np.min(limits[over] / qdot[over])) if np.any(over) else 1.0
 
 
-def force_profile(config: AdmittanceConfig) -> SigmoidForceProfile:
-    """The scenario's reference F_d: a sigmoid to ``target_normal_force_N`` over
-    ``ramp_duration_s`` (local time, from ``start_s``)."""
-    return SigmoidForceProfile(config.target_normal_force_N, config.ramp_duration_s,
-                               config.sigmoid_steepness)
-
-
 class ForceReferenceSource(LeafSystem):
     """Output ``wrench_reference`` = [F_d(t - start_s), 0, 0] (N, N, N m): the profile's
     normal force from ``start_s`` (0 before), zero shear and torque.  No inputs, no state."""
@@ -204,14 +197,14 @@ class AdmittanceController(LeafSystem):
 
 
 def add_admittance(builder: DiagramBuilder, station, config: AdmittanceConfig,
-                   gains: AdmittanceGains, profile: SigmoidForceProfile | None = None,
+                   gains: AdmittanceGains, profile: SigmoidForceProfile,
                    feedforward: bool = False) -> tuple[AdmittanceController, ForceReferenceSource]:
     """Adds the reference, the error and the controller to ``builder`` and wires them to
     ``station`` (a ``ClampStation`` built with ``interface="velocity"`` and already in the
     builder): ``force_reference`` -> ``reference_negation`` (Gain -1) and the station's
     ``wrench_measured`` -> ``wrench_error`` (Adder) -> ``admittance`` ->
     ``joint_velocity_command``; the station's ``joint_position_measured`` -> the
-    controller.  ``profile``: default ``force_profile(config)``.  With ``feedforward``, the
+    controller; ``profile`` is F_d, from ``config.start_s``.  With ``feedforward``, the
     controller's ``joint_velocity_feedforward`` input is left for the caller to connect.
     Returns (controller, reference)."""
     if station.interface != "velocity":
@@ -220,7 +213,7 @@ def add_admittance(builder: DiagramBuilder, station, config: AdmittanceConfig,
     arm = station.config.arm
     diagram = station.diagram
     reference = builder.AddNamedSystem("force_reference", ForceReferenceSource(
-        profile or force_profile(config), config.start_s))
+        profile, config.start_s))
     negation = builder.AddNamedSystem("reference_negation", Gain(-1.0, 3))
     error = builder.AddNamedSystem("wrench_error", Adder(2, 3))
     controller = builder.AddNamedSystem("admittance", AdmittanceController(
