@@ -18,11 +18,8 @@ import time
 from pathlib import Path
 
 from drake_clamp import __version__
+from drake_clamp.jobs import OptionError
 from drake_clamp.scenario import ScenarioError, load_scenario
-
-
-class UsageError(ValueError):
-    """An option that cannot be used, found before anything runs."""
 
 
 def resolve_jobs(jobs: int) -> int:
@@ -32,7 +29,7 @@ def resolve_jobs(jobs: int) -> int:
         print(f"--jobs -1: all {cores} cores", flush=True)
         return cores
     if jobs < 1:
-        raise UsageError(f"--jobs: must be a positive number of parallel simulations, or -1 "
+        raise OptionError(f"--jobs: must be a positive number of parallel simulations, or -1 "
                          f"for all cores (got {jobs})")
     return jobs
 
@@ -53,9 +50,9 @@ def _check_options(args) -> None:
     if out is not None and args.command != "diagram":
         check_output_dir(out)
     if getattr(args, "trials", None) is not None and args.trials < 2:
-        raise UsageError(f"--trials: must be at least 2, for a standard deviation (got {args.trials})")
+        raise OptionError(f"--trials: must be at least 2, for a standard deviation (got {args.trials})")
     if getattr(args, "repeats", None) is not None and args.repeats < 1:
-        raise UsageError(f"--repeats: must be at least 1 (got {args.repeats})")
+        raise OptionError(f"--repeats: must be at least 1 (got {args.repeats})")
 
 
 def _meshcat(args):
@@ -235,6 +232,7 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
     from drake_clamp.experiments.runner import SimulationDiverged
+    from drake_clamp.learning.gp_pose_map import PoseMapFileError
     from drake_clamp.learning.interaction_log import LogError
     from drake_clamp.report.output import OutputError, write_json
     try:
@@ -248,7 +246,7 @@ def main(argv=None) -> int:
             print(f"wrote {write_json(args.json, summary)}")
         print(f"done in {time.perf_counter() - start:.1f} s")
         return status
-    except (ScenarioError, OutputError, LogError, UsageError) as error:
+    except (ScenarioError, OutputError, LogError, PoseMapFileError, OptionError) as error:
         print(f"drake-clamp: {error}", file=sys.stderr)
         return 2
     except SimulationDiverged as error:

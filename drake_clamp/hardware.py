@@ -4,8 +4,8 @@ station (``drake-clamp fit``, ``next-location``, ``trajectory``, ``replay``).
 
 Each checks its options and paths before it reads, fits or simulates anything, prints what
 it did, and returns the JSON summary that ``--json`` writes.  Bad input (a log cell, a map
-or trajectory file, an option, a refused request) raises a ``LogError`` subclass, which the
-command line reports in one line with status 2.  The log format is documented in
+or trajectory file, an option, a refused request) raises ``LogError``, ``PoseMapFileError``
+or ``OptionError``, which the command line reports in one line with status 2.  The log format is documented in
 ``drake_clamp.learning.interaction_log``, the map file in ``drake_clamp.learning.map_file``,
 the trajectory files in ``drake_clamp.learning.trajectory``.
 """
@@ -17,7 +17,8 @@ from pathlib import Path
 
 import numpy as np
 
-from drake_clamp.learning.interaction_log import LogError, read_log
+from drake_clamp.jobs import OptionError, say
+from drake_clamp.learning.interaction_log import read_log
 from drake_clamp.learning.map_file import PoseMapFile, Samples, log_signature
 from drake_clamp.scenario import Scenario
 
@@ -25,14 +26,6 @@ from drake_clamp.scenario import Scenario
 # scalar refinement between the best grid point's neighbours.
 RANGE_GRID_POINTS = 201
 RANGE_TOLERANCE_M = 1e-5
-
-
-class OptionError(LogError):
-    """An option of a hardware command that cannot be used (exit status 2, one line)."""
-
-
-def say(line: str) -> None:
-    print(line, flush=True)
 
 
 def _positive(name: str, value: float) -> float:

@@ -20,6 +20,11 @@ LOG_NAME = "interaction_log.csv"
 GROUND_TRUTH_NAME = "ground_truth.npz"
 
 
+class OptionError(ValueError):
+    """A command-line option that cannot be used, found before anything runs (exit status 2,
+    one line)."""
+
+
 def say(line: str) -> None:
     """Progress on the console, flushed at once (jobs run for minutes)."""
     print(line, flush=True)

@@ -11,6 +11,13 @@ measurement each strategy gets when it asks for a location (the same simulation 
 measures the evaluation locations (``pose_map.evaluation_locations_m``, none of them a
 candidate, each its own simulation); the true error of every map, of both strategies and
 at every J, is scored there and nowhere else.
+
+The GP's prior mean (``pose_map.prior_mean``): ``zero``, the thesis's, or ``kinematic``
+(beyond the thesis), the seated pose of the unloaded contact at X_w (``kinematic_pose``:
+the guide's rest pose from the beam's nominal geometry, solved for the joint angles by the
+arm's kinematics, as ``MakeClampStation`` seats the tool), tabulated on a 2 mm grid over
+every location the study asks about (``kinematic_prior_mean``).  Known in any real cell
+without a measurement, it does not enter the ground truth's cache key.
 """
 
 from __future__ import annotations
@@ -27,9 +34,12 @@ from drake_clamp.experiments.interaction import run_interaction
 from drake_clamp.experiments.replay import (ReplayResult, fastest_acceptable_speed, sweep,
                                             velocity_limit_speed)
 from drake_clamp.learning.active import learn_pose_map
-from drake_clamp.learning.gp_pose_map import GpPoseMap, PoseMapAtLocation, station_signature
+from drake_clamp.learning.gp_pose_map import (GpPoseMap, PoseMapAtLocation, TabulatedPriorMean,
+                                              station_signature)
 from drake_clamp.learning.profile import SigmoidForceProfile
 from drake_clamp.scenario import START_POSES, Scenario
+from drake_clamp.station.arm import ArmKinematics
+from drake_clamp.station.station import initial_joint_angles
 from drake_clamp.systems.pose_map_source import GpPoseMapTrajectorySource
 
 
@@ -45,6 +55,44 @@ def force_levels_N(scenario: Scenario) -> np.ndarray:
     c = scenario.pose_map
     K = int(round(scenario.stiffness.target_normal_force_N / c.normal_force_increment_N))
     return np.arange(K + 1) * c.normal_force_increment_N
+
+
+PRIOR_GRID_STEP_M = 0.002  # the cubic spline's error on it: below 1e-8 rad
+PRIOR_GRID_MARGIN_M = 0.010
+
+
+def kinematic_pose(scenario: Scenario, location_m, kinematics: ArmKinematics | None = None
+                   ) -> np.ndarray:
+    """The kinematic pose of the unloaded contact at X_w = ``location_m`` (3,) rad: the
+    joint angles that seat the tool tip on the unloaded guide, normal to it, from the arm's
+    kinematics and the beam's nominal geometry (``initial_joint_angles``, the station's
+    initial pose for a nominal trial).  No Diagram is built."""
+    kinematics = kinematics or ArmKinematics()
+    return initial_joint_angles(kinematics, scenario.station, float(location_m),
+                                "pose_map.prior_mean")
+
+
+def prior_grid_m(scenario: Scenario) -> np.ndarray:
+    """The locations the kinematic prior mean is tabulated at: every 2 mm over the candidates,
+    the evaluation locations and the replay location, 10 mm beyond either end."""
+    c = scenario.pose_map
+    every = candidates_m(scenario) + evaluation_m(scenario) + [c.replay_location_m]
+    lo, hi = min(every) - PRIOR_GRID_MARGIN_M, max(every) + PRIOR_GRID_MARGIN_M
+    n = int(np.ceil((hi - lo) / PRIOR_GRID_STEP_M - 1e-9)) + 1
+    return lo + PRIOR_GRID_STEP_M * np.arange(n)
+
+
+def kinematic_prior_mean(scenario: Scenario, locations_m=None) -> TabulatedPriorMean:
+    """``kinematic_pose`` tabulated at ``locations_m`` (default ``prior_grid_m``)."""
+    kinematics = ArmKinematics()
+    locations = prior_grid_m(scenario) if locations_m is None else locations_m
+    return TabulatedPriorMean.from_function(lambda x: kinematic_pose(scenario, x, kinematics),
+                                            locations, kind="kinematic")
+
+
+def prior_mean(scenario: Scenario) -> TabulatedPriorMean | None:
+    """The GP's prior mean for ``pose_map.prior_mean``: None (zero) or the kinematic one."""
+    return kinematic_prior_mean(scenario) if scenario.pose_map.prior_mean == "kinematic" else None
 
 
 def measure_location(scenario: Scenario, location_m: float, seed: int | None = None) -> dict:
@@ -65,7 +113,8 @@ def measure_location(scenario: Scenario, location_m: float, seed: int | None = N
 
 def ground_truth_key(scenario: Scenario) -> str:
     """What a ground truth depends on (JSON): the station, the stiffness-based interaction,
-    the candidates, the evaluation locations, dF_n, the trial variation and the seed."""
+    the candidates, the evaluation locations, dF_n, the trial variation and the seed; not
+    the GP's prior mean (``pose_map.prior_mean``), which the measurements do not depend on."""
     return json.dumps({"station": station_signature(scenario.station),
                        "location": scenario.station.tool_location_m,
                        "stiffness": vars(scenario.stiffness),
@@ -139,12 +188,15 @@ def pose_map_study(scenario: Scenario, truth: dict,
                "ground_truth_all_succeeded": all(truth["succeeded"])
                and all(truth["evaluation_succeeded"])}
     runs, maps, replays = {}, {}, {}
+    mean = prior_mean(scenario)
+    summary["prior_mean"] = c.prior_mean
     for strategy in ("active", "linear"):
-        progress(f"{strategy} learning ...")
+        progress(f"{strategy} learning (GP prior mean: {c.prior_mean}) ...")
         run = learn_pose_map(lambda x: truth["samples"][x], truth["locations"], forces, strategy,
                              c.epsilon_rad, c.max_measurements,
                              truth=lambda x, f: true_pose(truth, x, f),
-                             station=signature, evaluation_m=truth["evaluation_locations"])
+                             station=signature, evaluation_m=truth["evaluation_locations"],
+                             prior_mean=mean)
         runs[strategy] = run
         progress(f"  sequence {[round(1e3 * x) for x in run.sequence_m]} mm; sigma_bar "
                  f"{[round(s, 4) for s in run.sigma_bar_rad]} rad; epsilon reached at J = "
@@ -159,6 +211,7 @@ def pose_map_study(scenario: Scenario, truth: dict,
                                        for pose in START_POSES}
         chosen = by_pose[scenario.replay.start_pose]
         summary["strategies"][strategy] = {
+            "prior_mean": c.prior_mean,
             "sequence_mm": [1e3 * x for x in run.sequence_m],
             "sigma_bar_rad": run.sigma_bar_rad,
             "measurements_to_epsilon": run.measurements_to_epsilon,

@@ -58,9 +58,11 @@ class LearningRun:
     the unexplored candidates and, with an evaluation set and its truth, the true max and RMS
     error over the evaluation set, the largest predicted latent std there, and whether the
     max error is within twice that; and the fitted white-noise std per joint (Eq. 5.4's
-    sigma, what the latent std leaves out)."""
+    sigma, what the latent std leaves out).  ``prior_mean``: the GP's prior mean, ``zero`` or
+    its ``kind`` (``GpPoseMap.prior_mean_kind``)."""
 
     strategy: str
+    prior_mean: str = "zero"
     sequence_m: list[float] = field(default_factory=list)
     sigma_bar_rad: list[float] = field(default_factory=list)
     true_max_error_rad: list[float] = field(default_factory=list)
@@ -77,11 +79,13 @@ def learn_pose_map(measure: Callable[[float], tuple[np.ndarray, np.ndarray]], ca
                    forces_N, strategy: str, epsilon_rad: float, max_measurements: int,
                    truth: Callable[[float, np.ndarray], np.ndarray] | None = None,
                    station: dict | None = None, continue_to_max: bool = True,
-                   evaluation_m=None) -> LearningRun:
+                   evaluation_m=None, prior_mean=None) -> LearningRun:
     """Algorithm 4 (``strategy='active'``) or linear positioning (``'linear'``: the
     candidates in increasing order) from the first candidate.  With ``evaluation_m`` (fixed
     locations, none of them a candidate) and ``truth(X_w, forces)``, the true angles
-    (len(forces), 3) there, each J also records the error columns over the evaluation set."""
+    (len(forces), 3) there, each J also records the error columns over the evaluation set.
+    ``prior_mean`` (X_w -> (3,) rad, default none: the zero-mean GP): every map's GP models
+    the residual about it (``GpPoseMap.fit``)."""
     if strategy not in STRATEGIES:
         raise ValueError(f"strategy must be one of {STRATEGIES} (got {strategy!r})")
     candidates = sorted(float(x) for x in candidates_m)
@@ -108,7 +112,8 @@ def learn_pose_map(measure: Callable[[float], tuple[np.ndarray, np.ndarray]], ca
         data_theta.append(np.asarray(theta, dtype=float))
         run.sequence_m.append(location)
         gp = GpPoseMap.fit(np.concatenate(data_F), np.concatenate(data_X),
-                           np.concatenate(data_theta), station)
+                           np.concatenate(data_theta), station, prior_mean=prior_mean)
+        run.prior_mean = gp.prior_mean_kind
         run.maps.append(gp)
         run.noise_std_rad.append([float(v) for v in np.sqrt(gp.noise_variance())])
         unexplored = [x for x in candidates if x not in run.sequence_m]

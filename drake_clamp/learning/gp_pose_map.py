@@ -11,6 +11,12 @@ why:
 * ``normalize_y=True``: the thesis's GP is zero-mean (Eq. 5.4); here the zero-mean GP models
   each joint's angle minus its training mean, scaled by its training spread.  A literal zero
   mean would pull predictions away from the data towards 0 rad, 2 rad from the real pose.
+* or, beyond the thesis, a prior mean m(X_w) -> (3,) rad that knows the robot (``prior_mean``;
+  chapter 5 gives the kinematic pose of the unloaded contact at X_w): each joint's GP is then
+  zero-mean on the residual theta - m(X_w), scaled by the residual's RMS (not centred: far
+  from the data the prediction is m itself), and ``predict`` adds m back.  A deterministic
+  mean leaves the std as it is for the residual's GP.  A map file stores a prior mean only
+  as a ``TabulatedPriorMean`` (values on a location grid, cubic-spline interpolated).
 
 Predictions give the mean and standard deviation (Eqs. 5.6-5.7) and, for Eq. 5.8, the joint
 covariance over a set of inputs.  Both are of the latent function theta_i(W) by default,
@@ -35,7 +41,8 @@ from sklearn.gaussian_process.kernels import RBF, ConstantKernel, Sum, WhiteKern
 
 from drake_clamp.learning.force_grid import ForceGridMap
 
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2  # 2: an optional tabulated prior mean; version 1 files are still read
+READ_VERSIONS = (1, 2)
 FORCE_SCALE_N = 10.0
 LOCATION_SCALE_M = 0.1
 
@@ -51,6 +58,91 @@ def scaled_inputs(force_N, location_m) -> np.ndarray:
     force = np.atleast_1d(np.asarray(force_N, dtype=float))
     location = np.broadcast_to(np.asarray(location_m, dtype=float), force.shape)
     return np.column_stack([force / FORCE_SCALE_N, location / LOCATION_SCALE_M])
+
+
+class TabulatedPriorMean:
+    """A prior mean m(X_w) -> (3,) rad given by its values on a location grid, interpolated by
+    a cubic spline (beyond the grid: the spline's end tangent, linear).  Storable (``to_json``
+    / ``from_json``), so a map with it round-trips through a file.
+
+    ``kind``: what the values are (e.g. ``"kinematic"``), kept for the record."""
+
+    def __init__(self, locations_m, theta_rad, kind: str = "tabulated"):
+        from scipy.interpolate import CubicSpline
+
+        self.locations_m = np.asarray(locations_m, dtype=float).ravel()
+        self.theta_rad = np.asarray(theta_rad, dtype=float).reshape(len(self.locations_m), -1)
+        if len(self.locations_m) < 2 or np.any(np.diff(self.locations_m) <= 0):
+            raise ValueError("a tabulated prior mean needs at least 2 increasing locations")
+        if not np.all(np.isfinite(self.theta_rad)):
+            raise ValueError("a tabulated prior mean must be finite")
+        self.kind = str(kind)
+        self._spline = CubicSpline(self.locations_m, self.theta_rad, axis=0)
+        self._slope = self._spline.derivative()
+
+    @classmethod
+    def from_function(cls, function, locations_m, kind: str = "tabulated") -> "TabulatedPriorMean":
+        """Tabulates ``function(X_w) -> (3,)`` at ``locations_m``."""
+        locations = np.asarray(locations_m, dtype=float).ravel()
+        return cls(locations, [np.asarray(function(float(x)), dtype=float) for x in locations],
+                   kind)
+
+    def __call__(self, location_m) -> np.ndarray:
+        """m at ``location_m``: (3,) for a scalar, (n, 3) for n locations."""
+        x = np.asarray(location_m, dtype=float)
+        flat = x.ravel()
+        lo, hi = self.locations_m[0], self.locations_m[-1]
+        inside = np.clip(flat, lo, hi)
+        values = self._spline(inside) + self._slope(inside) * (flat - inside)[:, None]
+        return values[0] if x.ndim == 0 else values.reshape(x.shape + (self.theta_rad.shape[1],))
+
+    def to_json(self) -> dict:
+        return {"kind": self.kind, "interpolation": "cubic spline (linear beyond the grid)",
+                "locations_m": self.locations_m.tolist(), "theta_rad": self.theta_rad.tolist()}
+
+    @classmethod
+    def from_json(cls, data: dict) -> "TabulatedPriorMean":
+        return cls(data["locations_m"], data["theta_rad"], data.get("kind", "tabulated"))
+
+
+def prior_values(prior_mean, location_m) -> np.ndarray:
+    """The prior mean at every location (n, 3) rad, each distinct location evaluated once;
+    zeros without a prior mean (``None``)."""
+    location = np.atleast_1d(np.asarray(location_m, dtype=float)).ravel()
+    if prior_mean is None:
+        return np.zeros((len(location), 3))
+    distinct, index = np.unique(location, return_inverse=True)
+    values = np.array([np.asarray(prior_mean(float(x)), dtype=float).reshape(-1)
+                       for x in distinct])
+    return values[index.ravel()]
+
+
+class ResidualGaussianProcessRegressor(GaussianProcessRegressor):
+    """A zero-mean GP on targets scaled by their RMS: ``normalize_y`` without the centring.
+    For the residual about a prior mean, whose own mean is the prior (0): the posterior mean
+    and covariance are scaled back by sklearn's ``_y_train_std``, which holds the RMS here (so
+    ``fitted_noise_variance`` reads it as it does a ``normalize_y`` scale)."""
+
+    def fit(self, X, y):
+        y = np.asarray(y, dtype=float)
+        rms = float(np.sqrt(np.mean(y**2)))
+        scale = rms if rms > 1e-12 else 1.0
+        super().fit(X, y / scale)
+        self._y_train_std = np.array([scale])
+        self._y_train_mean = np.zeros(1)
+        return self
+
+
+def _regressor(kernel, prior_mean, **options) -> GaussianProcessRegressor:
+    if prior_mean is None:
+        return GaussianProcessRegressor(kernel, normalize_y=True, **options)
+    return ResidualGaussianProcessRegressor(kernel, normalize_y=False, **options)
+
+
+def _locations(force_N, location_m) -> np.ndarray:
+    """Each input's X_w (n,) m, as given (a scalar broadcast to every force)."""
+    force = np.atleast_1d(np.asarray(force_N, dtype=float))
+    return np.broadcast_to(np.asarray(location_m, dtype=float), force.shape).ravel()
 
 
 def _kernel():
@@ -81,26 +173,51 @@ class GpPoseMap:
     """theta_i(F_z, X_w) for i = 1..3.  ``fit`` it on measured poses; ``predict`` gives
     means and standard deviations (rad)."""
 
-    def __init__(self, models: list[GaussianProcessRegressor], station: dict | None = None):
+    def __init__(self, models: list[GaussianProcessRegressor], station: dict | None = None,
+                 prior_mean=None):
         self.models = models
         self.station = station or {}
+        self.prior_mean = prior_mean
+
+    @property
+    def prior_mean_kind(self) -> str:
+        """``"zero"`` without a prior mean, else the prior mean's ``kind`` (``"callable"``
+        for a bare function)."""
+        if self.prior_mean is None:
+            return "zero"
+        return getattr(self.prior_mean, "kind", "callable")
 
     @classmethod
     def fit(cls, force_N, location_m, theta_rad, station: dict | None = None,
-            seed: int = 0) -> "GpPoseMap":
-        """Trains one GP per joint on samples (F_z, X_w) -> theta (n, 3)."""
+            seed: int = 0, prior_mean=None) -> "GpPoseMap":
+        """Trains one GP per joint on samples (F_z, X_w) -> theta (n, 3).  With
+        ``prior_mean`` (X_w -> (3,) rad), on the residual theta - prior_mean(X_w)."""
         X = scaled_inputs(force_N, location_m)
         theta = np.asarray(theta_rad, dtype=float).reshape(len(X), -1)
+        if prior_mean is not None:
+            theta = theta - prior_values(prior_mean, _locations(force_N, location_m))
         models = []
         with warnings.catch_warnings():
             # Near-linear maps drive length scales to their upper bound and the noise to its
             # lower one; scikit-learn warns about it, and that is the expected answer here.
             warnings.simplefilter("ignore", ConvergenceWarning)
             for j in range(theta.shape[1]):
-                model = GaussianProcessRegressor(_kernel(), normalize_y=True,
-                                                 n_restarts_optimizer=2, random_state=seed)
+                model = _regressor(_kernel(), prior_mean, n_restarts_optimizer=2,
+                                   random_state=seed)
                 models.append(model.fit(X, theta[:, j]))
-        return cls(models, station)
+        return cls(models, station, prior_mean)
+
+    @classmethod
+    def with_kernels(cls, force_N, location_m, theta_rad, kernels, station: dict | None = None,
+                     prior_mean=None) -> "GpPoseMap":
+        """One GP per joint with the given (fixed) kernels on the samples, ``optimizer=None``:
+        the posterior of a fitted map rebuilt from its hyperparameters."""
+        X = scaled_inputs(force_N, location_m)
+        theta = np.asarray(theta_rad, dtype=float).reshape(len(X), -1)
+        if prior_mean is not None:
+            theta = theta - prior_values(prior_mean, _locations(force_N, location_m))
+        return cls([_regressor(kernel, prior_mean, optimizer=None).fit(X, theta[:, j])
+                    for j, kernel in enumerate(kernels)], station, prior_mean)
 
     @property
     def num_joints(self) -> int:
@@ -119,7 +236,10 @@ class GpPoseMap:
                 std = np.sqrt(np.clip(std**2 - fitted_noise_variance(model), 0.0, None))
             means.append(mean)
             stds.append(std)
-        return np.column_stack(means), np.column_stack(stds)
+        mean = np.column_stack(means)
+        if self.prior_mean is not None:
+            mean = mean + prior_values(self.prior_mean, _locations(force_N, location_m))
+        return mean, np.column_stack(stds)
 
     def noise_variance(self) -> np.ndarray:
         """The fitted white-noise variance sigma^2 of Eq. 5.4 per joint, in rad^2 (3,)."""
@@ -148,9 +268,12 @@ class GpPoseMap:
 
     # ---- files ----------------------------------------------------------------------------
     def save(self, path: str | Path) -> Path:
+        """Writes the map (joblib).  A prior mean is stored as its table; a bare callable
+        cannot be, and is refused (PoseMapFileError) before anything is written."""
         path = Path(path)
         joblib.dump({"format": "drake-clamp-gp-pose-map", "version": FORMAT_VERSION,
                      "num_joints": self.num_joints, "station": self.station,
+                     "prior_mean": prior_mean_to_json(self.prior_mean, f"pose map '{path}'"),
                      "models": self.models}, path)
         return path
 
@@ -168,9 +291,10 @@ class GpPoseMap:
                                    "the file is damaged or not a pose map") from None
         if not isinstance(data, dict) or data.get("format") != "drake-clamp-gp-pose-map":
             raise PoseMapFileError(f"pose map '{path}': not a drake-clamp pose map")
-        if data.get("version") != FORMAT_VERSION:
+        if data.get("version") not in READ_VERSIONS:
             raise PoseMapFileError(f"pose map '{path}': format version {data.get('version')}, "
-                                   f"this drake-clamp reads version {FORMAT_VERSION}")
+                                   "this drake-clamp reads versions "
+                                   f"{', '.join(map(str, READ_VERSIONS))}")
         if data.get("num_joints") != 3 or len(data.get("models", [])) != 3:
             raise PoseMapFileError(f"pose map '{path}': has {data.get('num_joints')} joints, "
                                    "the station has 3")
@@ -179,7 +303,25 @@ class GpPoseMap:
                             if station.get(k) != data.get("station", {}).get(k))
             raise PoseMapFileError(f"pose map '{path}': learned for another station "
                                    f"(differs in {', '.join(differ)})")
-        return cls(data["models"], data["station"])
+        try:
+            prior = data.get("prior_mean")
+            prior = None if prior is None else TabulatedPriorMean.from_json(prior)
+        except (KeyError, TypeError, ValueError) as error:
+            raise PoseMapFileError(f"pose map '{path}': damaged prior mean "
+                                   f"({type(error).__name__}: {error})") from None
+        return cls(data["models"], data["station"], prior)
+
+
+def prior_mean_to_json(prior_mean, what: str) -> dict | None:
+    """A prior mean as a file stores it (None for none); refuses (PoseMapFileError) one that
+    is not a ``TabulatedPriorMean``."""
+    if prior_mean is None:
+        return None
+    if not isinstance(prior_mean, TabulatedPriorMean):
+        raise PoseMapFileError(f"{what}: cannot store a prior mean that is a bare callable "
+                               f"({type(prior_mean).__name__}); tabulate it on a location grid "
+                               "with TabulatedPriorMean.from_function and fit with that")
+    return prior_mean.to_json()
 
 
 def station_signature(station_config) -> dict:

@@ -38,7 +38,7 @@ from drake_clamp.learning.force_grid import ForceGridMap
 from drake_clamp.learning.gp_pose_map import (FORCE_SCALE_N, LOCATION_SCALE_M, GpPoseMap,
                                               PoseMapAtLocation, PoseMapFileError,
                                               scaled_inputs)
-from drake_clamp.learning.interaction_log import InteractionLog, LogError
+from drake_clamp.learning.interaction_log import InteractionLog
 from drake_clamp.learning.loess import LoessPoseMap
 
 MAP_FORMAT = "drake-clamp-pose-map"
@@ -53,10 +53,10 @@ SAME_LOCATION_M = 1e-6
 SIMULATED_ROBOT = "drake-clamp simulated station"
 
 
-class PoseMapError(PoseMapFileError, LogError):
+class PoseMapError(PoseMapFileError):
     """A pose-map or trajectory file that cannot be used, logs that cannot make a map, or a
-    request the map cannot answer (outside its support, too uncertain).  A ``LogError`` too,
-    so that the command line reports it in one line with status 2, as it does a bad log."""
+    request the map cannot answer (outside its support, too uncertain); the command line
+    reports it in one line with status 2."""
 
 
 @dataclass
