@@ -256,6 +256,10 @@ class PoseMapFile:
                              "residuals_rad": m.residuals_rad.tolist(),
                              "residual_rms_rad": m.residual_rms_rad.tolist()}
         else:
+            if self.pose_map.prior_mean is not None:  # rebuilt on the raw angles, it would be lost
+                raise PoseMapError("a JSON map file stores a zero-mean GP; this GP has a prior "
+                                   f"mean ({self.pose_map.prior_mean_kind}): save it with "
+                                   "GpPoseMap.save (joblib), which stores the mean's table")
             data["gp"] = {"inputs": "W = [F_z / force_scale_N, X_w / location_scale_m]",
                           "force_scale_N": FORCE_SCALE_N, "location_scale_m": LOCATION_SCALE_M,
                           "normalize_y": True,

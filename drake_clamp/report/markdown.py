@@ -262,7 +262,8 @@ def chapter5_section(scenario, summary) -> str:
 ## Chapter 5: a GP pose map over force and location
 
 Candidates {1e3 * c.first_location_m:.0f}-{1e3 * c.last_location_m:.0f} mm every {1e3 * c.location_step_m:.0f} mm, each
-measured by the stiffness-based interaction in {c.normal_force_increment_N} N steps; epsilon = {c.epsilon_rad} rad.
+measured by the stiffness-based interaction in {c.normal_force_increment_N} N steps; epsilon = {c.epsilon_rad} rad;
+GP prior mean: {summary.get('prior_mean', 'zero')} (`pose_map.prior_mean`).
 Sequences: {sequences}. Measurement saving of active learning:
 **{'n/a' if saving is None else f'{saving:.1f}%'}** (the thesis: 77.8%).
 

@@ -1,0 +1,174 @@
+"""A GP pose map whose prior mean knows the robot (issue 10 item 6, beyond the thesis): the
+kinematic pose of the unloaded contact at X_w, the residual GP about it, its map files and
+the scenario field that chooses it."""
+
+import copy
+import json
+
+import numpy as np
+import pytest
+from sklearn.gaussian_process.kernels import RBF, ConstantKernel, WhiteKernel
+
+from drake_clamp.experiments.chapter5 import (ground_truth_key, kinematic_pose,
+                                              kinematic_prior_mean, prior_grid_m, prior_mean)
+from drake_clamp.learning.active import learn_pose_map
+from drake_clamp.learning.gp_pose_map import (GpPoseMap, PoseMapFileError, TabulatedPriorMean,
+                                              prior_values)
+from drake_clamp.scenario import Scenario, ScenarioError, load_scenario
+from drake_clamp.station.station import MakeClampStation
+
+FORCES = np.arange(0.0, 10.5, 0.5)
+
+
+def _mean(x):
+    """A smooth made-up prior mean, of the size of the arm's: about 2 rad and curved."""
+    return np.array([-2.4 + 0.5 * (x - 0.3) ** 2, 2.4 - 10.0 * (x - 0.3), 0.1 * np.sin(8 * x)])
+
+
+def _residual(F, X):
+    """The load's part: 0 at F = 0, growing with F and with X_w (a softer beam up high)."""
+    return np.column_stack([0.004 * F * (1 + 2 * (X - 0.3)), -0.006 * F, 0.002 * F ** 1.2])
+
+
+def test_the_kinematic_mean_is_the_station_seated_pose():
+    scenario = Scenario()
+    mean = kinematic_prior_mean(scenario)
+    grid = prior_grid_m(scenario)
+    assert grid[0] == pytest.approx(0.305) and grid[-1] >= 0.425 - 1e-12
+    assert np.allclose(np.diff(grid), 0.002)
+    poses = []
+    for x in (0.3181, 0.355, 0.4093):  # off the 2 mm grid, and the replay location
+        config = copy.deepcopy(scenario.station)
+        config.tool_location_m = x
+        seated = MakeClampStation(config).initial_joint_angles
+        assert mean(x) == pytest.approx(seated, abs=1e-7)
+        assert kinematic_pose(scenario, x) == pytest.approx(seated, abs=1e-10)
+        poses.append(seated)
+    # Not a constant: 9 cm up the beam moves the elbow and the wrist by about 0.4 rad.
+    assert np.ptp(np.array(poses), axis=0).max() > 0.3
+    assert prior_mean(scenario) is None  # the default: the thesis's zero-mean GP
+    scenario.pose_map.prior_mean = "kinematic"
+    assert prior_mean(scenario).kind == "kinematic"
+
+
+def test_a_gp_with_the_mean_predicts_the_data_near_it_and_the_mean_far_from_it():
+    # The residual flips sign between 315 and 335 mm, so that it varies with X_w (a short
+    # location length scale) and the GP does not carry it far.
+    F = np.tile(FORCES, 2)
+    X = np.repeat([0.315, 0.335], len(FORCES))
+    flip = (1.0 - 100.0 * (X - 0.315))[:, None]
+    theta = np.array([_mean(x) for x in X]) + flip * _residual(F, X)
+    mean = TabulatedPriorMean.from_function(_mean, np.linspace(0.2, 1.0, 401))
+    gp = GpPoseMap.fit(F, X, theta, prior_mean=mean)
+    assert gp.prior_mean_kind == "tabulated"
+    for x, sign in ((0.315, 1.0), (0.335, -1.0)):
+        near, std_near = gp.predict(FORCES, x)
+        truth = _mean(x) + sign * _residual(FORCES, np.full(len(FORCES), x))
+        assert np.abs(near - truth).max() < 1e-3
+    # 0.6 m is almost 3 scaled units from the data: the residual's GP has returned to its zero
+    # mean, so the prediction is the prior mean itself, 0.7 rad from the data's pose there (a
+    # zero-mean GP on the normalised angles goes back to the data's mean).
+    far, std_far = gp.predict(FORCES, 0.6)
+    assert np.abs(far - _mean(0.6)).max() < 1e-4
+    assert np.all(std_far > 10 * std_near.max())
+    plain = GpPoseMap.fit(F, X, theta).predict(FORCES, 0.6)[0]
+    assert np.abs(plain - _mean(0.6)).max() > 0.5
+
+
+def test_residual_fitting_by_hand_with_fixed_hyperparameters():
+    # Two points (F = 0 N at X_w = 0.3 and 0.9 m, 6 scaled units apart: uncorrelated) and a
+    # linear prior mean; kernel c = 1, RBF 0.5, white n = 0.25, on the residual r scaled by
+    # its RMS s (not centred).  At a training point the posterior mean is m + r c/(c + n) =
+    # m + 0.8 r and the latent variance s^2 (c - c^2/(c + n)) = 0.2 s^2; far away, m and s^2.
+    m = TabulatedPriorMean([0.0, 2.0], [[1.0, -1.0, 0.0], [3.0, 1.0, 0.0]], kind="linear")
+    X = np.array([0.3, 0.9])
+    r = np.array([[0.1, -0.2, 0.03], [0.3, 0.2, 0.04]])
+    theta = m(X) + r
+    kernels = [ConstantKernel(1.0, "fixed") * RBF(0.5, "fixed") + WhiteKernel(0.25, "fixed")
+               for _ in range(3)]
+    gp = GpPoseMap.with_kernels([0.0, 0.0], X, theta, kernels, prior_mean=m)
+    s = np.sqrt(np.mean(r ** 2, axis=0))
+    assert s == pytest.approx([np.sqrt(0.05), np.sqrt(0.04), np.sqrt(0.00125)])
+    mean, latent = gp.predict([0.0], 0.3)
+    assert mean[0] == pytest.approx(m(0.3) + 0.8 * r[0], rel=1e-9)
+    assert latent[0] ** 2 == pytest.approx(0.2 * s ** 2, rel=1e-9)
+    assert gp.noise_variance() == pytest.approx(0.25 * s ** 2, rel=1e-12)
+    mean, latent = gp.predict([0.0], 1.5)  # 6 units from 0.9 m, 12 from 0.3 m
+    assert mean[0] == pytest.approx(m(1.5), abs=1e-12)
+    assert latent[0] == pytest.approx(s, rel=1e-9)
+    assert m(1.5) == pytest.approx([2.5, 0.5, 0.0])
+    assert m(3.0) == pytest.approx([4.0, 2.0, 0.0])  # beyond the table: its end tangent
+    # The covariance (Eq. 5.8) is the residual's: the mean shifts nothing in it.
+    assert gp.covariance([0.0], 0.3).diagonal() == pytest.approx(0.2 * s ** 2, rel=1e-9)
+    # prior_values: every location, each distinct one evaluated once; zeros without a mean.
+    calls = []
+    values = prior_values(lambda x: calls.append(x) or m(x), [0.3, 0.9, 0.3])
+    assert values == pytest.approx(m(np.array([0.3, 0.9, 0.3]))) and sorted(calls) == [0.3, 0.9]
+    assert np.all(prior_values(None, [0.3, 0.9]) == 0.0)
+
+
+def test_a_map_with_the_mean_round_trips_and_a_bare_callable_is_refused(tmp_path):
+    F = np.tile(FORCES, 2)
+    X = np.repeat([0.315, 0.415], len(FORCES))
+    theta = np.array([_mean(x) for x in X]) + _residual(F, X)
+    mean = TabulatedPriorMean.from_function(_mean, np.linspace(0.3, 0.43, 66), kind="kinematic")
+    gp = GpPoseMap.fit(F, X, theta, station={"beam": {"thickness_m": 0.00315}}, prior_mean=mean)
+    back = GpPoseMap.load(gp.save(tmp_path / "map.joblib"),
+                          station={"beam": {"thickness_m": 0.00315}})
+    assert back.prior_mean_kind == "kinematic"
+    for x in (0.315, 0.36, 0.5):
+        assert np.array_equal(back.predict(FORCES, x)[0], gp.predict(FORCES, x)[0])
+        assert np.array_equal(back.predict(FORCES, x)[1], gp.predict(FORCES, x)[1])
+    # The table through JSON, as a map file would hold it.
+    again = TabulatedPriorMean.from_json(json.loads(json.dumps(mean.to_json())))
+    assert np.array_equal(again(np.array([0.31, 0.377])), mean(np.array([0.31, 0.377])))
+    # Rebuilt from the fitted kernels (what a JSON map file does): the same predictions.
+    rebuilt = GpPoseMap.with_kernels(F, X, theta, [m.kernel_ for m in gp.models],
+                                     prior_mean=mean)
+    assert np.allclose(rebuilt.predict(FORCES, 0.36)[0], gp.predict(FORCES, 0.36)[0],
+                       rtol=0, atol=1e-12)
+    bare = GpPoseMap.fit(F, X, theta, prior_mean=_mean)
+    assert bare.prior_mean_kind == "callable"
+    assert np.allclose(bare.predict(FORCES, 0.36)[0], gp.predict(FORCES, 0.36)[0], atol=1e-6)
+    with pytest.raises(PoseMapFileError, match="bare callable.*TabulatedPriorMean"):
+        bare.save(tmp_path / "bare.joblib")
+    assert not (tmp_path / "bare.joblib").exists()
+    # A map without a mean still saves and loads as before.
+    plain = GpPoseMap.fit(F, X, theta)
+    assert GpPoseMap.load(plain.save(tmp_path / "plain.joblib")).prior_mean is None
+
+
+def test_the_json_map_file_refuses_a_gp_with_a_prior_mean(tmp_path):
+    from drake_clamp.learning.map_file import PoseMapError, PoseMapFile, Samples
+
+    F = np.tile(FORCES, 2)
+    X = np.repeat([0.315, 0.415], len(FORCES))
+    theta = np.array([_mean(x) for x in X]) + _residual(F, X)
+    gp = GpPoseMap.fit(F, X, theta, prior_mean=TabulatedPriorMean.from_function(
+        _mean, np.linspace(0.3, 0.43, 66)))
+    file = PoseMapFile("gp", gp, Samples(F, X, theta), {}, 93.0, "test")
+    with pytest.raises(PoseMapError, match="prior mean"):
+        file.save(tmp_path / "map.json")
+
+
+def test_the_learner_records_the_prior_mean_and_the_field_is_checked(tmp_path):
+    mean = TabulatedPriorMean.from_function(_mean, np.linspace(0.3, 0.43, 66), kind="kinematic")
+
+    def measure(x):
+        return FORCES, _mean(x) + _residual(FORCES, np.full(len(FORCES), x))
+
+    run = learn_pose_map(measure, [0.315, 0.365, 0.415], FORCES, "active", 0.01, 2,
+                         prior_mean=mean)
+    assert run.prior_mean == "kinematic" and run.maps[-1].prior_mean is mean
+    assert learn_pose_map(measure, [0.315, 0.365], FORCES, "linear", 0.01, 1).prior_mean == "zero"
+    # The field: zero by default, kinematic from a file, anything else refused by name.
+    assert Scenario().pose_map.prior_mean == "zero"
+    path = tmp_path / "s.yaml"
+    path.write_text("pose_map:\n  prior_mean: kinematic\n")
+    kinematic = load_scenario(path)
+    assert kinematic.pose_map.prior_mean == "kinematic"
+    # The measurements do not depend on the prior mean: one ground truth serves both.
+    assert ground_truth_key(kinematic) == ground_truth_key(Scenario())
+    path.write_text("pose_map:\n  prior_mean: learned\n")
+    with pytest.raises(ScenarioError, match=r"pose_map\.prior_mean"):
+        load_scenario(path)
