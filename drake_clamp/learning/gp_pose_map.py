@@ -38,6 +38,7 @@ import numpy as np
 from sklearn.exceptions import ConvergenceWarning
 from sklearn.gaussian_process import GaussianProcessRegressor
 from sklearn.gaussian_process.kernels import RBF, ConstantKernel, Sum, WhiteKernel
+from threadpoolctl import threadpool_limits
 
 from drake_clamp.learning.force_grid import ForceGridMap
 
@@ -197,7 +198,9 @@ class GpPoseMap:
         if prior_mean is not None:
             theta = theta - prior_values(prior_mean, _locations(force_N, location_m))
         models = []
-        with warnings.catch_warnings():
+        # A few hundred samples: one BLAS thread is as fast, and several threads per process
+        # thrash when campaigns already run a process per core.
+        with warnings.catch_warnings(), threadpool_limits(limits=1, user_api="blas"):
             # Near-linear maps drive length scales to their upper bound and the noise to its
             # lower one; scikit-learn warns about it, and that is the expected answer here.
             warnings.simplefilter("ignore", ConvergenceWarning)
