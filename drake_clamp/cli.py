@@ -39,20 +39,19 @@ def _check_options(args) -> None:
     before it simulates anything."""
     if getattr(args, "jobs", None) is not None:
         args.jobs = resolve_jobs(args.jobs)
-    from drake_clamp.report.output import check_output_dir, check_output_file
-    if args.json:
-        check_output_file(args.json, "--json")
-    if getattr(args, "html", None):
-        check_output_file(args.html, "--html")
-    out = getattr(args, "out", None)
-    if args.command == "reproduce":
-        out = out or args.from_dir
-    if out is not None and args.command != "diagram":
-        check_output_dir(out)
+    from drake_clamp.report.output import check_output_dir, check_output_file, prepare_report_dir
     if getattr(args, "trials", None) is not None and args.trials < 2:
         raise OptionError(f"--trials: must be at least 2, for a standard deviation (got {args.trials})")
     if getattr(args, "repeats", None) is not None and args.repeats < 1:
         raise OptionError(f"--repeats: must be at least 1 (got {args.repeats})")
+    if args.json:
+        check_output_file(args.json, "--json")
+    if getattr(args, "html", None):
+        check_output_file(args.html, "--html")
+    if args.command == "reproduce":  # made by the job, once the log has been read
+        check_output_dir(args.out or args.from_dir)
+    elif getattr(args, "out", None) is not None and args.command != "diagram":
+        prepare_report_dir(args.out)  # made last, so that a folder that cannot be made stops here
 
 
 def _meshcat(args):

@@ -197,6 +197,8 @@ def test_unwritable_outputs_exit_2_before_simulating(tmp_path, capsys):
     finally:
         locked.chmod(0o700)
     assert (tmp_path / "afile").read_text() == "keep me"
+    line = _one_line_exit_2(capsys, ["learn", "--out", "/proc/drake-clamp-test/run"])
+    assert "--out" in line and "cannot create it" in line
 
 
 def test_version_and_help_read_as_plain_text(capsys):

@@ -65,8 +65,11 @@ def prepare_report_dir(path: str | Path) -> Path:
     """Creates ``path`` or reuses an earlier drake-clamp report there; refuses any other
     non-empty folder (or a file) with OutputError."""
     path = check_output_dir(path)
-    path.mkdir(parents=True, exist_ok=True)
-    (path / MARKER).write_text("written by drake-clamp\n")
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+        (path / MARKER).write_text("written by drake-clamp\n")
+    except OSError as error:
+        raise OutputError(f"--out '{path}': cannot create it ({error.strerror})") from None
     return path
 
 
