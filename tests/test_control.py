@@ -30,16 +30,23 @@ def short(learned_4N, contact_stiffness):
     case = ControlCase("shifted", 0.415 - scenario.replay.location_offset_m, pose_map,
                        learned.log.duration_s, "map", False)
     gains = admittance_gains(scenario.admittance, contact_stiffness)
-    return scenario, case, gains
+    return scenario, case, gains, learned
 
 
 def test_every_method_runs_once_on_the_shifted_contact_and_feedback_rescues_the_map(short):
-    scenario, case, gains = short
+    scenario, case, gains, learned = short
     speed = 2.0
     rows = {"map": map_run(scenario, case, speed).row,
             "admittance": admittance_run(scenario, case, speed, gains, with_map=False).row,
             "map_admittance": admittance_run(scenario, case, speed, gains, with_map=True).row,
             "stiffness": interaction_run(scenario, case, "stiffness").row}
+    # The heuristic on the learned case is the learning run itself, judged as the others.
+    at_x_w = ControlCase("learned", 0.415, case.pose_map, case.duration_1x_s, "kinematic", False)
+    heuristic = interaction_run(scenario, at_x_w, "heuristic", learned).row
+    # It enters the 10% band at most two steps (about 1.3 s each) before it stops at 4 N.
+    duration = learned.summary["duration_s"]
+    assert duration - 2.6 <= heuristic["time_to_target_s"] <= duration
+    assert heuristic["max_abs_torque_Nm"] == learned.summary["max_abs_torque_Nm"]
     for method, row in rows.items():
         assert row["method"] == method and row["case"] == "shifted"
         assert np.isfinite(row["max_abs_shear_N"]) and np.isfinite(row["max_abs_torque_Nm"])
