@@ -34,9 +34,9 @@ def resolve_jobs(jobs: int) -> int:
     return jobs
 
 
-def _check_options(args) -> None:
-    """Every option and every path the command will write, checked (``--jobs`` resolved)
-    before it simulates anything."""
+def _check_options(args, scenario) -> None:
+    """Every option, the scenario's reach and every path the command will write, checked
+    (``--jobs`` resolved) before it simulates anything."""
     if getattr(args, "jobs", None) is not None:
         args.jobs = resolve_jobs(args.jobs)
     from drake_clamp.report.output import check_output_dir, check_output_file, prepare_report_dir
@@ -48,6 +48,9 @@ def _check_options(args) -> None:
         check_output_file(args.json, "--json")
     if getattr(args, "html", None):
         check_output_file(args.html, "--html")
+    if args.command in ("pose-map", "compare-control", "demo"):
+        from drake_clamp.station.station import check_reach
+        check_reach(scenario)  # every chapter-5 location on the beam and within reach
     if args.command == "reproduce":  # made by the job, once the log has been read
         check_output_dir(args.out or args.from_dir)
     elif getattr(args, "out", None) is not None and args.command != "diagram":
@@ -238,7 +241,7 @@ def main(argv=None) -> int:
         scenario = load_scenario(args.config)
         if args.no_variation:
             scenario.variation.enabled = False
-        _check_options(args)
+        _check_options(args, scenario)
         start = time.perf_counter()
         summary, status = run(args, scenario)
         if args.json and summary is not None:
