@@ -20,7 +20,8 @@ over ``control.speeds`` until one is unacceptable.  A sweep's speed s means the 
 profile takes (the case's 1x duration) / s: the learning run's duration for the LOESS
 cases, ``pose_map.measurement_duration_s`` for the GP case.
 
-Every run is judged as the replays are (``replay.judge``: peak |F_x| and |T_y| from the
+Every run is on the nominal station (no trial variation, the same seeded sensor noise) and
+judged as the replays are (``replay.judge``: peak |F_x| and |T_y| from the
 start, final F_z over the last second within ``replay.final_force_tolerance``), and timed
 by ``time_to_target``.  Nothing here writes files.
 """
@@ -239,7 +240,14 @@ class ControlComparison:
 
 def compare_control(scenario: Scenario, jobs: int = 2, speeds=None,
                     progress: Callable[[str], None] = lambda line: None) -> ControlComparison:
-    """Every method on every case (module docstring); ``speeds`` default ``control.speeds``."""
+    """Every method on every case (module docstring); ``speeds`` default ``control.speeds``.
+
+    Every run, the learning and the GP measurements included, is on the nominal station
+    (``variation`` off): the replays and the admittance runs have no trial draw, and a
+    re-clamped guide under the interactions alone would compare them on different stations
+    (and put the learned map off its own location).  The seeded sensor noise stays."""
+    scenario = copy.deepcopy(scenario)
+    scenario.variation.enabled = False
     speeds = list(scenario.control.speeds if speeds is None else speeds)
     progress("identifying the tool-frame contact stiffness at X_w (three probe moves) ...")
     stiffness = tool_contact_stiffness(scenario)
@@ -287,6 +295,7 @@ def compare_control(scenario: Scenario, jobs: int = 2, speeds=None,
         "admittance_gains": {"mass": gains.mass, "damping": gains.damping, "spring": gains.spring,
                              "bandwidth_rad_per_s": gains.bandwidth_rad_per_s},
         "learning_duration_s": learned.summary["duration_s"],
+        "trial_variation": False,
     }
     return ControlComparison(summary, runs, cases, gains)
 
