@@ -1,11 +1,10 @@
-"""PoseMapTrajectorySource and JointVelocityIntegrator built alone, on fixed inputs."""
+"""PoseMapTrajectorySource built alone, on fixed inputs."""
 
 import numpy as np
 import pytest
 
 from drake_clamp.learning.loess import LoessPoseMap
 from drake_clamp.learning.profile import SigmoidForceProfile
-from drake_clamp.station.devices import JointVelocityIntegrator
 from drake_clamp.systems.pose_map_source import PoseMapTrajectorySource
 
 
@@ -61,11 +60,3 @@ def test_map_start_pose_connects_by_a_cosine_move_to_the_maps_own_start():
     rate = profile.rate(0.0)  # the sigmoid starts slowly, not at rest
     assert np.allclose(source.GetOutputPort("joint_velocity_command").Eval(context),
                        [0.1 * rate, -0.2 * rate, 0.0])
-
-
-def test_velocity_integrator_integrates_and_clips_to_the_limits():
-    integrator = JointVelocityIntegrator([0.5, 0.5, 1.0], [0, 0, 0], 0.01, [1.0, 2.0, 3.0])
-    context = integrator.CreateDefaultContext()
-    integrator.get_input_port().FixValue(context, [0.2, -0.9, 1.0])
-    state = integrator.EvalUniquePeriodicDiscreteUpdate(context).get_vector(1).get_value()
-    assert np.allclose(state, [1.002, 1.995, 3.01, 0.2, -0.5, 1.0])

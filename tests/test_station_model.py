@@ -89,10 +89,10 @@ def test_a_default_context_holds_the_initial_pose_in_the_command_delay():
     for interface in ("position", "velocity"):
         station = MakeClampStation(config, interface=interface)
         context = station.diagram.CreateDefaultContext()
-        delay = station.diagram.GetSubsystemByName("command_delay")
-        held = delay.get_output_port().Eval(delay.GetMyContextFromRoot(context))
-        assert np.array_equal(held, station.initial_joint_angles if interface == "position"
-                              else np.zeros(3))
+        arm = station.diagram.GetSubsystemByName("arm_interface")
+        buffer = arm.GetMyContextFromRoot(context).get_discrete_state(0).get_value()
+        hold = station.initial_joint_angles if interface == "position" else np.zeros(3)
+        assert np.array_equal(buffer, np.tile(hold, 3))
 
 
 def _hold(builder, station):

@@ -5,7 +5,7 @@ import pytest
 
 from drake_clamp.learning.kalman import column_measurements, initial_estimate, kalman_update
 from drake_clamp.scenario import SafetyConfig, StiffnessConfig
-from drake_clamp.station.devices import MinimumMoveDeadband
+from drake_clamp.station.devices import deadband_step
 from drake_clamp.learning.record import StepKind, make_record
 from drake_clamp.systems.records import Record
 from drake_clamp.systems.stiffness import (Estimate, StiffnessBasedController, StiffnessEstimator,
@@ -50,18 +50,12 @@ def test_columns_need_one_commanded_joint_and_a_measured_move():
 def test_a_held_deadband_remainder_is_divided_with_the_move_that_releases_it():
     """Deadband 5 mrad, motor-side sensor: a 3 mrad command is held (nothing moves), the
     next +4 mrad releases 7 mrad.  The column is dF / 7 mrad, not dF / 4 mrad."""
-    deadband = MinimumMoveDeadband(0.005, 0.01, [0.0, 0.0, 0.0])
-    context = deadband.CreateDefaultContext()
-
-    def setpoint(command):
-        deadband.get_input_port().FixValue(context, command)
-        state = deadband.EvalUniquePeriodicDiscreteUpdate(context).get_vector(0).get_value()
-        context.SetDiscreteState(0, state)
-        return state.copy()
+    def setpoint(command, held=np.zeros(3)):
+        return deadband_step(held, np.asarray(command), 0.005)
 
     held = setpoint([0.0, 0.003, 0.0])
     assert np.allclose(held, 0.0)
-    released = setpoint([0.0, 0.007, 0.0])
+    released = setpoint([0.0, 0.007, 0.0], held)
     assert np.allclose(released, [0.0, 0.007, 0.0])
     dF = np.array([0.7, 14.0, 0.07])
     # The controller's record: commanded change 4 mrad on joint 2, sensed change 7 mrad.

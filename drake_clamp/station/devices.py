@@ -1,8 +1,16 @@
-"""The robot's and the sensor's real limits, each a LeafSystem of the station.
+"""The robot's and the sensor's real limits: two LeafSystems of the station, plus the
+Meshcat wrench arrows.
 
-Every system here is discrete: it samples its inputs in a periodic update and publishes from
-its state, so none has direct feedthrough except ``StationObserver`` (pure kinematics, for
-evaluation and plots).  All state lives in the Context.
+``ArmInterface`` is the arm's servo interface (command latency, minimum-move deadband,
+trajectory generator or velocity integration, motor lag); ``StationSensors`` holds what the
+station measures (joint encoders, the F/T sensor, and the kinematic read-outs kept for
+evaluation).  Each does all of its work in one periodic update per period and publishes
+from its state through state output ports (no Python output callbacks), because every
+Python callback costs a round trip through the interpreter at 100 Hz.  The device models
+themselves are the plain functions below, each tested by hand.
+
+Both systems are discrete: they sample their inputs at the start of a period and nothing
+has direct feedthrough.  All state lives in the Context.
 """
 
 from __future__ import annotations
@@ -12,105 +20,23 @@ from pydrake.common.value import AbstractValue
 from pydrake.geometry import Cylinder, Meshcat, Rgba
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.math import SpatialForce
-from pydrake.systems.framework import BasicVector, LeafSystem
+from pydrake.systems.framework import LeafSystem
 
 from drake_clamp.station.arm import tool_pose_from_transform
 
 
-class MinimumMoveDeadband(LeafSystem):
-    """The minimum achievable joint move (thesis appendix B).
-
-    Every ``period_s`` each joint's held set-point takes the commanded angle only when the
-    command differs from it by at least ``min_move_rad``; a smaller change produces no
-    motion; ``min_move_rad`` is one value or one per joint.  Input ``joint_position_command``
-    (rad); output ``joint_position_setpoint`` (rad), ``initial_position`` (rad) at
-    construction.
-    """
-
-    def __init__(self, min_move_rad, period_s: float, initial_position):
-        super().__init__()
-        q0 = np.asarray(initial_position, dtype=float)
-        self._min_move = np.broadcast_to(np.asarray(min_move_rad, dtype=float), q0.shape).copy()
-        self._command = self.DeclareVectorInputPort("joint_position_command", len(q0))
-        self._held = self.DeclareDiscreteState(q0)
-        self.DeclarePeriodicDiscreteUpdateEvent(period_s, 0.0, self._update)
-        self.DeclareStateOutputPort("joint_position_setpoint", self._held)
-
-    def _update(self, context, discrete_state):
-        held = context.get_discrete_state(self._held).get_value()
-        command = self._command.Eval(context)
-        # A tiny tolerance so that a command of exactly min_move (in floating point) moves.
-        move = np.abs(command - held) >= self._min_move - 1e-12
-        discrete_state.set_value(self._held, np.where(move, command, held))
-
-
-class CommandDelay(LeafSystem):
-    """The command's transport latency: ``latency_steps`` (>= 1) command periods.
-
-    Every ``period_s`` the input is sampled into a buffer of ``latency_steps`` samples and the
-    output is the oldest sample, so a device that reads the output in its own update of the
-    same period gets the command of ``latency_steps`` periods before (as Drake's
-    ``DiscreteTimeDelay`` with ``latency_steps - 1`` steps, whose buffer holds one sample more
-    than its steps).  The buffer starts full of ``initial_value`` (the hold command).  Input
-    ``command``, output ``delayed_command``, both of ``len(initial_value)``."""
-
-    def __init__(self, period_s: float, latency_steps: int, initial_value):
-        super().__init__()
-        if latency_steps < 1:
-            raise ValueError(f"latency_steps must be >= 1 (got {latency_steps})")
-        initial = np.asarray(initial_value, dtype=float)
-        self._n = n = len(initial)
-        self._input = self.DeclareVectorInputPort("command", n)
-        self._buffer = self.DeclareDiscreteState(np.tile(initial, latency_steps))
-        self.DeclarePeriodicDiscreteUpdateEvent(period_s, 0.0, self._update)
-        self.DeclareVectorOutputPort("delayed_command", n, self._calc_output,
-                                     {self.xd_ticket()})
-
-    def _update(self, context, discrete_state):
-        buffer = context.get_discrete_state(self._buffer).get_value()
-        discrete_state.set_value(self._buffer, np.concatenate(
-            [buffer[self._n:], self._input.Eval(context)]))
-
-    def _calc_output(self, context, output):
-        output.SetFromVector(context.get_discrete_state(self._buffer).get_value()[: self._n])
+def deadband_step(held: np.ndarray, command: np.ndarray, min_move_rad) -> np.ndarray:
+    """The minimum achievable joint move (thesis appendix B): each joint's held set-point
+    takes the commanded angle only when the command differs from it by at least
+    ``min_move_rad`` (one value or one per joint); a smaller change produces no motion."""
+    # A tiny tolerance so that a command of exactly min_move (in floating point) moves.
+    return np.where(np.abs(command - held) >= np.asarray(min_move_rad) - 1e-12, command, held)
 
 
 def lag_factor(time_constant_s, period_s: float) -> np.ndarray:
     """The exact discrete first-order lag over one period: 1 - exp(-dt / tau); 1 for tau = 0."""
     tau = np.asarray(time_constant_s, dtype=float)
     return np.where(tau > 0, -np.expm1(-period_s / np.maximum(tau, 1e-300)), 1.0)
-
-
-class _ServoMotor(LeafSystem):
-    """What both arm interfaces share: a reference motion (the interface's own, in the
-    ``reference`` state) that the motor follows through a first-order lag of time constant
-    ``velocity_time_constant_s`` per joint (the servo's velocity-tracking dynamics).  The
-    motor state [q_motor, v_motor] is the PD set-point of the series-elastic joints, output
-    ``desired_state``.  Units rad, rad/s."""
-
-    def __init__(self, reference_size: int, velocity_time_constant_s, period_s: float,
-                 initial_position):
-        super().__init__()
-        q0 = np.asarray(initial_position, dtype=float)
-        self._n = len(q0)
-        self._dt = float(period_s)
-        self._alpha = lag_factor(velocity_time_constant_s, period_s)
-        self._reference = self.DeclareDiscreteState(
-            np.concatenate([q0, np.zeros(reference_size - self._n)]))
-        self._motor = self.DeclareDiscreteState(np.concatenate([q0, np.zeros(self._n)]))
-        self.DeclarePeriodicDiscreteUpdateEvent(period_s, 0.0, self._update)
-        self.DeclareStateOutputPort("desired_state", self._motor)
-
-    def _next_reference(self, context, reference: np.ndarray) -> np.ndarray:
-        raise NotImplementedError
-
-    def _update(self, context, discrete_state):
-        reference = self._next_reference(
-            context, context.get_discrete_state(self._reference).get_value())
-        q_motor = context.get_discrete_state(self._motor).get_value()[: self._n]
-        q_new = q_motor + self._alpha * (reference[: self._n] - q_motor)
-        discrete_state.set_value(self._reference, reference)
-        discrete_state.set_value(self._motor, np.concatenate([q_new, (q_new - q_motor) / self._dt]))
 
 
 def synchronized_move_time(distance, velocity_limit, acceleration_limit) -> np.ndarray:
@@ -121,91 +47,120 @@ def synchronized_move_time(distance, velocity_limit, acceleration_limit) -> np.n
     return np.where(d >= v * v / a, d / v + v / a, 2.0 * np.sqrt(d / a))
 
 
-class JointRateLimiter(_ServoMotor):
-    """The position interface's trajectory generator: the reference moves towards the held
-    set-point within the joint velocity limits (rad/s) and the acceleration limit (rad/s^2),
-    one step every ``period_s``, a trapezoidal (or, for short moves, triangular) velocity
+def rate_limit_step(q: np.ndarray, v: np.ndarray, setpoint: np.ndarray, velocity_limit,
+                    acceleration_limit: float, period_s: float) -> tuple[np.ndarray, np.ndarray]:
+    """One period of the position interface's trajectory generator: the reference [q, v]
+    (rad, rad/s) moves towards ``setpoint`` within the velocity limits (rad/s) and the
+    acceleration limit (rad/s^2), a trapezoidal (or, for short moves, triangular) velocity
     profile that brakes in time to stop at the set-point.  Joints move synchronized: each
     joint's limits are scaled so that it takes as long as the slowest joint of the move
     (velocity by s, acceleration by s^2, s = its own time over the slowest's), so all start
-    and stop together, on a straight line in joint space.
-
-    Input ``joint_position_setpoint`` (rad); output ``desired_state`` = [q_motor, v_motor].
-    """
-
-    def __init__(self, velocity_limit_rad_per_s, acceleration_limit_rad_per_s2: float,
-                 velocity_time_constant_s, period_s: float, initial_position):
-        self._limit = np.asarray(velocity_limit_rad_per_s, dtype=float)
-        self._accel = float(acceleration_limit_rad_per_s2)
-        super().__init__(2 * len(self._limit), velocity_time_constant_s, period_s,
-                         initial_position)
-        self._setpoint = self.DeclareVectorInputPort("joint_position_setpoint", self._n)
-
-    def _next_reference(self, context, reference):
-        n, dt = self._n, self._dt
-        q, v = reference[:n], reference[n:]
-        error = self._setpoint.Eval(context) - q
-        times = synchronized_move_time(np.abs(error), self._limit, self._accel)
-        slowest = times.max()
-        scale = times / slowest if slowest > 0 else np.ones(n)
-        limit = self._limit * scale
-        a = np.maximum(self._accel * scale**2, 1e-12)
-        # The fastest speed from which the joint can still brake to a stop at the set-point,
-        # braking by a * dt each period: v with v dt + (v - a dt) dt + ... = |error|.
-        brake = a * dt / 2
-        stoppable = np.sign(error) * (np.sqrt(2 * a * np.abs(error) + brake**2) - brake)
-        v_new = np.clip(np.clip(stoppable, -limit, limit), v - a * dt, v + a * dt)
-        arrive = np.abs(v_new * dt) >= np.abs(error)  # reaches the set-point this step
-        q_new = np.where(arrive, q + error, q + v_new * dt)
-        v_new = np.where(arrive, 0.0, v_new)
-        return np.concatenate([q_new, v_new])
+    and stop together, on a straight line in joint space."""
+    dt = period_s
+    error = setpoint - q
+    distance = np.abs(error)
+    if not distance.any() and not v.any():
+        return q, v  # at rest on the set-point
+    times = synchronized_move_time(distance, velocity_limit, acceleration_limit)
+    slowest = times.max()
+    scale = times / slowest if slowest > 0 else np.ones_like(q)
+    limit = velocity_limit * scale
+    a = np.maximum(acceleration_limit * scale**2, 1e-12)
+    # The fastest speed from which the joint can still brake to a stop at the set-point,
+    # braking by a * dt each period: v with v dt + (v - a dt) dt + ... = |error|.
+    brake = a * dt / 2
+    stoppable = np.copysign(np.sqrt(2 * a * distance + brake**2) - brake, error)
+    v_new = np.minimum(np.maximum(np.minimum(np.maximum(stoppable, -limit), limit), v - a * dt),
+                       v + a * dt)
+    arrive = np.abs(v_new * dt) >= distance  # reaches the set-point this step
+    q_new = np.where(arrive, q + error, q + v_new * dt)
+    return q_new, np.where(arrive, 0.0, v_new)
 
 
-class JointVelocityIntegrator(_ServoMotor):
-    """The arm's joint-velocity interface (thesis 3.1.4 replays "by commanding the robot to
-    move with the prescribed joint velocities"): the reference integrates the commanded
-    velocity, clipped to the joint velocity limits, every ``period_s``.  A velocity command
-    moves the joint smoothly, so the position interface's minimum-move deadband does not
-    apply here (appendix B measured it for position commands).
-
-    Input ``joint_velocity_command`` (rad/s); output ``desired_state`` = [q_motor, v_motor].
-    """
-
-    def __init__(self, velocity_limit_rad_per_s, velocity_time_constant_s, period_s: float,
-                 initial_position):
-        self._limit = np.asarray(velocity_limit_rad_per_s, dtype=float)
-        super().__init__(len(self._limit), velocity_time_constant_s, period_s, initial_position)
-        self._velocity = self.DeclareVectorInputPort("joint_velocity_command", self._n)
-
-    def _next_reference(self, context, reference):
-        v = np.clip(self._velocity.Eval(context), -self._limit, self._limit)
-        return reference + v * self._dt
+def quantize(q, resolution_rad: float) -> np.ndarray:
+    """Joint angles rounded to the encoder's ``resolution_rad`` (0 = no rounding)."""
+    q = np.asarray(q, dtype=float)
+    return np.round(q / resolution_rad) * resolution_rad if resolution_rad > 0 else q
 
 
-class JointEncoder(LeafSystem):
-    """Joint encoders: sample joint angles every ``period_s`` and round them to
-    ``resolution_rad`` (0 = no rounding).  Input ``state`` = [q, v] (rad, rad/s) of whatever
-    the sensor sits on: the link side (the plant's arm state) or the motor side (the servo's
-    ``desired_state``); output ``joint_position_measured`` (rad), ``initial_position`` at
-    construction."""
+class ArmInterface(LeafSystem):
+    """The arm's servo interface, one update every ``period_s``.
 
-    def __init__(self, resolution_rad: float, period_s: float, initial_position):
+    ``interface="position"``: input ``joint_position_command`` (rad) -> transport delay of
+    ``latency_steps`` periods -> minimum-move deadband (``min_move_rad``, one per joint) ->
+    the trajectory generator (``rate_limit_step``: velocity limits, rad/s, and the
+    acceleration limit, rad/s^2).  ``interface="velocity"``: input
+    ``joint_velocity_command`` (rad/s) -> the same delay -> integrated, clipped to the
+    velocity limits (the deadband, measured for position commands, does not apply).  Either
+    way the motor follows the reference through a first-order lag of
+    ``velocity_time_constant_s`` per joint (the servo's velocity-tracking dynamics), and the
+    motor state [q_motor, v_motor] is the PD set-point of the series-elastic joints.
+
+    Outputs: ``desired_state`` = [q_motor, v_motor] (rad, rad/s); ``joint_setpoint`` (rad),
+    what the servo holds after the deadband (velocity interface: q_motor).
+
+    Each stage reads the previous stage's state of the period before, as separate discrete
+    devices would: a position command reaches the deadband after ``latency_steps`` periods,
+    the trajectory generator one period later and the motor (through its lag) in that same
+    update.  Everything starts at rest at ``initial_position``; the delay holds the initial
+    pose (or zero velocity)."""
+
+    def __init__(self, interface: str, initial_position, period_s: float, latency_steps: int,
+                 velocity_limit_rad_per_s, velocity_time_constant_s,
+                 min_move_rad=0.0, acceleration_limit_rad_per_s2: float | None = None):
         super().__init__()
+        if interface not in ("position", "velocity"):
+            raise ValueError(f"interface must be 'position' or 'velocity' (got {interface!r})")
+        if interface == "position" and acceleration_limit_rad_per_s2 is None:
+            raise ValueError("the position interface needs an acceleration limit")
+        if latency_steps < 0:
+            raise ValueError(f"latency_steps must be >= 0 (got {latency_steps})")
         q0 = np.asarray(initial_position, dtype=float)
-        self._n = num_joints = len(q0)
-        self._resolution = float(resolution_rad)
-        self._state = self.DeclareVectorInputPort("state", 2 * num_joints)
-        self._reading = self.DeclareDiscreteState(self.quantize(q0))
+        self._n = n = len(q0)
+        self._position = interface == "position"
+        self._dt = float(period_s)
+        self._latency = int(latency_steps)
+        self._limit = np.broadcast_to(np.asarray(velocity_limit_rad_per_s, dtype=float), (n,)).copy()
+        self._accel = acceleration_limit_rad_per_s2
+        self._min_move = np.broadcast_to(np.asarray(min_move_rad, dtype=float), (n,)).copy()
+        self._alpha = lag_factor(velocity_time_constant_s, period_s)
+        self._command = self.DeclareVectorInputPort(
+            "joint_position_command" if self._position else "joint_velocity_command", n)
+        hold = q0 if self._position else np.zeros(n)
+        # The command buffer, oldest first (a size-1 placeholder when there is no latency).
+        self._buffer = self.DeclareDiscreteState(np.tile(hold, max(self._latency, 1)))
+        self._setpoint = self.DeclareDiscreteState(q0)
+        self._reference = self.DeclareDiscreteState(
+            np.concatenate([q0, np.zeros(n)]) if self._position else q0)
+        self._motor = self.DeclareDiscreteState(np.concatenate([q0, np.zeros(n)]))
         self.DeclarePeriodicDiscreteUpdateEvent(period_s, 0.0, self._update)
-        self.DeclareStateOutputPort("joint_position_measured", self._reading)
-
-    def quantize(self, q):
-        q = np.asarray(q, dtype=float)
-        return np.round(q / self._resolution) * self._resolution if self._resolution > 0 else q
+        self.DeclareStateOutputPort("desired_state", self._motor)
+        self.DeclareStateOutputPort("joint_setpoint", self._setpoint)
 
     def _update(self, context, discrete_state):
-        discrete_state.set_value(self._reading,
-                                 self.quantize(self._state.Eval(context)[: self._n]))
+        n, dt = self._n, self._dt
+        command = self._command.Eval(context)
+        if self._latency:
+            buffer = context.get_discrete_state(self._buffer).get_value()
+            arrived = buffer[:n].copy()
+            discrete_state.set_value(self._buffer, np.concatenate([buffer[n:], command]))
+        else:
+            arrived = command
+        held = context.get_discrete_state(self._setpoint).get_value()
+        reference = context.get_discrete_state(self._reference).get_value()
+        if self._position:
+            q_ref, v_ref = rate_limit_step(reference[:n], reference[n:], held, self._limit,
+                                           self._accel, dt)
+            discrete_state.set_value(self._setpoint, deadband_step(held, arrived, self._min_move))
+            discrete_state.set_value(self._reference, np.concatenate([q_ref, v_ref]))
+        else:
+            q_ref = reference + np.clip(arrived, -self._limit, self._limit) * dt
+            discrete_state.set_value(self._reference, q_ref)
+        q_motor = context.get_discrete_state(self._motor).get_value()[:n]
+        q_new = q_motor + self._alpha * (q_ref - q_motor)
+        discrete_state.set_value(self._motor, np.concatenate([q_new, (q_new - q_motor) / dt]))
+        if not self._position:
+            discrete_state.set_value(self._setpoint, q_new)
 
 
 def wrench_noise_std(accuracy_95_fraction, resolution, reading) -> np.ndarray:
@@ -216,93 +171,114 @@ def wrench_noise_std(accuracy_95_fraction, resolution, reading) -> np.ndarray:
     return np.hypot(a * np.abs(reading) / 1.96, r / np.sqrt(12.0))
 
 
-class ForceTorqueSensor(LeafSystem):
-    """The ATI Mini45 at the weld between the arm's sensor body and the tool.
+def contact_wrench_map(X_JcT: RigidTransform) -> np.ndarray:
+    """The 3x6 matrix that maps the sensor joint's reaction, as SpatialForce coefficients
+    [tau; f] (the force of the parent on the child at the joint's child frame Jc, expressed
+    in Jc), to [F_z, F_x, T_y] in the tool-contact frame T at ``X_JcT``: the force shifted
+    to T (tau_T = tau - p_JcT x f) and expressed in T."""
+    R_TJc = X_JcT.rotation().inverse().matrix()
+    p = X_JcT.translation()
+    cross = np.array([[0.0, -p[2], p[1]], [p[2], 0.0, -p[0]], [-p[1], p[0], 0.0]])  # p x
+    return np.array([np.r_[np.zeros(3), R_TJc[2]],
+                     np.r_[np.zeros(3), R_TJc[0]],
+                     np.r_[R_TJc[1], -R_TJc[1] @ cross]])
 
-    Inputs: ``reaction_forces`` (the plant's, one SpatialForce per joint: the force of the
-    parent on the child body at the joint's child frame Jc, expressed in Jc) and ``noise``
-    (3 standard normal samples).  The sensor joint's reaction is shifted to the tool-contact
-    frame T (thesis Fig. 3.2) and reported as w = [F_z, F_x, T_y] (N, N, N m): the force
-    and moment the tool applies to the workpiece, F_z > 0 when pushing into it.
 
-    Until ``tare_time_s`` the sensor tares: the offset follows the noise-free reading (tool
-    weight and any preload), and it is frozen after; from then on the sensor's own offset
-    drifts at ``drift_per_s`` (N/s, N/s, N m/s).  Outputs, every ``period_s``:
-    ``wrench_measured`` = w - offset + drift (t - tare) + sigma(w - offset) * noise, and
-    ``wrench_true`` = w - offset without drift or noise (for evaluation only).
+class StationSensors(LeafSystem):
+    """What the station measures, sampled at the start of each period.
+
+    Joint encoders, every ``encoder_period_s``: input ``joint_state`` = [q, v] (rad, rad/s)
+    of whatever the sensor sits on (the plant's arm state, link side, or the servo's
+    ``desired_state``, motor side), rounded to ``encoder_resolution_rad``; output
+    ``joint_position_measured`` (rad).
+
+    The ATI Mini45 at the weld between the arm's sensor body and the tool, every
+    ``sensor_period_s``: inputs ``reaction_forces`` (the plant's; the sensor joint is
+    ``sensor_joint_index``, its child frame Jc, the tool-contact frame at ``X_JcT``) and
+    ``noise`` (3 standard normal samples).  The reaction is reported as
+    w = [F_z, F_x, T_y] (N, N, N m), the force and moment the tool applies to the workpiece
+    (F_z > 0 pushing into it).  Until ``tare_time_s`` the sensor tares (the offset follows
+    the noise-free reading: tool weight and any preload); after, the offset is frozen and
+    the sensor's own offset drifts at ``drift_per_s`` (N/s, N/s, N m/s).  Outputs
+    ``wrench_measured`` = w - offset + drift (t - tare) + sigma(w - offset) * noise (sigma:
+    ``wrench_noise_std``) and ``wrench_true`` = w - offset (for evaluation only).
+
+    Kinematic read-outs for evaluation and plots (never for controllers), with the F/T:
+    input ``body_poses`` (the plant's); outputs ``tool_pose`` = [x, z, pitch] of the tool
+    tip (body ``tool_body_index``, frame ``X_BT``) in the world (m, m, rad; pitch 0 = tool
+    axis along +x) and ``beam_deflection`` = [normal, axial, rotation] of the guide frame
+    (body ``guide_body_index``, frame ``X_BG``) from its unloaded pose ``X_WG_rest`` (m along
+    world x, m along world z, rad about world y).  Before the first sample they read
+    ``initial_tool_pose`` and no deflection.  With equal periods, one update does all.
     """
 
-    def __init__(self, joint_index: int, X_JcT: RigidTransform, accuracy_95_fraction,
-                 resolution, period_s: float, tare_time_s: float, drift_per_s=(0.0, 0.0, 0.0)):
+    def __init__(self, initial_position, encoder_resolution_rad: float, encoder_period_s: float,
+                 sensor_joint_index: int, X_JcT: RigidTransform, accuracy_95_fraction,
+                 resolution, sensor_period_s: float, tare_time_s: float,
+                 tool_body_index: int, X_BT: RigidTransform, guide_body_index: int,
+                 X_BG: RigidTransform, X_WG_rest: RigidTransform, initial_tool_pose,
+                 drift_per_s=(0.0, 0.0, 0.0)):
         super().__init__()
-        self._drift = np.asarray(drift_per_s, dtype=float)
-        self._joint_index = int(joint_index)
-        self._p_JcT_Jc = X_JcT.translation().copy()
-        self._R_TJc = X_JcT.rotation().inverse()
+        q0 = np.asarray(initial_position, dtype=float)
+        self._n = n = len(q0)
+        self._resolution = float(encoder_resolution_rad)
+        self._joint_index = int(sensor_joint_index)
+        self._wrench_map = contact_wrench_map(X_JcT)
         self._accuracy = np.asarray(accuracy_95_fraction, dtype=float)
-        self._resolution = np.asarray(resolution, dtype=float)
+        self._ft_resolution = np.asarray(resolution, dtype=float)
         self._tare_time = float(tare_time_s)
-        self._reactions = self.DeclareAbstractInputPort(
-            "reaction_forces", AbstractValue.Make([SpatialForce()]))
-        self._noise = self.DeclareVectorInputPort("noise", 3)
-        # state: [true (3), measured (3), offset (3)]
-        self._state = self.DeclareDiscreteState(9)
-        self.DeclarePeriodicDiscreteUpdateEvent(period_s, 0.0, self._update)
-        self.DeclareVectorOutputPort("wrench_measured", 3, self._output(3))
-        self.DeclareVectorOutputPort("wrench_true", 3, self._output(0))
-
-    def contact_wrench(self, F_Jc_Jc: SpatialForce) -> np.ndarray:
-        """[F_z, F_x, T_y] in the tool-contact frame from the sensor joint's reaction."""
-        F_T_T = F_Jc_Jc.Shift(self._p_JcT_Jc).Rotate(self._R_TJc)
-        f, tau = F_T_T.translational(), F_T_T.rotational()
-        return np.array([f[2], f[0], tau[1]])
-
-    def _update(self, context, discrete_state):
-        state = context.get_discrete_state(self._state).get_value()
-        raw = self.contact_wrench(self._reactions.Eval(context)[self._joint_index])
-        t = context.get_time()
-        offset = raw if t <= self._tare_time + 1e-12 else state[6:]
-        true = raw - offset
-        std = wrench_noise_std(self._accuracy, self._resolution, true)
-        drift = self._drift * max(t - self._tare_time, 0.0)
-        measured = true + drift + std * self._noise.Eval(context)
-        discrete_state.set_value(self._state, np.concatenate([true, measured, offset]))
-
-    def _output(self, start):
-        def calc(context, output: BasicVector):
-            output.SetFromVector(context.get_discrete_state(self._state).get_value()[start:start + 3])
-        return calc
-
-
-class StationObserver(LeafSystem):
-    """Kinematic read-outs for evaluation and plots (never for controllers).
-
-    Input ``body_poses`` (the plant's).  Outputs ``tool_pose`` = [x, z, pitch] of the tool
-    tip in the world (m, m, rad; pitch 0 = tool axis along +x) and ``beam_deflection`` =
-    [normal, axial, rotation] of the guide frame from its unloaded pose (m along world x,
-    m along world z, rad about world y).
-    """
-
-    def __init__(self, tool_body_index: int, X_BT: RigidTransform, guide_body_index: int,
-                 X_BG: RigidTransform, X_WG_rest: RigidTransform):
-        super().__init__()
+        self._drift = np.asarray(drift_per_s, dtype=float)
         self._tool = (int(tool_body_index), X_BT)
         self._guide = (int(guide_body_index), X_BG)
         self._rest = tool_pose_from_transform(X_WG_rest)
+        self._joint_state = self.DeclareVectorInputPort("joint_state", 2 * n)
+        self._reactions = self.DeclareAbstractInputPort(
+            "reaction_forces", AbstractValue.Make([SpatialForce()]))
+        self._noise = self.DeclareVectorInputPort("noise", 3)
         self._poses = self.DeclareAbstractInputPort(
             "body_poses", AbstractValue.Make([RigidTransform()]))
-        self.DeclareVectorOutputPort("tool_pose", 3, self._calc_tool)
-        self.DeclareVectorOutputPort("beam_deflection", 3, self._calc_deflection)
+        self._joints = self.DeclareDiscreteState(quantize(q0, self._resolution))
+        self._true = self.DeclareDiscreteState(3)
+        self._measured = self.DeclareDiscreteState(3)
+        self._offset = self.DeclareDiscreteState(3)
+        self._tool_pose = self.DeclareDiscreteState(np.asarray(initial_tool_pose, dtype=float))
+        self._deflection = self.DeclareDiscreteState(3)
+        if abs(encoder_period_s - sensor_period_s) < 1e-12:
+            self.DeclarePeriodicDiscreteUpdateEvent(encoder_period_s, 0.0, self._update_all)
+        else:
+            self.DeclarePeriodicDiscreteUpdateEvent(encoder_period_s, 0.0, self._update_encoders)
+            self.DeclarePeriodicDiscreteUpdateEvent(sensor_period_s, 0.0, self._update_wrench)
+        self.DeclareStateOutputPort("joint_position_measured", self._joints)
+        self.DeclareStateOutputPort("wrench_measured", self._measured)
+        self.DeclareStateOutputPort("wrench_true", self._true)
+        self.DeclareStateOutputPort("tool_pose", self._tool_pose)
+        self.DeclareStateOutputPort("beam_deflection", self._deflection)
 
-    def _pose(self, context, which):
-        index, X_BF = which
-        return tool_pose_from_transform(self._poses.Eval(context)[index] @ X_BF)
+    def _update_all(self, context, discrete_state):
+        self._update_encoders(context, discrete_state)
+        self._update_wrench(context, discrete_state)
 
-    def _calc_tool(self, context, output):
-        output.SetFromVector(self._pose(context, self._tool))
+    def _update_encoders(self, context, discrete_state):
+        discrete_state.set_value(
+            self._joints, quantize(self._joint_state.Eval(context)[: self._n], self._resolution))
 
-    def _calc_deflection(self, context, output):
-        output.SetFromVector(self._pose(context, self._guide) - self._rest)
+    def _update_wrench(self, context, discrete_state):
+        raw = self._wrench_map @ self._reactions.Eval(context)[self._joint_index].get_coeffs()
+        t = context.get_time()
+        offset = raw if t <= self._tare_time + 1e-12 \
+            else context.get_discrete_state(self._offset).get_value()
+        true = raw - offset
+        std = wrench_noise_std(self._accuracy, self._ft_resolution, true)
+        drift = self._drift * max(t - self._tare_time, 0.0)
+        discrete_state.set_value(self._true, true)
+        discrete_state.set_value(self._measured, true + drift + std * self._noise.Eval(context))
+        discrete_state.set_value(self._offset, offset)
+        poses = self._poses.Eval(context)
+        tool_index, X_BT = self._tool
+        guide_index, X_BG = self._guide
+        discrete_state.set_value(self._tool_pose, tool_pose_from_transform(poses[tool_index] @ X_BT))
+        discrete_state.set_value(self._deflection,
+                                 tool_pose_from_transform(poses[guide_index] @ X_BG) - self._rest)
 
 
 class WrenchArrow(LeafSystem):

@@ -41,7 +41,7 @@ from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlant, Multibody
 from pydrake.multibody.tree import PdControllerGains
 from pydrake.systems.controllers import InverseDynamics
 from pydrake.systems.framework import Context, Diagram, DiagramBuilder
-from pydrake.systems.primitives import ConstantVectorSource, Demultiplexer, RandomSource
+from pydrake.systems.primitives import ConstantVectorSource, RandomSource
 
 from drake_clamp.scenario import ScenarioError, StationConfig
 from drake_clamp.station.arm import (ARM_JOINTS, SENSOR_JOINT, TOOL_FRAME, ArmKinematics,
@@ -49,9 +49,7 @@ from drake_clamp.station.arm import (ARM_JOINTS, SENSOR_JOINT, TOOL_FRAME, ArmKi
                                      tool_pose_from_transform)
 from drake_clamp.station.beam import Beam, add_beam, guide_rest_pose
 from drake_clamp.station.variation import TrialDraw, nominal_draw
-from drake_clamp.station.devices import (CommandDelay, ForceTorqueSensor, JointEncoder,
-                                         JointRateLimiter, JointVelocityIntegrator,
-                                         MinimumMoveDeadband, StationObserver, WrenchArrow)
+from drake_clamp.station.devices import ArmInterface, StationSensors, WrenchArrow
 
 
 def initial_joint_angles(kinematics: ArmKinematics, config: StationConfig,
@@ -217,38 +215,15 @@ def MakeClampStation(config: StationConfig, meshcat: Meshcat | None = None,
 
     arm_cfg = config.arm
     period = arm_cfg.command_period_s
-    n = len(ARM_JOINTS)
-    limits = arm_cfg.joint_velocity_limit_rad_per_s
-    if interface == "position":
-        command_name = "joint_position_command"
-        deadband = builder.AddNamedSystem("deadband", MinimumMoveDeadband(
-            trial.min_joint_move_rad, period, q0))
-        motor = builder.AddNamedSystem("rate_limiter", JointRateLimiter(
-            limits, arm_cfg.joint_acceleration_limit_rad_per_s2,
-            arm_cfg.velocity_time_constant_s, period, q0))
-        builder.Connect(deadband.get_output_port(), motor.get_input_port())
-        command_input = deadband.get_input_port()
-        builder.ExportOutput(deadband.get_output_port(), "joint_setpoint")
-    elif interface == "velocity":
-        command_name = "joint_velocity_command"
-        motor = builder.AddNamedSystem("velocity_integrator", JointVelocityIntegrator(
-            limits, arm_cfg.velocity_time_constant_s, period, q0))
-        command_input = motor.get_input_port()
-        setpoint = builder.AddNamedSystem("motor_position", Demultiplexer([n, n]))
-        builder.Connect(motor.get_output_port(), setpoint.get_input_port())
-        builder.ExportOutput(setpoint.get_output_port(0), "joint_setpoint")
-    else:
+    if interface not in ("position", "velocity"):
         raise ValueError(f"interface must be 'position' or 'velocity' (got {interface!r})")
-    latency_steps = int(round(arm_cfg.command_latency_s / period))
-    if latency_steps > 0:
-        # Read by the next device in that device's update: the command of latency_steps
-        # periods before; it starts holding the initial pose (or zero velocity).
-        hold = q0 if interface == "position" else np.zeros(n)
-        delay = builder.AddNamedSystem("command_delay", CommandDelay(period, latency_steps, hold))
-        builder.Connect(delay.get_output_port(), command_input)
-        command_input = delay.get_input_port()
-    builder.ExportInput(command_input, command_name)
-    builder.Connect(motor.get_output_port(), plant.get_desired_state_input_port(arm))
+    motor = builder.AddNamedSystem("arm_interface", ArmInterface(
+        interface, q0, period, int(round(arm_cfg.command_latency_s / period)),
+        arm_cfg.joint_velocity_limit_rad_per_s, arm_cfg.velocity_time_constant_s,
+        trial.min_joint_move_rad, arm_cfg.joint_acceleration_limit_rad_per_s2))
+    builder.ExportInput(motor.get_input_port(), f"joint_{interface}_command")
+    builder.ExportOutput(motor.GetOutputPort("joint_setpoint"), "joint_setpoint")
+    builder.Connect(motor.GetOutputPort("desired_state"), plant.get_desired_state_input_port(arm))
     gravity = builder.AddNamedSystem("gravity_compensation", InverseDynamics(
         kinematics.plant, InverseDynamics.InverseDynamicsMode.kGravityCompensation))
     builder.Connect(plant.get_state_output_port(arm), gravity.get_input_port_estimated_state())
@@ -258,36 +233,29 @@ def MakeClampStation(config: StationConfig, meshcat: Meshcat | None = None,
         np.zeros(2 * beam.num_springs)))
     builder.Connect(beam_rest.get_output_port(), plant.get_desired_state_input_port(beam.instance))
 
-    encoder = builder.AddNamedSystem("encoder", JointEncoder(
-        arm_cfg.encoder_resolution_rad, period, q0))
-    sensed = plant.get_state_output_port(arm) if arm_cfg.joint_sensor == "link" \
-        else motor.get_output_port()
-    builder.Connect(sensed, encoder.get_input_port())
-
     sensor_cfg = config.sensor
     sensor_joint = plant.GetJointByName(SENSOR_JOINT, arm)
     X_JcT = sensor_joint.frame_on_child().GetFixedPoseInBodyFrame().inverse() \
         @ tool_frame.GetFixedPoseInBodyFrame()
-    sensor = builder.AddNamedSystem("ft_sensor", ForceTorqueSensor(
-        int(sensor_joint.index()), X_JcT, sensor_cfg.accuracy_95_fraction,
-        sensor_cfg.resolution, sensor_cfg.sample_period_s, sensor_cfg.tare_time_s,
-        trial.ft_drift_per_s))
+    sensors = builder.AddNamedSystem("sensors", StationSensors(
+        q0, arm_cfg.encoder_resolution_rad, period, int(sensor_joint.index()), X_JcT,
+        sensor_cfg.accuracy_95_fraction, sensor_cfg.resolution, sensor_cfg.sample_period_s,
+        sensor_cfg.tare_time_s, int(tool_frame.body().index()),
+        tool_frame.GetFixedPoseInBodyFrame(), int(beam.guide_body.index()), beam.X_BG,
+        beam.X_WG_rest, kinematics.tool_pose(q0), trial.ft_drift_per_s))
+    sensed = plant.get_state_output_port(arm) if arm_cfg.joint_sensor == "link" \
+        else motor.GetOutputPort("desired_state")
+    builder.Connect(sensed, sensors.GetInputPort("joint_state"))
     noise = builder.AddNamedSystem("ft_noise", RandomSource(
         RandomDistribution.kGaussian, 3, sensor_cfg.sample_period_s))
-    builder.Connect(plant.get_reaction_forces_output_port(), sensor.GetInputPort("reaction_forces"))
-    builder.Connect(noise.get_output_port(), sensor.GetInputPort("noise"))
-
-    observer = builder.AddNamedSystem("observer", StationObserver(
-        int(tool_frame.body().index()), tool_frame.GetFixedPoseInBodyFrame(),
-        int(beam.guide_body.index()), beam.X_BG, beam.X_WG_rest))
-    builder.Connect(plant.get_body_poses_output_port(), observer.get_input_port())
+    builder.Connect(plant.get_reaction_forces_output_port(), sensors.GetInputPort("reaction_forces"))
+    builder.Connect(noise.get_output_port(), sensors.GetInputPort("noise"))
+    builder.Connect(plant.get_body_poses_output_port(), sensors.GetInputPort("body_poses"))
 
     builder.ExportInput(plant.get_applied_spatial_force_input_port(), "external_force")
-    builder.ExportOutput(encoder.get_output_port(), "joint_position_measured")
-    builder.ExportOutput(sensor.GetOutputPort("wrench_measured"), "wrench_measured")
-    builder.ExportOutput(sensor.GetOutputPort("wrench_true"), "wrench_true")
-    builder.ExportOutput(observer.GetOutputPort("tool_pose"), "tool_pose")
-    builder.ExportOutput(observer.GetOutputPort("beam_deflection"), "beam_deflection")
+    for name in ("joint_position_measured", "wrench_measured", "wrench_true", "tool_pose",
+                 "beam_deflection"):
+        builder.ExportOutput(sensors.GetOutputPort(name), name)
     builder.ExportOutput(plant.get_state_output_port(), "plant_state")
     builder.ExportOutput(scene_graph.get_query_output_port(), "query_object")
 
@@ -296,8 +264,8 @@ def MakeClampStation(config: StationConfig, meshcat: Meshcat | None = None,
                                        MeshcatVisualizerParams(role=Role.kIllustration))
         frame_camera(meshcat, config)
         arrow = builder.AddNamedSystem("wrench_arrow", WrenchArrow(meshcat))
-        builder.Connect(observer.GetOutputPort("tool_pose"), arrow.GetInputPort("tool_pose"))
-        builder.Connect(sensor.GetOutputPort("wrench_measured"), arrow.GetInputPort("wrench"))
+        builder.Connect(sensors.GetOutputPort("tool_pose"), arrow.GetInputPort("tool_pose"))
+        builder.Connect(sensors.GetOutputPort("wrench_measured"), arrow.GetInputPort("wrench"))
 
     diagram = builder.Build()
     diagram.set_name("clamp_station")
