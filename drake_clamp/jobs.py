@@ -8,10 +8,12 @@ Output paths are checked by ``drake_clamp.cli`` before any job starts.
 
 from __future__ import annotations
 
+import time
 from pathlib import Path
 
 import numpy as np
 
+from drake_clamp.experiments.campaign import LOCAL, Backend
 from drake_clamp.report.output import (offline_meshcat, prepare_report_dir, write_json,
                                        write_meshcat_html)
 from drake_clamp.scenario import Scenario
@@ -62,14 +64,22 @@ def push_line(summary: dict) -> str:
 
 
 def bench(scenario: Scenario, repeats: int) -> dict:
-    """Real-time factors of the station alone and with a Python controller, side by side."""
+    """Real-time factors of the bare plant, the station and the closed loop, side by side,
+    and the closed loop's cost breakdown."""
     from drake_clamp.experiments.bench import benchmark
 
-    say(f"benchmarking: station alone and with a Python controller, {repeats} runs each ...")
+    say(f"benchmarking: bare plant, station and closed loop, {repeats} runs each ...")
     summary = benchmark(scenario, repeats=repeats)
-    say(f"real-time factor, station alone:             {summary['realtime_factor_station']:.1f}")
-    say(f"real-time factor, Python controller in loop: {summary['realtime_factor_closed_loop']:.1f}")
-    say(f"closed-loop cost ratio: {summary['closed_loop_cost_ratio']:.2f}  ({summary['machine']})")
+    say(f"real-time factor, bare plant (C++ only):       {summary['realtime_factor_bare_plant']:.1f}")
+    say(f"real-time factor, station (scripted push):     {summary['realtime_factor_station']:.1f}")
+    say(f"real-time factor, Python controller in loop:   {summary['realtime_factor_closed_loop']:.1f}")
+    say(f"closed-loop cost ratio to the bare plant: {summary['closed_loop_cost_ratio']:.2f}  "
+        f"({summary['machine']})")
+    cost = summary["cost_breakdown"]
+    say(f"where the closed loop's time goes ({cost['unit']}):")
+    for name, value in cost.items():
+        if isinstance(value, float):
+            say(f"  {name:26s} {value:6.1f}")
     return summary
 
 
@@ -178,14 +188,17 @@ def reproduce(scenario: Scenario, log, out: Path) -> dict:
 
 # ---- chapter 4 -----------------------------------------------------------------------------
 
-def compare_stiffness(scenario: Scenario, out: Path, trials: int, jobs: int,
-                      cells_per_method: int) -> dict:
+def compare_stiffness(scenario: Scenario, out: Path, trials: int, backend: Backend = LOCAL,
+                      cells_per_method: int | None = None) -> dict:
     """Table 4.2 (``table_4_2.md``, ``compare_stiffness.json``), the threshold procedure and
-    Figs. 4.3-4.6 into ``out``."""
+    Figs. 4.3-4.6 into ``out``; the trials on ``backend``.  ``cells_per_method``: default
+    ``compare.cells_per_method``.  The JSON adds ``wall_time_s`` (the campaign's, pilot
+    included) and ``backend`` (where it ran)."""
     from drake_clamp.experiments.chapter4 import campaign, example_trials, threshold_procedure
     from drake_clamp.report.markdown import table_markdown
     from drake_clamp.report.plots import plot_campaign, plot_wrench
 
+    cells_per_method = cells_per_method or scenario.compare.cells_per_method
     out = prepare_report_dir(out)
     say(f"threshold procedure (section 4.1.2): each joint moved by the smallest command, "
         f"{scenario.compare.threshold_trials} trials ...")
@@ -194,7 +207,10 @@ def compare_stiffness(scenario: Scenario, out: Path, trials: int, jobs: int,
         f"|T_y| {thresholds['torque_threshold_Nm']:.3f} N m (thesis 0.15)")
     say(f"campaign: heuristic and two variants of Algorithm 3 x {cells_per_method} increments x "
         f"{trials} trials, joint sensor on the {scenario.station.arm.joint_sensor} side ...")
-    summary = campaign(scenario, trials, jobs, say, cells_per_method)
+    start = time.perf_counter()
+    summary = campaign(scenario, trials, backend, say, cells_per_method)
+    summary.update(wall_time_s=time.perf_counter() - start, backend=backend.description)
+    say(f"  campaign: {summary['wall_time_s']:.1f} s on {backend.description}")
     summary["thresholds"] = thresholds
     target = scenario.stiffness.target_normal_force_N
     plot_campaign(summary, "iterations", "iterations N_i", out / "iterations.png",
@@ -226,9 +242,9 @@ def compare_stiffness(scenario: Scenario, out: Path, trials: int, jobs: int,
 
 # ---- chapter 5 -----------------------------------------------------------------------------
 
-def cached_ground_truth(scenario: Scenario, path: Path, jobs: int) -> dict:
+def cached_ground_truth(scenario: Scenario, path: Path, backend: Backend = LOCAL) -> dict:
     """Chapter 5's ground truth, read from ``path`` (npz) if it was measured for the same
-    ``ground_truth_key``, otherwise measured and written there."""
+    ``ground_truth_key``, otherwise measured (on ``backend``) and written there."""
     from drake_clamp.experiments.chapter5 import ground_truth, ground_truth_key
 
     key = ground_truth_key(scenario)
@@ -237,7 +253,7 @@ def cached_ground_truth(scenario: Scenario, path: Path, jobs: int) -> dict:
             if str(data["key"]) == key:
                 say(f"  ground truth: reusing {path}")
                 return _unpack_ground_truth(data)
-    truth = ground_truth(scenario, jobs, say)
+    truth = ground_truth(scenario, backend, say)
     arrays = {"key": np.array(key), "locations": np.array(truth["locations"]),
               "succeeded": np.array(truth["succeeded"]),
               "evaluation_locations": np.array(truth["evaluation_locations"]),
@@ -264,18 +280,22 @@ def _unpack_ground_truth(data) -> dict:
     return truth
 
 
-def pose_map(scenario: Scenario, out: Path, jobs: int) -> dict:
-    """Chapter 5 into ``out``: the ground truth (cached), both strategies, ``sigma_bar.png``
-    (Fig. 5.4), the J-measurement maps (``pose_map_<strategy>_J<J>.joblib``), their replays
-    at the unmeasured location and ``pose_map_summary.json``."""
+def pose_map(scenario: Scenario, out: Path, backend: Backend = LOCAL) -> dict:
+    """Chapter 5 into ``out``: the ground truth (cached; measured on ``backend``), both
+    strategies, ``sigma_bar.png`` (Fig. 5.4), the J-measurement maps
+    (``pose_map_<strategy>_J<J>.joblib``), their replays at the unmeasured location and
+    ``pose_map_summary.json``, whose ``wall_time_s`` is the ground truth's (read from the
+    cache or measured) and the study's together, and ``backend`` where the ground truth ran."""
     from drake_clamp.experiments.chapter5 import pose_map_study
     from drake_clamp.report.plots import plot_replays, plot_sigma_bar
     from drake_clamp.station.station import check_reach
 
     check_reach(scenario)  # every location reachable and on the beam, before any simulation
     out = prepare_report_dir(out)
-    truth = cached_ground_truth(scenario, out / GROUND_TRUTH_NAME, jobs)
+    start = time.perf_counter()
+    truth = cached_ground_truth(scenario, out / GROUND_TRUTH_NAME, backend)
     study = pose_map_study(scenario, truth, say)
+    study.summary.update(wall_time_s=time.perf_counter() - start, backend=backend.description)
     c = scenario.pose_map
     plot_sigma_bar(study.runs, c.epsilon_rad, out / "sigma_bar.png")
     for strategy, gp in study.replay_maps.items():
@@ -294,11 +314,13 @@ def pose_map(scenario: Scenario, out: Path, jobs: int) -> dict:
 
 # ---- against what practitioners use ----------------------------------------------------------
 
-def compare_control(scenario: Scenario, out: Path, jobs: int, speeds=None) -> dict:
+def compare_control(scenario: Scenario, out: Path, backend: Backend = LOCAL, speeds=None) -> dict:
     """The control comparison into ``out``: ``compare_control.md`` (the table and every
     run), ``compare_control.json``, one plot per case (``control_<case>.png``) and
     ``control.html``, the Meshcat replay of the fastest acceptable map + admittance run at
-    the unmeasured location.  ``speeds``: default ``control.speeds``."""
+    the unmeasured location.  ``speeds``: default ``control.speeds``; the runs on
+    ``backend``.  The JSON adds ``wall_time_s`` (the comparison's, every run in it) and
+    ``backend``."""
     from drake_clamp.experiments.control import METHODS, admittance_run
     from drake_clamp.experiments.control import compare_control as run_comparison
     from drake_clamp.experiments.replay import replay_limits
@@ -306,8 +328,11 @@ def compare_control(scenario: Scenario, out: Path, jobs: int, speeds=None) -> di
     from drake_clamp.report.plots import plot_control_case
 
     out = prepare_report_dir(out)
-    result = run_comparison(scenario, jobs, speeds, say)
+    start = time.perf_counter()
+    result = run_comparison(scenario, backend, speeds, say)
     summary = result.summary
+    summary.update(wall_time_s=time.perf_counter() - start, backend=backend.description)
+    say(f"  comparison: {summary['wall_time_s']:.1f} s on {backend.description}")
     shear_limit, torque_limit = replay_limits(scenario)
     for case in result.cases:
         shown = {}
@@ -335,13 +360,53 @@ def compare_control(scenario: Scenario, out: Path, jobs: int, speeds=None) -> di
     return summary
 
 
+# ---- parameter sweeps ------------------------------------------------------------------------
+
+def plan_sweep(scenario: Scenario, params: list[str], values: list[str], run: str,
+               plot_key: str | None):
+    """The sweep's grid, every point's scenario validated (``experiments.sweep.plan_sweep``);
+    an option that cannot be used is an OptionError, a bad field's value a ScenarioError."""
+    from drake_clamp.experiments.sweep import SweepError
+    from drake_clamp.experiments.sweep import plan_sweep as make_plan
+
+    try:
+        return make_plan(scenario, params, values, run, plot_key)
+    except SweepError as error:
+        raise OptionError(str(error)) from None
+
+
+def sweep(plan, out: Path, backend: Backend = LOCAL) -> dict:
+    """A parameter sweep (``plan_sweep``) into ``out``: ``sweep.json``, ``sweep.md`` (one row
+    per point, printed) and ``sweep_<key>.png``, the plot key against the first field."""
+    from drake_clamp.experiments.sweep import MAIN_KEYS, format_value, run_sweep
+    from drake_clamp.report.markdown import sweep_table
+    from drake_clamp.report.plots import plot_sweep
+
+    out = prepare_report_dir(out)
+    axes = ", ".join(f"{a.field} = {', '.join(format_value(v) for v in a.values)}"
+                     for a in plan.axes)
+    say(f"sweep: --run {plan.run} at {len(plan.points)} points ({axes}) on {backend.description} ...")
+    summary = run_sweep(plan, backend).as_dict()
+    write_json(out / "sweep.json", summary)
+    table = sweep_table(summary, MAIN_KEYS[plan.run])
+    (out / "sweep.md").write_text(table + "\n")
+    plot = plot_sweep(summary, plan.plot_key, out / f"sweep_{plan.plot_key}.png")
+    say(table)
+    say(f"{len(plan.points)} points in {summary['wall_time_s']:.1f} s; wrote {out / 'sweep.json'}, "
+        f"{out / 'sweep.md'} and {plot}")
+    return summary
+
+
 # ---- every chapter -------------------------------------------------------------------------
 
-def demo(scenario: Scenario, out: Path, meshcat=None, full: bool = False) -> dict:
+def demo(scenario: Scenario, out: Path, meshcat=None, full: bool = False,
+         backend: Backend | None = None) -> dict:
     """Every chapter as one report folder: calibration, the scripted push, chapter 3 (learn,
     reproduce), chapter 4 (short campaigns; ``full``: ``compare.trials`` a cell over
     ``compare.cells_per_method`` increments), chapter 5 and the control comparison (at
-    ``demo.control_speeds``), with ``report.md`` and ``summary.json``."""
+    ``demo.control_speeds``), with ``report.md`` and ``summary.json``.  The campaigns run on
+    ``backend`` (default ``demo.jobs`` local processes)."""
+    backend = backend or Backend("joblib", scenario.demo.jobs)
     from drake_clamp.experiments.push import push_summary, run_push
     from drake_clamp.report import markdown
     from drake_clamp.report.plots import plot_deflection, plot_wrench
@@ -371,14 +436,14 @@ def demo(scenario: Scenario, out: Path, meshcat=None, full: bool = False) -> dic
     trials = scenario.compare.trials if full else scenario.demo.compare_trials
     cells = scenario.compare.cells_per_method if full else scenario.demo.compare_cells
     say(f"[5/7] chapter 4: heuristic against stiffness estimation, {trials} trials a cell ...")
-    compared = compare_stiffness(scenario, out / "chapter4", trials, scenario.demo.jobs, cells)
+    compared = compare_stiffness(scenario, out / "chapter4", trials, backend, cells)
 
     say("[6/7] chapter 5: GP pose map, active learning, replays where nothing was measured ...")
-    mapped = pose_map(scenario, out / "chapter5", scenario.demo.jobs)
+    mapped = pose_map(scenario, out / "chapter5", backend)
 
     say(f"[7/7] against what practitioners use: admittance control and the time-optimal bound, "
         f"at {', '.join(f'{s:g}x' for s in scenario.demo.control_speeds)} ...")
-    controlled = compare_control(scenario, out / "control", scenario.demo.jobs,
+    controlled = compare_control(scenario, out / "control", backend,
                                  scenario.demo.control_speeds)
 
     summary = {"calibration": calibration, "push": pushed, "learn": learned,

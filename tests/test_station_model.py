@@ -101,7 +101,7 @@ def _hold(builder, station):
                     station.diagram.GetInputPort("joint_position_command"))
 
 
-def test_the_monitor_stops_at_the_first_check_after_stop_and_raises_on_a_non_finite_state():
+def test_the_run_stops_at_the_first_check_after_stop_and_raises_on_a_non_finite_state():
     asked = []
 
     def stop(root_context):

@@ -2,9 +2,9 @@
 
 ``run_station`` builds a Diagram of the station plus whatever ``add_commander`` adds (a
 trajectory source or a controller LeafSystem wired to the station's ports), logs every
-station output at the command period, simulates, and returns a ``Trace``.  A Simulator
-monitor ends the run early when the caller's ``stop`` says so, and a run whose state becomes
-non-finite raises ``SimulationDiverged`` instead of returning NaN tables.
+station output at the command period, simulates, and returns a ``Trace``.  A check every
+``check_period_s`` ends the run early when the caller's ``stop`` says so, and a run whose
+state becomes non-finite raises ``SimulationDiverged`` instead of returning NaN tables.
 """
 
 from __future__ import annotations
@@ -16,7 +16,7 @@ from typing import Callable
 import numpy as np
 from pydrake.geometry import Meshcat
 from pydrake.systems.analysis import Simulator
-from pydrake.systems.framework import Context, DiagramBuilder, EventStatus
+from pydrake.systems.framework import Context, Diagram, DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput
 
 from drake_clamp.scenario import StationConfig, VisualizationConfig
@@ -36,14 +36,16 @@ class Trace:
     """Time series of one run, sampled at the station's command period.
 
     ``time_s`` (n,); each of ``LOGGED_PORTS`` as an (n, 3) array; ``wall_s`` the wall time
-    the simulation took; ``station`` the station that ran and ``context`` the run's root
-    context at its end (read the commander's state or loggers from it)."""
+    the simulation took; ``station`` the station that ran, ``diagram`` the run's root
+    Diagram (station, commander, loggers) and ``context`` its context at the end of the run
+    (read the commander's state or loggers from it)."""
 
     time_s: np.ndarray
     signals: dict[str, np.ndarray]
     wall_s: float
     station: ClampStation
     context: Context
+    diagram: Diagram
 
     def __getitem__(self, name: str) -> np.ndarray:
         return self.signals[name]
@@ -69,8 +71,8 @@ def run_station(config: StationConfig, add_commander: Callable[[DiagramBuilder, 
     ``add_commander(builder, station)`` adds the system(s) that drive the station's command
     input (the station, built with ``interface``, is already in the builder, named
     ``station``); their initial state is their construction default, and what it returns is
-    ignored.  Every ``check_period_s`` (s) of simulated time a Simulator monitor checks that
-    the plant's state is finite and asks ``stop(root_context)`` whether to end the run early.
+    ignored.  Every ``check_period_s`` (s) of simulated time the run checks that the plant's
+    state is finite and asks ``stop(root_context)`` whether to end the run early.
     ``seed`` seeds the sensor noise (default the scenario's); ``trial``: the station's trial
     variation (default nominal)."""
     builder = DiagramBuilder()
@@ -87,36 +89,37 @@ def run_station(config: StationConfig, add_commander: Callable[[DiagramBuilder, 
     context = simulator.get_mutable_context()
     station.set_initial_state(context, seed)
     plant = station.plant
-    next_check = [check_period_s]
-    diverged = []
 
-    def monitor(root_context):
-        t = root_context.get_time()
-        if t < min(next_check[0], duration_s) - 1e-9:
-            return EventStatus.DidNothing()
-        checked = min(next_check[0], duration_s)
-        next_check[0] += check_period_s
-        state = plant.GetPositionsAndVelocities(plant.GetMyContextFromRoot(root_context))
-        if not np.all(np.isfinite(state)):
-            diverged.append(f"the simulation diverged at t = {checked:.2f} s "
-                            f"(non-finite plant state); try a smaller time_step_s")
-            return EventStatus.Failed(diagram, diverged[-1])
-        if stop is not None and stop(root_context):
-            return EventStatus.ReachedTermination(diagram, "the commander finished")
-        return EventStatus.DidNothing()
+    def diverged_at(t: float) -> str | None:
+        state = plant.GetPositionsAndVelocities(plant.GetMyContextFromRoot(context))
+        if np.all(np.isfinite(state)):
+            return None
+        return (f"the simulation diverged at t = {t:.2f} s (non-finite plant state); try a "
+                f"smaller time_step_s")
 
-    simulator.set_monitor(monitor)
     if meshcat is not None:
         meshcat.StartRecording(recording_fps or VisualizationConfig().recording_fps,
                                set_visualizations_while_recording=False)
     simulator.Initialize()
     start = time.perf_counter()
-    try:
-        simulator.AdvanceTo(duration_s)
-    except RuntimeError:
-        if diverged:
-            raise SimulationDiverged(diverged[-1]) from None
-        raise
+    # Advanced in chunks of check_period_s rather than through a Simulator monitor, which
+    # would call back into Python after every plant step.  The steps and events are the
+    # same: a chunk ends on a check time, where the next chunk resumes.
+    checked = 0.0
+    while checked < duration_s - 1e-9:
+        checked = min(checked + check_period_s, duration_s)
+        try:
+            simulator.AdvanceTo(checked)
+        except RuntimeError:
+            reason = diverged_at(checked)
+            if reason:
+                raise SimulationDiverged(reason) from None
+            raise
+        reason = diverged_at(checked)
+        if reason:
+            raise SimulationDiverged(reason)
+        if stop is not None and stop(context):
+            break
     wall = time.perf_counter() - start
     if meshcat is not None:
         meshcat.StopRecording()
@@ -127,4 +130,4 @@ def run_station(config: StationConfig, add_commander: Callable[[DiagramBuilder, 
         log = logger.FindLog(context)
         times = log.sample_times()
         signals[name] = log.data().T.copy()
-    return Trace(np.asarray(times), signals, wall, station, context)
+    return Trace(np.asarray(times), signals, wall, station, context, diagram)

@@ -15,6 +15,8 @@ has direct feedthrough.  All state lives in the Context.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.geometry import Cylinder, Meshcat, Rgba
@@ -39,48 +41,58 @@ def lag_factor(time_constant_s, period_s: float) -> np.ndarray:
     return np.where(tau > 0, -np.expm1(-period_s / np.maximum(tau, 1e-300)), 1.0)
 
 
-def synchronized_move_time(distance, velocity_limit, acceleration_limit) -> np.ndarray:
+def synchronized_move_time(distance: float, velocity_limit: float,
+                           acceleration_limit: float) -> float:
     """Rest-to-rest time (s) of a trapezoidal (or, for short moves, triangular) move of
     ``distance`` (rad, >= 0) under the velocity and acceleration limits."""
-    d = np.asarray(distance, dtype=float)
-    v, a = np.asarray(velocity_limit, dtype=float), float(acceleration_limit)
-    return np.where(d >= v * v / a, d / v + v / a, 2.0 * np.sqrt(d / a))
+    v, a = velocity_limit, acceleration_limit
+    return distance / v + v / a if distance >= v * v / a else 2.0 * math.sqrt(distance / a)
 
 
 def rate_limit_step(q: np.ndarray, v: np.ndarray, setpoint: np.ndarray, velocity_limit,
                     acceleration_limit: float, period_s: float) -> tuple[np.ndarray, np.ndarray]:
     """One period of the position interface's trajectory generator: the reference [q, v]
-    (rad, rad/s) moves towards ``setpoint`` within the velocity limits (rad/s) and the
-    acceleration limit (rad/s^2), a trapezoidal (or, for short moves, triangular) velocity
-    profile that brakes in time to stop at the set-point.  Joints move synchronized: each
-    joint's limits are scaled so that it takes as long as the slowest joint of the move
-    (velocity by s, acceleration by s^2, s = its own time over the slowest's), so all start
-    and stop together, on a straight line in joint space."""
+    (rad, rad/s) moves towards ``setpoint`` within the velocity limits (rad/s, per joint)
+    and the acceleration limit (rad/s^2), a trapezoidal (or, for short moves, triangular)
+    velocity profile that brakes in time to stop at the set-point.  Joints move
+    synchronized: each joint's limits are scaled so that it takes as long as the slowest
+    joint of the move (velocity by s, acceleration by s^2, s = its own time over the
+    slowest's), so all start and stop together, on a straight line in joint space.
+
+    Written joint by joint on Python floats: for three joints that is several times faster
+    than NumPy's per-call overhead, and it runs every command period."""
     dt = period_s
-    error = setpoint - q
-    distance = np.abs(error)
-    if not distance.any() and not v.any():
-        return q, v  # at rest on the set-point
-    times = synchronized_move_time(distance, velocity_limit, acceleration_limit)
-    slowest = times.max()
-    scale = times / slowest if slowest > 0 else np.ones_like(q)
-    limit = velocity_limit * scale
-    a = np.maximum(acceleration_limit * scale**2, 1e-12)
-    # The fastest speed from which the joint can still brake to a stop at the set-point,
-    # braking by a * dt each period: v with v dt + (v - a dt) dt + ... = |error|.
-    brake = a * dt / 2
-    stoppable = np.copysign(np.sqrt(2 * a * distance + brake**2) - brake, error)
-    v_new = np.minimum(np.maximum(np.minimum(np.maximum(stoppable, -limit), limit), v - a * dt),
-                       v + a * dt)
-    arrive = np.abs(v_new * dt) >= distance  # reaches the set-point this step
-    q_new = np.where(arrive, q + error, q + v_new * dt)
-    return q_new, np.where(arrive, 0.0, v_new)
+    q, v, setpoint = q.tolist(), v.tolist(), setpoint.tolist()
+    errors = [s - x for s, x in zip(setpoint, q)]
+    if not any(errors) and not any(v):
+        return np.array(q), np.array(v)  # at rest on the set-point
+    limits = np.broadcast_to(velocity_limit, (len(q),)).tolist()
+    times = [synchronized_move_time(abs(e), limit, acceleration_limit)
+             for e, limit in zip(errors, limits)]
+    slowest = max(times)
+    q_new, v_new = [], []
+    for x, speed, error, limit, time in zip(q, v, errors, limits, times):
+        scale = time / slowest if slowest > 0 else 1.0
+        limit *= scale
+        a = max(acceleration_limit * scale * scale, 1e-12)
+        # The fastest speed from which the joint can still brake to a stop at the set-point,
+        # braking by a * dt each period: v with v dt + (v - a dt) dt + ... = |error|.
+        brake = a * dt / 2
+        stoppable = math.copysign(math.sqrt(2 * a * abs(error) + brake * brake) - brake, error)
+        speed = min(max(min(max(stoppable, -limit), limit), speed - a * dt), speed + a * dt)
+        if abs(speed * dt) >= abs(error):  # reaches the set-point this step
+            q_new.append(x + error)
+            v_new.append(0.0)
+        else:
+            q_new.append(x + speed * dt)
+            v_new.append(speed)
+    return np.array(q_new), np.array(v_new)
 
 
 def quantize(q, resolution_rad: float) -> np.ndarray:
     """Joint angles rounded to the encoder's ``resolution_rad`` (0 = no rounding)."""
     q = np.asarray(q, dtype=float)
-    return np.round(q / resolution_rad) * resolution_rad if resolution_rad > 0 else q
+    return np.rint(q / resolution_rad) * resolution_rad if resolution_rad > 0 else q
 
 
 class ArmInterface(LeafSystem):
@@ -166,9 +178,23 @@ class ArmInterface(LeafSystem):
 def wrench_noise_std(accuracy_95_fraction, resolution, reading) -> np.ndarray:
     """Per-channel standard deviation of the F/T noise at ``reading`` = [F_z, F_x, T_y]:
     sqrt((a |w| / 1.96)^2 + (r / sqrt(12))^2) (see ``SensorConfig``)."""
-    a = np.asarray(accuracy_95_fraction, dtype=float)
-    r = np.asarray(resolution, dtype=float)
-    return np.hypot(a * np.abs(reading) / 1.96, r / np.sqrt(12.0))
+    scale, floor = wrench_noise_constants(accuracy_95_fraction, resolution)
+    return np.hypot(scale * np.abs(reading), floor)
+
+
+def wrench_noise_constants(accuracy_95_fraction, resolution) -> tuple[np.ndarray, np.ndarray]:
+    """``(a / 1.96, r / sqrt(12))`` of ``wrench_noise_std``, per channel."""
+    return (np.asarray(accuracy_95_fraction, dtype=float) / 1.96,
+            np.asarray(resolution, dtype=float) / np.sqrt(12.0))
+
+
+def planar_pose(X_WB: np.ndarray, p_BF: np.ndarray, z_BF: np.ndarray) -> np.ndarray:
+    """``tool_pose_from_transform`` of the frame F at ``p_BF`` in body B, whose z axis is
+    ``z_BF`` in B, from the body's pose ``X_WB`` as a 3x4 matrix [R | p]: [x, z, pitch]
+    (m, m, rad).  The same numbers without composing RigidTransforms in the loop."""
+    p = X_WB[:, :3] @ p_BF + X_WB[:, 3]
+    z = X_WB[:, :3] @ z_BF
+    return np.array([p[0], p[2], math.atan2(z[0], z[2]) - math.pi / 2])
 
 
 def contact_wrench_map(X_JcT: RigidTransform) -> np.ndarray:
@@ -224,12 +250,14 @@ class StationSensors(LeafSystem):
         self._resolution = float(encoder_resolution_rad)
         self._joint_index = int(sensor_joint_index)
         self._wrench_map = contact_wrench_map(X_JcT)
-        self._accuracy = np.asarray(accuracy_95_fraction, dtype=float)
-        self._ft_resolution = np.asarray(resolution, dtype=float)
+        self._noise_scale, self._noise_floor = wrench_noise_constants(accuracy_95_fraction,
+                                                                      resolution)
         self._tare_time = float(tare_time_s)
         self._drift = np.asarray(drift_per_s, dtype=float)
-        self._tool = (int(tool_body_index), X_BT)
-        self._guide = (int(guide_body_index), X_BG)
+        self._tool = (int(tool_body_index), X_BT.translation().copy(),
+                      X_BT.rotation().matrix()[:, 2].copy())
+        self._guide = (int(guide_body_index), X_BG.translation().copy(),
+                       X_BG.rotation().matrix()[:, 2].copy())
         self._rest = tool_pose_from_transform(X_WG_rest)
         self._joint_state = self.DeclareVectorInputPort("joint_state", 2 * n)
         self._reactions = self.DeclareAbstractInputPort(
@@ -268,17 +296,17 @@ class StationSensors(LeafSystem):
         offset = raw if t <= self._tare_time + 1e-12 \
             else context.get_discrete_state(self._offset).get_value()
         true = raw - offset
-        std = wrench_noise_std(self._accuracy, self._ft_resolution, true)
+        std = np.hypot(self._noise_scale * np.abs(true), self._noise_floor)  # wrench_noise_std
         drift = self._drift * max(t - self._tare_time, 0.0)
         discrete_state.set_value(self._true, true)
         discrete_state.set_value(self._measured, true + drift + std * self._noise.Eval(context))
         discrete_state.set_value(self._offset, offset)
         poses = self._poses.Eval(context)
-        tool_index, X_BT = self._tool
-        guide_index, X_BG = self._guide
-        discrete_state.set_value(self._tool_pose, tool_pose_from_transform(poses[tool_index] @ X_BT))
-        discrete_state.set_value(self._deflection,
-                                 tool_pose_from_transform(poses[guide_index] @ X_BG) - self._rest)
+        (tool, p_BT, z_BT), (guide, p_BG, z_BG) = self._tool, self._guide
+        discrete_state.set_value(self._tool_pose,
+                                 planar_pose(poses[tool].GetAsMatrix34(), p_BT, z_BT))
+        discrete_state.set_value(self._deflection, planar_pose(
+            poses[guide].GetAsMatrix34(), p_BG, z_BG) - self._rest)
 
 
 class WrenchArrow(LeafSystem):

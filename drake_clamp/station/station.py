@@ -17,12 +17,13 @@ output
   ``plant_state``              the MultibodyPlant's full state (for visualization, logs)
   ``external_force``           (input) spatial forces on bodies, for calibration probes
 
-Inside: command -> transport delay (``command_latency_s``) -> MinimumMoveDeadband ->
-JointRateLimiter (or velocity command -> JointVelocityIntegrator), each with the motor's
-velocity-tracking lag -> PD (series-elastic) joints of
-the arm in a discrete MultibodyPlant (SAP), with an inverse-dynamics gravity feed-forward on
-a model of the arm and tool (Kinova's gravity compensation); the tool welded to the beam's
-guide by a SAP weld constraint; encoders, F/T sensor with seeded noise, and the observer.
+Inside: command -> ``ArmInterface`` (transport delay ``command_latency_s``, minimum-move
+deadband and trajectory generator, or velocity integration; the motor's velocity-tracking
+lag) -> PD (series-elastic) joints of the arm in a discrete MultibodyPlant (SAP), with an
+inverse-dynamics gravity feed-forward on a model of the arm and tool (Kinova's gravity
+compensation); the tool welded to the beam's guide by a SAP weld constraint;
+``StationSensors`` (encoders, the F/T sensor with seeded noise, the kinematic read-outs).
+``MakeBarePlant`` builds the same physics without the devices, for the speed benchmark.
 
 Why a weld constraint and not a stiff bushing: the constraint is solved implicitly inside
 SAP and stays stable at the default step, where an explicit stiff bushing between a 40 g
@@ -38,7 +39,7 @@ import numpy as np
 from pydrake.common import RandomDistribution, RandomGenerator
 from pydrake.geometry import Meshcat, MeshcatVisualizer, MeshcatVisualizerParams, Role
 from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlant, MultibodyPlantConfig
-from pydrake.multibody.tree import PdControllerGains
+from pydrake.multibody.tree import ModelInstanceIndex, PdControllerGains
 from pydrake.systems.controllers import InverseDynamics
 from pydrake.systems.framework import Context, Diagram, DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, RandomSource
@@ -173,26 +174,26 @@ class ClampStation:
         return context
 
 
-def MakeClampStation(config: StationConfig, meshcat: Meshcat | None = None,
-                     attach_tool: bool = True, interface: str = "position",
-                     trial: TrialDraw | None = None) -> ClampStation:
-    """Builds the station for ``config`` (its ``tool_location_m`` is X_w).
+@dataclass
+class _Physics:
+    """The station's physics in a builder: the plant (arm, beam, weld), gravity compensation
+    and the beam's rest set-point; the arm's servo set-point input is left open."""
 
-    ``interface``: ``"position"`` (joint angle commands, with the minimum-move deadband and
-    the velocity limits) or ``"velocity"`` (joint velocity commands, velocity limits only).
-    ``trial``: one trial's variation (``drake_clamp.station.variation``), default nominal:
-    the guide sits ``contact_offset_m`` from X_w (and the tool is seated on it there), each
-    joint has its own deadband, and the F/T offset drifts.
+    plant: MultibodyPlant
+    scene_graph: object
+    arm: ModelInstanceIndex
+    beam: Beam
+    kinematics: ArmKinematics
+    initial_joint_angles: np.ndarray
+    joint_stiffness_Nm_per_rad: np.ndarray
 
-    ``attach_tool=False`` leaves the tool free of the guide (for calibration probes of the
-    arm or the beam alone).  With ``meshcat``, adds a MeshcatVisualizer and wrench arrows."""
-    trial = trial or nominal_draw(config)
+
+def _add_physics(builder: DiagramBuilder, config: StationConfig, trial: TrialDraw,
+                 attach_tool: bool) -> _Physics:
     kinematics = ArmKinematics()
     stiffness = arm_joint_stiffness(kinematics, config)
     location = config.tool_location_m + trial.contact_offset_m
     q0 = initial_joint_angles(kinematics, config, location, "station.tool_location_m")
-
-    builder = DiagramBuilder()
     plant, scene_graph = AddMultibodyPlant(
         MultibodyPlantConfig(time_step=config.time_step_s, discrete_contact_approximation="sap"),
         builder)
@@ -210,8 +211,62 @@ def MakeClampStation(config: StationConfig, meshcat: Meshcat | None = None,
         d = 2.0 * config.arm.joint_damping_ratio * np.sqrt(k * mass_matrix[i, i])
         actuator.set_controller_gains(PdControllerGains(p=k, d=d))
     plant.Finalize()
-
     plant.SetDefaultPositions(arm, q0)
+    gravity = builder.AddNamedSystem("gravity_compensation", InverseDynamics(
+        kinematics.plant, InverseDynamics.InverseDynamicsMode.kGravityCompensation))
+    builder.Connect(plant.get_state_output_port(arm), gravity.get_input_port_estimated_state())
+    builder.Connect(gravity.get_output_port_generalized_force(),
+                    plant.get_actuation_input_port(arm))
+    beam_rest = builder.AddNamedSystem("beam_rest", ConstantVectorSource(
+        np.zeros(2 * beam.num_springs)))
+    builder.Connect(beam_rest.get_output_port(), plant.get_desired_state_input_port(beam.instance))
+    return _Physics(plant, scene_graph, arm, beam, kinematics, q0, stiffness)
+
+
+@dataclass
+class BarePlant:
+    """The station's physics alone (no arm interface, no sensors): a reference for the cost
+    of the simulation.  ``diagram`` has the input ``desired_state`` = the servos' set-point
+    [q, v] (rad, rad/s) and the output ``plant_state``."""
+
+    diagram: Diagram
+    plant: MultibodyPlant
+    kinematics: ArmKinematics
+    initial_joint_angles: np.ndarray
+
+
+def MakeBarePlant(config: StationConfig) -> BarePlant:
+    """The MultibodyPlant of ``MakeClampStation(config)``, with its gravity compensation and
+    beam rest set-point (C++ systems only), and the servo set-point as the input."""
+    builder = DiagramBuilder()
+    physics = _add_physics(builder, config, nominal_draw(config), attach_tool=True)
+    builder.ExportInput(physics.plant.get_desired_state_input_port(physics.arm), "desired_state")
+    builder.ExportOutput(physics.plant.get_state_output_port(), "plant_state")
+    diagram = builder.Build()
+    diagram.set_name("bare_plant")
+    return BarePlant(diagram, physics.plant, physics.kinematics, physics.initial_joint_angles)
+
+
+def MakeClampStation(config: StationConfig, meshcat: Meshcat | None = None,
+                     attach_tool: bool = True, interface: str = "position",
+                     trial: TrialDraw | None = None) -> ClampStation:
+    """Builds the station for ``config`` (its ``tool_location_m`` is X_w).
+
+    ``interface``: ``"position"`` (joint angle commands, with the minimum-move deadband and
+    the velocity limits) or ``"velocity"`` (joint velocity commands, velocity limits only).
+    ``trial``: one trial's variation (``drake_clamp.station.variation``), default nominal:
+    the guide sits ``contact_offset_m`` from X_w (and the tool is seated on it there), each
+    joint has its own deadband, and the F/T offset drifts.
+
+    ``attach_tool=False`` leaves the tool free of the guide (for calibration probes of the
+    arm or the beam alone).  With ``meshcat``, adds a MeshcatVisualizer and wrench arrows."""
+    trial = trial or nominal_draw(config)
+    builder = DiagramBuilder()
+    physics = _add_physics(builder, config, trial, attach_tool)
+    plant, scene_graph, arm, beam = physics.plant, physics.scene_graph, physics.arm, physics.beam
+    kinematics, q0 = physics.kinematics, physics.initial_joint_angles
+    stiffness = physics.joint_stiffness_Nm_per_rad
+    tool_frame = plant.GetFrameByName(TOOL_FRAME, arm)
 
     arm_cfg = config.arm
     period = arm_cfg.command_period_s
@@ -224,14 +279,6 @@ def MakeClampStation(config: StationConfig, meshcat: Meshcat | None = None,
     builder.ExportInput(motor.get_input_port(), f"joint_{interface}_command")
     builder.ExportOutput(motor.GetOutputPort("joint_setpoint"), "joint_setpoint")
     builder.Connect(motor.GetOutputPort("desired_state"), plant.get_desired_state_input_port(arm))
-    gravity = builder.AddNamedSystem("gravity_compensation", InverseDynamics(
-        kinematics.plant, InverseDynamics.InverseDynamicsMode.kGravityCompensation))
-    builder.Connect(plant.get_state_output_port(arm), gravity.get_input_port_estimated_state())
-    builder.Connect(gravity.get_output_port_generalized_force(),
-                    plant.get_actuation_input_port(arm))
-    beam_rest = builder.AddNamedSystem("beam_rest", ConstantVectorSource(
-        np.zeros(2 * beam.num_springs)))
-    builder.Connect(beam_rest.get_output_port(), plant.get_desired_state_input_port(beam.instance))
 
     sensor_cfg = config.sensor
     sensor_joint = plant.GetJointByName(SENSOR_JOINT, arm)
