@@ -18,8 +18,11 @@ import time
 from pathlib import Path
 
 from drake_clamp import __version__
+from drake_clamp.experiments.campaign import Backend, SchedulerError
 from drake_clamp.jobs import OptionError
 from drake_clamp.scenario import ScenarioError, load_scenario
+
+DEFAULT_JOBS = 2  # --jobs when not given (demo: the scenario's demo.jobs)
 
 
 def resolve_jobs(jobs: int) -> int:
@@ -34,11 +37,62 @@ def resolve_jobs(jobs: int) -> int:
     return jobs
 
 
+def campaign_options(parser) -> None:
+    """A campaign command's ``--jobs``, ``--backend`` and ``--scheduler``; ``_check_options``
+    checks them and makes them one ``Backend``, ``args.backend_spec``."""
+    parser.add_argument("--jobs", type=int,
+                        help=f"parallel simulations (default {DEFAULT_JOBS}; demo: demo.jobs; "
+                             "-1: all cores): local processes, or the worker processes of "
+                             "--backend dask's local cluster")
+    parser.add_argument("--backend", choices=("joblib", "dask"),
+                        help="where the simulations run: joblib (the default: local processes) "
+                             "or dask (Dask distributed: the cluster at --scheduler, or a local "
+                             "cluster of --jobs single-threaded workers)")
+    parser.add_argument("--scheduler", metavar="ADDRESS",
+                        help="run on an existing Dask cluster through its scheduler, e.g. "
+                             "tcp://host:8786 (implies --backend dask; the cluster's workers "
+                             "replace --jobs)")
+
+
+def campaign_backend(args, scenario) -> Backend:
+    """``--jobs``, ``--backend`` and ``--scheduler`` as one ``Backend`` (``--jobs`` resolved
+    into ``args.jobs``); nothing is contacted yet (``reach_scheduler`` does)."""
+    default = scenario.demo.jobs if args.command == "demo" else DEFAULT_JOBS
+    args.jobs = resolve_jobs(default if args.jobs is None else args.jobs)
+    if args.scheduler is not None and args.backend == "joblib":
+        raise OptionError("--scheduler: a Dask scheduler's address needs --backend dask "
+                          "(or no --backend), not --backend joblib")
+    kind = args.backend or ("dask" if args.scheduler is not None else "joblib")
+    try:
+        return Backend(kind, args.jobs, args.scheduler)
+    except ValueError as error:
+        raise OptionError(f"--scheduler: {error}") from None
+
+
+def reach_scheduler(address: str) -> None:
+    """Connects to the Dask scheduler at ``address`` (``campaign.SCHEDULER_TIMEOUT_S``) and
+    says how many workers it has; an ``OptionError`` if nothing answers there."""
+    from drake_clamp.experiments.campaign import connect
+
+    try:
+        client = connect(address)
+    except SchedulerError as error:
+        raise OptionError(f"--scheduler: {error}") from None
+    try:
+        threads = client.nthreads()
+    finally:
+        client.close()
+    print(f"Dask scheduler {address}: {len(threads)} worker(s), {sum(threads.values())} "
+          "thread(s)" + ("" if threads else "; the campaign waits until a worker connects "
+                         f"(dask worker {address} --nthreads 1)"), flush=True)
+
+
 def _check_options(args, scenario) -> None:
     """Every option, the scenario's reach and every path the command will write, checked
-    (``--jobs`` resolved) before it simulates anything."""
-    if getattr(args, "jobs", None) is not None:
-        args.jobs = resolve_jobs(args.jobs)
+    (``--jobs`` resolved, ``args.backend_spec`` made, a ``--scheduler`` reached) before it
+    simulates anything."""
+    if hasattr(args, "scheduler"):
+        args.backend_spec = campaign_backend(args, scenario)
     from drake_clamp.report.output import check_output_dir, check_output_file, prepare_report_dir
     if getattr(args, "trials", None) is not None and args.trials < 2:
         raise OptionError(f"--trials: must be at least 2, for a standard deviation (got {args.trials})")
@@ -51,6 +105,11 @@ def _check_options(args, scenario) -> None:
     if args.command in ("pose-map", "compare-control", "demo"):
         from drake_clamp.station.station import check_reach
         check_reach(scenario)  # every chapter-5 location on the beam and within reach
+    if args.command == "sweep":  # every point's scenario built and validated
+        from drake_clamp.jobs import plan_sweep
+        args.plan = plan_sweep(scenario, args.param, args.values, args.run, args.plot)
+    if getattr(args, "backend_spec", None) is not None and args.backend_spec.scheduler:
+        reach_scheduler(args.backend_spec.scheduler)
     if args.command == "reproduce":  # made by the job, once the log has been read
         check_output_dir(args.out or args.from_dir)
     elif getattr(args, "out", None) is not None and args.command != "diagram":
@@ -107,11 +166,13 @@ def run(args, scenario) -> tuple[dict | None, int]:
     if command == "compare-stiffness":
         cells = args.cells or scenario.compare.cells_per_method
         return jobs.compare_stiffness(scenario, Path(args.out), args.trials or scenario.compare.trials,
-                                      args.jobs, cells), 0
+                                      args.backend_spec, cells), 0
     if command == "compare-control":
-        return jobs.compare_control(scenario, Path(args.out), args.jobs), 0
+        return jobs.compare_control(scenario, Path(args.out), args.backend_spec), 0
     if command == "pose-map":
-        return jobs.pose_map(scenario, Path(args.out), args.jobs), 0
+        return jobs.pose_map(scenario, Path(args.out), args.backend_spec), 0
+    if command == "sweep":
+        return jobs.sweep(args.plan, Path(args.out), args.backend_spec), 0
     if command == "reproduce":
         log = jobs.read_learned_log(Path(args.from_dir))
         return jobs.reproduce(scenario, log, Path(args.out or args.from_dir)), 0
@@ -122,7 +183,8 @@ def run(args, scenario) -> tuple[dict | None, int]:
         summary = jobs.learn(scenario, Path(args.out), args.algorithm, meshcat)
         status = 0 if summary["succeeded"] else 1
     else:
-        summary, status = jobs.demo(scenario, Path(args.out), meshcat, full=args.full), 0
+        summary, status = jobs.demo(scenario, Path(args.out), meshcat, full=args.full,
+                                    backend=args.backend_spec), 0
     _finish_meshcat(args, meshcat)
     return summary, status
 
@@ -146,10 +208,6 @@ def build_parser() -> argparse.ArgumentParser:
             p.add_argument("--html", help="write a self-contained Meshcat replay (HTML) here")
         return p
 
-    def jobs_option(p):
-        p.add_argument("--jobs", type=int, default=2,
-                       help="parallel simulations (default 2; -1: all cores)")
-
     p = add("demo", "every chapter as one report folder: calibration, the scripted push, "
             "chapter 3 (learn, LOESS map, replays, appendix A), chapter 4 (Table 4.2, short "
             "campaigns), chapter 5 (GP pose map, active learning, replays) and the control "
@@ -157,6 +215,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default="report", help="report folder (default: report)")
     p.add_argument("--full", action="store_true",
                    help="chapter 4 with the thesis's 7 trials a cell over all 6 increments")
+    campaign_options(p)
     add("calibrate", "measure the station's four stiffnesses by probe loads")
     p = add("learn", "one controlled interaction at X_w (chapter 3 or 4), logged; "
             "exits 1 if it fails", True)
@@ -175,16 +234,35 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--trials", type=int, help="seeded trials per cell (default compare.trials, 7)")
     p.add_argument("--cells", type=int, choices=range(1, 7), metavar="1-6",
                    help="increments per method, nearest 1 N first (default compare.cells_per_method, 6)")
-    jobs_option(p)
+    campaign_options(p)
     p = add("pose-map", "GP pose map, active against linear positioning, replays where "
             "nothing was measured (chapter 5)")
     p.add_argument("--out", default="pose_map", help="folder for the maps, plots and cache")
-    jobs_option(p)
+    campaign_options(p)
     p = add("compare-control", "heuristic, stiffness, map replay, admittance and map + "
             "admittance at the learned, an unmeasured and a shifted contact, against the "
             "time-optimal bound")
     p.add_argument("--out", default="compare_control", help="folder for the table and plots")
-    jobs_option(p)
+    campaign_options(p)
+    p = add("sweep", "a grid over scenario fields (the Cartesian product of each --param's "
+            "--values), one --run at every point, in parallel: sweep.json, the sweep.md table "
+            "and a plot of --plot against the first field")
+    p.add_argument("--param", action="append", required=True, metavar="FIELD",
+                   help="a scenario field by its dotted name, e.g. station.beam.thickness_m "
+                        "(repeat, each with its --values, for a grid)")
+    p.add_argument("--values", action="append", required=True, metavar="V1,V2,...",
+                   help="the values of the --param before it, comma-separated, read as in a "
+                        "scenario file; a list field's elements separated by /, e.g. "
+                        "0.6/0.6/0.8 (a first value starting with - needs --values=-1,...)")
+    p.add_argument("--run", required=True, choices=("learn", "stiffness", "reproduce", "pose-map"),
+                   help="what runs at each point: learn (the chapter-3 learning run), stiffness "
+                        "(one Algorithm-3 run), reproduce (learn, then replays of its map at "
+                        "replay.speeds) or pose-map (the chapter-5 study)")
+    p.add_argument("--plot", metavar="KEY", help="the summary key plotted against the first "
+                   "field (default: duration_s for learn and stiffness, fastest_acceptable_speed "
+                   "for reproduce, active.fastest_acceptable_speed for pose-map)")
+    p.add_argument("--out", default="sweep", help="folder for sweep.json, sweep.md and the plot")
+    campaign_options(p)
     p = add("bench", "real-time factor of the station alone and with a Python controller")
     p.add_argument("--repeats", type=int, default=3, help="runs of each (the median is kept)")
     p = add("diagram", "write the station Diagram's Graphviz picture")
@@ -248,7 +326,8 @@ def main(argv=None) -> int:
             print(f"wrote {write_json(args.json, summary)}")
         print(f"done in {time.perf_counter() - start:.1f} s")
         return status
-    except (ScenarioError, OutputError, LogError, PoseMapFileError, OptionError) as error:
+    except (ScenarioError, OutputError, LogError, PoseMapFileError, OptionError,
+            SchedulerError) as error:
         print(f"drake-clamp: {error}", file=sys.stderr)
         return 2
     except SimulationDiverged as error:

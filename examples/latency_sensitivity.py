@@ -1,22 +1,25 @@
 """The README's latency table: the fastest acceptable replay at the learned location (LOESS,
 chapter 3) and at 355 mm (GP, chapter 5) for command latencies of 0, 10, 20 and 50 ms.
 
-    python examples/latency_sensitivity.py [--jobs 2] [--json latency.json]
+    python examples/latency_sensitivity.py [--jobs 2] [--scheduler tcp://host:8786] [--json latency.json]
 
 About 10 minutes on 2 cores."""
 
 import argparse
 import json
 
+from drake_clamp.experiments.campaign import Backend
 from drake_clamp.experiments.sensitivity import latency_sensitivity
 from drake_clamp.report.markdown import sensitivity_markdown
 from drake_clamp.scenario import Scenario
 
 parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-parser.add_argument("--jobs", type=int, default=2)
+parser.add_argument("--jobs", type=int, default=2, help="local processes, one latency each")
+parser.add_argument("--scheduler", help="a Dask scheduler's address instead (drake-clamp's --scheduler)")
 parser.add_argument("--json", help="write the whole result here")
 args = parser.parse_args()
-summary = latency_sensitivity(Scenario(), jobs=args.jobs)
+backend = Backend("dask", args.jobs, args.scheduler) if args.scheduler else Backend("joblib", args.jobs)
+summary = latency_sensitivity(Scenario(), backend=backend)
 print(sensitivity_markdown(summary))
 if args.json:
     with open(args.json, "w") as f:

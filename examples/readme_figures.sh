@@ -29,3 +29,7 @@ run drake-clamp compare-control --out "$OUT/control" --json "$OUT/compare_contro
 run python "$HERE/examples/trial_spread.py" | tee "$OUT/trial_spread.txt"
 run python "$HERE/examples/latency_sensitivity.py" --json "$OUT/latency.json"
 run python "$HERE/examples/workpiece_range.py" --out "$OUT/workpieces.md"
+# Parameter sweeps: both variants of Algorithm 3 against the beam's thickness.
+run drake-clamp sweep --run stiffness --param station.beam.thickness_m --values 0.0025,0.00315,0.004,0.005 \
+    --param stiffness.variant --values joint_by_joint,synchronized --out "$OUT/sweep_thickness" \
+    --json "$OUT/sweep_thickness.json"

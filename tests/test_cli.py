@@ -7,7 +7,8 @@ from pathlib import Path
 import pytest
 
 from drake_clamp import __version__
-from drake_clamp.cli import build_parser, main, resolve_jobs
+from drake_clamp.cli import _check_options, build_parser, main, resolve_jobs
+from drake_clamp.experiments.campaign import Backend
 from drake_clamp.diagrams import stable_graphviz
 from drake_clamp.scenario import StationConfig
 from drake_clamp.station.station import MakeClampStation
@@ -163,7 +164,10 @@ def _one_line_exit_2(capsys, argv) -> str:
     return err[0]
 
 
-@pytest.mark.parametrize("command", ["compare-stiffness", "pose-map"])
+CAMPAIGNS = ["compare-stiffness", "pose-map", "compare-control", "demo"]
+
+
+@pytest.mark.parametrize("command", CAMPAIGNS)
 def test_bad_jobs_exit_2_before_any_folder_is_made(tmp_path, capsys, command):
     out = tmp_path / "out"
     for jobs in ("0", "-3"):
@@ -176,6 +180,50 @@ def test_jobs_minus_one_means_every_core(capsys):
     import os
     assert resolve_jobs(-1) == (os.cpu_count() or 1)
     assert "all" in capsys.readouterr().out and resolve_jobs(3) == 3
+
+
+@pytest.mark.parametrize("command", CAMPAIGNS)
+def test_bad_backend_or_scheduler_exits_2_before_any_folder_is_made(tmp_path, capsys,
+                                                                    monkeypatch, command):
+    import drake_clamp.experiments.campaign as campaign
+    monkeypatch.setattr(campaign, "SCHEDULER_TIMEOUT_S", 0.5)  # nothing answers on port 1
+    out = tmp_path / "out"
+    for options, expected in [
+            (["--backend", "joblib", "--scheduler", "tcp://127.0.0.1:8786"],
+             "--scheduler: a Dask scheduler's address needs --backend dask"),
+            (["--scheduler", "foo"], "--scheduler: 'foo' is not a Dask scheduler address"),
+            (["--backend", "dask", "--scheduler", "http://127.0.0.1:8786"],
+             "--scheduler: 'http://127.0.0.1:8786' is not a Dask scheduler address"),
+            (["--scheduler", "tcp://127.0.0.1:1"],
+             "--scheduler: cannot reach a Dask scheduler at tcp://127.0.0.1:1 within 0.5 s")]:
+        line = _one_line_exit_2(capsys, [command, *options, "--out", str(out)])
+        assert expected in line, line
+        assert not out.exists()
+    with pytest.raises(SystemExit) as exit_:  # argparse: the choices, on the usage line
+        main([command, "--backend", "ray", "--out", str(out)])
+    assert exit_.value.code == 2 and "--backend" in capsys.readouterr().err
+    assert not out.exists()
+
+
+def test_campaign_options_make_one_backend(tmp_path):
+    from drake_clamp.scenario import Scenario
+
+    def backend(*argv, scenario=None):
+        args = build_parser().parse_args([*argv, "--out", str(tmp_path / "out")])
+        _check_options(args, scenario or Scenario())
+        return args.backend_spec
+
+    assert backend("compare-stiffness") == Backend("joblib", 2)  # the default: 2 processes
+    assert backend("pose-map", "--jobs", "3") == Backend("joblib", 3)
+    assert backend("compare-control", "--backend", "dask") == Backend("dask", 2)
+    assert backend("compare-stiffness", "--backend", "dask", "--jobs", "1") == Backend("dask", 1)
+    demo = Scenario()
+    demo.demo.jobs = 3
+    assert backend("demo", scenario=demo) == Backend("joblib", 3)  # demo.jobs, unless --jobs
+    assert backend("demo", "--jobs", "1", scenario=demo) == Backend("joblib", 1)
+    args = build_parser().parse_args(["calibrate"])
+    _check_options(args, Scenario())
+    assert not hasattr(args, "backend_spec")  # not a campaign
 
 
 def test_unwritable_outputs_exit_2_before_simulating(tmp_path, capsys):

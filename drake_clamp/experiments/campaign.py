@@ -10,10 +10,19 @@ elapsed time and an estimate of the time left.
 
 from __future__ import annotations
 
+import asyncio
+import warnings
 from dataclasses import dataclass
 from typing import Callable, Sequence
 
 from tqdm import tqdm
+
+SCHEDULER_TIMEOUT_S = 10.0  # how long a connection to a Dask scheduler may take
+
+
+class SchedulerError(ConnectionError):
+    """A Dask scheduler address that is malformed or cannot be reached (one line: the
+    address and what to check)."""
 
 
 @dataclass(frozen=True)
@@ -36,6 +45,8 @@ class Backend:
             raise ValueError("a scheduler address needs the dask backend")
         if self.jobs < 1:
             raise ValueError(f"jobs must be >= 1 (got {self.jobs})")
+        if self.scheduler is not None:
+            check_address(self.scheduler)
 
     @property
     def description(self) -> str:
@@ -48,6 +59,42 @@ class Backend:
 
 
 LOCAL = Backend()
+
+
+def check_address(scheduler: str) -> None:
+    """A ValueError unless ``scheduler`` reads as a Dask address (``tcp://host:8786``,
+    ``host:8786``, ``tls://...``); nothing is contacted."""
+    from distributed.comm import parse_address, parse_host_port
+    from distributed.comm.registry import backends
+
+    try:
+        protocol, location = parse_address(scheduler)
+        if protocol not in backends:
+            raise ValueError(f"unknown protocol {protocol!r}; known: {', '.join(sorted(backends))}")
+        if protocol in ("tcp", "tls"):
+            parse_host_port(location)
+    except ValueError as error:
+        raise ValueError(f"{scheduler!r} is not a Dask scheduler address such as "
+                         f"tcp://host:8786 ({error})") from None
+
+
+def connect(scheduler: str, timeout_s: float | None = None):
+    """A ``distributed.Client`` of the scheduler at ``scheduler``; a ``SchedulerError`` (one
+    line) if the address is malformed or nothing answers there within ``timeout_s`` (default
+    ``SCHEDULER_TIMEOUT_S``)."""
+    from distributed import Client
+
+    timeout_s = SCHEDULER_TIMEOUT_S if timeout_s is None else timeout_s
+    try:
+        check_address(scheduler)
+        return Client(scheduler, timeout=timeout_s)
+    except ValueError as error:
+        raise SchedulerError(str(error)) from None
+    except (OSError, TimeoutError, asyncio.TimeoutError) as error:
+        why = "" if str(error).startswith("Timed out") else f" ({error})"
+        raise SchedulerError(f"cannot reach a Dask scheduler at {scheduler} within "
+                             f"{timeout_s:g} s{why}; is `dask scheduler` running there, and "
+                             "is its port open?") from None
 
 
 def run_tasks(function: Callable, tasks: Sequence[tuple], backend: Backend = LOCAL,
@@ -89,10 +136,12 @@ def _run_dask(function, tasks, backend, bar) -> list:
 
     cluster = None
     if backend.scheduler:
-        client = Client(backend.scheduler)
+        client = connect(backend.scheduler)
     else:
-        cluster = LocalCluster(n_workers=backend.jobs, threads_per_worker=1, processes=True,
-                               dashboard_address=None)
+        with warnings.catch_warnings():  # the scheduler's HTTP server moves to a free port
+            warnings.filterwarnings("ignore", message="Port 8787 is already in use")
+            cluster = LocalCluster(n_workers=backend.jobs, threads_per_worker=1,
+                                   processes=True, dashboard_address=None)
         client = Client(cluster)
     try:
         futures = [client.submit(function, *task, pure=False) for task in tasks]
@@ -105,4 +154,4 @@ def _run_dask(function, tasks, backend, bar) -> list:
             cluster.close()
 
 
-__all__ = ["Backend", "LOCAL", "run_tasks"]
+__all__ = ["Backend", "LOCAL", "SchedulerError", "check_address", "connect", "run_tasks"]

@@ -61,10 +61,13 @@ def replay_sweep_summary(scenario: Scenario, results: list[ReplayResult]) -> dic
 
 
 def reproduce(scenario: Scenario, log: InteractionLog,
-              progress: Callable[[str], None] = lambda line: None) -> ReproduceResult:
+              progress: Callable[[str], None] = lambda line: None,
+              appendix_a: bool = True) -> ReproduceResult:
     """Fits the LOESS map of ``log``, replays it at the learned location at the scenario's
     speeds until one fails, and replays it for appendix A (contact ``replay.location_offset_m``
-    towards the mount, speeds up to ``replay.thesis_max_speed``) from both start poses."""
+    towards the mount, speeds up to ``replay.thesis_max_speed``) from both start poses.
+    ``appendix_a=False`` leaves appendix A out (a parameter sweep's point): the summary then
+    has no ``appendix_a`` key and ``ReproduceResult.appendix_a`` is empty."""
     r = scenario.replay
     pose_map = LoessPoseMap.from_log(log, r.loess_frac)
     learning_s = log.duration_s
@@ -77,7 +80,7 @@ def reproduce(scenario: Scenario, log: InteractionLog,
     appendix = {}
     # The thesis replayed appendix A at 1x-4x; a scenario without such speeds gets its slowest.
     appendix_speeds = [s for s in r.speeds if s <= r.thesis_max_speed] or sorted(r.speeds)[:1]
-    for start_pose in START_POSES:
+    for start_pose in START_POSES if appendix_a else ():
         progress(f"appendix A: the same map with the contact {1e3 * r.location_offset_m:.1f} mm "
                  f"towards the mount, {start_pose} start pose ...")
         moved = copy.deepcopy(scenario)
@@ -93,10 +96,12 @@ def reproduce(scenario: Scenario, log: InteractionLog,
                "learning_duration_s": learning_s,
                "tool_location_m": location,
                "time_saved_s": (learning_s - learning_s / fastest) if fastest else 0.0,
-               "loess_residual_rms_rad": pose_map.residual_rms_rad.tolist(),
-               "appendix_a": {"location_offset_m": r.location_offset_m,
-                              "start_poses": {pose: {**replay_sweep_summary(scenario, results),
-                                                     "tool_location_m": location - r.location_offset_m}
-                                              for pose, results in appendix.items()}}}
+               "loess_residual_rms_rad": pose_map.residual_rms_rad.tolist()}
+    if appendix_a:
+        summary["appendix_a"] = {
+            "location_offset_m": r.location_offset_m,
+            "start_poses": {pose: {**replay_sweep_summary(scenario, results),
+                                   "tool_location_m": location - r.location_offset_m}
+                            for pose, results in appendix.items()}}
     return ReproduceResult(summary, pose_map, replays, appendix)
 

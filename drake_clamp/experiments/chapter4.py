@@ -14,12 +14,12 @@ import copy
 from typing import Callable
 
 import numpy as np
-from joblib import Parallel, delayed
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput, TrajectorySource
 from pydrake.trajectories import PiecewisePolynomial
 
+from drake_clamp.experiments.campaign import LOCAL, Backend, run_tasks
 from drake_clamp.experiments.interaction import InteractionResult, run_interaction
 from drake_clamp.learning.interaction_log import InteractionLog
 from drake_clamp.scenario import Scenario
@@ -80,13 +80,14 @@ def nearest_increments(increments, count: int) -> list[float]:
     return sorted(sorted(increments, key=lambda f: abs(f - 1.0))[:count])
 
 
-def campaign(scenario: Scenario, trials: int | None = None, jobs: int = 2,
+def campaign(scenario: Scenario, trials: int | None = None, backend: Backend = LOCAL,
              progress: Callable[[str], None] = lambda line: None,
              cells_per_method: int | None = None) -> dict:
     """Table 4.2 in simulation, for the heuristic and both variants of Algorithm 3, with one
     set of safety limits: rows per method and increment, and the ratios at about 1 N.
     ``trials`` per cell and ``cells_per_method`` (< 6 keeps only the increments nearest 1 N)
-    default to ``scenario.compare``."""
+    default to ``scenario.compare``.  The trials run on ``backend`` (``run_tasks``: results
+    in task order, so the same seeds give the same table on every backend)."""
     trials = scenario.compare.trials if trials is None else trials
     cells_per_method = scenario.compare.cells_per_method if cells_per_method is None \
         else cells_per_method
@@ -98,16 +99,12 @@ def campaign(scenario: Scenario, trials: int | None = None, jobs: int = 2,
     tasks = [(algorithm, variant, increment, target, seed)
              for algorithm, variant, increment, target in cells for seed in range(trials)]
     progress(f"  pilot: heuristic dF_z per mm of dz = {1e-3 * gain:.3f} N/mm; "
-             f"{len(tasks)} trials on {jobs} jobs")
-    results = []
-    runner = Parallel(n_jobs=jobs, return_as="generator")(
-        delayed(trial)(scenario, algorithm, increment, seed, variant)
-        for algorithm, variant, increment, _, seed in tasks)
-    for done, (result, task) in enumerate(zip(runner, tasks), start=1):
+             f"{len(tasks)} trials on {backend.description}")
+    results = run_tasks(trial, [(scenario, algorithm, increment, seed, variant)
+                                for algorithm, variant, increment, _, seed in tasks],
+                        backend, "Table 4.2 trials")
+    for result, task in zip(results, tasks):
         result["target_increment_N"] = task[3]
-        results.append(result)
-        if done % max(1, len(tasks) // 12) == 0 or done == len(tasks):
-            progress(f"  [{done}/{len(tasks)}] trials done")
     rows = []
     for algorithm, variant, _, target in cells:
         cell = [r for r in results if r["variant"] == variant and r["algorithm"] == algorithm

@@ -28,8 +28,8 @@ from dataclasses import dataclass
 from typing import Callable
 
 import numpy as np
-from joblib import Parallel, delayed
 
+from drake_clamp.experiments.campaign import LOCAL, Backend, run_tasks
 from drake_clamp.experiments.interaction import run_interaction
 from drake_clamp.experiments.replay import (ReplayResult, fastest_acceptable_speed, sweep,
                                             velocity_limit_speed)
@@ -126,24 +126,23 @@ def ground_truth_key(scenario: Scenario) -> str:
                       sort_keys=True, default=str)
 
 
-def ground_truth(scenario: Scenario, jobs: int = 2,
+def ground_truth(scenario: Scenario, backend: Backend = LOCAL,
                  progress: Callable[[str], None] = lambda line: None) -> dict:
-    """All candidates and all evaluation locations measured once each.  Each location is
-    measured with its own seed (the scenario's plus its index), as each re-clamping of the
-    guide is its own.  Returns ``locations``, ``succeeded``, ``evaluation_locations``,
+    """All candidates and all evaluation locations measured once each, on ``backend``.  Each
+    location is measured with its own seed (the scenario's plus its index), as each
+    re-clamping of the guide is its own.  Returns ``locations``, ``succeeded``, ``evaluation_locations``,
     ``evaluation_succeeded`` and ``samples``: (F_z (n,) N, theta (n, 3) rad) keyed by
     location in m (the two sets are disjoint)."""
     locations, evaluation = candidates_m(scenario), evaluation_m(scenario)
     every = locations + evaluation
     progress(f"  ground truth: measuring {len(locations)} candidate and {len(evaluation)} "
-             f"evaluation locations on {jobs} jobs ...")
-    results = []
-    for done, result in enumerate(Parallel(n_jobs=jobs, return_as="generator")(
-            delayed(measure_location)(scenario, x, scenario.station.sensor.seed + k)
-            for k, x in enumerate(every)), start=1):
-        results.append(result)
-        kind = "candidate" if done <= len(locations) else "evaluation"
-        progress(f"  [{done}/{len(every)}] X_w = {1e3 * result['location_m']:.0f} mm ({kind}): "
+             f"evaluation locations on {backend.description} ...")
+    results = run_tasks(measure_location, [(scenario, x, scenario.station.sensor.seed + k)
+                                           for k, x in enumerate(every)],
+                        backend, "ground-truth locations")
+    for k, result in enumerate(results):
+        kind = "candidate" if k < len(locations) else "evaluation"
+        progress(f"  X_w = {1e3 * result['location_m']:.0f} mm ({kind}): "
                  f"{'ok' if result['succeeded'] else 'FAILED: ' + result['failure_reason']}, "
                  f"{len(result['force_N'])} poses")
     return {"locations": locations,

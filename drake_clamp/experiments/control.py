@@ -33,8 +33,8 @@ from dataclasses import dataclass
 from typing import Callable
 
 import numpy as np
-from joblib import Parallel, delayed
 
+from drake_clamp.experiments.campaign import LOCAL, Backend, run_tasks
 from drake_clamp.experiments.chapter5 import candidates_m, measure_location
 from drake_clamp.experiments.contact_stiffness import tool_contact_stiffness
 from drake_clamp.experiments.interaction import run_interaction
@@ -93,10 +93,10 @@ def time_to_target(time_s, force_N, start_s: float, target_N: float, tolerance: 
     return float(max(time_s[last + 1] - start_s, 0.0))
 
 
-def build_cases(scenario: Scenario, jobs: int = 2,
+def build_cases(scenario: Scenario, backend: Backend = LOCAL,
                 progress: Callable[[str], None] = lambda line: None) -> tuple[list[ControlCase], object]:
     """The three cases: learns at X_w with the heuristic (its log's LOESS map) and measures
-    the linear-positioning locations for the GP map.  Returns the cases and the learning
+    the linear-positioning locations for the GP map (on ``backend``).  Returns the cases and the learning
     run (an ``InteractionResult``: the ``learned`` case's heuristic run, reused as such)."""
     x_w = scenario.station.tool_location_m
     r, c = scenario.replay, scenario.pose_map
@@ -107,10 +107,10 @@ def build_cases(scenario: Scenario, jobs: int = 2,
     loess = LoessPoseMap.from_log(learned.log, r.loess_frac)
     locations = candidates_m(scenario)[:c.replay_measurements]  # linear positioning
     progress(f"  measuring {', '.join(f'{1e3 * x:.0f}' for x in locations)} mm for the "
-             f"linear-positioning GP map ({jobs} jobs) ...")
-    measured = Parallel(n_jobs=jobs)(
-        delayed(measure_location)(scenario, x, scenario.station.sensor.seed + k)
-        for k, x in enumerate(locations))
+             f"linear-positioning GP map ({backend.description}) ...")
+    measured = run_tasks(measure_location, [(scenario, x, scenario.station.sensor.seed + k)
+                                            for k, x in enumerate(locations)],
+                         backend, "GP map measurements")
     gp = GpPoseMap.fit(np.concatenate([m["force_N"] for m in measured]),
                        np.concatenate([np.full(len(m["force_N"]), m["location_m"]) for m in measured]),
                        np.concatenate([m["theta_rad"] for m in measured]))
@@ -213,6 +213,14 @@ def map_run(scenario: Scenario, case: ControlCase, speed: float, meshcat=None) -
                 result.profile_start_s)
 
 
+def method_runs(scenario: Scenario, case: ControlCase, method: str, gains: AdmittanceGains,
+                speeds) -> list[ControlRun]:
+    """One method on one case: a sweep (``SWEPT``) or one interaction run (a campaign task)."""
+    if method in SWEPT:
+        return sweep_method(scenario, case, method, gains, speeds)
+    return [interaction_run(scenario, case, method)]
+
+
 def sweep_method(scenario: Scenario, case: ControlCase, method: str, gains: AdmittanceGains,
                  speeds) -> list[ControlRun]:
     """``method`` (one of ``SWEPT``) at rising ``speeds`` until a run is unacceptable."""
@@ -238,9 +246,10 @@ class ControlComparison:
     gains: AdmittanceGains
 
 
-def compare_control(scenario: Scenario, jobs: int = 2, speeds=None,
+def compare_control(scenario: Scenario, backend: Backend = LOCAL, speeds=None,
                     progress: Callable[[str], None] = lambda line: None) -> ControlComparison:
-    """Every method on every case (module docstring); ``speeds`` default ``control.speeds``.
+    """Every method on every case (module docstring); ``speeds`` default ``control.speeds``;
+    the GP map's measurements and the method x case runs on ``backend``.
 
     Every run, the learning and the GP measurements included, is on the nominal station
     (``variation`` off): the replays and the admittance runs have no trial draw, and a
@@ -254,20 +263,15 @@ def compare_control(scenario: Scenario, jobs: int = 2, speeds=None,
     gains = admittance_gains(scenario.admittance, stiffness)
     progress(f"  diag K = {np.round(np.diag(stiffness), 1).tolist()} (N/m, N/m, N m/rad); "
              f"admittance critically damped at {gains.bandwidth_rad_per_s:g} rad/s")
-    cases, learned = build_cases(scenario, jobs, progress)
+    cases, learned = build_cases(scenario, backend, progress)
     by_name = {case.name: case for case in cases}
     tasks = [(method, case.name) for case in cases for method in METHODS
              if not (method == "heuristic" and case.name == "learned")]
-    progress(f"  {len(tasks)} method x case runs and sweeps on {jobs} jobs ...")
-
-    def task(method, name):
-        case = by_name[name]
-        if method in SWEPT:
-            return sweep_method(scenario, case, method, gains, speeds)
-        return [interaction_run(scenario, case, method)]
-
+    progress(f"  {len(tasks)} method x case runs and sweeps on {backend.description} ...")
     runs: dict[tuple[str, str], list[ControlRun]] = {}
-    results = Parallel(n_jobs=jobs, return_as="generator")(delayed(task)(m, n) for m, n in tasks)
+    results = run_tasks(method_runs, [(scenario, by_name[name], method, gains, speeds)
+                                      for method, name in tasks],
+                        backend, "method x case runs")
     for (method, name), result in zip(tasks, results):
         runs[(method, name)] = result
         best = _fastest(result)

@@ -14,8 +14,8 @@ from __future__ import annotations
 import copy
 
 import numpy as np
-from joblib import Parallel, delayed
 
+from drake_clamp.experiments.campaign import LOCAL, Backend, run_tasks
 from drake_clamp.experiments.replay import fastest_acceptable_speed, sweep, velocity_limit_speed
 from drake_clamp.experiments.chapter5 import measure_location
 from drake_clamp.experiments.interaction import run_interaction
@@ -71,8 +71,10 @@ def one_latency(scenario: Scenario, latency_s: float) -> dict:
             "gp_measurements_succeeded": all(m["succeeded"] for m in samples)}
 
 
-def latency_sensitivity(scenario: Scenario, latencies_s=LATENCIES_S, jobs: int = 2) -> dict:
+def latency_sensitivity(scenario: Scenario, latencies_s=LATENCIES_S,
+                        backend: Backend = LOCAL) -> dict:
     """The fastest acceptable replay at each latency, at the learned location (LOESS) and at
-    the unmeasured one (GP)."""
-    rows = Parallel(n_jobs=jobs)(delayed(one_latency)(scenario, latency) for latency in latencies_s)
+    the unmeasured one (GP), one latency a task on ``backend``."""
+    rows = run_tasks(one_latency, [(scenario, latency) for latency in latencies_s], backend,
+                     "latencies")
     return {"rows": rows, "speeds": list(SPEEDS), "gp_locations_m": list(GP_LOCATIONS_M)}

@@ -353,3 +353,29 @@ Time to target: from the motion's start until F_z stays within the band.
 
 ![shifted](control/control_shifted.png)
 """
+
+
+def _sweep_cell(value) -> str:
+    if value is None:
+        return "-"
+    if isinstance(value, bool):
+        return "yes" if value else "no"
+    if isinstance(value, float):
+        return f"{value:.4g}"
+    return str(value)
+
+
+def sweep_table(summary: dict, keys) -> str:
+    """A parameter sweep (``sweep.json``'s dict, ``drake_clamp.experiments.sweep``) as one
+    table: a row per point, in grid order, with its swept values (as the command line writes
+    them) and then ``keys`` of its summary ("-": the run reported no value there)."""
+    from drake_clamp.experiments.sweep import format_value
+
+    fields = summary["fields"]
+    header = [*fields, *keys]
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    for point in summary["points"]:
+        cells = [format_value(point["params"][field]) for field in fields]
+        cells += [_sweep_cell(point["summary"].get(key)) for key in keys]
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines)

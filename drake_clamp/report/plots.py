@@ -271,3 +271,115 @@ def plot_control_case(case: str, runs_by_method: dict, path: Path, target_N: flo
     axes[-1].set_xscale("symlog", linthresh=1.0)
     axes[-1].set_xlim(-1.0, longest)
     return _save(fig, path, title)
+
+
+# The unit a field's or a summary key's name ends in (the project puts units in names): the
+# suffix, the unit shown and the factor from SI to it.  Longer suffixes first.
+_NAME_UNITS = (("_N_per_mm", "N/mm", 1.0), ("_N_per_m", "N/m", 1.0),
+               ("_kg_per_m3", "kg/m^3", 1.0), ("_rad_per_s2", "rad/s^2", 1.0),
+               ("_rad_per_s", "rad/s", 1.0), ("_per_s", "1/s", 1.0), ("_Nm", "N m", 1.0),
+               ("_N", "N", 1.0), ("_Pa", "GPa", 1e-9), ("_kg", "kg", 1.0), ("_mm", "mm", 1.0),
+               ("_m", "mm", 1e3), ("_rad", "rad", 1.0), ("_s", "s", 1.0), ("_percent", "%", 1.0))
+
+
+def quantity_label(name: str, values=()) -> tuple[str, float]:
+    """(axis label with its unit, factor to apply to the values) for a scenario field or a
+    summary key, from the unit its name ends in; seconds below 0.5 s are shown in ms, metres
+    in mm.  Without a unit: a speed factor, a yes/no flag, a count or dimensionless."""
+    values = [v for v in values if v is not None]
+    last = name.rsplit(".", 1)[-1]
+    for suffix, unit, scale in _NAME_UNITS:
+        if last.endswith(suffix):
+            numbers = [abs(v) for v in values if isinstance(v, (int, float))]
+            if unit == "s" and numbers and max(numbers) < 0.5:
+                unit, scale = "ms", 1e3
+            return f"{name} ({unit})", scale
+    if "speed" in last:
+        return f"{name} (factor of 1x)", 1.0
+    if values and all(isinstance(v, bool) for v in values):
+        return f"{name} (0 = no, 1 = yes)", 1.0
+    if values and all(isinstance(v, int) for v in values):
+        return f"{name} (count)", 1.0
+    return f"{name} (dimensionless)", 1.0
+
+
+def _failed(summary: dict) -> bool:
+    return summary.get("succeeded", summary.get("learning_succeeded", True)) is False
+
+
+def plot_sweep(summary: dict, key: str, path: Path, title: str | None = None) -> Path:
+    """A parameter sweep (``sweep.json``'s dict): ``key`` of each point's summary against the
+    first swept field, one line per combination of the other fields.  A number field is a
+    numeric axis (in the unit its name gives), any other field (a list, a choice, a flag)
+    one tick per value.  Hollow markers: the point's run failed; x on the bottom axis: the
+    run reported no value (such as no acceptable speed).  Speeds on a log2 axis."""
+    from matplotlib.ticker import FuncFormatter
+    from matplotlib.transforms import blended_transform_factory
+
+    from drake_clamp.experiments.sweep import format_value
+
+    fields, points = summary["fields"], summary["points"]
+    first, others = fields[0], fields[1:]
+    ticks = []
+    for p in points:
+        if p["params"][first] not in ticks:
+            ticks.append(p["params"][first])
+    numeric = all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in ticks)
+    x_label, x_scale = quantity_label(first, ticks) if numeric else (first, 1.0)
+    y_all = [p["summary"].get(key) for p in points]
+    y_label, y_scale = quantity_label(key, y_all)
+    flags = any(isinstance(v, bool) for v in y_all)
+    names = [f.rsplit(".", 1)[-1] for f in others]
+    names = [n if names.count(n) == 1 else f for n, f in zip(names, others)]
+
+    def position(value):
+        return value * x_scale if numeric else ticks.index(value)
+
+    groups: dict[tuple, list] = {}
+    for p in points:
+        groups.setdefault(tuple(format_value(p["params"][f]) for f in others), []).append(p)
+    fig, ax = plt.subplots(figsize=(7.5, 4.5))
+    bottom = blended_transform_factory(ax.transData, ax.transAxes)
+    any_failed = any_missing = False
+    for i, (combination, group) in enumerate(groups.items()):
+        color = f"C{i % 10}"
+        x = np.array([position(p["params"][first]) for p in group], dtype=float)
+        raw = [p["summary"].get(key) for p in group]
+        y = np.array([np.nan if v is None else float(v) * y_scale for v in raw])
+        failed = np.array([_failed(p["summary"]) for p in group])
+        label = (combination[0] if len(names) == 1 else
+                 ", ".join(f"{n} = {v}" for n, v in zip(names, combination)) or None)
+        ax.plot(x, y, "-", color=color, lw=1.2, label=label)
+        ax.plot(x[~failed], y[~failed], "o", color=color)
+        ax.plot(x[failed], y[failed], "o", mfc="white", color=color)
+        missing = np.isnan(y)
+        ax.plot(x[missing], np.full(missing.sum(), 0.03), "x", color=color, ms=9, mew=2,
+                transform=bottom, clip_on=False)
+        any_failed |= bool(np.any(failed & ~missing))
+        any_missing |= bool(np.any(missing))
+    if any_failed:
+        ax.plot([], [], "o", mfc="white", color="k", label="hollow: the run failed")
+    if any_missing:
+        ax.plot([], [], "x", color="k", ms=9, mew=2, label="x: no value reported")
+    if flags:
+        ax.set_yticks([0, 1], ["no", "yes"])
+        ax.set_ylim(-0.15, 1.15)
+    elif "speed" in key.rsplit(".", 1)[-1] and all(v is None or v > 0 for v in y_all) \
+            and any(v is not None for v in y_all):
+        ax.set_yscale("log", base=2)
+        ax.yaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}x"))
+    if any_missing:
+        ax.margins(y=0.15)  # the lowest point stays clear of the x marks on the bottom axis
+    if not numeric:
+        ax.set_xticks(range(len(ticks)), [format_value(v) for v in ticks])
+        ax.set_xlim(-0.5, len(ticks) - 0.5)
+    ax.set_xlabel(x_label)
+    ax.set_ylabel(y_label)
+    ax.grid(alpha=0.3, which="both")
+    if ax.get_legend_handles_labels()[0]:
+        ax.legend(fontsize=8, title=names[0] if len(names) == 1 else None, title_fontsize=8)
+    if title is None:
+        title = f"Sweep (--run {summary.get('run', '')}): {key} against {first}"
+        if len(title) > 70:
+            title = title.replace(" against ", "\nagainst ")
+    return _save(fig, path, title)

@@ -32,7 +32,7 @@ def deadband_step(held: np.ndarray, command: np.ndarray, min_move_rad) -> np.nda
     takes the commanded angle only when the command differs from it by at least
     ``min_move_rad`` (one value or one per joint); a smaller change produces no motion."""
     # A tiny tolerance so that a command of exactly min_move (in floating point) moves.
-    return np.where(np.abs(command - held) >= np.asarray(min_move_rad) - 1e-12, command, held)
+    return np.where(np.abs(command - held) >= np.subtract(min_move_rad, 1e-12), command, held)
 
 
 def lag_factor(time_constant_s, period_s: float) -> np.ndarray:

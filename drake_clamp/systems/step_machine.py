@@ -15,6 +15,8 @@ from drake_clamp.learning.record import NO_RECORD, Failure, Phase, StepKind  # n
 
 # The fields every controller's ``machine`` state starts with.
 MACHINE_FIELDS = ("phase", "decide_at", "failure", "kind")
+_FINISHED = (int(Phase.DONE), int(Phase.FAILED))
+_WAITING, _SETTLING = int(Phase.WAITING), int(Phase.SETTLING)
 
 
 class StepMachineController(LeafSystem):
@@ -83,20 +85,25 @@ class StepMachineController(LeafSystem):
 
     def _gate(self, context, s) -> np.ndarray | None:
         """The measured wrench if the machine should decide now, else None.  Applies the
-        safety stop (in ``s``) in every period once the run has started."""
-        c, limits = self._config, self._safety
-        if s.phase in (Phase.DONE, Phase.FAILED):
+        safety stop (in ``s``) in every period once the run has started.  Runs every command
+        period, so the phase is compared as a plain int (an IntEnum member lookup and a
+        NumPy-scalar-to-enum comparison each cost more than the rest of the check)."""
+        phase = int(s.phase)
+        if phase in _FINISHED:
             return None
         w = self._wrench_in.Eval(context)
-        for failure, over in ((Failure.NORMAL_LIMIT, w[0] > limits.normal_N),
-                              (Failure.SHEAR_LIMIT, abs(w[1]) > limits.shear_N),
-                              (Failure.TORQUE_LIMIT, abs(w[2]) > limits.torque_Nm)):
-            if over and s.phase != Phase.WAITING:
-                self._fail(s, failure)
-                return None
+        if phase != _WAITING:
+            limits = self._safety
+            f_z, f_x, t_y = w.tolist()
+            for failure, over in ((Failure.NORMAL_LIMIT, f_z > limits.normal_N),
+                                  (Failure.SHEAR_LIMIT, abs(f_x) > limits.shear_N),
+                                  (Failure.TORQUE_LIMIT, abs(t_y) > limits.torque_Nm)):
+                if over:
+                    self._fail(s, failure)
+                    return None
         t = context.get_time()
-        if (s.phase == Phase.WAITING and t < c.start_s - 1e-9) or \
-                (s.phase == Phase.SETTLING and t < s.decide_at - 1e-9):
+        if (phase == _WAITING and t < self._config.start_s - 1e-9) or \
+                (phase == _SETTLING and t < s.decide_at - 1e-9):
             return None
         return w
 
