@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+from pydrake.multibody.tree import JacobianWrtVariable
 
 from drake_clamp.station.arm import ArmKinematics, joint_stiffness_for_tool_stiffness
 
@@ -27,6 +28,22 @@ def test_jacobian_matches_finite_differences_in_tool_frame(kinematics):
         assert J[1, i] == pytest.approx(d[:2] @ x_T, abs=1e-6)
         assert J[2, i] == pytest.approx(d[2], abs=1e-6)
     assert np.allclose(J[2], 1.0)  # planar arm: every joint turns the tool by its own angle
+
+
+def test_closed_form_jacobian_equals_the_plants_at_random_poses(kinematics):
+    """The closed-form chain against MultibodyPlant's spatial-velocity Jacobian, expressed
+    in the tool frame, anywhere in (and beyond) the joint range."""
+    plant, context, tool = kinematics.plant, kinematics.plant.CreateDefaultContext(), \
+        kinematics.tool_frame
+    for q in np.random.default_rng(7).uniform(-3.0, 3.0, (20, 3)):
+        plant.SetPositions(context, q)
+        J_W = plant.CalcJacobianSpatialVelocity(context, JacobianWrtVariable.kQDot, tool,
+                                                np.zeros(3), plant.world_frame(),
+                                                plant.world_frame())
+        R_TW = tool.CalcPoseInWorld(context).rotation().inverse().matrix()
+        w_T, v_T = R_TW @ J_W[:3], R_TW @ J_W[3:]
+        assert np.allclose(kinematics.jacobian(q), np.vstack([v_T[2], v_T[0], w_T[1]]),
+                           atol=1e-12, rtol=0)
 
 
 def test_solve_pose_reaches_target_and_refuses_the_unreachable(kinematics):

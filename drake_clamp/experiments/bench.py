@@ -11,11 +11,11 @@ since the machine is shared):
 * the closed loop: the station with ``NormalForcePush`` (a Python LeafSystem reading the
   sensors every command period) in the loop.
 
-``cost_breakdown`` gives wall milliseconds per simulated second: the plant from the bare
-run; each Python LeafSystem's own update, timed by calling it on the closed loop's final
-context (``EvalUniquePeriodicDiscreteUpdate``, through Drake's event dispatch, as the
-Simulator calls it) times its updates per second; and the rest of the closed loop's time
-(the Simulator's event handling and the C++ loggers and sources).
+``cost_breakdown`` gives wall milliseconds per simulated second of one more closed-loop
+run: the plant (from the bare run), each Python LeafSystem's periodic updates, timed in the
+run (``timed_updates``; a system's time includes the plant outputs that it reads), and the
+rest (the Simulator's event handling, the C++ loggers and sources, and any plant work
+that the bare run does not do).
 """
 
 from __future__ import annotations
@@ -24,6 +24,7 @@ import os
 import platform
 import statistics
 import time
+from contextlib import contextmanager
 
 import numpy as np
 from pydrake.systems.analysis import Simulator
@@ -33,11 +34,14 @@ from pydrake.systems.primitives import TrajectorySource
 from drake_clamp.experiments.push import push_command, run_push
 from drake_clamp.experiments.runner import Trace, run_station
 from drake_clamp.scenario import PushConfig, Scenario, StationConfig
+from drake_clamp.station.devices import ArmInterface, StationSensors
 from drake_clamp.station.station import MakeBarePlant
 from drake_clamp.systems.force_push import NormalForcePush
 
-PYTHON_SYSTEMS = ("arm_interface", "sensors", "controller")  # timed one by one
-CALLS_TIMED = 200
+# The Python LeafSystems of the closed loop and their periodic update methods.
+TIMED_CALLBACKS = {"arm_interface": (ArmInterface, ("_update",)),
+                   "sensors": (StationSensors, ("_update_encoders", "_update_wrench")),
+                   "controller": (NormalForcePush, ("_update",))}
 
 
 def run_closed_loop(config: StationConfig, duration_s: float, start_s: float,
@@ -72,38 +76,32 @@ def run_bare_plant(config: StationConfig, push: PushConfig) -> float:
     return time.perf_counter() - start
 
 
-def find_subsystem(diagram, name: str):
-    """The subsystem called ``name`` anywhere inside ``diagram`` (depth first), or None."""
-    for system in diagram.GetSystems():
-        if system.get_name() == name:
-            return system
-        if hasattr(system, "GetSystems"):
-            found = find_subsystem(system, name)
-            if found is not None:
-                return found
-    return None
+@contextmanager
+def timed_updates(callbacks: dict[str, tuple[type, tuple[str, ...]]]):
+    """Within the block, the named update methods of each class add their wall time to a
+    total per name (s); yields the totals.  Patched on the class before the systems are
+    built (a LeafSystem binds its update callbacks when it declares them), restored after.
+    A callback's time includes the input ports it evaluates (for the sensors: the plant's
+    reaction forces and body poses, computed on demand)."""
+    totals = {name: 0.0 for name in callbacks}
+    originals = []
+    for name, (cls, methods) in callbacks.items():
+        for method in methods:
+            original = getattr(cls, method)
+            originals.append((cls, method, original))
 
-
-def update_cost_us(trace: Trace, name: str) -> float | None:
-    """Wall microseconds of one periodic update of the run's subsystem ``name`` (the best
-    of five batches of ``CALLS_TIMED``), on the run's final context, with its inputs
-    already computed; None for a system that is not there or has no unique periodic
-    update."""
-    system = find_subsystem(trace.diagram, name)
-    if system is None or system.GetUniquePeriodicDiscreteUpdateAttribute() is None:
-        return None
-    context = system.GetMyMutableContextFromRoot(trace.context)
-    state = context.get_discrete_state().Clone()
-    best = float("inf")
-    for _ in range(5):
-        start = time.perf_counter()
-        for _ in range(CALLS_TIMED):
-            # Rewriting the system's own state invalidates its cached update (and only what
-            # depends on that state, downstream of the system) without changing anything.
-            context.SetDiscreteState(state)
-            system.EvalUniquePeriodicDiscreteUpdate(context)
-        best = min(best, (time.perf_counter() - start) / CALLS_TIMED)
-    return 1e6 * best
+            def timed(self, *args, _original=original, _name=name):
+                start = time.perf_counter()
+                try:
+                    return _original(self, *args)
+                finally:
+                    totals[_name] += time.perf_counter() - start
+            setattr(cls, method, timed)
+    try:
+        yield totals
+    finally:
+        for cls, method, original in originals:
+            setattr(cls, method, original)
 
 
 def benchmark(scenario: Scenario, duration_s: float = 10.0, repeats: int = 3) -> dict:
@@ -123,13 +121,13 @@ def benchmark(scenario: Scenario, duration_s: float = 10.0, repeats: int = 3) ->
     final = loop_runs[-1]
     if not np.all(np.isfinite(final["wrench_true"])):
         raise RuntimeError("the closed-loop benchmark run diverged")
-    per_second = 1.0 / config.arm.command_period_s  # every Python system updates each period
-    updates_us = {name: update_cost_us(final, name) for name in PYTHON_SYSTEMS}
+    # One more closed-loop run with the Python systems' updates timed (not one of the
+    # runs above, so that the timing's own small cost stays out of the real-time factors).
+    with timed_updates(TIMED_CALLBACKS) as python_s:
+        timed = run_closed_loop(config, duration_s, scenario.push.start_s)
+    python_ms = {name: 1e3 * seconds / duration_s for name, seconds in python_s.items()}
     plant_ms = 1e3 / bare_rtf
-    python_ms = {name: (us * per_second / 1e3 if us is not None else None)
-                 for name, us in updates_us.items()}
-    total_ms = 1e3 / loop_rtf
-    rest_ms = total_ms - plant_ms - sum(v for v in python_ms.values() if v is not None)
+    total_ms = 1e3 * timed.wall_s / duration_s
     return {
         "realtime_factor_bare_plant": bare_rtf,
         "realtime_factor_station": station_rtf,
@@ -137,12 +135,11 @@ def benchmark(scenario: Scenario, duration_s: float = 10.0, repeats: int = 3) ->
         "closed_loop_cost_ratio": bare_rtf / loop_rtf,
         "station_cost_ratio": bare_rtf / station_rtf,
         "cost_breakdown": {
-            "unit": "wall ms per simulated s (closed loop)",
+            "unit": "wall ms per simulated s",
             "total": total_ms,
             "plant": plant_ms,
-            **{name: ms for name, ms in python_ms.items()},
-            "simulator_and_loggers": rest_ms,
-            "update_us_per_call": updates_us,
+            **python_ms,
+            "simulator_and_loggers": total_ms - plant_ms - sum(python_ms.values()),
         },
         "simulated_s": duration_s,
         "repeats": repeats,

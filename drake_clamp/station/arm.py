@@ -7,6 +7,7 @@ model of Kinova's gravity compensation.
 
 from __future__ import annotations
 
+import math
 from importlib import resources
 from pathlib import Path
 
@@ -14,7 +15,7 @@ import numpy as np
 from pydrake.math import RigidTransform
 from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import MultibodyPlant
-from pydrake.multibody.tree import JacobianWrtVariable, ModelInstanceIndex
+from pydrake.multibody.tree import ModelInstanceIndex
 from scipy.optimize import least_squares
 
 ARM_JOINTS = ("shoulder", "elbow", "wrist_pitch")
@@ -66,6 +67,7 @@ class ArmKinematics:
         self.plant.Finalize()
         self._context = self.plant.CreateDefaultContext()  # scratch workspace, not state
         self.tool_frame = self.plant.GetFrameByName(TOOL_FRAME, self.arm)
+        self._planar = _PlanarChain(self.plant, self._context, self.tool_frame)
 
     def _set(self, q) -> None:
         self.plant.SetPositions(self._context, np.asarray(q, dtype=float))
@@ -76,15 +78,12 @@ class ArmKinematics:
         return tool_pose_from_transform(self.tool_frame.CalcPoseInWorld(self._context))
 
     def jacobian(self, q) -> np.ndarray:
-        """3x3 planar Jacobian in the tool frame: rows dz, dx, dtheta_y; columns joints."""
-        self._set(q)
-        J_W = self.plant.CalcJacobianSpatialVelocity(
-            self._context, JacobianWrtVariable.kQDot, self.tool_frame, np.zeros(3),
-            self.plant.world_frame(), self.plant.world_frame())
-        R_TW = self.tool_frame.CalcPoseInWorld(self._context).rotation().inverse().matrix()
-        w_T = R_TW @ J_W[:3]
-        v_T = R_TW @ J_W[3:]
-        return np.vstack([v_T[2], v_T[0], w_T[1]])
+        """3x3 planar Jacobian in the tool frame: rows dz, dx, dtheta_y; columns joints.
+
+        In closed form (``_PlanarChain``): controllers call it every command period, and it
+        is several times cheaper than the plant's own Jacobian, which a test checks it
+        against."""
+        return self._planar.jacobian(np.asarray(q, dtype=float))
 
     def mass_matrix(self, q) -> np.ndarray:
         """Mass matrix (kg m^2) of the arm and tool alone at q."""
@@ -130,3 +129,57 @@ def joint_stiffness_for_tool_stiffness(jacobian: np.ndarray, normal_N_per_m: flo
         raise ValueError("tool stiffness targets cannot be met by positive joint stiffnesses "
                          f"at this pose (compliances {c})")
     return np.array([1.0 / c[0], 1.0 / c[1], 1.0 / c[1]])
+
+
+class _PlanarChain:
+    """The arm as a serial chain of revolute joints about world y, read off the plant at
+    q = 0: each joint's origin and axis sign s_j (+1 about +y), and the tool frame.  At q,
+    link k (joint k to joint k+1, or to the tool tip) turns by phi_k = sum_{i <= k} s_i q_i
+    about y, and so does the tool frame.  The Jacobian's column j is s_j (y x (p_T - p_j))
+    for the tool tip's velocity and s_j y for its angular velocity, expressed in the tool
+    frame.  Written on Python floats in the world's x-z plane: for three joints that is
+    several times cheaper than NumPy's per-call overhead."""
+
+    def __init__(self, plant: MultibodyPlant, context, tool_frame):
+        plant.SetPositions(context, np.zeros(plant.num_positions()))
+        origins, signs = [], []
+        for name in ARM_JOINTS:
+            joint = plant.GetJointByName(name)
+            X_WJ = joint.frame_on_child().CalcPoseInWorld(context)
+            axis_W = X_WJ.rotation().matrix() @ joint.revolute_axis()
+            if not np.allclose(np.abs(axis_W), [0.0, 1.0, 0.0], atol=1e-12):
+                raise ValueError(f"joint {name} does not turn about world y")
+            origins.append(X_WJ.translation())
+            signs.append(float(np.sign(axis_W[1])))
+        X_WT = tool_frame.CalcPoseInWorld(context)
+        points = origins + [X_WT.translation()]
+        # Links at q = 0 as (x, z) in the world; the base joint's origin is fixed.
+        self._links = [(float(b[0] - a[0]), float(b[2] - a[2]))
+                       for a, b in zip(points[:-1], points[1:])]
+        self._signs = signs
+        R = X_WT.rotation().matrix()
+        # The tool's x, y and z axes at q = 0 as (x, z) world components; y_T . y_W.
+        self._tool_x0 = (float(R[0, 0]), float(R[2, 0]))
+        self._tool_z0 = (float(R[0, 2]), float(R[2, 2]))
+        self._tool_y_dot_y = float(R[1, 1])
+
+    def jacobian(self, q: np.ndarray) -> np.ndarray:
+        # Rotation about world y by phi in the x-z plane: (x, z) -> (c x + s z, -s x + c z).
+        x = z = phi = 0.0
+        joints = []
+        for (lx, lz), sign, angle in zip(self._links, self._signs, q.tolist()):
+            joints.append((x, z))
+            phi += sign * angle
+            c, s = math.cos(phi), math.sin(phi)
+            x, z = x + c * lx + s * lz, z - s * lx + c * lz
+        c, s = math.cos(phi), math.sin(phi)
+        (ax, az), (bx, bz) = self._tool_x0, self._tool_z0
+        tool_x = (c * ax + s * az, -s * ax + c * az)
+        tool_z = (c * bx + s * bz, -s * bx + c * bz)
+        rows = ([], [], [])
+        for (jx, jz), sign in zip(joints, self._signs):
+            v = (sign * (z - jz), -sign * (x - jx))  # s_j y x (p_T - p_j), (x, z)
+            rows[0].append(tool_z[0] * v[0] + tool_z[1] * v[1])
+            rows[1].append(tool_x[0] * v[0] + tool_x[1] * v[1])
+            rows[2].append(self._tool_y_dot_y * sign)
+        return np.array(rows)
