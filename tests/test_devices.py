@@ -9,7 +9,8 @@ from pydrake.multibody.math import SpatialForce
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.primitives import DiscreteTimeDelay
 
-from drake_clamp.station.devices import (ArmInterface, StationSensors, contact_wrench_map,
+from drake_clamp.station.devices import (ArmInterface, StationObserver, StationSensors,
+                                         contact_wrench_map,
                                          deadband_step, quantize, rate_limit_step,
                                          wrench_noise_std)
 
@@ -185,12 +186,10 @@ X_REST = RigidTransform(RotationMatrix.MakeYRotation(np.pi / 2), [0.3, 0, 0.7])
 
 def _sensor(tare_time=-1.0, encoder_resolution=0.0, encoder_period=0.01):
     sensor = StationSensors(np.zeros(3), encoder_resolution, encoder_period, 0, X_JcT,
-                            [0.01, 0.0125, 0.015], [1 / 16, 1 / 16, 1 / 752], 0.01, tare_time,
-                            0, X_BT, 1, RigidTransform(), X_REST, [0.26, 0.7, 0.0])
+                            [0.01, 0.0125, 0.015], [1 / 16, 1 / 16, 1 / 752], 0.01, tare_time)
     context = sensor.CreateDefaultContext()
     sensor.GetInputPort("joint_state").FixValue(context, np.zeros(6))
     sensor.GetInputPort("noise").FixValue(context, [0.0, 0.0, 0.0])
-    sensor.GetInputPort("body_poses").FixValue(context, [RigidTransform([0.2, 0, 0.7]), X_REST])
     sensor.GetInputPort("reaction_forces").FixValue(context, [SpatialForce.Zero()])
     return sensor, context
 
@@ -257,14 +256,11 @@ def test_sensor_tares_before_tare_time_and_keeps_the_offset():
     assert np.allclose(sensor.GetOutputPort("wrench_true").Eval(context), [5.0, 0, 0])
 
 
-def test_sensors_report_tool_pose_and_guide_displacement_from_the_body_poses():
-    sensor, context = _sensor()
-    assert np.allclose(sensor.GetOutputPort("tool_pose").Eval(context), [0.26, 0.7, 0.0])
-    assert np.allclose(sensor.GetOutputPort("beam_deflection").Eval(context), 0.0)
+def test_observer_reports_tool_pose_and_guide_displacement():
+    observer = StationObserver(0, X_BT, 1, RigidTransform(), X_REST)
+    context = observer.CreateDefaultContext()
     X_WB_guide = RigidTransform(RotationMatrix.MakeYRotation(np.pi / 2 + 0.1), [0.31, 0, 0.699])
-    sensor.GetInputPort("body_poses").FixValue(context, [RigidTransform([0.2, 0, 0.72]),
-                                                          X_WB_guide])
-    _update(sensor, context)
-    assert np.allclose(sensor.GetOutputPort("tool_pose").Eval(context), [0.26, 0.72, 0.0])
-    assert np.allclose(sensor.GetOutputPort("beam_deflection").Eval(context),
+    observer.get_input_port().FixValue(context, [RigidTransform([0.2, 0, 0.7]), X_WB_guide])
+    assert np.allclose(observer.GetOutputPort("tool_pose").Eval(context), [0.26, 0.7, 0.0])
+    assert np.allclose(observer.GetOutputPort("beam_deflection").Eval(context),
                        [0.01, -0.001, 0.1])

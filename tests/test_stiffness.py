@@ -51,7 +51,7 @@ def test_a_held_deadband_remainder_is_divided_with_the_move_that_releases_it():
     """Deadband 5 mrad, motor-side sensor: a 3 mrad command is held (nothing moves), the
     next +4 mrad releases 7 mrad.  The column is dF / 7 mrad, not dF / 4 mrad."""
     def setpoint(command, held=np.zeros(3)):
-        return deadband_step(held, np.asarray(command), 0.005)
+        return np.array(deadband_step(held, np.asarray(command), 0.005))
 
     held = setpoint([0.0, 0.003, 0.0])
     assert np.allclose(held, 0.0)

@@ -17,14 +17,15 @@ import numpy as np
 from pydrake.geometry import Meshcat
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import Context, Diagram, DiagramBuilder
-from pydrake.systems.primitives import LogVectorOutput
+from pydrake.systems.primitives import LogVectorOutput, Multiplexer
 
 from drake_clamp.scenario import StationConfig, VisualizationConfig
-from drake_clamp.station.station import ClampStation, MakeClampStation
+from drake_clamp.station.station import READOUT_PORTS, ClampStation, MakeClampStation
 from drake_clamp.station.variation import TrialDraw
 
-LOGGED_PORTS = ("wrench_measured", "wrench_true", "tool_pose", "beam_deflection",
-                "joint_position_measured", "joint_setpoint")
+# Logged every command period, through one Multiplexer into one logger (each logger is an
+# event of its own in every period), with the plant's state.
+LOGGED_PORTS = ("wrench_measured", "wrench_true", "joint_position_measured", "joint_setpoint")
 
 
 class SimulationDiverged(RuntimeError):
@@ -35,9 +36,11 @@ class SimulationDiverged(RuntimeError):
 class Trace:
     """Time series of one run, sampled at the station's command period.
 
-    ``time_s`` (n,); each of ``LOGGED_PORTS`` as an (n, 3) array; ``wall_s`` the wall time
-    the simulation took; ``station`` the station that ran, ``diagram`` the run's root
-    Diagram (station, commander, loggers) and ``context`` its context at the end of the run
+    ``time_s`` (n,); each of ``LOGGED_PORTS`` as an (n, 3) array, and the station's read-outs
+    (``READOUT_PORTS``: ``tool_pose``, ``beam_deflection``), computed from ``plant_state``
+    (n, plant positions + velocities) the first time they are asked for; ``wall_s`` the wall
+    time the simulation took; ``station`` the station that ran, ``diagram`` the run's root
+    Diagram (station, commander, logger) and ``context`` its context at the end of the run
     (read the commander's state or loggers from it)."""
 
     time_s: np.ndarray
@@ -46,8 +49,12 @@ class Trace:
     station: ClampStation
     context: Context
     diagram: Diagram
+    plant_state: np.ndarray
 
     def __getitem__(self, name: str) -> np.ndarray:
+        if name in READOUT_PORTS and name not in self.signals:
+            positions = self.plant_state[:, : self.station.plant.num_positions()]
+            self.signals.update(self.station.readouts(positions))
         return self.signals[name]
 
     @property
@@ -80,8 +87,11 @@ def run_station(config: StationConfig, add_commander: Callable[[DiagramBuilder, 
     builder.AddNamedSystem("station", station.diagram)
     add_commander(builder, station)
     period = config.arm.command_period_s
-    loggers = {name: LogVectorOutput(station.diagram.GetOutputPort(name), builder, period)
-               for name in LOGGED_PORTS}
+    ports = [station.diagram.GetOutputPort(name) for name in (*LOGGED_PORTS, "plant_state")]
+    mux = builder.AddNamedSystem("logged_signals", Multiplexer([p.size() for p in ports]))
+    for k, port in enumerate(ports):
+        builder.Connect(port, mux.get_input_port(k))
+    logger = LogVectorOutput(mux.get_output_port(), builder, period)
     diagram = builder.Build()
     diagram.set_name("clamp_run")
 
@@ -124,10 +134,8 @@ def run_station(config: StationConfig, add_commander: Callable[[DiagramBuilder, 
     if meshcat is not None:
         meshcat.StopRecording()
         meshcat.PublishRecording()
-    signals = {}
-    times = None
-    for name, logger in loggers.items():
-        log = logger.FindLog(context)
-        times = log.sample_times()
-        signals[name] = log.data().T.copy()
-    return Trace(np.asarray(times), signals, wall, station, context, diagram)
+    log = logger.FindLog(context)
+    data = log.data().T
+    signals = {name: data[:, 3 * k: 3 * k + 3].copy() for k, name in enumerate(LOGGED_PORTS)}
+    plant_state = data[:, 3 * len(LOGGED_PORTS):].copy()
+    return Trace(log.sample_times().copy(), signals, wall, station, context, diagram, plant_state)

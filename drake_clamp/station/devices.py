@@ -3,8 +3,8 @@ Meshcat wrench arrows.
 
 ``ArmInterface`` is the arm's servo interface (command latency, minimum-move deadband,
 trajectory generator or velocity integration, motor lag); ``StationSensors`` holds what the
-station measures (joint encoders, the F/T sensor, and the kinematic read-outs kept for
-evaluation).  Each does all of its work in one periodic update per period and publishes
+station measures (joint encoders, the F/T sensor); ``StationObserver`` gives kinematic
+read-outs for evaluation, computed only when asked for.  Each does all of its work in one periodic update per period and publishes
 from its state through state output ports (no Python output callbacks), because every
 Python callback costs a round trip through the interpreter at 100 Hz.  The device models
 themselves are the plain functions below, each tested by hand.
@@ -27,12 +27,20 @@ from pydrake.systems.framework import LeafSystem
 from drake_clamp.station.arm import tool_pose_from_transform
 
 
-def deadband_step(held: np.ndarray, command: np.ndarray, min_move_rad) -> np.ndarray:
+def deadband_step(held, command, min_move_rad) -> list[float]:
     """The minimum achievable joint move (thesis appendix B): each joint's held set-point
     takes the commanded angle only when the command differs from it by at least
-    ``min_move_rad`` (one value or one per joint); a smaller change produces no motion."""
+    ``min_move_rad`` (one value or one per joint); a smaller change produces no motion.
+    Angles in rad, as sequences of floats (NumPy arrays or lists); a list out."""
+    held = _floats(held)
+    minimum = _floats(min_move_rad) if np.ndim(min_move_rad) else [float(min_move_rad)] * len(held)
     # A tiny tolerance so that a command of exactly min_move (in floating point) moves.
-    return np.where(np.abs(command - held) >= np.subtract(min_move_rad, 1e-12), command, held)
+    return [c if abs(c - h) >= m - 1e-12 else h
+            for h, c, m in zip(held, _floats(command), minimum)]
+
+
+def _floats(values) -> list[float]:
+    return values.tolist() if isinstance(values, np.ndarray) else [float(x) for x in values]
 
 
 def lag_factor(time_constant_s, period_s: float) -> np.ndarray:
@@ -49,8 +57,8 @@ def synchronized_move_time(distance: float, velocity_limit: float,
     return distance / v + v / a if distance >= v * v / a else 2.0 * math.sqrt(distance / a)
 
 
-def rate_limit_step(q: np.ndarray, v: np.ndarray, setpoint: np.ndarray, velocity_limit,
-                    acceleration_limit: float, period_s: float) -> tuple[np.ndarray, np.ndarray]:
+def rate_limit_step(q, v, setpoint, velocity_limit, acceleration_limit: float,
+                    period_s: float) -> tuple[list[float], list[float]]:
     """One period of the position interface's trajectory generator: the reference [q, v]
     (rad, rad/s) moves towards ``setpoint`` within the velocity limits (rad/s, per joint)
     and the acceleration limit (rad/s^2), a trapezoidal (or, for short moves, triangular)
@@ -59,14 +67,14 @@ def rate_limit_step(q: np.ndarray, v: np.ndarray, setpoint: np.ndarray, velocity
     joint of the move (velocity by s, acceleration by s^2, s = its own time over the
     slowest's), so all start and stop together, on a straight line in joint space.
 
-    Written joint by joint on Python floats: for three joints that is several times faster
-    than NumPy's per-call overhead, and it runs every command period."""
+    Sequences of floats in (NumPy arrays or lists), lists out: written joint by joint on
+    Python floats, which for three joints is several times faster than NumPy's per-call
+    overhead, and it runs every command period."""
     dt = period_s
-    q, v, setpoint = q.tolist(), v.tolist(), setpoint.tolist()
+    q, v, setpoint, limits = _floats(q), _floats(v), _floats(setpoint), _floats(velocity_limit)
     errors = [s - x for s, x in zip(setpoint, q)]
     if not any(errors) and not any(v):
-        return np.array(q), np.array(v)  # at rest on the set-point
-    limits = np.broadcast_to(velocity_limit, (len(q),)).tolist()
+        return q, v  # at rest on the set-point
     times = [synchronized_move_time(abs(e), limit, acceleration_limit)
              for e, limit in zip(errors, limits)]
     slowest = max(times)
@@ -86,7 +94,7 @@ def rate_limit_step(q: np.ndarray, v: np.ndarray, setpoint: np.ndarray, velocity
         else:
             q_new.append(x + speed * dt)
             v_new.append(speed)
-    return np.array(q_new), np.array(v_new)
+    return q_new, v_new
 
 
 def quantize(q, resolution_rad: float) -> np.ndarray:
@@ -134,8 +142,9 @@ class ArmInterface(LeafSystem):
         self._latency = int(latency_steps)
         self._limit = np.broadcast_to(np.asarray(velocity_limit_rad_per_s, dtype=float), (n,)).copy()
         self._accel = acceleration_limit_rad_per_s2
-        self._min_move = np.broadcast_to(np.asarray(min_move_rad, dtype=float), (n,)).copy()
-        self._alpha = lag_factor(velocity_time_constant_s, period_s)
+        self._min_move = np.broadcast_to(np.asarray(min_move_rad, dtype=float), (n,)).tolist()
+        self._alpha_list = lag_factor(velocity_time_constant_s, period_s).tolist()
+        self._limit_list = self._limit.tolist()
         self._command = self.DeclareVectorInputPort(
             "joint_position_command" if self._position else "joint_velocity_command", n)
         hold = q0 if self._position else np.zeros(n)
@@ -150,12 +159,14 @@ class ArmInterface(LeafSystem):
         self.DeclareStateOutputPort("joint_setpoint", self._setpoint)
 
     def _update(self, context, discrete_state):
+        # On Python floats: for three joints that is cheaper than NumPy's per-call overhead,
+        # and this runs every command period.
         n, dt = self._n, self._dt
-        command = self._command.Eval(context)
+        command = self._command.Eval(context).tolist()
         if self._latency:
-            buffer = context.get_discrete_state(self._buffer).get_value()
-            arrived = buffer[:n].copy()
-            discrete_state.set_value(self._buffer, np.concatenate([buffer[n:], command]))
+            buffer = context.get_discrete_state(self._buffer).get_value().tolist()
+            arrived = buffer[:n]
+            discrete_state.set_value(self._buffer, buffer[n:] + command)
         else:
             arrived = command
         held = context.get_discrete_state(self._setpoint).get_value()
@@ -164,13 +175,14 @@ class ArmInterface(LeafSystem):
             q_ref, v_ref = rate_limit_step(reference[:n], reference[n:], held, self._limit,
                                            self._accel, dt)
             discrete_state.set_value(self._setpoint, deadband_step(held, arrived, self._min_move))
-            discrete_state.set_value(self._reference, np.concatenate([q_ref, v_ref]))
+            discrete_state.set_value(self._reference, q_ref + v_ref)
         else:
-            q_ref = reference + np.clip(arrived, -self._limit, self._limit) * dt
+            q_ref = [q + min(max(v, -limit), limit) * dt
+                     for q, v, limit in zip(reference.tolist(), arrived, self._limit_list)]
             discrete_state.set_value(self._reference, q_ref)
-        q_motor = context.get_discrete_state(self._motor).get_value()[:n]
-        q_new = q_motor + self._alpha * (q_ref - q_motor)
-        discrete_state.set_value(self._motor, np.concatenate([q_new, (q_new - q_motor) / dt]))
+        q_motor = context.get_discrete_state(self._motor).get_value()[:n].tolist()
+        q_new = [q + alpha * (r - q) for q, r, alpha in zip(q_motor, q_ref, self._alpha_list)]
+        discrete_state.set_value(self._motor, q_new + [(b - a) / dt for a, b in zip(q_motor, q_new)])
         if not self._position:
             discrete_state.set_value(self._setpoint, q_new)
 
@@ -186,15 +198,6 @@ def wrench_noise_constants(accuracy_95_fraction, resolution) -> tuple[np.ndarray
     """``(a / 1.96, r / sqrt(12))`` of ``wrench_noise_std``, per channel."""
     return (np.asarray(accuracy_95_fraction, dtype=float) / 1.96,
             np.asarray(resolution, dtype=float) / np.sqrt(12.0))
-
-
-def planar_pose(X_WB: np.ndarray, p_BF: np.ndarray, z_BF: np.ndarray) -> np.ndarray:
-    """``tool_pose_from_transform`` of the frame F at ``p_BF`` in body B, whose z axis is
-    ``z_BF`` in B, from the body's pose ``X_WB`` as a 3x4 matrix [R | p]: [x, z, pitch]
-    (m, m, rad).  The same numbers without composing RigidTransforms in the loop."""
-    p = X_WB[:, :3] @ p_BF + X_WB[:, 3]
-    z = X_WB[:, :3] @ z_BF
-    return np.array([p[0], p[2], math.atan2(z[0], z[2]) - math.pi / 2])
 
 
 def contact_wrench_map(X_JcT: RigidTransform) -> np.ndarray:
@@ -229,20 +232,12 @@ class StationSensors(LeafSystem):
     ``wrench_measured`` = w - offset + drift (t - tare) + sigma(w - offset) * noise (sigma:
     ``wrench_noise_std``) and ``wrench_true`` = w - offset (for evaluation only).
 
-    Kinematic read-outs for evaluation and plots (never for controllers), with the F/T:
-    input ``body_poses`` (the plant's); outputs ``tool_pose`` = [x, z, pitch] of the tool
-    tip (body ``tool_body_index``, frame ``X_BT``) in the world (m, m, rad; pitch 0 = tool
-    axis along +x) and ``beam_deflection`` = [normal, axial, rotation] of the guide frame
-    (body ``guide_body_index``, frame ``X_BG``) from its unloaded pose ``X_WG_rest`` (m along
-    world x, m along world z, rad about world y).  Before the first sample they read
-    ``initial_tool_pose`` and no deflection.  With equal periods, one update does all.
+    With equal periods, one update does both.
     """
 
     def __init__(self, initial_position, encoder_resolution_rad: float, encoder_period_s: float,
                  sensor_joint_index: int, X_JcT: RigidTransform, accuracy_95_fraction,
                  resolution, sensor_period_s: float, tare_time_s: float,
-                 tool_body_index: int, X_BT: RigidTransform, guide_body_index: int,
-                 X_BG: RigidTransform, X_WG_rest: RigidTransform, initial_tool_pose,
                  drift_per_s=(0.0, 0.0, 0.0)):
         super().__init__()
         q0 = np.asarray(initial_position, dtype=float)
@@ -254,23 +249,14 @@ class StationSensors(LeafSystem):
                                                                       resolution)
         self._tare_time = float(tare_time_s)
         self._drift = np.asarray(drift_per_s, dtype=float)
-        self._tool = (int(tool_body_index), X_BT.translation().copy(),
-                      X_BT.rotation().matrix()[:, 2].copy())
-        self._guide = (int(guide_body_index), X_BG.translation().copy(),
-                       X_BG.rotation().matrix()[:, 2].copy())
-        self._rest = tool_pose_from_transform(X_WG_rest)
         self._joint_state = self.DeclareVectorInputPort("joint_state", 2 * n)
         self._reactions = self.DeclareAbstractInputPort(
             "reaction_forces", AbstractValue.Make([SpatialForce()]))
         self._noise = self.DeclareVectorInputPort("noise", 3)
-        self._poses = self.DeclareAbstractInputPort(
-            "body_poses", AbstractValue.Make([RigidTransform()]))
         self._joints = self.DeclareDiscreteState(quantize(q0, self._resolution))
         self._true = self.DeclareDiscreteState(3)
         self._measured = self.DeclareDiscreteState(3)
         self._offset = self.DeclareDiscreteState(3)
-        self._tool_pose = self.DeclareDiscreteState(np.asarray(initial_tool_pose, dtype=float))
-        self._deflection = self.DeclareDiscreteState(3)
         if abs(encoder_period_s - sensor_period_s) < 1e-12:
             self.DeclarePeriodicDiscreteUpdateEvent(encoder_period_s, 0.0, self._update_all)
         else:
@@ -279,8 +265,6 @@ class StationSensors(LeafSystem):
         self.DeclareStateOutputPort("joint_position_measured", self._joints)
         self.DeclareStateOutputPort("wrench_measured", self._measured)
         self.DeclareStateOutputPort("wrench_true", self._true)
-        self.DeclareStateOutputPort("tool_pose", self._tool_pose)
-        self.DeclareStateOutputPort("beam_deflection", self._deflection)
 
     def _update_all(self, context, discrete_state):
         self._update_encoders(context, discrete_state)
@@ -301,12 +285,39 @@ class StationSensors(LeafSystem):
         discrete_state.set_value(self._true, true)
         discrete_state.set_value(self._measured, true + drift + std * self._noise.Eval(context))
         discrete_state.set_value(self._offset, offset)
-        poses = self._poses.Eval(context)
-        (tool, p_BT, z_BT), (guide, p_BG, z_BG) = self._tool, self._guide
-        discrete_state.set_value(self._tool_pose,
-                                 planar_pose(poses[tool].GetAsMatrix34(), p_BT, z_BT))
-        discrete_state.set_value(self._deflection, planar_pose(
-            poses[guide].GetAsMatrix34(), p_BG, z_BG) - self._rest)
+
+
+class StationObserver(LeafSystem):
+    """Kinematic read-outs for evaluation and plots (never for controllers), computed only
+    when something evaluates them (no events: the closed loop never pays for them).
+
+    Input ``body_poses`` (the plant's).  Outputs ``tool_pose`` = [x, z, pitch] of the tool
+    tip (body ``tool_body_index``, frame ``X_BT``) in the world (m, m, rad; pitch 0 = tool
+    axis along +x) and ``beam_deflection`` = [normal, axial, rotation] of the guide frame
+    (body ``guide_body_index``, frame ``X_BG``) from its unloaded pose ``X_WG_rest`` (m along
+    world x, m along world z, rad about world y).
+    """
+
+    def __init__(self, tool_body_index: int, X_BT: RigidTransform, guide_body_index: int,
+                 X_BG: RigidTransform, X_WG_rest: RigidTransform):
+        super().__init__()
+        self._tool = (int(tool_body_index), X_BT)
+        self._guide = (int(guide_body_index), X_BG)
+        self._rest = tool_pose_from_transform(X_WG_rest)
+        self._poses = self.DeclareAbstractInputPort(
+            "body_poses", AbstractValue.Make([RigidTransform()]))
+        self.DeclareVectorOutputPort("tool_pose", 3, self._calc_tool)
+        self.DeclareVectorOutputPort("beam_deflection", 3, self._calc_deflection)
+
+    def _pose(self, context, which):
+        index, X_BF = which
+        return tool_pose_from_transform(self._poses.Eval(context)[index] @ X_BF)
+
+    def _calc_tool(self, context, output):
+        output.SetFromVector(self._pose(context, self._tool))
+
+    def _calc_deflection(self, context, output):
+        output.SetFromVector(self._pose(context, self._guide) - self._rest)
 
 
 class WrenchArrow(LeafSystem):

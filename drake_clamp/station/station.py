@@ -22,7 +22,8 @@ deadband and trajectory generator, or velocity integration; the motor's velocity
 lag) -> PD (series-elastic) joints of the arm in a discrete MultibodyPlant (SAP), with an
 inverse-dynamics gravity feed-forward on a model of the arm and tool (Kinova's gravity
 compensation); the tool welded to the beam's guide by a SAP weld constraint;
-``StationSensors`` (encoders, the F/T sensor with seeded noise, the kinematic read-outs).
+``StationSensors`` (encoders, the F/T sensor with seeded noise); ``StationObserver``
+(the kinematic read-outs, evaluated only on demand).
 ``MakeBarePlant`` builds the same physics without the devices, for the speed benchmark.
 
 Why a weld constraint and not a stiff bushing: the constraint is solved implicitly inside
@@ -50,7 +51,7 @@ from drake_clamp.station.arm import (ARM_JOINTS, SENSOR_JOINT, TOOL_FRAME, ArmKi
                                      tool_pose_from_transform)
 from drake_clamp.station.beam import Beam, add_beam, guide_rest_pose
 from drake_clamp.station.variation import TrialDraw, nominal_draw
-from drake_clamp.station.devices import ArmInterface, StationSensors, WrenchArrow
+from drake_clamp.station.devices import ArmInterface, StationObserver, StationSensors, WrenchArrow
 
 
 def initial_joint_angles(kinematics: ArmKinematics, config: StationConfig,
@@ -125,6 +126,9 @@ def arm_joint_stiffness(kinematics: ArmKinematics, config: StationConfig) -> np.
         raise ScenarioError("station.arm.tool_stiffness_shear_N_per_mm", str(error)) from None
 
 
+# The station's kinematic read-outs for evaluation (StationObserver's outputs).
+READOUT_PORTS = ("tool_pose", "beam_deflection")
+
 CAMERA_FOV_DEG = 75.0  # Meshcat's default perspective camera, vertical field of view
 CAMERA_DIRECTION = np.array([0.5, -0.85, 0.15])  # from the scene towards the camera (world)
 ARM_REACH_M = 0.26  # the arm's links reach about this far behind its base (world -x)
@@ -166,6 +170,20 @@ class ClampStation:
         context = self.diagram.GetMyMutableContextFromRoot(root_context)
         self.diagram.SetRandomContext(
             context, RandomGenerator(self.config.sensor.seed if seed is None else seed))
+
+    def readouts(self, plant_positions: np.ndarray) -> dict[str, np.ndarray]:
+        """``READOUT_PORTS`` (``tool_pose``, ``beam_deflection``) at each row of
+        ``plant_positions`` (the plant's generalized positions, rad and m), (n, 3) each:
+        the observer's outputs evaluated on a scratch context, after a run."""
+        context = self.diagram.CreateDefaultContext()
+        plant_context = self.diagram.GetMutableSubsystemContext(self.plant, context)
+        ports = [self.diagram.GetOutputPort(name) for name in READOUT_PORTS]
+        values = {name: np.empty((len(plant_positions), 3)) for name in READOUT_PORTS}
+        for k, q in enumerate(plant_positions):
+            self.plant.SetPositions(plant_context, q)
+            for name, port in zip(READOUT_PORTS, ports):
+                values[name][k] = port.Eval(context)
+        return values
 
     def create_initialized_context(self, seed: int | None = None) -> Context:
         """A fresh context of the station alone, in the initial state."""
@@ -287,9 +305,7 @@ def MakeClampStation(config: StationConfig, meshcat: Meshcat | None = None,
     sensors = builder.AddNamedSystem("sensors", StationSensors(
         q0, arm_cfg.encoder_resolution_rad, period, int(sensor_joint.index()), X_JcT,
         sensor_cfg.accuracy_95_fraction, sensor_cfg.resolution, sensor_cfg.sample_period_s,
-        sensor_cfg.tare_time_s, int(tool_frame.body().index()),
-        tool_frame.GetFixedPoseInBodyFrame(), int(beam.guide_body.index()), beam.X_BG,
-        beam.X_WG_rest, kinematics.tool_pose(q0), trial.ft_drift_per_s))
+        sensor_cfg.tare_time_s, trial.ft_drift_per_s))
     sensed = plant.get_state_output_port(arm) if arm_cfg.joint_sensor == "link" \
         else motor.GetOutputPort("desired_state")
     builder.Connect(sensed, sensors.GetInputPort("joint_state"))
@@ -297,12 +313,16 @@ def MakeClampStation(config: StationConfig, meshcat: Meshcat | None = None,
         RandomDistribution.kGaussian, 3, sensor_cfg.sample_period_s))
     builder.Connect(plant.get_reaction_forces_output_port(), sensors.GetInputPort("reaction_forces"))
     builder.Connect(noise.get_output_port(), sensors.GetInputPort("noise"))
-    builder.Connect(plant.get_body_poses_output_port(), sensors.GetInputPort("body_poses"))
+    observer = builder.AddNamedSystem("observer", StationObserver(
+        int(tool_frame.body().index()), tool_frame.GetFixedPoseInBodyFrame(),
+        int(beam.guide_body.index()), beam.X_BG, beam.X_WG_rest))
+    builder.Connect(plant.get_body_poses_output_port(), observer.get_input_port())
 
     builder.ExportInput(plant.get_applied_spatial_force_input_port(), "external_force")
-    for name in ("joint_position_measured", "wrench_measured", "wrench_true", "tool_pose",
-                 "beam_deflection"):
+    for name in ("joint_position_measured", "wrench_measured", "wrench_true"):
         builder.ExportOutput(sensors.GetOutputPort(name), name)
+    for name in READOUT_PORTS:
+        builder.ExportOutput(observer.GetOutputPort(name), name)
     builder.ExportOutput(plant.get_state_output_port(), "plant_state")
     builder.ExportOutput(scene_graph.get_query_output_port(), "query_object")
 
@@ -311,7 +331,7 @@ def MakeClampStation(config: StationConfig, meshcat: Meshcat | None = None,
                                        MeshcatVisualizerParams(role=Role.kIllustration))
         frame_camera(meshcat, config)
         arrow = builder.AddNamedSystem("wrench_arrow", WrenchArrow(meshcat))
-        builder.Connect(sensors.GetOutputPort("tool_pose"), arrow.GetInputPort("tool_pose"))
+        builder.Connect(observer.GetOutputPort("tool_pose"), arrow.GetInputPort("tool_pose"))
         builder.Connect(sensors.GetOutputPort("wrench_measured"), arrow.GetInputPort("wrench"))
 
     diagram = builder.Build()
