@@ -41,7 +41,6 @@ def figures(time_step_s: float, num_links: int) -> dict:
             "beam_axial_N_per_mm": calibration["beam_axial_N_per_mm"],
             **{f"push_{k}": v for k, v in push_summary(push, scenario.push).items()
                if k in ("final_normal_force_N", "max_abs_shear_N", "max_abs_torque_Nm")},
-            "push_realtime_factor": push.realtime_factor,
             "learn_iterations": learned["iterations"],
             "learn_duration_s": learned["duration_s"],
             "learn_final_normal_force_N": learned["final_normal_force_N"],
@@ -59,15 +58,14 @@ def main() -> None:
     sensor = Scenario().station.sensor
     print("| time step (ms) | links | robot normal (N/mm) | beam normal (N/mm) | beam axial (N/mm) "
           "| push final F_z (N) | push peak abs F_x (N) | push peak abs T_y (N m) | learning N_i "
-          "| learning time (s) | learning final F_z (N) | push real-time factor |")
-    print("|" + "---|" * 12)
+          "| learning time (s) | learning final F_z (N) |")
+    print("|" + "---|" * 11)
     for r in rows:
         print(f"| {1e3 * r['time_step_s']:g} | {r['num_links']} | {r['robot_normal_N_per_mm']:.3f} "
               f"| {r['beam_normal_N_per_mm']:.4f} | {r['beam_axial_N_per_mm']:.3f} "
               f"| {r['push_final_normal_force_N']:.3f} | {r['push_max_abs_shear_N']:.2f} "
               f"| {r['push_max_abs_torque_Nm']:.3f} | {r['learn_iterations']} "
-              f"| {r['learn_duration_s']:.1f} | {r['learn_final_normal_force_N']:.2f} "
-              f"| {r['push_realtime_factor']:.1f} |")
+              f"| {r['learn_duration_s']:.1f} | {r['learn_final_normal_force_N']:.2f} |")
     noise = wrench_noise_std(sensor.accuracy_95_fraction, sensor.resolution, [10.0, 7.7, 1.9])
     print(f"\nF/T noise std at (10 N, 7.7 N, 1.9 N m): {noise[0]:.3f} N, {noise[1]:.3f} N, "
           f"{noise[2]:.3f} N m")

@@ -38,7 +38,7 @@ class NormalForcePush(LeafSystem):
         command = context.get_discrete_state(self._command).get_value()
         if context.get_time() < self._start:
             return
-        f_z = self._wrench.Eval(context)[0]
-        dz = np.clip(self._gain * (self._target - f_z), -self._max_step, self._max_step)
+        f_z = float(self._wrench.Eval(context)[0])
+        dz = min(max(self._gain * (self._target - f_z), -self._max_step), self._max_step)
         J = self._kinematics.jacobian(self._q.Eval(context))
         discrete_state.set_value(self._command, command + np.linalg.solve(J, [dz, 0.0, 0.0]))
