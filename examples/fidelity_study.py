@@ -22,7 +22,7 @@ from drake_clamp.experiments.push import push_summary, run_push
 from drake_clamp.scenario import Scenario
 from drake_clamp.station.devices import wrench_noise_std
 
-DEFAULT_PAIRS = "0.0025:10,0.005:10,0.01:10,0.005:6,0.005:14"
+DEFAULT_PAIRS = "0.0025:10,0.005:10,0.01:10,0.005:6,0.005:14,0.01:6"
 
 
 def figures(time_step_s: float, num_links: int) -> dict:
