@@ -1,0 +1,27 @@
+"""The speed benchmark's report: its keys, its cost breakdown and the timing hook."""
+
+import pytest
+
+from drake_clamp.experiments.bench import TIMED_CALLBACKS, benchmark, timed_updates
+from drake_clamp.scenario import Scenario
+from drake_clamp.station.devices import ArmInterface
+
+
+def test_benchmark_reports_the_keys_other_tools_read_and_a_breakdown_that_adds_up():
+    summary = benchmark(Scenario(), duration_s=1.5, repeats=1)
+    for key in ("realtime_factor_bare_plant", "realtime_factor_station",
+                "realtime_factor_closed_loop"):
+        assert summary[key] > 0
+    cost = summary["cost_breakdown"]
+    parts = ["plant", *TIMED_CALLBACKS, "simulator_and_loggers"]
+    assert sum(cost[name] for name in parts) == pytest.approx(cost["total"])
+    assert all(cost[name] > 0 for name in ["plant", *TIMED_CALLBACKS])
+    assert summary["closed_loop_final_normal_force_N"] > 1.0  # the controller pushed
+
+
+def test_timed_updates_restores_the_methods_it_patches():
+    original = ArmInterface._update
+    with timed_updates({"arm_interface": (ArmInterface, ("_update",))}) as totals:
+        assert ArmInterface._update is not original
+        assert totals == {"arm_interface": 0.0}
+    assert ArmInterface._update is original
