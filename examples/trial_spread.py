@@ -7,8 +7,8 @@ with the trial variation on and off (sensor noise alone).
 import argparse
 
 import numpy as np
-from joblib import Parallel, delayed
 
+from drake_clamp.experiments.campaign import Backend, run_tasks
 from drake_clamp.experiments.chapter4 import trial
 from drake_clamp.scenario import Scenario
 
@@ -20,9 +20,9 @@ args = parser.parse_args()
 for enabled in (True, False):
     scenario = Scenario()
     scenario.variation.enabled = enabled
-    results = Parallel(n_jobs=args.jobs)(
-        delayed(trial)(scenario, "heuristic", 1e-3 * args.increment_mm, seed)
-        for seed in range(args.trials))
+    results = run_tasks(trial, [(scenario, "heuristic", 1e-3 * args.increment_mm, seed)
+                                for seed in range(args.trials)], Backend(jobs=args.jobs),
+                        f"variation {'on' if enabled else 'off'}")
     n = np.array([r["iterations"] for r in results])
     print(f"variation {'on ' if enabled else 'off'}: iterations {n.tolist()}, "
           f"{n.mean():.1f} ± {n.std(ddof=1):.1f}; dF_z per increment "
