@@ -82,7 +82,7 @@ def timed_updates(callbacks: dict[str, tuple[type, tuple[str, ...]]]):
     total per name (s); yields the totals.  Patched on the class before the systems are
     built (a LeafSystem binds its update callbacks when it declares them), restored after.
     A callback's time includes the input ports it evaluates (for the sensors: the plant's
-    reaction forces and body poses, computed on demand)."""
+    reaction forces)."""
     totals = {name: 0.0 for name in callbacks}
     originals = []
     for name, (cls, methods) in callbacks.items():

@@ -1,16 +1,15 @@
-"""The robot's and the sensor's real limits: two LeafSystems of the station, plus the
+"""The robot's and the sensor's real limits, the station's kinematic read-outs and the
 Meshcat wrench arrows.
 
 ``ArmInterface`` is the arm's servo interface (command latency, minimum-move deadband,
-trajectory generator or velocity integration, motor lag); ``StationSensors`` holds what the
-station measures (joint encoders, the F/T sensor); ``StationObserver`` gives kinematic
-read-outs for evaluation, computed only when asked for.  Each does all of its work in one periodic update per period and publishes
-from its state through state output ports (no Python output callbacks), because every
-Python callback costs a round trip through the interpreter at 100 Hz.  The device models
-themselves are the plain functions below, each tested by hand.
-
-Both systems are discrete: they sample their inputs at the start of a period and nothing
-has direct feedthrough.  All state lives in the Context.
+trajectory generator or velocity integration, motor lag) and ``StationSensors`` holds what
+the station measures (joint encoders, the F/T sensor).  Both are discrete: each does all of
+its work in one periodic update per period, sampling its inputs at the start of the period,
+and publishes from its state through state output ports (no direct feedthrough, no Python
+output callbacks: every Python callback costs a round trip through the interpreter at
+100 Hz).  ``StationObserver`` gives kinematic read-outs for evaluation, computed only when
+something asks for them.  The device models themselves are the plain functions below, each
+tested by hand.  All state lives in the Context.
 """
 
 from __future__ import annotations
@@ -140,11 +139,10 @@ class ArmInterface(LeafSystem):
         self._position = interface == "position"
         self._dt = float(period_s)
         self._latency = int(latency_steps)
-        self._limit = np.broadcast_to(np.asarray(velocity_limit_rad_per_s, dtype=float), (n,)).copy()
+        self._limit = np.broadcast_to(np.asarray(velocity_limit_rad_per_s, dtype=float), (n,)).tolist()
         self._accel = acceleration_limit_rad_per_s2
         self._min_move = np.broadcast_to(np.asarray(min_move_rad, dtype=float), (n,)).tolist()
-        self._alpha_list = lag_factor(velocity_time_constant_s, period_s).tolist()
-        self._limit_list = self._limit.tolist()
+        self._alpha = lag_factor(velocity_time_constant_s, period_s).tolist()
         self._command = self.DeclareVectorInputPort(
             "joint_position_command" if self._position else "joint_velocity_command", n)
         hold = q0 if self._position else np.zeros(n)
@@ -178,10 +176,10 @@ class ArmInterface(LeafSystem):
             discrete_state.set_value(self._reference, q_ref + v_ref)
         else:
             q_ref = [q + min(max(v, -limit), limit) * dt
-                     for q, v, limit in zip(reference.tolist(), arrived, self._limit_list)]
+                     for q, v, limit in zip(reference.tolist(), arrived, self._limit)]
             discrete_state.set_value(self._reference, q_ref)
         q_motor = context.get_discrete_state(self._motor).get_value()[:n].tolist()
-        q_new = [q + alpha * (r - q) for q, r, alpha in zip(q_motor, q_ref, self._alpha_list)]
+        q_new = [q + alpha * (r - q) for q, r, alpha in zip(q_motor, q_ref, self._alpha)]
         discrete_state.set_value(self._motor, q_new + [(b - a) / dt for a, b in zip(q_motor, q_new)])
         if not self._position:
             discrete_state.set_value(self._setpoint, q_new)
@@ -190,14 +188,9 @@ class ArmInterface(LeafSystem):
 def wrench_noise_std(accuracy_95_fraction, resolution, reading) -> np.ndarray:
     """Per-channel standard deviation of the F/T noise at ``reading`` = [F_z, F_x, T_y]:
     sqrt((a |w| / 1.96)^2 + (r / sqrt(12))^2) (see ``SensorConfig``)."""
-    scale, floor = wrench_noise_constants(accuracy_95_fraction, resolution)
-    return np.hypot(scale * np.abs(reading), floor)
-
-
-def wrench_noise_constants(accuracy_95_fraction, resolution) -> tuple[np.ndarray, np.ndarray]:
-    """``(a / 1.96, r / sqrt(12))`` of ``wrench_noise_std``, per channel."""
-    return (np.asarray(accuracy_95_fraction, dtype=float) / 1.96,
-            np.asarray(resolution, dtype=float) / np.sqrt(12.0))
+    a = np.asarray(accuracy_95_fraction, dtype=float)
+    r = np.asarray(resolution, dtype=float)
+    return np.hypot(a * np.abs(reading) / 1.96, r / np.sqrt(12.0))
 
 
 def contact_wrench_map(X_JcT: RigidTransform) -> np.ndarray:
@@ -245,8 +238,8 @@ class StationSensors(LeafSystem):
         self._resolution = float(encoder_resolution_rad)
         self._joint_index = int(sensor_joint_index)
         self._wrench_map = contact_wrench_map(X_JcT)
-        self._noise_scale, self._noise_floor = wrench_noise_constants(accuracy_95_fraction,
-                                                                      resolution)
+        self._accuracy = np.asarray(accuracy_95_fraction, dtype=float)
+        self._ft_resolution = np.asarray(resolution, dtype=float)
         self._tare_time = float(tare_time_s)
         self._drift = np.asarray(drift_per_s, dtype=float)
         self._joint_state = self.DeclareVectorInputPort("joint_state", 2 * n)
@@ -280,7 +273,7 @@ class StationSensors(LeafSystem):
         offset = raw if t <= self._tare_time + 1e-12 \
             else context.get_discrete_state(self._offset).get_value()
         true = raw - offset
-        std = np.hypot(self._noise_scale * np.abs(true), self._noise_floor)  # wrench_noise_std
+        std = wrench_noise_std(self._accuracy, self._ft_resolution, true)
         drift = self._drift * max(t - self._tare_time, 0.0)
         discrete_state.set_value(self._true, true)
         discrete_state.set_value(self._measured, true + drift + std * self._noise.Eval(context))

@@ -288,8 +288,6 @@ def MakeClampStation(config: StationConfig, meshcat: Meshcat | None = None,
 
     arm_cfg = config.arm
     period = arm_cfg.command_period_s
-    if interface not in ("position", "velocity"):
-        raise ValueError(f"interface must be 'position' or 'velocity' (got {interface!r})")
     motor = builder.AddNamedSystem("arm_interface", ArmInterface(
         interface, q0, period, int(round(arm_cfg.command_latency_s / period)),
         arm_cfg.joint_velocity_limit_rad_per_s, arm_cfg.velocity_time_constant_s,
