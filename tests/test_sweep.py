@@ -8,6 +8,7 @@ import pytest
 
 from drake_clamp.cli import main
 from drake_clamp.experiments.sweep import REPORTED, plan_sweep
+from drake_clamp.report.markdown import sweep_table
 from drake_clamp.report.plots import plot_sweep
 from drake_clamp.scenario import Scenario
 
@@ -89,6 +90,20 @@ def test_the_plot_draws_flags_choices_and_missing_values(tmp_path):
     for key in ("succeeded", "fastest_acceptable_speed"):
         path = plot_sweep(summary, key, tmp_path / f"{key}.png")
         assert path.stat().st_size > 10_000
+
+
+def test_the_table_says_why_each_failed_point_stopped():
+    summary = {"fields": ["station.beam.thickness_m"], "points": [
+        {"params": {"station.beam.thickness_m": 0.004},
+         "summary": {"succeeded": True, "failure_reason": ""}},
+        {"params": {"station.beam.thickness_m": 0.005},
+         "summary": {"succeeded": False, "failure_reason": "torque over its safety limit"}},
+        {"params": {"station.beam.thickness_m": 0.006},
+         "summary": {"learning_succeeded": False, "learning_failure_reason": "shear"}}]}
+    table = sweep_table(summary, ["succeeded"]).splitlines()
+    assert table[-3:] == ["Why the failed points stopped:",
+                          "- station.beam.thickness_m = 0.005: torque over its safety limit",
+                          "- station.beam.thickness_m = 0.006: shear"]
 
 
 def test_a_stiffness_sweep_reaches_each_target_and_a_thicker_beam_twists_more(tmp_path):

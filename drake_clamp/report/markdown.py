@@ -378,4 +378,23 @@ def sweep_table(summary: dict, keys) -> str:
         cells = [format_value(point["params"][field]) for field in fields]
         cells += [_sweep_cell(point["summary"].get(key)) for key in keys]
         lines.append("| " + " | ".join(cells) + " |")
+    failures = sweep_failures(summary)
+    if failures:
+        lines += ["", "Why the failed points stopped:", *(f"- {line}" for line in failures)]
     return "\n".join(lines)
+
+
+def sweep_failures(summary: dict) -> list[str]:
+    """One line per failed run of a sweep: the point's swept values and each non-empty
+    ``failure_reason`` in its summary (``failure_reason``, or a nested one such as
+    ``learning_failure_reason``)."""
+    from drake_clamp.experiments.sweep import format_value
+
+    lines = []
+    for point in summary["points"]:
+        where = ", ".join(f"{field} = {format_value(value)}"
+                          for field, value in point["params"].items())
+        for key, value in point["summary"].items():
+            if key.endswith("failure_reason") and isinstance(value, str) and value:
+                lines.append(f"{where}: {value}")
+    return lines
