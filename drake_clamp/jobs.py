@@ -113,7 +113,8 @@ def learn(scenario: Scenario, out: Path, algorithm: str = "heuristic", meshcat=N
     location_mm = 1e3 * scenario.station.tool_location_m
     say(f"learning ({algorithm}) at X_w = {location_mm:.1f} mm to {c.target_normal_force_N:g} N "
         f"(|F_x| <= {c.shear_threshold_N} N, |T_y| <= {c.torque_threshold_Nm} N m) ...")
-    result = run_interaction(scenario, algorithm, meshcat=meshcat)
+    result = run_interaction(scenario, algorithm, meshcat=meshcat,
+                             reference="every" if algorithm == "stiffness" else "none")
     write_meshcat_html(meshcat, out / "learn.html")
     log_path = write_log(result.log, out / LOG_NAME)
     summary = {**result.summary, "algorithm": algorithm, "log_path": str(log_path)}
@@ -123,12 +124,24 @@ def learn(scenario: Scenario, out: Path, algorithm: str = "heuristic", meshcat=N
                 f"{summary['duration_s']:.0f} s",
                 bands=[c.target_normal_force_N, c.shear_threshold_N, c.torque_threshold_Nm],
                 log=result.log)
+    if result.stiffness_reference is not None:
+        from drake_clamp.report.plots import plot_stiffness_tracking
+        plot_stiffness_tracking(result, out / "learn_stiffness.png",
+                                f"K_m over the run ({scenario.stiffness.filter} filter, "
+                                f"{scenario.stiffness.start} start): estimate against the "
+                                "station's true K_m")
     write_json(out / "learn_summary.json", summary)
     state = "succeeded" if summary["succeeded"] else f"FAILED: {summary['failure_reason']}"
     say(f"learning ({algorithm}) {state}\n  {summary['iterations']} steps "
         f"({summary['increments']} increments, {summary['corrections']} corrections) in "
         f"{summary['duration_s']:.1f} s, final F_z {summary['final_normal_force_N']:.2f} N; "
         f"log {log_path}")
+    if "kalman_updates" in summary:
+        start, final = (summary.get(f"stiffness_relative_error_{k}") for k in ("after_probes", "final"))
+        say(f"  K_m: {summary['probes']} probes, {summary['kalman_updates']} filter updates after "
+            f"them; relative error to the station's true K_m "
+            f"{'n/a' if start is None else f'{start:.3f}'} at the start, "
+            f"{'n/a' if final is None else f'{final:.3f}'} at the end")
     return summary
 
 
@@ -196,7 +209,7 @@ def compare_stiffness(scenario: Scenario, out: Path, trials: int, backend: Backe
     included) and ``backend`` (where it ran)."""
     from drake_clamp.experiments.chapter4 import campaign, example_trials, threshold_procedure
     from drake_clamp.report.markdown import table_markdown
-    from drake_clamp.report.plots import plot_campaign, plot_wrench
+    from drake_clamp.report.plots import plot_campaign, plot_stiffness_tracking, plot_wrench
 
     cells_per_method = cells_per_method or scenario.compare.cells_per_method
     out = prepare_report_dir(out)
@@ -205,7 +218,7 @@ def compare_stiffness(scenario: Scenario, out: Path, trials: int, backend: Backe
     thresholds = threshold_procedure(scenario)
     say(f"  thresholds: |F_x| {thresholds['shear_threshold_N']:.2f} N (thesis 7.5), "
         f"|T_y| {thresholds['torque_threshold_Nm']:.3f} N m (thesis 0.15)")
-    say(f"campaign: heuristic and two variants of Algorithm 3 x {cells_per_method} increments x "
+    say(f"campaign: heuristic and four setups of Algorithm 3 x {cells_per_method} increments x "
         f"{trials} trials, joint sensor on the {scenario.station.arm.joint_sensor} side ...")
     start = time.perf_counter()
     summary = campaign(scenario, trials, backend, say, cells_per_method)
@@ -219,15 +232,27 @@ def compare_stiffness(scenario: Scenario, out: Path, trials: int, backend: Backe
                   f"Time to reach {target:g} N")
     plot_campaign(summary, "correction_share_percent", "correction steps N_c (% of N_i)",
                   out / "correction_share.png", "Share of correction steps (Fig. 4.6)")
-    for (row, trial, result), figure in zip(example_trials(scenario, summary), ("4.4", "4.5", "4.5")):
+    estimates = []
+    for row, trial, result in example_trials(scenario, summary):
         c = scenario.heuristic if trial["algorithm"] == "heuristic" else scenario.stiffness
+        figure = "4.4" if trial["algorithm"] == "heuristic" else "4.5"
         outcome = "succeeded" if trial["succeeded"] else f"failed: {trial['failure_reason']}"
-        plot_wrench(result.trace, out / f"trial_{trial['algorithm']}_{trial['variant']}.png",
-                    f"Fig. {figure}: {trial['algorithm']} ({trial['variant']}), dF_z = "
+        plot_wrench(result.trace, out / f"trial_{trial['algorithm']}_{trial['method']}.png",
+                    f"Fig. {figure}: {trial['algorithm']} ({trial['method']}), dF_z = "
                     f"{row['normal_force_increment_N']:.2f} N, N_i = {trial['iterations']}, "
                     f"{outcome}",
                     bands=[c.target_normal_force_N, c.shear_threshold_N, c.torque_threshold_Nm],
                     log=result.log)
+        if result.stiffness_reference is not None:
+            plot_stiffness_tracking(result, out / f"stiffness_{trial['method']}.png",
+                                    f"K_m over the Fig. 4.5 trial ({trial['method']}): estimate "
+                                    "against the station's true K_m")
+            estimates.append({"method": trial["method"], "seed": trial["seed"],
+                              **{key: result.summary.get(key) for key in (
+                                  "kalman_updates", "probes",
+                                  "stiffness_relative_error_after_probes",
+                                  "stiffness_relative_error_final")}})
+    summary["example_estimates"] = estimates
     public = {k: v for k, v in summary.items() if k != "trials"}
     (out / "table_4_2.md").write_text(table_markdown(public) + "\n")
     write_json(out / "compare_stiffness.json", public)

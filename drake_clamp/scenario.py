@@ -175,6 +175,8 @@ def flag(default: bool):
 
 JOINT_SENSORS = ("link", "motor")
 STIFFNESS_VARIANTS = ("joint_by_joint", "synchronized")
+STIFFNESS_FILTERS = ("matrix", "elementwise")
+STIFFNESS_STARTS = ("probes", "model")
 START_POSES = ("kinematic", "map")
 PRIOR_MEANS = ("zero", "kinematic")  # pose_map.prior_mean
 
@@ -509,11 +511,31 @@ class StiffnessConfig(InteractionConfig):
     increment is applied and recorded in turn, so that each record measures one column of
     K_m (Eq. 4.8).  ``"synchronized"`` is ours: the whole K^-1 move of an increment is
     applied to all joints as one synchronized move, which avoids the shear of one joint's
-    share moving alone; since such a move confounds the columns, K_m is then the probes'
-    estimate, refined only by single-joint moves (the probes).  The default is
-    ``"synchronized"`` because under the shared safety limits (``SafetyConfig``) the
-    as-written variant trips the shear limit in its first increments on the thesis's beam
-    (``drake-clamp compare-stiffness`` runs and reports both).
+    share moving alone.  The default is ``"synchronized"`` because under the shared safety
+    limits (``SafetyConfig``) the as-written variant trips the shear limit in its first
+    increments on the thesis's beam (``drake-clamp compare-stiffness`` runs and reports both).
+
+    ``filter`` (``drake_clamp.learning.kalman``): ``"matrix"`` (ours, the default) is one
+    Kalman filter over the nine elements, updated by every recorded move (probes,
+    increments, corrections, in either variant) through dW = K dtheta with the sensed change
+    of all three joints; ``"elementwise"`` is the thesis's per-element filters (Eqs.
+    4.10-4.17), which learn only from moves commanded on one joint (in the synchronized
+    variant: none after the probes) and attribute the wrench change to that joint alone.
+    On this station a commanded move of one joint moves the others by up to 90% as much
+    (they are coupled through the workpiece), so that attribution is far off.
+
+    ``process_noise_per_N`` (matrix filter): the random walk of the estimate, per row
+    [F_z, F_x, T_y], as a fraction of the row's norm per newton of F_z change.  Measured on
+    the station: the true K_m (``reference_joint_stiffness``) along a clamping to 10 N on the
+    thesis's beam changes by these fractions per newton (the beam's tip turns with the load,
+    and the tool-frame wrench turns with it), ``examples/stiffness_drift.py`` prints them.
+
+    ``start``: ``"probes"`` (Algorithm 3: the initialization probes, ``probes_per_joint``)
+    or ``"model"`` (no probes: the workpiece's nominal stiffness through the arm's
+    kinematics, ``ClampStation.nominal_joint_stiffness``, with a prior standard deviation of
+    ``prior_relative_std`` of each row's norm on every element; matrix filter only).  The
+    model was 2-11% off the true K_m (Frobenius, per row at most 11%) on the thesis's beam
+    and on 4 mm and 335 mm variants, for either joint sensor; 0.2 covers that twice.
     """
 
     normal_force_increment_N: float = positive(1.0)
@@ -526,9 +548,17 @@ class StiffnessConfig(InteractionConfig):
     max_condition: float = positive(1e6)
     max_joint_step_rad: float = positive(0.05)
     max_steps: int = integer(200, minimum=1)
+    filter: str = choice(STIFFNESS_FILTERS, "matrix")
+    process_noise_per_N: list[float] = non_negative(
+        factory=lambda: [0.09, 0.002, 0.02], length3=PER_CHANNEL)
+    start: str = choice(STIFFNESS_STARTS, "probes")
+    prior_relative_std: float = positive(0.2)
 
     def check(self, scenario, prefix: str) -> None:
         super().check(scenario, prefix)
+        if self.start == "model" and self.filter != "matrix":
+            raise ScenarioError(f"{prefix}start", "'model' needs filter: matrix (the thesis's "
+                                "elementwise filter starts from its probes)")
         variation = scenario.variation
         # The bound below reads the variation's spread: report a bad spread as its own.
         variation.check(scenario, "variation.")

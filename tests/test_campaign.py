@@ -107,11 +107,11 @@ def test_a_campaign_on_a_dask_cluster_gives_the_same_table_as_on_joblib(cluster,
     config.write_text(SHORT)
     scenario = load_scenario(config)
     on_joblib = campaign(scenario, trials=2, backend=Backend("joblib", 2), cells_per_method=1)
-    assert len(on_joblib["rows"]) == 3
-    assert [(t["algorithm"], t["variant"], t["seed"]) for t in on_joblib["trials"]] == [
-        (algorithm, variant, seed) for algorithm, variant in
-        (("heuristic", "as_written"), ("stiffness", "joint_by_joint"),
-         ("stiffness", "synchronized")) for seed in (0, 1)]
+    assert len(on_joblib["rows"]) == 5  # the heuristic and four setups of Algorithm 3
+    assert [(t["method"], t["seed"]) for t in on_joblib["trials"]] == [
+        (method, seed) for method in ("as_written", "joint_by_joint", "synchronized",
+                                      "synchronized_6_probes", "synchronized_model_start")
+        for seed in (0, 1)]
 
     # The job around the campaign: the threshold procedure and the example trials (Figs. 4.4
     # and 4.5) are not what this test is about.

@@ -63,7 +63,8 @@ def test_table_rows_are_means_and_sample_deviations_and_the_ratios_use_the_neare
                 "iterations": iterations, "correction_share_percent": 100 * corrections / iterations,
                 "final_normal_force_N": final, "peak_abs_shear_N": 5.0 + iterations / 100,
                 "peak_abs_torque_Nm": 0.1, "duration_s": duration, "succeeded": succeeded,
-                "failure_reason": "" if succeeded else "shear force over its safety limit"}
+                "failure_reason": "" if succeeded else "shear force over its safety limit",
+                "kalman_updates": iterations if algorithm == "stiffness" else 0}
 
     heuristic = cell_row("heuristic", "as_written", 1.03,
                      [fake("heuristic", 1.0, 46, 34, 60.0, final=10.0),
@@ -86,4 +87,5 @@ def test_table_rows_are_means_and_sample_deviations_and_the_ratios_use_the_neare
     assert ratios_at_1N(rows, "joint_by_joint")["time_ratio_at_1N"] is None
     text = table_markdown({"rows": [heuristic, synchronized]})
     assert "48.0 ± 2.8" in text and "| stiffness, synchronized | 1.00 | 12.0 ± 0.0" in text
+    assert synchronized["kalman_updates_mean"] == 12 and heuristic["kalman_updates_mean"] == 0
     assert "| 5.5 (5.5 ± 0.0) |" in text  # peak shear: the worst trial, then mean ± std

@@ -3,7 +3,9 @@
 import numpy as np
 import pytest
 
-from drake_clamp.learning.kalman import column_measurements, initial_estimate, kalman_update
+from drake_clamp.learning.kalman import (column_measurements, initial_estimate, kalman_update,
+                                         least_squares_estimate, matrix_kalman_update,
+                                         process_noise)
 from drake_clamp.scenario import SafetyConfig, StiffnessConfig
 from drake_clamp.station.devices import deadband_step
 from drake_clamp.learning.record import StepKind, make_record
@@ -91,6 +93,117 @@ def test_estimator_converges_to_the_stiffness_of_a_linear_spring_system():
     P = estimator.GetOutputPort("stiffness_variance").Eval(context).reshape(3, 3)
     assert np.allclose(K_hat, K_true, rtol=0.05, atol=2.0)
     assert np.all(P > 0)
+
+
+def test_the_matrix_filter_on_a_single_joint_move_is_the_thesis_column_update():
+    """Joint 2 moves alone by 0.004 rad: with a diagonal P and no process noise the nine-state
+    filter updates column 2 exactly as the thesis's three scalar filters (Eq. 4.17 with
+    Q = R / dtheta^2) and leaves the other columns alone."""
+    K = np.array([[100.0, 50.0, -20.0], [1000.0, 2000.0, 900.0], [5.0, 40.0, 50.0]])
+    P = np.diag(np.array([[4.0, 25.0, 9.0], [100.0, 400.0, 100.0], [1.0, 0.25, 1.0]]).ravel())
+    R = np.array([1e-3, 4e-2, 1e-6])
+    dtheta = np.array([0.0, 0.004, 0.0])
+    dW = np.array([0.26, 8.2, 0.1604])  # y = dW / 0.004 = [65, 2050, 40.1]
+    k, P_new = matrix_kalman_update(K.ravel(), P, dW, dtheta, R, np.zeros(9))
+    K_new, P_new = k.reshape(3, 3), np.diag(P_new).reshape(3, 3)
+    for r in range(3):
+        Q = R[r] / 0.004**2  # 62.5, 2500, 0.0625
+        expected = kalman_update(K[r, 1], P[3 * r + 1, 3 * r + 1], dW[r] / 0.004, Q)
+        assert (K_new[r, 1], P_new[r, 1]) == pytest.approx(expected)
+    # By hand, row F_z: alpha = 25 / (25 + 62.5) = 2/7, k = 50 + (2/7)(65 - 50) = 54.29.
+    assert K_new[0, 1] == pytest.approx(50.0 + 2.0 / 7.0 * 15.0)
+    assert np.array_equal(K_new[:, [0, 2]], K[:, [0, 2]])
+    assert np.array_equal(P_new[:, [0, 2]], np.diag(P).reshape(3, 3)[:, [0, 2]])
+
+
+def test_the_matrix_filter_learns_from_a_move_of_every_joint():
+    """P = p I, a move of two joints, one channel by hand: S = p |dtheta|^2 + R,
+    k_ri += p dtheta_i (dW - K dtheta) / S."""
+    p, R = 100.0, 0.5
+    K = np.zeros((3, 3))
+    dtheta = np.array([0.01, -0.02, 0.0])
+    dW = np.array([1.0, 0.0, 0.0])
+    k, P = matrix_kalman_update(K.ravel(), p * np.eye(9), dW, dtheta, np.full(3, R), np.zeros(9))
+    S = p * 5e-4 + R  # 0.55
+    assert k[:3] == pytest.approx([p * 0.01 / S, -p * 0.02 / S, 0.0])
+    assert np.allclose(k[3:], 0.0)
+    # The variance falls along the move's direction only: P_00 = p - p^2 dtheta_0^2 / S.
+    assert P[0, 0] == pytest.approx(p - p**2 * 1e-4 / S) and P[2, 2] == pytest.approx(p)
+    # Process noise adds to the prior before the update: with R -> 0 the move is fitted.
+    k, _ = matrix_kalman_update(K.ravel(), p * np.eye(9), dW, dtheta, np.full(3, 1e-12),
+                                np.full(9, 50.0))
+    assert k[:3] @ dtheta == pytest.approx(1.0)
+
+
+def test_least_squares_start_recovers_a_linear_stiffness_with_coupled_moves():
+    """Probe moves of one commanded joint that move the others too (as on the station):
+    the least-squares start recovers K exactly where Eq. 4.8's attribution is far off."""
+    K_true = np.array([[77.0, -73.0, -140.0], [2075.0, 3866.0, 2214.0], [7.5, 48.7, 49.9]])
+    dtheta = np.array([[0.0035, -0.0005, -0.0003], [-0.0043, 0.005, -0.0006],
+                       [-0.0024, -0.0006, 0.0057]])
+    dtheta = np.vstack([dtheta, -dtheta])
+    dW = dtheta @ K_true.T
+    K, P, R = least_squares_estimate(dW, dtheta, np.full(3, 1e-6))
+    assert np.allclose(K, K_true) and np.allclose(R, 1e-6)  # no residual: the floor
+    assert np.allclose(P[:3, :3], 1e-6 * np.linalg.inv(dtheta.T @ dtheta))
+    attributed = dW[1] / dtheta[1, 1]  # Eq. 4.8: all of the change to joint 2
+    assert abs(attributed[1] - K_true[1, 1]) > 0.3 * K_true[1, 1]
+    with pytest.raises(ValueError, match="span"):
+        least_squares_estimate(dW[[0, 3]], dtheta[[0, 3]], np.zeros(3))
+
+
+def test_process_noise_is_a_fraction_of_each_row_per_newton():
+    K = np.array([[3.0, 4.0, 0.0], [0.0, 0.0, 10.0], [1.0, 0.0, 0.0]])  # row norms 5, 10, 1
+    W = process_noise(K, [0.1, 0.01, 0.2], force_change_N=-2.0)
+    assert np.allclose(W, np.repeat([(0.1 * 5 * 2) ** 2, (0.01 * 10 * 2) ** 2, (0.2 * 2) ** 2], 3))
+
+
+@pytest.mark.parametrize("filter", ["matrix", "elementwise"])
+def test_the_estimator_counts_its_updates_for_single_and_multi_joint_moves(filter):
+    """After six probes: a move of joint 1 alone updates both filters; a move of all joints
+    (a synchronized increment or a correction) only the matrix filter."""
+    K_true = np.array([[120.0, -130.0, -170.0], [1400.0, 1800.0, 930.0], [-4.0, 37.0, 42.0]])
+    estimator = StiffnessEstimator(6, 0.002, [1.0, 1.0, 1e-4], 0.01, filter=filter,
+                                   process_noise_per_N=[0.05, 0.01, 0.01],
+                                   sensor_noise=([0.01, 0.0125, 0.015], [1 / 16, 1 / 16, 1 / 752]))
+    context = estimator.CreateDefaultContext()
+    theta, t = np.zeros(3), 0.0
+    _record(estimator, context, t, np.zeros(3), theta, theta)
+    for n in range(6):
+        step = np.zeros(3)
+        step[n // 2] = 0.006 if n % 2 == 0 else -0.006
+        theta, t = theta + step, t + 1.0
+        _record(estimator, context, t, K_true @ theta, theta, theta)
+    assert estimator.updates(context) == 0
+    K_probes = estimator.GetOutputPort("stiffness_estimate").Eval(context).reshape(3, 3)
+    assert np.allclose(K_probes, K_true, rtol=1e-6)  # noise-free probes of a linear spring
+    single = theta + [0.01, 0.0, 0.0]
+    _record(estimator, context, t + 1.0, K_true @ single, single, single)
+    assert estimator.updates(context) == 1
+    every = single + [0.01, -0.01, 0.02]
+    _record(estimator, context, t + 2.0, K_true @ every, every, every)
+    assert estimator.updates(context) == (2 if filter == "matrix" else 1)
+
+
+def test_a_model_prior_replaces_the_probes_and_the_filter_learns_from_there():
+    K_true = np.array([[120.0, -130.0, -170.0], [1400.0, 1800.0, 930.0], [-4.0, 37.0, 42.0]])
+    K0 = 1.1 * K_true
+    std = 0.2 * np.linalg.norm(K0, axis=1)
+    estimator = StiffnessEstimator(0, 0.002, [1.0, 1.0, 1e-4], 0.01, filter="matrix",
+                                   sensor_noise=([0.01, 0.0125, 0.015], [1 / 16, 1 / 16, 1 / 752]),
+                                   prior=(K0, np.diag(np.repeat(std**2, 3))))
+    context = estimator.CreateDefaultContext()
+    assert np.allclose(estimator.GetOutputPort("stiffness_estimate").Eval(context), K0.ravel())
+    rng = np.random.default_rng(0)
+    theta = np.zeros(3)
+    _record(estimator, context, 0.0, np.zeros(3), theta, theta)
+    for n in range(30):
+        theta = theta + rng.uniform(-0.01, 0.01, 3)
+        _record(estimator, context, n + 1.0, K_true @ theta, theta, theta)
+    assert estimator.updates(context) == 30
+    K = estimator.GetOutputPort("stiffness_estimate").Eval(context).reshape(3, 3)
+    assert np.linalg.norm(K - K_true) / np.linalg.norm(K_true) < 0.01 < \
+        np.linalg.norm(K0 - K_true) / np.linalg.norm(K_true)
 
 
 def test_stiffness_moves_solve_and_fall_back_on_a_singular_matrix():

@@ -38,25 +38,60 @@ def increment_force_changes(log: InteractionLog) -> np.ndarray:
                      if kinds[k] == "increment" and log.accepted[k - 1]])
 
 
-METHODS = (("heuristic", "as_written"), ("stiffness", "joint_by_joint"), ("stiffness", "synchronized"))
+# (algorithm, variant, estimator start, probes per joint): the heuristic; Algorithm 3 as
+# written; ours, synchronized, from the thesis's twelve probes, from six (one +/- pair per
+# joint, enough for the matrix filter's least squares) and from the model with no probes.
+METHODS = (("heuristic", "as_written", None, None),
+           ("stiffness", "joint_by_joint", "probes", 2),
+           ("stiffness", "synchronized", "probes", 2),
+           ("stiffness", "synchronized", "probes", 1),
+           ("stiffness", "synchronized", "model", 0))
 
 
-def trial(scenario: Scenario, algorithm: str, increment: float, seed: int,
-          variant: str | None = None) -> dict:
-    """One trial: ``increment`` is dz (m) for the heuristic, dF_z (N) for the stiffness one
-    (``variant``, default the scenario's ``stiffness.variant``).  The seed draws the sensor
-    noise and the trial's variation."""
+def method_key(variant: str, start: str | None, probes_per_joint: int | None) -> str:
+    """The method's name in rows and ratios: the variant, and the start if not the twelve
+    probes (``synchronized``, ``synchronized_6_probes``, ``synchronized_model_start``)."""
+    if start == "model":
+        return f"{variant}_model_start"
+    if probes_per_joint not in (None, 2):
+        return f"{variant}_{6 * probes_per_joint}_probes"
+    return variant
+
+
+def configured(scenario: Scenario, algorithm: str, increment: float, variant: str | None = None,
+               start: str | None = None, probes_per_joint: int | None = None) -> Scenario:
+    """``scenario`` with one cell's settings: ``increment`` is dz (m) for the heuristic, dF_z
+    (N) for the stiffness one; ``variant``, ``start`` and ``probes_per_joint`` default to the
+    scenario's own."""
     scenario = copy.deepcopy(scenario)
     if algorithm == "heuristic":
         scenario.heuristic.increment_m = increment
-        variant = "as_written"
+        return scenario
+    c = scenario.stiffness
+    c.normal_force_increment_N = increment
+    c.variant = variant or c.variant
+    c.start = start or c.start
+    c.probes_per_joint = probes_per_joint or c.probes_per_joint
+    return scenario
+
+
+def trial(scenario: Scenario, algorithm: str, increment: float, seed: int,
+          variant: str | None = None, start: str | None = None,
+          probes_per_joint: int | None = None) -> dict:
+    """One trial of ``configured(...)``.  The seed draws the sensor noise and the trial's
+    variation."""
+    scenario = configured(scenario, algorithm, increment, variant, start, probes_per_joint)
+    if algorithm == "heuristic":
+        variant, method = "as_written", "as_written"
     else:
-        scenario.stiffness.normal_force_increment_N = increment
-        scenario.stiffness.variant = variant = variant or scenario.stiffness.variant
+        c = scenario.stiffness
+        variant, method = c.variant, method_key(c.variant, c.start, c.probes_per_joint)
     result = run_interaction(scenario, algorithm, seed=seed)
     s = result.summary
     changes = increment_force_changes(result.log) if algorithm == "heuristic" else None
-    return {"algorithm": algorithm, "variant": variant, "seed": seed, "increment": increment,
+    return {"algorithm": algorithm, "variant": variant, "method": method, "seed": seed,
+            "increment": increment, "kalman_updates": s.get("kalman_updates", 0),
+            "start": s.get("stiffness_start"),
             "normal_force_increment_N": float(np.mean(changes))
             if algorithm == "heuristic" and len(changes) else increment,
             "iterations": s["iterations"], "corrections": s["corrections"],
@@ -92,26 +127,30 @@ def campaign(scenario: Scenario, trials: int | None = None, backend: Backend = L
     cells_per_method = scenario.compare.cells_per_method if cells_per_method is None \
         else cells_per_method
     gain = heuristic_force_gain_N_per_m(scenario)
-    cells = [("heuristic", "as_written", target / gain, target)
+    cells = [(METHODS[0], target / gain, target)
              for target in nearest_increments(HEURISTIC_INCREMENTS_N, cells_per_method)]
-    cells += [("stiffness", variant, target, target) for _, variant in METHODS[1:]
+    cells += [(method, target, target) for method in METHODS[1:]
               for target in nearest_increments(STIFFNESS_INCREMENTS_N, cells_per_method)]
-    tasks = [(algorithm, variant, increment, target, seed)
-             for algorithm, variant, increment, target in cells for seed in range(trials)]
+    tasks = [(method, increment, target, seed)
+             for method, increment, target in cells for seed in range(trials)]
     progress(f"  pilot: heuristic dF_z per mm of dz = {1e-3 * gain:.3f} N/mm; "
              f"{len(tasks)} trials on {backend.description}")
-    results = run_tasks(trial, [(scenario, algorithm, increment, seed, variant)
-                                for algorithm, variant, increment, _, seed in tasks],
+    results = run_tasks(trial, [(scenario, algorithm, increment, seed, variant, start, probes)
+                                for (algorithm, variant, start, probes), increment, _, seed in tasks],
                         backend, "Table 4.2 trials")
     for result, task in zip(results, tasks):
-        result["target_increment_N"] = task[3]
+        result["target_increment_N"] = task[2]
     rows = []
-    for algorithm, variant, _, target in cells:
-        cell = [r for r in results if r["variant"] == variant and r["algorithm"] == algorithm
-                and r["target_increment_N"] == target]
-        rows.append(cell_row(algorithm, variant, target, cell))
-    by_variant = {variant: ratios_at_1N(rows, variant) for _, variant in METHODS[1:]}
-    chosen = scenario.stiffness.variant
+    for (algorithm, variant, start, probes), _, target in cells:
+        key = "as_written" if algorithm == "heuristic" else method_key(variant, start, probes)
+        cell = [r for r in results if r["method"] == key and r["target_increment_N"] == target]
+        rows.append(cell_row(algorithm, variant, target, cell, key, start))
+    by_variant = {method_key(variant, start, probes): ratios_at_1N(rows, method_key(variant, start, probes))
+                  for _, variant, start, probes in METHODS[1:]}
+    c = scenario.stiffness
+    chosen = method_key(c.variant, c.start, c.probes_per_joint)
+    if chosen not in by_variant:  # a scenario's own method outside the table: its variant
+        chosen = c.variant
     safety = scenario.safety
     return {"rows": rows, "trials_per_cell": trials,
             "iteration_ratio_at_1N": by_variant[chosen]["iteration_ratio_at_1N"],
@@ -124,7 +163,8 @@ def campaign(scenario: Scenario, trials: int | None = None, backend: Backend = L
             "heuristic_force_gain_N_per_mm": 1e-3 * gain, "trials": results}
 
 
-def cell_row(algorithm: str, variant: str, target: float, cell: list[dict]) -> dict:
+def cell_row(algorithm: str, variant: str, target: float, cell: list[dict],
+             method: str | None = None, start: str | None = None) -> dict:
     """One row of Table 4.2: means and sample deviations over a cell's trials."""
     def stat(key):
         values = np.array([r[key] for r in cell], dtype=float)
@@ -137,7 +177,9 @@ def cell_row(algorithm: str, variant: str, target: float, cell: list[dict]) -> d
     final_mean, final_std = stat("final_normal_force_N")
     shear_mean, shear_std = stat("peak_abs_shear_N")
     succeeded = [r["succeeded"] for r in cell]
-    return {"algorithm": algorithm, "variant": variant, "target_increment_N": target,
+    return {"algorithm": algorithm, "variant": variant, "method": method or variant,
+            "start": start, "target_increment_N": target,
+            "kalman_updates_mean": stat("kalman_updates")[0],
             "normal_force_increment_N": f_mean, "normal_force_increment_std_N": f_std,
             "iterations_mean": n_mean, "iterations_std": n_std,
             "correction_share_percent_mean": c_mean, "correction_share_percent_std": c_std,
@@ -156,7 +198,7 @@ def ratios_at_1N(rows: list[dict], variant: str) -> dict:
     time (duration means), or None where a cell has a failed trial (a failed run's count
     and duration are not the cost of a clamping)."""
     def nearest(algorithm, name):
-        candidates = [r for r in rows if r["algorithm"] == algorithm and r["variant"] == name]
+        candidates = [r for r in rows if r["algorithm"] == algorithm and r["method"] == name]
         return min(candidates, key=lambda r: abs(r["normal_force_increment_N"] - 1.0))
     heuristic, stiffness = nearest("heuristic", "as_written"), nearest("stiffness", variant)
     valid = heuristic["all_succeeded"] and stiffness["all_succeeded"]
@@ -225,18 +267,15 @@ def example_trials(scenario: Scenario, summary: dict) -> list[tuple[dict, dict, 
     iteration count is nearest the cell's mean, rerun on its seed (the same run).  Returns
     (row, trial, result) per method in ``METHODS`` order."""
     examples = []
-    for algorithm, variant in METHODS:
-        row = min((r for r in summary["rows"] if r["algorithm"] == algorithm
-                   and r["variant"] == variant),
+    for algorithm, variant, start, probes in METHODS:
+        key = "as_written" if algorithm == "heuristic" else method_key(variant, start, probes)
+        row = min((r for r in summary["rows"] if r["method"] == key),
                   key=lambda r: abs(r["normal_force_increment_N"] - 1.0))
-        cell = [t for t in summary["trials"] if t["algorithm"] == algorithm
-                and t["variant"] == variant and t["target_increment_N"] == row["target_increment_N"]]
+        cell = [t for t in summary["trials"] if t["method"] == key
+                and t["target_increment_N"] == row["target_increment_N"]]
         closest = min(cell, key=lambda t: abs(t["iterations"] - row["iterations_mean"]))
-        config = copy.deepcopy(scenario)
-        if algorithm == "heuristic":
-            config.heuristic.increment_m = closest["increment"]
-        else:
-            config.stiffness.normal_force_increment_N = closest["increment"]
-            config.stiffness.variant = variant
-        examples.append((row, closest, run_interaction(config, algorithm, seed=closest["seed"])))
+        config = configured(scenario, algorithm, closest["increment"], variant, start, probes)
+        examples.append((row, closest, run_interaction(
+            config, algorithm, seed=closest["seed"],
+            reference="every" if algorithm == "stiffness" else "none")))
     return examples

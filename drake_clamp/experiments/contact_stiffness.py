@@ -22,14 +22,19 @@ windows (the rest pose and the nine holds).
 
 from __future__ import annotations
 
+import copy
+from dataclasses import replace
+
 import numpy as np
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput, TrajectorySource
 from pydrake.trajectories import PiecewisePolynomial
 
-from drake_clamp.scenario import Scenario
+from drake_clamp.experiments.runner import run_station
+from drake_clamp.scenario import Scenario, StationConfig
 from drake_clamp.station.station import MakeClampStation
+from drake_clamp.station.variation import TrialDraw, nominal_draw
 
 # Probe sizes along z (m), x (m) and theta_y (rad): large enough for the wrench change to
 # stand well above the averaged sensor noise (a few mN, 0.4 mN m), small enough to stay
@@ -114,3 +119,76 @@ def tool_contact_stiffness(scenario: Scenario, tool_move=PROBE_TOOL_MOVE,
     return K, {"tool_displacement": P, "wrench": W, "wrench_0": coefficients[0],
                "residual_rms": np.sqrt(np.mean(residual**2, axis=0)),
                "times_s": sample_t, "wrench_trace": W_all}
+
+
+# ---- the joint-space contact stiffness K_m = dW/dtheta of the station's joint sensor ------
+REFERENCE_SETTLE_S = 2.0  # hold after reaching a pose before its probes, s
+REFERENCE_HOLD_S = 1.5    # each +/- probe hold, s (the coupled modes have died out by its end)
+REFERENCE_AVERAGE_S = 0.2  # the end of each hold averaged over this window, s
+
+
+def noise_free(config: StationConfig) -> StationConfig:
+    """A copy of ``config`` whose sensors are exact: no F/T noise or resolution floor, no
+    encoder rounding (the trial's F/T drift is removed by the caller's ``TrialDraw``)."""
+    config = copy.deepcopy(config)
+    config.sensor.accuracy_95_fraction = [0.0, 0.0, 0.0]
+    config.sensor.resolution = [0.0, 0.0, 0.0]
+    config.arm.encoder_resolution_rad = 0.0
+    return config
+
+
+def reference_joint_stiffness(scenario: Scenario, poses, trial: TrialDraw | None = None,
+                              probe_rad: float | None = None) -> np.ndarray:
+    """The true K_m (Eq. 4.7) of the station at each settled pose: (n, 3, 3), element (r, i)
+    = dW_r / dtheta_i, rows [F_z, F_x, T_y] (N/rad, N/rad, N m/rad), columns the joints, with
+    theta the station's own joint sensor (``arm.joint_sensor``), as the estimator sees it.
+
+    Measured on a noise-free copy of the station (``noise_free``, the trial's drift removed,
+    its guide and deadbands kept): the arm is commanded to each of ``poses`` (n, 3: joint
+    position commands, rad) in turn and held ``REFERENCE_SETTLE_S``, then each joint is moved
+    to +h and -h about the pose (``probe_rad``, default ``stiffness.probe_move_rad``, above
+    every joint's deadband) and held ``REFERENCE_HOLD_S``.  Central differences of the
+    settled wrench and the settled sensed angles give dW = K dTheta for three moves, each of
+    which moves every joint a little (the joints are coupled through the workpiece), so
+    K = dW dTheta^-1 with the full sensed dTheta.  The station is elastic, so a settled
+    wrench depends only on the set-point, not on the path to it."""
+    h = scenario.stiffness.probe_move_rad if probe_rad is None else float(probe_rad)
+    config = noise_free(scenario.station)
+    trial = trial or nominal_draw(config)
+    trial = replace(trial, ft_drift_per_s=(0.0, 0.0, 0.0))
+    poses = np.atleast_2d(np.asarray(poses, dtype=float))
+    times, knots, windows = [], [], []
+    t = 0.0  # the tare's offset cancels in the differences below
+    for pose in poses:
+        times.append(t), knots.append(pose)
+        t += REFERENCE_SETTLE_S
+        for j in range(3):
+            for sign in (1.0, -1.0):
+                moved = pose.copy()
+                moved[j] += sign * h
+                times.append(t), knots.append(moved)
+                t += REFERENCE_HOLD_S
+                windows.append((t - REFERENCE_AVERAGE_S, t))
+    times.append(t), knots.append(poses[-1])
+    times, knots = np.array(times), np.column_stack(knots)
+
+    def add_commander(builder, station):
+        source = builder.AddNamedSystem("reference_moves", TrajectorySource(
+            PiecewisePolynomial.ZeroOrderHold(times, knots)))
+        builder.Connect(source.get_output_port(),
+                        station.diagram.GetInputPort("joint_position_command"))
+
+    trace = run_station(config, add_commander, t + 1e-6, trial=trial)
+    W, theta = trace["wrench_measured"], trace["joint_position_measured"]
+    settled = []
+    for start, end in windows:
+        inside = (trace.time_s > start + 1e-9) & (trace.time_s <= end + 1e-9)
+        settled.append((W[inside].mean(axis=0), theta[inside].mean(axis=0)))
+    K = np.empty((len(poses), 3, 3))
+    for p in range(len(poses)):
+        dW = np.column_stack([settled[6 * p + 2 * j][0] - settled[6 * p + 2 * j + 1][0]
+                              for j in range(3)])
+        dtheta = np.column_stack([settled[6 * p + 2 * j][1] - settled[6 * p + 2 * j + 1][1]
+                                  for j in range(3)])
+        K[p] = dW @ np.linalg.inv(dtheta)
+    return K

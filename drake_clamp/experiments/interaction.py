@@ -11,29 +11,42 @@ from dataclasses import dataclass
 import numpy as np
 from pydrake.systems.primitives import LogVectorOutput
 
+from drake_clamp.experiments.contact_stiffness import reference_joint_stiffness
 from drake_clamp.experiments.runner import Trace, run_station
 from drake_clamp.learning.interaction_log import InteractionLog, rows_to_log
 from drake_clamp.learning.record import records_from_samples
 from drake_clamp.scenario import Scenario
 from drake_clamp.station.variation import draw_trial
 from drake_clamp.systems.heuristic import HeuristicInteractionController
-from drake_clamp.systems.stiffness import StiffnessBasedController, StiffnessEstimator
+from drake_clamp.systems.stiffness import StiffnessBasedController, add_stiffness_estimator
 
 ALGORITHMS = ("heuristic", "stiffness")
 
 
 @dataclass
 class InteractionResult:
+    """``stiffness_history`` (stiffness runs): the estimator's K_m just after each record of
+    ``log`` was read, (len(log), 3, 3), NaN before the estimate exists; ``stiffness_reference``
+    (with ``reference=True``): the true K_m at each record's commanded pose, same shape."""
+
     trace: Trace
     log: InteractionLog
     summary: dict
+    stiffness_history: np.ndarray | None = None
+    stiffness_reference: np.ndarray | None = None
 
 
 def run_interaction(scenario: Scenario, algorithm: str = "heuristic", meshcat=None,
-                    seed: int | None = None) -> InteractionResult:
+                    seed: int | None = None, reference: str = "none") -> InteractionResult:
     """Runs ``algorithm`` at ``scenario.station.tool_location_m`` until it succeeds, fails or
     its config's ``max_duration_s`` passes.  ``seed`` (default the scenario's ``sensor.seed``) seeds the
-    sensor noise and the trial's variation (``scenario.variation``)."""
+    sensor noise and the trial's variation (``scenario.variation``).
+
+    ``reference`` (stiffness runs): ``"ends"`` measures the true K_m
+    (``reference_joint_stiffness``, on a noise-free copy of this trial's station) where the
+    estimate starts (the seat) and at the final pose, for the summary's
+    ``stiffness_reference`` and relative errors; ``"every"`` at every record's pose too
+    (``InteractionResult.stiffness_reference``, for plots); ``"none"`` skips it."""
     if algorithm not in ALGORITHMS:
         raise ValueError(f"algorithm must be one of {ALGORITHMS} (got {algorithm!r})")
     station_cfg = scenario.station
@@ -50,13 +63,10 @@ def run_interaction(scenario: Scenario, algorithm: str = "heuristic", meshcat=No
         else:
             controller = builder.AddNamedSystem("controller", StiffnessBasedController(
                 config, scenario.safety, limits, period, station.initial_joint_angles))
-            estimator = builder.AddNamedSystem("stiffness_estimator", StiffnessEstimator(
-                controller.probe_records, config.min_measured_move_rad, config.variance_floor,
-                period))
-            builder.Connect(controller.GetOutputPort("record"), estimator.GetInputPort("record"))
-            builder.Connect(estimator.GetOutputPort("stiffness_estimate"),
-                            controller.GetInputPort("stiffness_estimate"))
+            estimator = add_stiffness_estimator(builder, config, station, controller, period)
             held["estimator"] = estimator
+            held["estimates"] = LogVectorOutput(estimator.GetOutputPort("stiffness_estimate"),
+                                                builder, period)
         builder.Connect(controller.GetOutputPort("joint_position_command"),
                         station.diagram.GetInputPort("joint_position_command"))
         for name in ("joint_position_measured", "wrench_measured"):
@@ -101,8 +111,53 @@ def run_interaction(scenario: Scenario, algorithm: str = "heuristic", meshcat=No
             .Eval(estimator_context).reshape(3, 3).tolist()
         summary["stiffness_variance"] = estimator.GetOutputPort("stiffness_variance") \
             .Eval(estimator_context).reshape(3, 3).tolist()
+        summary["kalman_updates"] = estimator.updates(estimator_context)
+        summary["probes"] = controller.probe_records
+        summary["stiffness_filter"] = config.filter
+        summary["stiffness_start"] = config.start
+        history = _estimates_at_records(held["estimates"].FindLog(context), log.time_s, period)
+        result = InteractionResult(trace, log, summary, history)
+        if reference != "none":
+            _compare_with_reference(scenario, result, draw, controller.probe_records,
+                                    every=reference == "every")
+    else:
+        result = InteractionResult(trace, log, summary)
     log.metadata.update({"summary": summary, algorithm: copy.deepcopy(vars(config))})
-    return InteractionResult(trace, log, summary)
+    return result
+
+
+def _estimates_at_records(estimates, record_times_s, period_s: float) -> np.ndarray:
+    """The estimator's K_m one period after each record (when it has read it)."""
+    times, values = estimates.sample_times(), estimates.data().T
+    index = np.minimum(np.searchsorted(times, np.asarray(record_times_s) + 1.5 * period_s),
+                       len(times) - 1)
+    K = values[index].reshape(-1, 3, 3).copy()
+    K[~np.any(K != 0, axis=(1, 2))] = np.nan  # before the estimate exists
+    return K
+
+
+def relative_error(K: np.ndarray, K_true: np.ndarray) -> float:
+    """||K - K_true||_F / ||K_true||_F."""
+    return float(np.linalg.norm(K - K_true) / np.linalg.norm(K_true))
+
+
+def _compare_with_reference(scenario, result: InteractionResult, draw, probe_records: int,
+                            every: bool) -> None:
+    """Adds the true K_m and the estimate's relative errors (after the probes, at the end)."""
+    log, summary = result.log, result.summary
+    started = min(probe_records, len(log) - 1)  # the record whose reading gives the start
+    poses = log.theta_cmd if every else log.theta_cmd[[started, -1]]
+    K_true = reference_joint_stiffness(scenario, poses, trial=draw)
+    if every:
+        result.stiffness_reference = K_true
+        K_true = K_true[[started, -1]]
+    K_start, K_final = result.stiffness_history[started], np.array(summary["stiffness_estimate"])
+    summary["stiffness_reference"] = K_true[1].tolist()
+    summary["stiffness_reference_after_probes"] = K_true[0].tolist()
+    summary["stiffness_relative_error_after_probes"] = relative_error(K_start, K_true[0]) \
+        if np.all(np.isfinite(K_start)) else None
+    summary["stiffness_relative_error_final"] = relative_error(K_final, K_true[1]) \
+        if np.all(np.isfinite(K_final)) else None
 
 
 # ---- why a run failed, in one actionable line ----------------------------------------------

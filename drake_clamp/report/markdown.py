@@ -34,12 +34,14 @@ def calibration_table(summary: dict) -> str:
 def table_markdown(summary: dict) -> str:
     """Table 4.2 as Markdown, with durations, success rates and whole-run peaks."""
     lines = ["| method | dF_z (N) | N_i | N_c (% of N_i) | duration (s) | success | "
-             "final F_z (N) | peak abs F_x (N): max (mean ± std) | peak abs T_y (N m) |",
-             "|---|---|---|---|---|---|---|---|---|"]
+             "final F_z (N) | peak abs F_x (N): max (mean ± std) | peak abs T_y (N m) | "
+             "Kalman updates |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
     for r in summary["rows"]:
         increment = (f"{r['normal_force_increment_N']:.2f} ± {r['normal_force_increment_std_N']:.2f}"
                      if r["algorithm"] == "heuristic" else f"{r['normal_force_increment_N']:.2f}")
-        method = "heuristic" if r["algorithm"] == "heuristic" else f"stiffness, {r['variant']}"
+        method = "heuristic" if r["algorithm"] == "heuristic" else \
+            f"stiffness, {r.get('method', r['variant'])}"
         lines.append(
             f"| {method} | {increment} | {r['iterations_mean']:.1f} ± {r['iterations_std']:.1f} | "
             f"{r['correction_share_percent_mean']:.0f} ± {r['correction_share_percent_std']:.0f} | "
@@ -47,7 +49,8 @@ def table_markdown(summary: dict) -> str:
             f"{100 * r['success_rate']:.0f}% | "
             f"{r['final_normal_force_N_mean']:.2f} ± {r['final_normal_force_N_std']:.2f} | "
             f"{r['peak_abs_shear_N']:.1f} ({r['peak_abs_shear_N_mean']:.1f} ± "
-            f"{r['peak_abs_shear_N_std']:.1f}) | {r['peak_abs_torque_Nm']:.2f} |")
+            f"{r['peak_abs_shear_N_std']:.1f}) | {r['peak_abs_torque_Nm']:.2f} | "
+            f"{r.get('kalman_updates_mean', 0):.1f} |")
     return "\n".join(lines)
 
 
@@ -215,12 +218,34 @@ joint sensor on the {compared['joint_sensor']} side.
 
 ![correction share](chapter4/correction_share.png)
 
+{estimate_lines(compared)}
+
 ![heuristic trial](chapter4/trial_heuristic_as_written.png)
 
 ![stiffness trial, as written](chapter4/trial_stiffness_joint_by_joint.png)
 
 ![stiffness trial, synchronized](chapter4/trial_stiffness_synchronized.png)
+
+![stiffness trial, synchronized, model start](chapter4/trial_stiffness_synchronized_model_start.png)
+
+![K_m over the synchronized trial](chapter4/stiffness_synchronized.png)
+
+![K_m over the synchronized trial, model start](chapter4/stiffness_synchronized_model_start.png)
 """
+
+
+def estimate_lines(compared) -> str:
+    """How good the Kalman-filtered K_m of each Fig. 4.5 trial is, against the station's."""
+    lines = ["The estimate against the station's true K_m (settled moves on a noise-free copy "
+             "of the trial's station), in the Fig. 4.5 trial of each setup (relative Frobenius "
+             "error):", ""]
+    for e in compared.get("example_estimates", []):
+        start, final = e["stiffness_relative_error_after_probes"], e["stiffness_relative_error_final"]
+        lines.append(f"- {e['method']}: {e['probes']} probes, {e['kalman_updates']} filter "
+                     f"updates after them; error at the start "
+                     f"{'n/a' if start is None else f'{start:.3f}'}, at the end "
+                     f"{'n/a' if final is None else f'{final:.3f}'}.")
+    return "\n".join(lines)
 
 
 def ratio_lines(compared) -> str:

@@ -167,12 +167,13 @@ def plot_campaign(summary: dict, key: str, ylabel: str, path: Path, title: str) 
     means with one standard deviation, against the measured normal-force increment; also
     ``duration_s``.  Cells with a failed trial are drawn hollow."""
     fig, ax = plt.subplots(figsize=(7, 4))
-    for algorithm, variant, color, label in (
-            ("heuristic", "as_written", "C3", "without stiffness estimation (Alg. 2)"),
-            ("stiffness", "joint_by_joint", "C0", "with stiffness estimation (Alg. 3 as written)"),
-            ("stiffness", "synchronized", "C2", "with stiffness estimation, synchronized (ours)")):
-        rows = [r for r in summary["rows"] if r["algorithm"] == algorithm
-                and r.get("variant", variant) == variant]
+    for method, color, label in (
+            ("as_written", "C3", "without stiffness estimation (Alg. 2)"),
+            ("joint_by_joint", "C0", "with stiffness estimation (Alg. 3 as written)"),
+            ("synchronized", "C2", "synchronized (ours), 12 probes"),
+            ("synchronized_6_probes", "C1", "synchronized (ours), 6 probes"),
+            ("synchronized_model_start", "C4", "synchronized (ours), model start, no probes")):
+        rows = [r for r in summary["rows"] if r.get("method", r["variant"]) == method]
         if not rows:
             continue
         x = np.array([r["normal_force_increment_N"] for r in rows])
@@ -382,4 +383,25 @@ def plot_sweep(summary: dict, key: str, path: Path, title: str | None = None) ->
         title = f"Sweep (--run {summary.get('run', '')}): {key} against {first}"
         if len(title) > 70:
             title = title.replace(" against ", "\nagainst ")
+    return _save(fig, path, title)
+
+
+def plot_stiffness_tracking(result, path: Path, title: str) -> Path:
+    """The nine elements of K_m over a stiffness-based run (rows F_z, F_x, T_y; columns the
+    joints): the estimator's value after each record (line) against the station's true K_m
+    at that record's pose (dots), both against the record's normal force F_z."""
+    K, K_true = result.stiffness_history, result.stiffness_reference
+    F_z = result.log.wrench[:, 0]
+    units = ("N/rad", "N/rad", "N m/rad")
+    fig, axes = plt.subplots(3, 3, figsize=(11, 7.5), sharex=True)
+    for r, channel in enumerate(("F_z", "F_x", "T_y")):
+        for i in range(3):
+            ax = axes[r, i]
+            ax.plot(F_z, K_true[:, r, i], "o", ms=3, color="k", label="true (station)")
+            ax.plot(F_z, K[:, r, i], "-", color="C0", label="estimate")
+            ax.set_title(f"d{channel}/dtheta_{i + 1} ({units[r]})", fontsize=9)
+            ax.grid(alpha=0.3)
+    for ax in axes[-1]:
+        ax.set_xlabel("F_z at the record (N)")
+    axes[0, 0].legend(fontsize=8)
     return _save(fig, path, title)

@@ -120,3 +120,25 @@ def guide_rest_pose(config: BeamConfig, tool_location_m: float) -> RigidTransfor
     face_offset = -(config.thickness_m / 2 + config.guide_thickness_m)
     return RigidTransform(R_WG, [config.mount_x_m + face_offset, 0.0,
                                  config.mount_z_m + tool_location_m])
+
+
+def tool_frame_stiffness(config: BeamConfig, tool_location_m: float) -> np.ndarray:
+    """The workpiece's nominal stiffness at the guide, in the tool-contact frame: dW/dP
+    (3 x 3), W = [F_z, F_x, T_y] the wrench the tool applies (N, N, N m), P = [z, x, theta_y]
+    the guide face's displacement (m, m, rad).
+
+    Euler-Bernoulli for the free length L (a cantilever's tip, deflection u along world x and
+    slope phi: EI/L^3 [[12, -6L], [-6L, 4L^2]]), the mount's axial spring k_a for the beam
+    axis w, and the guide face's offset e from the beam's axis, which couples the rotation
+    into the face's motion along the beam: z = u, x = -(w - e phi), theta_y = phi.  The
+    links' discretization, the guide's own stiffness and the load's geometric stiffness are
+    left out: this is the model a user would write down, not the station."""
+    L = config.free_length_m(tool_location_m)
+    EI = config.bending_rigidity_Nm2
+    e = -(config.thickness_m / 2 + config.guide_thickness_m)
+    K_guide = np.zeros((3, 3))  # generalized coordinates [u, w, phi]
+    K_guide[np.ix_([0, 2], [0, 2])] = EI / L**3 * np.array([[12.0, -6.0 * L], [-6.0 * L, 4.0 * L**2]])
+    K_guide[1, 1] = config.mount_axial_stiffness_N_per_m
+    T = np.array([[1.0, 0.0, 0.0], [0.0, -1.0, e], [0.0, 0.0, 1.0]])  # P = T [u, w, phi]
+    T_inv = np.linalg.inv(T)
+    return T_inv.T @ K_guide @ T_inv

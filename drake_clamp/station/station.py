@@ -49,7 +49,7 @@ from drake_clamp.scenario import ScenarioError, StationConfig
 from drake_clamp.station.arm import (ARM_JOINTS, SENSOR_JOINT, TOOL_FRAME, ArmKinematics,
                                      add_arm, joint_stiffness_for_tool_stiffness,
                                      tool_pose_from_transform)
-from drake_clamp.station.beam import Beam, add_beam, guide_rest_pose
+from drake_clamp.station.beam import Beam, add_beam, guide_rest_pose, tool_frame_stiffness
 from drake_clamp.station.variation import TrialDraw, nominal_draw
 from drake_clamp.station.devices import ArmInterface, StationObserver, StationSensors, WrenchArrow
 
@@ -184,6 +184,24 @@ class ClampStation:
             for name, port in zip(READOUT_PORTS, ports):
                 values[name][k] = port.Eval(context)
         return values
+
+    def nominal_joint_stiffness(self, q=None) -> np.ndarray:
+        """The model's K_m = dW/dtheta of the station's joint sensor at joint angles q
+        (default the seat), 3 x 3 (rows [F_z, F_x, T_y], columns joints; N/rad, N m/rad):
+        the workpiece's nominal tool-frame stiffness K_wp (``tool_frame_stiffness``) through
+        the arm's kinematics.  A link-side sensor reads the angles past the joints'
+        compliance, so the tool moves by J dtheta and K_m = K_wp J; a motor-side sensor also
+        reads the joints' own deflection under the load, K_theta^-1 J^T dW, so
+        K_m = K_wp J (I + K_theta^-1 J^T K_wp J)^-1.  What a user knows before touching the
+        workpiece: the prior of ``stiffness.start: model``."""
+        q = self.initial_joint_angles if q is None else np.asarray(q, dtype=float)
+        J = self.kinematics.jacobian(q)
+        K_wp = tool_frame_stiffness(self.config.beam, self.config.tool_location_m)
+        K_link = K_wp @ J
+        if self.config.arm.joint_sensor == "link":
+            return K_link
+        compliance = np.diag(1.0 / self.joint_stiffness_Nm_per_rad)
+        return K_link @ np.linalg.inv(np.eye(3) + compliance @ J.T @ K_link)
 
     def create_initialized_context(self, seed: int | None = None) -> Context:
         """A fresh context of the station alone, in the initial state."""

@@ -26,79 +26,144 @@ import numpy as np
 from pydrake.common.containers import namedview
 from pydrake.systems.framework import LeafSystem
 
-from drake_clamp.learning.kalman import column_measurements, initial_estimate, kalman_update
+from drake_clamp.learning.kalman import (column_measurements, initial_estimate, kalman_update,
+                                         least_squares_estimate, matrix_kalman_update,
+                                         process_noise)
 from drake_clamp.learning.record import (NO_RECORD, RECORD_SIZE, THETA, THETA_CMD, WRENCH,
                                          Failure, Phase, StepKind, make_record)
 from drake_clamp.scenario import SafetyConfig, StiffnessConfig
+from drake_clamp.station.devices import wrench_noise_std
 from drake_clamp.systems.records import Record
 from drake_clamp.systems.step_machine import MACHINE_FIELDS, StepMachineController
 
 # ---- the estimator ------------------------------------------------------------------------
 MAX_PROBES = 60
-EstimatorState = namedview("EstimatorState", ("seen", "initialized"))
+FILTERS = ("matrix", "elementwise")
+EstimatorState = namedview("EstimatorState", ("seen", "initialized", "updates"))
+_PROBE = slice(0, 7)  # a buffered probe: [dW (3), dtheta sensed (3), commanded joint]
 
 
 class StiffnessEstimator(LeafSystem):
     """Input ``record`` (the controller's); outputs ``stiffness_estimate`` (K_m, 9, row-major:
     rows F_z, F_x, T_y in N/rad, N/rad, N m/rad; columns joints) and ``stiffness_variance``
-    (9, its posterior variance P), both zero until the probes are in, and NaN if a joint's
-    probes never moved it.  dtheta is the change of the record's sensed joint angles
-    (``column_measurements``).
+    (9, the diagonal of its covariance P), both zero until the estimate exists, and NaN if
+    the probes could not give one.  Each new record is compared with the previous one: dW and
+    dtheta are the changes of its measured wrench and sensed joint angles.
+
+    ``filter`` (``drake_clamp.learning.kalman``): ``"matrix"`` updates K from every move whose
+    sensed change reaches ``min_measured_move_rad`` on some joint, through dW = K dtheta,
+    with measurement variances R_r = s_r^2 + 2 sigma_r(W)^2 (the probes' residual variance
+    about the linear model plus the F/T noise of two readings at the current wrench,
+    ``wrench_noise_std`` of ``sensor_noise`` = (accuracy_95_fraction, resolution)) and the
+    process noise ``process_noise_per_N`` (``kalman.process_noise``); ``"elementwise"`` is the
+    thesis as written (Eqs. 4.10-4.17): per-element filters fed by single-joint moves only,
+    no process noise.
+
+    Start: with ``prior`` = (K0 (3, 3), P0 (9, 9)) the estimate exists from the first period
+    (``probe_records`` = 0; the matrix filter only); otherwise the first ``probe_records``
+    records after the initial point are the initialization probes: the matrix filter fits
+    them by least squares (``least_squares_estimate``), the elementwise one takes each
+    element's mean and variance (Table 4.1's procedure, ``initial_estimate``).
 
     Discrete state: ``progress`` (``EstimatorState``: records ``seen`` after the first,
-    ``initialized`` 0/1), ``previous`` (the last record read, a ``Record``), K, P, Q (9 each,
-    row-major) and the probes' measurements (``MAX_PROBES`` x [y (3), joint])."""
+    ``initialized`` 0/1, filter ``updates`` after the start), ``previous`` (the last record
+    read, a ``Record``), K (9), P (81, row-major 9 x 9), Q (9: the elementwise filter's
+    Eq. 4.12 variance; the matrix filter keeps s_r^2 in its first three) and the probes
+    (``MAX_PROBES`` x [dW, dtheta, joint])."""
 
     def __init__(self, probe_records: int, min_measured_move_rad: float, variance_floor,
-                 period_s: float):
+                 period_s: float, filter: str = "matrix", process_noise_per_N=(0.0, 0.0, 0.0),
+                 sensor_noise=((0.0, 0.0, 0.0), (0.0, 0.0, 0.0)), prior=None):
         super().__init__()
-        if not 3 <= probe_records <= MAX_PROBES:
+        if filter not in FILTERS:
+            raise ValueError(f"filter must be one of {FILTERS} (got {filter!r})")
+        if prior is None and not 3 <= probe_records <= MAX_PROBES:
             raise ValueError(f"probe_records must be in [3, {MAX_PROBES}] (got {probe_records})")
+        if prior is not None and (probe_records != 0 or filter != "matrix"):
+            raise ValueError("a prior stiffness replaces the probes, on the matrix filter")
         self._probes = int(probe_records)
         self._min_move = float(min_measured_move_rad)
         self._floor = np.asarray(variance_floor, dtype=float)
+        self._matrix = filter == "matrix"
+        self._process_per_N = np.asarray(process_noise_per_N, dtype=float)
+        self._accuracy, self._resolution = (np.asarray(x, dtype=float) for x in sensor_noise)
+        K0 = P0 = np.zeros(9) if prior is None else None
+        if prior is not None:
+            K0, P0 = np.asarray(prior[0], dtype=float).ravel(), np.asarray(prior[1], dtype=float)
         self._record = self.DeclareVectorInputPort("record", RECORD_SIZE)
-        self._progress = self.DeclareDiscreteState(2)
+        self._progress = self.DeclareDiscreteState(
+            np.array([0.0, 0.0 if prior is None else 1.0, 0.0]))
         self._previous = self.DeclareDiscreteState(NO_RECORD)
-        self._K, self._P, self._Q = (self.DeclareDiscreteState(9) for _ in range(3))
-        self._buffer = self.DeclareDiscreteState(4 * MAX_PROBES)
+        self._K = self.DeclareDiscreteState(K0)
+        self._P = self.DeclareDiscreteState(np.zeros(81) if prior is None else P0.ravel())
+        self._Q = self.DeclareDiscreteState(9)
+        self._buffer = self.DeclareDiscreteState(7 * MAX_PROBES)
+        self._variance = self.DeclareDiscreteState(np.diag(P0.reshape(9, 9)).copy()
+                                                   if prior is not None else np.zeros(9))
         self.DeclarePeriodicDiscreteUpdateEvent(period_s, 0.0, self._update)
         self.DeclareStateOutputPort("stiffness_estimate", self._K)
-        self.DeclareStateOutputPort("stiffness_variance", self._P)
+        self.DeclareStateOutputPort("stiffness_variance", self._variance)
+
+    def updates(self, context) -> int:
+        """Filter updates after the start (the probes or the prior)."""
+        return int(EstimatorState(context.get_discrete_state(self._progress).value()).updates)
 
     def _update(self, context, discrete_state):
         r = Record(self._record.Eval(context))
         previous = Record(discrete_state.get_mutable_value(self._previous))
         if r.time_s < 0 or r.time_s == previous.time_s:
             return
-        progress = EstimatorState(discrete_state.get_mutable_value(self._progress))
-        K, P, Q = (discrete_state.get_mutable_value(group).reshape(3, 3)
-                   for group in (self._K, self._P, self._Q))
-        buffer = discrete_state.get_mutable_value(self._buffer).reshape(MAX_PROBES, 4)
         if previous.time_s >= 0:
-            seen = int(progress.seen)
-            for joint, y in column_measurements(r[WRENCH] - previous[WRENCH],
-                                                r[THETA] - previous[THETA],
-                                                r[THETA_CMD] - previous[THETA_CMD],
-                                                self._min_move).items():
-                if seen < self._probes:
-                    buffer[seen] = np.concatenate([y, [joint]])
-                elif progress.initialized:
-                    for row in range(3):
-                        K[row, joint], P[row, joint] = kalman_update(
-                            K[row, joint], P[row, joint], y[row], Q[row, joint])
-            progress.seen = seen + 1
-            if progress.seen == self._probes and not progress.initialized:
-                probes = buffer[:self._probes]
-                measured = np.any(probes != 0, axis=1)
-                try:
-                    K0, sigma2 = initial_estimate(probes[measured, :3], probes[measured, 3],
-                                                  self._floor)
-                except ValueError:  # a joint's probes never moved it: no estimate (NaN)
-                    K0 = sigma2 = np.full((3, 3), np.nan)
-                K[:], P[:], Q[:] = K0, sigma2, sigma2
-                progress.initialized = 1.0
+            self._measure(r, previous, discrete_state)
         previous[:] = r[:]
+
+    def _measure(self, r, previous, discrete_state):
+        progress = EstimatorState(discrete_state.get_mutable_value(self._progress))
+        k = discrete_state.get_mutable_value(self._K)
+        P = discrete_state.get_mutable_value(self._P).reshape(9, 9)
+        Q = discrete_state.get_mutable_value(self._Q)
+        buffer = discrete_state.get_mutable_value(self._buffer).reshape(MAX_PROBES, 7)
+        dW, dtheta = r[WRENCH] - previous[WRENCH], r[THETA] - previous[THETA]
+        seen = int(progress.seen)
+        progress.seen = seen + 1
+        if not progress.initialized:
+            columns = column_measurements(dW, dtheta, r[THETA_CMD] - previous[THETA_CMD],
+                                          self._min_move)
+            joint = next(iter(columns), -1)
+            buffer[seen] = np.concatenate([dW, dtheta, [joint]])
+            if progress.seen == self._probes:
+                k[:], P[:], Q[:] = self._initial(buffer[:self._probes])
+                progress.initialized = 1.0
+        elif self._matrix:
+            if np.max(np.abs(dtheta)) >= self._min_move:
+                noise = wrench_noise_std(self._accuracy, self._resolution, r[WRENCH])
+                R = Q[:3] + 2.0 * noise**2
+                W = process_noise(k, self._process_per_N, dW[0])
+                k[:], P[:] = matrix_kalman_update(k, P, dW, dtheta, R, W)
+                progress.updates += 1
+        else:
+            K = k.reshape(3, 3)
+            for joint, y in column_measurements(dW, dtheta, r[THETA_CMD] - previous[THETA_CMD],
+                                                self._min_move).items():
+                for row in range(3):
+                    e = 3 * row + joint
+                    K[row, joint], P[e, e] = kalman_update(K[row, joint], P[e, e], y[row], Q[e])
+                progress.updates += 1
+        discrete_state.get_mutable_value(self._variance)[:] = np.diag(P)
+
+    def _initial(self, probes):
+        """(K, P, Q) from the buffered probes, NaN where they give no estimate."""
+        dW, dtheta, joints = probes[:, :3], probes[:, 3:6], probes[:, 6]
+        try:
+            if self._matrix:
+                K0, P0, R = least_squares_estimate(dW, dtheta, np.zeros(3))
+                return K0.ravel(), P0, np.concatenate([R, np.zeros(6)])
+            measured = joints >= 0
+            samples = dW[measured] / dtheta[measured, joints[measured].astype(int)][:, None]
+            K0, sigma2 = initial_estimate(samples, joints[measured], self._floor)
+            return K0.ravel(), np.diag(sigma2.ravel()), sigma2.ravel()
+        except ValueError:  # a joint's probes never moved it: no estimate (NaN)
+            return np.full(9, np.nan), np.full((9, 9), np.nan), np.full(9, np.nan)
 
 
 # ---- the controller ------------------------------------------------------------------------
@@ -147,13 +212,16 @@ class StiffnessBasedController(StepMachineController):
                  period_s: float, initial_position):
         self._limits = np.asarray(velocity_limit_rad_per_s, dtype=float)
         self._synchronized = config.variant == "synchronized"
-        super().__init__(config, safety, period_s, initial_position, {"next_joint": 3})
+        ready = {"estimate": Estimate.READY} if config.start == "model" else {}
+        super().__init__(config, safety, period_s, initial_position, {"next_joint": 3, **ready})
         self._pending = self.DeclareDiscreteState(3)
         self._k_in = self.DeclareVectorInputPort("stiffness_estimate", 9)
 
     @property
     def probe_records(self) -> int:
-        return 2 * 3 * self._config.probes_per_joint
+        """Initialization probes: none when the estimate starts from a prior
+        (``stiffness.start: model``)."""
+        return 0 if self._config.start == "model" else 2 * 3 * self._config.probes_per_joint
 
     def counters(self, context) -> dict:
         s = self.state(context)
@@ -223,3 +291,24 @@ class StiffnessBasedController(StepMachineController):
                 s.corrections += 1
                 kind = StepKind.CORRECTION
         self._start_move(s, q_cmd, t, dq, self._limits, kind)
+
+
+def add_stiffness_estimator(builder, config: StiffnessConfig, station, controller,
+                            period_s: float) -> StiffnessEstimator:
+    """Adds the ``StiffnessEstimator`` for ``controller`` (a ``StiffnessBasedController``) on
+    ``station`` (a ``ClampStation``: its sensor's noise model, and with ``start: model`` its
+    nominal K_m as the prior) and connects record -> estimator -> stiffness_estimate."""
+    prior = None
+    if config.start == "model":
+        K0 = station.nominal_joint_stiffness()
+        std = config.prior_relative_std * np.linalg.norm(K0, axis=1)
+        prior = (K0, np.diag(np.repeat(std**2, 3)))
+    sensor = station.config.sensor
+    estimator = builder.AddNamedSystem("stiffness_estimator", StiffnessEstimator(
+        controller.probe_records, config.min_measured_move_rad, config.variance_floor, period_s,
+        filter=config.filter, process_noise_per_N=config.process_noise_per_N,
+        sensor_noise=(sensor.accuracy_95_fraction, sensor.resolution), prior=prior))
+    builder.Connect(controller.GetOutputPort("record"), estimator.GetInputPort("record"))
+    builder.Connect(estimator.GetOutputPort("stiffness_estimate"),
+                    controller.GetInputPort("stiffness_estimate"))
+    return estimator

@@ -1,0 +1,75 @@
+"""The Kalman-filtered stiffness on the station: the filter runs in every variant and start,
+and its estimate is scored against the station's true K_m (``reference_joint_stiffness``)."""
+
+import copy
+
+import numpy as np
+import pytest
+
+from drake_clamp.experiments.contact_stiffness import reference_joint_stiffness
+from drake_clamp.experiments.interaction import relative_error, run_interaction
+from drake_clamp.scenario import Scenario
+from drake_clamp.station.station import MakeClampStation
+
+
+def _short(variant="synchronized", filter="matrix", start="probes") -> Scenario:
+    scenario = Scenario()
+    c = scenario.stiffness
+    c.target_normal_force_N, c.normal_force_increment_N = 3.0, 0.5
+    c.variant, c.filter, c.start = variant, filter, start
+    return scenario
+
+
+@pytest.mark.parametrize("variant", ["synchronized", "joint_by_joint"])
+def test_every_move_after_the_probes_updates_the_matrix_filter(variant):
+    """Both variants, to 3 N in 0.5 N steps: one filter update per recorded move after the
+    probes (a joint-by-joint increment is three moves), and the least-squares start over
+    the probes' full sensed joint changes is within 5% of the station's true K_m."""
+    result = run_interaction(_short(variant), "stiffness", seed=0, reference="ends")
+    s = result.summary
+    assert s["succeeded"] and s["probes"] == 12
+    moves_after_probes = len(result.log) - 1 - s["probes"]
+    assert s["kalman_updates"] == moves_after_probes > 0
+    assert s["stiffness_relative_error_after_probes"] < 0.05
+    assert np.array(s["stiffness_reference"]).shape == (3, 3)
+
+
+def test_the_thesis_elementwise_filter_learns_nothing_from_synchronized_moves():
+    """The as-written filter in the synchronized variant: no update after the probes, and
+    Eq. 4.8's attribution of each probe's wrench change to its commanded joint is far off,
+    because the other joints move too (coupled through the workpiece)."""
+    result = run_interaction(_short(filter="elementwise"), "stiffness", seed=0, reference="ends")
+    s = result.summary
+    assert s["kalman_updates"] == 0
+    assert s["stiffness_relative_error_after_probes"] > 0.2
+    written = run_interaction(_short("joint_by_joint", "elementwise"), "stiffness", seed=0)
+    assert written.summary["kalman_updates"] > 0  # its increments are single-joint moves
+
+
+def test_the_model_start_needs_no_probes_and_is_near_the_station():
+    """The nominal K_m (Euler-Bernoulli beam and mount through the arm's kinematics) is within
+    15% of the station's true K_m at the seat, for either joint sensor; a model start runs
+    no probes and every move updates the filter."""
+    for sensor in ("link", "motor"):
+        scenario = _short()
+        scenario.station.arm.joint_sensor = sensor
+        station = MakeClampStation(scenario.station)
+        K_true = reference_joint_stiffness(scenario, [station.initial_joint_angles])[0]
+        assert relative_error(station.nominal_joint_stiffness(), K_true) < 0.15
+    result = run_interaction(_short(start="model"), "stiffness", seed=0)
+    s = result.summary
+    assert s["succeeded"] and s["probes"] == 0
+    assert not any(kind == "probe" for kind in result.log.kinds)
+    assert s["kalman_updates"] == len(result.log) - 1
+
+
+def test_the_reference_stiffness_of_a_stiffer_beam_is_stiffer():
+    """The true K_m's normal row follows the beam: a 4 mm beam is (4/3.15)^3 = 2.05 times
+    stiffer in bending, so dF_z/dtheta of the shoulder grows by nearly as much (the arm's
+    kinematics are the same and the mount's axial spring does not enter that element much)."""
+    thin = _short()
+    thick = copy.deepcopy(thin)
+    thick.station.beam.thickness_m = 0.004
+    K = [reference_joint_stiffness(s, [MakeClampStation(s.station).initial_joint_angles])[0]
+         for s in (thin, thick)]
+    assert 1.7 < K[1][0, 0] / K[0][0, 0] < 2.2
