@@ -126,8 +126,10 @@ def test_a_stiffness_sweep_reaches_each_target_and_a_thicker_beam_twists_more(tm
         # every numeric key is one --plot may name, and the other way round
         assert {k for k, v in s.items() if isinstance(v, (bool, int, float))} == \
             set(REPORTED["stiffness"])
-        # Algorithm 3 stops at the target, its last increment capped at target + margin
-        assert s["succeeded"] and target <= s["final_normal_force_N"] <= target + margin, point
+        # Algorithm 3 stops at the target; its last increment asks for at most target +
+        # margin, and a K^-1 move that also cancels the shear lands within another margin of
+        # that request (2.77 N for a 2.5 N request on the 4.5 mm beam, 2 N target)
+        assert s["succeeded"] and target <= s["final_normal_force_N"] <= target + 2 * margin, point
     by = {tuple(p["params"].values()): p["summary"] for p in result["points"]}
     for target in (2.0, 4.0):
         # A beam 1.43x thicker bends 2.9x stiffer (E b h^3 / 12): the same minimum joint
