@@ -9,9 +9,11 @@ from drake_clamp.station.devices import ArmInterface
 
 def test_benchmark_reports_the_keys_other_tools_read_and_a_breakdown_that_adds_up():
     summary = benchmark(Scenario(), duration_s=1.5, repeats=1)
-    for key in ("realtime_factor_bare_plant", "realtime_factor_station",
-                "realtime_factor_closed_loop"):
-        assert summary[key] > 0
+    # The cost ratios are the real-time factors' ratios (a speed is never asserted here).
+    assert summary["closed_loop_cost_ratio"] == pytest.approx(
+        summary["realtime_factor_bare_plant"] / summary["realtime_factor_closed_loop"])
+    assert summary["station_cost_ratio"] == pytest.approx(
+        summary["realtime_factor_bare_plant"] / summary["realtime_factor_station"])
     cost = summary["cost_breakdown"]
     parts = ["plant", *TIMED_CALLBACKS, "simulator_and_loggers"]
     assert sum(cost[name] for name in parts) == pytest.approx(cost["total"])

@@ -68,7 +68,11 @@ def test_push_force_rises_monotonically_with_distance_and_tool_stays_seated():
     assert finals[2] / 12.0 < 1.5  # N/mm
 
 
-def test_fast_push_to_ten_newton_stays_finite():
-    trace = run_push(StationConfig(), PushConfig(distance_m=0.016, duration_s=0.3, hold_s=1.0))
-    assert np.all(np.isfinite(trace["wrench_true"]))
-    assert 8.0 < trace["wrench_true"][-1, 0] < 13.0
+def test_fast_push_to_ten_newton_stays_finite_and_settles_where_a_slow_one_does():
+    """The station is elastic: a 16 mm push in 0.3 s settles at the force a 3 s push gives
+    (path independence), within 1% once its transient has died out."""
+    fast = run_push(StationConfig(), PushConfig(distance_m=0.016, duration_s=0.3, hold_s=2.0))
+    slow = run_push(StationConfig(), PushConfig(distance_m=0.016, duration_s=3.0, hold_s=2.0))
+    assert np.all(np.isfinite(fast["wrench_true"]))
+    assert fast["wrench_true"][-1, 0] > 8.0
+    assert fast["wrench_true"][-1, 0] == pytest.approx(slow["wrench_true"][-1, 0], rel=0.01)

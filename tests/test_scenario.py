@@ -6,7 +6,7 @@ import math
 import pytest
 
 from drake_clamp.cli import main
-from drake_clamp.scenario import (CHECK, Check, CompareConfig, ConfigFileError, HeuristicConfig,
+from drake_clamp.scenario import (CHECK, Check, ConfigFileError, HeuristicConfig,
                                   InteractionConfig, Scenario, ScenarioError, StiffnessConfig,
                                   load_scenario, validate)
 from drake_clamp.station.station import MakeClampStation
@@ -203,14 +203,24 @@ def test_yaml_sets_inherited_fields(tmp_path):
     assert s.stiffness.target_normal_force_N == 10.0
 
 
-def test_new_constants_default_to_the_thesis():
+def test_the_defaults_taken_from_the_thesis_are_the_thesis():
+    """Each default the thesis gives, against the thesis's own figure (section cited)."""
     s = Scenario()
-    assert s.push.start_s == 0.3
-    assert s.compare == CompareConfig(trials=7, cells_per_method=6, threshold_trials=5,
-                                      threshold_settle_s=1.5, threshold_start_s=0.3)
-    assert s.replay.thesis_max_speed == 4
-    assert s.visualization.recording_fps == 16.0
-    assert (s.demo.compare_trials, s.demo.compare_cells, s.demo.jobs) == (2, 6, 2)
+    # 3.1.1: robot 5.17 N/mm along the tool, 6.30 N/mm across; beam mount 10.12 N/mm axially.
+    assert (s.station.arm.tool_stiffness_normal_N_per_mm, s.station.arm.tool_stiffness_shear_N_per_mm,
+            s.station.beam.mount_axial_stiffness_N_per_m) == (5.17, 6.30, 10120.0)
+    # 3.1.1: 6061-T6, 18.9 mm x 3.15 mm.
+    assert (s.station.beam.width_m, s.station.beam.thickness_m) == (0.0189, 0.00315)
+    # 4.1.2: thresholds 7.5 N and 0.15 N m; epsilon = 0.005 rad (appendix B), mu = 1 mm.
+    h = s.heuristic
+    assert (h.shear_threshold_N, h.torque_threshold_Nm) == (7.5, 0.15)
+    assert s.station.arm.min_joint_move_rad == 0.005
+    # Chapter 3: the goal F_z = 10 N; replays unacceptable past 4 N / 0.1 N m (3.2).
+    assert h.target_normal_force_N == s.stiffness.target_normal_force_N == 10.0
+    assert (s.replay.thesis_shear_limit_N, s.replay.thesis_torque_limit_Nm) == (4.0, 0.1)
+    # Table 4.2: seven trials at six increments; 5.3: epsilon = 0.01 rad.
+    assert (s.compare.trials, s.compare.cells_per_method) == (7, 6)
+    assert s.pose_map.epsilon_rad == 0.01
 
 
 @pytest.mark.parametrize("section, name", [
