@@ -1,21 +1,20 @@
 """Stiffness estimation and the stiffness-based controlled interaction (thesis chapter 4).
 
-``StiffnessEstimator`` keeps K_m (Eq. 4.7) by one scalar Kalman filter per element
-(``drake_clamp.learning.kalman``), fed by the controller's ``record`` port: every new record
-is compared with the previous one, and a record after a move commanded on one joint alone,
-whose sensed angle changed at least ``min_measured_move_rad``, gives that joint's column a
-measurement y = dF/dtheta_i (Eq. 4.8, dtheta from the station's joint sensor).
-The first ``probe_records`` records after the initial point are the initialization probes:
-their samples give K_m's first estimate and each element's variance sigma^2 (Table 4.1's
-procedure), which is the filter's Q and its first prior variance.
+``StiffnessEstimator`` keeps K_m (Eq. 4.7) by a Kalman filter (``drake_clamp.learning.kalman``),
+fed by the controller's ``record`` port: every new record is compared with the previous one.
+The default ``matrix`` filter learns from every move, of any set of joints, through
+dW = K dtheta with the sensed change of all three joints; the thesis's ``elementwise``
+filters learn only from moves commanded on one joint (Eq. 4.8).  The estimate starts from
+the initialization probes (Table 4.1's procedure; least squares for the matrix filter) or,
+with ``stiffness.start: model``, from the workpiece's nominal stiffness through the arm's
+kinematics, with no probes.
 
 ``StiffnessBasedController`` runs Algorithm 3: probe each joint (+d, -d, repeated), then per
 step raise the force target by dF_z and command dTheta = K^-1 dF_d (Eq. 4.9) with
-dF_d = [target - F_z, -F_x, -T_y], applying and recording each joint's share in turn so the
-filter gets its column (``variant="joint_by_joint"``, as written) or as one synchronized move
-of all joints (``"synchronized"``, ours); while |F_x| or |T_y| is over its threshold, correct
-with one move of all joints.  Same timing, safety stop and record port as the heuristic
-controller.
+dF_d = [target - F_z, -F_x, -T_y], applying and recording each joint's share in turn
+(``variant="joint_by_joint"``, as written) or as one synchronized move of all joints
+(``"synchronized"``, ours); while |F_x| or |T_y| is over its threshold, correct with one move
+of all joints.  Same timing, safety stop and record port as the heuristic controller.
 """
 
 from __future__ import annotations
