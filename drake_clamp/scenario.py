@@ -490,10 +490,14 @@ class StiffnessConfig(InteractionConfig):
     """The stiffness-estimation based controlled interaction (Algorithm 3, thesis 4.1.3).
 
     ``probes_per_joint``: the initialization (Table 4.1's procedure) moves each joint by
-    ``probe_move_rad`` forward and back this many times: the minimum move plus the largest
-    spread a joint's deadband may have (``TrialVariationConfig``), so that a probe always
-    moves its joint; the spread of
-    the resulting dF/dtheta samples is each element's sigma^2.  ``min_measured_move_rad``:
+    ``probe_move_rad`` (the minimum move plus the largest spread a joint's deadband may have,
+    ``TrialVariationConfig``, so that a probe always moves its joint) forward and back this
+    many times.  The matrix filter fits K_m to the probes by least squares, for which one
+    pair per joint (six moves, three residual degrees of freedom) is enough: Table 4.2 in
+    the README measured six probes as accurate as twelve (relative error 0.010 against
+    0.010 after them, the same iterations and successes at every increment) and 7 s faster,
+    so the default is 1; the elementwise filter takes each element's spread over its
+    joint's probes as its sigma^2.  ``min_measured_move_rad``:
     a record gives a joint's column a measurement only if that joint's sensed angle changed
     at least this much, so the filter never divides by a near-zero change (or by a command
     that the minimum-move deadband held).  It is 40% of the minimum move, not all of it: on
@@ -542,7 +546,7 @@ class StiffnessConfig(InteractionConfig):
     final_margin_N: float = positive(0.5)
     variant: str = choice(STIFFNESS_VARIANTS, "synchronized")
     probe_move_rad: float = positive(0.006)
-    probes_per_joint: int = integer(2, minimum=1)
+    probes_per_joint: int = integer(1, minimum=1)
     min_measured_move_rad: float = positive(0.002)
     variance_floor: list[float] = positive(factory=lambda: [1.0, 1.0, 1e-4], length3=PER_CHANNEL)
     max_condition: float = positive(1e6)

@@ -109,7 +109,7 @@ def test_a_campaign_on_a_dask_cluster_gives_the_same_table_as_on_joblib(cluster,
     on_joblib = campaign(scenario, trials=2, backend=Backend("joblib", 2), cells_per_method=1)
     assert len(on_joblib["rows"]) == 5  # the heuristic and four setups of Algorithm 3
     assert [(t["method"], t["seed"]) for t in on_joblib["trials"]] == [
-        (method, seed) for method in ("as_written", "joint_by_joint", "synchronized",
+        (method, seed) for method in ("as_written", "joint_by_joint", "synchronized_12_probes",
                                       "synchronized_6_probes", "synchronized_model_start")
         for seed in (0, 1)]
 

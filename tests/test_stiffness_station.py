@@ -27,7 +27,7 @@ def test_every_move_after_the_probes_updates_the_matrix_filter(variant):
     the probes' full sensed joint changes is within 5% of the station's true K_m."""
     result = run_interaction(_short(variant), "stiffness", seed=0, reference="ends")
     s = result.summary
-    assert s["succeeded"] and s["probes"] == 12
+    assert s["succeeded"] and s["probes"] == 6  # one +/- pair per joint (the default)
     moves_after_probes = len(result.log) - 1 - s["probes"]
     assert s["kalman_updates"] == moves_after_probes > 0
     assert s["stiffness_relative_error_after_probes"] < 0.05

@@ -48,14 +48,15 @@ METHODS = (("heuristic", "as_written", None, None),
            ("stiffness", "synchronized", "model", 0))
 
 
-def method_key(variant: str, start: str | None, probes_per_joint: int | None) -> str:
-    """The method's name in rows and ratios: the variant, and the start if not the twelve
-    probes (``synchronized``, ``synchronized_6_probes``, ``synchronized_model_start``)."""
+def method_key(variant: str, start: str, probes_per_joint: int) -> str:
+    """The method's name in rows and ratios: the variant and its start
+    (``synchronized_12_probes``, ``synchronized_6_probes``, ``synchronized_model_start``);
+    Algorithm 3 as written is ``joint_by_joint`` (from twelve probes)."""
+    if variant == "joint_by_joint" and start == "probes" and probes_per_joint == 2:
+        return variant
     if start == "model":
         return f"{variant}_model_start"
-    if probes_per_joint not in (None, 2):
-        return f"{variant}_{6 * probes_per_joint}_probes"
-    return variant
+    return f"{variant}_{6 * probes_per_joint}_probes"
 
 
 def configured(scenario: Scenario, algorithm: str, increment: float, variant: str | None = None,
@@ -149,8 +150,8 @@ def campaign(scenario: Scenario, trials: int | None = None, backend: Backend = L
                   for _, variant, start, probes in METHODS[1:]}
     c = scenario.stiffness
     chosen = method_key(c.variant, c.start, c.probes_per_joint)
-    if chosen not in by_variant:  # a scenario's own method outside the table: its variant
-        chosen = c.variant
+    if chosen not in by_variant:  # a scenario's own setup outside the table: the default's
+        chosen = method_key("synchronized", "probes", 1)
     safety = scenario.safety
     return {"rows": rows, "trials_per_cell": trials,
             "iteration_ratio_at_1N": by_variant[chosen]["iteration_ratio_at_1N"],

@@ -224,11 +224,11 @@ joint sensor on the {compared['joint_sensor']} side.
 
 ![stiffness trial, as written](chapter4/trial_stiffness_joint_by_joint.png)
 
-![stiffness trial, synchronized](chapter4/trial_stiffness_synchronized.png)
+![stiffness trial, synchronized, 6 probes](chapter4/trial_stiffness_synchronized_6_probes.png)
 
 ![stiffness trial, synchronized, model start](chapter4/trial_stiffness_synchronized_model_start.png)
 
-![K_m over the synchronized trial](chapter4/stiffness_synchronized.png)
+![K_m over the synchronized trial](chapter4/stiffness_synchronized_6_probes.png)
 
 ![K_m over the synchronized trial, model start](chapter4/stiffness_synchronized_model_start.png)
 """

@@ -170,8 +170,8 @@ def plot_campaign(summary: dict, key: str, ylabel: str, path: Path, title: str) 
     for method, color, label in (
             ("as_written", "C3", "without stiffness estimation (Alg. 2)"),
             ("joint_by_joint", "C0", "with stiffness estimation (Alg. 3 as written)"),
-            ("synchronized", "C2", "synchronized (ours), 12 probes"),
-            ("synchronized_6_probes", "C1", "synchronized (ours), 6 probes"),
+            ("synchronized_12_probes", "C2", "synchronized (ours), 12 probes"),
+            ("synchronized_6_probes", "C1", "synchronized (ours), 6 probes (default)"),
             ("synchronized_model_start", "C4", "synchronized (ours), model start, no probes")):
         rows = [r for r in summary["rows"] if r.get("method", r["variant"]) == method]
         if not rows:
