@@ -254,7 +254,8 @@ def cached_ground_truth(scenario: Scenario, path: Path, backend: Backend = LOCAL
                 say(f"  ground truth: reusing {path}")
                 return _unpack_ground_truth(data)
     truth = ground_truth(scenario, backend, say)
-    arrays = {"key": np.array(key), "locations": np.array(truth["locations"]),
+    arrays = {"key": np.array(key), "truth": np.array(truth["truth"]),
+              "locations": np.array(truth["locations"]),
               "succeeded": np.array(truth["succeeded"]),
               "evaluation_locations": np.array(truth["evaluation_locations"]),
               "evaluation_succeeded": np.array(truth["evaluation_succeeded"])}
@@ -268,7 +269,7 @@ def cached_ground_truth(scenario: Scenario, path: Path, backend: Backend = LOCAL
 
 
 def _unpack_ground_truth(data) -> dict:
-    truth = {"locations": [float(x) for x in data["locations"]],
+    truth = {"truth": str(data["truth"]), "locations": [float(x) for x in data["locations"]],
              "succeeded": [bool(s) for s in data["succeeded"]],
              "evaluation_locations": [float(x) for x in data["evaluation_locations"]],
              "evaluation_succeeded": [bool(s) for s in data["evaluation_succeeded"]],

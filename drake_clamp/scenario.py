@@ -177,6 +177,7 @@ JOINT_SENSORS = ("link", "motor")
 STIFFNESS_VARIANTS = ("joint_by_joint", "synchronized")
 START_POSES = ("kinematic", "map")
 PRIOR_MEANS = ("zero", "kinematic")  # pose_map.prior_mean
+STOPPING_STDS = ("latent", "predictive")  # pose_map.stopping_std
 
 
 def _after_tare(scenario, name: str, start_s: float) -> None:
@@ -637,6 +638,7 @@ class PoseMapConfig:
         factory=lambda: [round(0.320 + 0.010 * k, 6) for k in range(10)],
         at_least_one="location (the true error is scored there)")
     prior_mean: str = choice(PRIOR_MEANS, "zero")
+    stopping_std: str = choice(STOPPING_STDS, "latent")
 
     def candidate_locations_m(self) -> list[float]:
         """The candidate set S: first to last location every step (m, rounded to 1 um)."""

@@ -138,17 +138,38 @@ def test_a_map_with_the_mean_round_trips_and_a_bare_callable_is_refused(tmp_path
     assert GpPoseMap.load(plain.save(tmp_path / "plain.joblib")).prior_mean is None
 
 
-def test_the_json_map_file_refuses_a_gp_with_a_prior_mean(tmp_path):
-    from drake_clamp.learning.map_file import PoseMapError, PoseMapFile, Samples
+def test_the_json_map_file_stores_the_prior_mean_and_still_reads_version_1(tmp_path):
+    from drake_clamp.learning.map_file import MAP_VERSION, PoseMapError, PoseMapFile, Samples
 
     F = np.tile(FORCES, 2)
     X = np.repeat([0.315, 0.415], len(FORCES))
     theta = np.array([_mean(x) for x in X]) + _residual(F, X)
-    gp = GpPoseMap.fit(F, X, theta, prior_mean=TabulatedPriorMean.from_function(
-        _mean, np.linspace(0.3, 0.43, 66)))
+    mean = TabulatedPriorMean.from_function(_mean, np.linspace(0.3, 0.43, 66), kind="kinematic")
+    gp = GpPoseMap.fit(F, X, theta, prior_mean=mean)
     file = PoseMapFile("gp", gp, Samples(F, X, theta), {}, 93.0, "test")
-    with pytest.raises(PoseMapError, match="prior mean"):
-        file.save(tmp_path / "map.json")
+    back = PoseMapFile.load(file.save(tmp_path / "map.json"))
+    assert MAP_VERSION == 2 and back.pose_map.prior_mean_kind == "kinematic"
+    for x in (0.315, 0.36):
+        for a, b in zip(back.pose_map.predict(FORCES, x), gp.predict(FORCES, x)):
+            assert np.allclose(a, b, rtol=0, atol=1e-12)
+    # A version-1 file (a zero-mean GP, no "prior_mean" key) is read as before.
+    plain = PoseMapFile("gp", GpPoseMap.fit(F, X, theta), Samples(F, X, theta), {}, 93.0, "test")
+    data = plain.to_json()
+    data["version"] = 1
+    del data["gp"]["prior_mean"], data["gp"]["targets"]
+    (tmp_path / "v1.json").write_text(json.dumps(data))
+    old = PoseMapFile.load(tmp_path / "v1.json")
+    assert old.pose_map.prior_mean is None
+    assert np.allclose(old.pose_map.predict(FORCES, 0.36)[1], plain.pose_map.predict(FORCES, 0.36)[1],
+                       rtol=0, atol=1e-12)
+    data["version"] = 9
+    (tmp_path / "v9.json").write_text(json.dumps(data))
+    with pytest.raises(PoseMapError, match="version 9.*1, 2"):
+        PoseMapFile.load(tmp_path / "v9.json")
+    bare = PoseMapFile("gp", GpPoseMap.fit(F, X, theta, prior_mean=_mean), Samples(F, X, theta),
+                       {}, 93.0, "test")
+    with pytest.raises(PoseMapError, match="bare callable"):
+        bare.save(tmp_path / "bare.json")
 
 
 def test_the_learner_records_the_prior_mean_and_the_field_is_checked(tmp_path):

@@ -18,6 +18,24 @@ the guide's rest pose from the beam's nominal geometry, solved for the joint ang
 arm's kinematics, as ``MakeClampStation`` seats the tool), tabulated on a 2 mm grid over
 every location the study asks about (``kinematic_prior_mean``).  Known in any real cell
 without a measurement, it does not enter the ground truth's cache key.
+
+Every map's X_w length scale is bounded below by the beam's free length at the location
+nearest the clamp (``gp_fit_options``, ``location_length_scale_floor_m``): no shorter
+wiggle is physical, and without the bound two or three measured locations collapse.
+
+The truth the maps are scored on (``TRUTH``, "noise-free"): at each evaluation location the
+same stiffness-based interaction on a station without sensor noise and without trial
+variation (``truth_scenario``: the F/T sensor's accuracy and resolution terms 0, so its noise
+std is 0; ``variation.enabled: false``, so the guide sits at the nominal X_w, every joint's
+deadband is the nominal 0.005 rad and the F/T does not drift).  It is deterministic: any
+seed gives the same poses.  Why this and not the mean of several seeded trials: a mean of n
+noisy trials still carries 1/sqrt(n) of their scatter (3-5 mrad for one trial, a floor of
+about 1.5 mrad at n = 5 for five times the cost) and mixes poses the controller reached at
+different forces; the noise-free run is the station's own settled pose at each force level,
+what a map learned from noisy, varied measurements should recover, and its error is the map's
+alone.  The measurements the strategies learn from stay noisy and varied.  What it keeps is
+the encoder's quantization (2 pi / 65536, 0.1 mrad, deterministic) and the controller's own
+settling within its thresholds: the truth is the station's pose on the controller's path.
 """
 
 from __future__ import annotations
@@ -35,7 +53,7 @@ from drake_clamp.experiments.replay import (ReplayResult, fastest_acceptable_spe
                                             velocity_limit_speed)
 from drake_clamp.learning.active import learn_pose_map
 from drake_clamp.learning.gp_pose_map import (GpPoseMap, PoseMapAtLocation, TabulatedPriorMean,
-                                              station_signature)
+                                              location_length_scale_floor_m, station_signature)
 from drake_clamp.learning.profile import SigmoidForceProfile
 from drake_clamp.scenario import START_POSES, Scenario
 from drake_clamp.station.arm import ArmKinematics
@@ -95,6 +113,34 @@ def prior_mean(scenario: Scenario) -> TabulatedPriorMean | None:
     return kinematic_prior_mean(scenario) if scenario.pose_map.prior_mean == "kinematic" else None
 
 
+def gp_fit_options(scenario: Scenario, locations_m, prior_locations_m=None) -> dict:
+    """``GpPoseMap.fit``'s keyword arguments for a map over ``locations_m`` (m) on this
+    station: the prior mean of ``pose_map.prior_mean`` (the kinematic one tabulated every 2 mm
+    over ``prior_locations_m``, default ``locations_m``, 10 mm beyond either end) and the X_w
+    length-scale floor, the beam's free length at the location of either set nearest the
+    clamp (``location_length_scale_floor_m``)."""
+    every = [float(x) for x in locations_m] + [float(x) for x in (prior_locations_m or [])]
+    mean = None
+    if scenario.pose_map.prior_mean == "kinematic":
+        lo, hi = min(every) - PRIOR_GRID_MARGIN_M, max(every) + PRIOR_GRID_MARGIN_M
+        n = int(np.ceil((hi - lo) / PRIOR_GRID_STEP_M - 1e-9)) + 1
+        mean = kinematic_prior_mean(scenario, lo + PRIOR_GRID_STEP_M * np.arange(n))
+    floor = location_length_scale_floor_m(scenario.station.beam.clamp_length_m, min(every))
+    return {"prior_mean": mean, "min_location_length_scale_m": floor}
+
+
+TRUTH = "noise-free"  # how the truth is made (the summary's ``truth``), see the module
+
+
+def truth_scenario(scenario: Scenario) -> Scenario:
+    """The scenario of the truth runs: no sensor noise, no trial variation (see the module)."""
+    config = copy.deepcopy(scenario)
+    config.station.sensor.accuracy_95_fraction = [0.0, 0.0, 0.0]
+    config.station.sensor.resolution = [0.0, 0.0, 0.0]
+    config.variation.enabled = False
+    return config
+
+
 def measure_location(scenario: Scenario, location_m: float, seed: int | None = None) -> dict:
     """The stiffness-based measurement at ``location_m``: accepted (F_z, theta) samples.
     ``seed`` (default the scenario's sensor seed) draws the noise and the trial variation:
@@ -122,30 +168,36 @@ def ground_truth_key(scenario: Scenario) -> str:
                        "evaluation_m": evaluation_m(scenario),
                        "increment_N": scenario.pose_map.normal_force_increment_N,
                        "variation": vars(scenario.variation),
+                       "sensor": vars(scenario.station.sensor),
+                       "truth": TRUTH,
                        "seed": scenario.station.sensor.seed},
                       sort_keys=True, default=str)
 
 
 def ground_truth(scenario: Scenario, backend: Backend = LOCAL,
                  progress: Callable[[str], None] = lambda line: None) -> dict:
-    """All candidates and all evaluation locations measured once each, on ``backend``.  Each
-    location is measured with its own seed (the scenario's plus its index), as each
-    re-clamping of the guide is its own.  Returns ``locations``, ``succeeded``, ``evaluation_locations``,
+    """All candidates measured once each (noisy, varied: what the strategies learn from) and
+    the truth at every evaluation location (``truth_scenario``: noise-free, variation-free),
+    on ``backend``.  Each location is measured with its own seed (the scenario's plus its
+    index), as each re-clamping of the guide is its own (the truth runs do not depend on
+    it).  Returns ``truth`` (``TRUTH``), ``locations``, ``succeeded``, ``evaluation_locations``,
     ``evaluation_succeeded`` and ``samples``: (F_z (n,) N, theta (n, 3) rad) keyed by
     location in m (the two sets are disjoint)."""
     locations, evaluation = candidates_m(scenario), evaluation_m(scenario)
     every = locations + evaluation
     progress(f"  ground truth: measuring {len(locations)} candidate and {len(evaluation)} "
              f"evaluation locations on {backend.description} ...")
-    results = run_tasks(measure_location, [(scenario, x, scenario.station.sensor.seed + k)
-                                           for k, x in enumerate(every)],
+    noise_free = truth_scenario(scenario)
+    results = run_tasks(measure_location,
+                        [(scenario if k < len(locations) else noise_free, x,
+                          scenario.station.sensor.seed + k) for k, x in enumerate(every)],
                         backend, "ground-truth locations")
     for k, result in enumerate(results):
-        kind = "candidate" if k < len(locations) else "evaluation"
+        kind = "candidate" if k < len(locations) else f"evaluation, {TRUTH} truth"
         progress(f"  X_w = {1e3 * result['location_m']:.0f} mm ({kind}): "
                  f"{'ok' if result['succeeded'] else 'FAILED: ' + result['failure_reason']}, "
                  f"{len(result['force_N'])} poses")
-    return {"locations": locations,
+    return {"truth": TRUTH, "locations": locations,
             "succeeded": [r["succeeded"] for r in results[:len(locations)]],
             "evaluation_locations": evaluation,
             "evaluation_succeeded": [r["succeeded"] for r in results[len(locations):]],
@@ -154,7 +206,7 @@ def ground_truth(scenario: Scenario, backend: Backend = LOCAL,
 
 
 def true_pose(truth: dict, location_m: float, forces_N) -> np.ndarray:
-    """The measured angles at ``location_m`` interpolated at ``forces_N`` (n, 3)."""
+    """The truth's angles at ``location_m`` interpolated at ``forces_N`` (n, 3)."""
     F, theta = truth["samples"][location_m]
     order = np.argsort(F)
     return np.column_stack([np.interp(forces_N, F[order], theta[order, j]) for j in range(3)])
@@ -185,24 +237,29 @@ def pose_map_study(scenario: Scenario, truth: dict,
                "replay_start_pose": scenario.replay.start_pose,
                "evaluation_locations_mm": [1e3 * x for x in truth["evaluation_locations"]],
                "ground_truth_all_succeeded": all(truth["succeeded"])
-               and all(truth["evaluation_succeeded"])}
+               and all(truth["evaluation_succeeded"]),
+               "truth": truth.get("truth", TRUTH), "stopping_std": c.stopping_std}
     runs, maps, replays = {}, {}, {}
-    mean = prior_mean(scenario)
+    options = gp_fit_options(scenario, truth["locations"],
+                             truth["evaluation_locations"] + [c.replay_location_m])
     summary["prior_mean"] = c.prior_mean
+    summary["min_location_length_scale_m"] = options["min_location_length_scale_m"]
     for strategy in ("active", "linear"):
         progress(f"{strategy} learning (GP prior mean: {c.prior_mean}) ...")
         run = learn_pose_map(lambda x: truth["samples"][x], truth["locations"], forces, strategy,
                              c.epsilon_rad, c.max_measurements,
                              truth=lambda x, f: true_pose(truth, x, f),
                              station=signature, evaluation_m=truth["evaluation_locations"],
-                             prior_mean=mean)
+                             stopping_std=c.stopping_std, **options)
         runs[strategy] = run
         progress(f"  sequence {[round(1e3 * x) for x in run.sequence_m]} mm; sigma_bar "
                  f"{[round(s, 4) for s in run.sigma_bar_rad]} rad; epsilon reached at J = "
                  f"{run.measurements_to_epsilon}")
         progress(f"  on the evaluation set: true max error "
                  f"{[round(e, 4) for e in run.true_max_error_rad]} rad; 2 x predicted std "
-                 f"{[round(2 * s, 4) for s in run.sigma_bar_evaluation_rad]} rad")
+                 f"{[round(2 * s, 4) for s in run.sigma_bar_evaluation_rad]} rad; coverage "
+                 f"at 2 sigma, latent {[round(v, 2) for v in run.coverage_2sigma]}, predictive "
+                 f"{[round(v, 2) for v in run.coverage_2sigma_predictive]}")
         J = min(c.replay_measurements, len(run.maps))
         maps[strategy] = gp = run.maps[J - 1]
         at = PoseMapAtLocation(gp, c.replay_location_m, target)
@@ -218,6 +275,9 @@ def pose_map_study(scenario: Scenario, truth: dict,
             "true_rms_error_rad": run.true_rms_error_rad,
             "sigma_bar_evaluation_rad": run.sigma_bar_evaluation_rad,
             "within_2sigma": run.within_2sigma,
+            "coverage_2sigma": run.coverage_2sigma,
+            "coverage_2sigma_predictive": run.coverage_2sigma_predictive,
+            "stopping_std": run.stopping_std,
             "noise_std_rad": run.noise_std_rad,
             "replay_map_measurements": J,
             "replay_location_measured": any(abs(x - c.replay_location_m) < 1e-9

@@ -2,9 +2,10 @@
 5.1.4-5.1.5).  No Drake here: a measurement is any callable X_w -> (F_z samples, theta
 samples), so the same code runs on simulated or recorded data.
 
-* sigma_bar (Eq. 5.11): the largest predicted standard deviation of the latent joint angles
-  (Eq. 5.7, the fitted measurement noise excluded) over the unexplored locations, all joints
-  and all force levels k dF_n, k = 0..K;
+* sigma_bar (Eq. 5.11): the largest predicted standard deviation over the unexplored
+  locations, all joints and all force levels k dF_n, k = 0..K; of the latent joint angles
+  (Eq. 5.7, the fitted measurement noise excluded, the thesis's) or, with
+  ``stopping_std='predictive'``, of a new measurement (the fitted white noise added);
 * the next location (Eq. 5.8): the unexplored location whose predicted latent joint angles
   at the force levels have the largest summed variance, trace(Sigma_u);
 * stop when sigma_bar <= epsilon or after M measurements.  ``learn_pose_map`` goes on
@@ -16,8 +17,12 @@ The true error is scored on one yardstick: a fixed evaluation set of locations, 
 from the candidates and so never measured for training, the same for every strategy and
 every J.  (Over each strategy's own unexplored candidates, the sets would differ between
 strategies and shrink to nothing at J = M.)  Beside it, the GP's own claim there:
-``sigma_bar_evaluation_rad``, the largest predicted latent std over the evaluation set, and
-``within_2sigma``, whether the true max error there is <= twice that claim.
+``sigma_bar_evaluation_rad``, the largest predicted latent std over the evaluation set,
+``within_2sigma``, whether the true max error there is <= twice that claim, and the coverage
+(``coverage``): the fraction of the evaluation values (every location, force level and joint)
+whose true error is within twice their own predicted std, for the latent std
+(``coverage_2sigma``) and the predictive one (``coverage_2sigma_predictive``).  An honest
+Gaussian std covers about 95% at 2 sigma.
 """
 
 from __future__ import annotations
@@ -30,13 +35,29 @@ import numpy as np
 from drake_clamp.learning.gp_pose_map import GpPoseMap
 
 STRATEGIES = ("active", "linear")
+STOPPING_STDS = ("latent", "predictive")
 
 
-def sigma_bar(gp: GpPoseMap, unexplored, forces) -> float:
-    """Eq. 5.11 (rad): the latent std (noise excluded); 0 when nothing is unexplored."""
+def sigma_bar(gp: GpPoseMap, unexplored, forces, stopping_std: str = "latent") -> float:
+    """Eq. 5.11 (rad): the largest predicted std over the unexplored locations and the force
+    levels, of the latent angles (``stopping_std='latent'``, noise excluded, Eq. 5.7) or of
+    a new measurement (``'predictive'``, the fitted noise added); 0 when nothing is
+    unexplored."""
+    if stopping_std not in STOPPING_STDS:
+        raise ValueError(f"stopping_std must be one of {STOPPING_STDS} (got {stopping_std!r})")
     if len(unexplored) == 0:
         return 0.0
-    return float(max(gp.predict(forces, x, include_noise=False)[1].max() for x in unexplored))
+    noisy = stopping_std == "predictive"
+    return float(max(gp.predict(forces, x, include_noise=noisy)[1].max() for x in unexplored))
+
+
+def coverage(errors, stds, k: float = 2.0) -> float:
+    """The fraction of values whose absolute error is within ``k`` times their own std
+    (errors and stds of the same shape; NaN for none)."""
+    errors, stds = np.abs(np.asarray(errors, dtype=float)), np.asarray(stds, dtype=float)
+    if errors.shape != stds.shape:
+        raise ValueError(f"errors {errors.shape} and stds {stds.shape} differ in shape")
+    return float(np.mean(errors <= k * stds)) if errors.size else float("nan")
 
 
 def accumulated_variance(gp: GpPoseMap, location: float, forces) -> float:
@@ -59,7 +80,9 @@ class LearningRun:
     error over the evaluation set, the largest predicted latent std there, and whether the
     max error is within twice that; and the fitted white-noise std per joint (Eq. 5.4's
     sigma, what the latent std leaves out).  ``prior_mean``: the GP's prior mean, ``zero`` or
-    its ``kind`` (``GpPoseMap.prior_mean_kind``)."""
+    its ``kind`` (``GpPoseMap.prior_mean_kind``).  ``coverage_2sigma`` and
+    ``coverage_2sigma_predictive``: per J, the fraction of evaluation values within twice
+    the latent and the predictive std; ``stopping_std``: the std sigma_bar is of."""
 
     strategy: str
     prior_mean: str = "zero"
@@ -69,6 +92,9 @@ class LearningRun:
     true_rms_error_rad: list[float] = field(default_factory=list)
     sigma_bar_evaluation_rad: list[float] = field(default_factory=list)
     within_2sigma: list[bool] = field(default_factory=list)
+    coverage_2sigma: list[float] = field(default_factory=list)
+    coverage_2sigma_predictive: list[float] = field(default_factory=list)
+    stopping_std: str = "latent"
     evaluation_m: list[float] = field(default_factory=list)
     noise_std_rad: list[list[float]] = field(default_factory=list)
     maps: list[GpPoseMap] = field(default_factory=list)
@@ -79,13 +105,18 @@ def learn_pose_map(measure: Callable[[float], tuple[np.ndarray, np.ndarray]], ca
                    forces_N, strategy: str, epsilon_rad: float, max_measurements: int,
                    truth: Callable[[float, np.ndarray], np.ndarray] | None = None,
                    station: dict | None = None, continue_to_max: bool = True,
-                   evaluation_m=None, prior_mean=None) -> LearningRun:
+                   evaluation_m=None, prior_mean=None, stopping_std: str = "latent",
+                   min_location_length_scale_m: float | None = None) -> LearningRun:
     """Algorithm 4 (``strategy='active'``) or linear positioning (``'linear'``: the
     candidates in increasing order) from the first candidate.  With ``evaluation_m`` (fixed
     locations, none of them a candidate) and ``truth(X_w, forces)``, the true angles
     (len(forces), 3) there, each J also records the error columns over the evaluation set.
     ``prior_mean`` (X_w -> (3,) rad, default none: the zero-mean GP): every map's GP models
-    the residual about it (``GpPoseMap.fit``)."""
+    the residual about it (``GpPoseMap.fit``).  ``stopping_std``: the std of sigma_bar and
+    so of the stopping rule (``sigma_bar``); ``min_location_length_scale_m``: the floor of
+    every map's X_w length scale (``GpPoseMap.fit``)."""
+    if stopping_std not in STOPPING_STDS:
+        raise ValueError(f"stopping_std must be one of {STOPPING_STDS} (got {stopping_std!r})")
     if strategy not in STRATEGIES:
         raise ValueError(f"strategy must be one of {STRATEGIES} (got {strategy!r})")
     candidates = sorted(float(x) for x in candidates_m)
@@ -99,7 +130,7 @@ def learn_pose_map(measure: Callable[[float], tuple[np.ndarray, np.ndarray]], ca
         raise ValueError(f"evaluation locations {shared} m are also candidates; the "
                          "evaluation set must be disjoint from the candidates")
     forces = np.asarray(forces_N, dtype=float)
-    run = LearningRun(strategy, evaluation_m=evaluation)
+    run = LearningRun(strategy, evaluation_m=evaluation, stopping_std=stopping_std)
     true_at = {x: np.asarray(truth(x, forces), dtype=float) for x in evaluation}
     data_F, data_X, data_theta = [], [], []
     location = candidates[0]
@@ -112,19 +143,23 @@ def learn_pose_map(measure: Callable[[float], tuple[np.ndarray, np.ndarray]], ca
         data_theta.append(np.asarray(theta, dtype=float))
         run.sequence_m.append(location)
         gp = GpPoseMap.fit(np.concatenate(data_F), np.concatenate(data_X),
-                           np.concatenate(data_theta), station, prior_mean=prior_mean)
+                           np.concatenate(data_theta), station, prior_mean=prior_mean,
+                           min_location_length_scale_m=min_location_length_scale_m)
         run.prior_mean = gp.prior_mean_kind
         run.maps.append(gp)
         run.noise_std_rad.append([float(v) for v in np.sqrt(gp.noise_variance())])
         unexplored = [x for x in candidates if x not in run.sequence_m]
-        run.sigma_bar_rad.append(sigma_bar(gp, unexplored, forces))
+        run.sigma_bar_rad.append(sigma_bar(gp, unexplored, forces, stopping_std))
         if evaluation:
-            errors, stds = [], []
+            errors, stds, noisy = [], [], []
             for x in evaluation:
                 mean, std = gp.predict(forces, x, include_noise=False)
                 errors.append((mean - true_at[x]).ravel())
                 stds.append(std.ravel())
-            errors, stds = np.concatenate(errors), np.concatenate(stds)
+                noisy.append(gp.predict(forces, x, include_noise=True)[1].ravel())
+            errors, stds, noisy = (np.concatenate(v) for v in (errors, stds, noisy))
+            run.coverage_2sigma.append(coverage(errors, stds))
+            run.coverage_2sigma_predictive.append(coverage(errors, noisy))
             max_error, claimed = float(np.max(np.abs(errors))), float(np.max(stds))
             run.true_max_error_rad.append(max_error)
             run.true_rms_error_rad.append(float(np.sqrt(np.mean(errors**2))))

@@ -8,9 +8,15 @@ why:
   location (an RBF), at different rates along each (anisotropic length scales), and the
   measured angles carry encoder and settling noise (the white term is Eq. 5.4's sigma^2);
   hyperparameters by maximum marginal likelihood, with a fixed optimizer seed;
-* ``normalize_y=True``: the thesis's GP is zero-mean (Eq. 5.4); here the zero-mean GP models
-  each joint's angle minus its training mean, scaled by its training spread.  A literal zero
-  mean would pull predictions away from the data towards 0 rad, 2 rad from the real pose.
+* the X_w length scale no shorter than the beam allows (``location_length_scale_floor_m``:
+  the free length at the nearest measured location) when the caller gives that floor; with
+  two or three locations maximum likelihood otherwise settles on a length far shorter than
+  their spacing, and between them the map falls back to its prior;
+* targets normalised as ``normalize_y=True`` would (``JointGp``, done by hand so that only
+  scikit-learn's public API is used): the thesis's GP is zero-mean (Eq. 5.4); here the
+  zero-mean GP models each joint's angle minus its training mean, scaled by its training
+  spread.  A literal zero mean would pull predictions away from the data towards 0 rad, 2 rad
+  from the real pose.
 * or, beyond the thesis, a prior mean m(X_w) -> (3,) rad that knows the robot (``prior_mean``;
   chapter 5 gives the kinematic pose of the unloaded contact at X_w): each joint's GP is then
   zero-mean on the residual theta - m(X_w), scaled by the residual's RMS (not centred: far
@@ -22,8 +28,8 @@ Predictions give the mean and standard deviation (Eqs. 5.6-5.7) and, for Eq. 5.8
 covariance over a set of inputs.  Both are of the latent function theta_i(W) by default,
 as Eq. 5.7 is: scikit-learn's predictive variance with a ``+ WhiteKernel`` kernel is that of
 a new noisy measurement, k(W, W) including the fitted noise level, so the fitted noise
-(times the ``normalize_y`` scale squared) is taken off again; ``include_noise=True`` keeps
-it.  No Drake here.
+(times the target scale squared) is taken off again; ``include_noise=True`` keeps it (the
+predictive std, that of a new measurement).  No Drake here.
 """
 
 from __future__ import annotations
@@ -42,8 +48,10 @@ from threadpoolctl import threadpool_limits
 
 from drake_clamp.learning.force_grid import ForceGridMap
 
-FORMAT_VERSION = 2  # 2: an optional tabulated prior mean; version 1 files are still read
-READ_VERSIONS = (1, 2)
+# 2: an optional tabulated prior mean; 3: the joints' GPs are ``JointGp`` (scikit-learn's
+# public API only).  Versions 1 and 2 (bare regressors) are still read.
+FORMAT_VERSION = 3
+READ_VERSIONS = (1, 2, 3)
 FORCE_SCALE_N = 10.0
 LOCATION_SCALE_M = 0.1
 
@@ -119,25 +127,80 @@ def prior_values(prior_mean, location_m) -> np.ndarray:
 
 
 class ResidualGaussianProcessRegressor(GaussianProcessRegressor):
-    """A zero-mean GP on targets scaled by their RMS: ``normalize_y`` without the centring.
-    For the residual about a prior mean, whose own mean is the prior (0): the posterior mean
-    and covariance are scaled back by sklearn's ``_y_train_std``, which holds the RMS here (so
-    ``fitted_noise_variance`` reads it as it does a ``normalize_y`` scale)."""
-
-    def fit(self, X, y):
-        y = np.asarray(y, dtype=float)
-        rms = float(np.sqrt(np.mean(y**2)))
-        scale = rms if rms > 1e-12 else 1.0
-        super().fit(X, y / scale)
-        self._y_train_std = np.array([scale])
-        self._y_train_mean = np.zeros(1)
-        return self
+    """Kept only so that map files of format version 2 (which pickled it) still load: a
+    plain ``GaussianProcessRegressor`` as scikit-learn restores it.  New maps use
+    ``JointGp``; ``GpPoseMap`` wraps a loaded one with ``JointGp.wrap``."""
 
 
-def _regressor(kernel, prior_mean, **options) -> GaussianProcessRegressor:
-    if prior_mean is None:
-        return GaussianProcessRegressor(kernel, normalize_y=True, **options)
-    return ResidualGaussianProcessRegressor(kernel, normalize_y=False, **options)
+def _far_point(X_train: np.ndarray) -> np.ndarray:
+    """An input so far from every training input that the RBF correlation with each is 0.0
+    in floating point (1e6 scaled units against length scales of at most 1e2)."""
+    return np.max(np.abs(X_train), axis=0, keepdims=True) + 1e6
+
+
+class JointGp:
+    """One joint's GP: a scikit-learn ``GaussianProcessRegressor`` (``normalize_y=False``)
+    on targets made dimensionless here, (y - offset) / scale, and predictions scaled back
+    (mean * scale + offset, std * scale, cov * scale^2).  Only scikit-learn's public API.
+
+    * zero prior mean (the thesis's, ``centred=True``): offset = the targets' mean and
+      scale = their std, what ``normalize_y=True`` does;
+    * about a prior mean (``centred=False``): the targets are the residual theta - m(X_w),
+      whose prior mean is 0, so offset = 0 and scale = their RMS: far from the data the
+      prediction is m itself.
+
+    ``noise_scale``: what turns the WhiteKernel's noise level into rad^2 (= ``scale``, except
+    for a wrapped legacy regressor that normalised its targets inside, see ``wrap``)."""
+
+    def __init__(self, regressor: GaussianProcessRegressor, offset: float = 0.0,
+                 scale: float = 1.0, noise_scale: float | None = None):
+        self.regressor = regressor
+        self.offset = float(offset)
+        self.scale = float(scale)
+        self.noise_scale = self.scale if noise_scale is None else float(noise_scale)
+
+    @classmethod
+    def fit(cls, kernel, X, y, centred: bool = True, **options) -> "JointGp":
+        y = np.asarray(y, dtype=float).ravel()
+        offset = float(np.mean(y)) if centred else 0.0
+        spread = float(np.std(y)) if centred else float(np.sqrt(np.mean(y**2)))
+        scale = spread if spread > 1e-12 else 1.0
+        regressor = GaussianProcessRegressor(kernel, normalize_y=False, **options)
+        return cls(regressor.fit(X, (y - offset) / scale), offset, scale)
+
+    @classmethod
+    def wrap(cls, model) -> "JointGp":
+        """A ``JointGp`` as it is; a fitted ``GaussianProcessRegressor`` (a map file of
+        version 1 or 2, or one built by hand) as one whose predictions are its own.  Its
+        target scale, which the fitted noise level is in units of, is read off its public
+        ``predict``: far from the data the predictive variance is the prior's,
+        scale^2 k(W, W), and ``kernel_.diag`` gives k(W, W)."""
+        if isinstance(model, JointGp):
+            return model
+        far = _far_point(model.X_train_)
+        _, std = model.predict(far, return_std=True)
+        prior = float(model.kernel_.diag(far)[0])
+        return cls(model, 0.0, 1.0, float(std[0]) / np.sqrt(prior) if prior > 0 else 1.0)
+
+    @property
+    def kernel_(self):
+        """The fitted kernel (in the dimensionless target units)."""
+        return self.regressor.kernel_
+
+    def noise_variance(self) -> float:
+        """The fitted white-noise variance in rad^2 (Eq. 5.4's sigma^2)."""
+        return _white_noise_level(self.kernel_) * self.noise_scale**2
+
+    def predict(self, X, return_std: bool = False, return_cov: bool = False):
+        """As ``GaussianProcessRegressor.predict``, in rad: the predictive (noisy) std or
+        covariance, the fitted noise included."""
+        if return_cov:
+            mean, cov = self.regressor.predict(X, return_cov=True)
+            return mean * self.scale + self.offset, cov * self.scale**2
+        if return_std:
+            mean, std = self.regressor.predict(X, return_std=True)
+            return mean * self.scale + self.offset, std * self.scale
+        return self.regressor.predict(X) * self.scale + self.offset
 
 
 def _locations(force_N, location_m) -> np.ndarray:
@@ -146,9 +209,35 @@ def _locations(force_N, location_m) -> np.ndarray:
     return np.broadcast_to(np.asarray(location_m, dtype=float), force.shape).ravel()
 
 
-def _kernel():
+# The bounds of the RBF length scales, in the scaled units of ``scaled_inputs``: 5e-2 to 1e2
+# (0.5 N to 1 kN of F_z, 5 mm to 10 m of X_w); a fit may raise the X_w floor
+# (``min_location_length_scale_m``).
+LENGTH_SCALE_BOUNDS = (5e-2, 1e2)
+
+
+def location_length_scale_floor_m(clamp_length_m: float, nearest_location_m: float) -> float:
+    """The shortest X_w length scale the pose map can physically have (m): the beam's free
+    length at the measured location nearest the clamp, L = X_w - clamp length.
+
+    Why: the pose at (F_z, X_w) depends on X_w through the seat of the tool on the guide
+    (the arm's inverse kinematics, smooth over its links' lengths, 0.2-0.3 m on the MICO) and
+    through the beam's compliance at the load point, Euler-Bernoulli's L^3 / 3EI for the
+    deflection and L^2 / 2EI for the guide's rotation.  A power L^n about L0 departs from its
+    tangent line by as much as that line changes only over a distance of the order of L0
+    itself (the ratio of the second-order to the first-order term is (n - 1) h / 2 L0), so
+    no term changes shape over less than the free length; a squared-exponential kernel with
+    a shorter length scale claims wiggles the beam cannot make.  With two or three measured
+    locations maximum likelihood picks such a length anyway (nothing in the data forbids it)
+    and the map collapses to the prior between them (issue 18)."""
+    return max(float(nearest_location_m) - float(clamp_length_m), 0.0)
+
+
+def _kernel(min_location_length_scale_m: float | None = None):
+    lo, hi = LENGTH_SCALE_BOUNDS
+    floor = lo if min_location_length_scale_m is None else \
+        min(max(lo, min_location_length_scale_m / LOCATION_SCALE_M), hi)
     return (ConstantKernel(1.0, (1e-3, 1e3))
-            * RBF(length_scale=[1.0, 1.0], length_scale_bounds=(5e-2, 1e2))
+            * RBF(length_scale=[1.0, max(1.0, floor)], length_scale_bounds=[(lo, hi), (floor, hi)])
             + WhiteKernel(noise_level=1e-4, noise_level_bounds=(1e-8, 1e-1)))
 
 
@@ -162,21 +251,18 @@ def _white_noise_level(kernel) -> float:
     return 0.0
 
 
-def fitted_noise_variance(model: GaussianProcessRegressor) -> float:
-    """The fitted white-noise variance of one joint's GP in rad^2: the WhiteKernel's
-    noise_level is in the units of the normalised targets (``normalize_y=True``), so it is
-    scaled by the training std squared, as scikit-learn scales the predictive variance."""
-    scale = float(np.squeeze(getattr(model, "_y_train_std", 1.0)))
-    return _white_noise_level(model.kernel_) * scale**2
+def fitted_noise_variance(model) -> float:
+    """The fitted white-noise variance of one joint's GP in rad^2 (a ``JointGp`` or a fitted
+    ``GaussianProcessRegressor``, see ``JointGp.wrap``)."""
+    return JointGp.wrap(model).noise_variance()
 
 
 class GpPoseMap:
     """theta_i(F_z, X_w) for i = 1..3.  ``fit`` it on measured poses; ``predict`` gives
     means and standard deviations (rad)."""
 
-    def __init__(self, models: list[GaussianProcessRegressor], station: dict | None = None,
-                 prior_mean=None):
-        self.models = models
+    def __init__(self, models: list, station: dict | None = None, prior_mean=None):
+        self.models = [JointGp.wrap(model) for model in models]
         self.station = station or {}
         self.prior_mean = prior_mean
 
@@ -190,9 +276,12 @@ class GpPoseMap:
 
     @classmethod
     def fit(cls, force_N, location_m, theta_rad, station: dict | None = None,
-            seed: int = 0, prior_mean=None) -> "GpPoseMap":
+            seed: int = 0, prior_mean=None,
+            min_location_length_scale_m: float | None = None) -> "GpPoseMap":
         """Trains one GP per joint on samples (F_z, X_w) -> theta (n, 3).  With
-        ``prior_mean`` (X_w -> (3,) rad), on the residual theta - prior_mean(X_w)."""
+        ``prior_mean`` (X_w -> (3,) rad), on the residual theta - prior_mean(X_w).
+        ``min_location_length_scale_m``: the floor of the X_w length scale (m; default the
+        generic 5 mm bound; ``location_length_scale_floor_m`` gives the physical one)."""
         X = scaled_inputs(force_N, location_m)
         theta = np.asarray(theta_rad, dtype=float).reshape(len(X), -1)
         if prior_mean is not None:
@@ -205,9 +294,9 @@ class GpPoseMap:
             # lower one; scikit-learn warns about it, and that is the expected answer here.
             warnings.simplefilter("ignore", ConvergenceWarning)
             for j in range(theta.shape[1]):
-                model = _regressor(_kernel(), prior_mean, n_restarts_optimizer=2,
-                                   random_state=seed)
-                models.append(model.fit(X, theta[:, j]))
+                models.append(JointGp.fit(_kernel(min_location_length_scale_m), X, theta[:, j],
+                                          centred=prior_mean is None, n_restarts_optimizer=2,
+                                          random_state=seed))
         return cls(models, station, prior_mean)
 
     @classmethod
@@ -219,8 +308,9 @@ class GpPoseMap:
         theta = np.asarray(theta_rad, dtype=float).reshape(len(X), -1)
         if prior_mean is not None:
             theta = theta - prior_values(prior_mean, _locations(force_N, location_m))
-        return cls([_regressor(kernel, prior_mean, optimizer=None).fit(X, theta[:, j])
-                    for j, kernel in enumerate(kernels)], station, prior_mean)
+        return cls([JointGp.fit(kernel, X, theta[:, j], centred=prior_mean is None,
+                                optimizer=None) for j, kernel in enumerate(kernels)],
+                   station, prior_mean)
 
     @property
     def num_joints(self) -> int:
@@ -236,7 +326,7 @@ class GpPoseMap:
         for model in self.models:
             mean, std = model.predict(X, return_std=True)
             if not include_noise:
-                std = np.sqrt(np.clip(std**2 - fitted_noise_variance(model), 0.0, None))
+                std = np.sqrt(np.clip(std**2 - model.noise_variance(), 0.0, None))
             means.append(mean)
             stds.append(std)
         mean = np.column_stack(means)
@@ -246,7 +336,7 @@ class GpPoseMap:
 
     def noise_variance(self) -> np.ndarray:
         """The fitted white-noise variance sigma^2 of Eq. 5.4 per joint, in rad^2 (3,)."""
-        return np.array([fitted_noise_variance(model) for model in self.models])
+        return np.array([model.noise_variance() for model in self.models])
 
     def covariance(self, force_N, location_m, include_noise: bool = False) -> np.ndarray:
         """Joint covariance of all joints' predictions at the inputs: block-diagonal over the
@@ -257,7 +347,7 @@ class GpPoseMap:
         for model in self.models:
             block = model.predict(X, return_cov=True)[1]
             if not include_noise:
-                block = block - fitted_noise_variance(model) * np.eye(len(X))
+                block = block - model.noise_variance() * np.eye(len(X))
                 np.fill_diagonal(block, np.clip(np.diag(block), 0.0, None))
             blocks.append(block)
         n = len(X)

@@ -1,6 +1,7 @@
 """Pose maps learned from interaction logs, and their versioned JSON file (``drake-clamp fit``).
 
-A map file is JSON, ``"format": "drake-clamp-pose-map"``, ``"version": 1``, and holds:
+A map file is JSON, ``"format": "drake-clamp-pose-map"``, ``"version": 2`` (version 1, the
+same without a prior mean, is still read), and holds:
 
 * ``method``: ``loess`` (thesis 3.1.3: Theta(F_z) at one location) or ``gp`` (chapter 5:
   Theta(F_z, X_w) over several);
@@ -16,7 +17,8 @@ A map file is JSON, ``"format": "drake-clamp-pose-map"``, ``"version": 1``, and 
   with ``duration_1x_source``;
 * ``joint_names``; ``loess``: the fitted grid, residuals and ``frac``; ``gp``: each joint's
   kernel hyperparameters (C * RBF(anisotropic) + White, fitted by maximum marginal
-  likelihood).  A GP is rebuilt from its training samples and hyperparameters with
+  likelihood), and its ``prior_mean`` (``null`` for the thesis's zero mean; else the
+  ``TabulatedPriorMean`` table the GP models the residual about).  A GP is rebuilt from its training samples and hyperparameters with
   ``optimizer=None``, which reproduces the fitted GP's predictions exactly.
 
 Errors (a missing, corrupt or foreign file, a location outside the support) raise
@@ -31,18 +33,18 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-from sklearn.gaussian_process import GaussianProcessRegressor
 from sklearn.gaussian_process.kernels import RBF, ConstantKernel, Product, Sum, WhiteKernel
 
 from drake_clamp.learning.force_grid import ForceGridMap
 from drake_clamp.learning.gp_pose_map import (FORCE_SCALE_N, LOCATION_SCALE_M, GpPoseMap,
                                               PoseMapAtLocation, PoseMapFileError,
-                                              scaled_inputs)
+                                              TabulatedPriorMean)
 from drake_clamp.learning.interaction_log import InteractionLog
 from drake_clamp.learning.loess import LoessPoseMap
 
 MAP_FORMAT = "drake-clamp-pose-map"
-MAP_VERSION = 1
+MAP_VERSION = 2  # 2: a GP may have a prior mean (``gp.prior_mean``); version 1 is still read
+READ_VERSIONS = (1, 2)
 METHODS = ("loess", "gp")
 # MICO joints 2, 3 and 5, as named in models/mico_planar.sdf.
 JOINT_NAMES = ("shoulder", "elbow", "wrist_pitch")
@@ -92,7 +94,7 @@ class Samples:
         return np.abs(self.location_m - location_m) <= SAME_LOCATION_M
 
 
-def _gp_hyperparameters(model: GaussianProcessRegressor) -> dict:
+def _gp_hyperparameters(model) -> dict:
     """The fitted C * RBF + White kernel's values (the only structure ``GpPoseMap`` fits)."""
     k = model.kernel_
     if not (isinstance(k, Sum) and isinstance(k.k1, Product) and isinstance(k.k2, WhiteKernel)
@@ -104,18 +106,16 @@ def _gp_hyperparameters(model: GaussianProcessRegressor) -> dict:
             "kernel": str(k)}
 
 
-def _gp_from_hyperparameters(samples: Samples, hyper: list[dict], station: dict) -> GpPoseMap:
+def _gp_from_hyperparameters(samples: Samples, hyper: list[dict], station: dict,
+                             prior_mean: TabulatedPriorMean | None = None) -> GpPoseMap:
     """Rebuilds each joint's GP on the training samples with its stored hyperparameters,
-    ``optimizer=None``: the same posterior as the fitted one."""
-    X = scaled_inputs(samples.force_N, samples.location_m)
-    models = []
-    for j, h in enumerate(hyper):
-        kernel = (ConstantKernel(h["constant_value"], "fixed")
-                  * RBF(np.asarray(h["length_scale"], dtype=float), "fixed")
-                  + WhiteKernel(h["noise_level"], "fixed"))
-        models.append(GaussianProcessRegressor(kernel, normalize_y=True, optimizer=None)
-                      .fit(X, samples.theta_rad[:, j]))
-    return GpPoseMap(models, station)
+    ``optimizer=None``: the same posterior as the fitted one (about ``prior_mean``, if the
+    map has one)."""
+    kernels = [ConstantKernel(h["constant_value"], "fixed")
+               * RBF(np.asarray(h["length_scale"], dtype=float), "fixed")
+               + WhiteKernel(h["noise_level"], "fixed") for h in hyper]
+    return GpPoseMap.with_kernels(samples.force_N, samples.location_m, samples.theta_rad,
+                                  kernels, station, prior_mean)
 
 
 @dataclass
@@ -138,10 +138,13 @@ class PoseMapFile:
     @classmethod
     def fit(cls, logs: list[InteractionLog], names: list[str], method: str | None,
             signature: dict, gp_duration_1x_s: float, loess_frac: float = 2 / 3,
-            seed: int = 0) -> "PoseMapFile":
+            seed: int = 0, gp_options=None) -> "PoseMapFile":
         """LOESS (one location; several logs there are pooled) or a GP (any number of
         locations) of the logs' settled poses; ``method`` None: LOESS for one location, GP
-        for several.  ``gp_duration_1x_s``: the GP map's 1x duration (s)."""
+        for several.  ``gp_duration_1x_s``: the GP map's 1x duration (s).  ``gp_options``:
+        a function of the measured locations (m) giving ``GpPoseMap.fit``'s keyword
+        arguments (``prior_mean``, a ``TabulatedPriorMean``, and
+        ``min_location_length_scale_m``); default none, the plain fit."""
         if not logs:
             raise PoseMapError("no logs given")
         samples = Samples.from_logs(logs, names)
@@ -164,8 +167,9 @@ class PoseMapFile:
                       f"the mean of the {len(logs)} learning runs' durations")
             return cls(method, pose_map, samples, signature, duration, source, list(names),
                        joint_names, loess_frac)
+        options = gp_options(locations) if gp_options is not None else {}
         pose_map = GpPoseMap.fit(samples.force_N, samples.location_m, samples.theta_rad,
-                                 signature, seed)
+                                 signature, seed, **options)
         return cls(method, pose_map, samples, signature, float(gp_duration_1x_s),
                    "pose_map.measurement_duration_s (thesis 5.2.2)", list(names), joint_names)
 
@@ -256,13 +260,18 @@ class PoseMapFile:
                              "residuals_rad": m.residuals_rad.tolist(),
                              "residual_rms_rad": m.residual_rms_rad.tolist()}
         else:
-            if self.pose_map.prior_mean is not None:  # rebuilt on the raw angles, it would be lost
-                raise PoseMapError("a JSON map file stores a zero-mean GP; this GP has a prior "
-                                   f"mean ({self.pose_map.prior_mean_kind}): save it with "
-                                   "GpPoseMap.save (joblib), which stores the mean's table")
+            prior = self.pose_map.prior_mean
+            if prior is not None and not isinstance(prior, TabulatedPriorMean):
+                raise PoseMapError("a map file stores a prior mean as its table; this GP's "
+                                   f"is a bare callable ({self.pose_map.prior_mean_kind}): "
+                                   "tabulate it with TabulatedPriorMean.from_function")
             data["gp"] = {"inputs": "W = [F_z / force_scale_N, X_w / location_scale_m]",
                           "force_scale_N": FORCE_SCALE_N, "location_scale_m": LOCATION_SCALE_M,
-                          "normalize_y": True,
+                          "normalize_y": prior is None,
+                          "targets": ("theta, centred on its mean and scaled by its std"
+                                      if prior is None else "theta - prior_mean(X_w), scaled "
+                                      "by its RMS"),
+                          "prior_mean": None if prior is None else prior.to_json(),
                           "joints": [_gp_hyperparameters(m) for m in self.pose_map.models],
                           "noise_std_rad": np.sqrt(self.pose_map.noise_variance()).tolist()}
         return data
@@ -285,9 +294,10 @@ class PoseMapFile:
         if not isinstance(data, dict) or data.get("format") != MAP_FORMAT:
             raise PoseMapError(f"--map '{path}': not a drake-clamp pose map "
                                f"(\"format\" is not \"{MAP_FORMAT}\")")
-        if data.get("version") != MAP_VERSION:
+        if data.get("version") not in READ_VERSIONS:
             raise PoseMapError(f"--map '{path}': format version {data.get('version')}, this "
-                               f"drake-clamp reads version {MAP_VERSION}")
+                               f"drake-clamp reads versions "
+                               f"{', '.join(map(str, READ_VERSIONS))}")
         try:
             raw = data["training"]["samples"]
             samples = Samples(np.asarray(raw["force_N"], dtype=float),
@@ -302,8 +312,10 @@ class PoseMapFile:
                 if len(data["gp"]["joints"]) != 3:
                     raise PoseMapError(f"--map '{path}': has {len(data['gp']['joints'])} "
                                        "joints, the arm has 3")
+                prior = data["gp"].get("prior_mean")  # absent in version 1
+                prior = None if prior is None else TabulatedPriorMean.from_json(prior)
                 pose_map = _gp_from_hyperparameters(samples, data["gp"]["joints"],
-                                                    data["signature"])
+                                                    data["signature"], prior)
             else:
                 raise PoseMapError(f"--map '{path}': unknown method {method!r}")
             return cls(method, pose_map, samples, data["signature"],
