@@ -54,6 +54,15 @@ def _simulated_signature(scenario: Scenario) -> dict:
     return station_signature(scenario.station)
 
 
+def _gp_options(scenario: Scenario, locations_m, also_m=()) -> dict:
+    """The GP fit of the logs as chapter 5 fits its maps (``chapter5.gp_fit_options``): the
+    prior mean of ``pose_map.prior_mean`` from the scenario's station (its arm's kinematics
+    and its beam's nominal geometry: give your cell's in --config), tabulated over the
+    measured locations and ``also_m``, and the X_w length-scale floor of its beam."""
+    from drake_clamp.experiments.chapter5 import gp_fit_options
+    return gp_fit_options(scenario, locations_m, list(also_m))
+
+
 # ---- fit -----------------------------------------------------------------------------------
 
 def fit(scenario: Scenario, log_paths, out, method: str | None = None) -> dict:
@@ -63,7 +72,8 @@ def fit(scenario: Scenario, log_paths, out, method: str | None = None) -> dict:
     signature = log_signature(logs, names, _simulated_signature(scenario))
     map_file = PoseMapFile.fit(logs, names, method, signature,
                                scenario.pose_map.measurement_duration_s,
-                               scenario.replay.loess_frac)
+                               scenario.replay.loess_frac,
+                               gp_options=lambda locations: _gp_options(scenario, locations))
     map_file.save(out)
     lo, hi = map_file.force_range_N
     summary = {"map_path": str(out), "method": map_file.method,
@@ -81,7 +91,9 @@ def fit(scenario: Scenario, log_paths, out, method: str | None = None) -> dict:
     else:
         summary["kernels"] = map_file.pose_map.kernels()
         summary["noise_std_rad"] = np.sqrt(map_file.pose_map.noise_variance()).tolist()
-        say(f"  fitted noise std {', '.join(f'{1e3 * v:.1f}' for v in summary['noise_std_rad'])} mrad")
+        summary["prior_mean"] = map_file.pose_map.prior_mean_kind
+        say(f"  prior mean {summary['prior_mean']} (pose_map.prior_mean); fitted noise std "
+            f"{', '.join(f'{1e3 * v:.1f}' for v in summary['noise_std_rad'])} mrad")
     say(f"wrote {out}")
     return summary
 
@@ -120,17 +132,19 @@ def force_levels_N(target_N: float, step_N: float) -> np.ndarray:
     return np.arange(K + 1) * step_N
 
 
-def _max_std(gp, locations, forces) -> float:
-    """The largest predicted latent std over every (force, location) pair (Eq. 5.11)."""
+def _max_std(gp, locations, forces, stopping_std: str = "latent") -> float:
+    """The largest predicted std over every (force, location) pair (Eq. 5.11), latent or
+    predictive (``pose_map.stopping_std``)."""
     locations = np.asarray(locations, dtype=float)
     if len(locations) == 0:
         return 0.0
     F = np.tile(forces, len(locations))
     X = np.repeat(locations, len(forces))
-    return float(gp.predict(F, X, include_noise=False)[1].max())
+    return float(gp.predict(F, X, include_noise=stopping_std == "predictive")[1].max())
 
 
-def search_range(gp, low: float, high: float, forces) -> tuple[float, float]:
+def search_range(gp, low: float, high: float, forces,
+                 stopping_std: str = "latent") -> tuple[float, float]:
     """The location in [low, high] that maximizes the accumulated variance (Eq. 5.8), by a
     dense grid (``RANGE_GRID_POINTS``; there the trace is the sum of the latent variances,
     from one prediction) and a bounded Brent refinement between the best grid
@@ -151,8 +165,9 @@ def search_range(gp, low: float, high: float, forces) -> tuple[float, float]:
                               method="bounded", options={"xatol": RANGE_TOLERANCE_M})
     if refined.success and -refined.fun > best_score:
         best = float(refined.x)
-    sigma = float(np.sqrt(variance.max()))
-    return best, max(sigma, _max_std(gp, [best], forces))
+    noise = gp.noise_variance() if stopping_std == "predictive" else np.zeros(gp.num_joints)
+    sigma = float(np.sqrt((variance + noise).max()))
+    return best, max(sigma, _max_std(gp, [best], forces, stopping_std))
 
 
 def next_location(scenario: Scenario, log_paths, candidates: str | None = None,
@@ -162,6 +177,7 @@ def next_location(scenario: Scenario, log_paths, candidates: str | None = None,
     (``first:last:step``), or the maximizer of the accumulated variance over the continuous
     ``location_range`` (``low,high``, thesis 6.2), from a GP of the logs; with sigma_bar and
     whether it is within ``epsilon_rad`` (default ``pose_map.epsilon_rad``)."""
+    from drake_clamp.learning.active import MIN_MEASUREMENTS_TO_STOP
     from drake_clamp.learning.active import next_location as algorithm_4_next
     from drake_clamp.learning.gp_pose_map import GpPoseMap
 
@@ -172,32 +188,37 @@ def next_location(scenario: Scenario, log_paths, candidates: str | None = None,
     target = _positive("--target", scenario.stiffness.target_normal_force_N if target_N is None
                        else target_N)
     step = scenario.pose_map.normal_force_increment_N
+    stopping_std = scenario.pose_map.stopping_std
     discrete = parse_candidates(candidates) if candidates is not None else None
     span = parse_range(location_range) if location_range is not None else None
     logs, names = _read_logs(log_paths)
     samples = Samples.from_logs(logs, names)
     measured = samples.locations_m()
     forces = force_levels_N(target, step)
-    gp = GpPoseMap.fit(samples.force_N, samples.location_m, samples.theta_rad)
+    asked = discrete if discrete is not None else list(span)
+    gp = GpPoseMap.fit(samples.force_N, samples.location_m, samples.theta_rad,
+                       **_gp_options(scenario, measured, asked))
     if discrete is not None:
         spacing = min(np.diff(discrete)) if len(discrete) > 1 else np.inf
         tol = min(5e-4, spacing / 2)
         unexplored = [x for x in discrete if all(abs(x - m) > tol for m in measured)]
-        sigma = _max_std(gp, unexplored, forces)
+        sigma = _max_std(gp, unexplored, forces, stopping_std)
         chosen = float(algorithm_4_next(gp, unexplored, forces)) if unexplored else None
         how = (f"Algorithm 4 over {len(unexplored)} unexplored of {len(discrete)} candidates"
                if unexplored else "every candidate is measured")
     else:
-        chosen, sigma = search_range(gp, *span, forces)
+        chosen, sigma = search_range(gp, *span, forces, stopping_std)
         how = (f"the maximum of the accumulated variance over {1e3 * span[0]:.1f}-"
                f"{1e3 * span[1]:.1f} mm (dense grid + bounded refinement)")
-    met = bool(sigma <= epsilon)
+    # Algorithm 4 tests sigma_bar from the second location on (learning.active).
+    met = bool(sigma <= epsilon and len(measured) >= MIN_MEASUREMENTS_TO_STOP)
     summary = {"next_location_m": chosen, "sigma_bar_rad": sigma, "epsilon_met": met,
                "epsilon_rad": epsilon, "measured_locations_m": measured,
-               "force_levels_N": forces.tolist(),
+               "force_levels_N": forces.tolist(), "stopping_std": stopping_std,
                "mode": "candidates" if discrete is not None else "range"}
     say(f"measured at {', '.join(f'{1e3 * x:.1f}' for x in measured)} mm; sigma_bar = "
-        f"{sigma:.4f} rad over the unexplored locations (F_z 0-{forces[-1]:g} N every {step:g} N)")
+        f"{sigma:.4f} rad ({stopping_std} std) over the unexplored locations (F_z "
+        f"0-{forces[-1]:g} N every {step:g} N)")
     say(f"epsilon {epsilon:g} rad {'met: Algorithm 4 would stop here' if met else 'not met'}")
     if chosen is not None:
         say(f"next location: {1e3 * chosen:.1f} mm ({how})")

@@ -616,9 +616,29 @@ class PoseMapConfig:
     measured by its own stiffness-based interaction for the ground truth and never used for
     training, the same set for both strategies and every J.
 
+    The truth the maps are scored on is noise-free: at each evaluation location the same
+    interaction without sensor noise and without trial variation (``chapter5.truth_scenario``);
+    the candidates the strategies learn from stay noisy and varied.
+
     ``prior_mean``: the GP's prior mean, ``zero`` (the thesis's zero-mean GP on the
     normalized angles) or ``kinematic`` (the seated pose of the unloaded contact at X_w, from
     the arm's kinematics and the beam's nominal geometry; the GP models the residual).
+    ``kinematic`` by default (beyond the thesis), and ``drake-clamp fit`` and
+    ``next-location`` use the same field: the seat is known without a measurement, and it is
+    curved in X_w (the elbow turns from 2.4 to 1.9 rad over the candidates).  Between two
+    locations 100 mm apart the zero-mean GP must draw that curve from the data alone, and
+    misses it by about 0.04 rad at the midpoint (logs at 315 and 415 mm, scored at 365 mm);
+    about the kinematic seat only the load's own deflection is left to learn.
+
+    ``stopping_std``: the std of Algorithm 4's sigma_bar (Eq. 5.11) and so of its stopping
+    rule sigma_bar <= epsilon: ``latent`` (Eq. 5.7, the thesis's: the std of the map's mean)
+    or ``predictive`` (of a new measurement: the latent variance plus the fitted white
+    noise, Eq. 5.4's sigma^2).  ``predictive`` by default: on this station a trial's
+    variation (the re-clamped guide, the deadband draws, the F/T drift) moves all of its
+    poses together, which the GP's independent white noise averages away, so the latent std
+    claims 1-2 mrad where the map is 8-10 mrad off a noise-free truth (2-sigma coverage
+    0.3-0.65); the predictive std covers 0.96-1.0 (``drake_clamp.learning.active``).
+    ``drake-clamp next-location`` uses it too.
     """
 
     first_location_m: float = positive(0.315)
@@ -637,8 +657,8 @@ class PoseMapConfig:
     evaluation_locations_m: list[float] = positive(
         factory=lambda: [round(0.320 + 0.010 * k, 6) for k in range(10)],
         at_least_one="location (the true error is scored there)")
-    prior_mean: str = choice(PRIOR_MEANS, "zero")
-    stopping_std: str = choice(STOPPING_STDS, "latent")
+    prior_mean: str = choice(PRIOR_MEANS, "kinematic")
+    stopping_std: str = choice(STOPPING_STDS, "predictive")
 
     def candidate_locations_m(self) -> list[float]:
         """The candidate set S: first to last location every step (m, rounded to 1 um)."""

@@ -88,7 +88,7 @@ def test_a_hand_written_csv_without_sidecar_reads_and_fits(tmp_path, capsys):
     out = tmp_path / "map.json"
     assert main(["fit", "--log", str(path), "--out", str(out), "--json", str(tmp_path / "f.json")]) == 0
     data = json.loads(out.read_text())
-    assert data["format"] == "drake-clamp-pose-map" and data["version"] == 1
+    assert data["format"] == "drake-clamp-pose-map" and data["version"] == 2
     assert data["method"] == "loess" and data["training"]["locations_m"] == [0.365]
     assert data["signature"] == {"robot": "Kinova MICO (joints 2, 3, 5)", "sensor": "ATI Mini45"}
     assert data["support"]["force_range_N"] == [0.0, 10.0]
@@ -139,12 +139,20 @@ def test_next_location_is_algorithm_4_on_candidates_and_a_search_on_a_range(robo
     assert nl["measured_locations_m"] == [0.335, 0.395]
     # the same as Algorithm 4's own functions on the same GP
     samples = Samples.from_logs([read_log(p) for p in robot_logs], ["a", "b"])
+    from drake_clamp.experiments.chapter5 import gp_fit_options
     from drake_clamp.learning.gp_pose_map import GpPoseMap
-    gp = GpPoseMap.fit(samples.force_N, samples.location_m, samples.theta_rad)
-    unexplored = [x for x in parse_candidates("0.315:0.415:0.010") if x not in (0.335, 0.395)]
+    from drake_clamp.scenario import Scenario
+    candidates = parse_candidates("0.315:0.415:0.010")
+    # fitted as chapter 5 fits (kinematic prior mean, X_w length-scale floor), judged by the
+    # default stopping std (predictive)
+    gp = GpPoseMap.fit(samples.force_N, samples.location_m, samples.theta_rad,
+                       **gp_fit_options(Scenario(), [0.335, 0.395], candidates))
+    unexplored = [x for x in candidates if x not in (0.335, 0.395)]
     forces = force_levels_N(10.0, 0.5)
     assert nl["next_location_m"] == next_location(gp, unexplored, forces)
-    assert nl["sigma_bar_rad"] == pytest.approx(sigma_bar(gp, unexplored, forces), rel=1e-9)
+    assert nl["stopping_std"] == "predictive"
+    assert nl["sigma_bar_rad"] == pytest.approx(sigma_bar(gp, unexplored, forces, "predictive"),
+                                                rel=1e-9)
     assert nl["epsilon_met"] == (nl["sigma_bar_rad"] <= 0.01)
     # continuous: the maximizer lies far from both measurements, at least as good as any candidate
     assert main(["next-location", *logs, "--range", "0.315,0.415", "--json", str(out)]) == 0

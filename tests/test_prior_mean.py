@@ -46,9 +46,9 @@ def test_the_kinematic_mean_is_the_station_seated_pose():
         poses.append(seated)
     # Not a constant: 9 cm up the beam moves the elbow and the wrist by about 0.4 rad.
     assert np.ptp(np.array(poses), axis=0).max() > 0.3
-    assert prior_mean(scenario) is None  # the default: the thesis's zero-mean GP
-    scenario.pose_map.prior_mean = "kinematic"
-    assert prior_mean(scenario).kind == "kinematic"
+    assert prior_mean(scenario).kind == "kinematic"  # the default (issue 18)
+    scenario.pose_map.prior_mean = "zero"
+    assert prior_mean(scenario) is None  # the thesis's zero-mean GP
 
 
 def test_a_gp_with_the_mean_predicts_the_data_near_it_and_the_mean_far_from_it():
@@ -182,14 +182,14 @@ def test_the_learner_records_the_prior_mean_and_the_field_is_checked(tmp_path):
                          prior_mean=mean)
     assert run.prior_mean == "kinematic" and run.maps[-1].prior_mean is mean
     assert learn_pose_map(measure, [0.315, 0.365], FORCES, "linear", 0.01, 1).prior_mean == "zero"
-    # The field: zero by default, kinematic from a file, anything else refused by name.
-    assert Scenario().pose_map.prior_mean == "zero"
+    # The field: kinematic by default (issue 18), zero from a file, anything else refused.
+    assert Scenario().pose_map.prior_mean == "kinematic"
     path = tmp_path / "s.yaml"
-    path.write_text("pose_map:\n  prior_mean: kinematic\n")
-    kinematic = load_scenario(path)
-    assert kinematic.pose_map.prior_mean == "kinematic"
+    path.write_text("pose_map:\n  prior_mean: zero\n")
+    zero = load_scenario(path)
+    assert zero.pose_map.prior_mean == "zero"
     # The measurements do not depend on the prior mean: one ground truth serves both.
-    assert ground_truth_key(kinematic) == ground_truth_key(Scenario())
+    assert ground_truth_key(zero) == ground_truth_key(Scenario())
     path.write_text("pose_map:\n  prior_mean: learned\n")
     with pytest.raises(ScenarioError, match=r"pose_map\.prior_mean"):
         load_scenario(path)

@@ -8,10 +8,26 @@ samples), so the same code runs on simulated or recorded data.
   ``stopping_std='predictive'``, of a new measurement (the fitted white noise added);
 * the next location (Eq. 5.8): the unexplored location whose predicted latent joint angles
   at the force levels have the largest summed variance, trace(Sigma_u);
-* stop when sigma_bar <= epsilon or after M measurements.  ``learn_pose_map`` goes on
+* stop when sigma_bar <= epsilon, from the second measurement on (``MIN_MEASUREMENTS_TO_STOP``),
+  or after M measurements.  Algorithm 4 as written always takes a second measurement before
+  it first tests sigma_bar (it starts with sigma_bar = +inf and tests at the top of the loop
+  whose body measures), and rightly: a GP fitted at one location has seen no change along
+  X_w at all, so its X_w length scale and amplitude are guesses, and its std along X_w is
+  the force direction's.  Measured on the station (chapter 5's default study): sigma_bar
+  9-12 mrad at J = 1, where the true max error is 0.15-0.63 rad.  ``learn_pose_map`` goes on
   measuring to M anyway when asked (``continue_to_max``), so that sigma_bar and the true
   error can be plotted against J for every J; ``measurements_to_epsilon`` is where Algorithm 4
   itself stops.
+
+Which std (``stopping_std``): ``latent`` is Eq. 5.7's, the std of the map's mean, and right
+if the measurement noise were independent from pose to pose as Eq. 5.4 models it.  On this
+station much of it is not: a trial's re-clamped guide (+/- 0.5 mm), its joints' deadband
+draws and its F/T drift move every pose of that measurement together, so the GP averages
+down as noise what is a trial-to-trial offset, and its latent std falls to 1-2 mrad while the
+true error at unmeasured locations stays at 8-10 mrad (coverage at 2 sigma 0.3-0.65 from
+J = 3 on, against a noise-free truth; the default study, 2026-12-15).  The predictive std adds the fitted noise back, i.e.
+claims what a new trial's pose would be known to, and covers 0.96-1.0 there: the honest one
+here, and the default (``pose_map.stopping_std``).
 
 The true error is scored on one yardstick: a fixed evaluation set of locations, disjoint
 from the candidates and so never measured for training, the same for every strategy and
@@ -36,6 +52,7 @@ from drake_clamp.learning.gp_pose_map import GpPoseMap
 
 STRATEGIES = ("active", "linear")
 STOPPING_STDS = ("latent", "predictive")
+MIN_MEASUREMENTS_TO_STOP = 2  # see the module: one location says nothing along X_w
 
 
 def sigma_bar(gp: GpPoseMap, unexplored, forces, stopping_std: str = "latent") -> float:
@@ -166,7 +183,8 @@ def learn_pose_map(measure: Callable[[float], tuple[np.ndarray, np.ndarray]], ca
             run.sigma_bar_evaluation_rad.append(claimed)
             run.within_2sigma.append(bool(max_error <= 2.0 * claimed))
         J = len(run.sequence_m)
-        if run.measurements_to_epsilon is None and run.sigma_bar_rad[-1] <= epsilon_rad:
+        if run.measurements_to_epsilon is None and run.sigma_bar_rad[-1] <= epsilon_rad \
+                and (J >= MIN_MEASUREMENTS_TO_STOP or not unexplored):
             run.measurements_to_epsilon = J
         stop = J >= max_measurements or not unexplored or \
             (run.measurements_to_epsilon is not None and not continue_to_max)
