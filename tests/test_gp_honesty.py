@@ -147,3 +147,21 @@ def test_two_station_logs_give_a_usable_map_at_their_midpoint(tmp_path):
                  "--json", str(tmp_path / "trajectory_summary.json")]) == 0
     worst = json.loads((tmp_path / "trajectory_summary.json").read_text())["max_predicted_std_rad"]
     assert np.isfinite(worst) and 0.0 < worst <= 0.02
+
+
+def test_the_chapter_5_table_shows_the_truth_and_both_coverages():
+    from drake_clamp.report.markdown import chapter5_section
+
+    run = {"sequence_mm": [315.0, 415.0], "sigma_bar_rad": [0.02, 0.005],
+           "true_max_error_rad": [0.1, 0.01], "true_rms_error_rad": [0.05, 0.004],
+           "within_2sigma": [False, True], "coverage_2sigma": [0.25, 0.5],
+           "coverage_2sigma_predictive": [0.5, 0.96], "measurements_to_epsilon": 2,
+           "replay_map_measurements": 2, "replays_by_start_pose": {}}
+    summary = {"strategies": {"active": run, "linear": run}, "measurement_saving_percent": 0.0,
+               "evaluation_locations_mm": [365.0], "prior_mean": "kinematic",
+               "truth": "noise-free", "stopping_std": "predictive",
+               "min_location_length_scale_m": 0.284}
+    text = chapter5_section(Scenario(), summary)
+    assert "coverage 2 sigma, latent | coverage 2 sigma, predictive |" in text
+    assert "| active | 2 (stops) | 415 | 0.0050 | 0.0100 | 0.0040 | yes | 50% | 96% |" in text
+    assert "**noise-free** truth" in text and "**predictive** std" in text and "284 mm" in text

@@ -241,11 +241,15 @@ def chapter5_section(scenario, summary) -> str:
     c = scenario.pose_map
     lines = []
     for name, s in summary["strategies"].items():
-        for J, (sigma, error, rms, honest) in enumerate(zip(
+        latent = s.get("coverage_2sigma") or [float("nan")] * len(s["sigma_bar_rad"])
+        noisy = s.get("coverage_2sigma_predictive") or [float("nan")] * len(s["sigma_bar_rad"])
+        for J, (sigma, error, rms, honest, cover, cover_noisy) in enumerate(zip(
                 s["sigma_bar_rad"], s["true_max_error_rad"], s["true_rms_error_rad"],
-                s["within_2sigma"]), start=1):
-            lines.append(f"| {name} | {J} | {s['sequence_mm'][J - 1]:.0f} | {sigma:.4f} | "
-                         f"{error:.4f} | {rms:.4f} | {'yes' if honest else 'no'} |")
+                s["within_2sigma"], latent, noisy), start=1):
+            stop = " (stops)" if J == s["measurements_to_epsilon"] else ""
+            lines.append(f"| {name} | {J}{stop} | {s['sequence_mm'][J - 1]:.0f} | {sigma:.4f} | "
+                         f"{error:.4f} | {rms:.4f} | {'yes' if honest else 'no'} | "
+                         f"{100 * cover:.0f}% | {100 * cover_noisy:.0f}% |")
     replays = []
     for name, s in summary["strategies"].items():
         for pose, results in s["replays_by_start_pose"].items():
@@ -258,22 +262,36 @@ def chapter5_section(scenario, summary) -> str:
     sequences = "; ".join(f"{name}: {', '.join(f'{x:.0f}' for x in s['sequence_mm'])} mm, epsilon at "
                           f"J = {s['measurements_to_epsilon']}" for name, s in summary["strategies"].items())
     evaluation = ", ".join(f"{x:.0f}" for x in summary["evaluation_locations_mm"])
+    stopping = summary.get("stopping_std", "latent")
+    stopping_what = ("the latent function, noise excluded" if stopping == "latent" else
+                     "a new measurement: the latent variance plus the fitted white noise")
+    truth = summary.get("truth", "measured")
+    truth_what = {"noise-free": "each evaluation location's interaction run once without sensor "
+                                "noise and without trial variation; the training measurements "
+                                "stay noisy and varied"}.get(truth, "one measured trial each")
+    floor_m = summary.get("min_location_length_scale_m")
+    floor = "-" if floor_m is None else f"{1e3 * floor_m:.0f} mm"
     return f"""
 ## Chapter 5: a GP pose map over force and location
 
 Candidates {1e3 * c.first_location_m:.0f}-{1e3 * c.last_location_m:.0f} mm every {1e3 * c.location_step_m:.0f} mm, each
 measured by the stiffness-based interaction in {c.normal_force_increment_N} N steps; epsilon = {c.epsilon_rad} rad;
-GP prior mean: {summary.get('prior_mean', 'zero')} (`pose_map.prior_mean`).
+GP prior mean: {summary.get('prior_mean', 'zero')} (`pose_map.prior_mean`); X_w length scale at least
+{floor} (the beam's free length nearest the clamp). Stopping rule: sigma_bar of the
+**{stopping}** std <= epsilon (`pose_map.stopping_std`), from the second location on.
 Sequences: {sequences}. Measurement saving of active learning:
 **{'n/a' if saving is None else f'{saving:.1f}%'}** (the thesis: 77.8%).
 
-sigma_bar is Eq. 5.11 over the unexplored candidates, of the latent function (noise excluded).
+sigma_bar is Eq. 5.11 over the unexplored candidates, of the {stopping} std ({stopping_what}).
 The true errors are over one fixed evaluation set that is never a candidate ({evaluation} mm),
-each location its own simulation; "honest" says whether the true max error there is within
-twice the largest predicted std there.
+against a **{truth}** truth ({truth_what}); "honest" says whether the true max error there is within
+twice the largest predicted latent std there; the coverage columns give the fraction of all
+evaluation values (locations x force levels x joints) whose true error is within twice their
+own predicted std, latent (Eq. 5.7) and predictive (with the fitted white noise); an honest
+std covers about 95%.
 
-| strategy | J | measured (mm) | sigma_bar (rad) | true max error (rad) | true RMS error (rad) | honest |
-|---|---|---|---|---|---|---|
+| strategy | J | measured (mm) | sigma_bar (rad) | true max error (rad) | true RMS error (rad) | honest | coverage 2 sigma, latent | coverage 2 sigma, predictive |
+|---|---|---|---|---|---|---|---|---|
 {chr(10).join(lines)}
 
 ![sigma bar](chapter5/sigma_bar.png)

@@ -193,8 +193,9 @@ def plot_campaign(summary: dict, key: str, ylabel: str, path: Path, title: str) 
 
 def plot_sigma_bar(runs: dict, epsilon_rad: float, path: Path) -> Path:
     """Thesis Fig. 5.4, and beyond it, against the number of measurements J = 1..M for both
-    strategies: left, sigma_bar (the model's own claim, Eq. 5.11, the latent std over the
-    unexplored candidates; 0 once none is left, so not drawn there); right, on the fixed
+    strategies: left, sigma_bar (the model's own claim, Eq. 5.11, of the run's stopping std,
+    latent or predictive, over the unexplored candidates; 0 once none is left, so not drawn
+    there); right, on the fixed
     evaluation set, the true max error and twice the largest predicted latent std there (the
     GP's confidence is honest where the first is below the second).  Shared log y axis."""
     fig, axes = plt.subplots(1, 2, figsize=(11, 4.2), sharey=True)
