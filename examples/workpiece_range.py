@@ -9,8 +9,9 @@ beams unlike the thesis's (materials, thicknesses, free lengths, targets 5-20 N)
 Per case: the beam's normal stiffness at the guide (3EI/L^3, and by the calibration probe);
 one stiffness-based run at X_w to the target (1 N increments); the LOESS map of its log,
 replayed at X_w at 4x; two stiffness-based measurements (0.5 N steps, as chapter 5's) 10 mm
-either side of X_w (chapter 5's candidate spacing) and their GP map; the GP's prediction at
-X_w, which it never saw, against a measurement there; and the GP map replayed at 8x (of
+either side of X_w (chapter 5's candidate spacing) and their GP map (as chapter 5 fits it);
+the GP's prediction at X_w, which it never saw, against the noise-free run there (chapter
+5's truth); and the GP map replayed at 8x (of
 chapter 5's 93 s) at a measured location and at X_w.  Replays are judged as everywhere
 else: abs(F_x) <= 15 N, abs(T_y) <= 0.3 N m from the connection on, F_z over the last second
 within 10% of the target.  The only settings changed from the defaults are the beam, X_w,
@@ -30,7 +31,7 @@ import numpy as np
 
 from drake_clamp.experiments.calibration import beam_normal_stiffness_N_per_mm
 from drake_clamp.experiments.replay import replay
-from drake_clamp.experiments.chapter5 import measure_location
+from drake_clamp.experiments.chapter5 import gp_fit_options, measure_location, truth_scenario
 from drake_clamp.experiments.interaction import run_interaction
 from drake_clamp.learning.gp_pose_map import GpPoseMap, PoseMapAtLocation
 from drake_clamp.learning.loess import LoessPoseMap
@@ -104,13 +105,17 @@ def scenario_for(case: Workpiece) -> Scenario:
 
 
 def _gp_map(scenario, case, measured, limits, out, progress) -> None:
-    """The GP map of ``measured``; its prediction at X_w against a measurement there (never
-    shown to it); its replays at a measured location and at X_w."""
+    """The GP map of ``measured``, fitted as chapter 5 fits (``gp_fit_options``: the
+    kinematic prior mean of the case's station, the X_w length scale no shorter than the
+    beam's free length); its prediction at X_w against the noise-free, variation-free run
+    there (chapter 5's truth, never shown to it); its replays at a measured location and at
+    X_w."""
     F = np.concatenate([m["force_N"] for m in measured])
     X = np.concatenate([np.full(len(m["force_N"]), m["location_m"]) for m in measured])
     theta = np.concatenate([m["theta_rad"] for m in measured])
-    gp = GpPoseMap.fit(F, X, theta)
-    truth = measure_location(scenario, case.location_m)
+    gp = GpPoseMap.fit(F, X, theta, **gp_fit_options(scenario, case.gp_locations_m,
+                                                     [case.location_m]))
+    truth = measure_location(truth_scenario(scenario), case.location_m)
     out["gp_truth"] = {k: truth[k] for k in ("succeeded", "failure_reason", "iterations")}
     mean, std = gp.predict(truth["force_N"], case.location_m)
     error = np.abs(mean - truth["theta_rad"])
