@@ -75,15 +75,12 @@ CASES = [
     Workpiece("pmma-6", "PMMA", 0.006, 0.315, 5.0),
     Workpiece("pmma-8", "PMMA", 0.008, 0.365, 10.0),
     Workpiece("cfrp-3", "CFRP (quasi-isotropic)", 0.003, 0.315, 20.0),
-    # At the edge: the interaction and the LOESS replay work, a GP replay does not.
-    Workpiece("al-4", "6061-T6 aluminium", 0.004, 0.465, 15.0, known_issue=(
-        "the GP map of 455 and 475 mm does not replay, even at 455 mm where it was measured: "
-        "GpPoseMap's maximum-likelihood fit settles on a near-flat wrist kernel (force length "
-        "scale 56 N, white noise 2e-3) that misses its own training poses by 0.015 rad")),
-    Workpiece("gfrp-5", "GFRP (glass-fibre laminate)", 0.005, 0.415, 8.0, known_issue=(
-        "the GP map's replays exceed the limits by a few percent (abs(T_y) 0.31 N m at the "
-        "measured 405 mm, abs(F_x) 15.6 N at 415 mm): on a beam this stiff in rotation a map "
-        "error of a few mrad costs that much")),
+    # Once at the edge (issue 18): their two-location GP maps collapsed under maximum
+    # likelihood (al-4: a near-flat wrist kernel missing its own poses by 0.015 rad; gfrp-5:
+    # replays a few percent over the limits).  Fitted with the kinematic prior mean and the
+    # free-length floor on the X_w length scale they replay at 8x (see _gp_map).
+    Workpiece("al-4", "6061-T6 aluminium", 0.004, 0.465, 15.0),
+    Workpiece("gfrp-5", "GFRP (glass-fibre laminate)", 0.005, 0.415, 8.0),
     # Past the edge: the arm's minimum joint move is too coarse for these beams.
     Workpiece("al-5", "6061-T6 aluminium", 0.005, 0.415, 10.0, in_range=False),
     Workpiece("steel-3.15", "steel (AISI 1018)", 0.00315, 0.415, 10.0, in_range=False),

@@ -81,9 +81,12 @@ def test_demo_writes_a_report_and_never_writes_into_a_foreign_folder(tmp_path):
     for strategy in ("active", "linear"):
         s = pose_map["strategies"][strategy]
         assert len(s["sigma_bar_rad"]) == len(s["sequence_mm"]) == 3
+        assert len(s["coverage_2sigma"]) == len(s["coverage_2sigma_predictive"]) == 3
+        assert s["stopping_std"] == "predictive"
         assert s["replay"] and "fastest_acceptable_speed" in s
         assert set(s["replays_by_start_pose"]) == {"kinematic", "map"}
     assert pose_map["replay_start_pose"] == "kinematic"
+    assert pose_map["truth"] == "noise-free" and pose_map["stopping_std"] == "predictive"
     control = summary["compare_control"]
     assert {(r["method"], r["case"]) for r in control["rows"]} == {
         (m, c) for m in ("heuristic", "stiffness", "map", "admittance", "map_admittance")

@@ -35,7 +35,7 @@ from typing import Callable
 import numpy as np
 
 from drake_clamp.experiments.campaign import LOCAL, Backend, run_tasks
-from drake_clamp.experiments.chapter5 import candidates_m, measure_location
+from drake_clamp.experiments.chapter5 import candidates_m, gp_fit_options, measure_location
 from drake_clamp.experiments.contact_stiffness import tool_contact_stiffness
 from drake_clamp.experiments.interaction import run_interaction
 from drake_clamp.experiments.replay import judge, replay, replay_limits
@@ -113,7 +113,8 @@ def build_cases(scenario: Scenario, backend: Backend = LOCAL,
                          backend, "GP map measurements")
     gp = GpPoseMap.fit(np.concatenate([m["force_N"] for m in measured]),
                        np.concatenate([np.full(len(m["force_N"]), m["location_m"]) for m in measured]),
-                       np.concatenate([m["theta_rad"] for m in measured]))
+                       np.concatenate([m["theta_rad"] for m in measured]),
+                       **gp_fit_options(scenario, locations, [c.replay_location_m]))
     at = PoseMapAtLocation(gp, c.replay_location_m, scenario.stiffness.target_normal_force_N)
     cases = [ControlCase("learned", x_w, loess, learned.log.duration_s, r.start_pose, False),
              ControlCase("unmeasured", c.replay_location_m, at, c.measurement_duration_s, "map", True),

@@ -17,7 +17,7 @@ import numpy as np
 
 from drake_clamp.experiments.campaign import LOCAL, Backend, run_tasks
 from drake_clamp.experiments.replay import fastest_acceptable_speed, sweep, velocity_limit_speed
-from drake_clamp.experiments.chapter5 import measure_location
+from drake_clamp.experiments.chapter5 import gp_fit_options, measure_location
 from drake_clamp.experiments.interaction import run_interaction
 from drake_clamp.learning.gp_pose_map import GpPoseMap, PoseMapAtLocation
 from drake_clamp.learning.loess import LoessPoseMap
@@ -58,7 +58,8 @@ def one_latency(scenario: Scenario, latency_s: float) -> dict:
     samples = [measure_location(scenario, x) for x in GP_LOCATIONS_M]
     gp = GpPoseMap.fit(np.concatenate([m["force_N"] for m in samples]),
                        np.concatenate([np.full(len(m["force_N"]), m["location_m"]) for m in samples]),
-                       np.concatenate([m["theta_rad"] for m in samples]))
+                       np.concatenate([m["theta_rad"] for m in samples]),
+                       **gp_fit_options(scenario, GP_LOCATIONS_M, [c.replay_location_m]))
     target5 = scenario.stiffness.target_normal_force_N
     at = PoseMapAtLocation(gp, c.replay_location_m, target5)
     chapter5 = _sweep(scenario, at, c.measurement_duration_s, c.replay_location_m, target5,
