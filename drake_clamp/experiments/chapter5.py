@@ -256,7 +256,7 @@ def pose_map_study(scenario: Scenario, truth: dict,
                  f"{[round(s, 4) for s in run.sigma_bar_rad]} rad; epsilon reached at J = "
                  f"{run.measurements_to_epsilon}")
         progress(f"  on the evaluation set: true max error "
-                 f"{[round(e, 4) for e in run.true_max_error_rad]} rad; 2 x predicted std "
+                 f"{[round(e, 4) for e in run.true_max_error_rad]} rad; 2 x predicted latent std "
                  f"{[round(2 * s, 4) for s in run.sigma_bar_evaluation_rad]} rad; coverage "
                  f"at 2 sigma, latent {[round(v, 2) for v in run.coverage_2sigma]}, predictive "
                  f"{[round(v, 2) for v in run.coverage_2sigma_predictive]}")
