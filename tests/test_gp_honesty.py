@@ -156,7 +156,8 @@ def test_the_chapter_5_table_shows_the_truth_and_both_coverages():
            "true_max_error_rad": [0.1, 0.01], "true_rms_error_rad": [0.05, 0.004],
            "within_2sigma": [False, True], "coverage_2sigma": [0.25, 0.5],
            "coverage_2sigma_predictive": [0.5, 0.96], "measurements_to_epsilon": 2,
-           "replay_map_measurements": 2, "replays_by_start_pose": {}}
+           "replay_map_measurements": 2, "replays_by_start_pose": {},
+           "true_max_error_at_epsilon_rad": 0.01}
     summary = {"strategies": {"active": run, "linear": run}, "measurement_saving_percent": 0.0,
                "evaluation_locations_mm": [365.0], "prior_mean": "kinematic",
                "truth": "noise-free", "stopping_std": "predictive",
@@ -164,4 +165,5 @@ def test_the_chapter_5_table_shows_the_truth_and_both_coverages():
     text = chapter5_section(Scenario(), summary)
     assert "coverage 2 sigma, latent | coverage 2 sigma, predictive |" in text
     assert "| active | 2 (stops) | 415 | 0.0050 | 0.0100 | 0.0040 | yes | 50% | 96% |" in text
+    assert "epsilon at J = 2 (true max error there 0.0100 rad)" in text
     assert "**noise-free** truth" in text and "**predictive** std" in text and "284 mm" in text

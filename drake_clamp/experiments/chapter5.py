@@ -275,6 +275,9 @@ def pose_map_study(scenario: Scenario, truth: dict,
             "true_rms_error_rad": run.true_rms_error_rad,
             "sigma_bar_evaluation_rad": run.sigma_bar_evaluation_rad,
             "within_2sigma": run.within_2sigma,
+            "true_max_error_at_epsilon_rad": (
+                run.true_max_error_rad[run.measurements_to_epsilon - 1]
+                if run.measurements_to_epsilon and run.true_max_error_rad else None),
             "coverage_2sigma": run.coverage_2sigma,
             "coverage_2sigma_predictive": run.coverage_2sigma_predictive,
             "stopping_std": run.stopping_std,

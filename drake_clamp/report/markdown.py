@@ -259,8 +259,13 @@ def chapter5_section(scenario, summary) -> str:
                                f"{r['max_abs_torque_Nm']:.3f} | {100 * r['final_normal_force_fraction']:.0f} | "
                                f"{'yes' if r['acceptable'] else 'no'} |")
     saving = summary["measurement_saving_percent"]
+    def at_epsilon(s):
+        error = s.get("true_max_error_at_epsilon_rad")
+        return "" if error is None else f" (true max error there {error:.4f} rad)"
+
     sequences = "; ".join(f"{name}: {', '.join(f'{x:.0f}' for x in s['sequence_mm'])} mm, epsilon at "
-                          f"J = {s['measurements_to_epsilon']}" for name, s in summary["strategies"].items())
+                          f"J = {s['measurements_to_epsilon']}{at_epsilon(s)}"
+                          for name, s in summary["strategies"].items())
     evaluation = ", ".join(f"{x:.0f}" for x in summary["evaluation_locations_mm"])
     stopping = summary.get("stopping_std", "latent")
     stopping_what = ("the latent function, noise excluded" if stopping == "latent" else
