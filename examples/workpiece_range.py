@@ -9,8 +9,9 @@ beams unlike the thesis's (materials, thicknesses, free lengths, targets 5-20 N)
 Per case: the beam's normal stiffness at the guide (3EI/L^3, and by the calibration probe);
 one stiffness-based run at X_w to the target (1 N increments); the LOESS map of its log,
 replayed at X_w at 4x; two stiffness-based measurements (0.5 N steps, as chapter 5's) 10 mm
-either side of X_w (chapter 5's candidate spacing) and their GP map; the GP's prediction at
-X_w, which it never saw, against a measurement there; and the GP map replayed at 8x (of
+either side of X_w (chapter 5's candidate spacing) and their GP map (as chapter 5 fits it);
+the GP's prediction at X_w, which it never saw, against the noise-free run there (chapter
+5's truth); and the GP map replayed at 8x (of
 chapter 5's 93 s) at a measured location and at X_w.  Replays are judged as everywhere
 else: abs(F_x) <= 15 N, abs(T_y) <= 0.3 N m from the connection on, F_z over the last second
 within 10% of the target.  The only settings changed from the defaults are the beam, X_w,
@@ -30,7 +31,7 @@ import numpy as np
 
 from drake_clamp.experiments.calibration import beam_normal_stiffness_N_per_mm
 from drake_clamp.experiments.replay import replay
-from drake_clamp.experiments.chapter5 import measure_location
+from drake_clamp.experiments.chapter5 import gp_fit_options, measure_location, truth_scenario
 from drake_clamp.experiments.interaction import run_interaction
 from drake_clamp.learning.gp_pose_map import GpPoseMap, PoseMapAtLocation
 from drake_clamp.learning.loess import LoessPoseMap
@@ -74,15 +75,12 @@ CASES = [
     Workpiece("pmma-6", "PMMA", 0.006, 0.315, 5.0),
     Workpiece("pmma-8", "PMMA", 0.008, 0.365, 10.0),
     Workpiece("cfrp-3", "CFRP (quasi-isotropic)", 0.003, 0.315, 20.0),
-    # At the edge: the interaction and the LOESS replay work, a GP replay does not.
-    Workpiece("al-4", "6061-T6 aluminium", 0.004, 0.465, 15.0, known_issue=(
-        "the GP map of 455 and 475 mm does not replay, even at 455 mm where it was measured: "
-        "GpPoseMap's maximum-likelihood fit settles on a near-flat wrist kernel (force length "
-        "scale 56 N, white noise 2e-3) that misses its own training poses by 0.015 rad")),
-    Workpiece("gfrp-5", "GFRP (glass-fibre laminate)", 0.005, 0.415, 8.0, known_issue=(
-        "the GP map's replays exceed the limits by a few percent (abs(T_y) 0.31 N m at the "
-        "measured 405 mm, abs(F_x) 15.6 N at 415 mm): on a beam this stiff in rotation a map "
-        "error of a few mrad costs that much")),
+    # Once at the edge (issue 18): their two-location GP maps collapsed under maximum
+    # likelihood (al-4: a near-flat wrist kernel missing its own poses by 0.015 rad; gfrp-5:
+    # replays a few percent over the limits).  Fitted with the kinematic prior mean and the
+    # free-length floor on the X_w length scale they replay at 8x (see _gp_map).
+    Workpiece("al-4", "6061-T6 aluminium", 0.004, 0.465, 15.0),
+    Workpiece("gfrp-5", "GFRP (glass-fibre laminate)", 0.005, 0.415, 8.0),
     # Past the edge: the arm's minimum joint move is too coarse for these beams.
     Workpiece("al-5", "6061-T6 aluminium", 0.005, 0.415, 10.0, in_range=False),
     Workpiece("steel-3.15", "steel (AISI 1018)", 0.00315, 0.415, 10.0, in_range=False),
@@ -104,13 +102,17 @@ def scenario_for(case: Workpiece) -> Scenario:
 
 
 def _gp_map(scenario, case, measured, limits, out, progress) -> None:
-    """The GP map of ``measured``; its prediction at X_w against a measurement there (never
-    shown to it); its replays at a measured location and at X_w."""
+    """The GP map of ``measured``, fitted as chapter 5 fits (``gp_fit_options``: the
+    kinematic prior mean of the case's station, the X_w length scale no shorter than the
+    beam's free length); its prediction at X_w against the noise-free, variation-free run
+    there (chapter 5's truth, never shown to it); its replays at a measured location and at
+    X_w."""
     F = np.concatenate([m["force_N"] for m in measured])
     X = np.concatenate([np.full(len(m["force_N"]), m["location_m"]) for m in measured])
     theta = np.concatenate([m["theta_rad"] for m in measured])
-    gp = GpPoseMap.fit(F, X, theta)
-    truth = measure_location(scenario, case.location_m)
+    gp = GpPoseMap.fit(F, X, theta, **gp_fit_options(scenario, case.gp_locations_m,
+                                                     [case.location_m]))
+    truth = measure_location(truth_scenario(scenario), case.location_m)
     out["gp_truth"] = {k: truth[k] for k in ("succeeded", "failure_reason", "iterations")}
     mean, std = gp.predict(truth["force_N"], case.location_m)
     error = np.abs(mean - truth["theta_rad"])
