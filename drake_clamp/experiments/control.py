@@ -196,7 +196,8 @@ def admittance_run(scenario: Scenario, case: ControlCase, speed: float, gains: A
 
     trace = run_station(moved.station, add_commander, profile_start + profile.duration_s + r.hold_s,
                         meshcat, interface="velocity",
-                        recording_fps=scenario.visualization.recording_fps)
+                        recording_fps=scenario.visualization.recording_fps,
+                        safety=scenario.safety)
     summary = judge(moved, trace, profile, profile_start, speed, target, replay_limits(scenario))
     return _row(scenario, case, "map_admittance" if with_map else "admittance", float(speed),
                 summary, trace, profile_start)

@@ -73,7 +73,8 @@ def run_interaction(scenario: Scenario, algorithm: str = "heuristic", meshcat=No
     max_duration_s = config.max_duration_s
     trace = run_station(station_cfg, add_commander, max_duration_s, meshcat, seed=seed,
                         stop=finished, check_period_s=1.0,
-                        recording_fps=scenario.visualization.recording_fps, trial=draw)
+                        recording_fps=scenario.visualization.recording_fps, trial=draw,
+                        safety=scenario.safety)
     context = trace.context
     controller = held["controller"]
     counters = controller.counters(controller.GetMyContextFromRoot(context))

@@ -27,8 +27,9 @@ class ReplayResult:
     """One replay.  ``summary``: the JSON keys (``speed``, ``duration_s``, ``start_pose``,
     ``max_abs_shear_N``, ``max_abs_torque_Nm``, ``connection_wrench`` [F_z, F_x, T_y] when
     the profile starts, ``final_normal_force_fraction``, ``force_ok``, ``shear_ok``,
-    ``torque_ok``, ``acceptable``, ``failed_on`` and the same two under the thesis's
-    chapter-3 limits); ``trace`` the run; ``profile`` the force profile, which started at
+    ``torque_ok``, ``stopped_on_safety`` (the shared safety stop, ``scenario.safety``, ended
+    the run: its reason and time in ``safety_stop``), ``acceptable``, ``failed_on`` and the
+    same two under the thesis's chapter-3 limits); ``trace`` the run; ``profile`` the force profile, which started at
     ``profile_start_s`` (s of simulated time)."""
 
     summary: dict
@@ -93,7 +94,8 @@ def replay(scenario: Scenario, pose_map, duration_s: float, speed: float,
     trace = run_station(config, add_commander,
                         r.start_s + r.connection_s + profile.duration_s + r.hold_s,
                         meshcat, interface="velocity",
-                        recording_fps=scenario.visualization.recording_fps)
+                        recording_fps=scenario.visualization.recording_fps,
+                        safety=scenario.safety)
     profile_start_s = sources[0].profile_start_s
     summary = judge(scenario, trace, profile, profile_start_s, speed, target,
                     limits or replay_limits(scenario))
@@ -103,7 +105,9 @@ def replay(scenario: Scenario, pose_map, duration_s: float, speed: float,
 def judge(scenario: Scenario, trace: Trace, profile: SigmoidForceProfile, profile_start_s: float,
           speed: float, target_N: float, limits: tuple[float, float]) -> dict:
     """The replay's figures and verdicts (see ``ReplayResult``), from the measured wrench
-    after ``replay.start_s``."""
+    after ``replay.start_s``.  A run the shared safety stop ended is unacceptable under both
+    sets of limits (``failed_on`` starts with ``safety stop``), whatever its last second
+    shows."""
     r = scenario.replay
     wrench = trace["wrench_measured"]
     measured = wrench[trace.time_s >= r.start_s]
@@ -119,6 +123,8 @@ def judge(scenario: Scenario, trace: Trace, profile: SigmoidForceProfile, profil
         "connection_wrench": connected.tolist(),
         "final_normal_force_fraction": fraction,
         "force_ok": bool(abs(fraction - 1) <= r.final_force_tolerance),
+        "stopped_on_safety": trace.stopped_on_safety,
+        "safety_stop": trace.safety_stop,
     }
     for suffix, (shear_limit, torque_limit) in (("", limits),
                                                 ("_thesis_limits", thesis_replay_limits(scenario))):
@@ -126,10 +132,11 @@ def judge(scenario: Scenario, trace: Trace, profile: SigmoidForceProfile, profil
         torque_ok = result["max_abs_torque_Nm"] <= torque_limit
         if not suffix:
             result["shear_ok"], result["torque_ok"] = bool(shear_ok), bool(torque_ok)
-        result["acceptable" + suffix] = bool(shear_ok and torque_ok and result["force_ok"])
+        safe = not trace.stopped_on_safety
+        result["acceptable" + suffix] = bool(shear_ok and torque_ok and result["force_ok"] and safe)
         result["failed_on" + suffix] = [name for name, ok in (
-            ("shear", shear_ok), ("torque", torque_ok), ("final normal force", result["force_ok"]))
-            if not ok]
+            ("safety stop", safe), ("shear", shear_ok), ("torque", torque_ok),
+            ("final normal force", result["force_ok"])) if not ok]
     return result
 
 

@@ -5,6 +5,9 @@ trajectory source or a controller LeafSystem wired to the station's ports), logs
 station output at the command period, simulates, and returns a ``Trace``.  A check every
 ``check_period_s`` ends the run early when the caller's ``stop`` says so, and a run whose
 state becomes non-finite raises ``SimulationDiverged`` instead of returning NaN tables.
+Given a ``SafetyConfig``, every run has the shared safety stop (``systems.safety``): the
+first command-period sample after the sensor's tare with the measured wrench over a limit
+ends the simulation there, and ``Trace.safety_stop`` says so.
 """
 
 from __future__ import annotations
@@ -15,13 +18,14 @@ from typing import Callable
 
 import numpy as np
 from pydrake.geometry import Meshcat
-from pydrake.systems.analysis import Simulator
+from pydrake.systems.analysis import Simulator, SimulatorStatus
 from pydrake.systems.framework import Context, Diagram, DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput, Multiplexer
 
-from drake_clamp.scenario import StationConfig, VisualizationConfig
+from drake_clamp.scenario import SafetyConfig, StationConfig, VisualizationConfig
 from drake_clamp.station.station import READOUT_PORTS, ClampStation, MakeClampStation
 from drake_clamp.station.variation import TrialDraw
+from drake_clamp.systems.safety import SafetyStop
 
 # Logged every command period, through one Multiplexer into one logger (each logger is an
 # event of its own in every period), with the plant's state.
@@ -41,7 +45,8 @@ class Trace:
     (n, plant positions + velocities) the first time they are asked for; ``wall_s`` the wall
     time the simulation took; ``station`` the station that ran, ``diagram`` the run's root
     Diagram (station, commander, logger) and ``context`` its context at the end of the run
-    (read the commander's state or loggers from it)."""
+    (read the commander's state or loggers from it); ``safety_stop`` None, or where the shared
+    safety stop ended the run (``SafetyStop.stop``: ``reason``, ``time_s``, ``wrench``)."""
 
     time_s: np.ndarray
     signals: dict[str, np.ndarray]
@@ -50,6 +55,11 @@ class Trace:
     context: Context
     diagram: Diagram
     plant_state: np.ndarray
+    safety_stop: dict | None = None
+
+    @property
+    def stopped_on_safety(self) -> bool:
+        return self.safety_stop is not None
 
     def __getitem__(self, name: str) -> np.ndarray:
         if name in READOUT_PORTS and name not in self.signals:
@@ -72,7 +82,7 @@ def run_station(config: StationConfig, add_commander: Callable[[DiagramBuilder, 
                 check_period_s: float = 0.5, interface: str = "position",
                 recording_fps: float | None = None,
                 stop: Callable[[Context], bool] | None = None,
-                trial: TrialDraw | None = None) -> Trace:
+                trial: TrialDraw | None = None, safety: SafetyConfig | None = None) -> Trace:
     """Builds station + commander, simulates ``duration_s`` (s) and returns the trace.
 
     ``add_commander(builder, station)`` adds the system(s) that drive the station's command
@@ -81,12 +91,19 @@ def run_station(config: StationConfig, add_commander: Callable[[DiagramBuilder, 
     ignored.  Every ``check_period_s`` (s) of simulated time the run checks that the plant's
     state is finite and asks ``stop(root_context)`` whether to end the run early.
     ``seed`` seeds the sensor noise (default the scenario's); ``trial``: the station's trial
-    variation (default nominal)."""
+    variation (default nominal); ``safety``: the shared safety stop's limits (None: no stop,
+    for the scripted, uncontrolled runs: calibration, the push, the benchmark)."""
     builder = DiagramBuilder()
     station = MakeClampStation(config, meshcat=meshcat, interface=interface, trial=trial)
     builder.AddNamedSystem("station", station.diagram)
     add_commander(builder, station)
     period = config.arm.command_period_s
+    guard = None
+    if safety is not None:
+        guard = builder.AddNamedSystem("safety_stop", SafetyStop(
+            safety, period, active_after_s=config.sensor.tare_time_s))
+        builder.Connect(station.diagram.GetOutputPort("wrench_measured"),
+                        guard.GetInputPort("wrench_measured"))
     ports = [station.diagram.GetOutputPort(name) for name in (*LOGGED_PORTS, "plant_state")]
     mux = builder.AddNamedSystem("logged_signals", Multiplexer([p.size() for p in ports]))
     for k, port in enumerate(ports):
@@ -119,7 +136,7 @@ def run_station(config: StationConfig, add_commander: Callable[[DiagramBuilder, 
     while checked < duration_s - 1e-9:
         checked = min(checked + check_period_s, duration_s)
         try:
-            simulator.AdvanceTo(checked)
+            status = simulator.AdvanceTo(checked)
         except RuntimeError:
             reason = diverged_at(checked)
             if reason:
@@ -128,6 +145,8 @@ def run_station(config: StationConfig, add_commander: Callable[[DiagramBuilder, 
         reason = diverged_at(checked)
         if reason:
             raise SimulationDiverged(reason)
+        if status.reason() == SimulatorStatus.ReturnReason.kReachedTerminationCondition:
+            break  # the safety stop ended the run at its sample
         if stop is not None and stop(context):
             break
     wall = time.perf_counter() - start
@@ -138,4 +157,6 @@ def run_station(config: StationConfig, add_commander: Callable[[DiagramBuilder, 
     data = log.data().T
     signals = {name: data[:, 3 * k: 3 * k + 3].copy() for k, name in enumerate(LOGGED_PORTS)}
     plant_state = data[:, 3 * len(LOGGED_PORTS):].copy()
-    return Trace(log.sample_times().copy(), signals, wall, station, context, diagram, plant_state)
+    tripped = guard.stop(guard.GetMyContextFromRoot(context)) if guard is not None else None
+    return Trace(log.sample_times().copy(), signals, wall, station, context, diagram, plant_state,
+                 tripped)

@@ -12,6 +12,7 @@ import numpy as np
 from pydrake.systems.framework import LeafSystem
 
 from drake_clamp.learning.record import NO_RECORD, Failure, Phase, StepKind  # noqa: F401
+from drake_clamp.systems.safety import safety_violation
 
 # The fields every controller's ``machine`` state starts with.
 MACHINE_FIELDS = ("phase", "decide_at", "failure", "kind")
@@ -39,6 +40,7 @@ class StepMachineController(LeafSystem):
         super().__init__()
         self._config = config
         self._safety = safety
+        self._connection = None
         self._q_in = self.DeclareVectorInputPort("joint_position_measured", 3)
         self._wrench_in = self.DeclareVectorInputPort("wrench_measured", 3)
         machine = self.State.Zero()
@@ -50,6 +52,17 @@ class StepMachineController(LeafSystem):
         self.DeclarePeriodicDiscreteUpdateEvent(period_s, 0.0, self._update)
         self.DeclareStateOutputPort("joint_position_command", self._command)
         self.DeclareStateOutputPort("record", self._record)
+
+    def start_from(self, position, at_s: float) -> None:
+        """Before the run: at ``at_s`` (s, after the sensor's tare and before the config's
+        ``start_s``) command ``position`` (rad), the pose the controller believes seats the
+        tool (e.g. the inverse kinematics at the nominal location, while the true guide has
+        moved), as one move of the arm's interface; the steps start from it at ``start_s``.
+        A parameter of the controller, like its config, not state."""
+        if not at_s < self._config.start_s:
+            raise ValueError(f"the connection at {at_s} s must come before start_s = "
+                             f"{self._config.start_s} s")
+        self._connection = (np.asarray(position, dtype=float).copy(), float(at_s))
 
     # ---- reading the state ---------------------------------------------------------------
     def state(self, context):
@@ -71,6 +84,9 @@ class StepMachineController(LeafSystem):
         s = self.State(discrete_state.get_mutable_value(self._machine))
         q_cmd = discrete_state.get_mutable_value(self._command)
         record = discrete_state.get_mutable_value(self._record)
+        if self._connection is not None and int(s.phase) == _WAITING and \
+                context.get_time() >= self._connection[1] - 1e-9:
+            q_cmd[:] = self._connection[0]  # the move to the believed seat (idempotent)
         w = self._gate(context, s)
         if w is not None:
             self._step(context, w, s, q_cmd, record, discrete_state)
@@ -85,23 +101,20 @@ class StepMachineController(LeafSystem):
 
     def _gate(self, context, s) -> np.ndarray | None:
         """The measured wrench if the machine should decide now, else None.  Applies the
-        safety stop (in ``s``) in every period once the run has started.  Runs every command
+        safety stop (``safety_violation``, the test the run's ``SafetyStop`` applies) in every
+        period once the run has started.  Runs every command
         period, so the phase is compared as a plain int (an IntEnum member lookup and a
         NumPy-scalar-to-enum comparison each cost more than the rest of the check)."""
         phase = int(s.phase)
         if phase in _FINISHED:
             return None
         w = self._wrench_in.Eval(context)
-        if phase != _WAITING:
-            limits = self._safety
-            f_z, f_x, t_y = w.tolist()
-            for failure, over in ((Failure.NORMAL_LIMIT, f_z > limits.normal_N),
-                                  (Failure.SHEAR_LIMIT, abs(f_x) > limits.shear_N),
-                                  (Failure.TORQUE_LIMIT, abs(t_y) > limits.torque_Nm)):
-                if over:
-                    self._fail(s, failure)
-                    return None
         t = context.get_time()
+        if phase != _WAITING:
+            failure = safety_violation(*w.tolist(), self._safety)
+            if failure:
+                self._fail(s, failure)
+                return None
         if (phase == _WAITING and t < self._config.start_s - 1e-9) or \
                 (phase == _SETTLING and t < s.decide_at - 1e-9):
             return None
