@@ -179,6 +179,11 @@ def reproduce(scenario: Scenario, log, out: Path) -> dict:
     thesis_fastest = summary["fastest_acceptable_speed_thesis_limits"]
     say("under the thesis's chapter-3 limits: " + (
         f"fastest acceptable {thesis_fastest:g}x" if thesis_fastest else summary["thesis_limits_reason"]))
+    ff = summary["feedforward_only"]
+    ff_fastest, ff_thesis = (ff["fastest_acceptable_speed"], ff["fastest_acceptable_speed_thesis_limits"])
+    say("pure feed-forward (tracking gain 0): fastest acceptable "
+        + ("none" if ff_fastest is None else f"{ff_fastest:g}x") + "; under the thesis's limits "
+        + (f"{ff_thesis:g}x" if ff_thesis else ff["thesis_limits_reason"]))
     learning_s = summary["learning_duration_s"]
     say("no replay speed was acceptable" if fastest is None else
         f"fastest acceptable replay: {fastest:g}x ({learning_s / fastest:.1f} s against "

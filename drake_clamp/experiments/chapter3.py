@@ -5,7 +5,10 @@ its interaction log.  ``reproduce``: the LOESS map of the log's accepted points,
 force profile of duration (learning duration / s) through it, commanded as joint velocities
 (thesis 3.1.4) at speed factors s = 1, 2, 3, ... until a replay is unacceptable; then
 appendix A, the same map replayed with the contact moved towards the mount, from both start
-poses.  Nothing here writes files or prints: ``drake_clamp.jobs`` does.
+poses.  Every sweep runs twice: tracked (``replay.tracking_gain_per_s``, 2 /s by default)
+and pure feed-forward (gain 0, as the thesis commanded), each judged under our limits and
+the thesis's; the feed-forward-only sweep under the thesis's limits is the one to set beside
+the thesis's figures.  Nothing here writes files or prints: ``drake_clamp.jobs`` does.
 """
 
 from __future__ import annotations
@@ -16,8 +19,8 @@ from typing import Callable
 
 from drake_clamp.experiments.interaction import InteractionResult, run_interaction
 from drake_clamp.experiments.replay import (ReplayResult, fastest_acceptable_speed,
-                                            replay_limits, sweep, thesis_replay_limits,
-                                            velocity_limit_speed)
+                                            feedforward_only, replay_limits, sweep,
+                                            thesis_replay_limits, velocity_limit_speed)
 from drake_clamp.learning.interaction_log import InteractionLog
 from drake_clamp.learning.loess import LoessPoseMap
 from drake_clamp.learning.profile import SigmoidForceProfile
@@ -33,12 +36,14 @@ def learn(scenario: Scenario, meshcat=None) -> InteractionResult:
 class ReproduceResult:
     """Chapter 3's replays of one log.  ``summary``: the JSON keys of
     ``reproduce_summary.json``; ``pose_map`` the LOESS map; ``replays`` at the learned
-    location from ``replay.start_pose``; ``appendix_a`` by start pose."""
+    location from ``replay.start_pose``; ``appendix_a`` by start pose; ``feedforward`` the same sweeps with tracking
+    gain 0 (``"learned"`` and each start pose)."""
 
     summary: dict
     pose_map: LoessPoseMap
     replays: list[ReplayResult]
     appendix_a: dict[str, list[ReplayResult]]
+    feedforward: dict[str, list[ReplayResult]] | None = None
 
 
 def replay_sweep_summary(scenario: Scenario, results: list[ReplayResult]) -> dict:
@@ -50,6 +55,7 @@ def replay_sweep_summary(scenario: Scenario, results: list[ReplayResult]) -> dic
     shear_limit, torque_limit = thesis_replay_limits(scenario)
     return {"speeds": rows,
             "start_pose": first["start_pose"] if first else scenario.replay.start_pose,
+            "tracking_gain_per_s": scenario.replay.tracking_gain_per_s,
             "fastest_acceptable_speed": fastest_acceptable_speed(results),
             "fastest_acceptable_speed_thesis_limits": thesis,
             "thesis_limits": {"shear_N": shear_limit, "torque_Nm": torque_limit},
@@ -58,6 +64,20 @@ def replay_sweep_summary(scenario: Scenario, results: list[ReplayResult]) -> dic
             f"at {first['speed']:g}x it failed on {', '.join(first['failed_on_thesis_limits'])} "
             f"(max |F_x| {first['max_abs_shear_N']:.2f} N, "
             f"max |T_y| {first['max_abs_torque_Nm']:.3f} N m)"}
+
+
+def with_feedforward(scenario: Scenario, tracked: list[ReplayResult],
+                     feedforward: list[ReplayResult]) -> dict:
+    """One sweep's JSON (``replay_sweep_summary``, tracked) with the pure feed-forward sweep
+    beside it: ``feedforward_only`` (its own sweep summary) and the two fastest speeds as
+    ``fastest_acceptable_speed_feedforward_only`` and
+    ``fastest_acceptable_speed_thesis_limits_feedforward_only``."""
+    ff = replay_sweep_summary(feedforward_only(scenario), feedforward)
+    return {**replay_sweep_summary(scenario, tracked),
+            "fastest_acceptable_speed_feedforward_only": ff["fastest_acceptable_speed"],
+            "fastest_acceptable_speed_thesis_limits_feedforward_only":
+                ff["fastest_acceptable_speed_thesis_limits"],
+            "feedforward_only": ff}
 
 
 def reproduce(scenario: Scenario, log: InteractionLog,
@@ -77,6 +97,13 @@ def reproduce(scenario: Scenario, log: InteractionLog,
              f"accepted) until a replay fails (|F_x| <= {shear_limit:g} N, |T_y| <= "
              f"{torque_limit:g} N m, F_z within {100 * r.final_force_tolerance:.0f}%) ...")
     replays = sweep(scenario, pose_map, learning_s, r.speeds, location, progress)
+    tracked = r.tracking_gain_per_s > 0
+    ff_scenario = feedforward_only(scenario)
+    if tracked:
+        progress("the same map, pure feed-forward (replay.tracking_gain_per_s = 0) ...")
+    feedforward = {"learned": sweep(ff_scenario, pose_map, learning_s, r.speeds, location,
+                                    progress, label="feed-forward replay")
+                   if tracked else replays}
     appendix = {}
     # The thesis replayed appendix A at 1x-4x; a scenario without such speeds gets its slowest.
     appendix_speeds = [s for s in r.speeds if s <= r.thesis_max_speed] or sorted(r.speeds)[:1]
@@ -87,8 +114,12 @@ def reproduce(scenario: Scenario, log: InteractionLog,
         moved.replay.start_pose = start_pose
         appendix[start_pose] = sweep(moved, pose_map, learning_s, appendix_speeds,
                                      location - r.location_offset_m, progress)
+        feedforward[start_pose] = sweep(
+            feedforward_only(moved), pose_map, learning_s, appendix_speeds,
+            location - r.location_offset_m, progress,
+            label="feed-forward replay") if tracked else appendix[start_pose]
     fastest = fastest_acceptable_speed(replays)
-    summary = {**replay_sweep_summary(scenario, replays),
+    summary = {**with_feedforward(scenario, replays, feedforward["learned"]),
                "velocity_limit_speed": velocity_limit_speed(
                    pose_map, SigmoidForceProfile(scenario.heuristic.target_normal_force_N,
                                                  learning_s, r.sigmoid_steepness),
@@ -100,8 +131,8 @@ def reproduce(scenario: Scenario, log: InteractionLog,
     if appendix_a:
         summary["appendix_a"] = {
             "location_offset_m": r.location_offset_m,
-            "start_poses": {pose: {**replay_sweep_summary(scenario, results),
+            "start_poses": {pose: {**with_feedforward(scenario, results, feedforward[pose]),
                                    "tool_location_m": location - r.location_offset_m}
                             for pose, results in appendix.items()}}
-    return ReproduceResult(summary, pose_map, replays, appendix)
+    return ReproduceResult(summary, pose_map, replays, appendix, feedforward)
 

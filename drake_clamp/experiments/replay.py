@@ -56,6 +56,15 @@ def thesis_replay_limits(scenario: Scenario) -> tuple[float, float]:
     return scenario.replay.thesis_shear_limit_N, scenario.replay.thesis_torque_limit_Nm
 
 
+def feedforward_only(scenario: Scenario) -> Scenario:
+    """A copy of ``scenario`` whose replays are pure feed-forward
+    (``replay.tracking_gain_per_s`` = 0): the map's joint velocities alone, as the thesis
+    commanded them.  Every replay table shows these beside the tracked ones."""
+    scenario = copy.deepcopy(scenario)
+    scenario.replay.tracking_gain_per_s = 0.0
+    return scenario
+
+
 def replay(scenario: Scenario, pose_map, duration_s: float, speed: float,
            tool_location_m: float, meshcat=None, limits: tuple[float, float] | None = None,
            make_source=PoseMapTrajectorySource, target_N: float | None = None,

@@ -53,6 +53,8 @@ REPORTED = {
     "reproduce": ("learning_succeeded", "learning_iterations", "learning_final_normal_force_N",
                   "learning_duration_s", "fastest_acceptable_speed",
                   "fastest_acceptable_speed_thesis_limits", "first_failure_speed",
+                  "fastest_acceptable_speed_feedforward_only",
+                  "fastest_acceptable_speed_thesis_limits_feedforward_only",
                   "velocity_limit_speed", "time_saved_s", "tool_location_m",
                   "thesis_limits.shear_N", "thesis_limits.torque_Nm"),
     "pose-map": ("ground_truth_all_succeeded", "measurement_saving_percent",
