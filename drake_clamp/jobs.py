@@ -339,10 +339,11 @@ def compare_control(scenario: Scenario, out: Path, backend: Backend = LOCAL, spe
     summary.update(wall_time_s=time.perf_counter() - start, backend=backend.description)
     say(f"  comparison: {summary['wall_time_s']:.1f} s on {backend.description}")
     shear_limit, torque_limit = replay_limits(scenario)
+    first_seed = summary["seeds"][0]
     for case in result.cases:
         shown = {}
         for method in METHODS:
-            runs = result.runs[(method, case.name)]
+            runs = [r for r in result.runs[(method, case.name)] if r.row["seed"] == first_seed]
             acceptable = [r for r in runs if r.row["acceptable"]]
             shown[method] = min(acceptable, key=lambda r: r.row["time_to_target_s"]) \
                 if acceptable else runs[-1]
@@ -350,13 +351,14 @@ def compare_control(scenario: Scenario, out: Path, backend: Backend = LOCAL, spe
                           (scenario.stiffness if case.gp else scenario.heuristic).target_normal_force_N,
                           scenario.replay.final_force_tolerance, shear_limit, torque_limit,
                           f"Clamping at X_w = {1e3 * case.location_m:.1f} mm ({case.name}): each "
-                          "method's fastest acceptable run")
+                          f"method's fastest acceptable run, seed {first_seed}")
     unmeasured = next(case for case in result.cases if case.name == "unmeasured")
     best = [r for r in result.runs[("map_admittance", "unmeasured")] if r.row["acceptable"]]
     if best:
         fastest = min(best, key=lambda r: r.row["time_to_target_s"])
         meshcat = offline_meshcat()
-        admittance_run(scenario, unmeasured, fastest.row["speed"], result.gains, True, meshcat)
+        admittance_run(scenario, unmeasured, fastest.row["speed"], result.gains, True, meshcat,
+                       seed=fastest.row["seed"])
         write_meshcat_html(meshcat, out / "control.html")
     text = control_table(summary)
     (out / "compare_control.md").write_text(f"{text}\n\n{control_rows(summary)}\n")

@@ -680,10 +680,15 @@ class ControlConfig:
     run at, in order, until one is unacceptable; s means a force profile of (the case's 1x
     duration) / s.  Doubling from 1x to 128x brackets the replays' fastest (64x at X_w) and
     the time-optimal bound of the map's joint path (about 120x the learning run's time).
+    ``seeds``: how many seeded trials (sensor noise and trial variation, seeds
+    ``station.sensor.seed`` + 0, 1, ...) every method runs on every case, for its success
+    rate; 3 by default, the fewest that say more than "it worked once" at a cost the demo
+    can carry (the demo runs the same count).
     """
 
     speeds: list[float] = positive(factory=lambda: [1.0, 2.0, 4.0, 8.0, 16.0, 32.0, 64.0, 128.0],
                                    at_least_one="speed factor")
+    seeds: int = integer(3, minimum=1, why="a success rate needs at least one seeded trial")
 
 
 @dataclass

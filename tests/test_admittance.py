@@ -148,6 +148,20 @@ def test_zero_before_start(kinematics):
     assert np.all(command != 0.0)
 
 
+def test_before_start_only_the_feedforward_moves_the_arm(kinematics):
+    """The connection move (a map's pose, or the nominal seat) rides on the feed-forward
+    before the admittance starts: the command is the feed-forward alone, scaled into the
+    limits, and the admittance's state stays at rest."""
+    controller, context = _controller(kinematics, feedforward=True, start_s=1.3)
+    ff = np.array([0.01, -0.02, 0.005])
+    controller.GetInputPort("joint_velocity_feedforward").FixValue(context, ff)
+    command = _step(controller, context, [-5.0, 2.0, 0.3], t=0.5)
+    assert np.array_equal(command, ff) and np.allclose(controller.twist(context), 0.0)
+    controller.GetInputPort("joint_velocity_feedforward").FixValue(context, 10 * LIMITS)
+    command = _step(controller, context, [-5.0, 2.0, 0.3], t=0.6)
+    assert np.allclose(command, LIMITS) and np.allclose(controller.twist(context), 0.0)
+
+
 def test_feedforward_is_added_before_the_saturation(kinematics):
     controller, context = _controller(kinematics, feedforward=True)
     ff = np.array([0.1, -0.1, 0.05])

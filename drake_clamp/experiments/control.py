@@ -4,26 +4,43 @@ limits and one sensor, against the time-optimal bound of the map's joint path.
 
 Cases (``CASES``), each a contact location and the map that serves it:
 
-* ``learned``: the chapter-3 LOESS map, replayed where it was learned (X_w), from
-  ``replay.start_pose``;
+* ``learned``: the chapter-3 LOESS map, replayed where it was learned (X_w);
 * ``unmeasured``: chapter 5's linear-positioning GP map of ``pose_map.replay_measurements``
-  locations, at ``pose_map.replay_location_m`` (never measured), from the map's own pose;
+  locations, at ``pose_map.replay_location_m`` (never measured);
 * ``shifted``: the LOESS map with the contact ``replay.location_offset_m`` towards the mount
-  (appendix A), from the map's own pose.
+  (appendix A), a guide that moved without anyone measuring it.
 
 Methods (``METHODS``): ``heuristic`` (Algorithm 2) and ``stiffness`` (Algorithm 3, the
-scenario's variant) run once at the case's location; ``map`` (the replay of
-``experiments.replay``), ``admittance`` (``systems.admittance``, tuned once on the contact
-stiffness measured at X_w) and ``map_admittance`` (the map's joint velocities as
-feed-forward, no joint-sensor tracking, plus the admittance on the wrench error) are swept
-over ``control.speeds`` until one is unacceptable.  A sweep's speed s means the force
-profile takes (the case's 1x duration) / s: the learning run's duration for the LOESS
-cases, ``pose_map.measurement_duration_s`` for the GP case.
+scenario's variant) run once a seed; ``map`` (the replay of ``experiments.replay``),
+``admittance`` (``systems.admittance``, tuned once on the contact stiffness measured at X_w)
+and ``map_admittance`` (the map's joint velocities as feed-forward, no joint-sensor
+tracking, plus the admittance on the wrench error) are swept over ``control.speeds`` until
+one is unacceptable.  A sweep's speed s means the force profile takes (the case's 1x
+duration) / s: the learning run's duration for the LOESS cases,
+``pose_map.measurement_duration_s`` for the GP case.
 
-Every run is on the nominal station (no trial variation, the same seeded sensor noise) and
-judged as the replays are (``replay.judge``: peak |F_x| and |T_y| from the
-start, final F_z over the last second within ``replay.final_force_tolerance``), and timed
-by ``time_to_target``.  Nothing here writes files.
+Equal terms: every method starts from what its own information gives, and none is given the
+true seat of a guide that has moved.  The station seats the tool on the trial's true guide
+(the case's location plus the trial's re-clamping offset); after the sensor's tare every
+method first moves, over ``replay.connection_s``, to its own start pose, and starts
+(steps, profile) after it: the methods without a map (heuristic, stiffness, admittance) to
+the inverse-kinematics seat at the nominal location (``ControlCase.nominal_location_m``:
+the case's location, or X_w for the shifted guide, where it was believed to be), the
+methods with a map (map, map + admittance) to the map's own pose Theta(F_0).  The
+mismatch loads the beam, and that preload counts.
+
+Every method runs on the varied station (``variation``, on unless ``--no-variation``) over
+``control.seeds`` seeded trials (sensor noise and trial draw, seeds ``sensor.seed`` + k),
+with the one shared safety stop, and is judged as the replays are (``replay.judge``: peak
+|F_x| and |T_y| from the start, final F_z over the last second within
+``replay.final_force_tolerance``) and timed by ``time_to_target``.  ``success_rates`` says
+how the seeds fared.  Nothing here writes files.
+
+The time to target and the time-optimal bound end at the same force: the lower edge of
+the target band, (1 - ``replay.final_force_tolerance``) x target (9 N of 10 N).
+``time_to_target`` is when F_z enters the band for good, which is never before it first
+reaches the lower edge; the bound is Toppra's fastest traversal of the map's path from 0 N
+to that edge (``time_optimal_bound``), so no run that follows the path can beat it.
 """
 
 from __future__ import annotations
@@ -40,6 +57,8 @@ from drake_clamp.experiments.contact_stiffness import tool_contact_stiffness
 from drake_clamp.experiments.interaction import run_interaction
 from drake_clamp.experiments.replay import judge, replay, replay_limits
 from drake_clamp.experiments.runner import run_station
+from drake_clamp.station.station import initial_joint_angles
+from drake_clamp.station.variation import draw_trial
 from drake_clamp.experiments.time_optimal import time_optimal_traversal
 from drake_clamp.learning.gp_pose_map import GpPoseMap, PoseMapAtLocation
 from drake_clamp.learning.loess import LoessPoseMap
@@ -55,9 +74,11 @@ SWEPT = ("map", "admittance", "map_admittance")
 
 @dataclass
 class ControlCase:
-    """One case: the contact at ``location_m`` (m), the ``pose_map`` that serves it (any
-    ``theta``/``dtheta_dforce`` map), its 1x profile duration (s), the start pose of the
-    map-driven methods and whether the map is a GP (``PoseMapAtLocation``)."""
+    """One case: the contact (the guide's nominal place) at ``location_m`` (m), the
+    ``pose_map`` that serves it (any ``theta``/``dtheta_dforce`` map), its 1x profile
+    duration (s), the start pose of the map-driven methods (``map``: the map's own pose),
+    whether the map is a GP (``PoseMapAtLocation``) and ``nominal_location_m`` (m), where the
+    methods without a map believe the guide is (default ``location_m``)."""
 
     name: str
     location_m: float
@@ -65,12 +86,33 @@ class ControlCase:
     duration_1x_s: float
     start_pose: str
     gp: bool
+    nominal_location_m: float | None = None
+
+    def __post_init__(self):
+        if self.nominal_location_m is None:
+            self.nominal_location_m = self.location_m
+
+
+class SeatPose:
+    """A constant "map", theta(F) = ``position`` (rad) for every force: what a method
+    without a map knows of where to start.  Through a ``PoseMapTrajectorySource`` with
+    ``connect_to_map`` it gives the connection move to that pose and nothing after."""
+
+    def __init__(self, position):
+        self._q = np.asarray(position, dtype=float).copy()
+
+    def theta(self, force_N):
+        return self._q.copy() if np.ndim(force_N) == 0 else np.tile(self._q, (np.size(force_N), 1))
+
+    def dtheta_dforce(self, force_N):
+        return np.zeros(3) if np.ndim(force_N) == 0 else np.zeros((np.size(force_N), 3))
 
 
 @dataclass
 class ControlRun:
-    """One run: ``row`` (the JSON row: ``method``, ``case``, ``speed``, ``time_to_target_s``,
-    ``max_abs_shear_N``, ``max_abs_torque_Nm``, ``final_normal_force_fraction``,
+    """One run: ``row`` (the JSON row: ``method``, ``case``, ``seed``, ``contact_offset_m``
+    (the trial's re-clamped guide), ``speed``, ``time_to_target_s``, ``max_abs_shear_N``,
+    ``max_abs_torque_Nm``, ``final_normal_force_fraction``, ``stopped_on_safety``,
     ``acceptable`` and what failed), and for plots the measured wrench [F_z, F_x, T_y] (n, 3)
     at ``time_s`` (n,), s since the run's motion started."""
 
@@ -115,10 +157,10 @@ def build_cases(scenario: Scenario, backend: Backend = LOCAL,
                        np.concatenate([np.full(len(m["force_N"]), m["location_m"]) for m in measured]),
                        np.concatenate([m["theta_rad"] for m in measured]))
     at = PoseMapAtLocation(gp, c.replay_location_m, scenario.stiffness.target_normal_force_N)
-    cases = [ControlCase("learned", x_w, loess, learned.log.duration_s, r.start_pose, False),
+    cases = [ControlCase("learned", x_w, loess, learned.log.duration_s, "map", False),
              ControlCase("unmeasured", c.replay_location_m, at, c.measurement_duration_s, "map", True),
              ControlCase("shifted", x_w - r.location_offset_m, loess, learned.log.duration_s,
-                         "map", False)]
+                         "map", False, nominal_location_m=x_w)]
     return cases, learned
 
 
@@ -133,11 +175,18 @@ def _target(scenario: Scenario, case: ControlCase) -> float:
     return (scenario.stiffness if case.gp else scenario.heuristic).target_normal_force_N
 
 
-def _row(scenario, case, method, speed, summary, trace, start_s) -> ControlRun:
+def _seed(scenario: Scenario, seed: int | None) -> int:
+    return scenario.station.sensor.seed if seed is None else int(seed)
+
+
+def _row(scenario, case, method, speed, summary, trace, start_s, seed) -> ControlRun:
     target = _target(scenario, case)
     reached = time_to_target(trace.time_s, trace["wrench_measured"][:, 0], start_s, target,
                              scenario.replay.final_force_tolerance)
-    row = {"method": method, "case": case.name, "speed": speed, "time_to_target_s": reached,
+    draw = draw_trial(scenario.variation, scenario.station, seed)
+    row = {"method": method, "case": case.name, "seed": seed,
+           "contact_offset_m": draw.contact_offset_m, "speed": speed, "time_to_target_s": reached,
+           "stopped_on_safety": trace.stopped_on_safety,
            **{k: summary[k] for k in ("max_abs_shear_N", "max_abs_torque_Nm",
                                       "final_normal_force_fraction", "acceptable", "failed_on")}}
     if reached is None and row["acceptable"]:
@@ -147,12 +196,15 @@ def _row(scenario, case, method, speed, summary, trace, start_s) -> ControlRun:
 
 
 def interaction_run(scenario: Scenario, case: ControlCase, algorithm: str,
-                    result=None) -> ControlRun:
-    """The heuristic or stiffness-based interaction at the case's location (``result``: an
-    ``InteractionResult`` already run there), judged as a replay: its peaks from its start,
-    its final F_z against the target."""
+                    seed: int | None = None) -> ControlRun:
+    """The heuristic or stiffness-based interaction on trial ``seed``'s guide at the case's
+    location, started from the seat at the case's nominal location (``run_interaction``'s
+    ``believed_location_m``), judged as a replay: its peaks from the connection on, its
+    final F_z against the target, timed from the end of the connection."""
     moved = _at(scenario, case)
-    result = result or run_interaction(moved, algorithm)
+    seed = _seed(scenario, seed)
+    result = run_interaction(moved, algorithm, seed=seed,
+                             believed_location_m=case.nominal_location_m)
     config = moved.heuristic if algorithm == "heuristic" else moved.stiffness
     s = result.summary
     target = _target(scenario, case)
@@ -166,69 +218,85 @@ def interaction_run(scenario: Scenario, case: ControlCase, algorithm: str,
     summary = {"max_abs_shear_N": s["max_abs_shear_N"], "max_abs_torque_Nm": s["max_abs_torque_Nm"],
                "final_normal_force_fraction": fraction, "acceptable": not failed,
                "failed_on": failed}
-    return _row(scenario, case, algorithm, None, summary, result.trace, config.start_s)
+    return _row(scenario, case, algorithm, None, summary, result.trace, config.start_s, seed)
 
 
 def admittance_run(scenario: Scenario, case: ControlCase, speed: float, gains: AdmittanceGains,
-                   with_map: bool, meshcat=None) -> ControlRun:
-    """Admittance alone (from the seated pose) or with the case's map as feed-forward (from
-    the case's start pose), on a sigmoid of (1x duration) / ``speed``."""
+                   with_map: bool, meshcat=None, seed: int | None = None) -> ControlRun:
+    """Admittance alone (from the seat at the case's nominal location) or with the case's
+    map as feed-forward (from the map's own pose), on trial ``seed``'s station, on a sigmoid
+    of (1x duration) / ``speed`` that starts after the connection move (``replay.start_s``
+    + ``replay.connection_s``).  The connection rides on the feed-forward input (a
+    ``PoseMapTrajectorySource`` of the map, or of ``SeatPose``), which the controller passes
+    through before its start."""
     moved = _at(scenario, case)
+    seed = _seed(scenario, seed)
     r = moved.replay
     target = _target(scenario, case)
     profile = SigmoidForceProfile(target, case.duration_1x_s / speed, r.sigmoid_steepness)
-    profile_start = r.start_s + (r.connection_s if with_map and case.start_pose == "map" else 0.0)
+    profile_start = r.start_s + r.connection_s
     config = copy.deepcopy(moved.admittance)
     config.start_s = profile_start
 
     def add_commander(builder, station):
-        controller, _ = add_admittance(builder, station, config, gains, profile, feedforward=with_map)
+        controller, _ = add_admittance(builder, station, config, gains, profile, feedforward=True)
         if with_map:
-            make = GpPoseMapTrajectorySource if case.gp else PoseMapTrajectorySource
-            source = builder.AddNamedSystem("pose_map_source", make(
-                case.pose_map, profile, r.start_s, connection_s=r.connection_s,
-                connect_to_map=case.start_pose == "map", tracking_gain_per_s=0.0,
-                period_s=station.config.arm.command_period_s))
-            builder.Connect(station.diagram.GetOutputPort("joint_position_measured"),
-                            source.GetInputPort("joint_position_measured"))
-            builder.Connect(source.GetOutputPort("joint_velocity_command"),
-                            controller.GetInputPort("joint_velocity_feedforward"))
+            make, pose_map = (GpPoseMapTrajectorySource if case.gp else PoseMapTrajectorySource,
+                              case.pose_map)
+        else:
+            make, pose_map = PoseMapTrajectorySource, SeatPose(initial_joint_angles(
+                station.kinematics, station.config, case.nominal_location_m,
+                "nominal_location_m"))
+        source = builder.AddNamedSystem("pose_map_source" if with_map else "seat_connection", make(
+            pose_map, profile, r.start_s, connection_s=r.connection_s, connect_to_map=True,
+            tracking_gain_per_s=0.0, period_s=station.config.arm.command_period_s))
+        builder.Connect(station.diagram.GetOutputPort("joint_position_measured"),
+                        source.GetInputPort("joint_position_measured"))
+        builder.Connect(source.GetOutputPort("joint_velocity_command"),
+                        controller.GetInputPort("joint_velocity_feedforward"))
 
     trace = run_station(moved.station, add_commander, profile_start + profile.duration_s + r.hold_s,
                         meshcat, interface="velocity",
                         recording_fps=scenario.visualization.recording_fps,
-                        safety=scenario.safety)
+                        safety=scenario.safety, seed=seed,
+                        trial=draw_trial(moved.variation, moved.station, seed))
     summary = judge(moved, trace, profile, profile_start, speed, target, replay_limits(scenario))
     return _row(scenario, case, "map_admittance" if with_map else "admittance", float(speed),
-                summary, trace, profile_start)
+                summary, trace, profile_start, seed)
 
 
-def map_run(scenario: Scenario, case: ControlCase, speed: float, meshcat=None) -> ControlRun:
-    """The map replayed (``experiments.replay``) from the case's start pose."""
+def map_run(scenario: Scenario, case: ControlCase, speed: float, meshcat=None,
+            seed: int | None = None) -> ControlRun:
+    """The map replayed (``experiments.replay``, tracked as ``replay.tracking_gain_per_s``
+    says) from the map's own pose, on trial ``seed``'s station."""
     moved = _at(scenario, case)
+    seed = _seed(scenario, seed)
     result = replay(moved, case.pose_map, case.duration_1x_s, speed, case.location_m, meshcat,
                     limits=replay_limits(scenario),
                     make_source=GpPoseMapTrajectorySource if case.gp else PoseMapTrajectorySource,
-                    target_N=_target(scenario, case))
+                    target_N=_target(scenario, case), seed=seed,
+                    trial=draw_trial(moved.variation, moved.station, seed))
     return _row(scenario, case, "map", float(speed), result.summary, result.trace,
-                result.profile_start_s)
+                result.profile_start_s, seed)
 
 
 def method_runs(scenario: Scenario, case: ControlCase, method: str, gains: AdmittanceGains,
-                speeds) -> list[ControlRun]:
-    """One method on one case: a sweep (``SWEPT``) or one interaction run (a campaign task)."""
+                speeds, seed: int | None = None) -> list[ControlRun]:
+    """One method on one case and seed: a sweep (``SWEPT``) or one interaction run (a
+    campaign task)."""
     if method in SWEPT:
-        return sweep_method(scenario, case, method, gains, speeds)
-    return [interaction_run(scenario, case, method)]
+        return sweep_method(scenario, case, method, gains, speeds, seed)
+    return [interaction_run(scenario, case, method, seed)]
 
 
 def sweep_method(scenario: Scenario, case: ControlCase, method: str, gains: AdmittanceGains,
-                 speeds) -> list[ControlRun]:
+                 speeds, seed: int | None = None) -> list[ControlRun]:
     """``method`` (one of ``SWEPT``) at rising ``speeds`` until a run is unacceptable."""
     runs = []
     for speed in speeds:
-        run = (map_run(scenario, case, speed) if method == "map" else
-               admittance_run(scenario, case, speed, gains, with_map=method == "map_admittance"))
+        run = (map_run(scenario, case, speed, seed=seed) if method == "map" else
+               admittance_run(scenario, case, speed, gains, with_map=method == "map_admittance",
+                              seed=seed))
         runs.append(run)
         if not run.row["acceptable"]:
             break
@@ -237,9 +305,10 @@ def sweep_method(scenario: Scenario, case: ControlCase, method: str, gains: Admi
 
 @dataclass
 class ControlComparison:
-    """The comparison.  ``summary``: the JSON (``rows``, ``time_optimal_bound_s``,
-    ``fastest``, the gains and the contact stiffness they were tuned on, the limits);
-    ``runs`` every run, by (method, case); ``cases`` the cases."""
+    """The comparison.  ``summary``: the JSON (``rows``, one per run and seed;
+    ``time_optimal_bound_s``; ``fastest``; ``success_rate``; ``seeds``;
+    ``variation_enabled``; the gains and the contact stiffness they were tuned on, the
+    limits); ``runs`` every run, by (method, case), every seed's in seed order; ``cases``."""
 
     summary: dict
     runs: dict[tuple[str, str], list[ControlRun]]
@@ -247,18 +316,58 @@ class ControlComparison:
     gains: AdmittanceGains
 
 
+def time_optimal_bound(scenario: Scenario, case: ControlCase) -> float:
+    """The time-optimal traversal (s) of the case's map path from 0 N to the lower edge of
+    the target band, (1 - ``replay.final_force_tolerance``) x target: the force at which
+    ``time_to_target`` can first count a run as there."""
+    target = _target(scenario, case)
+    end = (1.0 - scenario.replay.final_force_tolerance) * target
+    return time_optimal_traversal(case.pose_map, (0.0, end), scenario=scenario).duration_s
+
+
+def success_rates(runs: list[ControlRun], seeds: list[int], speeds) -> dict:
+    """How one method fared on one case over ``seeds``, from its runs (every seed's).
+
+    ``rate_by_speed``: per speed (a sweep's, as text; ``"once"`` for an interaction), the
+    fraction of seeds whose run there was acceptable; a seed whose sweep stopped at a slower
+    unacceptable speed counts as failing at every faster one.  ``speed``: the fastest speed
+    at which every seed was acceptable (None if at none); ``success_rate``: the fraction
+    there (1 by construction), or, when no speed had every seed acceptable, the best
+    fraction over the speeds, at the fastest speed that has it (``success_rate_speed``).
+    ``time_to_target_s``: at ``speed``, the slowest seed's time to target (what every seed
+    achieved), else None."""
+    swept = any(run.row["speed"] is not None for run in runs)
+    keys = [float(s) for s in speeds] if swept else [None]
+    rate, worst = {}, {}
+    for key in keys:
+        at = [run.row for run in runs if run.row["speed"] == key]
+        good = [row for row in at if row["acceptable"]]
+        rate[key] = len({row["seed"] for row in good}) / len(seeds)
+        times = [row["time_to_target_s"] for row in good]
+        worst[key] = max(times) if len(good) == len(seeds) and times else None
+    every = [key for key in keys if rate[key] == 1.0]
+    best = max(rate.values())
+    chosen = every[-1] if every else [key for key in keys if rate[key] == best][-1]
+    return {"rate_by_speed": {("once" if key is None else f"{key:g}"): value
+                              for key, value in rate.items()},
+            "speed": every[-1] if every and swept else None,
+            "success_rate": rate[chosen], "success_rate_speed": chosen,
+            "time_to_target_s": worst[every[-1]] if every else None}
+
+
 def compare_control(scenario: Scenario, backend: Backend = LOCAL, speeds=None,
                     progress: Callable[[str], None] = lambda line: None) -> ControlComparison:
-    """Every method on every case (module docstring); ``speeds`` default ``control.speeds``;
-    the GP map's measurements and the method x case runs on ``backend``.
+    """Every method on every case over ``control.seeds`` seeded trials (module docstring);
+    ``speeds`` default ``control.speeds``; the GP map's measurements and the
+    method x case x seed runs on ``backend``.
 
-    Every run, the learning and the GP measurements included, is on the nominal station
-    (``variation`` off): the replays and the admittance runs have no trial draw, and a
-    re-clamped guide under the interactions alone would compare them on different stations
-    (and put the learned map off its own location).  The seeded sensor noise stays."""
+    The station's trial variation is the scenario's (``variation.enabled``; on by default):
+    each seed re-clamps the guide, draws the deadbands and the F/T drift, and seeds the sensor
+    noise.  The maps are learned once (the learning run and the GP measurements on their own
+    seeds' trials, as chapters 3 and 5 learn them) and then used on every seed's station."""
     scenario = copy.deepcopy(scenario)
-    scenario.variation.enabled = False
     speeds = list(scenario.control.speeds if speeds is None else speeds)
+    seeds = [scenario.station.sensor.seed + k for k in range(scenario.control.seeds)]
     progress("identifying the tool-frame contact stiffness at X_w (three probe moves) ...")
     stiffness = tool_contact_stiffness(scenario)
     gains = admittance_gains(scenario.admittance, stiffness)
@@ -266,45 +375,60 @@ def compare_control(scenario: Scenario, backend: Backend = LOCAL, speeds=None,
              f"admittance critically damped at {gains.bandwidth_rad_per_s:g} rad/s")
     cases, learned = build_cases(scenario, backend, progress)
     by_name = {case.name: case for case in cases}
-    tasks = [(method, case.name) for case in cases for method in METHODS
-             if not (method == "heuristic" and case.name == "learned")]
-    progress(f"  {len(tasks)} method x case runs and sweeps on {backend.description} ...")
+    tasks = [(method, case.name, seed) for case in cases for method in METHODS for seed in seeds]
+    progress(f"  {len(tasks)} method x case x seed runs and sweeps over seeds "
+             f"{', '.join(map(str, seeds))} (trial variation "
+             f"{'on' if scenario.variation.enabled else 'off'}) on {backend.description} ...")
+    results = run_tasks(method_runs, [(scenario, by_name[name], method, gains, speeds, seed)
+                                      for method, name, seed in tasks],
+                        backend, "method x case x seed runs")
     runs: dict[tuple[str, str], list[ControlRun]] = {}
-    results = run_tasks(method_runs, [(scenario, by_name[name], method, gains, speeds)
-                                      for method, name in tasks],
-                        backend, "method x case runs")
-    for (method, name), result in zip(tasks, results):
-        runs[(method, name)] = result
-        best = _fastest(result)
-        progress(f"  {method} / {name}: {len(result)} run(s), fastest acceptable "
-                 + ("none" if best is None else f"{best:.1f} s"))
-    # The learning run is the learned case's heuristic run: the same station, seed and code.
-    runs[("heuristic", "learned")] = [interaction_run(scenario, by_name["learned"], "heuristic",
-                                                      learned)]
-    bounds = {case.name: time_optimal_traversal(
-        case.pose_map, (0.0, _target(scenario, case)), scenario=scenario).duration_s for case in cases}
+    for (method, name, _), result in zip(tasks, results):
+        runs.setdefault((method, name), []).extend(result)
+    rates = {method: {case: success_rates(runs[(method, case)], seeds, speeds) for case in CASES}
+             for method in METHODS}
+    for method in METHODS:
+        for case in CASES:
+            s = rates[method][case]
+            progress(f"  {method} / {case}: success {100 * s['success_rate']:.0f}% of "
+                     f"{len(seeds)} seeds"
+                     + ("" if s["success_rate_speed"] is None else f" at {s['success_rate_speed']:g}x")
+                     + ("; every seed acceptable: none" if s["time_to_target_s"] is None else
+                        f"; every seed acceptable in {s['time_to_target_s']:.1f} s"))
+    bounds = {case.name: time_optimal_bound(scenario, case) for case in cases}
     rows = [run.row for method in METHODS for case in CASES for run in runs[(method, case)]]
     shear_limit, torque_limit = replay_limits(scenario)
     summary = {
         "rows": rows,
         "time_optimal_bound_s": bounds,
-        "fastest": {method: {case: _fastest(runs[(method, case)]) for case in CASES}
+        "time_to_target_definition": (
+            "F_z within replay.final_force_tolerance of the target for good; the bound is the "
+            "time-optimal traversal of the map path from 0 N to (1 - tolerance) x target, the "
+            "band's lower edge"),
+        "fastest": {method: {case: rates[method][case]["time_to_target_s"] for case in CASES}
                     for method in METHODS},
-        "cases": {case.name: {"location_m": case.location_m, "start_pose": case.start_pose,
+        "fastest_speed": {method: {case: rates[method][case]["speed"] for case in CASES}
+                          for method in METHODS},
+        "success_rate": {method: {case: rates[method][case]["success_rate"] for case in CASES}
+                         for method in METHODS},
+        "success": rates,
+        "seeds": seeds,
+        "variation_enabled": bool(scenario.variation.enabled),
+        "cases": {case.name: {"location_m": case.location_m,
+                              "nominal_location_m": case.nominal_location_m,
+                              "map_methods_start_pose": case.start_pose,
+                              "other_methods_start": "inverse-kinematics seat at nominal_location_m",
                               "duration_1x_s": case.duration_1x_s,
                               "map": "gp_linear" if case.gp else "loess"} for case in cases},
         "speeds": speeds,
         "limits": {"shear_N": shear_limit, "torque_Nm": torque_limit,
                    "final_force_tolerance": scenario.replay.final_force_tolerance},
+        "safety_limits": {"normal_N": scenario.safety.normal_N, "shear_N": scenario.safety.shear_N,
+                          "torque_Nm": scenario.safety.torque_Nm},
         "contact_stiffness_tool": stiffness.tolist(),
         "admittance_gains": {"mass": gains.mass, "damping": gains.damping, "spring": gains.spring,
                              "bandwidth_rad_per_s": gains.bandwidth_rad_per_s},
         "learning_duration_s": learned.summary["duration_s"],
-        "trial_variation": False,
+        "trial_variation": bool(scenario.variation.enabled),
     }
     return ControlComparison(summary, runs, cases, gains)
-
-
-def _fastest(runs: list[ControlRun]) -> float | None:
-    times = [r.row["time_to_target_s"] for r in runs if r.row["acceptable"]]
-    return min(times) if times else None

@@ -15,6 +15,7 @@ from drake_clamp.experiments.runner import Trace, run_station
 from drake_clamp.learning.interaction_log import InteractionLog, rows_to_log
 from drake_clamp.learning.record import records_from_samples
 from drake_clamp.scenario import Scenario
+from drake_clamp.station.station import initial_joint_angles
 from drake_clamp.station.variation import draw_trial
 from drake_clamp.systems.heuristic import HeuristicInteractionController
 from drake_clamp.systems.stiffness import StiffnessBasedController, StiffnessEstimator
@@ -30,16 +31,30 @@ class InteractionResult:
 
 
 def run_interaction(scenario: Scenario, algorithm: str = "heuristic", meshcat=None,
-                    seed: int | None = None) -> InteractionResult:
+                    seed: int | None = None,
+                    believed_location_m: float | None = None) -> InteractionResult:
     """Runs ``algorithm`` at ``scenario.station.tool_location_m`` until it succeeds, fails or
     its config's ``max_duration_s`` passes.  ``seed`` (default the scenario's ``sensor.seed``) seeds the
-    sensor noise and the trial's variation (``scenario.variation``)."""
+    sensor noise and the trial's variation (``scenario.variation``).
+
+    The station seats the tool on its (re-clamped) guide.  ``believed_location_m`` (m):
+    where the controller believes the guide is; it then starts from what it knows, the
+    inverse-kinematics seat at that location: at the config's ``start_s`` it commands that
+    seat (one move of the position interface, which loads the beam where the guide is
+    elsewhere; a change under a joint's minimum move is held back by its deadband), and its
+    steps start ``replay.connection_s`` later, as a replay's profile does after its
+    connection.  None: it starts from the true seat (chapters 3 and 4)."""
     if algorithm not in ALGORITHMS:
         raise ValueError(f"algorithm must be one of {ALGORITHMS} (got {algorithm!r})")
     station_cfg = scenario.station
     period = station_cfg.arm.command_period_s
     limits = station_cfg.arm.joint_velocity_limit_rad_per_s
     config = scenario.heuristic if algorithm == "heuristic" else scenario.stiffness
+    connect_at = None
+    if believed_location_m is not None:
+        connect_at = config.start_s
+        config = copy.deepcopy(config)
+        config.start_s += scenario.replay.connection_s
     held = {}
 
     def add_commander(builder, station):
@@ -57,6 +72,10 @@ def run_interaction(scenario: Scenario, algorithm: str = "heuristic", meshcat=No
             builder.Connect(estimator.GetOutputPort("stiffness_estimate"),
                             controller.GetInputPort("stiffness_estimate"))
             held["estimator"] = estimator
+        if connect_at is not None:
+            controller.start_from(initial_joint_angles(
+                station.kinematics, station_cfg, believed_location_m, "believed_location_m"),
+                connect_at)
         builder.Connect(controller.GetOutputPort("joint_position_command"),
                         station.diagram.GetInputPort("joint_position_command"))
         for name in ("joint_position_measured", "wrench_measured"):
@@ -85,7 +104,9 @@ def run_interaction(scenario: Scenario, algorithm: str = "heuristic", meshcat=No
             algorithm, counters["failure_reason"] or f"not finished within {max_duration_s:.0f} s",
             counters, rows, trace, controller.GetOutputPort("joint_position_command").Eval(
                 controller.GetMyContextFromRoot(context)), scenario)
-    measured = trace["wrench_measured"][trace.time_s >= config.start_s]
+    # Peaks from the start, the connection's preload included (as a replay is judged).
+    measured = trace["wrench_measured"][trace.time_s >= (config.start_s if connect_at is None
+                                                         else connect_at)]
     log = rows_to_log(rows, {})
     summary = {"algorithm": algorithm, **counters,
                "duration_s": log.duration_s,

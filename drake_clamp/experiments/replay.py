@@ -68,7 +68,7 @@ def feedforward_only(scenario: Scenario) -> Scenario:
 def replay(scenario: Scenario, pose_map, duration_s: float, speed: float,
            tool_location_m: float, meshcat=None, limits: tuple[float, float] | None = None,
            make_source=PoseMapTrajectorySource, target_N: float | None = None,
-           profile=None) -> ReplayResult:
+           profile=None, seed: int | None = None, trial=None) -> ReplayResult:
     """One replay of ``pose_map`` at ``speed`` (a profile of ``duration_s / speed``) on the
     velocity interface, tracked on the joint sensor and started from
     ``scenario.replay.start_pose`` (see ``ReplayConfig``).
@@ -80,7 +80,9 @@ def replay(scenario: Scenario, pose_map, duration_s: float, speed: float,
     ``make_source(pose_map, profile, start_s, **replay options)`` builds the source
     (``PoseMapTrajectorySource`` or ``GpPoseMapTrajectorySource``); ``profile`` (anything
     with ``force(t)``, ``rate(t)`` and ``duration_s``), default the sigmoid to the target
-    over ``duration_s / speed``."""
+    over ``duration_s / speed``.  ``seed`` seeds the sensor noise (default the scenario's)
+    and ``trial`` is the station's trial variation (a ``TrialDraw``; default the nominal
+    station, as every replay of chapters 3 and 5 runs)."""
     config = copy.deepcopy(scenario.station)
     config.tool_location_m = tool_location_m
     r = scenario.replay
@@ -104,7 +106,7 @@ def replay(scenario: Scenario, pose_map, duration_s: float, speed: float,
                         r.start_s + r.connection_s + profile.duration_s + r.hold_s,
                         meshcat, interface="velocity",
                         recording_fps=scenario.visualization.recording_fps,
-                        safety=scenario.safety)
+                        safety=scenario.safety, seed=seed, trial=trial)
     profile_start_s = sources[0].profile_start_s
     summary = judge(scenario, trace, profile, profile_start_s, speed, target,
                     limits or replay_limits(scenario))

@@ -130,7 +130,10 @@ class AdmittanceController(LeafSystem):
     with ``feedforward=True`` also ``joint_velocity_feedforward`` (3, rad/s), added to the
     admittance's joint velocities before the saturation (a learned map's joint velocities
     plus the admittance's correction).  Output: ``joint_velocity_command`` (3, rad/s), from
-    state (no direct feedthrough): zero before ``config.start_s``.
+    state (no direct feedthrough): before ``config.start_s`` the admittance is idle and the
+    command is the feed-forward alone (scaled into the limits; zero without one), so a
+    connection move on the feed-forward (the arm going to the pose a map or the nominal
+    seat gives, ``pose_map_source``) happens before the admittance starts.
 
     ``gains``: an ``AdmittanceGains`` (``admittance_gains``); ``velocity_limit_rad_per_s``:
     the joint speed limits (3, rad/s) that the command is scaled into.
@@ -177,6 +180,10 @@ class AdmittanceController(LeafSystem):
 
     def _update(self, context, discrete_state):
         if context.get_time() < self._start - 1e-9:
+            if self._feedforward is not None:
+                qdot = self._feedforward.Eval(context)
+                discrete_state.set_value(self._command,
+                                         saturation_scale(qdot, self._limits) * qdot)
             return
         s = self.State(discrete_state.get_mutable_value(self._state))
         h, M, D, K = self._h, self._M, self._D, self._K
