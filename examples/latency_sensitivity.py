@@ -3,7 +3,8 @@ chapter 3) and at 355 mm (GP, chapter 5) for command latencies of 0, 10, 20 and 
 
     python examples/latency_sensitivity.py [--jobs 2] [--scheduler tcp://host:8786] [--json latency.json]
 
-About 10 minutes on 2 cores."""
+About 10 minutes on 2 cores for the tracked sweeps when they were alone; the pure feed-forward
+sweeps beside them (tracking gain 0) add about as much again."""
 
 import argparse
 import json

@@ -31,8 +31,8 @@ import numpy as np
 
 from drake_clamp.experiments.campaign import LOCAL, Backend, run_tasks
 from drake_clamp.experiments.interaction import run_interaction
-from drake_clamp.experiments.replay import (ReplayResult, fastest_acceptable_speed, sweep,
-                                            velocity_limit_speed)
+from drake_clamp.experiments.replay import (ReplayResult, fastest_acceptable_speed,
+                                            feedforward_only, sweep, velocity_limit_speed)
 from drake_clamp.learning.active import learn_pose_map
 from drake_clamp.learning.gp_pose_map import (GpPoseMap, PoseMapAtLocation, TabulatedPriorMean,
                                               station_signature)
@@ -208,6 +208,10 @@ def pose_map_study(scenario: Scenario, truth: dict,
         at = PoseMapAtLocation(gp, c.replay_location_m, target)
         replays[strategy] = by_pose = {pose: _replay_sweep(scenario, at, pose, progress)
                                        for pose in START_POSES}
+        ff_by_pose = {pose: _replay_sweep(feedforward_only(scenario), at, pose, progress,
+                                          "feed-forward replay")
+                      if scenario.replay.tracking_gain_per_s > 0 else by_pose[pose]
+                      for pose in START_POSES}
         chosen = by_pose[scenario.replay.start_pose]
         summary["strategies"][strategy] = {
             "prior_mean": c.prior_mean,
@@ -228,6 +232,7 @@ def pose_map_study(scenario: Scenario, truth: dict,
                                       for pose, results in by_pose.items()},
             "fastest_acceptable_speed_by_start_pose": {
                 pose: fastest_acceptable_speed(results) for pose, results in by_pose.items()},
+            **_feedforward_keys(scenario, at, by_pose, ff_by_pose),
             "velocity_limit_speed": velocity_limit_speed(
                 at, SigmoidForceProfile(target, c.measurement_duration_s,
                                         scenario.replay.sigmoid_steepness),
@@ -245,15 +250,37 @@ def _with_std(result: ReplayResult, at: PoseMapAtLocation) -> dict:
     return {**result.summary, "predicted_std_max_rad": float(at.std_grid_rad.max())}
 
 
+def _feedforward_keys(scenario: Scenario, at: PoseMapAtLocation, tracked: dict,
+                      feedforward: dict) -> dict:
+    """The replays judged alike: by start pose, the tracked sweep's fastest acceptable speed
+    under the thesis's chapter-3 limits, and the pure feed-forward sweep (tracking gain 0)
+    with its fastest under ours (``pose_map.shear_limit_N``, ``torque_limit_Nm``) and the
+    thesis's; the feed-forward one under the thesis's limits is the like-for-like comparison
+    with the thesis's 8x."""
+    def fastest(by_pose, key):
+        return {pose: fastest_acceptable_speed(results, key) for pose, results in by_pose.items()}
+
+    return {"tracking_gain_per_s": scenario.replay.tracking_gain_per_s,
+            "fastest_acceptable_speed_thesis_limits_by_start_pose":
+                fastest(tracked, "acceptable_thesis_limits"),
+            "replays_feedforward_only_by_start_pose": {
+                pose: [_with_std(r, at) for r in results] for pose, results in feedforward.items()},
+            "fastest_acceptable_speed_feedforward_only_by_start_pose":
+                fastest(feedforward, "acceptable"),
+            "fastest_acceptable_speed_thesis_limits_feedforward_only_by_start_pose":
+                fastest(feedforward, "acceptable_thesis_limits")}
+
+
 def _replay_sweep(scenario: Scenario, at: PoseMapAtLocation, start_pose: str,
-                  progress: Callable[[str], None]) -> list[ReplayResult]:
+                  progress: Callable[[str], None], label: str = "replay") -> list[ReplayResult]:
     """Replays of the GP map at the replay location at rising speed until one is
-    unacceptable, started from ``start_pose``."""
+    unacceptable, started from ``start_pose`` (tracked as ``replay.tracking_gain_per_s``
+    says; ``label`` names them in the progress lines)."""
     c = scenario.pose_map
     scenario = copy.deepcopy(scenario)
     scenario.replay.start_pose = start_pose
     return sweep(scenario, at, c.measurement_duration_s, c.replay_speeds, c.replay_location_m,
-                 progress, label=f"replay at {1e3 * c.replay_location_m:.0f} mm,",
+                 progress, label=f"{label} at {1e3 * c.replay_location_m:.0f} mm,",
                  limits=(c.shear_limit_N, c.torque_limit_Nm),
                  make_source=GpPoseMapTrajectorySource,
                  target_N=scenario.stiffness.target_normal_force_N)

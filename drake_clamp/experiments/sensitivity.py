@@ -7,6 +7,11 @@ measurements at ``gp_locations_m`` replayed at chapter 5's unmeasured ``replay_l
 Each sweep runs until the first unacceptable speed; what failed there (shear, torque, final
 force) and the speed at which the map's peak joint velocity reaches a joint's limit say what
 binds.  The station, the maps and the replays all see the same latency.
+
+Every sweep runs tracked (``replay.tracking_gain_per_s``) and pure feed-forward (gain 0, as
+the thesis commanded; ``feedforward_only``), each judged under our limits and the thesis's
+chapter-3 limits (``fastest_acceptable_speed_thesis_limits``); every run stops at the
+shared safety limits (``stopped_on_safety`` in each replay).
 """
 
 from __future__ import annotations
@@ -16,7 +21,8 @@ import copy
 import numpy as np
 
 from drake_clamp.experiments.campaign import LOCAL, Backend, run_tasks
-from drake_clamp.experiments.replay import fastest_acceptable_speed, sweep, velocity_limit_speed
+from drake_clamp.experiments.replay import (fastest_acceptable_speed, feedforward_only, sweep,
+                                            velocity_limit_speed)
 from drake_clamp.experiments.chapter5 import measure_location
 from drake_clamp.experiments.interaction import run_interaction
 from drake_clamp.learning.gp_pose_map import GpPoseMap, PoseMapAtLocation
@@ -30,14 +36,26 @@ GP_LOCATIONS_M = (0.315, 0.415, 0.365, 0.335)  # four measured locations around 
 SPEEDS = (1, 2, 4, 8, 16, 24, 32, 48, 64, 96, 128, 192, 256, 384, 512)
 
 
-def _sweep(scenario, pose_map, duration_s, location_m, target_N, make_source, limits=None):
+def _one_sweep(scenario, pose_map, duration_s, location_m, target_N, make_source, limits=None):
     results = sweep(scenario, pose_map, duration_s, SPEEDS, location_m, limits=limits,
                     make_source=make_source, target_N=target_N)
     first_failure = next((r.summary for r in results if not r.acceptable), None)
-    return {"fastest_acceptable_speed": fastest_acceptable_speed(results),
+    return {"tracking_gain_per_s": scenario.replay.tracking_gain_per_s,
+            "fastest_acceptable_speed": fastest_acceptable_speed(results),
+            "fastest_acceptable_speed_thesis_limits":
+                fastest_acceptable_speed(results, "acceptable_thesis_limits"),
             "failed_at_speed": first_failure["speed"] if first_failure else None,
             "failed_on": first_failure["failed_on"] if first_failure else [],
+            "stopped_on_safety_at": [r.speed for r in results if r.summary["stopped_on_safety"]],
             "replays": [r.summary for r in results]}
+
+
+def _sweep(scenario, pose_map, duration_s, location_m, target_N, make_source, limits=None):
+    """The tracked sweep, with the pure feed-forward one under ``feedforward_only``."""
+    tracked = _one_sweep(scenario, pose_map, duration_s, location_m, target_N, make_source, limits)
+    tracked["feedforward_only"] = _one_sweep(feedforward_only(scenario), pose_map, duration_s,
+                                             location_m, target_N, make_source, limits)
+    return tracked
 
 
 def one_latency(scenario: Scenario, latency_s: float) -> dict:

@@ -52,23 +52,32 @@ def table_markdown(summary: dict) -> str:
 
 
 def sensitivity_markdown(summary: dict) -> str:
-    """The latency study (``experiments.sensitivity``) as one table."""
+    """The latency study (``experiments.sensitivity``) as one table: per latency and
+    location, the tracked and the pure feed-forward replays, each fastest under our limits
+    and the thesis's, what failed first and whether the safety stop ended a run."""
     speeds = summary["speeds"]
 
     def cell(sweep):
-        fastest = sweep["fastest_acceptable_speed"]
         if sweep["failed_at_speed"] is None:
             binds = f"none up to {speeds[-1]}x"
         else:
             binds = f"{', '.join(sweep['failed_on'])} at {sweep['failed_at_speed']:g}x"
-        return f"{'none' if fastest is None else f'{fastest:g}x'} | {binds} | {sweep['velocity_limit_speed']:.0f}x"
+        stopped = sweep.get("stopped_on_safety_at") or []
+        return (f"{_speed(sweep['fastest_acceptable_speed'])} | "
+                f"{_speed(sweep.get('fastest_acceptable_speed_thesis_limits'))} | {binds} | "
+                f"{', '.join(f'{s:g}x' for s in stopped) or 'none'}")
 
-    lines = ["| latency (ms) | learned location: fastest | fails on | velocity-limit speed "
-             "| 355 mm (GP): fastest | fails on | velocity-limit speed |",
-             "|---|---|---|---|---|---|---|"]
+    lines = ["| latency (ms) | location | replay | fastest: our limits | thesis's limits "
+             "| first failure | stopped on safety | velocity-limit speed |",
+             "|---|---|---|---|---|---|---|---|"]
     for row in summary["rows"]:
-        lines.append(f"| {1e3 * row['latency_s']:.0f} | {cell(row['learned_location'])} | "
-                     f"{cell(row['unmeasured_location'])} |")
+        for name, key in (("learned (LOESS)", "learned_location"), ("355 mm (GP)", "unmeasured_location")):
+            sweep = row[key]
+            kinds = [("tracked", sweep)] + ([("feed-forward only", sweep["feedforward_only"])]
+                                            if "feedforward_only" in sweep else [])
+            for kind, s in kinds:
+                lines.append(f"| {1e3 * row['latency_s']:.0f} | {name} | {kind} | {cell(s)} | "
+                             f"{sweep['velocity_limit_speed']:.0f}x |")
     return "\n".join(lines)
 
 
@@ -292,12 +301,19 @@ def chapter5_section(scenario, summary) -> str:
                          f"{error:.4f} | {rms:.4f} | {'yes' if honest else 'no'} |")
     replays = []
     for name, s in summary["strategies"].items():
-        for pose, results in s["replays_by_start_pose"].items():
-            for r in results:
-                replays.append(f"| {name} (J = {s['replay_map_measurements']}) | {pose} | {r['speed']:g}x | "
-                               f"{r['duration_s']:.1f} | {r['max_abs_shear_N']:.2f} | "
-                               f"{r['max_abs_torque_Nm']:.3f} | {100 * r['final_normal_force_fraction']:.0f} | "
-                               f"{'yes' if r['acceptable'] else 'no'} |")
+        gain = s.get("tracking_gain_per_s")
+        kinds = [(f"tracked ({gain:g} /s)" if gain is not None else "tracked", s["replays_by_start_pose"])]
+        if "replays_feedforward_only_by_start_pose" in s:
+            kinds.append(("feed-forward only", s["replays_feedforward_only_by_start_pose"]))
+        for kind, by_pose in kinds:
+            for pose, results in by_pose.items():
+                for r in results:
+                    replays.append(f"| {name} (J = {s['replay_map_measurements']}) | {kind} | {pose} | "
+                                   f"{r['speed']:g}x | {r['duration_s']:.1f} | {r['max_abs_shear_N']:.2f} | "
+                                   f"{r['max_abs_torque_Nm']:.3f} | {100 * r['final_normal_force_fraction']:.0f} | "
+                                   f"{'yes' if r.get('stopped_on_safety') else 'no'} | "
+                                   f"{'yes' if r['acceptable'] else 'no'} | "
+                                   f"{'yes' if r.get('acceptable_thesis_limits') else 'no'} |")
     saving = summary["measurement_saving_percent"]
     sequences = "; ".join(f"{name}: {', '.join(f'{x:.0f}' for x in s['sequence_mm'])} mm, epsilon at "
                           f"J = {s['measurements_to_epsilon']}" for name, s in summary["strategies"].items())
@@ -323,10 +339,13 @@ twice the largest predicted std there.
 ![sigma bar](chapter5/sigma_bar.png)
 
 Replays at X_w = {1e3 * c.replay_location_m:.0f} mm (1x = a {c.measurement_duration_s:g} s sigmoid), limits
-|F_x| < {c.shear_limit_N:g} N, |T_y| < {c.torque_limit_Nm:g} N m, from both start poses:
+|F_x| < {c.shear_limit_N:g} N, |T_y| < {c.torque_limit_Nm:g} N m, and the thesis's chapter-3 limits beside
+them, from both start poses, tracked and pure feed-forward (tracking gain 0, as the thesis
+commanded; the like-for-like comparison with the thesis's 8x is feed-forward only under its limits);
+every run stops at the shared safety limits:
 
-| map | start pose | speed | duration (s) | max abs F_x (N) | max abs T_y (N m) | final F_z (%) | acceptable |
-|---|---|---|---|---|---|---|---|
+| map | replay | start pose | speed | duration (s) | max abs F_x (N) | max abs T_y (N m) | final F_z (%) | stopped on safety | acceptable | within the thesis's limits |
+|---|---|---|---|---|---|---|---|---|---|---|
 {chr(10).join(replays)}
 
 ![active replays](chapter5/replay_active.png)
