@@ -403,8 +403,12 @@ class PushConfig:
 class SafetyConfig:
     """The process limits every controller stops at (its safety stop), one set for all.
 
-    If the measured F_z, |F_x| or |T_y| passes its limit in any command period once a run
-    has started, the controller holds its command and the run ends as failed.  The thesis
+    If the measured F_z, |F_x| or |T_y| passes its limit in any command period after the
+    sensor's tare, the run ends at that sample, whatever drives the arm (the interaction
+    controllers, map replays, admittance, map + admittance): one ``SafetyStop``
+    (``drake_clamp.systems.safety``) in every run (``experiments.runner.run_station``), and
+    the run reports it (``stopped_on_safety``; an interaction fails with the limit as its
+    ``failure_reason``).  The thesis
     gives no such limits; these are ours: about 3 times the target normal force and 4 and
     6.7 times chapter 4's shear (7.5 N) and torque (0.15 N m) thresholds, well inside the
     Mini45's range, so that a correction can still recover from a transient but a run that

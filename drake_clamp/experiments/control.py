@@ -27,7 +27,16 @@ method first moves, over ``replay.connection_s``, to its own start pose, and sta
 the inverse-kinematics seat at the nominal location (``ControlCase.nominal_location_m``:
 the case's location, or X_w for the shifted guide, where it was believed to be), the
 methods with a map (map, map + admittance) to the map's own pose Theta(F_0).  The
-mismatch loads the beam, and that preload counts.
+mismatch loads the beam, and that preload counts.  On the velocity interface (replays,
+admittance) the connection is a 1 s cosine move; the interactions command their seat as one
+move of the position interface (``StepMachineController.start_from``), where a joint whose
+change is under its minimum move (the deadband) holds the true seat's set-point, and that
+joint's next command is measured from there: a real arm that came to the nominal seat in
+free air would hold the nominal one.  So on a guide within a deadband of the nominal seat
+(the re-clamping of the learned and unmeasured cases) an interaction starts nearer the
+true seat than a real one would, and its next move of that joint is off by the difference
+(it can leave a probe of Algorithm 3 under the deadband: "an initialization probe did not
+move its joint").
 
 Every method runs on the varied station (``variation``, on unless ``--no-variation``) over
 ``control.seeds`` seeded trials (sensor noise and trial draw, seeds ``sensor.seed`` + k),

@@ -17,7 +17,8 @@ A step machine that runs once per command period on the station's measurements:
    measured angles, as the robot's API gives it: the only model the algorithm uses.
 
 Safety stop: if F_z, |F_x| or |T_y| passes its safety limit (``SafetyConfig``) in any period,
-the controller holds its command and the run ends as failed.  All state (phase, loop,
+the controller holds its command and fails; the run's shared ``SafetyStop`` (the same test,
+``systems.safety``) ends the simulation at that sample.  All state (phase, loop,
 counters, timer, commanded angles, the last recorded point) lives in the Context's discrete
 state, named (``HeuristicInteractionController.State``) and initialized at construction.  The
 output port ``record`` publishes the last recorded point; a logger on it at the command
