@@ -227,7 +227,9 @@ def interaction_run(scenario: Scenario, case: ControlCase, algorithm: str,
     summary = {"max_abs_shear_N": s["max_abs_shear_N"], "max_abs_torque_Nm": s["max_abs_torque_Nm"],
                "final_normal_force_fraction": fraction, "acceptable": not failed,
                "failed_on": failed}
-    return _row(scenario, case, algorithm, None, summary, result.trace, config.start_s, seed)
+    # The steps start after the connection, as a replay's profile does.
+    return _row(scenario, case, algorithm, None, summary, result.trace,
+                config.start_s + moved.replay.connection_s, seed)
 
 
 def admittance_run(scenario: Scenario, case: ControlCase, speed: float, gains: AdmittanceGains,
