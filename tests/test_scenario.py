@@ -57,6 +57,8 @@ def test_yaml_overrides_only_what_it_names(tmp_path):
     ("compare:\n  threshold_settle_s: 0.0\n", "compare.threshold_settle_s"),
     ("visualization:\n  recording_fps: 0\n", "visualization.recording_fps"),
     ("demo:\n  compare_trials: 1\n", "demo.compare_trials"),
+    ("control:\n  seeds: 0\n", "control.seeds"),
+    ("control:\n  seeds: 2.5\n", "control.seeds"),
 ])
 def test_bad_values_name_the_field(tmp_path, text, field):
     path = tmp_path / "bad.yaml"
