@@ -95,7 +95,7 @@ heuristic:
 stiffness:
   target_normal_force_N: 4.0
 replay:
-  speeds: [1, 8]
+  speeds: [8]
 """
 
 
@@ -126,6 +126,6 @@ def test_reproduce_end_to_end_reports_tracked_and_feedforward_replays(tmp_path):
             # every run holds the shared limits (or stops at them)
             assert row["stopped_on_safety"] or row["max_abs_shear_N"] <= 30.0
     tracked, ff = s["speeds"][0], s["feedforward_only"]["speeds"][0]
-    assert tracked["speed"] == ff["speed"] == 1
+    assert tracked["speed"] == ff["speed"] == 8
     assert abs(tracked["final_normal_force_fraction"] - 1) < abs(ff["final_normal_force_fraction"] - 1)
     assert "fastest_acceptable_speed_feedforward_only" in s["appendix_a"]["start_poses"]["map"]

@@ -49,7 +49,11 @@ The time to target and the time-optimal bound end at the same force: the lower e
 the target band, (1 - ``replay.final_force_tolerance``) x target (9 N of 10 N).
 ``time_to_target`` is when F_z enters the band for good, which is never before it first
 reaches the lower edge; the bound is Toppra's fastest traversal of the map's path from 0 N
-to that edge (``time_optimal_bound``), so no run that follows the path can beat it.
+to that edge (``time_optimal_bound``), so no run that follows the path within the joint
+velocity and acceleration limits can beat it.  It is a kinematic bound, not a law: the
+velocity interface limits velocity, not acceleration, and a connection's preload can lift
+F_z towards the band before the joints are there, so a run at a low target can come close
+to it or under it (at 10 N every run of the default comparison is several times slower).
 """
 
 from __future__ import annotations
