@@ -59,8 +59,8 @@ class StepMachineController(LeafSystem):
         tool (e.g. the inverse kinematics at the nominal location, while the true guide has
         moved), as one move of the arm's interface; the steps start from it at ``start_s``.
         A parameter of the controller, like its config, not state."""
-        if not at_s < self._config.start_s:
-            raise ValueError(f"the connection at {at_s} s must come before start_s = "
+        if not at_s <= self._config.start_s:
+            raise ValueError(f"the connection at {at_s} s must not come after start_s = "
                              f"{self._config.start_s} s")
         self._connection = (np.asarray(position, dtype=float).copy(), float(at_s))
 
