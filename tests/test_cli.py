@@ -141,6 +141,7 @@ def test_learn_runs_either_algorithm_and_exits_1_with_one_reason_when_it_fails(t
                      "--out", str(out)]) == 0
         summary = json.loads((out / "learn_summary.json").read_text())
         assert summary["algorithm"] == algorithm and summary["succeeded"]
+        assert summary["stopped_on_safety"] is False
         assert summary["final_normal_force_N"] >= 3.0
         assert (out / "interaction_log.csv").stat().st_size > 0
         assert (out / "learn_wrench.png").stat().st_size > 0
@@ -152,6 +153,9 @@ def test_learn_runs_either_algorithm_and_exits_1_with_one_reason_when_it_fails(t
     assert main(["learn", "--config", str(stiff), "--out", str(out)]) == 1
     summary = json.loads((out / "learn_summary.json").read_text())
     assert summary["algorithm"] == "heuristic" and not summary["succeeded"]
+    # The shared safety stop ended the run at the first sample over the 1 N m limit.
+    assert summary["stopped_on_safety"] is True
+    assert 1.0 < summary["max_abs_torque_Nm"] < 1.3  # one 10 ms sample past the limit
     reason = summary["failure_reason"]
     assert "\n" not in reason and reason.startswith("torque over its safety limit after 1 increment")
     assert "2 mm increment changed" in reason and "try " in reason

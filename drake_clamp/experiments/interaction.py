@@ -115,6 +115,7 @@ def run_interaction(scenario: Scenario, algorithm: str = "heuristic", meshcat=No
                "max_abs_torque_Nm": float(np.max(np.abs(measured[:, 2]))),
                "recorded_steps": len(rows),
                "accepted_points": int(sum(r["accepted"] for r in rows)),
+               "stopped_on_safety": trace.stopped_on_safety,
                "seed": seed, "trial_variation": draw.as_dict()}
     if "estimator" in held:
         estimator = held["estimator"]
