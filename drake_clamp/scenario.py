@@ -406,8 +406,12 @@ class PushConfig:
 class SafetyConfig:
     """The process limits every controller stops at (its safety stop), one set for all.
 
-    If the measured F_z, |F_x| or |T_y| passes its limit in any command period once a run
-    has started, the controller holds its command and the run ends as failed.  The thesis
+    If the measured F_z, |F_x| or |T_y| passes its limit in any command period after the
+    sensor's tare, the run ends at that sample, whatever drives the arm (the interaction
+    controllers, map replays, admittance, map + admittance): one ``SafetyStop``
+    (``drake_clamp.systems.safety``) in every run (``experiments.runner.run_station``), and
+    the run reports it (``stopped_on_safety``; an interaction fails with the limit as its
+    ``failure_reason``).  The thesis
     gives no such limits; these are ours: about 3 times the target normal force and 4 and
     6.7 times chapter 4's shear (7.5 N) and torque (0.15 N m) thresholds, well inside the
     Mini45's range, so that a correction can still recover from a transient but a run that
@@ -736,10 +740,15 @@ class ControlConfig:
     run at, in order, until one is unacceptable; s means a force profile of (the case's 1x
     duration) / s.  Doubling from 1x to 128x brackets the replays' fastest (64x at X_w) and
     the time-optimal bound of the map's joint path (about 120x the learning run's time).
+    ``seeds``: how many seeded trials (sensor noise and trial variation, seeds
+    ``station.sensor.seed`` + 0, 1, ...) every method runs on every case, for its success
+    rate; 3 by default, the fewest that say more than "it worked once" at a cost the demo
+    can carry (the demo runs the same count).
     """
 
     speeds: list[float] = positive(factory=lambda: [1.0, 2.0, 4.0, 8.0, 16.0, 32.0, 64.0, 128.0],
                                    at_least_one="speed factor")
+    seeds: int = integer(3, minimum=1, why="a success rate needs at least one seeded trial")
 
 
 @dataclass

@@ -55,23 +55,32 @@ def table_markdown(summary: dict) -> str:
 
 
 def sensitivity_markdown(summary: dict) -> str:
-    """The latency study (``experiments.sensitivity``) as one table."""
+    """The latency study (``experiments.sensitivity``) as one table: per latency and
+    location, the tracked and the pure feed-forward replays, each fastest under our limits
+    and the thesis's, what failed first and whether the safety stop ended a run."""
     speeds = summary["speeds"]
 
     def cell(sweep):
-        fastest = sweep["fastest_acceptable_speed"]
         if sweep["failed_at_speed"] is None:
             binds = f"none up to {speeds[-1]}x"
         else:
             binds = f"{', '.join(sweep['failed_on'])} at {sweep['failed_at_speed']:g}x"
-        return f"{'none' if fastest is None else f'{fastest:g}x'} | {binds} | {sweep['velocity_limit_speed']:.0f}x"
+        stopped = sweep.get("stopped_on_safety_at") or []
+        return (f"{_speed(sweep['fastest_acceptable_speed'])} | "
+                f"{_speed(sweep.get('fastest_acceptable_speed_thesis_limits'))} | {binds} | "
+                f"{', '.join(f'{s:g}x' for s in stopped) or 'none'}")
 
-    lines = ["| latency (ms) | learned location: fastest | fails on | velocity-limit speed "
-             "| 355 mm (GP): fastest | fails on | velocity-limit speed |",
-             "|---|---|---|---|---|---|---|"]
+    lines = ["| latency (ms) | location | replay | fastest: our limits | thesis's limits "
+             "| first failure | stopped on safety | velocity-limit speed |",
+             "|---|---|---|---|---|---|---|---|"]
     for row in summary["rows"]:
-        lines.append(f"| {1e3 * row['latency_s']:.0f} | {cell(row['learned_location'])} | "
-                     f"{cell(row['unmeasured_location'])} |")
+        for name, key in (("learned (LOESS)", "learned_location"), ("355 mm (GP)", "unmeasured_location")):
+            sweep = row[key]
+            kinds = [("tracked", sweep)] + ([("feed-forward only", sweep["feedforward_only"])]
+                                            if "feedforward_only" in sweep else [])
+            for kind, s in kinds:
+                lines.append(f"| {1e3 * row['latency_s']:.0f} | {name} | {kind} | {cell(s)} | "
+                             f"{sweep['velocity_limit_speed']:.0f}x |")
     return "\n".join(lines)
 
 
@@ -113,13 +122,39 @@ green arrow F_x, 1 cm per newton).
 
 def replay_rows(results) -> str:
     lines = ["| speed | duration (s) | max abs F_x (N) | max abs T_y (N m) | final F_z (% of target) "
-             "| acceptable | within the thesis's limits |",
-             "|---|---|---|---|---|---|---|"]
+             "| stopped on safety | acceptable | within the thesis's limits |",
+             "|---|---|---|---|---|---|---|---|"]
     for r in results:
         lines.append(f"| {r['speed']:g}x | {r['duration_s']:.1f} | {r['max_abs_shear_N']:.2f} | "
                      f"{r['max_abs_torque_Nm']:.3f} | {100 * r['final_normal_force_fraction']:.0f} | "
+                     f"{'yes' if r.get('stopped_on_safety') else 'no'} | "
                      f"{'yes' if r['acceptable'] else 'no'} | "
                      f"{'yes' if r['acceptable_thesis_limits'] else 'no'} |")
+    return "\n".join(lines)
+
+
+def _speed(value) -> str:
+    return "none" if value is None else f"{value:g}x"
+
+
+def feedforward_rows(sweeps: dict) -> str:
+    """Tracked against pure feed-forward replays, under our limits and the thesis's: one row
+    per sweep (``sweeps``: label -> a sweep summary with ``feedforward_only``, as
+    ``chapter3.with_feedforward`` returns)."""
+    lines = ["| replays | tracking gain (1/s) | fastest acceptable: our limits | thesis's limits "
+             "| 1x: max abs F_x (N) | 1x: final F_z (% of target) | stopped on safety (speeds) |",
+             "|---|---|---|---|---|---|---|"]
+    for label, sweep in sweeps.items():
+        for name, s in (("tracked", sweep), ("feed-forward only", sweep["feedforward_only"])):
+            first = s["speeds"][0] if s["speeds"] else None
+            stopped = [f"{row['speed']:g}x" for row in s["speeds"] if row.get("stopped_on_safety")]
+            lines.append(
+                f"| {label}, {name} | {s.get('tracking_gain_per_s', 0.0):g} | "
+                f"{_speed(s['fastest_acceptable_speed'])} | "
+                f"{_speed(s['fastest_acceptable_speed_thesis_limits'])} | "
+                + (f"{first['max_abs_shear_N']:.2f} | {100 * first['final_normal_force_fraction']:.0f} | "
+                   if first else "- | - | ")
+                + f"{', '.join(stopped) or 'none'} |")
     return "\n".join(lines)
 
 
@@ -162,9 +197,22 @@ learning thresholds) and F_z ends within {100 * scenario.replay.final_force_tole
 {f"fastest acceptable {reproduced['fastest_acceptable_speed_thesis_limits']:g}x" if reproduced['fastest_acceptable_speed_thesis_limits'] else reproduced['thesis_limits_reason']}.
 Start pose: {reproduced['start_pose']}. The commanded joint velocity reaches a joint's
 limit at {reproduced['velocity_limit_speed']:.1f}x: beyond it the velocity interface clips the command
-and the arm leaves the learned path.
+and the arm leaves the learned path. Every run stops at the shared safety limits.
+
+Tracked (the map's velocity plus {reproduced['tracking_gain_per_s']:g} /s of joint-sensor tracking) against pure
+feed-forward (gain 0, as the thesis commanded); the feed-forward-only replays under the thesis's
+limits are the like-for-like comparison with the thesis's 3x (learned location):
+
+{feedforward_rows({"learned location": reproduced,
+                   **{f"appendix A, {pose} start": s for pose, s in appendix['start_poses'].items()}})}
+
+Tracked:
 
 {replay_rows(reproduced['speeds'])}
+
+Feed-forward only:
+
+{replay_rows(reproduced['feedforward_only']['speeds'])}
 
 ![profiles](profiles.png)
 
@@ -176,16 +224,21 @@ Meshcat replay of the fastest acceptable speed: [replay.html](replay.html).
 
 ### Appendix A: the map learned at {1e3 * reproduced['tool_location_m']:.1f} mm, contact {1e3 * appendix['location_offset_m']:.1f} mm towards the mount
 
-Started from the exact kinematic pose on the moved guide (only the map's dTheta/dF reaches the robot):
+Started from the exact kinematic pose on the moved guide (only the map's dTheta/dF reaches the robot),
+tracked, then feed-forward only:
 
 {replay_rows(appendix['start_poses']['kinematic']['speeds'])}
+
+{replay_rows(appendix['start_poses']['kinematic']['feedforward_only']['speeds'])}
 
 ![appendix A, kinematic start](appendix_a_kinematic_wrench.png)
 
 Started from the map's own pose, the tool connected to the moved guide from there (the thesis's
-situation: the robot went to the learned pose):
+situation: the robot went to the learned pose), tracked, then feed-forward only:
 
 {replay_rows(appendix['start_poses']['map']['speeds'])}
+
+{replay_rows(appendix['start_poses']['map']['feedforward_only']['speeds'])}
 
 ![appendix A, map start](appendix_a_map_wrench.png)
 """
@@ -277,12 +330,19 @@ def chapter5_section(scenario, summary) -> str:
                          f"{100 * cover:.0f}% | {100 * cover_noisy:.0f}% |")
     replays = []
     for name, s in summary["strategies"].items():
-        for pose, results in s["replays_by_start_pose"].items():
-            for r in results:
-                replays.append(f"| {name} (J = {s['replay_map_measurements']}) | {pose} | {r['speed']:g}x | "
-                               f"{r['duration_s']:.1f} | {r['max_abs_shear_N']:.2f} | "
-                               f"{r['max_abs_torque_Nm']:.3f} | {100 * r['final_normal_force_fraction']:.0f} | "
-                               f"{'yes' if r['acceptable'] else 'no'} |")
+        gain = s.get("tracking_gain_per_s")
+        kinds = [(f"tracked ({gain:g} /s)" if gain is not None else "tracked", s["replays_by_start_pose"])]
+        if "replays_feedforward_only_by_start_pose" in s:
+            kinds.append(("feed-forward only", s["replays_feedforward_only_by_start_pose"]))
+        for kind, by_pose in kinds:
+            for pose, results in by_pose.items():
+                for r in results:
+                    replays.append(f"| {name} (J = {s['replay_map_measurements']}) | {kind} | {pose} | "
+                                   f"{r['speed']:g}x | {r['duration_s']:.1f} | {r['max_abs_shear_N']:.2f} | "
+                                   f"{r['max_abs_torque_Nm']:.3f} | {100 * r['final_normal_force_fraction']:.0f} | "
+                                   f"{'yes' if r.get('stopped_on_safety') else 'no'} | "
+                                   f"{'yes' if r['acceptable'] else 'no'} | "
+                                   f"{'yes' if r.get('acceptable_thesis_limits') else 'no'} |")
     saving = summary["measurement_saving_percent"]
     def at_epsilon(s):
         error = s.get("true_max_error_at_epsilon_rad")
@@ -327,10 +387,13 @@ std covers about 95%.
 ![sigma bar](chapter5/sigma_bar.png)
 
 Replays at X_w = {1e3 * c.replay_location_m:.0f} mm (1x = a {c.measurement_duration_s:g} s sigmoid), limits
-|F_x| < {c.shear_limit_N:g} N, |T_y| < {c.torque_limit_Nm:g} N m, from both start poses:
+|F_x| < {c.shear_limit_N:g} N, |T_y| < {c.torque_limit_Nm:g} N m, and the thesis's chapter-3 limits beside
+them, from both start poses, tracked and pure feed-forward (tracking gain 0, as the thesis
+commanded; the like-for-like comparison with the thesis's 8x is feed-forward only under its limits);
+every run stops at the shared safety limits:
 
-| map | start pose | speed | duration (s) | max abs F_x (N) | max abs T_y (N m) | final F_z (%) | acceptable |
-|---|---|---|---|---|---|---|---|
+| map | replay | start pose | speed | duration (s) | max abs F_x (N) | max abs T_y (N m) | final F_z (%) | stopped on safety | acceptable | within the thesis's limits |
+|---|---|---|---|---|---|---|---|---|---|---|
 {chr(10).join(replays)}
 
 ![active replays](chapter5/replay_active.png)
@@ -340,45 +403,59 @@ Replays at X_w = {1e3 * c.replay_location_m:.0f} mm (1x = a {c.measurement_durat
 
 
 def control_table(summary: dict) -> str:
-    """The control comparison: per method and case, its fastest acceptable time to target
-    (s), beside the time-optimal bound of the case's map path."""
+    """The control comparison: per method and case, the time to target (s) that every seed
+    achieved at the fastest speed at which every seed was acceptable, beside the
+    time-optimal bound of the case's map path, and the success rate over the seeds."""
     cases = list(summary["time_optimal_bound_s"])
-    lines = ["| method | " + " | ".join(f"{case} (s)" for case in cases) + " |",
-             "|---|" + "---|" * len(cases)]
+    seeds = summary.get("seeds", [None])
+    lines = ["| method | " + " | ".join(f"{case}: time (s) | success" for case in cases) + " |",
+             "|---|" + "---|---|" * len(cases)]
     for method, by_case in summary["fastest"].items():
         cells = []
         for case in cases:
             runs = [r for r in summary["rows"] if r["method"] == method and r["case"] == case]
             best = by_case[case]
+            success = summary.get("success", {}).get(method, {}).get(case, {})
+            speed = success.get("success_rate_speed")
+            rate = summary.get("success_rate", {}).get(method, {}).get(case)
+            rate_cell = "-" if rate is None else (
+                f"{100 * rate:.0f}% of {len(seeds)}" + ("" if speed is None else f" at {speed:g}x"))
             if best is None:
-                failed = runs[-1]["failed_on"] if runs else []
+                failed = sorted({name for r in runs if not r["acceptable"] for name in r["failed_on"]})
                 cells.append("fails" + (f" ({', '.join(failed)})" if failed else ""))
             else:
-                cells.append(f"{best:.1f} ({best / summary['time_optimal_bound_s'][case]:.1f}x the bound)")
+                at = summary.get("fastest_speed", {}).get(method, {}).get(case)
+                cells.append(f"{best:.1f}" + ("" if at is None else f" at {at:g}x")
+                             + f" ({best / summary['time_optimal_bound_s'][case]:.1f}x the bound)")
+            cells.append(rate_cell)
         lines.append(f"| {method} | " + " | ".join(cells) + " |")
     lines.append("| time-optimal bound | " + " | ".join(
-        f"{summary['time_optimal_bound_s'][case]:.2f}" for case in cases) + " |")
+        f"{summary['time_optimal_bound_s'][case]:.2f} | " for case in cases) + " |")
     return "\n".join(lines)
 
 
 def control_rows(summary: dict) -> str:
     """Every run of the control comparison, one row each."""
-    lines = ["| method | case | speed | time to target (s) | max abs F_x (N) | max abs T_y (N m) "
-             "| final F_z (%) | acceptable |", "|---|---|---|---|---|---|---|---|"]
+    lines = ["| method | case | seed | guide offset (mm) | speed | time to target (s) "
+             "| max abs F_x (N) | max abs T_y (N m) | final F_z (%) | stopped on safety "
+             "| acceptable |", "|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in summary["rows"]:
         reached = "-" if r["time_to_target_s"] is None else f"{r['time_to_target_s']:.1f}"
         speed = "-" if r["speed"] is None else f"{r['speed']:g}x"
-        lines.append(f"| {r['method']} | {r['case']} | {speed} | {reached} | "
+        lines.append(f"| {r['method']} | {r['case']} | {r.get('seed', '-')} | "
+                     f"{1e3 * r.get('contact_offset_m', 0.0):+.2f} | {speed} | {reached} | "
                      f"{r['max_abs_shear_N']:.2f} | {r['max_abs_torque_Nm']:.3f} | "
                      f"{100 * r['final_normal_force_fraction']:.0f} | "
+                     f"{'yes' if r.get('stopped_on_safety') else 'no'} | "
                      f"{'yes' if r['acceptable'] else 'no: ' + ', '.join(r['failed_on'])} |")
     return "\n".join(lines)
 
 
 def control_section(summary: dict) -> str:
     """The demo report's control comparison."""
-    cases = ", ".join(f"{name} at {1e3 * c['location_m']:.1f} mm ({c['map']} map, "
-                      f"{c['start_pose']} start, 1x = {c['duration_1x_s']:.1f} s)"
+    cases = ", ".join(f"{name} at {1e3 * c['location_m']:.1f} mm ({c['map']} map; the methods "
+                      f"without a map start from the seat at {1e3 * c['nominal_location_m']:.1f} mm, "
+                      f"1x = {c['duration_1x_s']:.1f} s)"
                       for name, c in summary["cases"].items())
     gains = summary["admittance_gains"]
     return f"""
@@ -389,7 +466,14 @@ Cases: {cases}. Every method under the replays' limits (|F_x| <= {summary['limit
 {100 * summary['limits']['final_force_tolerance']:.0f}%); the swept methods at
 {', '.join(f'{s:g}x' for s in summary['speeds'])} until one fails. The admittance controller is
 critically damped at {gains['bandwidth_rad_per_s']:g} rad/s on the contact stiffness measured at X_w.
-Time to target: from the motion's start until F_z stays within the band.
+Every method starts from what its own information gives (the map methods from the map's pose, the
+others from the inverse-kinematics seat at the nominal location), connected after the tare; none is
+given the true seat of a moved guide. Seeds {', '.join(map(str, summary['seeds']))}, trial variation
+{'on' if summary['variation_enabled'] else 'off'}; every run stops at the shared safety limits.
+Time to target: from the end of the connection until F_z stays within the band; the bound is the
+time-optimal traversal of the map path to the band's lower edge, the same force. A time is what
+every seed achieved at the fastest speed at which every seed was acceptable; the success rate is
+over the seeds there (or, where no speed had every seed acceptable, the best rate, at its speed).
 
 {control_table(summary)}
 

@@ -187,15 +187,18 @@ class ClampStation:
 
     def nominal_joint_stiffness(self, q=None) -> np.ndarray:
         """The model's K_m = dW/dtheta of the station's joint sensor at joint angles q
-        (default the seat), 3 x 3 (rows [F_z, F_x, T_y], columns joints; N/rad, N m/rad):
+        (default the nominal seat at ``config.tool_location_m``, where a controller believes
+        the guide is; a trial's re-clamped guide is not known to it), 3 x 3 (rows [F_z, F_x, T_y], columns joints; N/rad, N m/rad):
         the workpiece's nominal tool-frame stiffness K_wp (``tool_frame_stiffness``) through
         the arm's kinematics.  A link-side sensor reads the angles past the joints'
         compliance, so the tool moves by J dtheta and K_m = K_wp J; a motor-side sensor also
         reads the joints' own deflection under the load, K_theta^-1 J^T dW, so
         K_m = K_wp J (I + K_theta^-1 J^T K_wp J)^-1.  What a user knows before touching the
         workpiece: the prior of ``stiffness.start: model``."""
-        q = self.initial_joint_angles if q is None else np.asarray(q, dtype=float)
-        J = self.kinematics.jacobian(q)
+        if q is None:
+            q = initial_joint_angles(self.kinematics, self.config, self.config.tool_location_m,
+                                     "station.tool_location_m")
+        J = self.kinematics.jacobian(np.asarray(q, dtype=float))
         K_wp = tool_frame_stiffness(self.config.beam, self.config.tool_location_m)
         K_link = K_wp @ J
         if self.config.arm.joint_sensor == "link":
