@@ -178,7 +178,7 @@ STIFFNESS_VARIANTS = ("joint_by_joint", "synchronized")
 STIFFNESS_FILTERS = ("matrix", "elementwise")
 STIFFNESS_STARTS = ("probes", "model")
 START_POSES = ("kinematic", "map")
-PRIOR_MEANS = ("zero", "kinematic")  # pose_map.prior_mean
+PRIOR_MEANS = ("zero", "kinematic", "loaded")  # pose_map.prior_mean
 STOPPING_STDS = ("latent", "predictive")  # pose_map.stopping_std
 
 

@@ -52,12 +52,14 @@ from drake_clamp.experiments.interaction import run_interaction
 from drake_clamp.experiments.replay import (ReplayResult, fastest_acceptable_speed, sweep,
                                             velocity_limit_speed)
 from drake_clamp.learning.active import learn_pose_map
-from drake_clamp.learning.gp_pose_map import (GpPoseMap, PoseMapAtLocation, TabulatedPriorMean,
+from drake_clamp.learning.gp_pose_map import (GpPoseMap, PoseMapAtLocation,
+                                              TabulatedLoadedPriorMean, TabulatedPriorMean,
                                               location_length_scale_floor_m, station_signature)
 from drake_clamp.learning.profile import SigmoidForceProfile
 from drake_clamp.scenario import START_POSES, Scenario
 from drake_clamp.station.arm import ArmKinematics
-from drake_clamp.station.station import initial_joint_angles
+from drake_clamp.station.beam import loaded_guide_displacement
+from drake_clamp.station.station import arm_joint_stiffness, initial_joint_angles
 from drake_clamp.systems.pose_map_source import GpPoseMapTrajectorySource
 
 
@@ -108,9 +110,93 @@ def kinematic_prior_mean(scenario: Scenario, locations_m=None) -> TabulatedPrior
                                             locations, kind="kinematic")
 
 
-def prior_mean(scenario: Scenario) -> TabulatedPriorMean | None:
-    """The GP's prior mean for ``pose_map.prior_mean``: None (zero) or the kinematic one."""
-    return kinematic_prior_mean(scenario) if scenario.pose_map.prior_mean == "kinematic" else None
+LOADED_MAX_STEP_N = 0.25  # the incremental model's force step (0.5 N steps: within 2e-5 rad)
+
+
+def _solve_near(kinematics: ArmKinematics, target: np.ndarray, q0: np.ndarray) -> np.ndarray:
+    """Inverse kinematics started from ``q0`` (the neighbouring pose along the load path);
+    ``ArmKinematics.solve_pose`` where that does not converge."""
+    from scipy.optimize import least_squares
+
+    plant = kinematics.plant
+    lower, upper = plant.GetPositionLowerLimits(), plant.GetPositionUpperLimits()
+    result = least_squares(lambda q: kinematics.tool_pose(q) - target, np.clip(q0, lower, upper),
+                           bounds=(lower, upper), xtol=1e-15, ftol=1e-15, gtol=1e-15)
+    if np.abs(kinematics.tool_pose(result.x) - target).max() < 1e-9 and result.x[1] > 0:
+        return result.x
+    return kinematics.solve_pose(target)
+
+
+def loaded_pose(scenario: Scenario, location_m, forces_N, kinematics: ArmKinematics | None = None,
+                max_step_N: float = LOADED_MAX_STEP_N, joint_stiffness=None) -> np.ndarray:
+    """The loaded pose (n, 3) rad at X_w = ``location_m`` for each of ``forces_N``: the joint
+    angles the station's joint sensor reads with the tool seated at X_w and the normal force
+    F_z applied with zero shear and zero torque, from the nominal model alone (no
+    simulation).
+
+    The guide moves by the nominal workpiece's compliance (``loaded_guide_displacement``:
+    ``tool_frame_stiffness`` in force steps of ``max_step_N``, the load following the
+    guide's rotation; ``inf``: linear), the tool with it: the seat's tool pose [x, z, pitch]
+    + [P_z, -P_x, P_theta] (z along the tool is world +x, x is world -z, theta_y and the
+    pitch both about world y), solved for the link angles by the arm's kinematics.  A
+    motor-side sensor (``station.arm.joint_sensor: motor``) also reads the joints' own
+    deflection under the load, K_theta^-1 J^T [F_z, 0, 0] (``arm_joint_stiffness``, as
+    ``ClampStation.nominal_joint_stiffness`` composes it).  At F_z = 0 it is
+    ``kinematic_pose``.  Measured against noise-free station runs of the stiffness-based
+    interaction (its settled poses, shear under 0.8 N) at 315 / 365 / 415 mm, to 10.5 N: max
+    error 0.0029 / 0.0071 / 0.0197 rad with 0.25 N steps, 0.0035 / 0.0094 / 0.0248 linear
+    (link-side sensor; the motor side alike), against 0.13-0.29 rad for the kinematic pose."""
+    kinematics = kinematics or ArmKinematics()
+    x = float(location_m)
+    forces = np.atleast_1d(np.asarray(forces_N, dtype=float)).ravel()
+    seat_q = kinematic_pose(scenario, x, kinematics)
+    seat = kinematics.tool_pose(seat_q)
+    P = loaded_guide_displacement(scenario.station.beam, x, forces, max_step_N)
+    motor = scenario.station.arm.joint_sensor == "motor"
+    if motor and joint_stiffness is None:
+        joint_stiffness = arm_joint_stiffness(kinematics, scenario.station)
+    out = np.empty((len(forces), 3))
+    q = seat_q
+    for k in np.argsort(np.abs(forces), kind="stable"):  # warm starts outward from 0 N
+        q = seat_q if forces[k] == 0 else _solve_near(
+            kinematics, seat + np.array([P[k, 0], -P[k, 1], P[k, 2]]), q)
+        out[k] = q
+        if motor:
+            out[k] = q + kinematics.jacobian(q).T @ np.array([forces[k], 0.0, 0.0]) \
+                / np.asarray(joint_stiffness, dtype=float)
+    return out
+
+
+def loaded_force_grid_N(scenario: Scenario) -> np.ndarray:
+    """The forces the loaded prior mean is tabulated at: 0 to 1.5 times the stiffness target
+    every ``pose_map.normal_force_increment_N`` (beyond it, linear)."""
+    step = scenario.pose_map.normal_force_increment_N
+    top = 1.5 * scenario.stiffness.target_normal_force_N
+    return step * np.arange(int(np.ceil(top / step - 1e-9)) + 1)
+
+
+def loaded_prior_mean(scenario: Scenario, locations_m=None) -> TabulatedLoadedPriorMean:
+    """``loaded_pose`` tabulated at ``locations_m`` (default ``prior_grid_m``) times
+    ``loaded_force_grid_N``."""
+    kinematics = ArmKinematics()
+    locations = prior_grid_m(scenario) if locations_m is None else np.asarray(locations_m)
+    forces = loaded_force_grid_N(scenario)
+    stiffness = (arm_joint_stiffness(kinematics, scenario.station)
+                 if scenario.station.arm.joint_sensor == "motor" else None)
+    table = np.array([loaded_pose(scenario, x, forces, kinematics, joint_stiffness=stiffness)
+                      for x in locations])
+    return TabulatedLoadedPriorMean(locations, forces, table, kind="loaded")
+
+
+def prior_mean(scenario: Scenario, locations_m=None):
+    """The GP's prior mean for ``pose_map.prior_mean``: None (zero), the kinematic one or the
+    loaded one, tabulated at ``locations_m`` (default ``prior_grid_m``)."""
+    kind = scenario.pose_map.prior_mean
+    if kind == "kinematic":
+        return kinematic_prior_mean(scenario, locations_m)
+    if kind == "loaded":
+        return loaded_prior_mean(scenario, locations_m)
+    return None
 
 
 def gp_fit_options(scenario: Scenario, locations_m, prior_locations_m=None) -> dict:
@@ -120,11 +206,9 @@ def gp_fit_options(scenario: Scenario, locations_m, prior_locations_m=None) -> d
     length-scale floor, the beam's free length at the location of either set nearest the
     clamp (``location_length_scale_floor_m``)."""
     every = [float(x) for x in locations_m] + [float(x) for x in (prior_locations_m or [])]
-    mean = None
-    if scenario.pose_map.prior_mean == "kinematic":
-        lo, hi = min(every) - PRIOR_GRID_MARGIN_M, max(every) + PRIOR_GRID_MARGIN_M
-        n = int(np.ceil((hi - lo) / PRIOR_GRID_STEP_M - 1e-9)) + 1
-        mean = kinematic_prior_mean(scenario, lo + PRIOR_GRID_STEP_M * np.arange(n))
+    lo, hi = min(every) - PRIOR_GRID_MARGIN_M, max(every) + PRIOR_GRID_MARGIN_M
+    n = int(np.ceil((hi - lo) / PRIOR_GRID_STEP_M - 1e-9)) + 1
+    mean = prior_mean(scenario, lo + PRIOR_GRID_STEP_M * np.arange(n))
     floor = location_length_scale_floor_m(scenario.station.beam.clamp_length_m, min(every))
     return {"prior_mean": mean, "min_location_length_scale_m": floor}
 

@@ -23,6 +23,10 @@ why:
   from the data the prediction is m itself), and ``predict`` adds m back.  A deterministic
   mean leaves the std as it is for the residual's GP.  A map file stores a prior mean only
   as a ``TabulatedPriorMean`` (values on a location grid, cubic-spline interpolated).
+* or a prior mean m(F_z, X_w) that also knows the load (``TabulatedLoadedPriorMean``, values
+  on a (X_w, F_z) grid, bicubic-spline interpolated; chapter 5's ``loaded``: the pose the
+  joint sensor reads with the nominal workpiece deflected by F_z), the GP then modelling
+  theta - m(F_z, X_w) the same way.
 
 Predictions give the mean and standard deviation (Eqs. 5.6-5.7) and, for Eq. 5.8, the joint
 covariance over a set of inputs.  Both are of the latent function theta_i(W) by default,
@@ -49,9 +53,10 @@ from threadpoolctl import threadpool_limits
 from drake_clamp.learning.force_grid import ForceGridMap
 
 # 2: an optional tabulated prior mean; 3: the joints' GPs are ``JointGp`` (scikit-learn's
-# public API only).  Versions 1 and 2 (bare regressors) are still read.
-FORMAT_VERSION = 3
-READ_VERSIONS = (1, 2, 3)
+# public API only); 4: the prior mean may be over (F_z, X_w) (``TabulatedLoadedPriorMean``).
+# Versions 1-3 are still read.
+FORMAT_VERSION = 4
+READ_VERSIONS = (1, 2, 3, 4)
 FORCE_SCALE_N = 10.0
 LOCATION_SCALE_M = 0.1
 
@@ -114,12 +119,83 @@ class TabulatedPriorMean:
         return cls(data["locations_m"], data["theta_rad"], data.get("kind", "tabulated"))
 
 
-def prior_values(prior_mean, location_m) -> np.ndarray:
-    """The prior mean at every location (n, 3) rad, each distinct location evaluated once;
-    zeros without a prior mean (``None``)."""
+class TabulatedLoadedPriorMean:
+    """A prior mean m(F_z, X_w) -> (3,) rad given by its values on a (X_w, F_z) grid,
+    interpolated by a bicubic spline per joint (``scipy.interpolate.RectBivariateSpline``;
+    beyond the grid in either input: the spline's edge tangent, linear).  Storable
+    (``to_json`` / ``from_json``) like ``TabulatedPriorMean``; ``uses_force`` tells the GP
+    to evaluate it at each input's force too.
+
+    ``theta_rad``: (locations, forces, 3).  ``kind``: what the values are (e.g.
+    ``"loaded"``), kept for the record."""
+
+    uses_force = True
+
+    def __init__(self, locations_m, forces_N, theta_rad, kind: str = "tabulated-loaded"):
+        from scipy.interpolate import RectBivariateSpline
+
+        self.locations_m = np.asarray(locations_m, dtype=float).ravel()
+        self.forces_N = np.asarray(forces_N, dtype=float).ravel()
+        nx, nf = len(self.locations_m), len(self.forces_N)
+        self.theta_rad = np.asarray(theta_rad, dtype=float).reshape(nx, nf, -1)
+        for name, grid in (("locations", self.locations_m), ("forces", self.forces_N)):
+            if len(grid) < 4 or np.any(np.diff(grid) <= 0):
+                raise ValueError(f"a tabulated loaded prior mean needs at least 4 increasing {name}")
+        if not np.all(np.isfinite(self.theta_rad)):
+            raise ValueError("a tabulated prior mean must be finite")
+        self.kind = str(kind)
+        self._splines = [RectBivariateSpline(self.locations_m, self.forces_N,
+                                             self.theta_rad[:, :, j], kx=3, ky=3, s=0)
+                         for j in range(self.theta_rad.shape[2])]
+
+    def at(self, force_N, location_m) -> np.ndarray:
+        """m at each input (n, 3); a scalar ``location_m`` is broadcast to every force."""
+        force = np.atleast_1d(np.asarray(force_N, dtype=float)).ravel()
+        location = np.broadcast_to(np.asarray(location_m, dtype=float), force.shape).ravel()
+        x = np.clip(location, self.locations_m[0], self.locations_m[-1])
+        f = np.clip(force, self.forces_N[0], self.forces_N[-1])
+        dx, df = location - x, force - f
+        return np.column_stack([s.ev(x, f) + s.ev(x, f, dx=1) * dx + s.ev(x, f, dy=1) * df
+                                for s in self._splines])
+
+    def __call__(self, force_N, location_m) -> np.ndarray:
+        """m(F_z, X_w): (3,) for scalars, else (n, 3) (``at``)."""
+        values = self.at(force_N, location_m)
+        return values[0] if np.ndim(force_N) == 0 and np.ndim(location_m) == 0 else values
+
+    def to_json(self) -> dict:
+        return {"kind": self.kind, "inputs": "[F_z, X_w]",
+                "interpolation": "bicubic spline (linear beyond the grid)",
+                "locations_m": self.locations_m.tolist(), "forces_N": self.forces_N.tolist(),
+                "theta_rad": self.theta_rad.tolist()}
+
+    @classmethod
+    def from_json(cls, data: dict) -> "TabulatedLoadedPriorMean":
+        return cls(data["locations_m"], data["forces_N"], data["theta_rad"],
+                   data.get("kind", "tabulated-loaded"))
+
+
+TABULATED_PRIOR_MEANS = (TabulatedPriorMean, TabulatedLoadedPriorMean)
+
+
+def prior_mean_from_json(data: dict):
+    """A stored prior mean: over X_w alone (``TabulatedPriorMean``) or, with ``forces_N``,
+    over (F_z, X_w) (``TabulatedLoadedPriorMean``)."""
+    return (TabulatedLoadedPriorMean if "forces_N" in data else TabulatedPriorMean).from_json(data)
+
+
+def prior_values(prior_mean, location_m, force_N=None) -> np.ndarray:
+    """The prior mean at every input (n, 3) rad; zeros without a prior mean (``None``).  A
+    prior mean over X_w alone is evaluated once per distinct location; one that
+    ``uses_force`` (``TabulatedLoadedPriorMean``) at each (``force_N``, ``location_m``)."""
     location = np.atleast_1d(np.asarray(location_m, dtype=float)).ravel()
     if prior_mean is None:
         return np.zeros((len(location), 3))
+    if getattr(prior_mean, "uses_force", False):
+        if force_N is None:
+            raise ValueError("this prior mean depends on the force: give force_N")
+        return prior_mean.at(np.broadcast_to(np.asarray(force_N, dtype=float), location.shape),
+                             location)
     distinct, index = np.unique(location, return_inverse=True)
     values = np.array([np.asarray(prior_mean(float(x)), dtype=float).reshape(-1)
                        for x in distinct])
@@ -201,6 +277,11 @@ class JointGp:
             mean, std = self.regressor.predict(X, return_std=True)
             return mean * self.scale + self.offset, std * self.scale
         return self.regressor.predict(X) * self.scale + self.offset
+
+
+def _forces(force_N) -> np.ndarray:
+    """Each input's F_z (n,) N."""
+    return np.atleast_1d(np.asarray(force_N, dtype=float)).ravel()
 
 
 def _locations(force_N, location_m) -> np.ndarray:
@@ -285,7 +366,8 @@ class GpPoseMap:
         X = scaled_inputs(force_N, location_m)
         theta = np.asarray(theta_rad, dtype=float).reshape(len(X), -1)
         if prior_mean is not None:
-            theta = theta - prior_values(prior_mean, _locations(force_N, location_m))
+            theta = theta - prior_values(prior_mean, _locations(force_N, location_m),
+                                         _forces(force_N))
         models = []
         # A few hundred samples: one BLAS thread is as fast, and several threads per process
         # thrash when campaigns already run a process per core.
@@ -307,7 +389,8 @@ class GpPoseMap:
         X = scaled_inputs(force_N, location_m)
         theta = np.asarray(theta_rad, dtype=float).reshape(len(X), -1)
         if prior_mean is not None:
-            theta = theta - prior_values(prior_mean, _locations(force_N, location_m))
+            theta = theta - prior_values(prior_mean, _locations(force_N, location_m),
+                                         _forces(force_N))
         return cls([JointGp.fit(kernel, X, theta[:, j], centred=prior_mean is None,
                                 optimizer=None) for j, kernel in enumerate(kernels)],
                    station, prior_mean)
@@ -331,7 +414,8 @@ class GpPoseMap:
             stds.append(std)
         mean = np.column_stack(means)
         if self.prior_mean is not None:
-            mean = mean + prior_values(self.prior_mean, _locations(force_N, location_m))
+            mean = mean + prior_values(self.prior_mean, _locations(force_N, location_m),
+                                       _forces(force_N))
         return mean, np.column_stack(stds)
 
     def noise_variance(self) -> np.ndarray:
@@ -398,7 +482,7 @@ class GpPoseMap:
                                    f"(differs in {', '.join(differ)})")
         try:
             prior = data.get("prior_mean")
-            prior = None if prior is None else TabulatedPriorMean.from_json(prior)
+            prior = None if prior is None else prior_mean_from_json(prior)
         except (KeyError, TypeError, ValueError) as error:
             raise PoseMapFileError(f"pose map '{path}': damaged prior mean "
                                    f"({type(error).__name__}: {error})") from None
@@ -410,7 +494,7 @@ def prior_mean_to_json(prior_mean, what: str) -> dict | None:
     is not a ``TabulatedPriorMean``."""
     if prior_mean is None:
         return None
-    if not isinstance(prior_mean, TabulatedPriorMean):
+    if not isinstance(prior_mean, TABULATED_PRIOR_MEANS):
         raise PoseMapFileError(f"{what}: cannot store a prior mean that is a bare callable "
                                f"({type(prior_mean).__name__}); tabulate it on a location grid "
                                "with TabulatedPriorMean.from_function and fit with that")

@@ -18,7 +18,9 @@ same without a prior mean, is still read), and holds:
 * ``joint_names``; ``loess``: the fitted grid, residuals and ``frac``; ``gp``: each joint's
   kernel hyperparameters (C * RBF(anisotropic) + White, fitted by maximum marginal
   likelihood), and its ``prior_mean`` (``null`` for the thesis's zero mean; else the
-  ``TabulatedPriorMean`` table the GP models the residual about).  A GP is rebuilt from its training samples and hyperparameters with
+  table the GP models the residual about: a ``TabulatedPriorMean`` over X_w, or, from
+  version 3, a ``TabulatedLoadedPriorMean`` over (X_w, F_z), which has ``forces_N``; either
+  way the file is self-contained).  A GP is rebuilt from its training samples and hyperparameters with
   ``optimizer=None``, which reproduces the fitted GP's predictions exactly.
 
 Errors (a missing, corrupt or foreign file, a location outside the support) raise
@@ -38,13 +40,16 @@ from sklearn.gaussian_process.kernels import RBF, ConstantKernel, Product, Sum, 
 from drake_clamp.learning.force_grid import ForceGridMap
 from drake_clamp.learning.gp_pose_map import (FORCE_SCALE_N, LOCATION_SCALE_M, GpPoseMap,
                                               PoseMapAtLocation, PoseMapFileError,
-                                              TabulatedPriorMean)
+                                              TABULATED_PRIOR_MEANS,
+                                              prior_mean_from_json)
 from drake_clamp.learning.interaction_log import InteractionLog
 from drake_clamp.learning.loess import LoessPoseMap
 
 MAP_FORMAT = "drake-clamp-pose-map"
-MAP_VERSION = 2  # 2: a GP may have a prior mean (``gp.prior_mean``); version 1 is still read
-READ_VERSIONS = (1, 2)
+# 2: a GP may have a prior mean (``gp.prior_mean``) over X_w; 3: or over (F_z, X_w)
+# (``TabulatedLoadedPriorMean``: ``forces_N`` in the table).  Versions 1 and 2 are still read.
+MAP_VERSION = 3
+READ_VERSIONS = (1, 2, 3)
 METHODS = ("loess", "gp")
 # MICO joints 2, 3 and 5, as named in models/mico_planar.sdf.
 JOINT_NAMES = ("shoulder", "elbow", "wrist_pitch")
@@ -107,7 +112,7 @@ def _gp_hyperparameters(model) -> dict:
 
 
 def _gp_from_hyperparameters(samples: Samples, hyper: list[dict], station: dict,
-                             prior_mean: TabulatedPriorMean | None = None) -> GpPoseMap:
+                             prior_mean=None) -> GpPoseMap:
     """Rebuilds each joint's GP on the training samples with its stored hyperparameters,
     ``optimizer=None``: the same posterior as the fitted one (about ``prior_mean``, if the
     map has one)."""
@@ -143,7 +148,7 @@ class PoseMapFile:
         locations) of the logs' settled poses; ``method`` None: LOESS for one location, GP
         for several.  ``gp_duration_1x_s``: the GP map's 1x duration (s).  ``gp_options``:
         a function of the measured locations (m) giving ``GpPoseMap.fit``'s keyword
-        arguments (``prior_mean``, a ``TabulatedPriorMean``, and
+        arguments (``prior_mean``, a ``TabulatedPriorMean`` or ``TabulatedLoadedPriorMean``, and
         ``min_location_length_scale_m``); default none, the plain fit."""
         if not logs:
             raise PoseMapError("no logs given")
@@ -261,7 +266,7 @@ class PoseMapFile:
                              "residual_rms_rad": m.residual_rms_rad.tolist()}
         else:
             prior = self.pose_map.prior_mean
-            if prior is not None and not isinstance(prior, TabulatedPriorMean):
+            if prior is not None and not isinstance(prior, TABULATED_PRIOR_MEANS):
                 raise PoseMapError("a map file stores a prior mean as its table; this GP's "
                                    f"is a bare callable ({self.pose_map.prior_mean_kind}): "
                                    "tabulate it with TabulatedPriorMean.from_function")
@@ -269,7 +274,7 @@ class PoseMapFile:
                           "force_scale_N": FORCE_SCALE_N, "location_scale_m": LOCATION_SCALE_M,
                           "normalize_y": prior is None,
                           "targets": ("theta, centred on its mean and scaled by its std"
-                                      if prior is None else "theta - prior_mean(X_w), scaled "
+                                      if prior is None else "theta - prior_mean(F_z, X_w), scaled "
                                       "by its RMS"),
                           "prior_mean": None if prior is None else prior.to_json(),
                           "joints": [_gp_hyperparameters(m) for m in self.pose_map.models],
@@ -313,7 +318,7 @@ class PoseMapFile:
                     raise PoseMapError(f"--map '{path}': has {len(data['gp']['joints'])} "
                                        "joints, the arm has 3")
                 prior = data["gp"].get("prior_mean")  # absent in version 1
-                prior = None if prior is None else TabulatedPriorMean.from_json(prior)
+                prior = None if prior is None else prior_mean_from_json(prior)
                 pose_map = _gp_from_hyperparameters(samples, data["gp"]["joints"],
                                                     data["signature"], prior)
             else:

@@ -142,3 +142,35 @@ def tool_frame_stiffness(config: BeamConfig, tool_location_m: float) -> np.ndarr
     T = np.array([[1.0, 0.0, 0.0], [0.0, -1.0, e], [0.0, 0.0, 1.0]])  # P = T [u, w, phi]
     T_inv = np.linalg.inv(T)
     return T_inv.T @ K_guide @ T_inv
+
+
+def loaded_guide_displacement(config: BeamConfig, tool_location_m: float, forces_N,
+                              max_step_N: float = 0.25) -> np.ndarray:
+    """The guide face's displacement P = [z, x, theta_y] (m, m, rad; the tool-contact frame
+    of the unloaded guide, as ``tool_frame_stiffness``) under a normal force F_z applied by
+    a tool seated on it, with zero shear and zero torque, at each of ``forces_N`` (n, 3).
+
+    The nominal model (``tool_frame_stiffness``) taken in force steps of at most
+    ``max_step_N``: the tool stays normal to the guide, so its force follows the guide's
+    rotation theta_y (a follower load); each step's dF along the deflected normal is
+    [dF cos theta_y, dF sin theta_y, 0] in the unloaded frame, and moves the guide by
+    K_wp^-1 of it.  ``max_step_N`` = inf is the linear model, K_wp^-1 [F_z, 0, 0].  Measured
+    against noise-free station runs (``chapter5.loaded_pose``): at 10 N and X_w = 415 mm the
+    steps take the pose error from 0.025 to 0.020 rad; what is left is the beam's
+    foreshortening, a geometric nonlinearity that no tool-frame stiffness has."""
+    K = tool_frame_stiffness(config, tool_location_m)
+    forces = np.atleast_1d(np.asarray(forces_N, dtype=float)).ravel()
+    out = np.zeros((len(forces), 3))
+    if not np.isfinite(max_step_N):
+        return np.linalg.solve(K, np.vstack([forces, 0 * forces, 0 * forces])).T
+    P, F = np.zeros(3), 0.0
+    for k in np.argsort(forces, kind="stable"):  # along the load path, from 0 N
+        target = forces[k]
+        steps = max(int(np.ceil(abs(target - F) / max_step_N - 1e-12)), 1) if target != F else 0
+        for _ in range(steps):
+            dF = (target - F) / steps
+            phi = P[2]
+            P = P + np.linalg.solve(K, [dF * np.cos(phi), dF * np.sin(phi), 0.0])
+        F = target
+        out[k] = P
+    return out
