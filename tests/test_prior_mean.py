@@ -148,7 +148,7 @@ def test_the_json_map_file_stores_the_prior_mean_and_still_reads_version_1(tmp_p
     gp = GpPoseMap.fit(F, X, theta, prior_mean=mean)
     file = PoseMapFile("gp", gp, Samples(F, X, theta), {}, 93.0, "test")
     back = PoseMapFile.load(file.save(tmp_path / "map.json"))
-    assert MAP_VERSION == 2 and back.pose_map.prior_mean_kind == "kinematic"
+    assert MAP_VERSION == 3 and back.pose_map.prior_mean_kind == "kinematic"
     for x in (0.315, 0.36):
         for a, b in zip(back.pose_map.predict(FORCES, x), gp.predict(FORCES, x)):
             assert np.allclose(a, b, rtol=0, atol=1e-12)
@@ -164,7 +164,7 @@ def test_the_json_map_file_stores_the_prior_mean_and_still_reads_version_1(tmp_p
                        rtol=0, atol=1e-12)
     data["version"] = 9
     (tmp_path / "v9.json").write_text(json.dumps(data))
-    with pytest.raises(PoseMapError, match="version 9.*1, 2"):
+    with pytest.raises(PoseMapError, match="version 9.*1, 2, 3"):
         PoseMapFile.load(tmp_path / "v9.json")
     bare = PoseMapFile("gp", GpPoseMap.fit(F, X, theta, prior_mean=_mean), Samples(F, X, theta),
                        {}, 93.0, "test")
@@ -193,3 +193,123 @@ def test_the_learner_records_the_prior_mean_and_the_field_is_checked(tmp_path):
     path.write_text("pose_map:\n  prior_mean: learned\n")
     with pytest.raises(ScenarioError, match=r"pose_map\.prior_mean"):
         load_scenario(path)
+
+
+# ---- the loaded prior mean m(F_z, X_w) (issue 18 item 4) ------------------------------------
+
+def _loaded(F, X):
+    """A made-up loaded mean, cubic in each input (a bicubic spline reproduces it exactly)."""
+    F, X = np.broadcast_arrays(np.asarray(F, float), np.asarray(X, float))
+    return np.stack([_mean_cubic(X)[..., j] + c * F + 1e-4 * F ** 3 * (1 + X)
+                     for j, c in enumerate((0.01, -0.02, 0.015))], axis=-1)
+
+
+def _mean_cubic(X):
+    return np.stack([-2.4 + 3 * (X - 0.3) ** 3, 2.4 - 10.0 * (X - 0.3), 0.1 + X ** 2], axis=-1)
+
+
+def test_a_tabulated_loaded_mean_interpolates_extrapolates_and_round_trips(tmp_path):
+    from drake_clamp.learning.gp_pose_map import TabulatedLoadedPriorMean, prior_mean_from_json
+    from drake_clamp.learning.map_file import MAP_VERSION, PoseMapFile, Samples
+
+    xs, fs = np.linspace(0.30, 0.43, 14), np.arange(0.0, 15.5, 0.5)
+    table = _loaded(fs[None, :], xs[:, None])
+    mean = TabulatedLoadedPriorMean(xs, fs, table, kind="loaded")
+    assert mean.uses_force and table.shape == (14, 31, 3)
+    # Inside the grid: exact for a cubic; beyond it, the edge tangent (linear).
+    assert mean(3.3, 0.3571) == pytest.approx(_loaded(3.3, 0.3571), abs=1e-10)
+    assert mean.at([3.3, 7.9], [0.31, 0.42]) == pytest.approx(_loaded([3.3, 7.9], [0.31, 0.42]),
+                                                              abs=1e-10)
+    slope_f = (_loaded(15.0, 0.36) - _loaded(15.0 - 1e-6, 0.36)) / 1e-6
+    assert mean(17.0, 0.36) == pytest.approx(_loaded(15.0, 0.36) + 2.0 * slope_f, abs=1e-5)
+    assert mean(-0.5, 0.36) == pytest.approx(
+        _loaded(0.0, 0.36) - 0.5 * (_loaded(1e-6, 0.36) - _loaded(0.0, 0.36)) / 1e-6, abs=1e-5)
+    # JSON: the dispatcher reads either table back.
+    again = prior_mean_from_json(json.loads(json.dumps(mean.to_json())))
+    assert isinstance(again, TabulatedLoadedPriorMean) and again.kind == "loaded"
+    assert np.array_equal(again.at([2.0, 9.0], [0.33, 0.41]), mean.at([2.0, 9.0], [0.33, 0.41]))
+    one_d = TabulatedPriorMean.from_function(_mean, np.linspace(0.3, 0.43, 14), kind="kinematic")
+    assert isinstance(prior_mean_from_json(one_d.to_json()), TabulatedPriorMean)
+    with pytest.raises(ValueError, match="force_N"):
+        prior_values(mean, [0.36])
+
+    # A GP about it models theta - m(F_z, X_w): with data equal to the mean the residual is 0,
+    # and the prediction is m at any (F_z, X_w), measured or not.
+    F = np.tile(FORCES, 2)
+    X = np.repeat([0.315, 0.415], len(FORCES))
+    theta = _loaded(F, X)
+    gp = GpPoseMap.fit(F, X, theta, prior_mean=mean)
+    assert gp.prior_mean_kind == "loaded"
+    for x in (0.315, 0.365, 0.9):  # beyond its table (0.43 m) m is linear, and still m
+        assert np.abs(gp.predict(FORCES, x)[0] - mean.at(FORCES, x)).max() < 1e-9
+    theta = theta + _residual(F, X) * 0.01  # now a residual to fit, for the files
+    gp = GpPoseMap.fit(F, X, theta, prior_mean=mean)
+    # Through both files, the same predictions.
+    back = GpPoseMap.load(gp.save(tmp_path / "map.joblib"))
+    file = PoseMapFile("gp", gp, Samples(F, X, theta), {}, 93.0, "test")
+    json_back = PoseMapFile.load(file.save(tmp_path / "map.json")).pose_map
+    assert MAP_VERSION == 3 and json.loads((tmp_path / "map.json").read_text())["version"] == 3
+    for other in (back, json_back):
+        assert other.prior_mean_kind == "loaded"
+        for x in (0.315, 0.365):
+            for a, b in zip(other.predict(FORCES, x), gp.predict(FORCES, x)):
+                assert np.allclose(a, b, rtol=0, atol=1e-12)
+
+
+def test_the_loaded_mean_is_the_kinematic_seat_displaced_by_the_nominal_compliance():
+    from drake_clamp.experiments.chapter5 import loaded_pose, loaded_prior_mean
+    from drake_clamp.station.arm import ArmKinematics
+    from drake_clamp.station.beam import loaded_guide_displacement, tool_frame_stiffness
+    from drake_clamp.station.station import arm_joint_stiffness
+
+    scenario = Scenario()
+    scenario.pose_map.prior_mean = "loaded"
+    kinematics = ArmKinematics()
+    beam, x = scenario.station.beam, 0.365
+    K = tool_frame_stiffness(beam, x)
+    # The guide's displacement: linear, K^-1 [F, 0, 0]; in two steps of F / 2 the second
+    # step's force follows the guide's rotation theta_y of the first.
+    F = 6.0
+    linear = np.linalg.solve(K, [F, 0.0, 0.0])
+    assert loaded_guide_displacement(beam, x, [F], np.inf)[0] == pytest.approx(linear, rel=1e-12)
+    first = np.linalg.solve(K, [F / 2, 0.0, 0.0])
+    second = first + np.linalg.solve(K, [F / 2 * np.cos(first[2]), F / 2 * np.sin(first[2]), 0.0])
+    assert loaded_guide_displacement(beam, x, [F], F / 2)[0] == pytest.approx(second, rel=1e-12)
+    assert linear[0] > 0.02 and linear[2] > 0.05  # 2-3 cm into the beam, 0.1 rad at 6 N
+    # The tool follows the guide: forward kinematics of the loaded pose is the seat's tool
+    # pose + [P_z, -P_x, P_theta] (tool z = world +x, tool x = world -z, both about world y).
+    seat_q = kinematic_pose(scenario, x, kinematics)
+    seat = kinematics.tool_pose(seat_q)
+    for step in (np.inf, 0.25):
+        q = loaded_pose(scenario, x, [0.0, F], kinematics, max_step_N=step)
+        assert q[0] == pytest.approx(seat_q, abs=1e-12)
+        P = loaded_guide_displacement(beam, x, [F], step)[0]
+        assert kinematics.tool_pose(q[1]) == pytest.approx(seat + [P[0], -P[1], P[2]], abs=1e-9)
+    # The table: at F = 0 the kinematic pose, at the grid nodes and between them loaded_pose.
+    mean = loaded_prior_mean(scenario, [0.355, 0.36, 0.365, 0.37, 0.375])
+    assert mean.kind == "loaded" and prior_mean(scenario, [0.355, 0.36, 0.365, 0.37]).kind == "loaded"
+    assert mean(0.0, 0.3625) == pytest.approx(kinematic_pose(scenario, 0.3625), abs=1e-6)
+    assert mean(F, x) == pytest.approx(loaded_pose(scenario, x, [F], kinematics)[0], abs=1e-9)
+    assert mean(4.25, 0.3625) == pytest.approx(loaded_pose(scenario, 0.3625, [4.25])[0], abs=1e-4)
+    # A motor-side sensor also reads the joints' deflection K_theta^-1 J^T [F, 0, 0].
+    motor = copy.deepcopy(scenario)
+    motor.station.arm.joint_sensor = "motor"
+    q_link = loaded_pose(scenario, x, [F], kinematics)[0]
+    q_motor = loaded_pose(motor, x, [F], kinematics)[0]
+    k_theta = arm_joint_stiffness(kinematics, scenario.station)
+    assert q_motor - q_link == pytest.approx(
+        kinematics.jacobian(q_link).T @ [F, 0.0, 0.0] / k_theta, abs=1e-12)
+
+
+def test_the_loaded_mean_is_near_a_noise_free_station_run():
+    """The signs and sizes against the station itself: the settled poses of a noise-free,
+    variation-free stiffness interaction at 365 mm to 10 N (shear under 1 N) are within
+    0.01 rad of the loaded mean (measured 0.0071), 0.19 rad of the kinematic one."""
+    from drake_clamp.experiments.chapter5 import loaded_pose, measure_location, truth_scenario
+
+    scenario = truth_scenario(Scenario())
+    run = measure_location(scenario, 0.365, seed=0)
+    assert run["succeeded"] and run["force_N"].max() > 9.5
+    error = np.abs(loaded_pose(scenario, 0.365, run["force_N"]) - run["theta_rad"]).max()
+    kinematic = np.abs(kinematic_pose(scenario, 0.365) - run["theta_rad"]).max()
+    assert error < 0.01 and kinematic > 0.15
