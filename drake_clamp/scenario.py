@@ -655,14 +655,20 @@ class PoseMapConfig:
     the candidates the strategies learn from stay noisy and varied.
 
     ``prior_mean``: the GP's prior mean, ``zero`` (the thesis's zero-mean GP on the
-    normalized angles) or ``kinematic`` (the seated pose of the unloaded contact at X_w, from
-    the arm's kinematics and the beam's nominal geometry; the GP models the residual).
-    ``kinematic`` by default (beyond the thesis), and ``drake-clamp fit`` and
-    ``next-location`` use the same field: the seat is known without a measurement, and it is
-    curved in X_w (the elbow turns from 2.4 to 1.9 rad over the candidates).  Between two
-    locations 100 mm apart the zero-mean GP must draw that curve from the data alone, and
-    misses it by about 0.04 rad at the midpoint (logs at 315 and 415 mm, scored at 365 mm);
-    about the kinematic seat only the load's own deflection is left to learn.
+    normalized angles), ``kinematic`` (the seated pose of the unloaded contact at X_w, from
+    the arm's kinematics and the beam's nominal geometry) or ``loaded`` (that seat displaced
+    by the nominal workpiece's deflection under F_z with zero shear and torque, solved for
+    the angles the joint sensor reads: ``chapter5.loaded_pose``, a function of F_z and X_w);
+    the GP models the residual.  ``loaded`` by default (beyond the thesis), and
+    ``drake-clamp fit``, ``next-location`` and ``trajectory`` (through the map file) use the
+    same field: both are known without a measurement.  The seat is curved in X_w (the elbow
+    turns from 2.4 to 1.9 rad over the candidates), and under load the beam deflects about
+    55 mm at 10 N at 415 mm, roughly as X_w^3, so about the seat the residual is 0.12-0.29
+    rad at 10 N and two locations 100 mm apart interpolate it badly (logs at 315 and 415 mm,
+    scored at 365 mm against the noise-free truth: max error 0.028 rad zero, 0.022
+    kinematic, 0.003 loaded, and a max predicted std 0.045 / 0.021 / 0.0008 rad).  About the
+    loaded pose only the model's own error is left to learn (0.003-0.020 rad at 10 N, the
+    beam's foreshortening, which the nominal tool-frame stiffness leaves out).
 
     ``stopping_std``: the std of Algorithm 4's sigma_bar (Eq. 5.11) and so of its stopping
     rule sigma_bar <= epsilon: ``latent`` (Eq. 5.7, the thesis's: the std of the map's mean)
@@ -691,7 +697,7 @@ class PoseMapConfig:
     evaluation_locations_m: list[float] = positive(
         factory=lambda: [round(0.320 + 0.010 * k, 6) for k in range(10)],
         at_least_one="location (the true error is scored there)")
-    prior_mean: str = choice(PRIOR_MEANS, "kinematic")
+    prior_mean: str = choice(PRIOR_MEANS, "loaded")
     stopping_std: str = choice(STOPPING_STDS, "predictive")
 
     def candidate_locations_m(self) -> list[float]:

@@ -46,7 +46,9 @@ def test_the_kinematic_mean_is_the_station_seated_pose():
         poses.append(seated)
     # Not a constant: 9 cm up the beam moves the elbow and the wrist by about 0.4 rad.
     assert np.ptp(np.array(poses), axis=0).max() > 0.3
-    assert prior_mean(scenario).kind == "kinematic"  # the default (issue 18)
+    assert prior_mean(scenario, [0.36, 0.365, 0.37, 0.375]).kind == "loaded"  # the default (issue 18)
+    scenario.pose_map.prior_mean = "kinematic"
+    assert prior_mean(scenario).kind == "kinematic"
     scenario.pose_map.prior_mean = "zero"
     assert prior_mean(scenario) is None  # the thesis's zero-mean GP
 
@@ -182,8 +184,8 @@ def test_the_learner_records_the_prior_mean_and_the_field_is_checked(tmp_path):
                          prior_mean=mean)
     assert run.prior_mean == "kinematic" and run.maps[-1].prior_mean is mean
     assert learn_pose_map(measure, [0.315, 0.365], FORCES, "linear", 0.01, 1).prior_mean == "zero"
-    # The field: kinematic by default (issue 18), zero from a file, anything else refused.
-    assert Scenario().pose_map.prior_mean == "kinematic"
+    # The field: loaded by default (issue 18), zero from a file, anything else refused.
+    assert Scenario().pose_map.prior_mean == "loaded"
     path = tmp_path / "s.yaml"
     path.write_text("pose_map:\n  prior_mean: zero\n")
     zero = load_scenario(path)

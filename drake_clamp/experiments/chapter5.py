@@ -16,8 +16,22 @@ The GP's prior mean (``pose_map.prior_mean``): ``zero``, the thesis's, or ``kine
 (beyond the thesis), the seated pose of the unloaded contact at X_w (``kinematic_pose``:
 the guide's rest pose from the beam's nominal geometry, solved for the joint angles by the
 arm's kinematics, as ``MakeClampStation`` seats the tool), tabulated on a 2 mm grid over
-every location the study asks about (``kinematic_prior_mean``).  Known in any real cell
-without a measurement, it does not enter the ground truth's cache key.
+every location the study asks about (``kinematic_prior_mean``), or ``loaded`` (the default,
+beyond the thesis), a function of F_z and X_w: the joint angles the joint sensor reads with
+the tool seated at X_w and F_z applied with zero shear and torque, from the nominal model
+(``loaded_pose``: the workpiece's nominal tool-frame stiffness in force steps that follow
+the guide's rotation, the arm's inverse kinematics, and on a motor-side sensor the joints'
+own deflection), tabulated every 5 mm and every 0.5 N (``loaded_prior_mean``).  Known in any
+real cell without a measurement, neither enters the ground truth's cache key.
+
+Why ``loaded`` (measured on this scenario's noise-free truth, ``pose_map.stopping_std``
+predictive): the true max error at J = 2 / 3 is 0.024 / 0.004 rad (active) and 0.129 /
+0.212 (linear) about the zero mean, 0.016 / 0.005 and 0.103 / 0.249 about the kinematic
+one, 0.007 / 0.005 and 0.032 / 0.042 about the loaded one; a two-location map (315 and 415
+mm) is 0.028 / 0.022 / 0.003 rad off at 365 mm.  What it costs: from J = 6 on its maps are
+0.004-0.006 rad off where the others are 0.003-0.005, and the linear strategy stops at J = 3
+on a predictive sigma_bar of 0.0085 rad while its true max error is 0.042 (the two
+unmeasured ends of a 315-335 mm map are extrapolated about the model's own 0.02 rad error).
 
 Every map's X_w length scale is bounded below by the beam's free length at the location
 nearest the clamp (``gp_fit_options``, ``location_length_scale_floor_m``): no shorter
@@ -92,14 +106,14 @@ def kinematic_pose(scenario: Scenario, location_m, kinematics: ArmKinematics | N
                                 "pose_map.prior_mean")
 
 
-def prior_grid_m(scenario: Scenario) -> np.ndarray:
-    """The locations the kinematic prior mean is tabulated at: every 2 mm over the candidates,
-    the evaluation locations and the replay location, 10 mm beyond either end."""
+def prior_grid_m(scenario: Scenario, step_m: float = PRIOR_GRID_STEP_M) -> np.ndarray:
+    """The locations the prior mean is tabulated at: every ``step_m`` (2 mm) over the
+    candidates, the evaluation locations and the replay location, 10 mm beyond either end."""
     c = scenario.pose_map
     every = candidates_m(scenario) + evaluation_m(scenario) + [c.replay_location_m]
     lo, hi = min(every) - PRIOR_GRID_MARGIN_M, max(every) + PRIOR_GRID_MARGIN_M
-    n = int(np.ceil((hi - lo) / PRIOR_GRID_STEP_M - 1e-9)) + 1
-    return lo + PRIOR_GRID_STEP_M * np.arange(n)
+    n = int(np.ceil((hi - lo) / step_m - 1e-9)) + 1
+    return lo + step_m * np.arange(n)
 
 
 def kinematic_prior_mean(scenario: Scenario, locations_m=None) -> TabulatedPriorMean:
@@ -111,6 +125,9 @@ def kinematic_prior_mean(scenario: Scenario, locations_m=None) -> TabulatedPrior
 
 
 LOADED_MAX_STEP_N = 0.25  # the incremental model's force step (0.5 N steps: within 2e-5 rad)
+# The loaded table's location step: its bicubic spline is within 1e-5 rad of ``loaded_pose``
+# off the grid at 2, 5 and 10 mm alike (measured), at 5 mm for 1 s instead of 2.6 s.
+LOADED_GRID_STEP_M = 0.005
 
 
 def _solve_near(kinematics: ArmKinematics, target: np.ndarray, q0: np.ndarray) -> np.ndarray:
@@ -176,10 +193,11 @@ def loaded_force_grid_N(scenario: Scenario) -> np.ndarray:
 
 
 def loaded_prior_mean(scenario: Scenario, locations_m=None) -> TabulatedLoadedPriorMean:
-    """``loaded_pose`` tabulated at ``locations_m`` (default ``prior_grid_m``) times
-    ``loaded_force_grid_N``."""
+    """``loaded_pose`` tabulated at ``locations_m`` (default ``prior_grid_m`` every
+    ``LOADED_GRID_STEP_M``) times ``loaded_force_grid_N``."""
     kinematics = ArmKinematics()
-    locations = prior_grid_m(scenario) if locations_m is None else np.asarray(locations_m)
+    locations = (prior_grid_m(scenario, LOADED_GRID_STEP_M) if locations_m is None
+                 else np.asarray(locations_m, dtype=float))
     forces = loaded_force_grid_N(scenario)
     stiffness = (arm_joint_stiffness(kinematics, scenario.station)
                  if scenario.station.arm.joint_sensor == "motor" else None)
@@ -201,14 +219,16 @@ def prior_mean(scenario: Scenario, locations_m=None):
 
 def gp_fit_options(scenario: Scenario, locations_m, prior_locations_m=None) -> dict:
     """``GpPoseMap.fit``'s keyword arguments for a map over ``locations_m`` (m) on this
-    station: the prior mean of ``pose_map.prior_mean`` (the kinematic one tabulated every 2 mm
-    over ``prior_locations_m``, default ``locations_m``, 10 mm beyond either end) and the X_w
+    station: the prior mean of ``pose_map.prior_mean`` (the kinematic one tabulated every 2 mm,
+    the loaded one every 5 mm, over ``locations_m`` and ``prior_locations_m``, 10 mm beyond
+    either end) and the X_w
     length-scale floor, the beam's free length at the location of either set nearest the
     clamp (``location_length_scale_floor_m``)."""
     every = [float(x) for x in locations_m] + [float(x) for x in (prior_locations_m or [])]
+    step = LOADED_GRID_STEP_M if scenario.pose_map.prior_mean == "loaded" else PRIOR_GRID_STEP_M
     lo, hi = min(every) - PRIOR_GRID_MARGIN_M, max(every) + PRIOR_GRID_MARGIN_M
-    n = int(np.ceil((hi - lo) / PRIOR_GRID_STEP_M - 1e-9)) + 1
-    mean = prior_mean(scenario, lo + PRIOR_GRID_STEP_M * np.arange(n))
+    n = int(np.ceil((hi - lo) / step - 1e-9)) + 1
+    mean = prior_mean(scenario, lo + step * np.arange(n))
     floor = location_length_scale_floor_m(scenario.station.beam.clamp_length_m, min(every))
     return {"prior_mean": mean, "min_location_length_scale_m": floor}
 
