@@ -88,7 +88,7 @@ def test_a_hand_written_csv_without_sidecar_reads_and_fits(tmp_path, capsys):
     out = tmp_path / "map.json"
     assert main(["fit", "--log", str(path), "--out", str(out), "--json", str(tmp_path / "f.json")]) == 0
     data = json.loads(out.read_text())
-    assert data["format"] == "drake-clamp-pose-map" and data["version"] == 2
+    assert data["format"] == "drake-clamp-pose-map" and data["version"] == 3
     assert data["method"] == "loess" and data["training"]["locations_m"] == [0.365]
     assert data["signature"] == {"robot": "Kinova MICO (joints 2, 3, 5)", "sensor": "ATI Mini45"}
     assert data["support"]["force_range_N"] == [0.0, 10.0]
@@ -143,7 +143,7 @@ def test_next_location_is_algorithm_4_on_candidates_and_a_search_on_a_range(robo
     from drake_clamp.learning.gp_pose_map import GpPoseMap
     from drake_clamp.scenario import Scenario
     candidates = parse_candidates("0.315:0.415:0.010")
-    # fitted as chapter 5 fits (kinematic prior mean, X_w length-scale floor), judged by the
+    # fitted as chapter 5 fits (the default prior mean, X_w length-scale floor), judged by the
     # default stopping std (predictive)
     gp = GpPoseMap.fit(samples.force_N, samples.location_m, samples.theta_rad,
                        **gp_fit_options(Scenario(), [0.335, 0.395], candidates))
