@@ -57,8 +57,8 @@ def _simulated_signature(scenario: Scenario) -> dict:
 def _gp_options(scenario: Scenario, locations_m, also_m=()) -> dict:
     """The GP fit of the logs as chapter 5 fits its maps (``chapter5.gp_fit_options``): the
     prior mean of ``pose_map.prior_mean`` from the scenario's station (its arm's kinematics
-    and its beam's nominal geometry: give your cell's in --config), tabulated over the
-    measured locations and ``also_m``, and the X_w length-scale floor of its beam."""
+    and its beam's nominal geometry and stiffness: give your cell's in --config), tabulated
+    over the measured locations and ``also_m``, and the X_w length-scale floor of its beam."""
     from drake_clamp.experiments.chapter5 import gp_fit_options
     return gp_fit_options(scenario, locations_m, list(also_m))
 

@@ -1,8 +1,8 @@
 """Chapters 4 and 5 in a few lines: clamp to 10 N with the Kalman-filtered stiffness
 (Algorithm 3), then learn a GP pose map from two locations and predict a third, fitted as
-chapter 5 fits (``gp_fit_options``: the kinematic prior mean of ``pose_map.prior_mean`` and
-the X_w length scale no shorter than the beam's free length), with the latent std of the
-map's mean (Eq. 5.7) and the predictive std of a new measurement.
+chapter 5 fits (``gp_fit_options``: the prior mean of ``pose_map.prior_mean``, by default
+the loaded pose, and the X_w length scale no shorter than the beam's free length), with the
+latent std of the map's mean (Eq. 5.7) and the predictive std of a new measurement.
 
     python examples/stiffness_and_pose_map.py
 """

@@ -77,7 +77,7 @@ CASES = [
     Workpiece("cfrp-3", "CFRP (quasi-isotropic)", 0.003, 0.315, 20.0),
     # Once at the edge (issue 18): their two-location GP maps collapsed under maximum
     # likelihood (al-4: a near-flat wrist kernel missing its own poses by 0.015 rad; gfrp-5:
-    # replays a few percent over the limits).  Fitted with the kinematic prior mean and the
+    # replays a few percent over the limits).  Fitted with the kinematic prior mean (now the loaded one) and the
     # free-length floor on the X_w length scale they replay at 8x (see _gp_map).
     Workpiece("al-4", "6061-T6 aluminium", 0.004, 0.465, 15.0),
     Workpiece("gfrp-5", "GFRP (glass-fibre laminate)", 0.005, 0.415, 8.0),
@@ -103,7 +103,7 @@ def scenario_for(case: Workpiece) -> Scenario:
 
 def _gp_map(scenario, case, measured, limits, out, progress) -> None:
     """The GP map of ``measured``, fitted as chapter 5 fits (``gp_fit_options``: the
-    kinematic prior mean of the case's station, the X_w length scale no shorter than the
+    prior mean of the case's station (``pose_map.prior_mean``, by default loaded), the X_w length scale no shorter than the
     beam's free length); its prediction at X_w against the noise-free, variation-free run
     there (chapter 5's truth, never shown to it); its replays at a measured location and at
     X_w."""
