@@ -273,19 +273,37 @@ def test_the_loaded_mean_is_the_kinematic_seat_displaced_by_the_nominal_complian
     # step's force follows the guide's rotation theta_y of the first.
     F = 6.0
     linear = np.linalg.solve(K, [F, 0.0, 0.0])
-    assert loaded_guide_displacement(beam, x, [F], np.inf)[0] == pytest.approx(linear, rel=1e-12)
+    assert loaded_guide_displacement(beam, x, [F], "linear")[0] == pytest.approx(linear, rel=1e-12)
     first = np.linalg.solve(K, [F / 2, 0.0, 0.0])
     second = first + np.linalg.solve(K, [F / 2 * np.cos(first[2]), F / 2 * np.sin(first[2]), 0.0])
-    assert loaded_guide_displacement(beam, x, [F], F / 2)[0] == pytest.approx(second, rel=1e-12)
+    assert loaded_guide_displacement(beam, x, [F], "incremental", max_step_N=F / 2)[0] == \
+        pytest.approx(second, rel=1e-12)
     assert linear[0] > 0.02 and linear[2] > 0.05  # 2-3 cm into the beam, 0.1 rad at 6 N
+    # The elastica: under a small load the linear beam, but for the weight above the guide
+    # (about 0.25 N against a buckling load of about 3 EI / L^2 ... 14 N: a few percent
+    # softer); under a large one the guide drops as the beam foreshortens, by about
+    # 0.6 u^2 / L for a tip-loaded cantilever (u its deflection), where the linear model
+    # has the guide rise by the face offset's rotation.
+    small = loaded_guide_displacement(beam, x, [0.01], "elastica")[0]
+    small_linear = np.linalg.solve(K, [0.01, 0.0, 0.0])
+    assert small[[0, 2]] == pytest.approx(small_linear[[0, 2]], rel=0.05)
+    assert np.all(small[[0, 2]] >= small_linear[[0, 2]])
+    big = loaded_guide_displacement(beam, 0.415, [10.0], "elastica")[0]
+    big_linear = np.linalg.solve(tool_frame_stiffness(beam, 0.415), [10.0, 0.0, 0.0])
+    drop = 0.6 * big[0] ** 2 / beam.free_length_m(0.415)
+    e = beam.thickness_m / 2 + beam.guide_thickness_m
+    assert big_linear[1] < 0 < big[1]
+    assert big[1] == pytest.approx(drop - e * big[2], rel=0.15)
+    with pytest.raises(ValueError, match="elastica"):
+        loaded_guide_displacement(beam, x, [F], "cubic")
     # The tool follows the guide: forward kinematics of the loaded pose is the seat's tool
     # pose + [P_z, -P_x, P_theta] (tool z = world +x, tool x = world -z, both about world y).
     seat_q = kinematic_pose(scenario, x, kinematics)
     seat = kinematics.tool_pose(seat_q)
-    for step in (np.inf, 0.25):
-        q = loaded_pose(scenario, x, [0.0, F], kinematics, max_step_N=step)
+    for model in ("linear", "incremental", "elastica"):
+        q = loaded_pose(scenario, x, [0.0, F], kinematics, model=model)
         assert q[0] == pytest.approx(seat_q, abs=1e-12)
-        P = loaded_guide_displacement(beam, x, [F], step)[0]
+        P = loaded_guide_displacement(beam, x, [F], model)[0]
         assert kinematics.tool_pose(q[1]) == pytest.approx(seat + [P[0], -P[1], P[2]], abs=1e-9)
     # The table: at F = 0 the kinematic pose, at the grid nodes and between them loaded_pose.
     mean = loaded_prior_mean(scenario, [0.355, 0.36, 0.365, 0.37, 0.375])
@@ -306,7 +324,7 @@ def test_the_loaded_mean_is_the_kinematic_seat_displaced_by_the_nominal_complian
 def test_the_loaded_mean_is_near_a_noise_free_station_run():
     """The signs and sizes against the station itself: the settled poses of a noise-free,
     variation-free stiffness interaction at 365 mm to 10 N (shear under 1 N) are within
-    0.01 rad of the loaded mean (measured 0.0071), 0.19 rad of the kinematic one."""
+    0.006 rad of the loaded mean (measured 0.0040), 0.19 rad of the kinematic one."""
     from drake_clamp.experiments.chapter5 import loaded_pose, measure_location, truth_scenario
 
     scenario = truth_scenario(Scenario())
@@ -314,4 +332,4 @@ def test_the_loaded_mean_is_near_a_noise_free_station_run():
     assert run["succeeded"] and run["force_N"].max() > 9.5
     error = np.abs(loaded_pose(scenario, 0.365, run["force_N"]) - run["theta_rad"]).max()
     kinematic = np.abs(kinematic_pose(scenario, 0.365) - run["theta_rad"]).max()
-    assert error < 0.01 and kinematic > 0.15
+    assert error < 0.006 and kinematic > 0.15

@@ -19,9 +19,8 @@ arm's kinematics, as ``MakeClampStation`` seats the tool), tabulated on a 2 mm g
 every location the study asks about (``kinematic_prior_mean``), or ``loaded`` (the default,
 beyond the thesis), a function of F_z and X_w: the joint angles the joint sensor reads with
 the tool seated at X_w and F_z applied with zero shear and torque, from the nominal model
-(``loaded_pose``: the workpiece's nominal tool-frame stiffness in force steps that follow
-the guide's rotation, the arm's inverse kinematics, and on a motor-side sensor the joints'
-own deflection), tabulated every 5 mm and every 0.5 N (``loaded_prior_mean``).  Known in any
+(``loaded_pose``: the nominal beam's large deflection under a follower force, the arm's
+inverse kinematics, and on a motor-side sensor the joints' own deflection), tabulated every 5 mm and every 0.5 N (``loaded_prior_mean``).  Known in any
 real cell without a measurement, neither enters the ground truth's cache key.
 
 Why ``loaded`` (measured on this scenario's noise-free truth, ``pose_map.stopping_std``
@@ -124,7 +123,6 @@ def kinematic_prior_mean(scenario: Scenario, locations_m=None) -> TabulatedPrior
                                             locations, kind="kinematic")
 
 
-LOADED_MAX_STEP_N = 0.25  # the incremental model's force step (0.5 N steps: within 2e-5 rad)
 # The loaded table's location step: its bicubic spline is within 1e-5 rad of ``loaded_pose``
 # off the grid at 2, 5 and 10 mm alike (measured), at 5 mm for 1 s instead of 2.6 s.
 LOADED_GRID_STEP_M = 0.005
@@ -145,15 +143,16 @@ def _solve_near(kinematics: ArmKinematics, target: np.ndarray, q0: np.ndarray) -
 
 
 def loaded_pose(scenario: Scenario, location_m, forces_N, kinematics: ArmKinematics | None = None,
-                max_step_N: float = LOADED_MAX_STEP_N, joint_stiffness=None) -> np.ndarray:
+                model: str = "elastica", joint_stiffness=None) -> np.ndarray:
     """The loaded pose (n, 3) rad at X_w = ``location_m`` for each of ``forces_N``: the joint
     angles the station's joint sensor reads with the tool seated at X_w and the normal force
     F_z applied with zero shear and zero torque, from the nominal model alone (no
     simulation).
 
-    The guide moves by the nominal workpiece's compliance (``loaded_guide_displacement``:
-    ``tool_frame_stiffness`` in force steps of ``max_step_N``, the load following the
-    guide's rotation; ``inf``: linear), the tool with it: the seat's tool pose [x, z, pitch]
+    The guide moves by the nominal workpiece's compliance (``loaded_guide_displacement``, of
+    ``model``: ``linear``, K_wp^-1 [F_z, 0, 0] of ``tool_frame_stiffness``; ``incremental``,
+    the same in force steps that follow the guide's rotation; ``elastica``, the default, the
+    large-deflection beam), the tool with it: the seat's tool pose [x, z, pitch]
     + [P_z, -P_x, P_theta] (z along the tool is world +x, x is world -z, theta_y and the
     pitch both about world y), solved for the link angles by the arm's kinematics.  A
     motor-side sensor (``station.arm.joint_sensor: motor``) also reads the joints' own
@@ -161,14 +160,15 @@ def loaded_pose(scenario: Scenario, location_m, forces_N, kinematics: ArmKinemat
     ``ClampStation.nominal_joint_stiffness`` composes it).  At F_z = 0 it is
     ``kinematic_pose``.  Measured against noise-free station runs of the stiffness-based
     interaction (its settled poses, shear under 0.8 N) at 315 / 365 / 415 mm, to 10.5 N: max
-    error 0.0029 / 0.0071 / 0.0197 rad with 0.25 N steps, 0.0035 / 0.0094 / 0.0248 linear
-    (link-side sensor; the motor side alike), against 0.13-0.29 rad for the kinematic pose."""
+    error 0.0035 / 0.0094 / 0.0248 rad linear, 0.0029 / 0.0071 / 0.0197 incremental, 0.0025
+    / 0.0040 / 0.0062 elastica (link-side sensor; the motor side in
+    ``loaded_guide_displacement``), against 0.13-0.29 rad for the kinematic pose."""
     kinematics = kinematics or ArmKinematics()
     x = float(location_m)
     forces = np.atleast_1d(np.asarray(forces_N, dtype=float)).ravel()
     seat_q = kinematic_pose(scenario, x, kinematics)
     seat = kinematics.tool_pose(seat_q)
-    P = loaded_guide_displacement(scenario.station.beam, x, forces, max_step_N)
+    P = loaded_guide_displacement(scenario.station.beam, x, forces, model)
     motor = scenario.station.arm.joint_sensor == "motor"
     if motor and joint_stiffness is None:
         joint_stiffness = arm_joint_stiffness(kinematics, scenario.station)

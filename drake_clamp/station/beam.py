@@ -144,29 +144,49 @@ def tool_frame_stiffness(config: BeamConfig, tool_location_m: float) -> np.ndarr
     return T_inv.T @ K_guide @ T_inv
 
 
+GRAVITY_M_PER_S2 = 9.81
+LOADED_MODELS = ("linear", "incremental", "elastica")
+
+
 def loaded_guide_displacement(config: BeamConfig, tool_location_m: float, forces_N,
-                              max_step_N: float = 0.25) -> np.ndarray:
+                              model: str = "elastica", max_step_N: float = 0.25,
+                              elements: int = 200) -> np.ndarray:
     """The guide face's displacement P = [z, x, theta_y] (m, m, rad; the tool-contact frame
     of the unloaded guide, as ``tool_frame_stiffness``) under a normal force F_z applied by
-    a tool seated on it, with zero shear and zero torque, at each of ``forces_N`` (n, 3).
+    a tool seated on it, with zero shear and zero torque, at each of ``forces_N`` (n, 3),
+    from the beam's nominal parameters (no simulation).  ``model``:
 
-    The nominal model (``tool_frame_stiffness``) taken in force steps of at most
-    ``max_step_N``: the tool stays normal to the guide, so its force follows the guide's
-    rotation theta_y (a follower load); each step's dF along the deflected normal is
-    [dF cos theta_y, dF sin theta_y, 0] in the unloaded frame, and moves the guide by
-    K_wp^-1 of it.  ``max_step_N`` = inf is the linear model, K_wp^-1 [F_z, 0, 0].  Measured
-    against noise-free station runs (``chapter5.loaded_pose``): at 10 N and X_w = 415 mm the
-    steps take the pose error from 0.025 to 0.020 rad; what is left is the beam's
-    foreshortening, a geometric nonlinearity that no tool-frame stiffness has."""
-    K = tool_frame_stiffness(config, tool_location_m)
+    * ``linear``: K_wp^-1 [F_z, 0, 0] (``tool_frame_stiffness``);
+    * ``incremental``: the same stiffness in force steps of at most ``max_step_N``, each
+      step's dF along the deflected normal (the tool stays normal to the guide, so its force
+      follows the guide's rotation theta_y: [dF cos theta_y, dF sin theta_y, 0] in the
+      unloaded frame);
+    * ``elastica`` (the default): the large-deflection (inextensible Euler-Bernoulli)
+      cantilever of free length L under that follower force at the guide, solved by shooting
+      on theta_y (RK4 over ``elements`` steps, secant iterations), with the beam's own weight
+      above each section (the part above the guide and the guide's mass at the guide, the
+      free length's along it) as the axial load it is, and the mount's axial spring.  It has
+      what a tool-frame stiffness cannot: the beam's foreshortening (the guide drops 5 mm at
+      10 N at 415 mm) and the softening of its weight.
+
+    Measured against noise-free station runs (``chapter5.loaded_pose``, the settled poses of
+    the stiffness-based interaction to 10.5 N, shear under 0.8 N, link-side sensor) at 315 /
+    365 / 415 mm: max pose error 0.0035 / 0.0094 / 0.0248 rad linear, 0.0029 / 0.0071 /
+    0.0197 incremental, 0.0025 / 0.0040 / 0.0062 elastica (motor-side sensor: 0.0038 /
+    0.0098 / 0.0243, 0.0026 / 0.0077 / 0.0196, 0.0020 / 0.0027 / 0.0039)."""
     forces = np.atleast_1d(np.asarray(forces_N, dtype=float)).ravel()
-    out = np.zeros((len(forces), 3))
-    if not np.isfinite(max_step_N):
+    if model not in LOADED_MODELS:
+        raise ValueError(f"loaded model {model!r}: one of {', '.join(LOADED_MODELS)}")
+    if model == "elastica":
+        return _elastica_guide_displacement(config, tool_location_m, forces, elements)
+    K = tool_frame_stiffness(config, tool_location_m)
+    if model == "linear":
         return np.linalg.solve(K, np.vstack([forces, 0 * forces, 0 * forces])).T
+    out = np.zeros((len(forces), 3))
     P, F = np.zeros(3), 0.0
     for k in np.argsort(forces, kind="stable"):  # along the load path, from 0 N
         target = forces[k]
-        steps = max(int(np.ceil(abs(target - F) / max_step_N - 1e-12)), 1) if target != F else 0
+        steps = int(np.ceil(abs(target - F) / max_step_N - 1e-12)) if target != F else 0
         for _ in range(steps):
             dF = (target - F) / steps
             phi = P[2]
@@ -174,3 +194,62 @@ def loaded_guide_displacement(config: BeamConfig, tool_location_m: float, forces
         F = target
         out[k] = P
     return out
+
+
+def _elastica_guide_displacement(config: BeamConfig, tool_location_m: float,
+                                 forces: np.ndarray, elements: int) -> np.ndarray:
+    """See ``loaded_guide_displacement``.  psi(s): the beam's tangent angle from world +z
+    towards +x at arc length s from the clamp; the internal force n(s) = f + the weight above
+    s, f = F [cos psi_L, -sin psi_L] (world x, z) the follower force at the guide, which
+    passes through the beam's axis (it is along the guide's normal, as the face's offset
+    is), so the moment there is 0: EI psi'' = -(n_x cos psi - n_z sin psi), psi'(L) = 0,
+    psi(0) = 0.  Vectorized over the forces."""
+    L = config.free_length_m(tool_location_m)
+    EI = config.bending_rigidity_Nm2
+    e = -(config.thickness_m / 2 + config.guide_thickness_m)  # the face's offset, world x
+    per_m = config.density_kg_per_m3 * config.width_m * config.thickness_m
+    above = (config.length_m - tool_location_m) * per_m + config.guide_mass_kg
+    g = GRAVITY_M_PER_S2
+    F = forces
+    h = L / elements
+
+    def shoot(psi_L):
+        fx, fz = F * np.cos(psi_L), -F * np.sin(psi_L)
+
+        def rhs(y, s):
+            nz = fz - g * (above + per_m * (L - s))
+            return np.array([y[1], (-np.cos(y[0]) * fx + np.sin(y[0]) * nz) / EI])
+
+        y = np.array([psi_L, np.zeros_like(psi_L)])
+        path = [y[0]]
+        for i in range(elements):  # RK4 from the guide (s = L) down to the clamp
+            s = L - i * h
+            k1 = rhs(y, s)
+            k2 = rhs(y - h / 2 * k1, s - h / 2)
+            k3 = rhs(y - h / 2 * k2, s - h / 2)
+            k4 = rhs(y - h * k3, s - h)
+            y = y - h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+            path.append(y[0])
+        return y[0], np.array(path[::-1])
+
+    a = F * L**2 / (2 * EI)  # the linear slope, a first guess
+    b = 0.9 * a + 1e-9
+    ga, gb = shoot(a)[0], shoot(b)[0]
+    for _ in range(50):  # secant on psi(0) = 0
+        if np.all(np.abs(gb) < 1e-13):
+            break
+        step = np.where(np.abs(gb - ga) > 0, gb * (b - a) / np.where(gb != ga, gb - ga, 1.0), 0.0)
+        a, ga, b = b, gb, b - step
+        gb = shoot(b)[0]
+    root, psi = shoot(b)
+    if not np.all(np.abs(root) < 1e-9):
+        raise ValueError(f"the beam's elastica did not converge at X_w = {tool_location_m} m "
+                         f"(forces up to {np.abs(F).max():.3g} N)")
+    weights = np.full(elements + 1, h)
+    weights[0] = weights[-1] = h / 2  # trapezoid rule over the RK4 grid
+    u = weights @ np.sin(psi)  # the guide's axis point along world x
+    shortening = weights @ (1.0 - np.cos(psi))
+    mount = -F * np.sin(b) / config.mount_axial_stiffness_N_per_m  # the slider, world z
+    dx = u + e * (np.cos(b) - 1.0)
+    dz = -shortening + mount - e * np.sin(b)
+    return np.column_stack([dx, -dz, b])
