@@ -666,9 +666,9 @@ class PoseMapConfig:
     55 mm at 10 N at 415 mm, roughly as X_w^3, so about the seat the residual is 0.12-0.29
     rad at 10 N and two locations 100 mm apart interpolate it badly (logs at 315 and 415 mm,
     scored at 365 mm against the noise-free truth: max error 0.028 rad zero, 0.022
-    kinematic, 0.003 loaded, and a max predicted std 0.045 / 0.021 / 0.0008 rad).  About the
-    loaded pose only the model's own error is left to learn (0.003-0.020 rad at 10 N, the
-    beam's foreshortening, which the nominal tool-frame stiffness leaves out).
+    kinematic, 0.004 loaded, and a max predicted std 0.045 / 0.021 / 0.0007 rad).  About the
+    loaded pose only the model's own error is left to learn (0.003-0.006 rad at 10 N, the
+    nominal beam against the station's; ``chapter5`` has the study and what it costs).
 
     ``stopping_std``: the std of Algorithm 4's sigma_bar (Eq. 5.11) and so of its stopping
     rule sigma_bar <= epsilon: ``latent`` (Eq. 5.7, the thesis's: the std of the map's mean)

@@ -20,17 +20,22 @@ every location the study asks about (``kinematic_prior_mean``), or ``loaded`` (t
 beyond the thesis), a function of F_z and X_w: the joint angles the joint sensor reads with
 the tool seated at X_w and F_z applied with zero shear and torque, from the nominal model
 (``loaded_pose``: the nominal beam's large deflection under a follower force, the arm's
-inverse kinematics, and on a motor-side sensor the joints' own deflection), tabulated every 5 mm and every 0.5 N (``loaded_prior_mean``).  Known in any
-real cell without a measurement, neither enters the ground truth's cache key.
+inverse kinematics, and on a motor-side sensor the joints' own deflection), tabulated every
+5 mm and every 0.5 N (``loaded_prior_mean``).  Known in any real cell without a
+measurement, neither enters the ground truth's cache key.
 
-Why ``loaded`` (measured on this scenario's noise-free truth, ``pose_map.stopping_std``
-predictive): the true max error at J = 2 / 3 is 0.024 / 0.004 rad (active) and 0.129 /
-0.212 (linear) about the zero mean, 0.016 / 0.005 and 0.103 / 0.249 about the kinematic
-one, 0.007 / 0.005 and 0.032 / 0.042 about the loaded one; a two-location map (315 and 415
-mm) is 0.028 / 0.022 / 0.003 rad off at 365 mm.  What it costs: from J = 6 on its maps are
-0.004-0.006 rad off where the others are 0.003-0.005, and the linear strategy stops at J = 3
-on a predictive sigma_bar of 0.0085 rad while its true max error is 0.042 (the two
-unmeasured ends of a 315-335 mm map are extrapolated about the model's own 0.02 rad error).
+Why ``loaded`` (measured 2026-12-15: ``pose_map_study``'s learning, replays aside, on the
+default scenario's ground truth, noise-free truth, predictive stopping std): the true max
+error at J = 1 / 2 / 3 is 0.624 / 0.024 / 0.004 rad (active) and 0.624 / 0.129 / 0.212
+(linear) about the zero mean, 0.141 / 0.016 / 0.005 and 0.141 / 0.103 / 0.249 about the
+kinematic one, 0.003 / 0.006 / 0.005 and 0.003 / 0.035 / 0.023 about the loaded one; a
+two-location map (logs at 315 and 415 mm) is 0.028 / 0.022 / 0.004 rad off at 365 mm, with
+a max latent std of 0.045 / 0.021 / 0.0007 rad.  What it does not fix: the linear strategy
+stops at J = 2 (predictive sigma_bar 0.0075 rad) with a true max error of 0.035 rad (its
+315 and 325 mm measurements differ by their trials' variation, and the long X_w length
+scale carries that difference to 415 mm), so the measurement saving is 0% (2 against 2)
+where it is 57% (3 against 7) about the zero mean; the latent std's 2-sigma coverage is
+0.07-0.55.
 
 Every map's X_w length scale is bounded below by the beam's free length at the location
 nearest the clamp (``gp_fit_options``, ``location_length_scale_floor_m``): no shorter
