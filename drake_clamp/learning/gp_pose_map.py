@@ -296,6 +296,18 @@ def _locations(force_N, location_m) -> np.ndarray:
 LENGTH_SCALE_BOUNDS = (5e-2, 1e2)
 
 
+# The white noise level's bounds, in units of the targets' spread (their std, or about a
+# prior mean their RMS): up to 1, noise as large as the targets.  About a prior mean that
+# explains nearly all of the pose (``loaded``) the residual may be mostly noise: the
+# controller's settled shear zig-zags it by +/-0.015 rad from one force step to the next at
+# 20 N (workpiece cfrp-3), 0.5 of its RMS.  With the old upper bound of 0.1 maximum
+# likelihood had to call that signal, at the shortest force length scale (0.5 N), and the
+# map was 0.017 rad off at an unmeasured location where its prior alone was 0.005 off; up to
+# 1 it fits a noise level of 0.5-0.6, a 1.5-3 (15-30 N) force length scale and is 0.004 off.
+# The zero and kinematic maps fit 1e-3 or less and are unchanged.
+NOISE_LEVEL_BOUNDS = (1e-8, 1.0)
+
+
 def location_length_scale_floor_m(clamp_length_m: float, nearest_location_m: float) -> float:
     """The shortest X_w length scale the pose map can physically have (m): the beam's free
     length at the measured location nearest the clamp, L = X_w - clamp length.
@@ -319,7 +331,7 @@ def _kernel(min_location_length_scale_m: float | None = None):
         min(max(lo, min_location_length_scale_m / LOCATION_SCALE_M), hi)
     return (ConstantKernel(1.0, (1e-3, 1e3))
             * RBF(length_scale=[1.0, max(1.0, floor)], length_scale_bounds=[(lo, hi), (floor, hi)])
-            + WhiteKernel(noise_level=1e-4, noise_level_bounds=(1e-8, 1e-1)))
+            + WhiteKernel(noise_level=1e-4, noise_level_bounds=NOISE_LEVEL_BOUNDS))
 
 
 def _white_noise_level(kernel) -> float:
