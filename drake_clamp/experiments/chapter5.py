@@ -28,14 +28,16 @@ Why ``loaded`` (measured 2026-12-15: ``pose_map_study``'s learning, replays asid
 default scenario's ground truth, noise-free truth, predictive stopping std): the true max
 error at J = 1 / 2 / 3 is 0.624 / 0.024 / 0.004 rad (active) and 0.624 / 0.129 / 0.212
 (linear) about the zero mean, 0.141 / 0.016 / 0.005 and 0.141 / 0.103 / 0.249 about the
-kinematic one, 0.003 / 0.006 / 0.005 and 0.003 / 0.035 / 0.023 about the loaded one; a
-two-location map (logs at 315 and 415 mm) is 0.028 / 0.022 / 0.004 rad off at 365 mm, with
-a max latent std of 0.045 / 0.021 / 0.0007 rad.  What it does not fix: the linear strategy
-stops at J = 2 (predictive sigma_bar 0.0075 rad) with a true max error of 0.035 rad (its
-315 and 325 mm measurements differ by their trials' variation, and the long X_w length
-scale carries that difference to 415 mm), so the measurement saving is 0% (2 against 2)
-where it is 57% (3 against 7) about the zero mean; the latent std's 2-sigma coverage is
-0.07-0.55.
+kinematic one, 0.004 / 0.006 / 0.018 and 0.004 / 0.034 / 0.003 about the loaded one, and
+from J = 5 on 0.002-0.003 (active; linear 0.002-0.015) against 0.003-0.005 (zero, active);
+a two-location map (logs at 315 and 415 mm) is 0.028 / 0.022 / 0.004 rad off at 365 mm,
+with a max latent std of 0.045 / 0.021 / 0.0008 rad.  What it does not fix: a map whose
+newest location is its second near another (active J = 3: 315, 415, 405 mm; linear J = 2:
+315, 325 mm) carries the two trials' difference in variation far along the long X_w length
+scale, 0.018 and 0.034 rad off with a predictive 2-sigma coverage of 0.18 and 0.48; the
+linear strategy stops there (J = 2, predictive sigma_bar 0.0086 rad), so the measurement
+saving is 0% (2 against 2) where it is 57% (3 against 7) about the zero mean; the latent
+std's 2-sigma coverage is 0.08-0.59.
 
 Every map's X_w length scale is bounded below by the beam's free length at the location
 nearest the clamp (``gp_fit_options``, ``location_length_scale_floor_m``): no shorter
