@@ -46,7 +46,8 @@ def test_the_kinematic_mean_is_the_station_seated_pose():
         poses.append(seated)
     # Not a constant: 9 cm up the beam moves the elbow and the wrist by about 0.4 rad.
     assert np.ptp(np.array(poses), axis=0).max() > 0.3
-    assert prior_mean(scenario, [0.36, 0.365, 0.37, 0.375]).kind == "loaded"  # the default (issue 18)
+    # the default (issue 18)
+    assert prior_mean(scenario, [0.36, 0.365, 0.37, 0.375]).kind == "loaded"
     scenario.pose_map.prior_mean = "kinematic"
     assert prior_mean(scenario).kind == "kinematic"
     scenario.pose_map.prior_mean = "zero"
@@ -307,7 +308,8 @@ def test_the_loaded_mean_is_the_kinematic_seat_displaced_by_the_nominal_complian
         assert kinematics.tool_pose(q[1]) == pytest.approx(seat + [P[0], -P[1], P[2]], abs=1e-9)
     # The table: at F = 0 the kinematic pose, at the grid nodes and between them loaded_pose.
     mean = loaded_prior_mean(scenario, [0.355, 0.36, 0.365, 0.37, 0.375])
-    assert mean.kind == "loaded" and prior_mean(scenario, [0.355, 0.36, 0.365, 0.37]).kind == "loaded"
+    assert mean.kind == "loaded"
+    assert prior_mean(scenario, [0.355, 0.36, 0.365, 0.37]).kind == "loaded"
     assert mean(0.0, 0.3625) == pytest.approx(kinematic_pose(scenario, 0.3625), abs=1e-6)
     assert mean(F, x) == pytest.approx(loaded_pose(scenario, x, [F], kinematics)[0], abs=1e-9)
     assert mean(4.25, 0.3625) == pytest.approx(loaded_pose(scenario, 0.3625, [4.25])[0], abs=1e-4)

@@ -130,8 +130,9 @@ def kinematic_prior_mean(scenario: Scenario, locations_m=None) -> TabulatedPrior
                                             locations, kind="kinematic")
 
 
-# The loaded table's location step: its bicubic spline is within 1e-5 rad of ``loaded_pose``
-# off the grid at 2, 5 and 10 mm alike (measured), at 5 mm for 1 s instead of 2.6 s.
+# The loaded table's location step: at 5 mm (and 0.5 N) its bicubic spline is within 1e-7
+# rad of ``loaded_pose`` off the grid (measured over 311-419 mm, 0.3-11.3 N); about 2 s to
+# tabulate the default study's 305-425 mm.
 LOADED_GRID_STEP_M = 0.005
 
 

@@ -140,7 +140,8 @@ class TabulatedLoadedPriorMean:
         self.theta_rad = np.asarray(theta_rad, dtype=float).reshape(nx, nf, -1)
         for name, grid in (("locations", self.locations_m), ("forces", self.forces_N)):
             if len(grid) < 4 or np.any(np.diff(grid) <= 0):
-                raise ValueError(f"a tabulated loaded prior mean needs at least 4 increasing {name}")
+                raise ValueError("a tabulated loaded prior mean needs at least 4 increasing "
+                                 f"{name}")
         if not np.all(np.isfinite(self.theta_rad)):
             raise ValueError("a tabulated prior mean must be finite")
         self.kind = str(kind)

@@ -20,8 +20,9 @@ same without a prior mean, is still read), and holds:
   likelihood), and its ``prior_mean`` (``null`` for the thesis's zero mean; else the
   table the GP models the residual about: a ``TabulatedPriorMean`` over X_w, or, from
   version 3, a ``TabulatedLoadedPriorMean`` over (X_w, F_z), which has ``forces_N``; either
-  way the file is self-contained).  A GP is rebuilt from its training samples and hyperparameters with
-  ``optimizer=None``, which reproduces the fitted GP's predictions exactly.
+  way the file is self-contained).  A GP is rebuilt from its training samples and
+  hyperparameters with ``optimizer=None``, which reproduces the fitted GP's predictions
+  exactly.
 
 Errors (a missing, corrupt or foreign file, a location outside the support) raise
 ``PoseMapError``.  No Drake here.
