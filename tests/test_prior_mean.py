@@ -335,3 +335,26 @@ def test_the_loaded_mean_is_near_a_noise_free_station_run():
     error = np.abs(loaded_pose(scenario, 0.365, run["force_N"]) - run["theta_rad"]).max()
     kinematic = np.abs(kinematic_pose(scenario, 0.365) - run["theta_rad"]).max()
     assert error < 0.006 and kinematic > 0.15
+
+
+def test_a_residual_that_is_all_noise_is_fitted_as_noise():
+    # About a prior mean that explains the whole pose, the residual is the measurement's
+    # scatter alone (here 5 mrad, independent): its white-noise level, in units of its RMS,
+    # is about 1.  Bounded at 0.1 the fit called it signal (amplitude 1.3-2.2, noise 1.5-1.9
+    # mrad, the map 0.012 rad off its mean at 325 mm); up to 1 (NOISE_LEVEL_BOUNDS) it is
+    # noise, of about 5 mrad, and the signal's variance a few percent of it.
+    from drake_clamp.learning.gp_pose_map import NOISE_LEVEL_BOUNDS
+
+    assert NOISE_LEVEL_BOUNDS[1] == 1.0
+    rng = np.random.default_rng(3)
+    F = np.tile(FORCES, 2)
+    X = np.repeat([0.315, 0.335], len(FORCES))
+    mean = TabulatedPriorMean.from_function(_mean, np.linspace(0.3, 0.35, 26), kind="kinematic")
+    theta = np.array([_mean(x) for x in X]) + rng.normal(0.0, 0.005, (len(F), 3))
+    gp = GpPoseMap.fit(F, X, theta, prior_mean=mean)
+    assert np.sqrt(gp.noise_variance()) == pytest.approx(0.005, rel=0.3)
+    for model in gp.models:
+        assert model.kernel_.k1.k1.constant_value < 0.1 * model.kernel_.k2.noise_level
+    # and the map stays near its mean between and beyond the data
+    for x in (0.325, 0.345):
+        assert np.abs(gp.predict(FORCES, x)[0] - _mean(x)).max() < 0.005
