@@ -16,8 +16,28 @@ The GP's prior mean (``pose_map.prior_mean``): ``zero``, the thesis's, or ``kine
 (beyond the thesis), the seated pose of the unloaded contact at X_w (``kinematic_pose``:
 the guide's rest pose from the beam's nominal geometry, solved for the joint angles by the
 arm's kinematics, as ``MakeClampStation`` seats the tool), tabulated on a 2 mm grid over
-every location the study asks about (``kinematic_prior_mean``).  Known in any real cell
-without a measurement, it does not enter the ground truth's cache key.
+every location the study asks about (``kinematic_prior_mean``), or ``loaded`` (the default,
+beyond the thesis), a function of F_z and X_w: the joint angles the joint sensor reads with
+the tool seated at X_w and F_z applied with zero shear and torque, from the nominal model
+(``loaded_pose``: the nominal beam's large deflection under a follower force, the arm's
+inverse kinematics, and on a motor-side sensor the joints' own deflection), tabulated every
+5 mm and every 0.5 N (``loaded_prior_mean``).  Known in any real cell without a
+measurement, neither enters the ground truth's cache key.
+
+Why ``loaded`` (measured 2026-12-15: ``pose_map_study``'s learning, replays aside, on the
+default scenario's ground truth, noise-free truth, predictive stopping std): the true max
+error at J = 1 / 2 / 3 is 0.624 / 0.024 / 0.004 rad (active) and 0.624 / 0.129 / 0.212
+(linear) about the zero mean, 0.141 / 0.016 / 0.005 and 0.141 / 0.103 / 0.249 about the
+kinematic one, 0.004 / 0.006 / 0.018 and 0.004 / 0.034 / 0.003 about the loaded one, and
+from J = 5 on 0.002-0.003 (active; linear 0.002-0.015) against 0.003-0.005 (zero, active);
+a two-location map (logs at 315 and 415 mm) is 0.028 / 0.022 / 0.004 rad off at 365 mm,
+with a max latent std of 0.045 / 0.021 / 0.0008 rad.  What it does not fix: a map whose
+newest location is its second near another (active J = 3: 315, 415, 405 mm; linear J = 2:
+315, 325 mm) carries the two trials' difference in variation far along the long X_w length
+scale, 0.018 and 0.034 rad off with a predictive 2-sigma coverage of 0.18 and 0.48; the
+linear strategy stops there (J = 2, predictive sigma_bar 0.0086 rad), so the measurement
+saving is 0% (2 against 2) where it is 57% (3 against 7) about the zero mean; the latent
+std's 2-sigma coverage is 0.08-0.59.
 
 Every map's X_w length scale is bounded below by the beam's free length at the location
 nearest the clamp (``gp_fit_options``, ``location_length_scale_floor_m``): no shorter
@@ -52,12 +72,14 @@ from drake_clamp.experiments.interaction import run_interaction
 from drake_clamp.experiments.replay import (ReplayResult, fastest_acceptable_speed,
                                             feedforward_only, sweep, velocity_limit_speed)
 from drake_clamp.learning.active import learn_pose_map
-from drake_clamp.learning.gp_pose_map import (GpPoseMap, PoseMapAtLocation, TabulatedPriorMean,
+from drake_clamp.learning.gp_pose_map import (GpPoseMap, PoseMapAtLocation,
+                                              TabulatedLoadedPriorMean, TabulatedPriorMean,
                                               location_length_scale_floor_m, station_signature)
 from drake_clamp.learning.profile import SigmoidForceProfile
 from drake_clamp.scenario import START_POSES, Scenario
 from drake_clamp.station.arm import ArmKinematics
-from drake_clamp.station.station import initial_joint_angles
+from drake_clamp.station.beam import loaded_guide_displacement
+from drake_clamp.station.station import arm_joint_stiffness, initial_joint_angles
 from drake_clamp.systems.pose_map_source import GpPoseMapTrajectorySource
 
 
@@ -90,14 +112,14 @@ def kinematic_pose(scenario: Scenario, location_m, kinematics: ArmKinematics | N
                                 "pose_map.prior_mean")
 
 
-def prior_grid_m(scenario: Scenario) -> np.ndarray:
-    """The locations the kinematic prior mean is tabulated at: every 2 mm over the candidates,
-    the evaluation locations and the replay location, 10 mm beyond either end."""
+def prior_grid_m(scenario: Scenario, step_m: float = PRIOR_GRID_STEP_M) -> np.ndarray:
+    """The locations the prior mean is tabulated at: every ``step_m`` (2 mm) over the
+    candidates, the evaluation locations and the replay location, 10 mm beyond either end."""
     c = scenario.pose_map
     every = candidates_m(scenario) + evaluation_m(scenario) + [c.replay_location_m]
     lo, hi = min(every) - PRIOR_GRID_MARGIN_M, max(every) + PRIOR_GRID_MARGIN_M
-    n = int(np.ceil((hi - lo) / PRIOR_GRID_STEP_M - 1e-9)) + 1
-    return lo + PRIOR_GRID_STEP_M * np.arange(n)
+    n = int(np.ceil((hi - lo) / step_m - 1e-9)) + 1
+    return lo + step_m * np.arange(n)
 
 
 def kinematic_prior_mean(scenario: Scenario, locations_m=None) -> TabulatedPriorMean:
@@ -108,23 +130,113 @@ def kinematic_prior_mean(scenario: Scenario, locations_m=None) -> TabulatedPrior
                                             locations, kind="kinematic")
 
 
-def prior_mean(scenario: Scenario) -> TabulatedPriorMean | None:
-    """The GP's prior mean for ``pose_map.prior_mean``: None (zero) or the kinematic one."""
-    return kinematic_prior_mean(scenario) if scenario.pose_map.prior_mean == "kinematic" else None
+# The loaded table's location step: at 5 mm (and 0.5 N) its bicubic spline is within 1e-7
+# rad of ``loaded_pose`` off the grid (measured over 311-419 mm, 0.3-11.3 N); about 2 s to
+# tabulate the default study's 305-425 mm.
+LOADED_GRID_STEP_M = 0.005
+
+
+def _solve_near(kinematics: ArmKinematics, target: np.ndarray, q0: np.ndarray) -> np.ndarray:
+    """Inverse kinematics started from ``q0`` (the neighbouring pose along the load path);
+    ``ArmKinematics.solve_pose`` where that does not converge."""
+    from scipy.optimize import least_squares
+
+    plant = kinematics.plant
+    lower, upper = plant.GetPositionLowerLimits(), plant.GetPositionUpperLimits()
+    result = least_squares(lambda q: kinematics.tool_pose(q) - target, np.clip(q0, lower, upper),
+                           bounds=(lower, upper), xtol=1e-15, ftol=1e-15, gtol=1e-15)
+    if np.abs(kinematics.tool_pose(result.x) - target).max() < 1e-9 and result.x[1] > 0:
+        return result.x
+    return kinematics.solve_pose(target)
+
+
+def loaded_pose(scenario: Scenario, location_m, forces_N, kinematics: ArmKinematics | None = None,
+                model: str = "elastica", joint_stiffness=None) -> np.ndarray:
+    """The loaded pose (n, 3) rad at X_w = ``location_m`` for each of ``forces_N``: the joint
+    angles the station's joint sensor reads with the tool seated at X_w and the normal force
+    F_z applied with zero shear and zero torque, from the nominal model alone (no
+    simulation).
+
+    The guide moves by the nominal workpiece's compliance (``loaded_guide_displacement``, of
+    ``model``: ``linear``, K_wp^-1 [F_z, 0, 0] of ``tool_frame_stiffness``; ``incremental``,
+    the same in force steps that follow the guide's rotation; ``elastica``, the default, the
+    large-deflection beam), the tool with it: the seat's tool pose [x, z, pitch]
+    + [P_z, -P_x, P_theta] (z along the tool is world +x, x is world -z, theta_y and the
+    pitch both about world y), solved for the link angles by the arm's kinematics.  A
+    motor-side sensor (``station.arm.joint_sensor: motor``) also reads the joints' own
+    deflection under the load, K_theta^-1 J^T [F_z, 0, 0] (``arm_joint_stiffness``, as
+    ``ClampStation.nominal_joint_stiffness`` composes it).  At F_z = 0 it is
+    ``kinematic_pose``.  Measured against noise-free station runs of the stiffness-based
+    interaction (its settled poses, shear under 0.8 N) at 315 / 365 / 415 mm, to 10.5 N: max
+    error 0.0035 / 0.0094 / 0.0248 rad linear, 0.0029 / 0.0071 / 0.0197 incremental, 0.0025
+    / 0.0040 / 0.0062 elastica (link-side sensor; the motor side in
+    ``loaded_guide_displacement``), against 0.13-0.29 rad for the kinematic pose."""
+    kinematics = kinematics or ArmKinematics()
+    x = float(location_m)
+    forces = np.atleast_1d(np.asarray(forces_N, dtype=float)).ravel()
+    seat_q = kinematic_pose(scenario, x, kinematics)
+    seat = kinematics.tool_pose(seat_q)
+    P = loaded_guide_displacement(scenario.station.beam, x, forces, model)
+    motor = scenario.station.arm.joint_sensor == "motor"
+    if motor and joint_stiffness is None:
+        joint_stiffness = arm_joint_stiffness(kinematics, scenario.station)
+    out = np.empty((len(forces), 3))
+    q = seat_q
+    for k in np.argsort(np.abs(forces), kind="stable"):  # warm starts outward from 0 N
+        q = seat_q if forces[k] == 0 else _solve_near(
+            kinematics, seat + np.array([P[k, 0], -P[k, 1], P[k, 2]]), q)
+        out[k] = q
+        if motor:
+            out[k] = q + kinematics.jacobian(q).T @ np.array([forces[k], 0.0, 0.0]) \
+                / np.asarray(joint_stiffness, dtype=float)
+    return out
+
+
+def loaded_force_grid_N(scenario: Scenario) -> np.ndarray:
+    """The forces the loaded prior mean is tabulated at: 0 to 1.5 times the stiffness target
+    every ``pose_map.normal_force_increment_N`` (beyond it, linear)."""
+    step = scenario.pose_map.normal_force_increment_N
+    top = 1.5 * scenario.stiffness.target_normal_force_N
+    return step * np.arange(int(np.ceil(top / step - 1e-9)) + 1)
+
+
+def loaded_prior_mean(scenario: Scenario, locations_m=None) -> TabulatedLoadedPriorMean:
+    """``loaded_pose`` tabulated at ``locations_m`` (default ``prior_grid_m`` every
+    ``LOADED_GRID_STEP_M``) times ``loaded_force_grid_N``."""
+    kinematics = ArmKinematics()
+    locations = (prior_grid_m(scenario, LOADED_GRID_STEP_M) if locations_m is None
+                 else np.asarray(locations_m, dtype=float))
+    forces = loaded_force_grid_N(scenario)
+    stiffness = (arm_joint_stiffness(kinematics, scenario.station)
+                 if scenario.station.arm.joint_sensor == "motor" else None)
+    table = np.array([loaded_pose(scenario, x, forces, kinematics, joint_stiffness=stiffness)
+                      for x in locations])
+    return TabulatedLoadedPriorMean(locations, forces, table, kind="loaded")
+
+
+def prior_mean(scenario: Scenario, locations_m=None):
+    """The GP's prior mean for ``pose_map.prior_mean``: None (zero), the kinematic one or the
+    loaded one, tabulated at ``locations_m`` (default ``prior_grid_m``)."""
+    kind = scenario.pose_map.prior_mean
+    if kind == "kinematic":
+        return kinematic_prior_mean(scenario, locations_m)
+    if kind == "loaded":
+        return loaded_prior_mean(scenario, locations_m)
+    return None
 
 
 def gp_fit_options(scenario: Scenario, locations_m, prior_locations_m=None) -> dict:
     """``GpPoseMap.fit``'s keyword arguments for a map over ``locations_m`` (m) on this
-    station: the prior mean of ``pose_map.prior_mean`` (the kinematic one tabulated every 2 mm
-    over ``prior_locations_m``, default ``locations_m``, 10 mm beyond either end) and the X_w
+    station: the prior mean of ``pose_map.prior_mean`` (the kinematic one tabulated every 2 mm,
+    the loaded one every 5 mm, over ``locations_m`` and ``prior_locations_m``, 10 mm beyond
+    either end) and the X_w
     length-scale floor, the beam's free length at the location of either set nearest the
     clamp (``location_length_scale_floor_m``)."""
     every = [float(x) for x in locations_m] + [float(x) for x in (prior_locations_m or [])]
-    mean = None
-    if scenario.pose_map.prior_mean == "kinematic":
-        lo, hi = min(every) - PRIOR_GRID_MARGIN_M, max(every) + PRIOR_GRID_MARGIN_M
-        n = int(np.ceil((hi - lo) / PRIOR_GRID_STEP_M - 1e-9)) + 1
-        mean = kinematic_prior_mean(scenario, lo + PRIOR_GRID_STEP_M * np.arange(n))
+    step = LOADED_GRID_STEP_M if scenario.pose_map.prior_mean == "loaded" else PRIOR_GRID_STEP_M
+    lo, hi = min(every) - PRIOR_GRID_MARGIN_M, max(every) + PRIOR_GRID_MARGIN_M
+    n = int(np.ceil((hi - lo) / step - 1e-9)) + 1
+    mean = prior_mean(scenario, lo + step * np.arange(n))
     floor = location_length_scale_floor_m(scenario.station.beam.clamp_length_m, min(every))
     return {"prior_mean": mean, "min_location_length_scale_m": floor}
 
