@@ -23,13 +23,17 @@ drake-clamp learn --config "$HERE/diagrams/heuristic_chapter3.yaml" --out "$OUT/
 run drake-clamp compare-stiffness --out "$OUT/chapter4_link" --json "$OUT/compare_stiffness_link.json"
 run drake-clamp compare-stiffness --config "$HERE/diagrams/joint_sensor_motor.yaml" \
     --out "$OUT/chapter4_motor" --json "$OUT/compare_stiffness_motor.json"
+# Chapter 4: how the true K_m changes along a clamping (the filter's process noise).
+run python "$HERE/examples/stiffness_drift.py" | tee "$OUT/stiffness_drift.md"
 # Chapter 5, the latency table and the workpiece table.
 run drake-clamp pose-map --out "$OUT/chapter5" --json "$OUT/pose_map.json"
+run python "$HERE/examples/prior_mean_study.py" --truth "$OUT/chapter5/ground_truth.npz" \
+    --json "$OUT/prior_mean_study.json"
 # Against what practitioners use: admittance control, map + admittance, the time-optimal bound.
 run drake-clamp compare-control --out "$OUT/control" --json "$OUT/compare_control.json"
 run python "$HERE/examples/trial_spread.py" | tee "$OUT/trial_spread.txt"
 run python "$HERE/examples/latency_sensitivity.py" --json "$OUT/latency.json"
-run python "$HERE/examples/workpiece_range.py" --out "$OUT/workpieces.md"
+run python "$HERE/examples/workpiece_range.py" --heuristic --out "$OUT/workpieces.md"
 # Parameter sweeps: both variants of Algorithm 3 against the beam's thickness.
 run drake-clamp sweep --run stiffness --param station.beam.thickness_m --values 0.0025,0.00315,0.004,0.005 \
     --param stiffness.variant --values joint_by_joint,synchronized --out "$OUT/sweep_thickness" \
