@@ -365,9 +365,12 @@ def _explain_stiffness(head, reason, channel, c, limits, deltas, w, dq, trip, co
                                 / (2 * max(rise, 1e-9)), 0.05)
             if smaller >= 0.05:
                 return text + f"; try stiffness.normal_force_increment_N <= {smaller:g}"
-        return (text + " where it planned to bring F_x and T_y to zero: the probes' estimate of "
-                "K does not hold here; try stiffness.probes_per_joint > "
-                f"{c.probes_per_joint} or a longer free length (station.tool_location_m)")
+        estimate = "the probes' estimate of K" if c.filter == "elementwise" else \
+            "the Kalman-filtered K (probes and every move since)"
+        return (text + f" where it planned to bring F_x and T_y to zero: {estimate} did not "
+                "predict this move; try a smaller stiffness.normal_force_increment_N, "
+                f"stiffness.probes_per_joint > {c.probes_per_joint} or a longer free length "
+                "(station.tool_location_m)")
     if reason.startswith(("no convergence", "not finished")):
         changes = np.array(deltas.get("correction", []) or [np.zeros(3)])
         over = [k for k, thr in ((1, c.shear_threshold_N), (2, c.torque_threshold_Nm))
