@@ -67,7 +67,7 @@ class StiffnessEstimator(LeafSystem):
     Discrete state: ``progress`` (``EstimatorState``: records ``seen`` after the first,
     ``initialized`` 0/1, filter ``updates`` after the start), ``previous`` (the last record
     read, a ``Record``), K (9), P (81, row-major 9 x 9), Q (9: the elementwise filter's
-    Eq. 4.12 variance; the matrix filter keeps s_r^2 in its first three) and the probes
+    Eq. 4.12 variance), s^2 (3: the matrix filter's residual variances) and the probes
     (``MAX_PROBES`` x [dW, dtheta, joint])."""
 
     def __init__(self, probe_records: int, min_measured_move_rad: float, variance_floor,
@@ -86,22 +86,25 @@ class StiffnessEstimator(LeafSystem):
         self._matrix = filter == "matrix"
         self._process_per_N = np.asarray(process_noise_per_N, dtype=float)
         self._accuracy, self._resolution = (np.asarray(x, dtype=float) for x in sensor_noise)
-        K0 = P0 = np.zeros(9) if prior is None else None
+        K0, P0 = np.zeros(9), np.zeros((9, 9))
         if prior is not None:
-            K0, P0 = np.asarray(prior[0], dtype=float).ravel(), np.asarray(prior[1], dtype=float)
+            K0 = np.asarray(prior[0], dtype=float).ravel()
+            P0 = np.asarray(prior[1], dtype=float).reshape(9, 9)
         self._record = self.DeclareVectorInputPort("record", RECORD_SIZE)
         self._progress = self.DeclareDiscreteState(
             np.array([0.0, 0.0 if prior is None else 1.0, 0.0]))
         self._previous = self.DeclareDiscreteState(NO_RECORD)
         self._K = self.DeclareDiscreteState(K0)
-        self._P = self.DeclareDiscreteState(np.zeros(81) if prior is None else P0.ravel())
+        self._P = self.DeclareDiscreteState(P0.ravel())
         self._Q = self.DeclareDiscreteState(9)
+        self._residual = self.DeclareDiscreteState(3)
         self._buffer = self.DeclareDiscreteState(7 * MAX_PROBES)
-        self._variance = self.DeclareDiscreteState(np.diag(P0.reshape(9, 9)).copy()
-                                                   if prior is not None else np.zeros(9))
         self.DeclarePeriodicDiscreteUpdateEvent(period_s, 0.0, self._update)
         self.DeclareStateOutputPort("stiffness_estimate", self._K)
-        self.DeclareStateOutputPort("stiffness_variance", self._variance)
+        self.DeclareVectorOutputPort("stiffness_variance", 9, self._calc_variance)
+
+    def _calc_variance(self, context, output):
+        output.SetFromVector(np.diag(context.get_discrete_state(self._P).value().reshape(9, 9)))
 
     def updates(self, context) -> int:
         """Filter updates after the start (the probes or the prior)."""
@@ -121,6 +124,7 @@ class StiffnessEstimator(LeafSystem):
         k = discrete_state.get_mutable_value(self._K)
         P = discrete_state.get_mutable_value(self._P).reshape(9, 9)
         Q = discrete_state.get_mutable_value(self._Q)
+        residual = discrete_state.get_mutable_value(self._residual)
         buffer = discrete_state.get_mutable_value(self._buffer).reshape(MAX_PROBES, 7)
         dW, dtheta = r[WRENCH] - previous[WRENCH], r[THETA] - previous[THETA]
         seen = int(progress.seen)
@@ -131,12 +135,12 @@ class StiffnessEstimator(LeafSystem):
             joint = next(iter(columns), -1)
             buffer[seen] = np.concatenate([dW, dtheta, [joint]])
             if progress.seen == self._probes:
-                k[:], P[:], Q[:] = self._initial(buffer[:self._probes])
+                k[:], P[:], Q[:], residual[:] = self._initial(buffer[:self._probes])
                 progress.initialized = 1.0
         elif self._matrix:
             if np.max(np.abs(dtheta)) >= self._min_move:
                 noise = wrench_noise_std(self._accuracy, self._resolution, r[WRENCH])
-                R = Q[:3] + 2.0 * noise**2
+                R = residual + 2.0 * noise**2
                 W = process_noise(k, self._process_per_N, dW[0])
                 k[:], P[:] = matrix_kalman_update(k, P, dW, dtheta, R, W)
                 progress.updates += 1
@@ -148,21 +152,20 @@ class StiffnessEstimator(LeafSystem):
                     e = 3 * row + joint
                     K[row, joint], P[e, e] = kalman_update(K[row, joint], P[e, e], y[row], Q[e])
                 progress.updates += 1
-        discrete_state.get_mutable_value(self._variance)[:] = np.diag(P)
 
     def _initial(self, probes):
-        """(K, P, Q) from the buffered probes, NaN where they give no estimate."""
+        """(K, P, Q, s^2) from the buffered probes, NaN where they give no estimate."""
         dW, dtheta, joints = probes[:, :3], probes[:, 3:6], probes[:, 6]
         try:
             if self._matrix:
                 K0, P0, R = least_squares_estimate(dW, dtheta, np.zeros(3))
-                return K0.ravel(), P0, np.concatenate([R, np.zeros(6)])
+                return K0.ravel(), P0, np.zeros(9), R
             measured = joints >= 0
             samples = dW[measured] / dtheta[measured, joints[measured].astype(int)][:, None]
             K0, sigma2 = initial_estimate(samples, joints[measured], self._floor)
-            return K0.ravel(), np.diag(sigma2.ravel()), sigma2.ravel()
+            return K0.ravel(), np.diag(sigma2.ravel()), sigma2.ravel(), np.zeros(3)
         except ValueError:  # a joint's probes never moved it: no estimate (NaN)
-            return np.full(9, np.nan), np.full((9, 9), np.nan), np.full(9, np.nan)
+            return np.full(9, np.nan), np.full((9, 9), np.nan), np.full(9, np.nan), np.full(3, np.nan)
 
 
 # ---- the controller ------------------------------------------------------------------------
