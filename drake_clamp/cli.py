@@ -96,6 +96,13 @@ def _check_options(args, scenario) -> None:
     from drake_clamp.report.output import check_output_dir, check_output_file, prepare_report_dir
     if getattr(args, "trials", None) is not None and args.trials < 2:
         raise OptionError(f"--trials: must be at least 2, for a standard deviation (got {args.trials})")
+    if getattr(args, "heuristic_trials", None) is not None and args.heuristic_trials < 1:
+        raise OptionError(f"--heuristic-trials: must be at least 1 (got {args.heuristic_trials})")
+    if args.command == "fidelity":
+        from drake_clamp.experiments.fidelity import EFFECT_NAMES
+        args.effects = args.effects or EFFECT_NAMES
+        from drake_clamp.station.station import check_reach
+        check_reach(scenario)  # the GP's measured locations and 355 mm
     if getattr(args, "repeats", None) is not None and args.repeats < 1:
         raise OptionError(f"--repeats: must be at least 1 (got {args.repeats})")
     if args.json:
@@ -173,6 +180,9 @@ def run(args, scenario) -> tuple[dict | None, int]:
         return jobs.pose_map(scenario, Path(args.out), args.backend_spec), 0
     if command == "sweep":
         return jobs.sweep(args.plan, Path(args.out), args.backend_spec), 0
+    if command == "fidelity":
+        return jobs.fidelity(scenario, Path(args.out), args.effects, args.heuristic_trials,
+                             args.backend_spec), 0
     if command == "reproduce":
         log = jobs.read_learned_log(Path(args.from_dir))
         return jobs.reproduce(scenario, log, Path(args.out or args.from_dir)), 0
@@ -187,6 +197,17 @@ def run(args, scenario) -> tuple[dict | None, int]:
                                     backend=args.backend_spec), 0
     _finish_meshcat(args, meshcat)
     return summary, status
+
+
+def _effect_names(text: str) -> tuple[str, ...]:
+    """``--effects``: comma-separated names from ``experiments.fidelity.EFFECT_NAMES``."""
+    from drake_clamp.experiments.fidelity import EFFECT_NAMES
+    names = tuple(n.strip() for n in text.split(",") if n.strip())
+    unknown = [n for n in names if n not in EFFECT_NAMES]
+    if unknown or not names:
+        raise argparse.ArgumentTypeError(
+            f"unknown effect {', '.join(unknown) or '(none given)'}; known: {', '.join(EFFECT_NAMES)}")
+    return names
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -262,6 +283,16 @@ def build_parser() -> argparse.ArgumentParser:
                    "field (default: duration_s for learn and stiffness, fastest_acceptable_speed "
                    "for reproduce, active.fastest_acceptable_speed for pose-map)")
     p.add_argument("--out", default="sweep", help="folder for sweep.json, sweep.md and the plot")
+    campaign_options(p)
+    p = add("fidelity", "the arm and the F/T sensor as their makers document them: each "
+            "effect alone at three sizes, the defaults and all together, against the fastest "
+            "acceptable replays, the heuristic's iterations at about 1 N and the threshold "
+            "procedure")
+    p.add_argument("--out", default="fidelity", help="folder for fidelity.md and fidelity.json")
+    p.add_argument("--effects", type=_effect_names, metavar="NAME,...",
+                   help="only these effects' rows (default: every effect)")
+    p.add_argument("--heuristic-trials", type=int, default=3, metavar="N",
+                   help="seeded trials of the heuristic at about 1 N per row (default 3)")
     campaign_options(p)
     p = add("bench", "real-time factor of the station alone and with a Python controller")
     p.add_argument("--repeats", type=int, default=3, help="runs of each (the median is kept)")

@@ -281,8 +281,10 @@ class ArmConfig:
     profile, as Kinova's trajectory generator does; 2 rad/s^2 is our choice (the thesis does
     not state it): a 0.04 rad move then takes 0.3 s instead of jumping at full speed, which
     would shake the beam with 30 N shear spikes.  The command
-    period is that of the arm's 100 Hz API.  ``encoder_resolution_rad``: a 16-bit absolute
-    encoder (2 pi / 65536); our assumption, the thesis does not state it.
+    period is that of the arm's 100 Hz API.  ``encoder_counts_per_turn``: Kinova's published
+    resolution of the joint position sensors, 3,686,400 counts per turn on the KA-75+
+    actuators (shoulder, elbow) and 2,534,400 on the KA-58 (wrist) (kinova-ros issue 243);
+    0 reads the angle exactly.
     ``joint_damping_ratio``: of each servo about its own joint inertia at the initial pose.
 
     ``joint_sensor``: where the joint-angle sensor sits, for every chapter alike (what the
@@ -308,6 +310,32 @@ class ArmConfig:
     position moves are synchronized: every joint of a move starts and stops together (each
     joint's speed and acceleration limits scaled down to the slowest joint's duration), the
     synchronous point-to-point move of industrial controllers.
+
+    The arm interface as Kinova documents it (kinova-ros README and issues; see
+    ``drake-clamp fidelity`` for what each does to the figures):
+
+    * ``command_streaming_rate_hz``: the rate at which commands reach the arm.  The arm's
+      DSP executes one command per 10 ms cycle (``command_period_s``) from a first-in,
+      first-out buffer of ``command_buffer_size`` entries (2000, kinova-ros README).  At
+      exactly 100 Hz, Kinova's requirement and what the station's controllers do, one command
+      arrives each cycle.  Slower, some cycles find the buffer empty and the joint does not
+      move that cycle (velocity commands: "the robot will not be able to achieve the
+      requested velocity"; position commands: the set-point holds).  Faster, the buffer
+      fills and the arm keeps moving after the commands stop; a full buffer drops new
+      commands.  A streaming rate other than 100 Hz is a user's error, not a property of the
+      arm: the default is 100 Hz and the study shows what 90 and 110 Hz do.
+    * ``velocity_deadband_rad_per_s``: a joint velocity command smaller than this produces
+      no motion.  Kinova's users report a deadband for Cartesian velocity commands (below
+      about 0.03 m/s or 0.2 rad/s, kinova-ros issue 205); no joint-level figure is
+      published, so the value is an assumption, off (0) by default.
+    * ``joint_coulomb_friction_Nm``, ``joint_breakaway_friction_ratio``,
+      ``joint_stribeck_velocity_rad_per_s``, ``joint_viscous_friction_Nm_s_per_rad``:
+      friction in the harmonic drives, which the position servo leaves uncompensated
+      (kinova-ros issue 423 reports its effect, not its size).  The joint sticks while the
+      servo's torque minus the load stays below the breakaway torque (ratio x Coulomb); in
+      motion the friction falls to the Coulomb level over the Stribeck velocity (stick-slip),
+      plus the viscous term.  Kinova publishes no friction figures: all sizes are
+      assumptions, off (0) by default.
     """
 
     tool_stiffness_normal_N_per_mm: float = positive(5.17)
@@ -319,13 +347,34 @@ class ArmConfig:
         factory=lambda: [0.628, 0.628, 0.838], length3=PER_JOINT)
     joint_acceleration_limit_rad_per_s2: float = positive(2.0)
     command_period_s: float = positive(0.01)
-    encoder_resolution_rad: float = non_negative(2.0 * math.pi / 65536.0)
+    encoder_counts_per_turn: list[float] = non_negative(
+        factory=lambda: [3686400.0, 3686400.0, 2534400.0], length3=PER_JOINT)
     joint_sensor: str = choice(JOINT_SENSORS, "link")
     command_latency_s: float = non_negative(0.01)
     velocity_time_constant_s: list[float] = non_negative(
         factory=lambda: [0.04, 0.04, 0.027], length3=PER_JOINT)
+    command_streaming_rate_hz: float = positive(100.0)
+    command_buffer_size: int = integer(2000, minimum=1)
+    velocity_deadband_rad_per_s: float = non_negative(0.0)
+    joint_coulomb_friction_Nm: list[float] = non_negative(
+        factory=lambda: [0.0, 0.0, 0.0], length3=PER_JOINT)
+    joint_breakaway_friction_ratio: float = positive(1.5)
+    joint_stribeck_velocity_rad_per_s: float = positive(0.01)
+    joint_viscous_friction_Nm_s_per_rad: list[float] = non_negative(
+        factory=lambda: [0.0, 0.0, 0.0], length3=PER_JOINT)
+
+    def encoder_resolution_rad(self) -> list[float]:
+        """Per joint, 2 pi / counts per turn (rad; 0 where the angle is read exactly)."""
+        return [2.0 * math.pi / c if c > 0 else 0.0 for c in self.encoder_counts_per_turn]
+
+    def has_joint_friction(self) -> bool:
+        return any(self.joint_coulomb_friction_Nm) or any(self.joint_viscous_friction_Nm_s_per_rad)
 
     def check(self, scenario, prefix: str) -> None:
+        if self.joint_breakaway_friction_ratio < 1.0:
+            raise ScenarioError(f"{prefix}joint_breakaway_friction_ratio",
+                                f"must be >= 1: the breakaway torque is at least the Coulomb "
+                                f"friction (got {self.joint_breakaway_friction_ratio})")
         steps = self.command_latency_s / self.command_period_s
         if abs(steps - round(steps)) > 1e-6:
             raise ScenarioError(f"{prefix}command_latency_s",
@@ -337,19 +386,32 @@ class ArmConfig:
 class SensorConfig:
     """The ATI Mini45 F/T sensor, reporting [F_z, F_x, T_y] in the tool-contact frame.
 
-    Noise model (our choice, documented): white Gaussian noise per channel with standard
-    deviation sigma = sqrt((a * |w| / 1.96)^2 + (r / sqrt(12))^2).  ``accuracy_95_fraction``
-    is the thesis's accuracy (1.00%, 1.25%, 1.50% at 95% confidence, section 4.1.1), read as
-    a fraction of the reading; ``resolution`` is the Mini45's published resolution
-    (1/16 N, 1/16 N, 1/752 N m), which sets a floor so that the sensor is not noise-free at
-    zero load.  The sensor is tared (its offset removed) at ``tare_time_s``, before any
-    controller moves, as one does on the real robot.
+    The sensor as ATI specifies it:
+
+    * ``accuracy_95_fraction``: the accuracy the thesis quotes (1.00%, 1.25%, 1.50% at 95%
+      confidence, section 4.1.1), which ATI states as a fraction of ``full_scale`` and which
+      is largely systematic: a calibration error of the individual sensor, constant over a
+      campaign.  The station draws one 3x3 error matrix E per ``calibration_seed`` (the
+      sensor's serial number, held across every trial of a campaign) and reports
+      (I + E) w; E_ij is Gaussian with standard deviation a_i FS_i / (1.96 FS_j sqrt(3)),
+      so that under a full-scale load on all three channels the error of channel i is
+      within a_i FS_i at 95% (``calibration_error_matrix``).
+    * ``full_scale``: the Mini45's SI-145-5 calibration, 290 N (F_z), 145 N (F_x), 5 N m
+      (T_y), the calibration whose resolution is ``resolution``.
+    * ``resolution``: ATI's resolution for that calibration (1/16 N, 1/16 N, 1/752 N m);
+      the sensor's white noise has this standard deviation on every channel.
+    * The sensor is tared (its offset removed) at ``tare_time_s``, before any controller
+      moves, as one does on the real robot: on its own noisy reading, so the tare's noise
+      stays in every later reading.
     """
 
     accuracy_95_fraction: list[float] = non_negative(
         factory=lambda: [0.0100, 0.0125, 0.0150], length3=PER_CHANNEL)
+    full_scale: list[float] = positive(
+        factory=lambda: [290.0, 145.0, 5.0], length3=PER_CHANNEL)
     resolution: list[float] = non_negative(
         factory=lambda: [1 / 16, 1 / 16, 1 / 752], length3=PER_CHANNEL)
+    calibration_seed: int = integer(0, minimum=0)
     sample_period_s: float = positive(0.01)
     tare_time_s: float = non_negative(0.1)
     seed: int = integer(0, minimum=0)

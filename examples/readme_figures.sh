@@ -12,7 +12,7 @@ run() { echo "== $*"; "$@"; }
 run drake-clamp calibrate --json "$OUT/calibrate.json"
 run drake-clamp push --json "$OUT/push.json"
 run drake-clamp bench --repeats 5 --json "$OUT/bench.json"
-run python "$HERE/examples/fidelity_study.py" > "$OUT/fidelity.md"
+run python "$HERE/examples/discretization_study.py" > "$OUT/discretization.md"
 # Chapter 3: learning at the defaults, the replays, and chapter 3's own thresholds (this
 # run fails by design: exit status 1 is expected and reported in its JSON).
 run drake-clamp learn --out "$OUT/chapter3" --json "$OUT/learn.json"

@@ -36,5 +36,9 @@ def learned_4N():
 
 @pytest.fixture(scope="session")
 def contact_stiffness():
-    """The tool-frame contact stiffness dW/dP (3x3) of the default station at X_w = 415 mm."""
-    return tool_contact_stiffness(Scenario())
+    """The tool-frame contact stiffness dW/dP (3x3) of the default station at X_w = 415 mm,
+    read by a sensor without calibration error (the physics; a real sensor's error E makes
+    the measured matrix (I + E) K, off symmetric by up to a few percent)."""
+    scenario = Scenario()
+    scenario.station.sensor.accuracy_95_fraction = [0.0, 0.0, 0.0]
+    return tool_contact_stiffness(scenario)

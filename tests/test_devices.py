@@ -10,9 +10,9 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.primitives import DiscreteTimeDelay
 
 from drake_clamp.station.devices import (ArmInterface, StationObserver, StationSensors,
-                                         contact_wrench_map,
+                                         calibration_error_matrix, contact_wrench_map,
                                          deadband_step, quantize, rate_limit_step,
-                                         wrench_noise_std)
+                                         streamed_arrivals, velocity_deadband)
 
 
 def _update(system, context):
@@ -21,9 +21,10 @@ def _update(system, context):
 
 
 def _arm(interface="position", latency_steps=0, min_move=0.0, limit=(1e9, 1e9, 1e9),
-         accel=1e9, tau=(0.0, 0.0, 0.0), q0=(0.0, 0.0, 0.0), dt=0.01):
+         accel=1e9, tau=(0.0, 0.0, 0.0), q0=(0.0, 0.0, 0.0), dt=0.01, rate=None, buffer=2000,
+         velocity_deadband=0.0):
     arm = ArmInterface(interface, np.asarray(q0, dtype=float), dt, latency_steps, limit, tau,
-                       min_move, accel)
+                       min_move, accel, rate, buffer, velocity_deadband)
     return arm, arm.CreateDefaultContext()
 
 
@@ -170,11 +171,106 @@ def test_encoder_rounds_to_resolution():
     assert np.array_equal(quantize([0.12345], 0.0), [0.12345])
 
 
-def test_noise_std_by_hand():
-    std = wrench_noise_std([0.0100, 0.0125, 0.0150], [1 / 16, 1 / 16, 1 / 752], [10.0, 0.0, -0.2])
-    assert std[0] == pytest.approx(np.hypot(0.1 / 1.96, (1 / 16) / np.sqrt(12)))
-    assert std[1] == pytest.approx((1 / 16) / np.sqrt(12))
-    assert std[2] == pytest.approx(np.hypot(0.003 / 1.96, (1 / 752) / np.sqrt(12)))
+def test_encoder_rounds_each_joint_to_its_own_resolution():
+    # Kinova's KA-75+ (3,686,400 counts per turn) and KA-58 (2,534,400).
+    r = [2 * np.pi / 3686400, 2 * np.pi / 3686400, 2 * np.pi / 2534400]
+    q = quantize([0.1, 0.1, 0.1], r)
+    assert np.all(np.abs(q - 0.1) <= np.asarray(r) / 2 + 1e-15)
+    assert np.allclose(q / r, np.rint(q / r), atol=1e-6)
+    assert q[0] != q[2]  # a different grid on the wrist
+
+
+def test_a_velocity_command_under_the_deadband_does_not_move_the_joint():
+    assert velocity_deadband([0.004, -0.006, 0.0], 0.005) == [0.0, -0.006, 0.0]
+    arm, context = _arm("velocity", velocity_deadband=0.005)
+    arm.get_input_port().FixValue(context, [0.004, -0.006, 0.05])
+    for _ in range(10):
+        motor = _motor(arm, context)
+    assert motor[0] == 0.0  # under the deadband: no motion at all
+    assert motor[1] == pytest.approx(-0.0006) and motor[2] == pytest.approx(0.005)
+
+
+def test_streamed_arrivals_at_exactly_100_hz_slower_and_faster():
+    assert [streamed_arrivals(k, 100.0, 0.01) for k in range(5)] == [1, 1, 1, 1, 1]
+    assert sum(streamed_arrivals(k, 50.0, 0.01) for k in range(100)) == 50
+    assert [streamed_arrivals(k, 50.0, 0.01) for k in range(4)] == [1, 0, 1, 0]
+    assert sum(streamed_arrivals(k, 110.0, 0.01) for k in range(100)) == 109
+    assert max(streamed_arrivals(k, 110.0, 0.01) for k in range(100)) == 2
+
+
+def test_velocity_commands_streamed_slower_than_100_hz_do_not_reach_the_requested_velocity():
+    # kinova-ros README: "For a frequency lower than 100Hz, the robot will not able to
+    # achieve the requested velocity": at 50 Hz every other cycle finds the buffer empty
+    # and the joint stands still for that cycle, half the requested motion.
+    arm, context = _arm("velocity", rate=50.0)
+    arm.get_input_port().FixValue(context, [0.1, 0.0, 0.0])
+    for _ in range(100):
+        motor = _motor(arm, context)
+        context.SetTime(context.get_time() + 0.01)
+    assert motor[0] == pytest.approx(0.05)  # 1 s at 0.1 rad/s requested: 0.05 rad
+    full, full_context = _arm("velocity", rate=100.0)
+    full.get_input_port().FixValue(full_context, [0.1, 0.0, 0.0])
+    for _ in range(100):
+        motor = _motor(full, full_context)
+    assert motor[0] == pytest.approx(0.1)
+
+
+def test_velocity_commands_streamed_faster_fill_the_buffer_and_the_arm_keeps_moving():
+    # "Any higher frequency ... fills up a buffer (size of 2000) and the robot may continue
+    # to move a bit even [after it] stops receiving velocity": 1 s at 200 Hz queues 100
+    # extra commands, which the arm executes for 1 s after the stream turns to 0.
+    arm, context = _arm("velocity", rate=200.0)
+    port = arm.get_input_port()
+    port.FixValue(context, [0.1, 0.0, 0.0])
+    for _ in range(100):
+        _motor(arm, context)
+        context.SetTime(context.get_time() + 0.01)
+    moved_while_commanded = _motor(arm, context)[0]
+    port.FixValue(context, [0.0, 0.0, 0.0])
+    for _ in range(150):
+        context.SetTime(context.get_time() + 0.01)
+        motor = _motor(arm, context)
+    assert moved_while_commanded == pytest.approx(0.101, abs=1e-9)
+    assert motor[0] == pytest.approx(0.2, abs=0.002)  # kept moving after the stop
+    # A buffer of 10 caps the backlog: 10 cycles of extra motion, the rest dropped.
+    small, small_context = _arm("velocity", rate=200.0, buffer=10)
+    small.get_input_port().FixValue(small_context, [0.1, 0.0, 0.0])
+    for _ in range(100):
+        _motor(small, small_context)
+        small_context.SetTime(small_context.get_time() + 0.01)
+    small.get_input_port().FixValue(small_context, [0.0, 0.0, 0.0])
+    for _ in range(150):
+        small_context.SetTime(small_context.get_time() + 0.01)
+        motor = _motor(small, small_context)
+    assert motor[0] == pytest.approx(0.1 + 0.01, abs=0.002)
+
+
+def test_a_missing_position_command_holds_the_set_point():
+    # At 50 Hz the arm's cycles without a new command keep the set-point they hold.
+    arm, context = _arm("position", rate=50.0)
+    arm.get_input_port().FixValue(context, [0.02, 0.0, 0.0])
+    _update(arm, context)  # cycle 0: the command arrives
+    assert arm.GetOutputPort("joint_setpoint").Eval(context)[0] == pytest.approx(0.02)
+    context.SetTime(0.01)
+    arm.get_input_port().FixValue(context, [0.05, 0.0, 0.0])
+    _update(arm, context)  # cycle 1: nothing arrives
+    assert arm.GetOutputPort("joint_setpoint").Eval(context)[0] == pytest.approx(0.02)
+    context.SetTime(0.02)
+    _update(arm, context)  # cycle 2: the next command
+    assert arm.GetOutputPort("joint_setpoint").Eval(context)[0] == pytest.approx(0.05)
+
+
+def test_calibration_error_is_within_the_accuracy_at_full_scale_95_percent_of_sensors():
+    accuracy, full_scale = [0.01, 0.0125, 0.015], [290.0, 145.0, 5.0]
+    errors = []
+    for seed in range(4000):
+        E = calibration_error_matrix(accuracy, full_scale, seed)
+        errors.append(E @ (np.array(full_scale) * np.sign(np.sin(seed + np.arange(3)))))
+    within = np.mean(np.abs(np.array(errors)) <= np.multiply(accuracy, full_scale), axis=0)
+    assert np.allclose(within, 0.95, atol=0.015)
+    assert np.array_equal(calibration_error_matrix(accuracy, full_scale, 7),
+                          calibration_error_matrix(accuracy, full_scale, 7))
+    assert np.array_equal(calibration_error_matrix([0, 0, 0], full_scale, 7), np.zeros((3, 3)))
 
 
 # The tool-contact frame T sits 0.06 m along the joint frame's x axis, with T's z along Jc's x
@@ -184,9 +280,10 @@ X_BT = RigidTransform(RotationMatrix.MakeYRotation(np.pi / 2), [0.06, 0, 0])
 X_REST = RigidTransform(RotationMatrix.MakeYRotation(np.pi / 2), [0.3, 0, 0.7])
 
 
-def _sensor(tare_time=-1.0, encoder_resolution=0.0, encoder_period=0.01):
+def _sensor(tare_time=-1.0, encoder_resolution=0.0, encoder_period=0.01, calibration_error=None):
     sensor = StationSensors(np.zeros(3), encoder_resolution, encoder_period, 0, X_JcT,
-                            [0.01, 0.0125, 0.015], [1 / 16, 1 / 16, 1 / 752], 0.01, tare_time)
+                            [1 / 16, 1 / 16, 1 / 752], 0.01, tare_time,
+                            calibration_error=calibration_error)
     context = sensor.CreateDefaultContext()
     sensor.GetInputPort("joint_state").FixValue(context, np.zeros(6))
     sensor.GetInputPort("noise").FixValue(context, [0.0, 0.0, 0.0])
@@ -239,21 +336,38 @@ def test_sensor_shifts_reaction_to_the_tool_tip_frame():
     assert np.allclose(sensor.GetOutputPort("wrench_true").Eval(context), [10.0, 2.0, -0.12])
     sensor.GetInputPort("noise").FixValue(context, [1.0, -1.0, 2.0])
     _update(sensor, context)
-    std = wrench_noise_std([0.01, 0.0125, 0.015], [1 / 16, 1 / 16, 1 / 752], [10.0, 2.0, -0.12])
+    # White noise at the resolution, whatever the load.
     assert np.allclose(sensor.GetOutputPort("wrench_measured").Eval(context),
-                       [10.0 + std[0], 2.0 - std[1], -0.12 + 2 * std[2]])
+                       [10.0 + 1 / 16, 2.0 - 1 / 16, -0.12 + 2 / 752])
 
 
-def test_sensor_tares_before_tare_time_and_keeps_the_offset():
+def test_sensor_applies_its_calibration_error_to_the_reading_not_to_the_truth():
+    E = np.array([[0.01, 0.0, 0.0], [0.002, 0.0, 0.0], [0.0, 0.0, -0.02]])
+    sensor, context = _sensor(calibration_error=E)
+    sensor.GetInputPort("reaction_forces").FixValue(
+        context, [SpatialForce(tau=[0, 0, 0], f=[10.0, 0, -2.0])])
+    _update(sensor, context)
+    w = np.array([10.0, 2.0, -0.12])
+    assert np.allclose(sensor.GetOutputPort("wrench_true").Eval(context), w)
+    assert np.allclose(sensor.GetOutputPort("wrench_measured").Eval(context), w + E @ w)
+
+
+def test_sensor_tares_on_its_noisy_reading_and_keeps_the_offset():
     sensor, context = _sensor(tare_time=0.1)
     port = sensor.GetInputPort("reaction_forces")
+    noise = sensor.GetInputPort("noise")
     port.FixValue(context, [SpatialForce(tau=[0, 0, 0], f=[0.4, 0, 0])])  # tool weight, say
+    noise.FixValue(context, [1.0, 0.0, 0.0])  # the tare's sample is one sigma high on F_z
     _update(sensor, context)
     assert np.allclose(sensor.GetOutputPort("wrench_true").Eval(context), 0.0)
+    assert np.allclose(sensor.GetOutputPort("wrench_measured").Eval(context), 0.0)
     context.SetTime(0.2)
     port.FixValue(context, [SpatialForce(tau=[0, 0, 0], f=[5.4, 0, 0])])
+    noise.FixValue(context, [0.0, 0.0, 0.0])
     _update(sensor, context)
     assert np.allclose(sensor.GetOutputPort("wrench_true").Eval(context), [5.0, 0, 0])
+    # The tare's noise stays in every later reading: 5 N read as 5 - 1/16 N.
+    assert np.allclose(sensor.GetOutputPort("wrench_measured").Eval(context), [5.0 - 1 / 16, 0, 0])
 
 
 def test_observer_reports_tool_pose_and_guide_displacement():

@@ -1,53 +1,71 @@
-"""The station's default fidelity (time step 5 ms, 10 beam links) pins the calibration, the
-scripted push and the learning run to the figures the README reports, within the F/T
-sensor's own noise.
+"""The fidelity study's effects (``experiments.fidelity``): defaults by evidence, the cases
+it runs, and its command's input checks.  Each effect's device model is tested by hand in
+``test_devices.py`` (streaming, velocity deadband, encoders, calibration error, noise and
+tare) and ``test_station_model.py`` (joint friction)."""
 
-A change that makes the simulation faster (a coarser step, fewer links, cheaper devices)
-must leave these figures where they are; the README's fidelity table shows that a 10 ms
-step or 6 links would not (the push's final F_z moves by 0.2-0.3 N, four to five noise
-standard deviations).  The tolerances are one standard deviation of the sensor noise at the
-reading (``wrench_noise_std``), two steps and two seconds of the learning run, and 0.5 %
-of a probed stiffness.
-"""
+import copy
 
 import pytest
 
-from drake_clamp.experiments.calibration import measure_stiffness
-from drake_clamp.experiments.interaction import run_interaction
-from drake_clamp.experiments.push import push_summary, run_push
+from drake_clamp.cli import main
+from drake_clamp.experiments.fidelity import (EFFECT_NAMES, EFFECTS, defaults, effect, ideal,
+                                              study_cases)
 from drake_clamp.scenario import Scenario
-from drake_clamp.station.devices import wrench_noise_std
-
-# Measured at the default scenario (README "Measured figures").
-CALIBRATION_N_PER_MM = {"robot_normal_N_per_mm": 5.178, "robot_shear_N_per_mm": 6.291,
-                        "beam_normal_N_per_mm": 0.1777, "beam_axial_N_per_mm": 9.529}
-PUSH = {"final_normal_force_N": 9.844, "max_abs_shear_N": 7.696, "max_abs_torque_Nm": 1.885}
-LEARN = {"iterations": 78, "duration_s": 94.9, "final_normal_force_N": 10.71}
 
 
-def test_the_default_fidelity_keeps_the_calibration():
+def test_the_issue_s_effects_are_all_studied():
+    for name in ("velocity_deadband", "command_streaming", "joint_friction",
+                 "encoder_resolution", "ft_calibration_error"):
+        assert name in EFFECT_NAMES
+    for e in EFFECTS:
+        assert len(e.sizes) == 3 and len(set(e.sizes)) == 3, e.name
+        assert e.off not in e.sizes or e.off == e.documented, e.name
+
+
+def test_defaults_by_evidence_documented_effects_on_at_their_size_assumptions_off():
     scenario = Scenario()
-    assert (scenario.station.time_step_s, scenario.station.beam.num_links) == (0.005, 10)
-    measured = measure_stiffness(scenario.station)
-    for name, value in CALIBRATION_N_PER_MM.items():
-        assert measured[name] == pytest.approx(value, rel=0.005), name
+    for e in EFFECTS:
+        if e.documented is not None:
+            assert e.size_of(scenario) == pytest.approx(e.documented), e.name
+            assert not e.source.startswith("assumption"), e.name
+        else:
+            assert e.size_of(scenario) == e.off, e.name
+            assert e.source.startswith("assumption"), e.name
+    on = {d["effect"] for d in defaults()}
+    assert on == {e.name for e in EFFECTS if e.documented is not None}
+    assert scenario.station.arm.encoder_counts_per_turn == [3686400.0, 3686400.0, 2534400.0]
 
 
-def test_the_default_fidelity_keeps_the_push_and_the_learning_run():
+def test_each_effect_alone_differs_from_the_ideal_station_only_in_that_effect():
     scenario = Scenario()
-    sensor = scenario.station.sensor
-    push = push_summary(run_push(scenario.station, scenario.push), scenario.push)
-    noise = wrench_noise_std(sensor.accuracy_95_fraction, sensor.resolution,
-                             [PUSH["final_normal_force_N"], PUSH["max_abs_shear_N"],
-                              PUSH["max_abs_torque_Nm"]])
-    for (name, value), std in zip(PUSH.items(), noise):
-        assert push[name] == pytest.approx(value, abs=std), name
+    cases = study_cases(scenario)
+    assert [c[0] for c in cases][0] == "ideal" and [c[0] for c in cases][-2:] == ["defaults", "all"]
+    assert len(cases) == 1 + sum(len(e.sizes) for e in EFFECTS) + 2
+    base = ideal(scenario)
+    for e in EFFECTS:
+        assert e.size_of(base) == e.off
+    for name, size, s in cases[1:-2]:
+        for e in EFFECTS:
+            assert e.size_of(s) == pytest.approx(size if e.name == name else e.off), (name, e.name)
+    together = cases[-1][2]
+    for e in EFFECTS:
+        expected = e.documented if e.documented is not None else e.sizes[1]
+        assert e.size_of(together) == pytest.approx(expected), e.name
+    # Nothing else of the scenario changes.
+    s = copy.deepcopy(cases[1][2])
+    assert s.heuristic == scenario.heuristic and s.station.beam == scenario.station.beam
 
-    learned = run_interaction(scenario, "heuristic").summary
-    assert learned["succeeded"]
-    assert learned["iterations"] == pytest.approx(LEARN["iterations"], abs=2)
-    assert learned["duration_s"] == pytest.approx(LEARN["duration_s"], abs=2.0)
-    f_noise = wrench_noise_std(sensor.accuracy_95_fraction, sensor.resolution,
-                               [LEARN["final_normal_force_N"], 0, 0])[0]
-    assert learned["final_normal_force_N"] == pytest.approx(LEARN["final_normal_force_N"],
-                                                            abs=f_noise)
+
+def test_friction_sizes_the_wrist_at_half_the_large_actuators():
+    s = Scenario()
+    effect("joint_friction").apply(s, 0.3)
+    assert s.station.arm.joint_coulomb_friction_Nm == [0.3, 0.3, 0.15]
+    assert s.station.arm.has_joint_friction()
+
+
+def test_the_command_refuses_an_unknown_effect(capsys, tmp_path):
+    with pytest.raises(SystemExit) as exit_info:
+        main(["fidelity", "--effects", "gravity_wells", "--out", str(tmp_path / "f")])
+    assert exit_info.value.code == 2
+    assert "unknown effect gravity_wells" in capsys.readouterr().err
+    assert not (tmp_path / "f").exists()

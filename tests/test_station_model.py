@@ -7,6 +7,8 @@ import copy
 import numpy as np
 import pytest
 from pydrake.systems.primitives import ConstantVectorSource, TrajectorySource
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder
 from pydrake.trajectories import PiecewisePolynomial
 
 from drake_clamp.experiments.interaction import run_interaction
@@ -48,7 +50,7 @@ def test_the_joint_sensor_reads_its_own_side_of_the_compliance(sensor):
     d_deflection = deflection[-1] - deflection[before]
     d_wrench = trace["wrench_true"][-1] - trace["wrench_true"][before]
     assert d_wrench[0] > 4.0  # the push loads the beam
-    resolution = config.arm.encoder_resolution_rad
+    resolution = np.asarray(config.arm.encoder_resolution_rad())
     if sensor == "motor":
         assert np.all(np.abs(deflection[-1]) <= resolution)
     else:
@@ -177,3 +179,36 @@ def test_two_seeds_differ_within_the_tolerances_and_one_seed_repeats_exactly():
     assert runs[0].summary["trial_variation"] != runs[2].summary["trial_variation"]
     # The seated pose follows the guide: different contact, different initial angles.
     assert not np.allclose(runs[0].log.theta[0], runs[2].log.theta[0])
+
+
+def _shoulder_move_under_friction(coulomb_Nm: float, command_rad: float) -> float:
+    """The shoulder's link-side move (rad) 3 s after a position command ``command_rad``
+    from rest, the tool free of the beam, no minimum-move deadband."""
+    config = StationConfig()
+    config.arm.min_joint_move_rad = 0.0
+    config.arm.joint_coulomb_friction_Nm = [coulomb_Nm, coulomb_Nm, coulomb_Nm / 2]
+    station = MakeClampStation(config, attach_tool=False)
+    builder = DiagramBuilder()
+    builder.AddSystem(station.diagram)
+    q0 = station.initial_joint_angles
+    source = builder.AddSystem(ConstantVectorSource(q0 + [command_rad, 0.0, 0.0]))
+    builder.Connect(source.get_output_port(), station.diagram.GetInputPort("joint_position_command"))
+    simulator = Simulator(builder.Build())
+    station.set_initial_state(simulator.get_mutable_context())
+    simulator.AdvanceTo(3.0)
+    plant_context = station.plant.GetMyContextFromRoot(simulator.get_context())
+    return station.plant.GetJointByName("shoulder").get_angle(plant_context) - q0[0]
+
+
+def test_friction_holds_a_joint_under_its_breakaway_torque_and_leaves_the_coulomb_band():
+    """Harmonic-drive friction by hand: the shoulder's servo spring k (N m/rad) pulls with
+    k * command.  Breakaway 1.5 x 0.5 N m = 0.75 N m.  A 1 mrad command pulls with 0.47 N m,
+    under breakaway: the joint stays stuck.  A 5 mrad command pulls with 2.3 N m: the joint
+    slips and stops where the spring's pull has fallen to the Coulomb friction, k e = 0.5 N m,
+    e = 1.07 mrad short of the command (the servo leaves friction uncompensated)."""
+    k = MakeClampStation(StationConfig()).joint_stiffness_Nm_per_rad[0]
+    assert 0.001 * k < 0.75 < 0.005 * k
+    assert abs(_shoulder_move_under_friction(0.5, 0.001)) < 0.05e-3
+    short = 0.005 - _shoulder_move_under_friction(0.5, 0.005)
+    assert short == pytest.approx(0.5 / k, rel=0.05)
+    assert _shoulder_move_under_friction(0.0, 0.005) == pytest.approx(0.005, abs=1e-6)

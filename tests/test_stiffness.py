@@ -165,7 +165,7 @@ def test_the_estimator_counts_its_updates_for_single_and_multi_joint_moves(filte
     K_true = np.array([[120.0, -130.0, -170.0], [1400.0, 1800.0, 930.0], [-4.0, 37.0, 42.0]])
     estimator = StiffnessEstimator(6, 0.002, [1.0, 1.0, 1e-4], 0.01, filter=filter,
                                    process_noise_per_N=[0.05, 0.01, 0.01],
-                                   sensor_noise=([0.01, 0.0125, 0.015], [1 / 16, 1 / 16, 1 / 752]))
+                                   sensor_noise_std=[1 / 16, 1 / 16, 1 / 752])
     context = estimator.CreateDefaultContext()
     theta, t = np.zeros(3), 0.0
     _record(estimator, context, t, np.zeros(3), theta, theta)
@@ -190,7 +190,7 @@ def test_a_model_prior_replaces_the_probes_and_the_filter_learns_from_there():
     K0 = 1.1 * K_true
     std = 0.2 * np.linalg.norm(K0, axis=1)
     estimator = StiffnessEstimator(0, 0.002, [1.0, 1.0, 1e-4], 0.01, filter="matrix",
-                                   sensor_noise=([0.01, 0.0125, 0.015], [1 / 16, 1 / 16, 1 / 752]),
+                                   sensor_noise_std=[1 / 16, 1 / 16, 1 / 752],
                                    prior=(K0, np.diag(np.repeat(std**2, 3))))
     context = estimator.CreateDefaultContext()
     assert np.allclose(estimator.GetOutputPort("stiffness_estimate").Eval(context), K0.ravel())

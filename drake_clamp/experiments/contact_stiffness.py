@@ -128,12 +128,12 @@ REFERENCE_AVERAGE_S = 0.2  # the end of each hold averaged over this window, s
 
 
 def noise_free(config: StationConfig) -> StationConfig:
-    """A copy of ``config`` whose sensors are exact: no F/T noise or resolution floor, no
+    """A copy of ``config`` whose sensors are exact: no F/T noise or calibration error, no
     encoder rounding (the trial's F/T drift is removed by the caller's ``TrialDraw``)."""
     config = copy.deepcopy(config)
     config.sensor.accuracy_95_fraction = [0.0, 0.0, 0.0]
     config.sensor.resolution = [0.0, 0.0, 0.0]
-    config.arm.encoder_resolution_rad = 0.0
+    config.arm.encoder_counts_per_turn = [0.0, 0.0, 0.0]
     return config
 
 

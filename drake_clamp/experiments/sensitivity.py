@@ -62,8 +62,18 @@ def one_latency(scenario: Scenario, latency_s: float) -> dict:
     """Both sweeps at one command latency (s)."""
     scenario = copy.deepcopy(scenario)
     scenario.station.arm.command_latency_s = latency_s
+    return {"latency_s": latency_s, **replay_speed_limits(scenario)}
+
+
+def replay_speed_limits(scenario: Scenario, learned=None) -> dict:
+    """The fastest acceptable replays of ``scenario``'s station: the chapter-3 learning run
+    (``learned``, run here if not given) replayed at the learned location through its LOESS
+    map (``learned_location``), and a GP map from the stiffness-based measurements at
+    ``GP_LOCATIONS_M`` replayed at chapter 5's unmeasured ``replay_location_m``
+    (``unmeasured_location``); each tracked, with the pure feed-forward sweep under
+    ``feedforward_only``."""
     limits_v = scenario.station.arm.joint_velocity_limit_rad_per_s
-    learned = run_interaction(scenario, "heuristic")
+    learned = learned or run_interaction(scenario, "heuristic")
     loess = LoessPoseMap.from_log(learned.log, scenario.replay.loess_frac)
     duration = learned.summary["duration_s"]
     target = scenario.heuristic.target_normal_force_N
@@ -85,7 +95,7 @@ def one_latency(scenario: Scenario, latency_s: float) -> dict:
     chapter5["velocity_limit_speed"] = velocity_limit_speed(
         at, SigmoidForceProfile(target5, c.measurement_duration_s, scenario.replay.sigmoid_steepness),
         limits_v)
-    return {"latency_s": latency_s, "learned_location": chapter3, "unmeasured_location": chapter5,
+    return {"learned_location": chapter3, "unmeasured_location": chapter5,
             "learning_succeeded": learned.summary["succeeded"],
             "gp_measurements_succeeded": all(m["succeeded"] for m in samples)}
 

@@ -530,3 +530,46 @@ def sweep_failures(summary: dict) -> list[str]:
             if key.endswith("failure_reason") and isinstance(value, str) and value:
                 lines.append(f"{where}: {value}")
     return lines
+
+
+def fidelity_markdown(summary: dict) -> str:
+    """The fidelity study (``experiments.fidelity``) as one table, one row per case: the
+    fastest acceptable replays (415 mm LOESS and 355 mm GP; tracked and pure feed-forward;
+    our limits / the thesis's), the heuristic's iterations at about 1 N and the threshold
+    procedure's figures; then one line per effect on what it is and where it comes from."""
+    def size(row):
+        if row["size"] is None:
+            return ""
+        value = row["size"]
+        text = f"{value:,.0f}" if value >= 100 else f"{value:g}"
+        return f"{text} {row['unit']}" + (" (documented)" if row["documented"] else "")
+
+    def iterations(row):
+        h = row["heuristic_at_1N"]
+        return (f"{h['iterations_mean']:.1f}" if h["iterations_mean"] is not None
+                else f"fails {len(h['failure_reasons'])}/{len(h['iterations'])}")
+
+    lines = ["| effect | size | 415 mm tracked: ours / thesis's | 415 mm feed-forward: ours / thesis's "
+             "| 355 mm tracked: ours / thesis's | 355 mm feed-forward: ours / thesis's "
+             "| heuristic N_i at ~1 N | thresholds F_x (N) / T_y (N m) |",
+             "|---|---|---|---|---|---|---|---|"]
+    for row in summary["rows"]:
+        cells = []
+        for location in ("learned_location", "unmeasured_location"):
+            sweep = row[location]
+            for s in (sweep, sweep["feedforward_only"]):
+                cells.append(f"{_speed(s['fastest_acceptable_speed'])} / "
+                             f"{_speed(s['fastest_acceptable_speed_thesis_limits'])}")
+        lines.append(f"| {row['effect']} | {size(row)} | {' | '.join(cells)} | {iterations(row)} | "
+                     f"{row['shear_threshold_N']:.2f} / {row['torque_threshold_Nm']:.3f} |")
+    thesis = summary["thesis"]
+    lines += ["", f"Thesis (hardware): {thesis['fastest_acceptable_speed_learned']}x at the learned "
+              f"location, T_y near 0.3 N m at {thesis['fastest_speed_tried_unmeasured']}x at 355 mm "
+              f"(the fastest it tried); heuristic N_i {thesis['heuristic_iterations_at_1N']} at "
+              f"1.03 N; thresholds {thesis['shear_threshold_N']} N / {thesis['torque_threshold_Nm']} N m.",
+              ""]
+    for e in summary["effect_details"]:
+        lines.append(f"- `{e['effect']}`: {e['what']}. Source: {e['source']}.")
+    on = ", ".join(f"`{d['effect']}` ({d['size']:g} {d['unit']})" for d in summary["defaults"])
+    lines += ["", f"On by default: {on or 'none'}."]
+    return "\n".join(lines)

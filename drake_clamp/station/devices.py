@@ -96,10 +96,27 @@ def rate_limit_step(q, v, setpoint, velocity_limit, acceleration_limit: float,
     return q_new, v_new
 
 
-def quantize(q, resolution_rad: float) -> np.ndarray:
-    """Joint angles rounded to the encoder's ``resolution_rad`` (0 = no rounding)."""
+def quantize(q, resolution_rad) -> np.ndarray:
+    """Joint angles rounded to the encoder's ``resolution_rad`` (one value or one per joint;
+    0 = no rounding)."""
     q = np.asarray(q, dtype=float)
-    return np.rint(q / resolution_rad) * resolution_rad if resolution_rad > 0 else q
+    r = np.broadcast_to(np.asarray(resolution_rad, dtype=float), q.shape)
+    return np.where(r > 0, np.rint(q / np.where(r > 0, r, 1.0)) * r, q)
+
+
+def velocity_deadband(command, deadband_rad_per_s: float) -> list[float]:
+    """A joint velocity command (rad/s) smaller in magnitude than the deadband produces no
+    motion: that joint's command becomes 0; the others pass unchanged."""
+    return [v if abs(v) >= deadband_rad_per_s else 0.0 for v in _floats(command)]
+
+
+def streamed_arrivals(cycle: int, rate_hz: float, period_s: float) -> int:
+    """How many commands, streamed at ``rate_hz`` from t = 0, reach the arm in its command
+    cycle ``cycle`` (the cycle at t_k = k period_s takes those sent in (t_(k-1), t_k]).
+    Exactly one for every cycle at rate_hz = 1 / period_s; 0 or 1 slower; 1 or 2 faster."""
+    def sent_by(k):  # commands sent at m / rate_hz <= k period_s, m = 0, 1, ...
+        return math.floor(k * period_s * rate_hz + 1e-9) + 1 if k >= 0 else 0
+    return sent_by(cycle) - sent_by(cycle - 1)
 
 
 class ArmInterface(LeafSystem):
@@ -122,11 +139,21 @@ class ArmInterface(LeafSystem):
     devices would: a position command reaches the deadband after ``latency_steps`` periods,
     the trajectory generator one period later and the motor (through its lag) in that same
     update.  Everything starts at rest at ``initial_position``; the delay holds the initial
-    pose (or zero velocity)."""
+    pose (or zero velocity).
+
+    Streaming (Kinova's DSP, see ``ArmConfig``): after the transport delay, commands sent at
+    ``streaming_rate_hz`` enter a first-in, first-out buffer of ``buffer_size`` entries
+    (``streamed_arrivals`` per period; a full buffer drops new ones) and the arm takes one
+    per period.  A period that finds the buffer empty executes nothing: a joint velocity of 0
+    for that period, or the held set-point.  At exactly 1 / period_s (the default) every
+    period takes the command that arrived in it and the buffer is not simulated.  Velocity
+    commands below ``velocity_deadband_rad_per_s`` produce no motion."""
 
     def __init__(self, interface: str, initial_position, period_s: float, latency_steps: int,
                  velocity_limit_rad_per_s, velocity_time_constant_s,
-                 min_move_rad=0.0, acceleration_limit_rad_per_s2: float | None = None):
+                 min_move_rad=0.0, acceleration_limit_rad_per_s2: float | None = None,
+                 streaming_rate_hz: float | None = None, buffer_size: int = 2000,
+                 velocity_deadband_rad_per_s: float = 0.0):
         super().__init__()
         if interface not in ("position", "velocity"):
             raise ValueError(f"interface must be 'position' or 'velocity' (got {interface!r})")
@@ -143,11 +170,20 @@ class ArmInterface(LeafSystem):
         self._accel = acceleration_limit_rad_per_s2
         self._min_move = np.broadcast_to(np.asarray(min_move_rad, dtype=float), (n,)).tolist()
         self._alpha = lag_factor(velocity_time_constant_s, period_s).tolist()
+        self._rate = 1.0 / period_s if streaming_rate_hz is None else float(streaming_rate_hz)
+        self._streamed = abs(self._rate * period_s - 1.0) > 1e-9
+        self._capacity = int(buffer_size)
+        self._deadband = float(velocity_deadband_rad_per_s)
+        if self._capacity < 1:
+            raise ValueError(f"buffer_size must be >= 1 (got {buffer_size})")
         self._command = self.DeclareVectorInputPort(
             "joint_position_command" if self._position else "joint_velocity_command", n)
         hold = q0 if self._position else np.zeros(n)
         # The command buffer, oldest first (a size-1 placeholder when there is no latency).
         self._buffer = self.DeclareDiscreteState(np.tile(hold, max(self._latency, 1)))
+        if self._streamed:
+            # The arm's buffer: [head, count, capacity x n entries], a ring.
+            self._fifo = self.DeclareDiscreteState(np.zeros(2 + self._capacity * n))
         self._setpoint = self.DeclareDiscreteState(q0)
         self._reference = self.DeclareDiscreteState(
             np.concatenate([q0, np.zeros(n)]) if self._position else q0)
@@ -168,6 +204,10 @@ class ArmInterface(LeafSystem):
         else:
             arrived = command
         held = context.get_discrete_state(self._setpoint).get_value()
+        if self._streamed:
+            arrived = self._buffered(context, discrete_state, arrived)
+            if arrived is None:  # the buffer is empty: nothing to execute this period
+                arrived = held.tolist() if self._position else [0.0] * n
         reference = context.get_discrete_state(self._reference).get_value()
         if self._position:
             q_ref, v_ref = rate_limit_step(reference[:n], reference[n:], held, self._limit,
@@ -175,6 +215,8 @@ class ArmInterface(LeafSystem):
             discrete_state.set_value(self._setpoint, deadband_step(held, arrived, self._min_move))
             discrete_state.set_value(self._reference, q_ref + v_ref)
         else:
+            if self._deadband > 0:
+                arrived = velocity_deadband(arrived, self._deadband)
             q_ref = [q + min(max(v, -limit), limit) * dt
                      for q, v, limit in zip(reference.tolist(), arrived, self._limit)]
             discrete_state.set_value(self._reference, q_ref)
@@ -184,13 +226,38 @@ class ArmInterface(LeafSystem):
         if not self._position:
             discrete_state.set_value(self._setpoint, q_new)
 
+    def _buffered(self, context, discrete_state, arrived):
+        """This period's arrivals into the arm's buffer, and the command it executes (None
+        when the buffer is empty)."""
+        n, capacity = self._n, self._capacity
+        fifo = discrete_state.get_mutable_value(self._fifo)
+        head, count = int(fifo[0]), int(fifo[1])
+        entries = fifo[2:].reshape(capacity, n)
+        cycle = int(round(context.get_time() / self._dt))
+        for _ in range(streamed_arrivals(cycle, self._rate, self._dt)):
+            if count < capacity:
+                entries[(head + count) % capacity] = arrived
+                count += 1
+        executed = None
+        if count:
+            executed = entries[head].tolist()
+            head, count = (head + 1) % capacity, count - 1
+        fifo[0], fifo[1] = head, count
+        return executed
 
-def wrench_noise_std(accuracy_95_fraction, resolution, reading) -> np.ndarray:
-    """Per-channel standard deviation of the F/T noise at ``reading`` = [F_z, F_x, T_y]:
-    sqrt((a |w| / 1.96)^2 + (r / sqrt(12))^2) (see ``SensorConfig``)."""
+
+def calibration_error_matrix(accuracy_95_fraction, full_scale, seed: int) -> np.ndarray:
+    """One sensor's calibration error E (3x3, rows and columns [F_z, F_x, T_y]): the sensor
+    reports (I + E) w.  E_ij is Gaussian with standard deviation
+    a_i FS_i / (1.96 FS_j sqrt(3)), so that under a full-scale load on all three channels
+    (|w_j| = FS_j) the error of channel i, sum_j E_ij w_j, has standard deviation
+    a_i FS_i / 1.96: within the accuracy a_i of full scale at 95% confidence, as ATI states
+    it.  The same ``seed`` (the sensor) gives the same E."""
     a = np.asarray(accuracy_95_fraction, dtype=float)
-    r = np.asarray(resolution, dtype=float)
-    return np.hypot(a * np.abs(reading) / 1.96, r / np.sqrt(12.0))
+    fs = np.asarray(full_scale, dtype=float)
+    std = np.outer(a * fs, 1.0 / fs) / (1.96 * np.sqrt(3.0))
+    # A stream of its own: [seed, 2] never coincides with the noise or the trial draw.
+    return np.random.default_rng([int(seed), 2]).standard_normal((3, 3)) * std
 
 
 def contact_wrench_map(X_JcT: RigidTransform) -> np.ndarray:
@@ -211,35 +278,39 @@ class StationSensors(LeafSystem):
 
     Joint encoders, every ``encoder_period_s``: input ``joint_state`` = [q, v] (rad, rad/s)
     of whatever the sensor sits on (the plant's arm state, link side, or the servo's
-    ``desired_state``, motor side), rounded to ``encoder_resolution_rad``; output
-    ``joint_position_measured`` (rad).
+    ``desired_state``, motor side), rounded to ``encoder_resolution_rad`` (per joint);
+    output ``joint_position_measured`` (rad).
 
     The ATI Mini45 at the weld between the arm's sensor body and the tool, every
     ``sensor_period_s``: inputs ``reaction_forces`` (the plant's; the sensor joint is
     ``sensor_joint_index``, its child frame Jc, the tool-contact frame at ``X_JcT``) and
-    ``noise`` (3 standard normal samples).  The reaction is reported as
-    w = [F_z, F_x, T_y] (N, N, N m), the force and moment the tool applies to the workpiece
-    (F_z > 0 pushing into it).  Until ``tare_time_s`` the sensor tares (the offset follows
-    the noise-free reading: tool weight and any preload); after, the offset is frozen and
-    the sensor's own offset drifts at ``drift_per_s`` (N/s, N/s, N m/s).  Outputs
-    ``wrench_measured`` = w - offset + drift (t - tare) + sigma(w - offset) * noise (sigma:
-    ``wrench_noise_std``) and ``wrench_true`` = w - offset (for evaluation only).
+    ``noise`` (3 standard normal samples).  The reaction is w = [F_z, F_x, T_y] (N, N, N m),
+    the force and moment the tool applies to the workpiece (F_z > 0 pushing into it).  The
+    sensor reads r = (I + E) w + sigma * noise: its calibration error E
+    (``calibration_error``, 3x3) and white noise of standard deviation sigma = ``resolution``
+    per channel.  Until ``tare_time_s`` the sensor tares: the offset follows its own noisy
+    reading r (tool weight, any preload, the calibration error on them and that sample's
+    noise); after, the offset is frozen and the sensor's own offset drifts at
+    ``drift_per_s`` (N/s, N/s, N m/s).  Outputs ``wrench_measured`` = r - offset +
+    drift (t - tare) and ``wrench_true`` = w - w(tare) (for evaluation only).
 
     With equal periods, one update does both.
     """
 
-    def __init__(self, initial_position, encoder_resolution_rad: float, encoder_period_s: float,
-                 sensor_joint_index: int, X_JcT: RigidTransform, accuracy_95_fraction,
-                 resolution, sensor_period_s: float, tare_time_s: float,
-                 drift_per_s=(0.0, 0.0, 0.0)):
+    def __init__(self, initial_position, encoder_resolution_rad, encoder_period_s: float,
+                 sensor_joint_index: int, X_JcT: RigidTransform, resolution,
+                 sensor_period_s: float, tare_time_s: float, drift_per_s=(0.0, 0.0, 0.0),
+                 calibration_error=None):
         super().__init__()
         q0 = np.asarray(initial_position, dtype=float)
         self._n = n = len(q0)
-        self._resolution = float(encoder_resolution_rad)
+        self._resolution = np.broadcast_to(
+            np.asarray(encoder_resolution_rad, dtype=float), (n,)).copy()
         self._joint_index = int(sensor_joint_index)
         self._wrench_map = contact_wrench_map(X_JcT)
-        self._accuracy = np.asarray(accuracy_95_fraction, dtype=float)
-        self._ft_resolution = np.asarray(resolution, dtype=float)
+        error = np.zeros((3, 3)) if calibration_error is None else np.asarray(calibration_error)
+        self._reading_map = (np.eye(3) + error) @ self._wrench_map
+        self._noise_std = np.asarray(resolution, dtype=float)
         self._tare_time = float(tare_time_s)
         self._drift = np.asarray(drift_per_s, dtype=float)
         self._joint_state = self.DeclareVectorInputPort("joint_state", 2 * n)
@@ -250,6 +321,7 @@ class StationSensors(LeafSystem):
         self._true = self.DeclareDiscreteState(3)
         self._measured = self.DeclareDiscreteState(3)
         self._offset = self.DeclareDiscreteState(3)
+        self._true_offset = self.DeclareDiscreteState(3)
         if abs(encoder_period_s - sensor_period_s) < 1e-12:
             self.DeclarePeriodicDiscreteUpdateEvent(encoder_period_s, 0.0, self._update_all)
         else:
@@ -268,16 +340,20 @@ class StationSensors(LeafSystem):
             self._joints, quantize(self._joint_state.Eval(context)[: self._n], self._resolution))
 
     def _update_wrench(self, context, discrete_state):
-        raw = self._wrench_map @ self._reactions.Eval(context)[self._joint_index].get_coeffs()
+        coeffs = self._reactions.Eval(context)[self._joint_index].get_coeffs()
+        w = self._wrench_map @ coeffs
+        reading = self._reading_map @ coeffs + self._noise_std * self._noise.Eval(context)
         t = context.get_time()
-        offset = raw if t <= self._tare_time + 1e-12 \
-            else context.get_discrete_state(self._offset).get_value()
-        true = raw - offset
-        std = wrench_noise_std(self._accuracy, self._ft_resolution, true)
+        if t <= self._tare_time + 1e-12:
+            offset, true_offset = reading, w
+            discrete_state.set_value(self._offset, offset)
+            discrete_state.set_value(self._true_offset, true_offset)
+        else:
+            offset = context.get_discrete_state(self._offset).get_value()
+            true_offset = context.get_discrete_state(self._true_offset).get_value()
         drift = self._drift * max(t - self._tare_time, 0.0)
-        discrete_state.set_value(self._true, true)
-        discrete_state.set_value(self._measured, true + drift + std * self._noise.Eval(context))
-        discrete_state.set_value(self._offset, offset)
+        discrete_state.set_value(self._true, w - true_offset)
+        discrete_state.set_value(self._measured, reading - offset + drift)
 
 
 class StationObserver(LeafSystem):

@@ -17,13 +17,16 @@ output
   ``plant_state``              the MultibodyPlant's full state (for visualization, logs)
   ``external_force``           (input) spatial forces on bodies, for calibration probes
 
-Inside: command -> ``ArmInterface`` (transport delay ``command_latency_s``, minimum-move
-deadband and trajectory generator, or velocity integration; the motor's velocity-tracking
-lag) -> PD (series-elastic) joints of the arm in a discrete MultibodyPlant (SAP), with an
+Inside: command -> ``ArmInterface`` (transport delay ``command_latency_s``, the arm's
+command buffer at the streaming rate, minimum-move deadband and trajectory generator, or
+velocity deadband and integration; the motor's velocity-tracking lag) -> PD
+(series-elastic) joints of the arm in a discrete MultibodyPlant (SAP), with an
 inverse-dynamics gravity feed-forward on a model of the arm and tool (Kinova's gravity
-compensation); the tool welded to the beam's guide by a SAP weld constraint;
-``StationSensors`` (encoders, the F/T sensor with seeded noise); ``StationObserver``
-(the kinematic read-outs, evaluated only on demand).
+compensation) and, where configured, the harmonic drives' friction; the tool welded to the
+beam's guide by a SAP weld constraint; ``StationSensors`` (encoders at Kinova's published
+resolution, the F/T sensor with its calibration error, seeded white noise and a tare on
+its own noisy reading); ``StationObserver`` (the kinematic read-outs, evaluated only on
+demand).
 ``MakeBarePlant`` builds the same physics without the devices, for the speed benchmark.
 
 Why a weld constraint and not a stiff bushing: the constraint is solved implicitly inside
@@ -43,7 +46,8 @@ from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlant, Multibody
 from pydrake.multibody.tree import ModelInstanceIndex, PdControllerGains
 from pydrake.systems.controllers import InverseDynamics
 from pydrake.systems.framework import Context, Diagram, DiagramBuilder
-from pydrake.systems.primitives import ConstantVectorSource, RandomSource
+from pydrake.systems.primitives import (Adder, ConstantVectorSource, MatrixGain, RandomSource,
+                                        Saturation)
 
 from drake_clamp.scenario import ScenarioError, StationConfig
 from drake_clamp.station.arm import (ARM_JOINTS, SENSOR_JOINT, TOOL_FRAME, ArmKinematics,
@@ -51,7 +55,8 @@ from drake_clamp.station.arm import (ARM_JOINTS, SENSOR_JOINT, TOOL_FRAME, ArmKi
                                      tool_pose_from_transform)
 from drake_clamp.station.beam import Beam, add_beam, guide_rest_pose, tool_frame_stiffness
 from drake_clamp.station.variation import TrialDraw, nominal_draw
-from drake_clamp.station.devices import ArmInterface, StationObserver, StationSensors, WrenchArrow
+from drake_clamp.station.devices import (ArmInterface, StationObserver, StationSensors, WrenchArrow,
+                                         calibration_error_matrix)
 
 
 def initial_joint_angles(kinematics: ArmKinematics, config: StationConfig,
@@ -215,8 +220,9 @@ class ClampStation:
 
 @dataclass
 class _Physics:
-    """The station's physics in a builder: the plant (arm, beam, weld), gravity compensation
-    and the beam's rest set-point; the arm's servo set-point input is left open."""
+    """The station's physics in a builder: the plant (arm, beam, weld), gravity compensation,
+    the joints' friction and the beam's rest set-point; the arm's servo set-point
+    ``servo_setpoint`` ([q, v] of the three joints) is left open."""
 
     plant: MultibodyPlant
     scene_graph: object
@@ -225,6 +231,66 @@ class _Physics:
     kinematics: ArmKinematics
     initial_joint_angles: np.ndarray
     joint_stiffness_Nm_per_rad: np.ndarray
+    servo_setpoint: object  # an input port of 6
+
+
+FRICTION_STICK_VELOCITY_RAD_PER_S = 1e-5  # the creep speed of a stuck joint at breakaway
+
+
+def _add_joint_friction(plant: MultibodyPlant, arm: ModelInstanceIndex, config) -> None:
+    """Harmonic-drive friction on each arm joint (``ArmConfig``), before Finalize: a second,
+    PD-controlled actuator per joint with no stiffness, damping breakaway /
+    ``FRICTION_STICK_VELOCITY_RAD_PER_S`` and its effort limited to the breakaway torque,
+    so that SAP solves the stiction implicitly (a stuck joint creeps at most at that speed);
+    the viscous term as the joint's damping, also implicit."""
+    for name, coulomb, viscous in zip(ARM_JOINTS, config.joint_coulomb_friction_Nm,
+                                      config.joint_viscous_friction_Nm_s_per_rad):
+        joint = plant.GetJointByName(name, arm)
+        joint.set_default_damping(joint.default_damping() + viscous)
+        breakaway = coulomb * config.joint_breakaway_friction_ratio
+        if breakaway > 0:
+            actuator = plant.AddJointActuator(f"{name}_friction", joint, breakaway)
+            actuator.set_controller_gains(PdControllerGains(
+                p=0.0, d=breakaway / FRICTION_STICK_VELOCITY_RAD_PER_S))
+
+
+def _connect_friction(builder: DiagramBuilder, plant: MultibodyPlant, arm, config, gravity):
+    """Connects the arm's actuation (gravity compensation and, with friction, the Stribeck
+    term on the servos) and returns the servo set-point input ([q, v], 6).
+
+    In motion the friction falls from breakaway to Coulomb: the servo's feed-forward adds
+    (breakaway - Coulomb) sat(v / Stribeck velocity) in the direction of motion, C++
+    primitives only (MatrixGain, Saturation, Adder), so the closed loop pays no Python."""
+    n = len(ARM_JOINTS)
+    frictional = [i for i, c in enumerate(config.joint_coulomb_friction_Nm) if c > 0]
+    if not frictional:
+        builder.Connect(gravity.get_output_port_generalized_force(),
+                        plant.get_actuation_input_port(arm))
+        return plant.get_desired_state_input_port(arm)
+    m = len(frictional)
+    drop = np.array([config.joint_coulomb_friction_Nm[i] * (config.joint_breakaway_friction_ratio - 1)
+                     for i in range(n)])
+    # Stribeck: tau_i = clamp(v_i * drop_i / v_s, -drop_i, drop_i), from the arm's state.
+    select_v = np.hstack([np.zeros((n, n)), np.diag(drop / config.joint_stribeck_velocity_rad_per_s)])
+    gain = builder.AddNamedSystem("stribeck_gain", MatrixGain(select_v))
+    saturation = builder.AddNamedSystem("stribeck", Saturation(-drop, drop))
+    adder = builder.AddNamedSystem("servo_feedforward", Adder(2, n))
+    builder.Connect(plant.get_state_output_port(arm), gain.get_input_port())
+    builder.Connect(gain.get_output_port(), saturation.get_input_port())
+    builder.Connect(saturation.get_output_port(), adder.get_input_port(0))
+    builder.Connect(gravity.get_output_port_generalized_force(), adder.get_input_port(1))
+    # Actuation: the servos (actuator order: the servos, then the friction actuators).
+    to_actuators = builder.AddNamedSystem("actuation", MatrixGain(np.vstack([np.eye(n), np.zeros((m, n))])))
+    builder.Connect(adder.get_output_port(), to_actuators.get_input_port())
+    builder.Connect(to_actuators.get_output_port(), plant.get_actuation_input_port(arm))
+    # Desired state [q_d (n + m), v_d (n + m)]: the servos' from the set-point, the friction
+    # actuators' 0 (no stiffness, so their q_d does not matter).
+    spread = np.zeros((2 * (n + m), 2 * n))
+    spread[:n, :n] = np.eye(n)
+    spread[n + m:2 * n + m, n:] = np.eye(n)
+    setpoint = builder.AddNamedSystem("servo_setpoint", MatrixGain(spread))
+    builder.Connect(setpoint.get_output_port(), plant.get_desired_state_input_port(arm))
+    return setpoint.get_input_port()
 
 
 def _add_physics(builder: DiagramBuilder, config: StationConfig, trial: TrialDraw,
@@ -249,17 +315,17 @@ def _add_physics(builder: DiagramBuilder, config: StationConfig, trial: TrialDra
         k = stiffness[i]
         d = 2.0 * config.arm.joint_damping_ratio * np.sqrt(k * mass_matrix[i, i])
         actuator.set_controller_gains(PdControllerGains(p=k, d=d))
+    _add_joint_friction(plant, arm, config.arm)
     plant.Finalize()
     plant.SetDefaultPositions(arm, q0)
     gravity = builder.AddNamedSystem("gravity_compensation", InverseDynamics(
         kinematics.plant, InverseDynamics.InverseDynamicsMode.kGravityCompensation))
     builder.Connect(plant.get_state_output_port(arm), gravity.get_input_port_estimated_state())
-    builder.Connect(gravity.get_output_port_generalized_force(),
-                    plant.get_actuation_input_port(arm))
+    servo_setpoint = _connect_friction(builder, plant, arm, config.arm, gravity)
     beam_rest = builder.AddNamedSystem("beam_rest", ConstantVectorSource(
         np.zeros(2 * beam.num_springs)))
     builder.Connect(beam_rest.get_output_port(), plant.get_desired_state_input_port(beam.instance))
-    return _Physics(plant, scene_graph, arm, beam, kinematics, q0, stiffness)
+    return _Physics(plant, scene_graph, arm, beam, kinematics, q0, stiffness, servo_setpoint)
 
 
 @dataclass
@@ -279,7 +345,7 @@ def MakeBarePlant(config: StationConfig) -> BarePlant:
     beam rest set-point (C++ systems only), and the servo set-point as the input."""
     builder = DiagramBuilder()
     physics = _add_physics(builder, config, nominal_draw(config), attach_tool=True)
-    builder.ExportInput(physics.plant.get_desired_state_input_port(physics.arm), "desired_state")
+    builder.ExportInput(physics.servo_setpoint, "desired_state")
     builder.ExportOutput(physics.plant.get_state_output_port(), "plant_state")
     diagram = builder.Build()
     diagram.set_name("bare_plant")
@@ -312,19 +378,22 @@ def MakeClampStation(config: StationConfig, meshcat: Meshcat | None = None,
     motor = builder.AddNamedSystem("arm_interface", ArmInterface(
         interface, q0, period, int(round(arm_cfg.command_latency_s / period)),
         arm_cfg.joint_velocity_limit_rad_per_s, arm_cfg.velocity_time_constant_s,
-        trial.min_joint_move_rad, arm_cfg.joint_acceleration_limit_rad_per_s2))
+        trial.min_joint_move_rad, arm_cfg.joint_acceleration_limit_rad_per_s2,
+        arm_cfg.command_streaming_rate_hz, arm_cfg.command_buffer_size,
+        arm_cfg.velocity_deadband_rad_per_s))
     builder.ExportInput(motor.get_input_port(), f"joint_{interface}_command")
     builder.ExportOutput(motor.GetOutputPort("joint_setpoint"), "joint_setpoint")
-    builder.Connect(motor.GetOutputPort("desired_state"), plant.get_desired_state_input_port(arm))
+    builder.Connect(motor.GetOutputPort("desired_state"), physics.servo_setpoint)
 
     sensor_cfg = config.sensor
     sensor_joint = plant.GetJointByName(SENSOR_JOINT, arm)
     X_JcT = sensor_joint.frame_on_child().GetFixedPoseInBodyFrame().inverse() \
         @ tool_frame.GetFixedPoseInBodyFrame()
     sensors = builder.AddNamedSystem("sensors", StationSensors(
-        q0, arm_cfg.encoder_resolution_rad, period, int(sensor_joint.index()), X_JcT,
-        sensor_cfg.accuracy_95_fraction, sensor_cfg.resolution, sensor_cfg.sample_period_s,
-        sensor_cfg.tare_time_s, trial.ft_drift_per_s))
+        q0, arm_cfg.encoder_resolution_rad(), period, int(sensor_joint.index()), X_JcT,
+        sensor_cfg.resolution, sensor_cfg.sample_period_s, sensor_cfg.tare_time_s,
+        trial.ft_drift_per_s, calibration_error_matrix(
+            sensor_cfg.accuracy_95_fraction, sensor_cfg.full_scale, sensor_cfg.calibration_seed)))
     sensed = plant.get_state_output_port(arm) if arm_cfg.joint_sensor == "link" \
         else motor.GetOutputPort("desired_state")
     builder.Connect(sensed, sensors.GetInputPort("joint_state"))

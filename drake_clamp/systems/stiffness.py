@@ -31,7 +31,6 @@ from drake_clamp.learning.kalman import (column_measurements, initial_estimate, 
 from drake_clamp.learning.record import (NO_RECORD, RECORD_SIZE, THETA, THETA_CMD, WRENCH,
                                          Failure, Phase, StepKind, make_record)
 from drake_clamp.scenario import SafetyConfig, StiffnessConfig
-from drake_clamp.station.devices import wrench_noise_std
 from drake_clamp.systems.records import Record
 from drake_clamp.systems.step_machine import MACHINE_FIELDS, StepMachineController
 
@@ -52,8 +51,9 @@ class StiffnessEstimator(LeafSystem):
     ``filter`` (``drake_clamp.learning.kalman``): ``"matrix"`` updates K from every move whose
     sensed change reaches ``min_measured_move_rad`` on some joint, through dW = K dtheta,
     with measurement variances R_r = s_r^2 + 2 sigma_r(W)^2 (the probes' residual variance
-    about the linear model plus the F/T noise of two readings at the current wrench,
-    ``wrench_noise_std`` of ``sensor_noise`` = (accuracy_95_fraction, resolution)) and the
+    about the linear model plus the white F/T noise of two readings, ``sensor_noise_std``
+    per channel, the sensor's resolution; its calibration error is a fixed gain, which the
+    estimate absorbs, not noise) and the
     process noise ``process_noise_per_N`` (``kalman.process_noise``); ``"elementwise"`` is the
     thesis as written (Eqs. 4.10-4.17): per-element filters fed by single-joint moves only,
     no process noise.
@@ -72,7 +72,7 @@ class StiffnessEstimator(LeafSystem):
 
     def __init__(self, probe_records: int, min_measured_move_rad: float, variance_floor,
                  period_s: float, filter: str = "matrix", process_noise_per_N=(0.0, 0.0, 0.0),
-                 sensor_noise=((0.0, 0.0, 0.0), (0.0, 0.0, 0.0)), prior=None):
+                 sensor_noise_std=(0.0, 0.0, 0.0), prior=None):
         super().__init__()
         if filter not in FILTERS:
             raise ValueError(f"filter must be one of {FILTERS} (got {filter!r})")
@@ -85,7 +85,7 @@ class StiffnessEstimator(LeafSystem):
         self._floor = np.asarray(variance_floor, dtype=float)
         self._matrix = filter == "matrix"
         self._process_per_N = np.asarray(process_noise_per_N, dtype=float)
-        self._accuracy, self._resolution = (np.asarray(x, dtype=float) for x in sensor_noise)
+        self._noise_variance = np.asarray(sensor_noise_std, dtype=float) ** 2
         K0, P0 = np.zeros(9), np.zeros((9, 9))
         if prior is not None:
             K0 = np.asarray(prior[0], dtype=float).ravel()
@@ -139,8 +139,7 @@ class StiffnessEstimator(LeafSystem):
                 progress.initialized = 1.0
         elif self._matrix:
             if np.max(np.abs(dtheta)) >= self._min_move:
-                noise = wrench_noise_std(self._accuracy, self._resolution, r[WRENCH])
-                R = residual + 2.0 * noise**2
+                R = residual + 2.0 * self._noise_variance
                 W = process_noise(k, self._process_per_N, dW[0])
                 k[:], P[:] = matrix_kalman_update(k, P, dW, dtheta, R, W)
                 progress.updates += 1
@@ -309,7 +308,7 @@ def add_stiffness_estimator(builder, config: StiffnessConfig, station, controlle
     estimator = builder.AddNamedSystem("stiffness_estimator", StiffnessEstimator(
         controller.probe_records, config.min_measured_move_rad, config.variance_floor, period_s,
         filter=config.filter, process_noise_per_N=config.process_noise_per_N,
-        sensor_noise=(sensor.accuracy_95_fraction, sensor.resolution), prior=prior))
+        sensor_noise_std=sensor.resolution, prior=prior))
     builder.Connect(controller.GetOutputPort("record"), estimator.GetInputPort("record"))
     builder.Connect(estimator.GetOutputPort("stiffness_estimate"),
                     controller.GetInputPort("stiffness_estimate"))

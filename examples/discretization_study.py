@@ -3,10 +3,10 @@
 Runs the calibration probes, the scripted push and the heuristic learning run (default
 scenario, seed 0) at each (time step, links) pair and prints one Markdown table, with the
 F/T sensor's noise standard deviation at the push's final force for scale.  This is the
-measurement behind the station's default fidelity (5 ms, 10 links; ``tests/test_fidelity.py``
+measurement behind the station's default fidelity (5 ms, 10 links; ``tests/test_discretization.py``
 pins its figures).
 
-    python examples/fidelity_study.py [--jobs 2] [--pairs 0.0025:10,0.005:10,0.01:10,...]
+    python examples/discretization_study.py [--jobs 2] [--pairs 0.0025:10,0.005:10,0.01:10,...]
 """
 
 from __future__ import annotations
@@ -20,7 +20,6 @@ from drake_clamp.experiments.campaign import Backend, run_tasks
 from drake_clamp.experiments.interaction import run_interaction
 from drake_clamp.experiments.push import push_summary, run_push
 from drake_clamp.scenario import Scenario
-from drake_clamp.station.devices import wrench_noise_std
 
 DEFAULT_PAIRS = "0.0025:10,0.005:10,0.01:10,0.005:6,0.005:14,0.01:6"
 
@@ -66,9 +65,9 @@ def main() -> None:
               f"| {r['push_final_normal_force_N']:.3f} | {r['push_max_abs_shear_N']:.2f} "
               f"| {r['push_max_abs_torque_Nm']:.3f} | {r['learn_iterations']} "
               f"| {r['learn_duration_s']:.1f} | {r['learn_final_normal_force_N']:.2f} |")
-    noise = wrench_noise_std(sensor.accuracy_95_fraction, sensor.resolution, [10.0, 7.7, 1.9])
-    print(f"\nF/T noise std at (10 N, 7.7 N, 1.9 N m): {noise[0]:.3f} N, {noise[1]:.3f} N, "
-          f"{noise[2]:.3f} N m")
+    noise = sensor.resolution
+    print(f"\nF/T noise std (the sensor's resolution): {noise[0]:.3f} N, {noise[1]:.3f} N, "
+          f"{noise[2]:.4f} N m")
 
 
 if __name__ == "__main__":

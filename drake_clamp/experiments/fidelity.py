@@ -1,0 +1,237 @@
+"""The robot and the sensor as their makers document them: what each documented behaviour
+does to the figures (``drake-clamp fidelity``).
+
+Each effect of ``EFFECTS`` is a behaviour of the Kinova arm's interface or the ATI sensor,
+with its source and sizes.  The study runs the same measurements on:
+
+* ``ideal``: the station with every effect off (perfect 100 Hz streaming, no velocity
+  deadband, no joint friction, exact encoders, an exact and noise-free F/T sensor);
+* each effect alone on that station, at its documented size (where a document gives one)
+  and at two other sizes;
+* ``defaults``: the station as shipped, every documented effect at its documented size and
+  every assumed one off (``Scenario()``);
+* ``all``: the defaults plus every assumed effect at its middle size.
+
+On each: the chapter-3 learning run and its LOESS map replayed at the learned location, and
+a GP map from four stiffness-based measurements replayed at 355 mm, tracked and pure
+feed-forward, each judged under our limits and the thesis's
+(``sensitivity.replay_speed_limits``); the heuristic's iterations in Table 4.2's cell nearest
+1 N (``heuristic_trials`` seeded trials); and section 4.1.2's threshold procedure.
+"""
+
+from __future__ import annotations
+
+import copy
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+
+from drake_clamp.experiments.campaign import LOCAL, Backend, run_tasks
+from drake_clamp.experiments.chapter4 import (HEURISTIC_INCREMENTS_N, increment_force_changes,
+                                              threshold_procedure, trial)
+from drake_clamp.experiments.interaction import run_interaction
+from drake_clamp.experiments.sensitivity import GP_LOCATIONS_M, SPEEDS, replay_speed_limits
+from drake_clamp.scenario import Scenario
+
+KA58_TO_KA75_COUNTS = 2534400 / 3686400  # the wrist's encoder counts per turn over the others'
+
+
+@dataclass(frozen=True)
+class Effect:
+    """One documented behaviour: ``sizes`` (the documented one first, if a document gives
+    one) in ``unit``; ``off`` the size that removes it; ``apply(scenario, size)`` sets it on
+    a scenario; ``size_of(scenario)`` reads it back."""
+
+    name: str
+    what: str
+    source: str  # the document, or "assumption"
+    unit: str
+    documented: float | None
+    sizes: tuple[float, ...]
+    off: float
+    apply: Callable[[Scenario, float], None]
+    size_of: Callable[[Scenario], float]
+
+
+def _set_streaming(s, hz):
+    s.station.arm.command_streaming_rate_hz = hz
+
+
+def _set_deadband(s, v):
+    s.station.arm.velocity_deadband_rad_per_s = v
+
+
+def _set_friction(s, coulomb):
+    # The KA-58 of the wrist is the smaller actuator (half the rated torque of the
+    # KA-75+), so half the friction; viscous: a fifth of the Coulomb level per rad/s.
+    s.station.arm.joint_coulomb_friction_Nm = [coulomb, coulomb, coulomb / 2]
+    s.station.arm.joint_viscous_friction_Nm_s_per_rad = [0.2 * coulomb, 0.2 * coulomb, 0.1 * coulomb]
+
+
+def _set_encoder(s, counts):
+    s.station.arm.encoder_counts_per_turn = [counts, counts, counts * KA58_TO_KA75_COUNTS] \
+        if counts > 0 else [0.0, 0.0, 0.0]
+
+
+def _set_calibration(s, factor):
+    s.station.sensor.accuracy_95_fraction = list(factor * np.array([0.0100, 0.0125, 0.0150]))
+
+
+def _set_ft_noise(s, factor):
+    s.station.sensor.resolution = list(factor * np.array([1 / 16, 1 / 16, 1 / 752]))
+
+
+EFFECTS = (
+    Effect("command_streaming",
+           "commands streamed at this rate into the arm's 10 ms cycle and 2000-entry buffer: "
+           "slower leaves cycles without motion, faster queues motion after the stream stops",
+           "kinova-ros README (velocity control: 100 Hz required, 2000-entry buffer)",
+           "Hz", 100.0, (100.0, 90.0, 110.0), 100.0, _set_streaming,
+           lambda s: s.station.arm.command_streaming_rate_hz),
+    Effect("velocity_deadband",
+           "joint velocity commands below this produce no motion",
+           "assumption (kinova-ros issue 205 reports 0.03 m/s and 0.2 rad/s for Cartesian "
+           "commands; no joint-level figure is published)",
+           "rad/s", None, (0.002, 0.005, 0.02), 0.0, _set_deadband,
+           lambda s: s.station.arm.velocity_deadband_rad_per_s),
+    Effect("joint_friction",
+           "harmonic-drive Coulomb friction (wrist half), breakaway 1.5x, Stribeck 0.01 rad/s, "
+           "viscous 0.2 N m s/rad per N m, uncompensated by the servo",
+           "assumption (kinova-ros issue 423 reports friction's effect, not its size)",
+           "N m", None, (0.1, 0.3, 1.0), 0.0, _set_friction,
+           lambda s: s.station.arm.joint_coulomb_friction_Nm[0]),
+    Effect("encoder_resolution",
+           "joint position sensor counts per turn (KA-75+; the KA-58 wrist in proportion)",
+           "kinova-ros issue 243 (3,686,400 counts per turn on the KA-75+, 2,534,400 on the KA-58)",
+           "counts/turn", 3686400.0, (3686400.0, 65536.0, 4096.0), 0.0, _set_encoder,
+           lambda s: s.station.arm.encoder_counts_per_turn[0]),
+    Effect("ft_calibration_error",
+           "a per-sensor calibration error, held over the campaign, as a multiple of ATI's "
+           "accuracy (1.00/1.25/1.50% of full scale at 95%)",
+           "ATI Mini45 specification (SI-145-5), thesis 4.1.1",
+           "x accuracy", 1.0, (1.0, 0.5, 2.0), 0.0, _set_calibration,
+           lambda s: s.station.sensor.accuracy_95_fraction[0] / 0.0100),
+    Effect("ft_noise",
+           "white noise (and the tare's share of it) as a multiple of ATI's resolution "
+           "(1/16 N, 1/16 N, 1/752 N m)",
+           "ATI Mini45 specification (SI-145-5)",
+           "x resolution", 1.0, (1.0, 0.5, 2.0), 0.0, _set_ft_noise,
+           lambda s: s.station.sensor.resolution[0] * 16),
+)
+EFFECT_NAMES = tuple(e.name for e in EFFECTS)
+
+
+def effect(name: str) -> Effect:
+    return next(e for e in EFFECTS if e.name == name)
+
+
+def ideal(scenario: Scenario) -> Scenario:
+    """A copy of ``scenario`` with every effect off."""
+    scenario = copy.deepcopy(scenario)
+    for e in EFFECTS:
+        e.apply(scenario, e.off)
+    return scenario
+
+
+def defaults(scenario: Scenario | None = None) -> list[dict]:
+    """The effects that are on in ``scenario`` (default ``Scenario()``), with their sizes:
+    for the shipped defaults, exactly the documented ones at their documented sizes."""
+    scenario = scenario or Scenario()
+    return [{"effect": e.name, "size": e.size_of(scenario), "unit": e.unit, "source": e.source}
+            for e in EFFECTS
+            if e.size_of(scenario) != e.off or (e.documented is not None
+                                                and e.size_of(scenario) == e.documented)]
+
+
+def study_cases(scenario: Scenario, names=EFFECT_NAMES) -> list[tuple[str, float | None, Scenario]]:
+    """(effect, size, scenario) of every row: ``ideal``, each effect in ``names`` alone at
+    each of its sizes, ``defaults`` (``scenario`` itself) and ``all`` (the defaults plus
+    every assumed effect at its middle size)."""
+    base = ideal(scenario)
+    cases = [("ideal", None, base)]
+    for e in EFFECTS:
+        if e.name in names:
+            for size in e.sizes:
+                s = copy.deepcopy(base)
+                e.apply(s, size)
+                cases.append((e.name, size, s))
+    cases.append(("defaults", None, copy.deepcopy(scenario)))
+    together = copy.deepcopy(scenario)
+    for e in EFFECTS:
+        if e.documented is None and e.name in names:
+            e.apply(together, e.sizes[1])
+    cases.append(("all", None, together))
+    return cases
+
+
+def heuristic_at_1N(scenario: Scenario, learned, trials: int) -> dict:
+    """Table 4.2's heuristic cell nearest 1 N (1.03 N): dz from the learning run's mean
+    dF_z per metre of its own dz; ``trials`` seeded trials."""
+    changes = increment_force_changes(learned.log)
+    gain = float(np.mean(changes)) / scenario.heuristic.increment_m
+    target = min(HEURISTIC_INCREMENTS_N, key=lambda f: abs(f - 1.0))
+    runs = [trial(scenario, "heuristic", target / gain, seed) for seed in range(trials)]
+    ok = all(r["succeeded"] for r in runs)
+    return {"target_increment_N": target,
+            "normal_force_increment_N": float(np.mean([r["normal_force_increment_N"] for r in runs])),
+            "iterations_mean": float(np.mean([r["iterations"] for r in runs])) if ok else None,
+            "iterations": [r["iterations"] for r in runs], "all_succeeded": ok,
+            "failure_reasons": [r["failure_reason"] for r in runs if not r["succeeded"]]}
+
+
+def study_row(effect_name: str, size, scenario: Scenario, heuristic_trials: int,
+              threshold_trials: int) -> dict:
+    """Every figure of one row (see the module)."""
+    learned = run_interaction(scenario, "heuristic")
+    limits = replay_speed_limits(scenario, learned)
+    heuristic = heuristic_at_1N(scenario, learned, heuristic_trials)
+    thresholds = threshold_procedure(scenario, threshold_trials)
+    e = next((x for x in EFFECTS if x.name == effect_name), None)
+    chapter3, chapter5 = limits["learned_location"], limits["unmeasured_location"]
+    return {"effect": effect_name, "size": size, "unit": e.unit if e else None,
+            "source": e.source if e else ("the station's defaults" if effect_name == "defaults"
+                                          else "every effect off" if effect_name == "ideal"
+                                          else "the defaults and every assumption at its middle size"),
+            "documented": bool(e is not None and e.documented == size),
+            "fastest_acceptable_speed": chapter3["fastest_acceptable_speed"],
+            "fastest_acceptable_speed_thesis_limits": chapter3["fastest_acceptable_speed_thesis_limits"],
+            "fastest_acceptable_speed_feedforward": chapter3["feedforward_only"]["fastest_acceptable_speed"],
+            "fastest_acceptable_speed_feedforward_thesis_limits":
+                chapter3["feedforward_only"]["fastest_acceptable_speed_thesis_limits"],
+            "fastest_acceptable_speed_unmeasured": chapter5["fastest_acceptable_speed"],
+            "fastest_acceptable_speed_unmeasured_feedforward":
+                chapter5["feedforward_only"]["fastest_acceptable_speed"],
+            "heuristic_iterations_at_1N": heuristic["iterations_mean"],
+            "heuristic_at_1N": heuristic,
+            "learning": {k: learned.summary[k] for k in ("succeeded", "iterations", "duration_s",
+                                                        "final_normal_force_N")},
+            "shear_threshold_N": thresholds["shear_threshold_N"],
+            "torque_threshold_Nm": thresholds["torque_threshold_Nm"],
+            "threshold_procedure": thresholds,
+            "learned_location": chapter3, "unmeasured_location": chapter5,
+            "gp_measurements_succeeded": limits["gp_measurements_succeeded"]}
+
+
+def fidelity_study(scenario: Scenario, names=EFFECT_NAMES, heuristic_trials: int = 3,
+                   threshold_trials: int | None = None, backend: Backend = LOCAL) -> dict:
+    """Every row of ``study_cases`` on ``backend`` (one row a task).  JSON keys: ``rows``,
+    ``effects`` (every effect's name, source, unit, documented size and sizes), ``defaults``
+    (the effects on by default, with their sizes), and what was swept."""
+    unknown = [n for n in names if n not in EFFECT_NAMES]
+    if unknown:
+        raise ValueError(f"unknown effect(s) {', '.join(unknown)}; known: {', '.join(EFFECT_NAMES)}")
+    threshold_trials = scenario.compare.threshold_trials if threshold_trials is None else threshold_trials
+    cases = study_cases(scenario, names)
+    rows = run_tasks(study_row, [(name, size, s, heuristic_trials, threshold_trials)
+                                 for name, size, s in cases], backend, "fidelity rows")
+    return {"rows": rows, "effects": list(EFFECT_NAMES),
+            "effect_details": [{"effect": e.name, "what": e.what, "source": e.source,
+                                "unit": e.unit, "documented": e.documented, "sizes": list(e.sizes),
+                                "off": e.off} for e in EFFECTS],
+            "defaults": defaults(scenario), "speeds": list(SPEEDS),
+            "gp_locations_m": list(GP_LOCATIONS_M), "heuristic_trials": heuristic_trials,
+            "threshold_trials": threshold_trials,
+            "thesis": {"fastest_acceptable_speed_learned": 3, "fastest_speed_tried_unmeasured": 8,
+                       "heuristic_iterations_at_1N": 47.42,
+                       "shear_threshold_N": 7.5, "torque_threshold_Nm": 0.15}}

@@ -1,0 +1,47 @@
+"""The station's default discretization (time step 5 ms, 10 beam links) pins the calibration, the
+scripted push and the learning run to the figures the README reports, within the F/T
+sensor's own noise.
+
+A change that makes the simulation faster (a coarser step, fewer links, cheaper devices)
+must leave these figures where they are; the README's discretization table shows that a 10 ms
+step or 6 links would not (the push's final F_z moves by 0.2-0.3 N, four to five noise
+standard deviations).  The tolerances are one standard deviation of the sensor noise at the
+reading (its resolution), two steps and two seconds of the learning run, and 0.5 %
+of a probed stiffness.
+"""
+
+import pytest
+
+from drake_clamp.experiments.calibration import measure_stiffness
+from drake_clamp.experiments.interaction import run_interaction
+from drake_clamp.experiments.push import push_summary, run_push
+from drake_clamp.scenario import Scenario
+
+# Measured at the default scenario (README "Measured figures").
+CALIBRATION_N_PER_MM = {"robot_normal_N_per_mm": 5.178, "robot_shear_N_per_mm": 6.291,
+                        "beam_normal_N_per_mm": 0.1777, "beam_axial_N_per_mm": 9.529}
+PUSH = {"final_normal_force_N": 9.844, "max_abs_shear_N": 7.696, "max_abs_torque_Nm": 1.885}
+LEARN = {"iterations": 78, "duration_s": 94.9, "final_normal_force_N": 10.79}
+
+
+def test_the_default_discretization_keeps_the_calibration():
+    scenario = Scenario()
+    assert (scenario.station.time_step_s, scenario.station.beam.num_links) == (0.005, 10)
+    measured = measure_stiffness(scenario.station)
+    for name, value in CALIBRATION_N_PER_MM.items():
+        assert measured[name] == pytest.approx(value, rel=0.005), name
+
+
+def test_the_default_discretization_keeps_the_push_and_the_learning_run():
+    scenario = Scenario()
+    sensor = scenario.station.sensor
+    push = push_summary(run_push(scenario.station, scenario.push), scenario.push)
+    for (name, value), std in zip(PUSH.items(), sensor.resolution):
+        assert push[name] == pytest.approx(value, abs=std), name
+
+    learned = run_interaction(scenario, "heuristic").summary
+    assert learned["succeeded"]
+    assert learned["iterations"] == pytest.approx(LEARN["iterations"], abs=2)
+    assert learned["duration_s"] == pytest.approx(LEARN["duration_s"], abs=2.0)
+    assert learned["final_normal_force_N"] == pytest.approx(LEARN["final_normal_force_N"],
+                                                            abs=sensor.resolution[0])
