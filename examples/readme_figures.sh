@@ -33,6 +33,8 @@ run python "$HERE/examples/prior_mean_study.py" --truth "$OUT/chapter5/ground_tr
 run drake-clamp compare-control --out "$OUT/control" --json "$OUT/compare_control.json"
 run python "$HERE/examples/trial_spread.py" | tee "$OUT/trial_spread.txt"
 run python "$HERE/examples/latency_sensitivity.py" --json "$OUT/latency.json"
+# The arm and the sensor as their makers document them: each effect alone, the defaults, all.
+run drake-clamp fidelity --out "$OUT/fidelity" --json "$OUT/fidelity.json"
 run python "$HERE/examples/workpiece_range.py" --heuristic --out "$OUT/workpieces.md"
 # Parameter sweeps: both variants of Algorithm 3 against the beam's thickness.
 run drake-clamp sweep --run stiffness --param station.beam.thickness_m --values 0.0025,0.00315,0.004,0.005 \

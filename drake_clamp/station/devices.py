@@ -306,10 +306,12 @@ class StationSensors(LeafSystem):
         self._n = n = len(q0)
         self._resolution = np.broadcast_to(
             np.asarray(encoder_resolution_rad, dtype=float), (n,)).copy()
+        self._all_rounded = bool(np.all(self._resolution > 0))
         self._joint_index = int(sensor_joint_index)
         self._wrench_map = contact_wrench_map(X_JcT)
         error = np.zeros((3, 3)) if calibration_error is None else np.asarray(calibration_error)
-        self._reading_map = (np.eye(3) + error) @ self._wrench_map
+        # One product gives both: rows 0-2 the true wrench, rows 3-5 the sensor's reading.
+        self._maps = np.vstack([self._wrench_map, (np.eye(3) + error) @ self._wrench_map])
         self._noise_std = np.asarray(resolution, dtype=float)
         self._tare_time = float(tare_time_s)
         self._drift = np.asarray(drift_per_s, dtype=float)
@@ -336,13 +338,15 @@ class StationSensors(LeafSystem):
         self._update_wrench(context, discrete_state)
 
     def _update_encoders(self, context, discrete_state):
-        discrete_state.set_value(
-            self._joints, quantize(self._joint_state.Eval(context)[: self._n], self._resolution))
+        q = self._joint_state.Eval(context)[: self._n]
+        r = self._resolution
+        discrete_state.set_value(self._joints, np.rint(q / r) * r if self._all_rounded
+                                 else quantize(q, r))
 
     def _update_wrench(self, context, discrete_state):
-        coeffs = self._reactions.Eval(context)[self._joint_index].get_coeffs()
-        w = self._wrench_map @ coeffs
-        reading = self._reading_map @ coeffs + self._noise_std * self._noise.Eval(context)
+        both = self._maps @ self._reactions.Eval(context)[self._joint_index].get_coeffs()
+        w = both[:3]
+        reading = both[3:] + self._noise_std * self._noise.Eval(context)
         t = context.get_time()
         if t <= self._tare_time + 1e-12:
             offset, true_offset = reading, w
