@@ -285,3 +285,12 @@ def test_a_probe_at_the_nominal_minimum_move_is_fine_without_trial_variation(tmp
     path = tmp_path / "s.yaml"
     path.write_text("stiffness:\n  probe_move_rad: 0.005\nvariation:\n  enabled: false\n")
     assert load_scenario(path).stiffness.probe_move_rad == 0.005
+
+
+def test_the_thesis_station_file_is_the_defaults():
+    """``diagrams/thesis_station.yaml`` says it holds every value at its default."""
+    from pathlib import Path
+    path = Path(__file__).resolve().parents[1] / "diagrams" / "thesis_station.yaml"
+    loaded = load_scenario(path)
+    assert loaded.station == Scenario().station
+    assert loaded.safety == Scenario().safety and loaded.push == Scenario().push
