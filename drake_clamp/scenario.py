@@ -10,6 +10,8 @@ Each field declares its constraint beside it (``positive(0.1)``, ``integer(10, m
 ``check`` method, which holds the constraints between fields.  ``load_scenario`` first walks
 the plain YAML against the dataclasses, so an unknown key or a wrongly typed value gets a
 message naming its field; a file that cannot be used at all raises ``ConfigFileError``.
+``with_overrides(scenario, {"station.tool_location_m": 0.355})`` makes a variant: a copy with
+fields set by their dotted names, checked and validated as a file that sets them would be.
 
 World frame of the station: x horizontal, from the robot towards the beam; z up; the arm's
 joints and the beam's bending joints turn about y.  The beam stands on its mount at
@@ -24,7 +26,7 @@ import typing
 from dataclasses import MISSING, dataclass, field
 from pathlib import Path
 
-from pydrake.common.yaml import yaml_load_data, yaml_load_typed
+from pydrake.common.yaml import yaml_dump, yaml_load_data, yaml_load_typed
 
 
 class ScenarioError(ValueError):
@@ -1090,3 +1092,115 @@ def validate(scenario: Scenario) -> None:
         method = getattr(section, "check", None)
         if method is not None:
             method(scenario, prefix)
+
+
+# ---------------------------------------------------------------------------------------
+# Overlays: a scenario with some fields set by their dotted names (``station.beam.width_m``,
+# as a scenario file nests them), validated as a file that sets them would be.  ``--set``
+# and ``drake-clamp sweep`` read the values from command-line text with ``parse_value``.
+
+LIST_SEPARATOR = "/"  # between the elements of a list field's value on the command line
+
+
+def _nested(name: str, value) -> dict:
+    """{"a": {"b": value}} for ``a.b``: the YAML that sets one field."""
+    data = value
+    for part in reversed(name.split(".")):
+        data = {part: data}
+    return data
+
+
+def field_type(name: str):
+    """The type of the scenario field ``name`` (dotted).  Raises ScenarioError as a scenario
+    file would for an unknown name (with the nearest valid one), and for a name that stops at
+    a section or runs on past a value."""
+    schema, parts = Scenario, name.split(".")
+    for i, part in enumerate(parts):
+        fields = {f.name: f for f in dataclasses.fields(schema)}
+        if part not in fields:
+            check_yaml(_nested(".".join(parts[:i + 1]), None))  # raises "unknown; did you mean"
+        kind = fields[part].type
+        here = ".".join(parts[:i + 1])
+        if i == len(parts) - 1:
+            if dataclasses.is_dataclass(kind):
+                raise ScenarioError(here, "is a section, not a value: set one of its fields, "
+                                          f"{', '.join(f.name for f in dataclasses.fields(kind))}")
+            return kind
+        if not dataclasses.is_dataclass(kind):
+            raise ScenarioError(here, f"is a value, not a section (has no field '{parts[i + 1]}')")
+        schema = kind
+
+
+def _scalar(name: str, text: str):
+    """``text`` read as a YAML scalar, as a scenario file would hold it."""
+    try:
+        return yaml_load_data(text)
+    except Exception:  # yaml.YAMLError
+        raise ScenarioError(name, f"cannot read {text!r} as a value") from None
+
+
+def _get(scenario: Scenario, name: str):
+    value = scenario
+    for part in name.split("."):
+        value = getattr(value, part)
+    return value
+
+
+def parse_value(name: str, text: str):
+    """The value of the field ``name`` in command-line text: a YAML scalar, or for a list
+    field its elements separated by ``/`` (``0.6/0.6/0.8``), converted to the field's type
+    as a scenario file's would be (ScenarioError naming the field if it cannot be)."""
+    kind = field_type(name)
+    if typing.get_origin(kind) is list:
+        value = [_scalar(name, part.strip()) for part in text.split(LIST_SEPARATOR)]
+    else:
+        value = _scalar(name, text)
+    check_yaml(_nested(name, value))
+    return _get(yaml_load_typed(schema=Scenario, data=yaml_dump(_nested(name, value))), name)
+
+
+def format_value(value) -> str:
+    """A field's value as the command line writes it (a list's elements joined by ``/``)."""
+    if isinstance(value, list):
+        return LIST_SEPARATOR.join(format_value(v) for v in value)
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, float):
+        return f"{value:g}"
+    return str(value)
+
+
+def with_overrides(scenario: Scenario, overrides: dict, where: str = "with") -> Scenario:
+    """A validated copy of ``scenario`` with the fields named in ``overrides`` set, e.g.
+    ``{"station.tool_location_m": 0.355, "station.arm.joint_velocity_limit_rad_per_s":
+    [0.6, 0.6, 0.8]}``; ``scenario`` is untouched.
+
+    Each value is what a scenario file would hold (a number, text, true/false, a list field's
+    as a Python list) and is converted to the field's type as the file's would be.  Errors
+    are a scenario file's: an unknown field gets "did you mean", a wrong type or a value
+    outside its constraint names the field.  When a constraint between fields names a field
+    not set here, the message ends with the fields set: "(with a = 1)", or ``where`` in
+    place of "with"."""
+    data: dict = {}
+    for name, value in overrides.items():
+        field_type(name)  # an unknown name, a section, a name past a value
+        if hasattr(value, "item") and getattr(value, "ndim", None) == 0:
+            value = value.item()  # a NumPy scalar, as Python's
+        section = data
+        *path, last = name.split(".")
+        for part in path:
+            section = section.setdefault(part, {})
+        section[last] = value
+    check_yaml(data)
+    try:
+        result = yaml_load_typed(schema=Scenario, data=yaml_dump(data), defaults=scenario)
+    except Exception as error:  # check_yaml has passed every value: not expected
+        raise ScenarioError(", ".join(overrides), f"cannot be set: {_one_line(error)}") from None
+    try:
+        validate(result)
+    except ScenarioError as error:
+        if not overrides or error.field_name in overrides:
+            raise
+        told = ", ".join(f"{k} = {format_value(v)}" for k, v in overrides.items())
+        raise ScenarioError(error.field_name, f"{error.reason} ({where} {told})") from None
+    return result

@@ -24,17 +24,17 @@ The points run through ``campaign.run_tasks`` (one task each, results in grid or
 from __future__ import annotations
 
 import copy
-import dataclasses
 import itertools
 import time
-import typing
 from dataclasses import dataclass
 
 from drake_clamp.experiments.campaign import LOCAL, Backend, run_tasks
-from drake_clamp.scenario import Scenario, ScenarioError, check_yaml, validate
+# field_type, parse_value and format_value live with the scenario (``--set`` reads values
+# as a sweep does); they are named here too, as before.
+from drake_clamp.scenario import (Scenario, field_type, format_value, parse_value,
+                                  with_overrides)
 
 RUNS = ("learn", "stiffness", "reproduce", "pose-map")
-LIST_SEPARATOR = "/"  # between the elements of a list-valued field's value
 
 # The numeric (and true/false) scalar keys each run kind reports: what --plot may take.
 # tests/test_sweep.py checks the stiffness run's against a real summary.
@@ -131,65 +131,6 @@ class SweepResult:
 
 # ---- the grid ------------------------------------------------------------------------------
 
-def _nested(name: str, value) -> dict:
-    """{"a": {"b": value}} for ``a.b``: the YAML that sets one field."""
-    data = value
-    for part in reversed(name.split(".")):
-        data = {part: data}
-    return data
-
-
-def field_type(name: str):
-    """The type of the scenario field ``name`` (dotted).  Raises ScenarioError as a scenario
-    file would for an unknown name (with the nearest valid one), and for a name that stops at
-    a section or runs on past a value."""
-    schema, parts = Scenario, name.split(".")
-    for i, part in enumerate(parts):
-        fields = {f.name: f for f in dataclasses.fields(schema)}
-        if part not in fields:
-            check_yaml(_nested(".".join(parts[:i + 1]), None))  # raises "unknown; did you mean"
-        kind = fields[part].type
-        here = ".".join(parts[:i + 1])
-        if i == len(parts) - 1:
-            if dataclasses.is_dataclass(kind):
-                raise ScenarioError(here, "is a section, not a value: sweep one of its fields, "
-                                          f"{', '.join(f.name for f in dataclasses.fields(kind))}")
-            return kind
-        if not dataclasses.is_dataclass(kind):
-            raise ScenarioError(here, f"is a value, not a section (has no field '{parts[i + 1]}')")
-        schema = kind
-
-
-def _scalar(field: str, text: str):
-    """``text`` read as a YAML scalar, as a scenario file would hold it."""
-    from pydrake.common.yaml import yaml_load_data
-    try:
-        return yaml_load_data(text)
-    except Exception:  # yaml.YAMLError
-        raise ScenarioError(field, f"cannot read {text!r} as a value") from None
-
-
-def _get(scenario: Scenario, field: str):
-    value = scenario
-    for part in field.split("."):
-        value = getattr(value, part)
-    return value
-
-
-def parse_value(field: str, text: str):
-    """One value of ``field`` from its command-line text: a YAML scalar, or for a list field
-    its elements separated by ``/``, converted to the field's type as a scenario file's
-    would be (ScenarioError naming the field if it cannot be)."""
-    from pydrake.common.yaml import yaml_dump, yaml_load_typed
-    kind = field_type(field)
-    if typing.get_origin(kind) is list:
-        value = [_scalar(field, part.strip()) for part in text.split(LIST_SEPARATOR)]
-    else:
-        value = _scalar(field, text)
-    check_yaml(_nested(field, value))
-    return _get(yaml_load_typed(schema=Scenario, data=yaml_dump(_nested(field, value))), field)
-
-
 def parse_axes(params: list[str], values: list[str]) -> list[Axis]:
     """The axes of ``--param FIELD --values V1,V2,...`` (the i-th --values belongs to the
     i-th --param)."""
@@ -217,43 +158,12 @@ def parse_axes(params: list[str], values: list[str]) -> list[Axis]:
     return axes
 
 
-def format_value(value) -> str:
-    """A swept value as the command line writes it (a list's elements joined by ``/``)."""
-    if isinstance(value, list):
-        return LIST_SEPARATOR.join(format_value(v) for v in value)
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    if isinstance(value, float):
-        return f"{value:g}"
-    return str(value)
-
-
 def point_scenario(base: Scenario, params: dict) -> Scenario:
-    """``base`` with the fields of ``params`` set, loaded and validated as a scenario file
-    that sets them would be.  A bad value raises ScenarioError naming its field; when the
-    field named is another than those set (a constraint between fields), the point is said."""
-    from pydrake.common.yaml import yaml_dump, yaml_load_typed
-    data: dict = {}
-    for field, value in params.items():
-        section = data
-        *path, last = field.split(".")
-        for part in path:
-            section = section.setdefault(part, {})
-        section[last] = copy.deepcopy(value)
-    try:
-        scenario = yaml_load_typed(schema=Scenario, data=yaml_dump(data), defaults=base)
-    except Exception as error:  # check_yaml has passed every value: not expected
-        raise ScenarioError(", ".join(params), f"cannot be set: {' '.join(str(error).split())}") \
-            from None
-    try:
-        validate(scenario)
-    except ScenarioError as error:
-        if error.field_name in params:
-            raise
-        point = ", ".join(f"{k} = {format_value(v)}" for k, v in params.items())
-        raise ScenarioError(error.field_name, f"{error.reason} (at the sweep point {point})") \
-            from None
-    return scenario
+    """``base`` with the fields of ``params`` set (``scenario.with_overrides``): loaded and
+    validated as a scenario file that sets them would be.  A bad value raises ScenarioError
+    naming its field; when the field named is another than those set (a constraint between
+    fields), the point is said."""
+    return with_overrides(base, params, where="at the sweep point")
 
 
 def _check_reach(run: str, scenario: Scenario, kinematics) -> None:
