@@ -2,7 +2,9 @@
 on a simulated station.
 
 Every command takes --config FILE.yaml (a scenario; see drake_clamp.scenario), --json PATH
-(its summary, snake_case keys with units in the names) and --no-variation.  Commands that
+(its summary, snake_case keys with units in the names), --no-variation and --set FIELD=VALUE
+(repeatable: a scenario field by its dotted name, set after --config and --no-variation;
+VALUE read as in a scenario file, a list's elements separated by /).  Commands that
 simulate the arm also take --meshcat (a live Meshcat session; waits for Enter at the end)
 and --html FILE (a self-contained Meshcat replay).  Bad input (a scenario field, an output
 path, an option) exits with status 2 and one line naming it and the reason, before anything
@@ -20,7 +22,8 @@ from pathlib import Path
 from drake_clamp import __version__
 from drake_clamp.experiments.campaign import Backend, SchedulerError
 from drake_clamp.jobs import OptionError
-from drake_clamp.scenario import ScenarioError, load_scenario
+from drake_clamp.scenario import (Scenario, ScenarioError, load_scenario, parse_value,
+                                  with_overrides)
 
 DEFAULT_JOBS = 2  # --jobs when not given (demo: the scenario's demo.jobs)
 
@@ -85,6 +88,32 @@ def reach_scheduler(address: str) -> None:
     print(f"Dask scheduler {address}: {len(threads)} worker(s), {sum(threads.values())} "
           "thread(s)" + ("" if threads else "; the campaign waits until a worker connects "
                          f"(dask worker {address} --nthreads 1)"), flush=True)
+
+
+def parse_overrides(texts) -> dict:
+    """``--set FIELD=VALUE`` (each text ``FIELD=VALUE``) as {field: value}, each VALUE read as
+    a sweep's ``--values`` are (``scenario.parse_value``: a YAML scalar, a list field's
+    elements separated by ``/``)."""
+    overrides = {}
+    for text in texts or []:
+        name, equals, value = text.partition("=")
+        name = name.strip()
+        if not equals or not name:
+            raise OptionError(f"--set {text!r}: give FIELD=VALUE, e.g. "
+                              "--set station.tool_location_m=0.355")
+        if name in overrides:
+            raise OptionError(f"--set {name}: given twice")
+        overrides[name] = parse_value(name, value.strip())
+    return overrides
+
+
+def scenario_from_args(args) -> Scenario:
+    """The command's scenario: ``--config`` (default the thesis's), then ``--no-variation``,
+    then each ``--set``, validated as a scenario file is (ScenarioError naming the field)."""
+    scenario = load_scenario(args.config)
+    overrides = {"variation.enabled": False} if args.no_variation else {}
+    overrides.update(parse_overrides(args.overrides))
+    return with_overrides(scenario, overrides) if overrides else scenario
 
 
 def _check_options(args, scenario) -> None:
@@ -224,6 +253,11 @@ def build_parser() -> argparse.ArgumentParser:
         p.add_argument("--no-variation", action="store_true",
                        help="trials that differ only by the sensor noise "
                             "(sets variation.enabled: false)")
+        p.add_argument("--set", action="append", dest="overrides", metavar="FIELD=VALUE",
+                       help="set a scenario field by its dotted name after --config and "
+                            "--no-variation, e.g. --set station.tool_location_m=0.355; VALUE "
+                            "as in a scenario file, a list's elements separated by /, e.g. "
+                            "0.6/0.6/0.8 (repeat for several fields)")
         if simulates_arm:
             p.add_argument("--meshcat", action="store_true", help="open a live Meshcat session")
             p.add_argument("--html", help="write a self-contained Meshcat replay (HTML) here")
@@ -347,9 +381,7 @@ def main(argv=None) -> int:
     from drake_clamp.learning.interaction_log import LogError
     from drake_clamp.report.output import OutputError, write_json
     try:
-        scenario = load_scenario(args.config)
-        if args.no_variation:
-            scenario.variation.enabled = False
+        scenario = scenario_from_args(args)
         _check_options(args, scenario)
         start = time.perf_counter()
         summary, status = run(args, scenario)

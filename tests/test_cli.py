@@ -7,10 +7,10 @@ from pathlib import Path
 import pytest
 
 from drake_clamp import __version__
-from drake_clamp.cli import _check_options, build_parser, main, resolve_jobs
+from drake_clamp.cli import _check_options, build_parser, main, resolve_jobs, scenario_from_args
 from drake_clamp.experiments.campaign import Backend
 from drake_clamp.diagrams import stable_graphviz
-from drake_clamp.scenario import StationConfig
+from drake_clamp.scenario import Scenario, StationConfig
 from drake_clamp.station.station import MakeClampStation
 
 REPO = Path(__file__).resolve().parents[1]
@@ -170,6 +170,43 @@ def _one_line_exit_2(capsys, argv) -> str:
     assert len(err) == 1 and err[0].startswith("drake-clamp: "), err
     return err[0]
 
+
+
+def test_set_is_applied_after_config_and_no_variation(tmp_path):
+    config = tmp_path / "s.yaml"
+    config.write_text("stiffness:\n  target_normal_force_N: 6.0\n  max_steps: 50\n")
+    args = build_parser().parse_args([
+        "learn", "--config", str(config), "--no-variation",
+        "--set", "stiffness.target_normal_force_N=8", "--algorithm", "stiffness",
+        "--out", str(tmp_path / "X"), "--set", "station.arm.joint_velocity_limit_rad_per_s=0.6/0.6/0.8"])
+    s = scenario_from_args(args)  # nothing simulated
+    assert s.stiffness.target_normal_force_N == 8.0 and s.stiffness.max_steps == 50
+    assert s.variation.enabled is False
+    assert s.station.arm.joint_velocity_limit_rad_per_s == [0.6, 0.6, 0.8]
+    later = build_parser().parse_args(["calibrate", "--no-variation", "--set", "variation.enabled=true"])
+    assert scenario_from_args(later).variation.enabled is True
+    assert scenario_from_args(build_parser().parse_args(["push"])) == Scenario()
+
+
+@pytest.mark.parametrize("settings, message", [
+    (["station.beam.thicknes_m=0.004"],
+     "drake-clamp: scenario field 'station.beam.thicknes_m': unknown; did you mean thickness_m?"),
+    (["station.beam.thickness_m=thin"],
+     "drake-clamp: scenario field 'station.beam.thickness_m': must be a number (got 'thin')"),
+    (["station.arm.joint_velocity_limit_rad_per_s=0.6/0.6"],
+     "'station.arm.joint_velocity_limit_rad_per_s': must list 3 values, one per joint"),
+    (["safety.shear_N=5"], "'heuristic.shear_threshold_N': 7.5 is not below its safety limit 5.0 "
+                           "(with safety.shear_N = 5)"),
+    (["station.beam.thickness_m"], "--set 'station.beam.thickness_m': give FIELD=VALUE"),
+    (["heuristic.max_steps=5", "heuristic.max_steps=6"], "--set heuristic.max_steps: given twice"),
+])
+def test_a_bad_set_exits_2_with_one_line_before_any_folder_is_made(tmp_path, capsys, settings,
+                                                                   message):
+    out = tmp_path / "X"
+    sets = [part for setting in settings for part in ("--set", setting)]
+    line = _one_line_exit_2(capsys, ["learn", *sets, "--algorithm", "stiffness", "--out", str(out)])
+    assert message in line, line
+    assert not out.exists()
 
 CAMPAIGNS = ["compare-stiffness", "pose-map", "compare-control", "demo"]
 

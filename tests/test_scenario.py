@@ -2,13 +2,14 @@
 
 import dataclasses
 import math
+import re
 
 import pytest
 
 from drake_clamp.cli import main
 from drake_clamp.scenario import (CHECK, Check, ConfigFileError, HeuristicConfig,
                                   InteractionConfig, Scenario, ScenarioError, StiffnessConfig,
-                                  load_scenario, validate)
+                                  load_scenario, validate, with_overrides)
 from drake_clamp.station.station import MakeClampStation
 
 
@@ -294,3 +295,55 @@ def test_the_thesis_station_file_is_the_defaults():
     loaded = load_scenario(path)
     assert loaded.station == Scenario().station
     assert loaded.safety == Scenario().safety and loaded.push == Scenario().push
+
+
+def test_with_overrides_is_a_validated_copy_that_sets_only_what_it_names():
+    base = Scenario()
+    s = with_overrides(base, {"station.tool_location_m": 0.355, "heuristic.max_steps": 50.0,
+                              "stiffness.target_normal_force_N": 8,
+                              "station.arm.joint_velocity_limit_rad_per_s": [0.6, 0.6, 0.8]})
+    assert s.station.tool_location_m == 0.355 and s.stiffness.target_normal_force_N == 8.0
+    assert s.heuristic.max_steps == 50 and isinstance(s.heuristic.max_steps, int)
+    assert s.station.arm.joint_velocity_limit_rad_per_s == [0.6, 0.6, 0.8]
+    assert s.station.beam == base.station.beam and s.heuristic.increment_m == base.heuristic.increment_m
+    assert base == Scenario()  # the base is untouched, and shares nothing with the copy
+    s.station.sensor.resolution[0] = 1.0
+    assert base.station.sensor.resolution == Scenario().station.sensor.resolution
+    assert with_overrides(base, {}) == base and with_overrides(base, {}) is not base
+
+
+@pytest.mark.parametrize("overrides, text", [
+    ({"station.beam.thicknes_m": 0.004}, "station:\n  beam:\n    thicknes_m: 0.004\n"),
+    ({"heuristc.max_steps": 3}, "heuristc:\n  max_steps: 3\n"),
+    ({"station.beam.thickness_m": 0.0}, "station:\n  beam:\n    thickness_m: 0.0\n"),
+    ({"station.beam.thickness_m": "thin"}, "station:\n  beam:\n    thickness_m: thin\n"),
+    ({"station.beam.num_links": 2.5}, "station:\n  beam:\n    num_links: 2.5\n"),
+    ({"station.arm.joint_sensor": "elbow"}, "station:\n  arm:\n    joint_sensor: elbow\n"),
+    ({"replay.speeds": [1, "fast"]}, "replay:\n  speeds: [1, fast]\n"),
+    ({"stiffness.variance_floor": [1.0, 1.0]}, "stiffness:\n  variance_floor: [1.0, 1.0]\n"),
+    ({"stiffness.target_normal_force_N": 30.0}, "stiffness:\n  target_normal_force_N: 30.0\n"),
+])
+def test_with_overrides_says_what_a_scenario_file_says(tmp_path, overrides, text):
+    with pytest.raises(ScenarioError) as error:
+        with_overrides(Scenario(), overrides)
+    assert str(error.value) == str(_error(tmp_path, text))
+
+
+@pytest.mark.parametrize("name, message", [
+    ("station.beam", "'station.beam': is a section, not a value: set one of its fields, "
+                     "youngs_modulus_Pa,"),
+    ("station.tool_location_m.x", "'station.tool_location_m': is a value, not a section "
+                                  "(has no field 'x')"),
+])
+def test_with_overrides_sets_values_not_sections(name, message):
+    with pytest.raises(ScenarioError, match=re.escape(message)):
+        with_overrides(Scenario(), {name: 1})
+
+
+def test_with_overrides_names_what_it_set_when_another_field_breaks():
+    with pytest.raises(ScenarioError) as error:
+        with_overrides(Scenario(), {"safety.shear_N": 5.0})
+    assert error.value.field_name == "heuristic.shear_threshold_N"
+    assert str(error.value).endswith("is not below its safety limit 5.0 (with safety.shear_N = 5)")
+    with pytest.raises(ScenarioError, match=r"\(at the sweep point safety.shear_N = 5\)$"):
+        with_overrides(Scenario(), {"safety.shear_N": 5.0}, where="at the sweep point")
