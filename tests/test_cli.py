@@ -212,12 +212,12 @@ CAMPAIGNS = ["compare-stiffness", "pose-map", "compare-control", "demo"]
 
 
 @pytest.mark.parametrize("command", CAMPAIGNS)
-def test_bad_jobs_exit_2_before_any_folder_is_made(tmp_path, capsys, command):
+@pytest.mark.parametrize("jobs", ["0", "-3"])
+def test_bad_jobs_exit_2_before_any_folder_is_made(tmp_path, capsys, command, jobs):
     out = tmp_path / "out"
-    for jobs in ("0", "-3"):
-        line = _one_line_exit_2(capsys, [command, "--jobs", jobs, "--out", str(out)])
-        assert "--jobs: must be a positive number" in line and f"(got {jobs})" in line
-        assert not out.exists()
+    line = _one_line_exit_2(capsys, [command, "--jobs", jobs, "--out", str(out)])
+    assert "--jobs: must be a positive number" in line and f"(got {jobs})" in line
+    assert not out.exists()
 
 
 def test_jobs_minus_one_means_every_core(capsys):
@@ -227,22 +227,28 @@ def test_jobs_minus_one_means_every_core(capsys):
 
 
 @pytest.mark.parametrize("command", CAMPAIGNS)
-def test_bad_backend_or_scheduler_exits_2_before_any_folder_is_made(tmp_path, capsys,
-                                                                    monkeypatch, command):
+@pytest.mark.parametrize("options, expected", [
+    (["--backend", "joblib", "--scheduler", "tcp://127.0.0.1:8786"],
+     "--scheduler: a Dask scheduler's address needs --backend dask"),
+    (["--scheduler", "foo"], "--scheduler: 'foo' is not a Dask scheduler address"),
+    (["--backend", "dask", "--scheduler", "http://127.0.0.1:8786"],
+     "--scheduler: 'http://127.0.0.1:8786' is not a Dask scheduler address"),
+    (["--scheduler", "tcp://127.0.0.1:1"],
+     "--scheduler: cannot reach a Dask scheduler at tcp://127.0.0.1:1 within 0.5 s"),
+])
+def test_bad_backend_or_scheduler_exits_2_before_any_folder_is_made(tmp_path, capsys, monkeypatch,
+                                                                    command, options, expected):
     import drake_clamp.experiments.campaign as campaign
     monkeypatch.setattr(campaign, "SCHEDULER_TIMEOUT_S", 0.5)  # nothing answers on port 1
     out = tmp_path / "out"
-    for options, expected in [
-            (["--backend", "joblib", "--scheduler", "tcp://127.0.0.1:8786"],
-             "--scheduler: a Dask scheduler's address needs --backend dask"),
-            (["--scheduler", "foo"], "--scheduler: 'foo' is not a Dask scheduler address"),
-            (["--backend", "dask", "--scheduler", "http://127.0.0.1:8786"],
-             "--scheduler: 'http://127.0.0.1:8786' is not a Dask scheduler address"),
-            (["--scheduler", "tcp://127.0.0.1:1"],
-             "--scheduler: cannot reach a Dask scheduler at tcp://127.0.0.1:1 within 0.5 s")]:
-        line = _one_line_exit_2(capsys, [command, *options, "--out", str(out)])
-        assert expected in line, line
-        assert not out.exists()
+    line = _one_line_exit_2(capsys, [command, *options, "--out", str(out)])
+    assert expected in line, line
+    assert not out.exists()
+
+
+@pytest.mark.parametrize("command", CAMPAIGNS)
+def test_an_unknown_backend_is_refused_by_argparse(tmp_path, capsys, command):
+    out = tmp_path / "out"
     with pytest.raises(SystemExit) as exit_:  # argparse: the choices, on the usage line
         main([command, "--backend", "ray", "--out", str(out)])
     assert exit_.value.code == 2 and "--backend" in capsys.readouterr().err

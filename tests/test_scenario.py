@@ -3,6 +3,7 @@
 import dataclasses
 import math
 import re
+from pathlib import Path
 
 import pytest
 
@@ -11,6 +12,8 @@ from drake_clamp.scenario import (CHECK, Check, ConfigFileError, HeuristicConfig
                                   InteractionConfig, Scenario, ScenarioError, StiffnessConfig,
                                   load_scenario, validate, with_overrides)
 from drake_clamp.station.station import MakeClampStation
+
+DIAGRAMS = Path(__file__).resolve().parents[1] / "diagrams"
 
 
 def test_defaults_are_the_thesis_setup():
@@ -78,24 +81,25 @@ def _error(tmp_path, text) -> ScenarioError:
     return error.value
 
 
-def test_an_unknown_key_names_its_section_and_the_nearest_name(tmp_path):
-    error = _error(tmp_path, "station:\n  beam:\n    thicknes_m: 0.003\n")
-    assert str(error) == "scenario field 'station.beam.thicknes_m': unknown; did you mean thickness_m?"
-    assert error.field_name == "station.beam.thicknes_m"
-    assert str(_error(tmp_path, "heuristc:\n  max_steps: 3\n")) == \
-        "scenario field 'heuristc': unknown; did you mean heuristic?"
+@pytest.mark.parametrize("text, message", [
+    ("station:\n  beam:\n    thicknes_m: 0.003\n",
+     "scenario field 'station.beam.thicknes_m': unknown; did you mean thickness_m?"),
+    ("heuristc:\n  max_steps: 3\n", "scenario field 'heuristc': unknown; did you mean heuristic?"),
     # An inherited field is a valid name of its section; a sibling's field is not.
-    assert "did you mean max_steps?" in str(_error(tmp_path, "stiffness:\n  max_step: 3\n"))
-    assert "'stiffness.increment_m': unknown" in str(_error(tmp_path, "stiffness:\n  increment_m: 1\n"))
-
-
-def test_an_unknown_key_without_a_close_match_lists_the_section(tmp_path):
-    error = _error(tmp_path, "visualization:\n  zzz: 1\n")
-    assert str(error) == ("scenario field 'visualization.zzz': unknown; the fields of "
-                          "visualization are recording_fps")
-    error = _error(tmp_path, "qqqq: 1\n")
-    assert str(error).startswith("scenario field 'qqqq': unknown; the sections are station, push,")
-    assert "compare, visualization" in str(error)
+    ("stiffness:\n  max_step: 3\n",
+     "scenario field 'stiffness.max_step': unknown; did you mean max_steps?"),
+    ("stiffness:\n  increment_m: 1\n",
+     "scenario field 'stiffness.increment_m': unknown; the fields of stiffness are "
+     "target_normal_force_N, shear_threshold_N,"),
+    # Without a close match: the section's fields, or the sections.
+    ("visualization:\n  zzz: 1\n",
+     "scenario field 'visualization.zzz': unknown; the fields of visualization are recording_fps"),
+    ("qqqq: 1\n", "scenario field 'qqqq': unknown; the sections are station, push,"),
+])
+def test_an_unknown_key_gets_the_nearest_name_or_its_sections_names(tmp_path, text, message):
+    error = _error(tmp_path, text)
+    assert str(error).startswith(message)
+    assert error.field_name == message.split("'")[1]
 
 
 @pytest.mark.parametrize("text, message", [
@@ -290,11 +294,14 @@ def test_a_probe_at_the_nominal_minimum_move_is_fine_without_trial_variation(tmp
 
 def test_the_thesis_station_file_is_the_defaults():
     """``diagrams/thesis_station.yaml`` says it holds every value at its default."""
-    from pathlib import Path
-    path = Path(__file__).resolve().parents[1] / "diagrams" / "thesis_station.yaml"
-    loaded = load_scenario(path)
+    loaded = load_scenario(DIAGRAMS / "thesis_station.yaml")
     assert loaded.station == Scenario().station
     assert loaded.safety == Scenario().safety and loaded.push == Scenario().push
+
+
+@pytest.mark.parametrize("path", sorted(DIAGRAMS.glob("*.yaml")), ids=lambda path: path.name)
+def test_every_scenario_file_in_diagrams_loads_and_validates(path):
+    assert isinstance(load_scenario(path), Scenario)
 
 
 def test_with_overrides_is_a_validated_copy_that_sets_only_what_it_names():
