@@ -18,6 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from drake_clamp.jobs import OptionError, say
+from drake_clamp.learning.active import force_levels_N  # Eq. 5.11's, as chapter 5's
 from drake_clamp.learning.interaction_log import read_log
 from drake_clamp.learning.map_file import PoseMapFile, Samples, log_signature
 from drake_clamp.scenario import Scenario
@@ -124,12 +125,6 @@ def parse_range(text: str) -> tuple[float, float]:
     if not (math.isfinite(lo) and math.isfinite(hi) and 0 < lo < hi):
         raise OptionError(f"--range {text}: needs 0 < low < high")
     return lo, hi
-
-
-def force_levels_N(target_N: float, step_N: float) -> np.ndarray:
-    """k dF_n for k = 0..K, K dF_n the largest level <= the target (Eq. 5.11's forces)."""
-    K = int(math.floor(target_N / step_N + 1e-9))
-    return np.arange(K + 1) * step_N
 
 
 def _max_std(gp, locations, forces, stopping_std: str = "latent") -> float:

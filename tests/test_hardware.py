@@ -71,6 +71,21 @@ def robot_map(robot_logs, tmp_path_factory) -> Path:
     return path
 
 
+def test_the_force_levels_are_one_rule_for_chapter_5_and_the_robot_commands():
+    """Eq. 5.11's levels stop at the largest one not above the target, wherever they are made."""
+    from drake_clamp.experiments import chapter5
+    from drake_clamp.learning import active
+    from drake_clamp.scenario import Scenario, with_overrides
+    assert force_levels_N is active.force_levels_N
+    # The thesis's grid, 0 to 10 N every 0.5 N, as it always was (21 levels, exactly).
+    assert np.array_equal(chapter5.force_levels_N(Scenario()), np.arange(21) * 0.5)
+    assert np.array_equal(force_levels_N(10.0, 0.5), np.arange(21) * 0.5)
+    # 10.3 N: the top level is 10 N in both (rounding gave 10.5 N, above the target).
+    scenario = with_overrides(Scenario(), {"stiffness.target_normal_force_N": 10.3})
+    assert chapter5.force_levels_N(scenario)[-1] == force_levels_N(10.3, 0.5)[-1] == 10.0
+    assert len(force_levels_N(0.3, 0.1)) == 4  # 0.3 / 0.1 = 2.9999999999999996: still 0.3 N
+
+
 def _one_line_error(capsys, argv) -> str:
     assert main([str(a) for a in argv]) == 2
     err = capsys.readouterr().err.strip().splitlines()

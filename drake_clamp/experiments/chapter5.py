@@ -71,6 +71,7 @@ from drake_clamp.experiments.campaign import LOCAL, Backend, run_tasks
 from drake_clamp.experiments.interaction import run_interaction
 from drake_clamp.experiments.replay import (ReplayResult, fastest_acceptable_speed,
                                             feedforward_only, sweep, velocity_limit_speed)
+from drake_clamp.learning.active import force_levels_N as active_force_levels_N
 from drake_clamp.learning.active import learn_pose_map
 from drake_clamp.learning.gp_pose_map import (GpPoseMap, PoseMapAtLocation,
                                               TabulatedLoadedPriorMean, TabulatedPriorMean,
@@ -92,9 +93,10 @@ def evaluation_m(scenario: Scenario) -> list[float]:
 
 
 def force_levels_N(scenario: Scenario) -> np.ndarray:
-    c = scenario.pose_map
-    K = int(round(scenario.stiffness.target_normal_force_N / c.normal_force_increment_N))
-    return np.arange(K + 1) * c.normal_force_increment_N
+    """Eq. 5.11's force levels: every ``pose_map.normal_force_increment_N`` up to the
+    stiffness target (``learning.active.force_levels_N``, as ``drake-clamp next-location``)."""
+    return active_force_levels_N(scenario.stiffness.target_normal_force_N,
+                                 scenario.pose_map.normal_force_increment_N)
 
 
 PRIOR_GRID_STEP_M = 0.002  # the cubic spline's error on it: below 1e-8 rad

@@ -55,6 +55,15 @@ STOPPING_STDS = ("latent", "predictive")
 MIN_MEASUREMENTS_TO_STOP = 2  # see the module: one location says nothing along X_w
 
 
+def force_levels_N(target_N: float, step_N: float) -> np.ndarray:
+    """The force levels k dF_n, k = 0..K, of Eqs. 5.8 and 5.11 (N): K dF_n is the largest
+    level not above the target (to 1e-9 of a step), for the measurements of Algorithm 4
+    rise to the required force F~_z and no further, and a level above it would ask the map
+    for a force never measured.  10 N in 0.5 N steps: 0, 0.5, ..., 10 N; 10.3 N: to 10 N."""
+    K = int(np.floor(target_N / step_N + 1e-9))
+    return np.arange(K + 1) * step_N
+
+
 def sigma_bar(gp: GpPoseMap, unexplored, forces, stopping_std: str = "latent") -> float:
     """Eq. 5.11 (rad): the largest predicted std over the unexplored locations and the force
     levels, of the latent angles (``stopping_std='latent'``, noise excluded, Eq. 5.7) or of
