@@ -7,9 +7,10 @@ import copy
 import numpy as np
 import pytest
 
-from drake_clamp.experiments.chapter4 import cell_row, ratios_at_1N, threshold_procedure, trial
+from drake_clamp.experiments.chapter4 import (cell_row, configured, ratios_at_1N,
+                                              threshold_procedure, trial)
 from drake_clamp.report.markdown import table_markdown
-from drake_clamp.scenario import Scenario
+from drake_clamp.scenario import Scenario, ScenarioError
 from drake_clamp.station.station import MakeClampStation
 
 
@@ -31,6 +32,20 @@ def test_stiffness_estimation_needs_fewer_iterations_and_less_time_than_the_heur
     # against 36.8 s).
     assert heuristic["iterations"] >= 3.5 * stiffness["iterations"]
     assert heuristic["duration_s"] >= 2.5 * stiffness["duration_s"]
+
+
+def test_a_cell_sets_its_algorithms_increment_and_nothing_else():
+    base = Scenario()
+    heuristic = configured(base, "heuristic", 0.0012, "as_written")
+    assert heuristic.heuristic.increment_m == 0.0012
+    assert heuristic.stiffness == base.stiffness
+    stiffness = configured(base, "stiffness", 1.25, "joint_by_joint", "model", 0)
+    assert stiffness.stiffness.normal_force_increment_N == 1.25
+    assert (stiffness.stiffness.variant, stiffness.stiffness.start) == ("joint_by_joint", "model")
+    assert stiffness.stiffness.probes_per_joint == base.stiffness.probes_per_joint  # 0: its own
+    assert stiffness.heuristic == base.heuristic and base == Scenario()
+    with pytest.raises(ScenarioError, match="'heuristic.increment_m': must be > 0"):
+        configured(base, "heuristic", -0.001)
 
 
 def test_threshold_procedure_agrees_with_the_contact_stiffness_and_is_linear_in_the_move(contact_stiffness):

@@ -10,7 +10,6 @@ corrections' share of N_i in percent, both exactly as Table 4.2 defines them.
 
 from __future__ import annotations
 
-import copy
 from typing import Callable
 
 import numpy as np
@@ -22,7 +21,7 @@ from pydrake.trajectories import PiecewisePolynomial
 from drake_clamp.experiments.campaign import LOCAL, Backend, run_tasks
 from drake_clamp.experiments.interaction import InteractionResult, run_interaction
 from drake_clamp.learning.interaction_log import InteractionLog
-from drake_clamp.scenario import Scenario
+from drake_clamp.scenario import Scenario, with_overrides
 from drake_clamp.station.station import MakeClampStation
 from drake_clamp.station.variation import trial_variation_summary
 
@@ -59,21 +58,22 @@ def method_key(variant: str, start: str, probes_per_joint: int) -> str:
     return f"{variant}_{6 * probes_per_joint}_probes"
 
 
+# The field of each algorithm's increment: dz (m) for the heuristic, dF_z (N) for Algorithm 3.
+INCREMENT_FIELDS = {"heuristic": "heuristic.increment_m",
+                    "stiffness": "stiffness.normal_force_increment_N"}
+
+
 def configured(scenario: Scenario, algorithm: str, increment: float, variant: str | None = None,
                start: str | None = None, probes_per_joint: int | None = None) -> Scenario:
-    """``scenario`` with one cell's settings: ``increment`` is dz (m) for the heuristic, dF_z
-    (N) for the stiffness one; ``variant``, ``start`` and ``probes_per_joint`` default to the
-    scenario's own."""
-    scenario = copy.deepcopy(scenario)
-    if algorithm == "heuristic":
-        scenario.heuristic.increment_m = increment
-        return scenario
-    c = scenario.stiffness
-    c.normal_force_increment_N = increment
-    c.variant = variant or c.variant
-    c.start = start or c.start
-    c.probes_per_joint = probes_per_joint or c.probes_per_joint
-    return scenario
+    """``scenario`` with one cell's settings, validated (``scenario.with_overrides``):
+    ``increment`` in the algorithm's ``INCREMENT_FIELDS``; for the stiffness one, ``variant``,
+    ``start`` and ``probes_per_joint`` where given (None, or 0 probes for a model start: the
+    scenario's own)."""
+    overrides = {INCREMENT_FIELDS[algorithm]: increment}
+    if algorithm == "stiffness":
+        given = {"variant": variant, "start": start, "probes_per_joint": probes_per_joint}
+        overrides.update({f"stiffness.{name}": value for name, value in given.items() if value})
+    return with_overrides(scenario, overrides)
 
 
 def trial(scenario: Scenario, algorithm: str, increment: float, seed: int,
