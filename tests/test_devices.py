@@ -245,7 +245,7 @@ def test_velocity_commands_streamed_faster_fill_the_buffer_and_the_arm_keeps_mov
     assert motor[0] == pytest.approx(0.1 + 0.01, abs=0.002)
 
 
-def test_a_missing_position_command_holds_the_set_point():
+def test_a_missing_position_command_holds_the_set_point_and_faster_goals_do_not_queue():
     # At 50 Hz the arm's cycles without a new command keep the set-point they hold.
     arm, context = _arm("position", rate=50.0)
     arm.get_input_port().FixValue(context, [0.02, 0.0, 0.0])
@@ -258,6 +258,13 @@ def test_a_missing_position_command_holds_the_set_point():
     context.SetTime(0.02)
     _update(arm, context)  # cycle 2: the next command
     assert arm.GetOutputPort("joint_setpoint").Eval(context)[0] == pytest.approx(0.05)
+    # At 200 Hz two goals arrive each cycle: the arm takes the latest, nothing queues.
+    fast, fast_context = _arm("position", rate=200.0)
+    for k, goal in enumerate([0.02, 0.03, 0.0]):
+        fast_context.SetTime(0.01 * k)
+        fast.get_input_port().FixValue(fast_context, [goal, 0.0, 0.0])
+        _update(fast, fast_context)
+        assert fast.GetOutputPort("joint_setpoint").Eval(fast_context)[0] == pytest.approx(goal)
 
 
 def test_calibration_error_is_within_the_accuracy_at_full_scale_95_percent_of_sensors():

@@ -14,8 +14,9 @@ with its source and sizes.  The study runs the same measurements on:
 
 On each: the chapter-3 learning run and its LOESS map replayed at the learned location, and
 a GP map from four stiffness-based measurements replayed at 355 mm, tracked and pure
-feed-forward, each judged under our limits and the thesis's
-(``sensitivity.replay_speed_limits``); the heuristic's iterations in Table 4.2's cell nearest
+feed-forward, at every speed of the grid (a velocity deadband spoils slow replays and spares
+fast ones, so a sweep may not stop at its first failure), each judged under our limits and
+the thesis's (``sensitivity.replay_speed_limits``); the heuristic's iterations in Table 4.2's cell nearest
 1 N (``heuristic_trials`` seeded trials); and section 4.1.2's threshold procedure.
 """
 
@@ -184,7 +185,7 @@ def study_row(effect_name: str, size, scenario: Scenario, heuristic_trials: int,
               threshold_trials: int) -> dict:
     """Every figure of one row (see the module)."""
     learned = run_interaction(scenario, "heuristic")
-    limits = replay_speed_limits(scenario, learned)
+    limits = replay_speed_limits(scenario, learned, whole_grid=True)
     heuristic = heuristic_at_1N(scenario, learned, heuristic_trials)
     thresholds = threshold_procedure(scenario, threshold_trials)
     e = next((x for x in EFFECTS if x.name == effect_name), None)

@@ -153,9 +153,11 @@ def judge(scenario: Scenario, trace: Trace, profile: SigmoidForceProfile, profil
 
 def sweep(scenario: Scenario, pose_map, duration_s: float, speeds, tool_location_m: float,
           progress: Callable[[str], None] = lambda line: None, label: str = "replay",
-          **replay_options) -> list[ReplayResult]:
-    """Replays at each of ``speeds`` in order until one is unacceptable (that one included).
-    ``replay_options`` go to ``replay``; ``progress`` gets one line per replay."""
+          whole_grid: bool = False, **replay_options) -> list[ReplayResult]:
+    """Replays at each of ``speeds`` in order until one is unacceptable (that one included),
+    or, with ``whole_grid``, at every speed (for effects that spoil slow replays and spare
+    fast ones).  ``replay_options`` go to ``replay``; ``progress`` gets one line per
+    replay."""
     results = []
     for speed in speeds:
         result = replay(scenario, pose_map, duration_s, speed, tool_location_m, **replay_options)
@@ -167,7 +169,7 @@ def sweep(scenario: Scenario, pose_map, duration_s: float, speeds, tool_location
                  f"F_z {100 * s['final_normal_force_fraction']:.0f}% -> "
                  f"{'acceptable' if s['acceptable'] else 'unacceptable'}"
                  f"{' (also under the thesis limits)' if s['acceptable_thesis_limits'] else ''}")
-        if not result.acceptable:
+        if not result.acceptable and not whole_grid:
             break
     return results
 

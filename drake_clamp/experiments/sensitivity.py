@@ -36,25 +36,31 @@ GP_LOCATIONS_M = (0.315, 0.415, 0.365, 0.335)  # four measured locations around 
 SPEEDS = (1, 2, 4, 8, 16, 24, 32, 48, 64, 96, 128, 192, 256, 384, 512)
 
 
-def _one_sweep(scenario, pose_map, duration_s, location_m, target_N, make_source, limits=None):
+def _one_sweep(scenario, pose_map, duration_s, location_m, target_N, make_source, limits=None,
+               whole_grid=False):
     results = sweep(scenario, pose_map, duration_s, SPEEDS, location_m, limits=limits,
-                    make_source=make_source, target_N=target_N)
+                    make_source=make_source, target_N=target_N, whole_grid=whole_grid)
     first_failure = next((r.summary for r in results if not r.acceptable), None)
     return {"tracking_gain_per_s": scenario.replay.tracking_gain_per_s,
             "fastest_acceptable_speed": fastest_acceptable_speed(results),
             "fastest_acceptable_speed_thesis_limits":
                 fastest_acceptable_speed(results, "acceptable_thesis_limits"),
+            "acceptable_speeds": [r.speed for r in results if r.acceptable],
+            "acceptable_speeds_thesis_limits":
+                [r.speed for r in results if r.summary["acceptable_thesis_limits"]],
             "failed_at_speed": first_failure["speed"] if first_failure else None,
             "failed_on": first_failure["failed_on"] if first_failure else [],
             "stopped_on_safety_at": [r.speed for r in results if r.summary["stopped_on_safety"]],
             "replays": [r.summary for r in results]}
 
 
-def _sweep(scenario, pose_map, duration_s, location_m, target_N, make_source, limits=None):
+def _sweep(scenario, pose_map, duration_s, location_m, target_N, make_source, limits=None,
+           whole_grid=False):
     """The tracked sweep, with the pure feed-forward one under ``feedforward_only``."""
-    tracked = _one_sweep(scenario, pose_map, duration_s, location_m, target_N, make_source, limits)
+    tracked = _one_sweep(scenario, pose_map, duration_s, location_m, target_N, make_source,
+                         limits, whole_grid)
     tracked["feedforward_only"] = _one_sweep(feedforward_only(scenario), pose_map, duration_s,
-                                             location_m, target_N, make_source, limits)
+                                             location_m, target_N, make_source, limits, whole_grid)
     return tracked
 
 
@@ -65,20 +71,22 @@ def one_latency(scenario: Scenario, latency_s: float) -> dict:
     return {"latency_s": latency_s, **replay_speed_limits(scenario)}
 
 
-def replay_speed_limits(scenario: Scenario, learned=None) -> dict:
+def replay_speed_limits(scenario: Scenario, learned=None, whole_grid: bool = False) -> dict:
     """The fastest acceptable replays of ``scenario``'s station: the chapter-3 learning run
     (``learned``, run here if not given) replayed at the learned location through its LOESS
     map (``learned_location``), and a GP map from the stiffness-based measurements at
     ``GP_LOCATIONS_M`` replayed at chapter 5's unmeasured ``replay_location_m``
     (``unmeasured_location``); each tracked, with the pure feed-forward sweep under
-    ``feedforward_only``."""
+    ``feedforward_only``; each until its first unacceptable speed or, with ``whole_grid``,
+    over every speed of ``SPEEDS``."""
     limits_v = scenario.station.arm.joint_velocity_limit_rad_per_s
     learned = learned or run_interaction(scenario, "heuristic")
     loess = LoessPoseMap.from_log(learned.log, scenario.replay.loess_frac)
     duration = learned.summary["duration_s"]
     target = scenario.heuristic.target_normal_force_N
     location = scenario.station.tool_location_m
-    chapter3 = _sweep(scenario, loess, duration, location, target, PoseMapTrajectorySource)
+    chapter3 = _sweep(scenario, loess, duration, location, target, PoseMapTrajectorySource,
+                      whole_grid=whole_grid)
     chapter3["velocity_limit_speed"] = velocity_limit_speed(
         loess, SigmoidForceProfile(target, duration, scenario.replay.sigmoid_steepness), limits_v)
 
@@ -91,7 +99,8 @@ def replay_speed_limits(scenario: Scenario, learned=None) -> dict:
     target5 = scenario.stiffness.target_normal_force_N
     at = PoseMapAtLocation(gp, c.replay_location_m, target5)
     chapter5 = _sweep(scenario, at, c.measurement_duration_s, c.replay_location_m, target5,
-                      GpPoseMapTrajectorySource, limits=(c.shear_limit_N, c.torque_limit_Nm))
+                      GpPoseMapTrajectorySource, limits=(c.shear_limit_N, c.torque_limit_Nm),
+                      whole_grid=whole_grid)
     chapter5["velocity_limit_speed"] = velocity_limit_speed(
         at, SigmoidForceProfile(target5, c.measurement_duration_s, scenario.replay.sigmoid_steepness),
         limits_v)

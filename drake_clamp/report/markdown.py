@@ -549,6 +549,15 @@ def fidelity_markdown(summary: dict) -> str:
         return (f"{h['iterations_mean']:.1f}" if h["iterations_mean"] is not None
                 else f"fails {len(h['failure_reasons'])}/{len(h['iterations'])}")
 
+    slowest_speed = summary["speeds"][0]
+
+    def fastest(s, suffix):
+        speeds = s["acceptable_speeds" + suffix]
+        if not speeds:
+            return "none"
+        # A sweep runs the whole grid: say so where the slow replays fail and fast ones pass.
+        return f"{max(speeds):g}x" + (f" (from {min(speeds):g}x)" if min(speeds) > slowest_speed else "")
+
     lines = ["| effect | size | 415 mm tracked: ours / thesis's | 415 mm feed-forward: ours / thesis's "
              "| 355 mm tracked: ours / thesis's | 355 mm feed-forward: ours / thesis's "
              "| heuristic N_i at ~1 N | thresholds F_x (N) / T_y (N m) |",
@@ -558,8 +567,7 @@ def fidelity_markdown(summary: dict) -> str:
         for location in ("learned_location", "unmeasured_location"):
             sweep = row[location]
             for s in (sweep, sweep["feedforward_only"]):
-                cells.append(f"{_speed(s['fastest_acceptable_speed'])} / "
-                             f"{_speed(s['fastest_acceptable_speed_thesis_limits'])}")
+                cells.append(f"{fastest(s, '')} / {fastest(s, '_thesis_limits')}")
         lines.append(f"| {row['effect']} | {size(row)} | {' | '.join(cells)} | {iterations(row)} | "
                      f"{row['shear_threshold_N']:.2f} / {row['torque_threshold_Nm']:.3f} |")
     thesis = summary["thesis"]

@@ -141,13 +141,16 @@ class ArmInterface(LeafSystem):
     update.  Everything starts at rest at ``initial_position``; the delay holds the initial
     pose (or zero velocity).
 
-    Streaming (Kinova's DSP, see ``ArmConfig``): after the transport delay, commands sent at
-    ``streaming_rate_hz`` enter a first-in, first-out buffer of ``buffer_size`` entries
-    (``streamed_arrivals`` per period; a full buffer drops new ones) and the arm takes one
-    per period.  A period that finds the buffer empty executes nothing: a joint velocity of 0
-    for that period, or the held set-point.  At exactly 1 / period_s (the default) every
-    period takes the command that arrived in it and the buffer is not simulated.  Velocity
-    commands below ``velocity_deadband_rad_per_s`` produce no motion."""
+    Streaming (Kinova's DSP, see ``ArmConfig``), after the transport delay, at
+    ``streaming_rate_hz`` (``streamed_arrivals`` per period).  Velocity commands enter a
+    first-in, first-out buffer of ``buffer_size`` entries (a full buffer drops new ones) and
+    the arm executes one per period, each for that period; a period that finds the buffer
+    empty executes a joint velocity of 0.  Position commands are goals, not steps (the
+    kinova-ros README documents the buffer for velocity commands): a period takes the latest
+    that arrived in it, and one without an arrival keeps the held set-point.  At exactly
+    1 / period_s (the default) every period takes the command that arrived in it and no
+    buffer is simulated.  Velocity commands below ``velocity_deadband_rad_per_s`` produce
+    no motion."""
 
     def __init__(self, interface: str, initial_position, period_s: float, latency_steps: int,
                  velocity_limit_rad_per_s, velocity_time_constant_s,
@@ -181,7 +184,7 @@ class ArmInterface(LeafSystem):
         hold = q0 if self._position else np.zeros(n)
         # The command buffer, oldest first (a size-1 placeholder when there is no latency).
         self._buffer = self.DeclareDiscreteState(np.tile(hold, max(self._latency, 1)))
-        if self._streamed:
+        if self._streamed and not self._position:
             # The arm's buffer: [head, count, capacity x n entries], a ring.
             self._fifo = self.DeclareDiscreteState(np.zeros(2 + self._capacity * n))
         self._setpoint = self.DeclareDiscreteState(q0)
@@ -204,10 +207,14 @@ class ArmInterface(LeafSystem):
         else:
             arrived = command
         held = context.get_discrete_state(self._setpoint).get_value()
-        if self._streamed:
+        if self._streamed and self._position:
+            cycle = int(round(context.get_time() / dt))
+            if not streamed_arrivals(cycle, self._rate, dt):
+                arrived = held.tolist()  # no new goal this period: the set-point holds
+        elif self._streamed:
             arrived = self._buffered(context, discrete_state, arrived)
             if arrived is None:  # the buffer is empty: nothing to execute this period
-                arrived = held.tolist() if self._position else [0.0] * n
+                arrived = [0.0] * n
         reference = context.get_discrete_state(self._reference).get_value()
         if self._position:
             q_ref, v_ref = rate_limit_step(reference[:n], reference[n:], held, self._limit,
