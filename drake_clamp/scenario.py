@@ -324,8 +324,10 @@ class ArmConfig:
       move that cycle (velocity commands: "the robot will not be able to achieve the
       requested velocity"; position commands: the set-point holds).  Faster, the buffer
       fills and the arm keeps moving after the commands stop; a full buffer drops new
-      commands.  A streaming rate other than 100 Hz is a user's error, not a property of the
-      arm: the default is 100 Hz and the study shows what 90 and 110 Hz do.
+      commands.  The README documents the buffer for velocity commands; position commands
+      are goals, so faster streaming only replaces the goal.  A streaming rate other than
+      100 Hz is a user's error, not a property of the arm: the default is 100 Hz and the
+      study shows what 90 and 110 Hz do.
     * ``velocity_deadband_rad_per_s``: a joint velocity command smaller than this produces
       no motion.  Kinova's users report a deadband for Cartesian velocity commands (below
       about 0.03 m/s or 0.2 rad/s, kinova-ros issue 205); no joint-level figure is
