@@ -69,3 +69,24 @@ def test_the_command_refuses_an_unknown_effect(capsys, tmp_path):
     assert exit_info.value.code == 2
     assert "unknown effect gravity_wells" in capsys.readouterr().err
     assert not (tmp_path / "f").exists()
+
+
+def test_the_table_says_where_slow_replays_fail_and_fast_ones_pass():
+    from drake_clamp.report.markdown import fidelity_markdown
+
+    def sweep(speeds, thesis):
+        return {"acceptable_speeds": speeds, "acceptable_speeds_thesis_limits": thesis}
+
+    location = {**sweep([4.0, 8.0, 16.0], []), "feedforward_only": sweep([1.0, 2.0], [1.0])}
+    row = {"effect": "velocity_deadband", "size": 0.005, "unit": "rad/s", "documented": False,
+           "learned_location": location, "unmeasured_location": location,
+           "heuristic_at_1N": {"iterations_mean": None, "failure_reasons": ["shear"],
+                               "iterations": [40, 41, 90]},
+           "shear_threshold_N": 7.7, "torque_threshold_Nm": 0.196}
+    summary = {"rows": [row], "speeds": [1, 2, 4, 8, 16], "effect_details": [], "defaults": [],
+               "thesis": {"fastest_acceptable_speed_learned": 3, "fastest_speed_tried_unmeasured": 8,
+                          "heuristic_iterations_at_1N": 47.42, "shear_threshold_N": 7.5,
+                          "torque_threshold_Nm": 0.15}}
+    line = fidelity_markdown(summary).splitlines()[2]
+    assert line.startswith("| velocity_deadband | 0.005 rad/s | 16x (from 4x) / none | 2x / 1x |")
+    assert "fails 1/3" in line and "7.70 / 0.196" in line
