@@ -129,8 +129,8 @@ def test_the_length_scale_floor_is_the_free_length_and_the_stopping_std_a_field(
 def test_two_station_logs_give_a_usable_map_at_their_midpoint(tmp_path):
     """Issue 18: ``fit`` on stiffness logs at 315 and 415 mm, ``trajectory`` at 365 mm.
     Before the length-scale floor and the kinematic prior mean the std there reached 0.1-0.33
-    rad and ``trajectory`` refused it; about the kinematic mean it was 0.021 rad, still refused
-    (0.02), and about the loaded mean (the default) 0.0008 rad."""
+    rad and ``trajectory`` refused it; about the kinematic mean it is 0.016 rad (0.021 with the
+    previous sensor model), and about the loaded mean (the default) 0.0008 rad."""
     logs = []
     for x in (0.315, 0.415):
         config = tmp_path / f"learn_{1e3 * x:.0f}.yaml"
