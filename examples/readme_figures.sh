@@ -36,6 +36,18 @@ run python "$HERE/examples/latency_sensitivity.py" --json "$OUT/latency.json"
 # The arm and the sensor as their makers document them: each effect alone, the defaults, all.
 run drake-clamp fidelity --out "$OUT/fidelity" --json "$OUT/fidelity.json"
 run python "$HERE/examples/workpiece_range.py" --heuristic --out "$OUT/workpieces.md"
+# With a real robot: the four commands on three stiffness logs.
+run python "$HERE/examples/hardware_round_trip.py" | tee "$OUT/hardware_round_trip.txt"
+# Chapter 5: a two-log map's largest predicted std at the midpoint, for each prior mean.
+for x in 315 415; do
+  run drake-clamp learn --algorithm stiffness --out "$OUT/midpoint/learn_$x" --set station.tool_location_m=0.$x
+done
+for prior in loaded kinematic zero; do
+  run drake-clamp fit --log "$OUT/midpoint/learn_315/interaction_log.csv" --log "$OUT/midpoint/learn_415/interaction_log.csv" \
+      --out "$OUT/midpoint/map_$prior.json" --set pose_map.prior_mean=$prior
+  run drake-clamp trajectory --map "$OUT/midpoint/map_$prior.json" --location 0.365 --speed 8 --max-std 1 \
+      --out "$OUT/midpoint/trajectory_$prior.json" --json "$OUT/midpoint/trajectory_summary_$prior.json"
+done
 # Parameter sweeps: both variants of Algorithm 3 against the beam's thickness.
 run drake-clamp sweep --run stiffness --param station.beam.thickness_m --values 0.0025,0.00315,0.004,0.005 \
     --param stiffness.variant --values joint_by_joint,synchronized --out "$OUT/sweep_thickness" \
