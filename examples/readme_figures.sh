@@ -40,7 +40,8 @@ run python "$HERE/examples/workpiece_range.py" --heuristic --out "$OUT/workpiece
 run python "$HERE/examples/hardware_round_trip.py" | tee "$OUT/hardware_round_trip.txt"
 # Chapter 5: a two-log map's largest predicted std at the midpoint, for each prior mean.
 for x in 315 415; do
-  run drake-clamp learn --algorithm stiffness --out "$OUT/midpoint/learn_$x" --set station.tool_location_m=0.$x
+  run drake-clamp learn --algorithm stiffness --out "$OUT/midpoint/learn_$x" --set station.tool_location_m=0.$x \
+      --set stiffness.target_normal_force_N=10 --set stiffness.normal_force_increment_N=0.5
 done
 for prior in loaded kinematic zero; do
   run drake-clamp fit --log "$OUT/midpoint/learn_315/interaction_log.csv" --log "$OUT/midpoint/learn_415/interaction_log.csv" \
