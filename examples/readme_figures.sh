@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Regenerates every figure the README quotes, into one folder (default readme_figures/):
 #   bash examples/readme_figures.sh [OUT]
-# About 2 hours on 2 cores.  Each step's JSON (and report folder) is named after the
+# About 2.5 hours on 2 cores.  Each step's JSON (and report folder) is named after the
 # README section that quotes it; nothing outside OUT is written.
 set -euo pipefail
 OUT=${1:-readme_figures}
