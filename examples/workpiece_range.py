@@ -237,11 +237,15 @@ between the threshold and the 1 N m safety limit, the heuristic stops in its fir
 says so.  The station itself starts clean on every beam here: held still after the tare, the
 reading stays within 0.1 N and 0.01 N m of zero up to a 10 mm steel beam; the trips are the
 first moves.  The stiffness-based interaction moves all joints at once and stays inside the
-band where the heuristic cannot (steel-3.15-long, al-4), up to the beams on which one probe
-alone passes the band's width (al-5).  A replay needs its map to within a few mrad, since a
-joint error of 0.01 rad shears the welded beam by tens of N: the LOESS map of the run at
-X_w and the GP map of two measurements 10 mm either side meet that on the softer beams, not
-on the stiffest (steel-3.15, gfrp-5)."""
+band where the heuristic cannot (steel-3.15-long, al-4).  On the beams on which one probe
+alone passes the band's width (al-5) it clamps or stops on
+the torque limit depending on the seed: here it clamps, in 140 iterations of which 126 are
+corrections, peaking at 0.96 N m against the 1 N m limit, which is the edge and not a
+working point.  A replay from the kinematic seat commands only the map's dTheta/dF, so the
+GP map's absolute error at X_w (1-10 mrad on the cases in range, 16 mrad on steel-3.15)
+does not reach the beam: every 8x replay here passes.  A map's own pose is another matter
+(chapter 5's `start_pose: map`): a joint error of 0.01 rad there shears the welded beam by
+tens of N."""
 
 
 def main(argv=None) -> int:
