@@ -371,9 +371,6 @@ class ArmConfig:
         """Per joint, 2 pi / counts per turn (rad; 0 where the angle is read exactly)."""
         return [2.0 * math.pi / c if c > 0 else 0.0 for c in self.encoder_counts_per_turn]
 
-    def has_joint_friction(self) -> bool:
-        return any(self.joint_coulomb_friction_Nm) or any(self.joint_viscous_friction_Nm_s_per_rad)
-
     def check(self, scenario, prefix: str) -> None:
         if self.joint_breakaway_friction_ratio < 1.0:
             raise ScenarioError(f"{prefix}joint_breakaway_friction_ratio",

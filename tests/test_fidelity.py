@@ -60,7 +60,7 @@ def test_friction_sizes_the_wrist_at_half_the_large_actuators():
     s = Scenario()
     effect("joint_friction").apply(s, 0.3)
     assert s.station.arm.joint_coulomb_friction_Nm == [0.3, 0.3, 0.15]
-    assert s.station.arm.has_joint_friction()
+    assert s.station.arm.joint_viscous_friction_Nm_s_per_rad == pytest.approx([0.06, 0.06, 0.03])
 
 
 def test_the_command_refuses_an_unknown_effect(capsys, tmp_path):

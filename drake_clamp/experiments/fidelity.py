@@ -33,9 +33,12 @@ from drake_clamp.experiments.chapter4 import (HEURISTIC_INCREMENTS_N, increment_
                                               threshold_procedure, trial)
 from drake_clamp.experiments.interaction import run_interaction
 from drake_clamp.experiments.sensitivity import GP_LOCATIONS_M, SPEEDS, replay_speed_limits
-from drake_clamp.scenario import Scenario
+from drake_clamp.scenario import ArmConfig, Scenario, SensorConfig
 
-KA58_TO_KA75_COUNTS = 2534400 / 3686400  # the wrist's encoder counts per turn over the others'
+# The documented sizes the effects scale: the shipped defaults (see ``ArmConfig`` and
+# ``SensorConfig`` for their sources).
+_ARM, _SENSOR = ArmConfig(), SensorConfig()
+KA58_TO_KA75_COUNTS = _ARM.encoder_counts_per_turn[2] / _ARM.encoder_counts_per_turn[0]
 
 
 @dataclass(frozen=True)
@@ -76,11 +79,11 @@ def _set_encoder(s, counts):
 
 
 def _set_calibration(s, factor):
-    s.station.sensor.accuracy_95_fraction = list(factor * np.array([0.0100, 0.0125, 0.0150]))
+    s.station.sensor.accuracy_95_fraction = list(factor * np.array(_SENSOR.accuracy_95_fraction))
 
 
 def _set_ft_noise(s, factor):
-    s.station.sensor.resolution = list(factor * np.array([1 / 16, 1 / 16, 1 / 752]))
+    s.station.sensor.resolution = list(factor * np.array(_SENSOR.resolution))
 
 
 EFFECTS = (
@@ -105,20 +108,21 @@ EFFECTS = (
     Effect("encoder_resolution",
            "joint position sensor counts per turn (KA-75+; the KA-58 wrist in proportion)",
            "kinova-ros issue 243 (3,686,400 counts per turn on the KA-75+, 2,534,400 on the KA-58)",
-           "counts/turn", 3686400.0, (3686400.0, 65536.0, 4096.0), 0.0, _set_encoder,
+           "counts/turn", _ARM.encoder_counts_per_turn[0],
+           (_ARM.encoder_counts_per_turn[0], 65536.0, 4096.0), 0.0, _set_encoder,
            lambda s: s.station.arm.encoder_counts_per_turn[0]),
     Effect("ft_calibration_error",
            "a per-sensor calibration error, held over the campaign, as a multiple of ATI's "
            "accuracy (1.00/1.25/1.50% of full scale at 95%)",
            "ATI Mini45 specification (SI-145-5), thesis 4.1.1",
            "x accuracy", 1.0, (1.0, 0.5, 2.0), 0.0, _set_calibration,
-           lambda s: s.station.sensor.accuracy_95_fraction[0] / 0.0100),
+           lambda s: s.station.sensor.accuracy_95_fraction[0] / _SENSOR.accuracy_95_fraction[0]),
     Effect("ft_noise",
            "white noise (and the tare's share of it) as a multiple of ATI's resolution "
            "(1/16 N, 1/16 N, 1/752 N m)",
            "ATI Mini45 specification (SI-145-5)",
            "x resolution", 1.0, (1.0, 0.5, 2.0), 0.0, _set_ft_noise,
-           lambda s: s.station.sensor.resolution[0] * 16),
+           lambda s: s.station.sensor.resolution[0] / _SENSOR.resolution[0]),
 )
 EFFECT_NAMES = tuple(e.name for e in EFFECTS)
 
@@ -188,7 +192,7 @@ def study_row(effect_name: str, size, scenario: Scenario, heuristic_trials: int,
     limits = replay_speed_limits(scenario, learned, whole_grid=True)
     heuristic = heuristic_at_1N(scenario, learned, heuristic_trials)
     thresholds = threshold_procedure(scenario, threshold_trials)
-    e = next((x for x in EFFECTS if x.name == effect_name), None)
+    e = effect(effect_name) if effect_name in EFFECT_NAMES else None  # None: a whole-station row
     chapter3, chapter5 = limits["learned_location"], limits["unmeasured_location"]
     return {"effect": effect_name, "size": size, "unit": e.unit if e else None,
             "source": e.source if e else ("the station's defaults" if effect_name == "defaults"
