@@ -18,7 +18,8 @@ output
   ``beam_deflection`` [d_x, d_y, d_z, r_x, r_y, r_z]: the workpiece's contact frame's
       displacement from its rest pose, in that rest frame (the wrench's axes; m, rad
       rotation vector), for the panel as for the beam
-  ``plant_state``, ``query_object``
+  ``plant_state``, ``body_poses`` (the plant's, by body index: for a load applied on
+      ``external_force`` at a body, e.g. the drill's), ``query_object``
 
 Design:
 
@@ -466,6 +467,7 @@ def MakeSpatialStation(config: StationConfig, meshcat: Meshcat | None = None,
     for name in ("tool_pose", "beam_deflection"):
         builder.ExportOutput(observer.GetOutputPort(name), name)
     builder.ExportOutput(plant.get_state_output_port(), "plant_state")
+    builder.ExportOutput(plant.get_body_poses_output_port(), "body_poses")
     builder.ExportOutput(scene_graph.get_query_output_port(), "query_object")
     if meshcat is not None:
         MeshcatVisualizer.AddToBuilder(builder, scene_graph, meshcat,
