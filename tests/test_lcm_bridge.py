@@ -1,8 +1,8 @@
 """The Kinova LCM bridge: the joint mapping and the F/T weight compensation by hand, the
 position interface streamed as velocities, the loopback against ``sim-driver`` (a short
-target here, the full one in the slow set), and the safety behaviour on a fake arm: the
-stream stops, the start-pose refusal, the safety stop and Ctrl-C, each with its line and
-the zero-velocity command."""
+target, 1 N with 0.8 s settles, here; the full one in the slow set), and the safety
+behaviour on a fake arm: the stream stops, the start-pose refusal, the safety stop and
+Ctrl-C, each with its line and the zero-velocity command."""
 
 import json
 import signal
@@ -105,12 +105,13 @@ def _driver(lcm_url: str, duration_s: float, *settings):
     raise AssertionError(f"sim-driver did not start (status {process.wait()})")
 
 
-def _loopback(tmp_path, port: int, target_N: float):
+def _loopback(tmp_path, port: int, target_N: float, **heuristic):
     from drake_clamp.experiments.interaction import run_interaction
 
-    settings = ["--set", f"heuristic.target_normal_force_N={target_N}"]
-    scenario = with_overrides(Scenario(), {"variation.enabled": False,
-                                           "heuristic.target_normal_force_N": target_N})
+    fields = {"heuristic.target_normal_force_N": target_N,
+              **{f"heuristic.{name}": value for name, value in heuristic.items()}}
+    settings = [part for field, value in fields.items() for part in ("--set", f"{field}={value}")]
+    scenario = with_overrides(Scenario(), {"variation.enabled": False, **fields})
     in_process = run_interaction(scenario, "heuristic").summary.as_dict()
     driver = _driver(url(port), in_process["duration_s"] + 10, *settings)
     try:
@@ -129,7 +130,9 @@ def _loopback(tmp_path, port: int, target_N: float):
 
 
 def test_loopback_reproduces_the_in_process_interaction_short(tmp_path):
-    status, summary, in_process = _loopback(tmp_path, 7731, 2.0)
+    """To 1 N with 0.8 s settles: 7 steps (3 increments, 4 corrections) in 5.7 s of the
+    wall clock, where 10% of the iterations means the same count."""
+    status, summary, in_process = _loopback(tmp_path, 7731, 1.0, settle_s=0.8)
     assert status == 0 and summary["succeeded"]
     assert abs(summary["iterations"] - in_process["iterations"]) <= 0.1 * in_process["iterations"]
     assert abs(summary["final_normal_force_N"] - in_process["final_normal_force_N"]) <= 0.5
@@ -151,7 +154,9 @@ def test_loopback_reproduces_the_in_process_interaction_full(tmp_path):
 
 class FakeArm:
     """Publishes status (the seat, or ``offset_rad`` off it) and F/T (``wrench(t)``) at
-    100 Hz until ``status_for_s`` / ``ft_for_s``, and records the commands it receives."""
+    100 Hz until ``status_for_s`` / ``ft_for_s``, and records the commands it receives.
+    Its t is the run's: from the first command received (0 before it), so a stream stops
+    or a load comes at the same point of the run however long the driver took to start."""
 
     def __init__(self, port, offset_rad=(0.0, 0.0, 0.0), wrench=lambda t: (0.0, 0.0, 0.0),
                  status_for_s=60.0, ft_for_s=60.0):
@@ -162,18 +167,23 @@ class FakeArm:
         self.seat = initial_joint_angles(self.kinematics, station, station.tool_location_m, "x")
         self.theta = self.seat + np.asarray(offset_rad)
         self.wrench, self.status_for, self.ft_for = wrench, status_for_s, ft_for_s
-        self.commands = []
-        self.lcm.Subscribe(self.robot.command_channel,
-                           lambda data: self.commands.append(lcmt_jaco_command.decode(data)))
+        self.commands, self.first_command = [], None
+        self.lcm.Subscribe(self.robot.command_channel, self._command)
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._run, daemon=True)
+
+    def _command(self, data):
+        if self.first_command is None:
+            self.first_command = time.monotonic()
+        self.commands.append(lcmt_jaco_command.decode(data))
 
     def _run(self):
         from drake_clamp.station.lcm_interface import contact_rotation
         start = time.monotonic()
         while not self._stop.is_set():
-            t = time.monotonic() - start
-            stamp = int(1e6 * t) + 1
+            now = time.monotonic()
+            stamp = int(1e6 * (now - start)) + 1
+            t = 0.0 if self.first_command is None else now - self.first_command
             if t < self.status_for:
                 msg = lcmt_jaco_status()
                 msg.utime, msg.num_joints = stamp, 6
@@ -207,18 +217,24 @@ class FakeArm:
         return list(self.commands[-1].joint_velocity)
 
 
+# The fake arm is a Python thread on a shared test machine, where a gap of 25 ms (the
+# default robot.stream_timeout_s, for a robot's real-time PC) can come from the scheduler
+# alone; the stops tested here are seconds apart, so a 0.5 s timeout tests the same logic.
+SHARED_MACHINE = ("--set", "robot.stream_timeout_s=0.5")
+
+
 def _learn(tmp_path, port, *extra):
     """``learn --robot lcm`` in a process of its own (the fake arm's thread then has this
     one's interpreter to itself): (status, stdout, stderr)."""
     done = subprocess.run(
         [sys.executable, "-m", "drake_clamp.cli", "learn", "--robot", "lcm", "--lcm-url",
-         url(port), "--no-variation", "--out", str(tmp_path / "out"),
+         url(port), *SHARED_MACHINE, "--no-variation", "--out", str(tmp_path / "out"),
          "--json", str(tmp_path / "s.json"), *extra], capture_output=True, text=True, timeout=120)
     return done.returncode, done.stdout, done.stderr
 
 
 def test_a_stopped_ft_stream_stops_the_run_with_exit_1_and_zero_velocity(tmp_path):
-    with FakeArm(7741, ft_for_s=6.0) as arm:
+    with FakeArm(7741, ft_for_s=1.5) as arm:
         status, _, err = _learn(tmp_path, 7741)
     assert status == 1, err
     line = err.strip()
@@ -243,7 +259,7 @@ def test_a_start_pose_off_the_seat_is_refused_before_anything_moves(tmp_path):
 
 
 def test_the_safety_stop_ends_the_run_and_commands_zero_velocity(tmp_path):
-    with FakeArm(7744, wrench=lambda t: (0.0, 0.0, 0.0) if t < 6.0 else (0.0, 40.0, 0.0)) as arm:
+    with FakeArm(7744, wrench=lambda t: (0.0, 0.0, 0.0) if t < 1.5 else (0.0, 40.0, 0.0)) as arm:
         status, out, err = _learn(tmp_path, 7744)
     assert status == 1, err
     summary = json.loads((tmp_path / "s.json").read_text())
@@ -257,7 +273,7 @@ def test_ctrl_c_commands_zero_velocity_and_exits_130(tmp_path):
     with FakeArm(7745) as arm:
         process = subprocess.Popen(
             [sys.executable, "-m", "drake_clamp.cli", "learn", "--robot", "lcm", "--lcm-url",
-             url(7745), "--no-variation", "--out", str(tmp_path / "out")],
+             url(7745), *SHARED_MACHINE, "--no-variation", "--out", str(tmp_path / "out")],
             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         while not arm.commands and process.poll() is None:
             time.sleep(0.05)
