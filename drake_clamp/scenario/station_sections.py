@@ -315,7 +315,12 @@ class SpatialConfig:
     * ``calibration_x_m``, ``calibration_y_m``: the panel locations (pairwise) at which
       ``calibrate`` measures the workpiece's point stiffness.
     * ``panel_mass_fraction``: the share of the panel's mass that moves with the work point
-      in the station's condensed panel (a cantilever's tip carries about a quarter)."""
+      in the station's condensed panel (a cantilever's tip carries about a quarter).
+    * ``time_step_s``: the spatial plant's time step (s; the planar station keeps
+      ``station.time_step_s``).  1 ms, because the tool's weld to the workpiece is a SAP
+      constraint whose near-rigid regularization makes it a spring of stiffness ~1/dt^2: at
+      5 ms it is ~25 N/mm, soft beside the arm, and the seated wrench is off by up to 56%
+      (docs/spatial.md, "The time step")."""
 
     workpiece: str = choice(SPATIAL_WORKPIECES, "panel")
     location_x_m: float = positive(0.375)
@@ -324,6 +329,7 @@ class SpatialConfig:
     calibration_y_m: list[float] = signed(factory=lambda: [0.0, 0.025, -0.075])
     panel: PanelConfig = field(default_factory=PanelConfig)
     panel_mass_fraction: float = positive(0.25)
+    time_step_s: float = positive(0.001)
 
     def check(self, scenario, prefix: str) -> None:
         if len(self.calibration_x_m) != len(self.calibration_y_m):

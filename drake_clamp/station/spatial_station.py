@@ -45,8 +45,13 @@ Design:
   of the lattice alone diverges at 1 ms, 0.2 ms, 50 us and 20 us).
 * The beam (``spatial.workpiece: beam``): ``beam3d.add_beam3d`` (implicit PD springs) at
   ``station.tool_location_m``, the arm posed by ``planar_pose`` at the guide's rest pose.
-* The time step: ``station.time_step_s`` (5 ms, the planar station's), since every spring in
-  the plant is implicit; the condensed panel's first mode is ~100 rad/s.
+* The time step: ``spatial.time_step_s`` (1 ms).  Every spring in the plant is implicit (the
+  condensed panel's first mode is ~100 rad/s), but the tool's weld is a SAP constraint, and
+  SAP regularizes it (near-rigid, beta = 0.1, fixed in Drake) into a spring of stiffness
+  ~ 4 pi^2 / (beta^2 dt^2 w), w the Delassus estimate of the two bodies: at the planar
+  station's 5 ms it is ~25 N/mm, soft beside the arm, and the seated wrench is off by up to
+  56%; at 1 ms within 1.3% of 0.5 ms (docs/spatial.md, "The time step").  The condensed
+  panel's bodies carry the whole plate's inertia shape (scaled by their mass), which lowers w.
 """
 
 from __future__ import annotations
@@ -166,7 +171,6 @@ def add_condensed_panel(plant: MultibodyPlant, config, x_m: float, y_m: float,
     their desired state is 0 (connect it).  The whole panel is drawn fixed (illustration)."""
     chain = condense_panel(panel_compliance(config, x_m, y_m))
     instance = plant.AddModelInstance("panel")
-    hx, hy = config.length_m / config.num_cells_x, config.width_m / config.num_cells_y
     t = config.thickness_m
     mass = config.density_kg_per_m3 * config.length_m * config.width_m * t * mass_fraction
     X_WQ = X_WP @ RigidTransform([x_m, y_m, 0.0])
@@ -183,7 +187,8 @@ def add_condensed_panel(plant: MultibodyPlant, config, x_m: float, y_m: float,
     for k, (name, kind, axis, offset) in enumerate(specs):
         m = mass if k == len(specs) - 1 else light
         body = plant.AddRigidBody(f"{name}_body", instance,
-                                  SpatialInertia(m, [0, 0, 0], UnitInertia.SolidBox(hx, hy, t)))
+                                  SpatialInertia(m, [0, 0, 0], UnitInertia.SolidBox(
+                                      config.length_m, config.width_m, t)))
         if offset is None:
             frame_parent, frame_child = parent, body.body_frame()
         else:
@@ -351,7 +356,7 @@ def _add_spatial_physics(builder: DiagramBuilder, config: StationConfig,
     q0, X_WB = seat_pose(config)
     stiffness = spatial_joint_stiffness(config)
     plant, scene_graph = AddMultibodyPlant(
-        MultibodyPlantConfig(time_step=config.time_step_s, discrete_contact_approximation="sap"),
+        MultibodyPlantConfig(time_step=spatial.time_step_s, discrete_contact_approximation="sap"),
         builder)
     arm = arm6.add_arm6(plant, X_WB)
     tool_frame = plant.GetFrameByName(arm6.TOOL_FRAME, arm)
