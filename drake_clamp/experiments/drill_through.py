@@ -1,84 +1,99 @@
-"""Clamp, then drill (issue 22 item 5, the drilling half; docs/spatial.md, "Clamp, then
-drill"): one diagram runs the spatial clamp (``systems.spatial_stiffness``) to its target,
-then a drill fed by a constant slide feed goes through the panel while the clamp force is
-held, its thrust and torque applied as an external wrench between the tool and the panel.
+"""Clamp, then drill (issue 22 item 5; docs/spatial.md, "Clamp, then drill"): one diagram
+runs the spatial clamp (``systems.spatial_stiffness``) to its target; then a drill on a
+feed slide goes through the panel while the clamp is held, its thrust and torque applied as
+an external wrench between the end effector and the panel.
 
-Which forces the F/T sensor measures (``DrillThroughConfig.reaction``):
+The end effector: a pressure foot, bolted to the panel (the station's weld), on the F/T
+sensor's tool side, and the spindle on its feed slide mounted on the sensor's arm side (the
+``ft_sensor`` body).  The cut's thrust and torque are a pair between the spindle's mount and
+the panel at the hole; the loop closes around the sensor, which therefore measures the
+foot's own force on the panel: the clamp force.  With the foot and the sensor rigid (the
+weld's regularization is 1/dt^2-small at the spatial station's 1 ms), the pair moves
+nothing: the panel's total load stays, and the foot's share falls by the thrust.
 
-* ``"tool"`` (default, a pressure-foot end effector): the spindle and its feed slide are part
-  of the tool, on the sensor's tool side, and the tool's foot is clamped to the panel (the
-  station's weld).  The cut's thrust and torque are an internal pair between the tool (at
-  the tip, -[T; F] along z_T) and the panel (at the hole, +[T; F]).  The sensor carries
-  everything the workpiece puts on the tool, the foot's force plus the drill's, so it sees
-  the thrust *and* the foot's unloading by the same amount: statically the sum is the
-  panel's load, which the pair does not change.  The foot's own force is F_z - F_thrust; it
-  must stay > 0 (the weld cannot lift off, a real foot would), so the thrust must stay below
-  the clamp force: ``foot_force_min_N`` reports it.
-* ``"arm"``: the spindle is mounted ahead of the sensor (on its arm-side body,
-  ``ft_sensor``): the pair acts between the arm and the panel, across the sensor, which then
-  sees the thrust as a drop of F_z by up to F_thrust, recovering through breakthrough.
+Methods (``METHODS``), from the feed's start:
 
-The feed is the slide's constant feed ``feed_rate_m_per_s`` (commanded, not measured: with
-the tool welded to the panel the hole and the tool do not move apart, so the relative
-velocity at the hole is the slide's), started ``settle_s`` after the clamp finishes, from a
-gap ``gap_m`` above the surface, and stopped once the drill is ``overtravel_m`` past the exit.
+* ``hold``: no force feedback; the finished clamp holds its last command, and the clamp
+  force dips by the thrust (a foot would lift off if the thrust passed it: the weld would
+  hold it, so ``foot_lifted_off`` reports a clamp force below zero).
+* ``admittance``: ``SpatialAdmittance`` (six axes) holds the clamp's last settled wrench,
+  F_z at the target: the arm pushes harder by the thrust and backs off as the drill's lips
+  exit.
 
-Methods (``run_drill_through(method=...)``): ``"hold"`` (no force feedback: the clamp
-controller, finished, holds its last command, so the arm holds its clamp pose) and
-``"fz_feedback"`` (from the feed's start, an integral admittance on F_z alone adds
-``pinv(J)[:, z_T] * gain * (target - F_z)`` to the command every period; ``FzAdmittance``).
+The breakthrough's figures (``breakthrough``), from ``wrench_true`` (noise-free): peaks of
+|F_x|, |F_y|, |T_x|, |T_y| from the tip's exit to ``after_exit_s`` after the last lip's;
+``normal_force_dip_N``, F_z over the second before the feed less its minimum after.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, asdict
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.math import RigidTransform
 from pydrake.multibody.math import SpatialForce
 from pydrake.multibody.plant import ExternallyAppliedSpatialForce
-from pydrake.systems.framework import LeafSystem
+from pydrake.systems.framework import BasicVector, LeafSystem
 from pydrake.systems.primitives import LogVectorOutput
 
 from drake_clamp.experiments.runner import run_station
 from drake_clamp.station import arm6
 from drake_clamp.station.drilling import DrillParameters
 from drake_clamp.systems.drill import Drill
-from drake_clamp.systems.spatial_stiffness import SpatialStiffnessConfig, SpatialStiffnessController
+from drake_clamp.systems.spatial_admittance import SpatialAdmittance
+from drake_clamp.systems.spatial_stiffness import (SpatialStiffnessConfig,
+                                                   add_spatial_stiffness_controller)
 
-METHODS = ("hold", "fz_feedback")
+METHODS = ("hold", "admittance")
+_SHEAR, _TORQUE = [0, 1], [3, 4]
 
 
 @dataclass(frozen=True)
 class DrillThroughConfig:
     """The drill (``drill``: 2 mm, 118 deg, 6000 rpm, the panel's 3.15 mm), its slide feed
-    (``feed_rate_m_per_s``: 0.5 mm/s, i.e. 0.005 mm/rev, a thrust of 10.0 N and a torque of
-    0.008 N m at full engagement), where the reaction goes (``reaction``, module docstring),
-    the gap, settling, overtravel and the F_z admittance's gain (m/N per command period)."""
+    (``feed_rate_m_per_s``: 0.5 mm/s, i.e. 0.005 mm/rev: 10.0 N of thrust and 0.008 N m at
+    full engagement, as much as the MICO's 10 N clamp can hold), the gap above the surface,
+    the wait after the clamp (``settle_s``), the travel past the exit, the time after it,
+    and the admittance's fraction of the error removed per command period."""
 
     drill: DrillParameters = field(default_factory=lambda: DrillParameters(
         diameter_m=0.002, spindle_speed_rpm=6000.0))
     feed_rate_m_per_s: float = 0.0005
-    reaction: str = "tool"
     gap_m: float = 1e-4
     settle_s: float = 1.0
     overtravel_m: float = 2e-4
     after_exit_s: float = 1.0
-    feedback_gain_m_per_N: float = 1e-5
+    admittance_gain_per_period: float = 0.1
+
+    def __post_init__(self):
+        for name in ("feed_rate_m_per_s", "settle_s", "after_exit_s"):
+            if not getattr(self, name) > 0:
+                raise ValueError(f"{name} must be > 0 (got {getattr(self, name)})")
+        for name in ("gap_m", "overtravel_m"):
+            if not getattr(self, name) >= 0:
+                raise ValueError(f"{name} must be >= 0 (got {getattr(self, name)})")
+        if not 0 < self.admittance_gain_per_period <= 1:
+            raise ValueError("admittance_gain_per_period must be in (0, 1] "
+                             f"(got {self.admittance_gain_per_period})")
+
+    @property
+    def travel_m(self) -> float:
+        """The slide's whole travel: the gap, the plate and the point, and the overtravel."""
+        return self.gap_m + self.drill.exit_depth_m + self.overtravel_m
 
 
 class SlideFeed(LeafSystem):
-    """The slide's feed (m/s): ``rate`` from ``start`` (a parameter of the Context, +inf until
-    set with ``start_at``) for ``travel_m / rate`` seconds, then 0."""
+    """The slide's feed (m/s): ``rate`` from the start time (a parameter, +inf until
+    ``start_at``) for ``travel_m / rate`` seconds, then 0."""
 
     def __init__(self, rate: float, travel_m: float):
         super().__init__()
         self._rate, self._duration = float(rate), float(travel_m) / float(rate)
-        self._start = self.DeclareNumericParameter(_vector([np.inf]))
+        self.DeclareNumericParameter(BasicVector([np.inf]))
         self.DeclareVectorOutputPort("feed_rate_m_per_s", 1, self._calc)
 
-    def start_at(self, context, t: float):
+    def start_at(self, context, t: float) -> None:
         context.get_mutable_numeric_parameter(0).SetAtIndex(0, t)
 
     def start(self, context) -> float:
@@ -86,26 +101,21 @@ class SlideFeed(LeafSystem):
 
     def _calc(self, context, output):
         t0 = self.start(context)
-        on = t0 <= context.get_time() < t0 + self._duration
-        output.SetFromVector([self._rate if on else 0.0])
-
-
-def _vector(values):
-    from pydrake.systems.framework import BasicVector
-    return BasicVector(np.asarray(values, dtype=float))
+        output.SetFromVector([self._rate if t0 <= context.get_time() < t0 + self._duration
+                              else 0.0])
 
 
 class DrillWrenchApplier(LeafSystem):
-    """``tool_spatial_force`` (6, Drake's [torque; force] on the tool in T) to the plant's
-    ``applied_spatial_force``: that load on ``reaction_body`` at the tool tip, and its
-    opposite on the panel's contact body at the same point (the hole), both in the world,
-    T's orientation from the plant's ``body_poses``."""
+    """``tool_spatial_force`` (6: Drake's [torque; force] on the drill, in the tool frame T)
+    to the plant's ``applied_spatial_force``: that load on ``mount_body`` (the spindle's
+    mount) and its opposite on ``panel_body`` (the hole), both at the tool tip, in the world;
+    T's pose from the plant's ``body_poses``."""
 
-    def __init__(self, tool_body_index, X_BT: RigidTransform, reaction_body_index,
+    def __init__(self, tool_body_index, X_BT: RigidTransform, mount_body_index,
                  panel_body_index):
         super().__init__()
         self._tool, self._X_BT = int(tool_body_index), X_BT
-        self._reaction, self._panel = reaction_body_index, panel_body_index
+        self._bodies = ((mount_body_index, 1.0), (panel_body_index, -1.0))
         self._force = self.DeclareVectorInputPort("tool_spatial_force", 6)
         self._poses = self.DeclareAbstractInputPort(
             "body_poses", AbstractValue.Make([RigidTransform()]))
@@ -119,170 +129,153 @@ class DrillWrenchApplier(LeafSystem):
         R = X_WT.rotation().matrix()
         f = self._force.Eval(context)
         torque_W, force_W = R @ f[:3], R @ f[3:]
-        forces = []
-        for index, sign in ((self._reaction, 1.0), (self._panel, -1.0)):
+        loads = []
+        for index, sign in self._bodies:
             load = ExternallyAppliedSpatialForce()
             load.body_index = index
             load.p_BoBq_B = poses[int(index)].inverse() @ X_WT.translation()
             load.F_Bq_W = SpatialForce(sign * torque_W, sign * force_W)
-            forces.append(load)
-        output.set_value(forces)
+            loads.append(load)
+        output.set_value(loads)
 
 
-class FzAdmittance(LeafSystem):
-    """Passes ``base_command`` (6) through to ``joint_position_command``, plus an offset that,
-    once enabled (``enable``: a parameter set from outside), integrates
-    ``pinv(J(q))[:, 2] * gain * (target - F_z)`` once per ``period_s``: a move of the tool
-    along z_T alone, gain in m/N.  (Solving through the clamp's estimated K instead, to hold
-    F_x .. T_y too, was worse: |F_y| 8.6-11.7 N; that estimate is poor off its own moves.)"""
+@dataclass
+class DrillRun:
+    """One clamp-then-drill run: ``summary`` (JSON-ready: ``clamp``, ``breakthrough``,
+    ``drill``, ``succeeded``, ``failure_reason``) and the traces for plots: ``time_s``
+    (s, from the feed's start), ``wrench`` (n x 6, ``wrench_true``), ``thrust_N`` (n)."""
 
-    def __init__(self, period_s: float, gain_m_per_N: float, target_N: float):
-        super().__init__()
-        self._gain, self._target = float(gain_m_per_N), float(target_N)
-        self._base = self.DeclareVectorInputPort("base_command", 6)
-        self._w = self.DeclareVectorInputPort("wrench_measured", 6)
-        self._enabled = self.DeclareNumericParameter(_vector([0.0]))
-        self._offset = self.DeclareDiscreteState(6)
-        self.DeclarePeriodicDiscreteUpdateEvent(period_s, 0.0, self._update)
-        self.DeclareVectorOutputPort("joint_position_command", 6, self._calc,
-                                     {self.all_state_ticket(), self._base.ticket()})
-
-    def enable(self, context):
-        context.get_mutable_numeric_parameter(0).SetAtIndex(0, 1.0)
-
-    def _update(self, context, state):
-        if context.get_numeric_parameter(0).GetAtIndex(0) < 0.5:
-            return
-        offset = context.get_discrete_state(self._offset).get_value()
-        q = self._base.Eval(context) + offset
-        dz = self._gain * (self._target - float(self._w.Eval(context)[2]))
-        state.get_mutable_vector(self._offset).SetFromVector(
-            offset + np.linalg.pinv(arm6.jacobian(q))[:, 2] * dz)
-
-    def _calc(self, context, output):
-        output.SetFromVector(self._base.Eval(context)
-                             + context.get_discrete_state(self._offset).get_value())
+    summary: dict
+    time_s: np.ndarray
+    wrench: np.ndarray
+    thrust_N: np.ndarray
 
 
-def run_drill_through(station_config, method: str = "hold",
+def run_drill_through(station_config, method: str = "admittance",
                       clamp: SpatialStiffnessConfig = SpatialStiffnessConfig(),
                       drill: DrillThroughConfig = DrillThroughConfig(),
-                      max_duration_s: float = 200.0, meshcat=None) -> dict:
-    """Clamp, then drill, on the spatial station (panel) of ``station_config``: the summary
-    ``{"clamp", "breakthrough", "drill", "succeeded", ...}`` of the module docstring, and the
-    traces under ``"trace"`` (times, wrench_true, thrust) for plots."""
+                      max_duration_s: float = 200.0, meshcat=None) -> DrillRun:
+    """Clamp, then drill, with ``method`` (``METHODS``) on the panel of ``station_config``
+    (``kind: spatial``, ``spatial.workpiece: panel``) at its ``spatial.location_*``."""
     if method not in METHODS:
         raise ValueError(f"method must be one of {METHODS} (got {method!r})")
-    if drill.reaction not in ("tool", "arm"):
-        raise ValueError(f"reaction must be 'tool' or 'arm' (got {drill.reaction!r})")
-    if station_config.spatial.workpiece != "panel":
-        raise ValueError("the drill runs on the panel (station.spatial.workpiece: panel)")
+    if station_config.kind != "spatial" or station_config.spatial.workpiece != "panel":
+        raise ValueError("the drill runs on the spatial station's panel "
+                         "(station.kind: spatial, station.spatial.workpiece: panel)")
     params = drill.drill
     held = {}
 
     def add_commander(builder, station):
-        from dataclasses import replace
-        from drake_clamp.station.spatial_station import _per_joint
         arm = station.config.arm
-        config = clamp if clamp.velocity_limit_rad_per_s is not None else replace(
-            clamp, velocity_limit_rad_per_s=tuple(_per_joint(arm.joint_velocity_limit_rad_per_s)))
         period = arm.command_period_s
-        controller = builder.AddNamedSystem("controller", SpatialStiffnessController(
-            config, period, station.initial_joint_angles, float(np.max(arm.min_joint_move_rad))))
+        controller = add_spatial_stiffness_controller(builder, station, clamp,
+                                                      connect_command=False)
+        admittance = builder.AddNamedSystem("admittance", SpatialAdmittance(
+            period, drill.admittance_gain_per_period))
         diagram = station.diagram
-        for name in ("joint_position_measured", "wrench_measured"):
-            builder.Connect(diagram.GetOutputPort(name), controller.GetInputPort(name))
-        admittance = builder.AddNamedSystem("fz_admittance", FzAdmittance(
-            period, drill.feedback_gain_m_per_N, clamp.target_normal_force_N))
         builder.Connect(controller.GetOutputPort("joint_position_command"),
                         admittance.GetInputPort("base_command"))
         builder.Connect(diagram.GetOutputPort("wrench_measured"),
                         admittance.GetInputPort("wrench_measured"))
         builder.Connect(admittance.GetOutputPort("joint_position_command"),
                         diagram.GetInputPort("joint_position_command"))
-        plant = station.plant
-        travel = drill.gap_m + params.exit_depth_m + drill.overtravel_m
-        feed = builder.AddNamedSystem("slide_feed", SlideFeed(drill.feed_rate_m_per_s, travel))
-        time_step = station.config.time_step_s
-        drill_system = builder.AddNamedSystem("drill", Drill(params, time_step, -drill.gap_m))
+        feed = builder.AddNamedSystem("slide_feed", SlideFeed(drill.feed_rate_m_per_s,
+                                                              drill.travel_m))
+        drill_system = builder.AddNamedSystem("drill", Drill(params, period, -drill.gap_m))
         builder.Connect(feed.get_output_port(), drill_system.GetInputPort("feed_rate_m_per_s"))
+        plant = station.plant
         tool_frame = plant.GetFrameByName(arm6.TOOL_FRAME)
-        reaction = tool_frame.body() if drill.reaction == "tool" else \
-            plant.GetJointByName(arm6.SENSOR_JOINT).parent_body()
+        mount = plant.GetJointByName(arm6.SENSOR_JOINT).parent_body()
         applier = builder.AddNamedSystem("drill_wrench", DrillWrenchApplier(
-            tool_frame.body().index(), tool_frame.GetFixedPoseInBodyFrame(), reaction.index(),
+            tool_frame.body().index(), tool_frame.GetFixedPoseInBodyFrame(), mount.index(),
             station.contact_body.index()))
         builder.Connect(drill_system.GetOutputPort("tool_spatial_force"),
                         applier.GetInputPort("tool_spatial_force"))
         builder.Connect(diagram.GetOutputPort("body_poses"), applier.GetInputPort("body_poses"))
         builder.Connect(applier.get_output_port(), diagram.GetInputPort("external_force"))
         log = LogVectorOutput(drill_system.GetOutputPort("drill_wrench"), builder, period)
-        held.update(controller=controller, admittance=admittance, feed=feed, drill=drill_system,
-                    log=log, travel=travel)
+        held.update(controller=controller, admittance=admittance, feed=feed, log=log,
+                    station=station)
 
     def stop(root):
         controller, feed = held["controller"], held["feed"]
         feed_context = feed.GetMyMutableContextFromRoot(root)
-        t0 = feed.start(feed_context)
-        t = root.get_time()
-        if np.isinf(t0):
-            c = controller.GetMyContextFromRoot(root)
-            if not controller.finished(c):
-                return False
-            if not controller.counters(c)["succeeded"]:
-                return True
-            feed.start_at(feed_context, t + drill.settle_s)
-            held["feed_start_s"] = t + drill.settle_s
-            if method == "fz_feedback":
-                held["admittance"].enable(held["admittance"].GetMyMutableContextFromRoot(root))
+        t, t0 = root.get_time(), feed.start(feed_context)
+        if np.isfinite(t0):
+            return t >= t0 + drill.travel_m / drill.feed_rate_m_per_s + drill.after_exit_s
+        c = controller.GetMyContextFromRoot(root)
+        if not controller.finished(c):
             return False
-        return t >= t0 + held["travel"] / drill.feed_rate_m_per_s + drill.after_exit_s
+        if not controller.counters(c)["succeeded"]:
+            return True
+        feed.start_at(feed_context, t + drill.settle_s)
+        if method == "admittance":  # hold the clamp's last settled wrench, F_z at the target
+            reference = controller.settled_points(c)[2][-1].copy()
+            reference[2] = clamp.target_normal_force_N
+            station, admittance = held["station"], held["admittance"]
+            plant_context = station.plant.GetMyContextFromRoot(root)
+            q = station.diagram.GetOutputPort("joint_position_measured").Eval(
+                station.diagram.GetMyContextFromRoot(root))
+            admittance.engage(admittance.GetMyMutableContextFromRoot(root), arm6.jacobian(q),
+                              station.seated_compliance(plant_context), reference)
+        return False
 
     trace = run_station(station_config, add_commander, max_duration_s, stop=stop,
-                        check_period_s=0.5, meshcat=meshcat)
-    controller = held["controller"]
-    counters = controller.counters(controller.GetMyContextFromRoot(trace.context))
+                        check_period_s=0.1, meshcat=meshcat)
+    controller, feed = held["controller"], held["feed"]
+    controller_context = controller.GetMyContextFromRoot(trace.context)
+    counters = controller.counters(controller_context)
+    t0 = feed.start(feed.GetMyContextFromRoot(trace.context))
     times, W = trace.time_s, trace["wrench_true"]
     log = held["log"].FindLog(trace.context)
-    thrust = np.interp(times, log.sample_times(), log.data()[0])
-    result = {"clamp": {k: counters[k] for k in ("succeeded", "failure_reason", "iterations")
-                        if k in counters},
-              "method": method, "reaction": drill.reaction,
-              "drill": {"diameter_mm": params.diameter_m * 1e3,
-                        "spindle_speed_rpm": params.spindle_speed_rpm,
-                        "feed_rate_mm_per_s": drill.feed_rate_m_per_s * 1e3,
-                        "feed_mm_per_rev": params.feed_per_rev_m(drill.feed_rate_m_per_s) * 1e3,
-                        "plate_thickness_mm": params.workpiece_thickness_m * 1e3,
-                        "peak_thrust_N": float(np.max(thrust)),
-                        "peak_torque_Nm": float(np.max(log.data()[1]))},
-              "succeeded": False}
-    result["clamp"].update(counters)
-    if "feed_start_s" not in held:
-        result["failure_reason"] = "the clamp did not finish" if counters["succeeded"] \
-            else f"the clamp failed: {counters['failure_reason']}"
-        result["trace"] = {"times": times, "wrench_true": W, "thrust_N": thrust}
-        return result
-    t0 = held["feed_start_s"]
+    thrust = np.interp(times, log.sample_times(), log.data()[0], left=0.0, right=0.0)
+    summary = {"method": method, "clamp": counters, "drill": _drill_summary(drill, log),
+               "succeeded": False, "failure_reason": ""}
+    if not np.isfinite(t0):
+        summary["failure_reason"] = (f"the clamp failed: {counters['failure_reason']}"
+                                     if controller.finished(controller_context) else
+                                     f"the clamp did not finish in {max_duration_s} s")
+        return DrillRun(summary, times, W, thrust)
     v = drill.feed_rate_m_per_s
     t_tip_exit = t0 + (drill.gap_m + params.workpiece_thickness_m) / v
     t_exit = t0 + (drill.gap_m + params.exit_depth_m) / v
-    before = (times >= t0 - drill.settle_s) & (times < t0)
-    during = times >= t0
+    before, during = (times >= t0 - drill.settle_s) & (times < t0), times >= t0
     through = (times >= t_tip_exit) & (times <= t_exit + drill.after_exit_s)
     fz_before = float(np.mean(W[before, 2]))
-    result["clamp"]["F_z_before_drill_N"] = fz_before
-    result["breakthrough"] = {
-        "peak_abs_shear_N": np.max(np.abs(W[through][:, :2]), axis=0).tolist(),
-        "peak_abs_torque_Nm": np.max(np.abs(W[through][:, 3:5]), axis=0).tolist(),
-        "normal_force_dip_N": float(fz_before - np.min(W[during, 2])),
+    summary["clamp"]["F_z_before_drill_N"] = fz_before
+    clamp_force_min = float(np.min(W[during, 2]))
+    summary["breakthrough"] = {
+        "peak_abs_shear_N": np.max(np.abs(W[through][:, _SHEAR]), axis=0).tolist(),
+        "peak_abs_torque_Nm": np.max(np.abs(W[through][:, _TORQUE]), axis=0).tolist(),
+        "normal_force_dip_N": fz_before - clamp_force_min,
+        "normal_force_min_N": clamp_force_min,
         "normal_force_peak_N": float(np.max(W[during, 2])),
-        "peak_abs_shear_while_drilling_N": np.max(np.abs(W[during][:, :2]), axis=0).tolist(),
-        "peak_abs_torque_while_drilling_Nm": np.max(np.abs(W[during][:, 3:5]), axis=0).tolist(),
-        "window_s": [float(t_tip_exit), float(t_exit + drill.after_exit_s)],
-        "foot_force_min_N": float(np.min((W[during, 2] - thrust[during])))
-        if drill.reaction == "tool" else None}
-    result["feed_start_s"] = t0
-    result["wall_s"] = trace.wall_s
-    result["succeeded"] = bool(counters["succeeded"] and times[-1] >= t_exit)
-    result["trace"] = {"times": times, "wrench_true": W, "thrust_N": thrust}
-    return result
+        "peak_abs_shear_while_drilling_N": np.max(np.abs(W[during][:, _SHEAR]), axis=0).tolist(),
+        "peak_abs_torque_while_drilling_Nm":
+            np.max(np.abs(W[during][:, _TORQUE]), axis=0).tolist(),
+        "window_s": [t_tip_exit - t0, t_exit + drill.after_exit_s - t0],
+        "foot_lifted_off": clamp_force_min <= 0.0}
+    through_ok = times[-1] >= t_exit
+    reasons = [text for bad, text in (
+        (not through_ok, "the run ended before the drill was through"),
+        (clamp_force_min <= 0.0, "the clamp force fell to zero: the foot would lift off"),
+        (np.max(np.abs(W[during][:, _SHEAR])) > clamp.safety_shear_N,
+         f"shear over the safety limit {clamp.safety_shear_N} N"),
+        (np.max(np.abs(W[during][:, _TORQUE])) > clamp.safety_torque_Nm,
+         f"torque over the safety limit {clamp.safety_torque_Nm} N m"),
+        (np.max(W[during, 2]) > clamp.safety_normal_N,
+         f"normal force over the safety limit {clamp.safety_normal_N} N")) if bad]
+    summary["succeeded"] = not reasons
+    summary["failure_reason"] = "; ".join(reasons)
+    summary["wall_s"] = trace.wall_s
+    return DrillRun(summary, times - t0, W, thrust)
+
+
+def _drill_summary(drill: DrillThroughConfig, log) -> dict:
+    params = drill.drill
+    return {"diameter_mm": params.diameter_m * 1e3, "spindle_speed_rpm": params.spindle_speed_rpm,
+            "feed_rate_mm_per_s": drill.feed_rate_m_per_s * 1e3,
+            "feed_mm_per_rev": params.feed_per_rev_m(drill.feed_rate_m_per_s) * 1e3,
+            "plate_thickness_mm": params.workpiece_thickness_m * 1e3,
+            "peak_thrust_N": float(np.max(log.data()[0])),
+            "peak_torque_Nm": float(np.max(log.data()[1]))}

@@ -283,6 +283,24 @@ class SpatialStation:
         self.set_initial_state(context, seed)
         return context
 
+    def seated_compliance(self, plant_context) -> np.ndarray:
+        """The seated tool's 6 x 6 compliance at the tool-contact frame T (at the plant's
+        positions in ``plant_context``): the arm's servos and the workpiece in series (the
+        weld joins them), [dp; dphi] (m, rad) per [F; T] (N, N m) applied by the tool, in T:
+        the sensor's channel order.  Linear statics of the plant's own springs
+        (``statics.point_compliance``), gravity's geometric stiffness left out."""
+        plant = self.plant
+        K = generalized_stiffness(plant, plant_context)
+        tool = plant.GetFrameByName(arm6.TOOL_FRAME)
+        C_W = (point_compliance(plant, plant_context, tool, np.zeros(3), K)
+               + point_compliance(plant, plant_context, self.contact_body.body_frame(),
+                                  self.X_BC.translation(), K))
+        R_TW = tool.CalcPoseInWorld(plant_context).rotation().inverse().matrix()
+        rotate = np.kron(np.eye(2), R_TW)
+        C_T = rotate @ C_W @ rotate.T  # [rotation; translation] order, in T
+        order = [3, 4, 5, 0, 1, 2]
+        return C_T[np.ix_(order, order)]
+
     def readouts(self, plant_positions: np.ndarray) -> dict[str, np.ndarray]:
         """``tool_pose`` and ``beam_deflection`` at each row of ``plant_positions``, (n, 6)."""
         context = self.diagram.CreateDefaultContext()

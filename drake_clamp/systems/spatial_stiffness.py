@@ -296,10 +296,12 @@ class SpatialStiffnessController(LeafSystem):
 
 
 def add_spatial_stiffness_controller(builder: DiagramBuilder, station,
-                                     config: SpatialStiffnessConfig) -> SpatialStiffnessController:
+                                     config: SpatialStiffnessConfig,
+                                     connect_command: bool = True) -> SpatialStiffnessController:
     """Adds the controller named ``controller`` to ``builder`` and wires it to ``station`` (a
     ``SpatialStation`` on the position interface, already in the builder); it starts from
-    the station's seat and decides once per command period."""
+    the station's seat and decides once per command period.  ``connect_command=False``
+    leaves its ``joint_position_command`` for the caller (a system in between)."""
     arm = station.config.arm
     if config.velocity_limit_rad_per_s is None:
         from drake_clamp.station.spatial_station import _per_joint
@@ -309,8 +311,9 @@ def add_spatial_stiffness_controller(builder: DiagramBuilder, station,
         config, arm.command_period_s, station.initial_joint_angles,
         float(np.max(arm.min_joint_move_rad))))
     diagram = station.diagram
-    builder.Connect(controller.GetOutputPort("joint_position_command"),
-                    diagram.GetInputPort("joint_position_command"))
+    if connect_command:
+        builder.Connect(controller.GetOutputPort("joint_position_command"),
+                        diagram.GetInputPort("joint_position_command"))
     for name in ("joint_position_measured", "wrench_measured"):
         builder.Connect(diagram.GetOutputPort(name), controller.GetInputPort(name))
     return controller
