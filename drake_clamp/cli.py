@@ -226,6 +226,9 @@ def run(args, scenario) -> tuple[object, int]:
     meshcat = _meshcat(args)
     if command == "push":
         summary, status = jobs.push(scenario, meshcat), 0
+    elif command == "drill":
+        summary = jobs.drill(scenario, Path(args.out), meshcat)
+        status = 0 if summary["succeeded"] else 1
     elif command == "learn":
         summary = jobs.learn(scenario, Path(args.out), args.algorithm, meshcat,
                              wording=lambda text: with_flags(text, command),
@@ -304,6 +307,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="folder written by 'drake-clamp learn'")
     p.add_argument("--out", help="folder for the plots (default: the --from folder)")
     add("push", "the scripted push along the tool axis", True)
+    p = add("drill", "clamp, then drill through the panel on the spatial station, with and "
+            "without force feedback, at drill.locations_*; exits 1 if a run fails", True)
+    p.add_argument("--out", default="drill", help="report folder (default: drill)")
     p = add("compare-stiffness",
             "the heuristic against stiffness estimation over Table 4.2's trials (chapter 4)")
     p.add_argument("--out", default="compare_stiffness", help="folder for the table and plots")

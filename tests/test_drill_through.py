@@ -1,57 +1,138 @@
-"""Clamp, then drill (experiments/drill_through.py): a 3 N clamp, then the 2 mm drill through
-a 0.5 mm plate (short), with the drill's reaction on the tool (pressure foot) and on the arm
-side of the sensor."""
-
-from dataclasses import replace
+"""Clamp, then drill (experiments/drill_through.py) and its systems: the six-axis admittance
+(systems/spatial_admittance.py), the slide feed, the drill's wrench pair, and the seated
+compliance the admittance inverts (SpatialStation.seated_compliance)."""
 
 import numpy as np
 import pytest
+from pydrake.math import RigidTransform
+from pydrake.systems.primitives import TrajectorySource
+from pydrake.trajectories import PiecewisePolynomial
 
-from drake_clamp.experiments.drill_through import DrillThroughConfig, run_drill_through
-from drake_clamp.scenario import StationConfig, with_overrides
-from drake_clamp.systems.spatial_stiffness import SpatialStiffnessConfig
+from drake_clamp.experiments.drill_through import (DrillWrenchApplier, SlideFeed,
+                                                   drill_parameters, run_drill_through)
+from drake_clamp.experiments.runner import run_station
+from drake_clamp.scenario import Scenario, StationConfig, with_overrides
+from drake_clamp.station import arm6
+from drake_clamp.station.drilling import drill_wrench
+from drake_clamp.systems.spatial_admittance import SpatialAdmittance
 
-STATION = with_overrides(StationConfig(), {"kind": "spatial", "arm.min_joint_move_rad": 0.0})
-CLAMP = SpatialStiffnessConfig(target_normal_force_N=3.0)
-
-
-def _drill(reaction):
-    d = DrillThroughConfig()
-    # 0.0025 mm/rev (0.25 mm/s at 6000 rpm): the plate (0.5 mm) is thinner than the point
-    # (0.6 mm), so the thrust peaks below full engagement's ~5 N, near the 3 N clamp.
-    return replace(d, drill=replace(d.drill, workpiece_thickness_m=5e-4), reaction=reaction,
-                   feed_rate_m_per_s=2.5e-4, after_exit_s=0.5)
+SPATIAL = {"kind": "spatial", "arm.min_joint_move_rad": 0.0}
 
 
-def test_pressure_foot_drill_is_internal_and_arm_side_drill_dips_F_z():
-    foot = run_drill_through(STATION, "hold", CLAMP, _drill("tool"), 60.0)
-    arm = run_drill_through(STATION, "hold", CLAMP, _drill("arm"), 60.0)
-    for r in (foot, arm):
-        assert r["succeeded"], r.get("failure_reason")
-        assert set(r["breakthrough"]) >= {"peak_abs_shear_N", "peak_abs_torque_Nm",
-                                          "normal_force_dip_N"}
-        assert r["drill"]["peak_thrust_N"] > 1.0
-        assert r["wall_s"] < 30
-    thrust = arm["drill"]["peak_thrust_N"]
-    # the pair is internal to tool + panel (welded): the sensor sees no change of F_z
-    assert foot["breakthrough"]["normal_force_dip_N"] < 0.1 * thrust
-    # the foot's own force min(F_z - thrust) is below F_z (it is ~0.8 N off F_z - peak
-    # thrust, not explained yet: docs/spatial.md, "Clamp, then drill")
-    assert foot["breakthrough"]["foot_force_min_N"] < foot["clamp"]["F_z_before_drill_N"]
-    # across the sensor: F_z drops by about the thrust
-    assert arm["breakthrough"]["normal_force_dip_N"] == pytest.approx(thrust, rel=0.2)
-    # after the exit F_z is back at the clamp's
-    W = arm["trace"]["wrench_true"]
-    assert abs(W[-1, 2] - arm["clamp"]["F_z_before_drill_N"]) < 0.3
+def test_admittance_moves_by_the_gain_times_the_compliance_map():
+    """One period: offset = gain J^-1 C (W_ref - W); nothing before it is engaged."""
+    system = SpatialAdmittance(0.01, 0.25)
+    context = system.CreateDefaultContext()
+    base = np.arange(6) * 0.1
+    system.GetInputPort("base_command").FixValue(context, base)
+    W = np.array([1.0, -2.0, 4.0, 0.1, -0.2, 0.3])
+    system.GetInputPort("wrench_measured").FixValue(context, W)
+    update = system.EvalUniquePeriodicDiscreteUpdate(context)
+    assert np.allclose(update.get_vector().get_value(), 0.0)  # not engaged: no move
+    J = np.diag([2.0, 2.0, 2.0, 1.0, 1.0, 1.0]) + 0.1 * np.eye(6, k=1)
+    C = np.diag([1e-3, 2e-3, 5e-4, 0.01, 0.02, 0.05])
+    reference = np.array([0.0, 0.0, 10.0, 0.0, 0.0, 0.0])
+    system.engage(context, J, C, reference)
+    update = system.EvalUniquePeriodicDiscreteUpdate(context)
+    expected = 0.25 * np.linalg.solve(J, C @ (reference - W))
+    assert np.allclose(update.get_vector().get_value(), expected)
+    context.SetDiscreteState(update.get_vector().get_value())
+    assert np.allclose(system.GetOutputPort("joint_position_command").Eval(context),
+                       base + expected)
+    with pytest.raises(ValueError, match="gain_per_period"):
+        SpatialAdmittance(0.01, 1.5)
 
 
-def test_fz_feedback_reduces_the_dip():
-    hold = run_drill_through(STATION, "hold", CLAMP, _drill("arm"), 60.0)
-    fb = run_drill_through(STATION, "fz_feedback", CLAMP, _drill("arm"), 60.0)
-    assert fb["succeeded"]
-    assert fb["breakthrough"]["normal_force_dip_N"] < 0.5 * hold["breakthrough"]["normal_force_dip_N"]
+def test_slide_feed_runs_for_its_travel_from_its_start():
+    feed = SlideFeed(0.5e-3, 1e-3)  # 2 s of feed
+    context = feed.CreateDefaultContext()
+    port = feed.get_output_port()
+    assert port.Eval(context)[0] == 0.0  # not started
+    feed.start_at(context, 1.0)
+    for t, rate in ((0.5, 0.0), (1.0, 0.5e-3), (2.9, 0.5e-3), (3.0, 0.0)):
+        context.SetTime(t)
+        assert port.Eval(context)[0] == rate
 
 
-def test_bad_method():
-    with pytest.raises(ValueError):
-        run_drill_through(STATION, "nope")
+def test_the_drill_wrench_is_an_equal_and_opposite_pair_at_the_tool_tip():
+    """On the mount and the panel, at the same world point: no net force, no net moment."""
+    X_BT = RigidTransform([0.0, 0.0, 0.05])
+    poses = [RigidTransform(), RigidTransform([0.1, 0.2, 0.3]), RigidTransform([0.4, 0.0, 0.1]),
+             RigidTransform([0.1, 0.2, 0.36])]
+    system = DrillWrenchApplier(1, X_BT, 2, 3)
+    context = system.CreateDefaultContext()
+    system.GetInputPort("tool_spatial_force").FixValue(context, [0, 0, -0.008, 0, 0, -10.0])
+    system.GetInputPort("body_poses").FixValue(context, poses)
+    loads = system.get_output_port().Eval(context)
+    tip_W = (poses[1] @ X_BT).translation()
+    force = sum(load.F_Bq_W.translational() for load in loads)
+    moment = sum(load.F_Bq_W.rotational()
+                 + np.cross(poses[int(load.body_index)] @ load.p_BoBq_B, load.F_Bq_W.translational())
+                 for load in loads)
+    assert np.allclose(force, 0.0) and np.allclose(moment, 0.0)
+    assert np.allclose(poses[2] @ loads[0].p_BoBq_B, tip_W)
+    assert np.allclose(loads[0].F_Bq_W.translational(), [0, 0, -10.0])  # back along -z_T
+
+
+def test_the_seated_compliance_predicts_the_simulated_wrench():
+    """A set-point move J^-1 C dW_wanted on the seated station makes dW_wanted (linear
+    statics of the plant against its simulation, weld included): the forces within 5% of
+    |F|, the torques within 0.01 N m (the geometric stiffness of the preload and gravity,
+    left out of C, shows on T_z)."""
+    wanted = np.array([1.0, -0.5, 3.0, 0.02, -0.02, 0.01])
+    station_config = with_overrides(StationConfig(), SPATIAL)
+    held = {}
+
+    def add(builder, station):
+        context = station.plant.CreateDefaultContext()
+        C = station.seated_compliance(context)
+        q0 = np.asarray(station.initial_joint_angles)
+        move = np.linalg.solve(arm6.jacobian(q0), C @ wanted)
+        # the move after the sensor's tare (0.1 s), which would take away a load before it
+        steps = PiecewisePolynomial.ZeroOrderHold([0.0, 0.3, 9.0], np.c_[q0, q0 + move, q0 + move])
+        source = builder.AddSystem(TrajectorySource(steps))
+        builder.Connect(source.get_output_port(),
+                        station.diagram.GetInputPort("joint_position_command"))
+        held["C"] = C
+
+    trace = run_station(station_config, add, 2.0)
+    got = trace["wrench_true"][-1]
+    tolerance = np.r_[np.full(3, 0.05 * np.linalg.norm(wanted[:3])), np.full(3, 0.01)]
+    assert np.all(np.abs(got - wanted) < tolerance), (got, wanted)
+    # the workpiece's share: the arm alone would be several times stiffer along z_T
+    assert held["C"][2, 2] > 2 * (arm6.jacobian(np.asarray(trace.station.initial_joint_angles))
+                                  @ np.diag(1 / trace.station.joint_stiffness_Nm_per_rad)
+                                  @ arm6.jacobian(np.asarray(trace.station.initial_joint_angles)).T)[2, 2]
+
+
+def test_a_thrust_above_the_clamp_unloads_the_held_foot_and_the_admittance_holds_it():
+    """A 1 mm drill at 0.005 mm/rev (5.0 N of thrust) against a 4 N clamp: held still, the
+    clamp force falls by the thrust, below zero (a foot would lift off: failed); with the
+    six-axis admittance it dips by the thrust's ramp (over the point, 0.6 s) times the loop's
+    time constant (0.1 s) and some, and the shear and torques stay within the safety
+    limits."""
+    scenario = with_overrides(Scenario(), {
+        "drill.target_normal_force_N": 4.0, "drill.diameter_m": 0.001,
+        "drill.feed_rate_m_per_s": 0.0005, "drill.locations_x_m": [0.375],
+        "drill.locations_y_m": [0.0], "drill.after_exit_s": 0.5})
+    station = with_overrides(scenario.station, SPATIAL)
+    hold = run_drill_through(station, scenario.drill, "hold", max_duration_s=80.0)
+    held = run_drill_through(station, scenario.drill, "admittance", max_duration_s=80.0)
+    thrust = hold.summary["drill"]["peak_thrust_N"]
+    params = drill_parameters(scenario.drill, station.spatial.panel)
+    assert thrust == pytest.approx(drill_wrench(params, params.exit_depth_m / 2, 0.0005)[0])
+    assert hold.summary["clamp"] == held.summary["clamp"]  # the same clamp, deterministic
+    b = hold.summary["breakthrough"]
+    before = b["normal_force_before_N"]
+    # the pair moves nothing: the clamp force falls by the whole thrust (below zero: the
+    # weld holds what a foot could not), the shear stays
+    assert b["normal_force_dip_N"] == pytest.approx(thrust, abs=0.1)
+    assert b["normal_force_min_N"] == pytest.approx(before - thrust, abs=0.1)
+    assert b["foot_lifted_off"] and not hold.summary["succeeded"]
+    assert "lift off" in hold.summary["failure_reason"]
+    t, W = hold.time_s, hold.wrench
+    assert np.ptp(W[t > -1.0, 0]) < 0.1  # F_x unchanged through the cut
+    a = held.summary["breakthrough"]
+    assert held.summary["succeeded"], held.summary["failure_reason"]
+    assert a["normal_force_dip_N"] < 0.4 * thrust
+    assert abs(held.wrench[-1, 2] - 4.0) < 0.5  # back at the target after the exit

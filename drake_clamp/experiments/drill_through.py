@@ -22,22 +22,27 @@ Methods (``METHODS``), from the feed's start:
 
 The breakthrough's figures (``breakthrough``), from ``wrench_true`` (noise-free): peaks of
 |F_x|, |F_y|, |T_x|, |T_y| from the tip's exit to ``after_exit_s`` after the last lip's;
-``normal_force_dip_N``, F_z over the second before the feed less its minimum after.
+``normal_force_dip_N``, F_z over the second before the feed (``normal_force_before_N``)
+less its minimum after; ``within_thresholds``, the peaks under the clamp's thresholds
+(7.5 N, 0.15 N m).  A run succeeds if the clamp did, the drill got through, the clamp
+force stayed above zero and the wrench within the clamp's safety limits.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass
 
 import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.math import RigidTransform
 from pydrake.multibody.math import SpatialForce
 from pydrake.multibody.plant import ExternallyAppliedSpatialForce
+from pydrake.multibody.tree import BodyIndex
 from pydrake.systems.framework import BasicVector, LeafSystem
 from pydrake.systems.primitives import LogVectorOutput
 
 from drake_clamp.experiments.runner import run_station
+from drake_clamp.scenario import DrillConfig
 from drake_clamp.station import arm6
 from drake_clamp.station.drilling import DrillParameters
 from drake_clamp.systems.drill import Drill
@@ -49,38 +54,16 @@ METHODS = ("hold", "admittance")
 _SHEAR, _TORQUE = [0, 1], [3, 4]
 
 
-@dataclass(frozen=True)
-class DrillThroughConfig:
-    """The drill (``drill``: 2 mm, 118 deg, 6000 rpm, the panel's 3.15 mm), its slide feed
-    (``feed_rate_m_per_s``: 0.5 mm/s, i.e. 0.005 mm/rev: 10.0 N of thrust and 0.008 N m at
-    full engagement, as much as the MICO's 10 N clamp can hold), the gap above the surface,
-    the wait after the clamp (``settle_s``), the travel past the exit, the time after it,
-    and the admittance's fraction of the error removed per command period."""
+def drill_parameters(drill: DrillConfig, panel) -> DrillParameters:
+    """The drill of the scenario's ``drill`` section, through ``panel`` (a ``PanelConfig``)."""
+    return DrillParameters(diameter_m=drill.diameter_m, point_angle_deg=drill.point_angle_deg,
+                           spindle_speed_rpm=drill.spindle_speed_rpm,
+                           workpiece_thickness_m=panel.thickness_m)
 
-    drill: DrillParameters = field(default_factory=lambda: DrillParameters(
-        diameter_m=0.002, spindle_speed_rpm=6000.0))
-    feed_rate_m_per_s: float = 0.0005
-    gap_m: float = 1e-4
-    settle_s: float = 1.0
-    overtravel_m: float = 2e-4
-    after_exit_s: float = 1.0
-    admittance_gain_per_period: float = 0.1
 
-    def __post_init__(self):
-        for name in ("feed_rate_m_per_s", "settle_s", "after_exit_s"):
-            if not getattr(self, name) > 0:
-                raise ValueError(f"{name} must be > 0 (got {getattr(self, name)})")
-        for name in ("gap_m", "overtravel_m"):
-            if not getattr(self, name) >= 0:
-                raise ValueError(f"{name} must be >= 0 (got {getattr(self, name)})")
-        if not 0 < self.admittance_gain_per_period <= 1:
-            raise ValueError("admittance_gain_per_period must be in (0, 1] "
-                             f"(got {self.admittance_gain_per_period})")
-
-    @property
-    def travel_m(self) -> float:
-        """The slide's whole travel: the gap, the plate and the point, and the overtravel."""
-        return self.gap_m + self.drill.exit_depth_m + self.overtravel_m
+def travel_m(drill: DrillConfig, params: DrillParameters) -> float:
+    """The slide's whole travel (m): the gap, the plate and the point, the overtravel."""
+    return drill.gap_m + params.exit_depth_m + drill.overtravel_m
 
 
 class SlideFeed(LeafSystem):
@@ -115,7 +98,8 @@ class DrillWrenchApplier(LeafSystem):
                  panel_body_index):
         super().__init__()
         self._tool, self._X_BT = int(tool_body_index), X_BT
-        self._bodies = ((mount_body_index, 1.0), (panel_body_index, -1.0))
+        self._bodies = ((BodyIndex(int(mount_body_index)), 1.0),
+                        (BodyIndex(int(panel_body_index)), -1.0))
         self._force = self.DeclareVectorInputPort("tool_spatial_force", 6)
         self._poses = self.DeclareAbstractInputPort(
             "body_poses", AbstractValue.Make([RigidTransform()]))
@@ -151,18 +135,20 @@ class DrillRun:
     thrust_N: np.ndarray
 
 
-def run_drill_through(station_config, method: str = "admittance",
-                      clamp: SpatialStiffnessConfig = SpatialStiffnessConfig(),
-                      drill: DrillThroughConfig = DrillThroughConfig(),
+def run_drill_through(station_config, drill: DrillConfig, method: str = "admittance",
                       max_duration_s: float = 200.0, meshcat=None) -> DrillRun:
-    """Clamp, then drill, with ``method`` (``METHODS``) on the panel of ``station_config``
-    (``kind: spatial``, ``spatial.workpiece: panel``) at its ``spatial.location_*``."""
+    """Clamp, then drill (``drill``, the scenario's section) with ``method`` (``METHODS``)
+    on the panel of ``station_config`` (``kind: spatial``, ``spatial.workpiece: panel``) at
+    its ``spatial.location_*``; the clamp is ``SpatialStiffnessConfig``'s to the section's
+    target."""
     if method not in METHODS:
         raise ValueError(f"method must be one of {METHODS} (got {method!r})")
     if station_config.kind != "spatial" or station_config.spatial.workpiece != "panel":
         raise ValueError("the drill runs on the spatial station's panel "
                          "(station.kind: spatial, station.spatial.workpiece: panel)")
-    params = drill.drill
+    params = drill_parameters(drill, station_config.spatial.panel)
+    clamp = SpatialStiffnessConfig(target_normal_force_N=drill.target_normal_force_N)
+    travel = travel_m(drill, params)
     held = {}
 
     def add_commander(builder, station):
@@ -180,7 +166,7 @@ def run_drill_through(station_config, method: str = "admittance",
         builder.Connect(admittance.GetOutputPort("joint_position_command"),
                         diagram.GetInputPort("joint_position_command"))
         feed = builder.AddNamedSystem("slide_feed", SlideFeed(drill.feed_rate_m_per_s,
-                                                              drill.travel_m))
+                                                              travel))
         drill_system = builder.AddNamedSystem("drill", Drill(params, period, -drill.gap_m))
         builder.Connect(feed.get_output_port(), drill_system.GetInputPort("feed_rate_m_per_s"))
         plant = station.plant
@@ -202,7 +188,7 @@ def run_drill_through(station_config, method: str = "admittance",
         feed_context = feed.GetMyMutableContextFromRoot(root)
         t, t0 = root.get_time(), feed.start(feed_context)
         if np.isfinite(t0):
-            return t >= t0 + drill.travel_m / drill.feed_rate_m_per_s + drill.after_exit_s
+            return t >= t0 + travel / drill.feed_rate_m_per_s + drill.after_exit_s
         c = controller.GetMyContextFromRoot(root)
         if not controller.finished(c):
             return False
@@ -229,7 +215,7 @@ def run_drill_through(station_config, method: str = "admittance",
     times, W = trace.time_s, trace["wrench_true"]
     log = held["log"].FindLog(trace.context)
     thrust = np.interp(times, log.sample_times(), log.data()[0], left=0.0, right=0.0)
-    summary = {"method": method, "clamp": counters, "drill": _drill_summary(drill, log),
+    summary = {"method": method, "clamp": counters, "drill": _drill_summary(drill, params, log),
                "succeeded": False, "failure_reason": ""}
     if not np.isfinite(t0):
         summary["failure_reason"] = (f"the clamp failed: {counters['failure_reason']}"
@@ -242,11 +228,11 @@ def run_drill_through(station_config, method: str = "admittance",
     before, during = (times >= t0 - drill.settle_s) & (times < t0), times >= t0
     through = (times >= t_tip_exit) & (times <= t_exit + drill.after_exit_s)
     fz_before = float(np.mean(W[before, 2]))
-    summary["clamp"]["F_z_before_drill_N"] = fz_before
     clamp_force_min = float(np.min(W[during, 2]))
     summary["breakthrough"] = {
         "peak_abs_shear_N": np.max(np.abs(W[through][:, _SHEAR]), axis=0).tolist(),
         "peak_abs_torque_Nm": np.max(np.abs(W[through][:, _TORQUE]), axis=0).tolist(),
+        "normal_force_before_N": fz_before,
         "normal_force_dip_N": fz_before - clamp_force_min,
         "normal_force_min_N": clamp_force_min,
         "normal_force_peak_N": float(np.max(W[during, 2])),
@@ -254,7 +240,10 @@ def run_drill_through(station_config, method: str = "admittance",
         "peak_abs_torque_while_drilling_Nm":
             np.max(np.abs(W[during][:, _TORQUE]), axis=0).tolist(),
         "window_s": [t_tip_exit - t0, t_exit + drill.after_exit_s - t0],
-        "foot_lifted_off": clamp_force_min <= 0.0}
+        "foot_lifted_off": clamp_force_min <= 0.0,
+        "within_thresholds": bool(
+            np.max(np.abs(W[through][:, _SHEAR])) < clamp.shear_threshold_N
+            and np.max(np.abs(W[through][:, _TORQUE])) < clamp.torque_threshold_Nm)}
     through_ok = times[-1] >= t_exit
     reasons = [text for bad, text in (
         (not through_ok, "the run ended before the drill was through"),
@@ -271,8 +260,7 @@ def run_drill_through(station_config, method: str = "admittance",
     return DrillRun(summary, times - t0, W, thrust)
 
 
-def _drill_summary(drill: DrillThroughConfig, log) -> dict:
-    params = drill.drill
+def _drill_summary(drill: DrillConfig, params: DrillParameters, log) -> dict:
     return {"diameter_mm": params.diameter_m * 1e3, "spindle_speed_rpm": params.spindle_speed_rpm,
             "feed_rate_mm_per_s": drill.feed_rate_m_per_s * 1e3,
             "feed_mm_per_rev": params.feed_per_rev_m(drill.feed_rate_m_per_s) * 1e3,

@@ -410,3 +410,42 @@ def plot_stiffness_tracking(result, path: Path, title: str) -> Path:
         ax.set_xlabel("F_z at the record (N)")
     axes[0, 0].legend(fontsize=8)
     return _save(fig, path, title)
+
+
+DRILL_METHOD_COLORS = {"hold": "tab:gray", "admittance": "tab:blue"}
+
+
+def plot_drill(runs: dict, path: Path, title: str, target_N: float, shear_N: float,
+               torque_Nm: float) -> Path:
+    """Clamp, then drill, at one panel location (``experiments.drill_through``): against
+    time from the feed's start (s), the clamp force F_z with the drill's thrust, |F_x| and
+    |F_y|, and |T_x| and |T_y| (noise-free, tool frame), one line per method (``runs``:
+    method -> ``DrillRun``); the target and the thresholds dashed, the breakthrough window
+    shaded."""
+    fig, axes = plt.subplots(3, 1, figsize=(9, 8), sharex=True)
+    thrust_drawn = False
+    for method, run in runs.items():
+        t, W, color = run.time_s, run.wrench, DRILL_METHOD_COLORS.get(method, "tab:red")
+        keep = t >= -1.0
+        axes[0].plot(t[keep], W[keep, 2], color=color, label=f"{method}: F_z (clamp force)")
+        if not thrust_drawn:
+            axes[0].plot(t[keep], run.thrust_N[keep], color="tab:orange", lw=1,
+                         label="drill thrust")
+            thrust_drawn = True
+        for k, style in ((0, "-"), (1, ":")):
+            axes[1].plot(t[keep], np.abs(W[keep, k]), color=color, ls=style,
+                         label=f"{method}: |F_{'xy'[k]}|")
+            axes[2].plot(t[keep], np.abs(W[keep, 3 + k]), color=color, ls=style,
+                         label=f"{method}: |T_{'xy'[k]}|")
+        window = run.summary.get("breakthrough", {}).get("window_s")
+    for ax, level, label in zip(axes, (target_N, shear_N, torque_Nm),
+                                ("F_z, thrust (N)", "shear (N)", "torque (N m)")):
+        ax.axhline(level, color="k", ls="--", lw=0.8)
+        if window:
+            ax.axvspan(*window, color="tab:orange", alpha=0.1)
+        ax.set_ylabel(label)
+        ax.legend(loc="center left", fontsize=8)
+        ax.grid(alpha=0.3)
+    axes[0].set_ylim(bottom=min(0.0, axes[0].get_ylim()[0]))
+    axes[-1].set_xlabel("time from the feed's start (s); shaded: the breakthrough")
+    return _save(fig, path, title)

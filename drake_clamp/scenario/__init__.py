@@ -35,7 +35,7 @@ from drake_clamp.scenario.campaign_sections import (CompareConfig, ControlConfig
 from drake_clamp.scenario.controller_sections import (PRIOR_MEANS, START_POSES, STIFFNESS_FILTERS,
                                                       STIFFNESS_STARTS, STIFFNESS_VARIANTS,
                                                       STOPPING_STDS, AdmittanceConfig,
-                                                      HeuristicConfig, InteractionConfig,
+                                                      DrillConfig, HeuristicConfig, InteractionConfig,
                                                       PoseMapConfig, PushConfig, ReplayConfig,
                                                       SafetyConfig, StiffnessConfig)
 from drake_clamp.scenario.fields import (CHECK, LIST_SEPARATOR, PER_CHANNEL, PER_JOINT, Check,

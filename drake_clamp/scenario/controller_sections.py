@@ -9,7 +9,7 @@ baseline.  Defaults are the thesis's (chapters 3-5) where it gives them.
 from dataclasses import dataclass
 
 from drake_clamp.scenario.fields import (PER_CHANNEL, ScenarioError, choice, integer,
-                                         non_negative, positive)
+                                         non_negative, positive, signed)
 from drake_clamp.scenario.station_sections import after_tare
 
 STIFFNESS_VARIANTS = ("joint_by_joint", "synchronized")
@@ -392,3 +392,51 @@ class AdmittanceConfig:
     def check(self, scenario, prefix: str) -> None:
         after_tare(scenario, f"{prefix}start_s", self.start_s)
 
+
+
+@dataclass
+class DrillConfig:
+    """Clamp, then drill, on the spatial station's panel (``drake-clamp drill``;
+    ``experiments.drill_through``; docs/spatial.md, "Clamp, then drill").
+
+    The drill (``station.drilling``: ISCAR's formulas, Kienzle k_c1 = 800 N/mm^2 and
+    m_c = 0.25 for wrought aluminium): ``diameter_m``, ``point_angle_deg``,
+    ``spindle_speed_rpm``; it goes through the panel (``station.spatial.panel.thickness_m``).
+    Its slide feeds at ``feed_rate_m_per_s`` from ``gap_m`` above the surface to
+    ``overtravel_m`` past the exit, ``settle_s`` after the clamp finishes; the run ends
+    ``after_exit_s`` after the last lip's exit.  0.5 mm/s at 6000 rpm is 0.005 mm/rev: a
+    thrust of 10.0 N with a 2 mm drill, as much as a 10 N clamp holds.
+    The clamp: ``target_normal_force_N`` (the spatial clamp's thresholds: 7.5 N, 0.15 N m)
+    at each location (``locations_x_m``, ``locations_y_m``, pairwise: x along the panel from
+    its clamp, y across it).  ``admittance_gain_per_period``: the six-axis admittance's
+    fraction of the error removed per 10 ms period (``systems.spatial_admittance``; 0.1 has
+    a margin of 2: 0.2 still holds, 0.3 diverges)."""
+
+    diameter_m: float = positive(0.002)
+    point_angle_deg: float = positive(118.0)
+    spindle_speed_rpm: float = positive(6000.0)
+    feed_rate_m_per_s: float = positive(0.0005)
+    gap_m: float = non_negative(1e-4)
+    overtravel_m: float = non_negative(2e-4)
+    settle_s: float = positive(1.0)
+    after_exit_s: float = positive(1.0)
+    target_normal_force_N: float = positive(10.0)
+    admittance_gain_per_period: float = positive(0.1)
+    locations_x_m: list[float] = positive(factory=lambda: [0.375, 0.225, 0.175])
+    locations_y_m: list[float] = signed(factory=lambda: [0.0, 0.025, -0.075])
+
+    def check(self, scenario, prefix: str) -> None:
+        if len(self.locations_x_m) != len(self.locations_y_m):
+            raise ScenarioError(prefix + "locations_y_m", f"must list as many values as "
+                                f"locations_x_m ({len(self.locations_x_m)})")
+        if self.admittance_gain_per_period > 1.0:
+            raise ScenarioError(prefix + "admittance_gain_per_period",
+                                f"must be at most 1 (got {self.admittance_gain_per_period})")
+        if self.point_angle_deg >= 180.0:
+            raise ScenarioError(prefix + "point_angle_deg",
+                                f"must be below 180 (got {self.point_angle_deg})")
+        panel = scenario.station.spatial.panel
+        for x, y in zip(self.locations_x_m, self.locations_y_m):
+            if not (0.0 < x <= panel.length_m and abs(y) <= panel.width_m / 2):
+                raise ScenarioError(prefix + "locations_x_m", f"({x}, {y}) m is not on the "
+                                    f"{panel.length_m} x {panel.width_m} m panel")

@@ -10,8 +10,8 @@ from pathlib import Path
 from drake_clamp.scenario import fields
 from drake_clamp.scenario.campaign_sections import (CompareConfig, ControlConfig, DemoConfig,
                                                     TrialVariationConfig, VisualizationConfig)
-from drake_clamp.scenario.controller_sections import (AdmittanceConfig, HeuristicConfig,
-                                                      PoseMapConfig, PushConfig, ReplayConfig,
+from drake_clamp.scenario.controller_sections import (AdmittanceConfig, DrillConfig,
+                                                      HeuristicConfig, PoseMapConfig, PushConfig, ReplayConfig,
                                                       SafetyConfig, StiffnessConfig)
 from drake_clamp.scenario.robot_sections import RobotConfig
 from drake_clamp.scenario.station_sections import StationConfig
@@ -35,6 +35,7 @@ class Scenario:
     admittance: AdmittanceConfig = field(default_factory=AdmittanceConfig)
     control: ControlConfig = field(default_factory=ControlConfig)
     robot: RobotConfig = field(default_factory=RobotConfig)
+    drill: DrillConfig = field(default_factory=DrillConfig)
 
 
 

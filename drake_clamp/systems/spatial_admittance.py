@@ -13,7 +13,8 @@ it was engaged: C turns the wrench error into the tool displacement that removes
 into joints.  With the model right, one period removes the fraction ``gain`` of the error
 on every channel (time constant period / gain: 10 ms / 0.3 = 33 ms); the arm's latency (one
 period) and servo lag bound the gain.  Two simpler maps fail on the panel: the clamp's
-stiffness estimate, good along its own moves only, diverges (|F_x| past 190 N), and the
+stiffness estimate, good along its own moves only, turned an F_z error of 9 N into 27 N of
+F_y (least squares on five channels), and the
 arm's compliance alone (J^-1 C_arm = K_theta^-1 J^T) leaves the panel's soft rotations
 with a time constant of ~5 s.  The planar admittance baseline (``systems.admittance``)
 moves the tool along its own axis by a Cartesian gain; this is its six-axis form.
