@@ -1,5 +1,6 @@
 """The spatial station (issue 22 item 3): ports, the static tool stiffness against theory,
-the calibrate JSON keys, a short push and an offline Meshcat recording."""
+the calibrate JSON keys, a short push and an offline Meshcat recording, and the time step
+(the SAP weld's stiffness ~1/dt^2 against the seated wrench)."""
 
 import numpy as np
 import pytest
@@ -80,3 +81,66 @@ def test_short_push_raises_fz_and_records_meshcat(scenario):
     assert summary.max_abs_shear_N[1] < 0.2 * summary.final_normal_force_N
     assert summary.max_abs_shear_N[0] < summary.final_normal_force_N
     assert meshcat.HasPath("/drake/visualizer")
+
+
+def _seated_wrench_and_weld_offset(time_step_s, duration_s=1.0, along_tool_m=0.003):
+    """The tool seated at the panel's (375, 0) mm, the arm commanded a fixed 3 mm along the
+    tool (q0 + pinv(J)[:, z_T] * 3 mm, the deadband off), ``duration_s`` simulated (settled by
+    0.8 s at every step tried): the true wrench at the end, [F_x, F_y, F_z, T_x, T_y, T_z]
+    (N, N m), and the weld's offset, the tool frame T to the panel's contact frame, in T (m)."""
+    from pydrake.systems.primitives import ConstantVectorSource
+
+    from drake_clamp.experiments.runner import run_station
+    from drake_clamp.scenario import StationConfig
+
+    config = with_overrides(StationConfig(), {
+        "kind": "spatial", "spatial.time_step_s": time_step_s, "arm.min_joint_move_rad": 0.0,
+        "spatial.location_x_m": 0.375, "spatial.location_y_m": 0.0})
+    held = {}
+
+    def add_commander(builder, station):
+        q0 = np.asarray(station.initial_joint_angles)
+        q = q0 + np.linalg.pinv(arm6.jacobian(q0))[:, 2] * along_tool_m
+        source = builder.AddSystem(ConstantVectorSource(q))
+        builder.Connect(source.get_output_port(),
+                        station.diagram.GetInputPort("joint_position_command"))
+        held["station"] = station
+
+    trace = run_station(config, add_commander, duration_s)
+    station = held["station"]
+    plant = station.plant
+    context = plant.GetMyContextFromRoot(trace.context)
+    X_WT = plant.CalcRelativeTransform(context, plant.world_frame(),
+                                       plant.GetFrameByName(arm6.TOOL_FRAME))
+    X_WC = plant.EvalBodyPoseInWorld(context, station.contact_body) @ station.X_BC
+    return trace["wrench_true"][-1], (X_WT.inverse() @ X_WC).translation()
+
+
+def test_time_step_holds_the_weld_and_the_seated_wrench():
+    """Why the spatial station steps at 1 ms (docs/spatial.md, "The time step").  The tool is
+    welded to the panel by a SAP weld constraint.  SAP regularizes it (near-rigid, beta = 0.1,
+    fixed in Drake) into a spring of stiffness ~ 4 pi^2 / (beta^2 dt^2 w): it softens as
+    1/dt^2.  At the planar station's 5 ms it is about 110 N/mm (in translation), which is no
+    longer rigid beside the arm (~5 N/mm) and the panel: the seated F_x is 31% low.  So: at the default step the seated wrench is
+    within 3% of the same at a quarter of it (on |F|, and per force component relative to the
+    largest), and 5 ms is not; the weld's offset is under 10 um at 1 ms (0.3% of the 3 mm
+    command: the weld is under 0.2% of the loop's compliance) and over 10x that at 5 ms (1/dt^2
+    gives 25x)."""
+    from drake_clamp.scenario import StationConfig
+
+    default = StationConfig().spatial.time_step_s
+    assert default == 0.001
+    W_default, offset_default = _seated_wrench_and_weld_offset(default)
+    W_fine, _ = _seated_wrench_and_weld_offset(default / 4)
+    W_coarse, offset_coarse = _seated_wrench_and_weld_offset(0.005)
+
+    def force_error(W):
+        F, F_fine = W[:3], W_fine[:3]
+        return (abs(np.linalg.norm(F) / np.linalg.norm(F_fine) - 1),
+                np.max(np.abs(F - F_fine)) / np.max(np.abs(F_fine)))
+
+    assert W_fine[2] > 10.0  # a real load: about 15.5 N along the tool, 8 N of shear
+    assert max(force_error(W_default)) < 0.03
+    assert max(force_error(W_coarse)) > 0.03  # the test can tell (5 ms: 12.7% in F_x)
+    assert np.linalg.norm(offset_default) < 10e-6
+    assert np.linalg.norm(offset_coarse) > 10 * np.linalg.norm(offset_default)
