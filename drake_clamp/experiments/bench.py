@@ -113,10 +113,12 @@ class SpatialBench(StationSpeed):
     """The spatial station's figures in the benchmark (``benchmark``'s ``spatial``): the
     ``StationSpeed`` ones, its scripted push moving ``push_distance_m`` along the tool and
     its closed loop ``NormalForcePush`` on six joints at ``force_push_gain_m_per_N``; the
-    ``workpiece`` (``panel`` or ``beam``) and the ``joints``."""
+    ``workpiece`` (``panel`` or ``beam``), the ``joints`` and its plant's ``time_step_s``
+    (``station.spatial.time_step_s``; the summary's own is the planar station's)."""
 
     workpiece: str
     joints: int
+    time_step_s: float
     push_distance_m: float
     force_push_gain_m_per_N: float
 
@@ -273,6 +275,7 @@ def benchmark(scenario: Scenario, duration_s: float = 10.0, repeats: int = 3) ->
             **spatial,
             workpiece=kinds[1].config.spatial.workpiece,
             joints=6,
+            time_step_s=kinds[1].config.spatial.time_step_s,
             push_distance_m=SPATIAL_PUSH_DISTANCE_M,
             force_push_gain_m_per_N=SPATIAL_FORCE_PUSH_GAIN_M_PER_N),
         spatial_to_planar_cost_ratio={
