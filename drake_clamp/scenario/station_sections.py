@@ -319,8 +319,9 @@ class SpatialConfig:
     * ``time_step_s``: the spatial plant's time step (s; the planar station keeps
       ``station.time_step_s``).  1 ms, because the tool's weld to the workpiece is a SAP
       constraint whose near-rigid regularization makes it a spring of stiffness ~1/dt^2: at
-      5 ms it is ~25 N/mm, soft beside the arm, and the seated wrench is off by up to 56%
-      (docs/spatial.md, "The time step")."""
+      5 ms it is ~110 N/mm on the panel, soft beside the arm, and the seated F_x is 31% low;
+      at 1 ms the seated forces are within 1% of 0.25 ms.  On the beam 1 ms is not converged
+      (docs/spatial.md, "The time step" and "Push")."""
 
     workpiece: str = choice(SPATIAL_WORKPIECES, "panel")
     location_x_m: float = positive(0.375)

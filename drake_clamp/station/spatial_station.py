@@ -49,9 +49,12 @@ Design:
   condensed panel's first mode is ~100 rad/s), but the tool's weld is a SAP constraint, and
   SAP regularizes it (near-rigid, beta = 0.1, fixed in Drake) into a spring of stiffness
   ~ 4 pi^2 / (beta^2 dt^2 w), w the Delassus estimate of the two bodies: at the planar
-  station's 5 ms it is ~25 N/mm, soft beside the arm, and the seated wrench is off by up to
-  56%; at 1 ms within 1.3% of 0.5 ms (docs/spatial.md, "The time step").  The condensed
-  panel's bodies carry the whole plate's inertia shape (scaled by their mass), which lowers w.
+  station's 5 ms it is ~110 N/mm on the panel, soft beside the arm, and the seated F_x is
+  31% low (56% with one cell's inertia); at 1 ms (~2.8 kN/mm) the seated forces are within
+  1% of 0.25 ms (docs/spatial.md, "The time step").  The
+  condensed panel's bodies carry the whole plate's inertia shape (scaled by their mass), which
+  lowers w.  On the beam (light links) 1 ms is not converged: a 10 mm push's F_z is 22% below
+  0.25 ms.
 """
 
 from __future__ import annotations
