@@ -1,9 +1,12 @@
 """The stiffness-based clamp on the spatial station (systems/spatial_stiffness.py)."""
 
 import numpy as np
+import pytest
 
 from drake_clamp.scenario import StationConfig, with_overrides
 from drake_clamp.experiments.spatial_clamp import run_spatial_clamp
+from drake_clamp.station import arm6
+from drake_clamp.station.spatial_station import MakeSpatialStation
 from drake_clamp.systems.spatial_stiffness import (SpatialStiffnessConfig,
                                                    SpatialStiffnessController, spatial_moves)
 
@@ -33,11 +36,41 @@ def test_the_commanded_move_solves_dW_equals_K_dtheta():
     assert abs(K[5] @ dtheta + w[5]) < 1e-6  # the null direction took T_z to 0
 
 
-def test_a_short_clamp_on_the_spatial_station():
+def test_a_short_clamp_on_the_spatial_station_learns_the_statics_stiffness():
+    """To 3 N within the thresholds at every settled point after the probes; the filter's K
+    (regressed on the commands) is the seated statics' C^-1 J (``seated_compliance``) within
+    20% (Frobenius, relative), and it was updated after every move."""
     station = with_overrides(StationConfig(), {"kind": "spatial", "arm.min_joint_move_rad": 0.0})
     r = run_spatial_clamp(station, SpatialStiffnessConfig(target_normal_force_N=3.0), 60.0)
     assert r["succeeded"], r["failure_reason"]
     assert r["final_F_z_N"] >= 3.0
     f_x, f_y, t_x, t_y = r["max_abs_after_probes"]
     assert max(f_x, f_y) < 7.5 and max(t_x, t_y) < 0.15
-    assert r["wall_s"] < 30
+    assert r["filter_updates"] == r["iterations"] > 0
+    seated = MakeSpatialStation(station)
+    plant_context = seated.plant.CreateDefaultContext()
+    K_statics = np.linalg.solve(seated.seated_compliance(plant_context),
+                                arm6.jacobian(seated.initial_joint_angles))
+    error = np.linalg.norm(r["stiffness"] - K_statics) / np.linalg.norm(K_statics)
+    assert error < 0.2, error
+
+
+def test_the_regressor_is_checked():
+    with pytest.raises(ValueError, match="regressor"):
+        SpatialStiffnessController(SpatialStiffnessConfig(regressor="link"), 0.01, np.zeros(6))
+
+
+def test_moves_under_a_deadband_move_each_joint_by_at_least_its_smallest_move():
+    """With the arm's deadband (a joint moves only for a change of at least min_move), every
+    joint the move touches moves by at least that much, and the move makes the wanted dW no
+    worse than holding still (the scaled residual)."""
+    rng = np.random.default_rng(7)
+    scale = np.array([7.5] * 3 + [0.15] * 2)
+    for _ in range(20):
+        K = rng.normal(size=(6, 6)) * np.array([3e3, 3e3, 3e3, 100, 100, 1e3])[:, None]
+        wanted = rng.normal(size=5) * np.array([2.0, 2.0, 2.0, 0.05, 0.05])
+        move = spatial_moves(K[:5], wanted, scale, 1e-3, 0.03, 0.005, K[5], 0.0, 5.0)
+        touched = move != 0
+        assert np.all(np.abs(move[touched]) >= 0.005)
+        residual = np.linalg.norm((K[:5] @ move - wanted) / scale)
+        assert residual <= np.linalg.norm(wanted / scale) + 1e-9

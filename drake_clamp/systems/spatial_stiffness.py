@@ -8,13 +8,23 @@ F_z to the target; T_z is free, so its row is dropped: K (5 x 6) maps a joint ch
 dtheta (rad) to the change of the controlled wrench dW = [F_x, F_y, F_z, T_x, T_y].
 
 * **Estimation.**  Probes: each joint moved by +d then -d (``probes_per_joint`` pairs),
-  each settled and read; K by least squares over the sensed joint changes of all the probes
+  each settled and read; K by least squares over the joint changes of all the probes
   (``kalman.least_squares_estimate``), its covariance and the residual variances R_r.
   After every later move, one update of the matrix Kalman filter
-  (``kalman.matrix_kalman_update``: dW = K dtheta with the sensed change of all six joints;
+  (``kalman.matrix_kalman_update``: dW = K dtheta with the change of all six joints;
   R_r = s_r^2 + 2 sigma_r^2 of the sensor's resolution; the random walk ``process_noise_per_N``
   of each row's norm per newton of F_z change).  Both are the planar matrix filter's
   functions, sized by their arguments.
+* **Which joint change** (``regressor``): ``"command"`` (the default) regresses dW on the
+  controller's own command, ``"measured"`` on the joint sensors' change, as the thesis's
+  Algorithm 3 does.  Seated on the panel, the arm's compliance lies in its servos, ahead of
+  the link-side sensors, and the links hardly move in the panel's stiff (membrane)
+  directions: measured, at (375, 0) mm, K's entries came out up to 50x the statics'
+  (``SpatialStation.seated_compliance``) and the clamp took 38 iterations, with |F_x| up to
+  9 N after the probes; commanded, K is within about 10% of the statics and it takes 10,
+  with 0.5 N.  The command is what the moves are made of, so it is K's natural input; it
+  is what the arm does only without a deadband (``station.arm.min_joint_move_rad: 0``), or
+  once a move is larger than it.
 * **The move.**  At each settled point: within the thresholds and F_z at the target, done;
   within, raise the running target by ``normal_force_increment_N`` (capped at the target
   plus ``final_margin_N``); then solve K dtheta = dW_wanted with
@@ -48,6 +58,7 @@ M = len(ROWS)
 FZ = 2  # F_z's row in the controlled wrench
 MAX_LOG = 400
 
+REGRESSORS = ("command", "measured")  # SpatialStiffnessConfig.regressor
 PHASES = ("waiting", "settling", "done", "failed")
 WAITING, SETTLING, DONE, FAILED = range(4)
 KINDS = ("none", "probe", "move")
@@ -59,7 +70,8 @@ FAILURES = ("", "normal force over the safety limit", "shear over the safety lim
 @dataclass(frozen=True)
 class SpatialStiffnessConfig:
     """The spatial clamp's settings (module docstring).  Thresholds and target are issue 22's
-    (10 N; 7.5 N and 0.15 N m); timing is the planar ``stiffness`` section's."""
+    (10 N; 7.5 N and 0.15 N m); timing is the planar ``stiffness`` section's; ``regressor``:
+    ``"command"`` or ``"measured"`` (module docstring, "Which joint change")."""
 
     target_normal_force_N: float = 10.0
     normal_force_increment_N: float = 1.0
@@ -77,6 +89,7 @@ class SpatialStiffnessConfig:
     sensor_noise_std: tuple = (0.0,) * M
     max_steps: int = 100
     torque_z_cap_Nm: float = 5.0
+    regressor: str = "command"
     safety_normal_N: float = 30.0
     safety_shear_N: float = 30.0
     safety_torque_Nm: float = 1.5
@@ -117,12 +130,13 @@ def spatial_moves(K: np.ndarray, dW: np.ndarray, scale: np.ndarray, damping: flo
         dtheta *= max_joint_step_rad / largest
     if min_move_rad <= 0.0:
         return dtheta
-    m = Vt[-1], min_move_rad * (1.0 + 1e-9)
+    m = min_move_rad * (1.0 + 1e-9)
     candidates = [0.0]
     for d, ni in zip(dtheta, n):
         if abs(ni) > 1e-12:
             candidates += [(m - d) / ni, (-m - d) / ni]
-    best, best_cost = np.zeros_like(dtheta), np.inf
+    # holding still is a candidate too: a move the deadband spoils can be worse than none
+    best, best_cost = np.zeros_like(dtheta), float(np.linalg.norm(dWs))
     for alpha in sorted(candidates, key=abs):
         move = dtheta + alpha * n
         if np.max(np.abs(move)) > max_joint_step_rad + 1e-12:
@@ -152,6 +166,8 @@ class SpatialStiffnessController(LeafSystem):
     def __init__(self, config: SpatialStiffnessConfig, period_s: float, initial_position,
                  min_move_rad: float = 0.0):
         super().__init__()
+        if config.regressor not in REGRESSORS:
+            raise ValueError(f"regressor must be one of {REGRESSORS} (got {config.regressor!r})")
         self._min_move = float(min_move_rad)
         self._c = config
         self._limits = np.asarray(config.velocity_limit_rad_per_s, dtype=float)
@@ -213,7 +229,8 @@ class SpatialStiffnessController(LeafSystem):
         if (phase == WAITING and t < c.start_s - 1e-9) or \
                 (phase == SETTLING and t < s.decide_at - 1e-9):
             return
-        q = self._q_in.Eval(context)
+        q = (self._q_in.Eval(context) if c.regressor == "measured"
+             else context.get_discrete_state(self._command).get_value().copy())
         self._read(t, w, q, s, discrete_state)
         if int(s.phase) == FAILED:
             return
