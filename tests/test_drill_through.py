@@ -1,6 +1,9 @@
 """Clamp, then drill (experiments/drill_through.py) and its systems: the six-axis admittance
 (systems/spatial_admittance.py), the slide feed, the drill's wrench pair, and the seated
-compliance the admittance inverts (SpatialStation.seated_compliance)."""
+compliance of the statics (SpatialStation.seated_compliance), which the clamp's learned
+stiffness is tested against (tests/test_spatial_clamp.py)."""
+
+import json
 
 import numpy as np
 import pytest
@@ -8,8 +11,9 @@ from pydrake.math import RigidTransform
 from pydrake.systems.primitives import TrajectorySource
 from pydrake.trajectories import PiecewisePolynomial
 
+from drake_clamp.cli import main
 from drake_clamp.experiments.drill_through import (DrillWrenchApplier, SlideFeed,
-                                                   drill_parameters, run_drill_through)
+                                                   drill_parameters)
 from drake_clamp.experiments.runner import run_station
 from drake_clamp.scenario import Scenario, StationConfig, with_overrides
 from drake_clamp.station import arm6
@@ -19,8 +23,8 @@ from drake_clamp.systems.spatial_admittance import SpatialAdmittance
 SPATIAL = {"kind": "spatial", "arm.min_joint_move_rad": 0.0}
 
 
-def test_admittance_moves_by_the_gain_times_the_compliance_map():
-    """One period: offset = gain J^-1 C (W_ref - W); nothing before it is engaged."""
+def test_admittance_moves_by_the_gain_through_the_inverse_stiffness():
+    """One period: offset = gain K^-1 (W_ref - W); nothing before it is engaged."""
     system = SpatialAdmittance(0.01, 0.25)
     context = system.CreateDefaultContext()
     base = np.arange(6) * 0.1
@@ -29,18 +33,18 @@ def test_admittance_moves_by_the_gain_times_the_compliance_map():
     system.GetInputPort("wrench_measured").FixValue(context, W)
     update = system.EvalUniquePeriodicDiscreteUpdate(context)
     assert np.allclose(update.get_vector().get_value(), 0.0)  # not engaged: no move
-    J = np.diag([2.0, 2.0, 2.0, 1.0, 1.0, 1.0]) + 0.1 * np.eye(6, k=1)
-    C = np.diag([1e-3, 2e-3, 5e-4, 0.01, 0.02, 0.05])
+    K = np.diag([3e3, 3e3, 2e3, 50.0, 60.0, 1e3]) + 200.0 * np.eye(6, k=1)
     reference = np.array([0.0, 0.0, 10.0, 0.0, 0.0, 0.0])
-    system.engage(context, J, C, reference)
+    system.engage(context, K, reference)
     update = system.EvalUniquePeriodicDiscreteUpdate(context)
-    expected = 0.25 * np.linalg.solve(J, C @ (reference - W))
-    assert np.allclose(update.get_vector().get_value(), expected)
-    context.SetDiscreteState(update.get_vector().get_value())
-    assert np.allclose(system.GetOutputPort("joint_position_command").Eval(context),
-                       base + expected)
+    move = update.get_vector().get_value()
+    assert np.allclose(K @ move, 0.25 * (reference - W))  # a quarter of the error, every channel
+    context.SetDiscreteState(move)
+    assert np.allclose(system.GetOutputPort("joint_position_command").Eval(context), base + move)
     with pytest.raises(ValueError, match="gain_per_period"):
         SpatialAdmittance(0.01, 1.5)
+    with pytest.raises(ValueError, match="singular"):
+        system.engage(context, np.zeros((6, 6)), reference)
 
 
 def test_slide_feed_runs_for_its_travel_from_its_start():
@@ -105,34 +109,53 @@ def test_the_seated_compliance_predicts_the_simulated_wrench():
                                   @ arm6.jacobian(np.asarray(trace.station.initial_joint_angles)).T)[2, 2]
 
 
-def test_a_thrust_above_the_clamp_unloads_the_held_foot_and_the_admittance_holds_it():
-    """A 1 mm drill at 0.005 mm/rev (5.0 N of thrust) against a 4 N clamp: held still, the
-    clamp force falls by the thrust, below zero (a foot would lift off: failed); with the
-    six-axis admittance it dips by the thrust's ramp (over the point, 0.6 s) times the loop's
-    time constant (0.1 s) and some, and the shear and torques stay within the safety
-    limits."""
-    scenario = with_overrides(Scenario(), {
-        "drill.target_normal_force_N": 4.0, "drill.diameter_m": 0.001,
-        "drill.feed_rate_m_per_s": 0.0005, "drill.locations_x_m": [0.375],
-        "drill.locations_y_m": [0.0], "drill.after_exit_s": 0.5})
-    station = with_overrides(scenario.station, SPATIAL)
-    hold = run_drill_through(station, scenario.drill, "hold", max_duration_s=80.0)
-    held = run_drill_through(station, scenario.drill, "admittance", max_duration_s=80.0)
-    thrust = hold.summary["drill"]["peak_thrust_N"]
-    params = drill_parameters(scenario.drill, station.spatial.panel)
+def test_drill_command_a_thrust_above_the_clamp_unloads_the_held_foot_and_the_admittance_holds_it(
+        tmp_path, capsys):
+    """``drake-clamp drill`` with a 1 mm drill at 0.005 mm/rev (5.0 N of thrust) against a
+    4 N clamp at one location: exit 1, because held still the clamp force falls by the whole
+    thrust, below zero (a foot would lift off); with the six-axis admittance it dips by the
+    thrust's ramp (over the point, 0.6 s) times the loop's time constant (0.1 s) and some,
+    and is back at the target after the exit.  The JSON has the issue's keys."""
+    out, json_path = tmp_path / "drill", tmp_path / "drill.json"
+    settings = {"drill.target_normal_force_N": 4.0, "drill.diameter_m": 0.001,
+                "drill.locations_x_m": 0.3, "drill.locations_y_m": 0.05,
+                "drill.after_exit_s": 0.5}
+    args = ["drill", "--out", str(out), "--json", str(json_path)]
+    for name, value in settings.items():
+        args += ["--set", f"{name}={value}"]
+    assert main(args) == 1
+    assert "lift off" in capsys.readouterr().out
+    summary = json.loads(json_path.read_text())
+    assert {p.name for p in out.iterdir()} >= {"drill.json", "drill.md", "drill_0.png",
+                                               "drill.html"}
+    assert summary["succeeded"] is False
+    (location,) = summary["locations"]
+    assert location["location_m"] == [0.3, 0.05] and location["clamp"]["succeeded"]
+    hold, held = location["methods"]["hold"], location["methods"]["admittance"]
+    for run in (hold, held):
+        assert set(run["breakthrough"]) >= {"peak_abs_shear_N", "peak_abs_torque_Nm",
+                                            "normal_force_dip_N"}
+    params = drill_parameters(with_overrides(Scenario(), {"drill.diameter_m": 0.001}).drill,
+                              Scenario().station.spatial.panel)
+    thrust = summary["drill"]["peak_thrust_N"]
     assert thrust == pytest.approx(drill_wrench(params, params.exit_depth_m / 2, 0.0005)[0])
-    assert hold.summary["clamp"] == held.summary["clamp"]  # the same clamp, deterministic
-    b = hold.summary["breakthrough"]
-    before = b["normal_force_before_N"]
+    b = hold["breakthrough"]
     # the pair moves nothing: the clamp force falls by the whole thrust (below zero: the
-    # weld holds what a foot could not), the shear stays
+    # weld holds what a foot could not), and the shear does not change
     assert b["normal_force_dip_N"] == pytest.approx(thrust, abs=0.1)
-    assert b["normal_force_min_N"] == pytest.approx(before - thrust, abs=0.1)
-    assert b["foot_lifted_off"] and not hold.summary["succeeded"]
-    assert "lift off" in hold.summary["failure_reason"]
-    t, W = hold.time_s, hold.wrench
-    assert np.ptp(W[t > -1.0, 0]) < 0.1  # F_x unchanged through the cut
-    a = held.summary["breakthrough"]
-    assert held.summary["succeeded"], held.summary["failure_reason"]
+    assert b["normal_force_min_N"] == pytest.approx(b["normal_force_before_N"] - thrust, abs=0.1)
+    assert b["foot_lifted_off"] and not hold["succeeded"] and "lift off" in hold["failure_reason"]
+    assert np.allclose(b["peak_abs_shear_N"], np.abs(b["wrench_before"][:2]), atol=0.1)
+    a = held["breakthrough"]
+    assert held["succeeded"], held["failure_reason"]
     assert a["normal_force_dip_N"] < 0.4 * thrust
-    assert abs(held.wrench[-1, 2] - 4.0) < 0.5  # back at the target after the exit
+    assert a["normal_force_after_N"] == pytest.approx(4.0, abs=0.3)
+    assert a["within_thresholds"]
+
+
+def test_drill_command_refuses_a_location_off_the_panel(tmp_path, capsys):
+    out = tmp_path / "drill"
+    assert main(["drill", "--out", str(out), "--set", "drill.locations_x_m=0.9",
+                 "--set", "drill.locations_y_m=0"]) == 2
+    assert "drill.locations_x_m" in capsys.readouterr().err
+    assert not out.exists()

@@ -16,14 +16,15 @@ Methods (``METHODS``), from the feed's start:
 * ``hold``: no force feedback; the finished clamp holds its last command, and the clamp
   force dips by the thrust (a foot would lift off if the thrust passed it: the weld would
   hold it, so ``foot_lifted_off`` reports a clamp force below zero).
-* ``admittance``: ``SpatialAdmittance`` (six axes) holds the clamp's last settled wrench,
-  F_z at the target: the arm pushes harder by the thrust and backs off as the drill's lips
-  exit.
+* ``admittance``: ``SpatialAdmittance`` (six axes), through the clamp's learned stiffness,
+  holds the clamp's last settled wrench, F_z at the target: the arm pushes harder by the
+  thrust and backs off as the drill's lips exit.
 
 The breakthrough's figures (``breakthrough``), from ``wrench_true`` (noise-free): peaks of
 |F_x|, |F_y|, |T_x|, |T_y| from the tip's exit to ``after_exit_s`` after the last lip's;
-``normal_force_dip_N``, F_z over the second before the feed (``normal_force_before_N``)
-less its minimum after; ``within_thresholds``, the peaks under the clamp's thresholds
+``normal_force_dip_N``, F_z over the second before the feed (``normal_force_before_N``;
+``wrench_before``, the whole wrench) less its minimum after; ``normal_force_after_N``, F_z
+over the run's last 0.25 s; ``within_thresholds``, the peaks under the clamp's thresholds
 (7.5 N, 0.15 N m).  A run succeeds if the clamp did, the drill got through, the clamp
 force stayed above zero and the wrench within the clamp's safety limits.
 """
@@ -180,8 +181,7 @@ def run_drill_through(station_config, drill: DrillConfig, method: str = "admitta
         builder.Connect(diagram.GetOutputPort("body_poses"), applier.GetInputPort("body_poses"))
         builder.Connect(applier.get_output_port(), diagram.GetInputPort("external_force"))
         log = LogVectorOutput(drill_system.GetOutputPort("drill_wrench"), builder, period)
-        held.update(controller=controller, admittance=admittance, feed=feed, log=log,
-                    station=station)
+        held.update(controller=controller, admittance=admittance, feed=feed, log=log)
 
     def stop(root):
         controller, feed = held["controller"], held["feed"]
@@ -198,12 +198,9 @@ def run_drill_through(station_config, drill: DrillConfig, method: str = "admitta
         if method == "admittance":  # hold the clamp's last settled wrench, F_z at the target
             reference = controller.settled_points(c)[2][-1].copy()
             reference[2] = clamp.target_normal_force_N
-            station, admittance = held["station"], held["admittance"]
-            plant_context = station.plant.GetMyContextFromRoot(root)
-            q = station.diagram.GetOutputPort("joint_position_measured").Eval(
-                station.diagram.GetMyContextFromRoot(root))
-            admittance.engage(admittance.GetMyMutableContextFromRoot(root), arm6.jacobian(q),
-                              station.seated_compliance(plant_context), reference)
+            admittance = held["admittance"]
+            admittance.engage(admittance.GetMyMutableContextFromRoot(root),
+                              controller.stiffness(c), reference)
         return False
 
     trace = run_station(station_config, add_commander, max_duration_s, stop=stop,
@@ -233,6 +230,8 @@ def run_drill_through(station_config, drill: DrillConfig, method: str = "admitta
         "peak_abs_shear_N": np.max(np.abs(W[through][:, _SHEAR]), axis=0).tolist(),
         "peak_abs_torque_Nm": np.max(np.abs(W[through][:, _TORQUE]), axis=0).tolist(),
         "normal_force_before_N": fz_before,
+        "wrench_before": np.mean(W[before], axis=0).tolist(),
+        "normal_force_after_N": float(np.mean(W[times >= times[-1] - 0.25, 2])),
         "normal_force_dip_N": fz_before - clamp_force_min,
         "normal_force_min_N": clamp_force_min,
         "normal_force_peak_N": float(np.max(W[during, 2])),

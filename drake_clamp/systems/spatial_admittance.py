@@ -5,19 +5,19 @@ else loads the tool.
 
 The law: each command period, once engaged,
 
-    theta_offset += gain * J^-1 C (W_ref - W),
+    theta_offset += gain * K^-1 (W_ref - W),
 
-J (6 x 6) the tool frame's Jacobian and C the seated tool's compliance (the arm's servos
-and the workpiece in series, ``SpatialStation.seated_compliance``), both at the pose where
-it was engaged: C turns the wrench error into the tool displacement that removes it, J^-1
-into joints.  With the model right, one period removes the fraction ``gain`` of the error
-on every channel (time constant period / gain: 10 ms / 0.3 = 33 ms); the arm's latency (one
-period) and servo lag bound the gain.  Two simpler maps fail on the panel: the clamp's
-stiffness estimate, good along its own moves only, turned an F_z error of 9 N into 27 N of
-F_y (least squares on five channels), and the
-arm's compliance alone (J^-1 C_arm = K_theta^-1 J^T) leaves the panel's soft rotations
-with a time constant of ~5 s.  The planar admittance baseline (``systems.admittance``)
-moves the tool along its own axis by a Cartesian gain; this is its six-axis form.
+K (6 x 6, N/rad and N m/rad) the stiffness from the joint commands to W that the clamp has
+just learned (``systems.spatial_stiffness``, regressed on its own commands): K^-1 turns the
+wrench error into the command change that removes it.  With K right, one period removes
+the fraction ``gain`` of the error on every channel (time constant period / gain:
+10 ms / 0.1 = 0.1 s); the arm's latency (one period) and servo lag bound the gain.  The
+statics' K (``SpatialStation.seated_compliance``: C^-1 J) gives the same figures.  Two
+other maps fail on the panel: K regressed on the link-side joint angles (the thesis's
+Algorithm 3; its entries come out up to 50x too large) turned an F_z error of 9 N into 27 N
+of F_y, and the arm's compliance alone (K_theta^-1 J^T) leaves the panel's soft rotations a
+time constant of ~5 s.  The planar admittance baseline (``systems.admittance``) moves the
+tool along its own axis by a Cartesian gain; this is its six-axis form.
 """
 
 from __future__ import annotations
@@ -32,7 +32,7 @@ class SpatialAdmittance(LeafSystem):
     """Inputs ``base_command`` (6, rad: the command it adds to, e.g. the finished clamp's)
     and ``wrench_measured`` (6: W, N and N m, T); output ``joint_position_command`` (6, rad)
     = base + offset.  Discrete state: the offset (6, rad), updated once per ``period_s``
-    while engaged.  Parameters, set by ``engage``: engaged (0/1), the map A = J^-1 C
+    while engaged.  Parameters, set by ``engage``: engaged (0/1), the map A = K^-1
     (6 x 6, rad per N and per N m) and W_ref (6).
 
     ``gain_per_period``: the fraction of the error the arm alone would remove per period
@@ -53,11 +53,14 @@ class SpatialAdmittance(LeafSystem):
         self.DeclareVectorOutputPort("joint_position_command", JOINTS, self._calc,
                                      {self.all_state_ticket(), self._base.ticket()})
 
-    def engage(self, context, jacobian, compliance, reference) -> None:
-        """From now on, hold ``reference`` (6: W_ref) with J = ``jacobian`` (6 x 6, rows
-        [v; omega] of T in T, as ``arm6.jacobian``) and C = ``compliance`` (6 x 6, [dp; dphi]
-        per [F; T] in T)."""
-        A = np.linalg.solve(np.asarray(jacobian, dtype=float), np.asarray(compliance, float))
+    def engage(self, context, stiffness, reference) -> None:
+        """From now on, hold ``reference`` (6: W_ref) through ``stiffness`` (K, 6 x 6: dW per
+        joint command change, rows [F_x, F_y, F_z, T_x, T_y, T_z], as the clamp estimates it).
+        Raises ValueError if K is singular."""
+        try:
+            A = np.linalg.inv(np.asarray(stiffness, dtype=float))
+        except np.linalg.LinAlgError:
+            raise ValueError("the stiffness is singular: the admittance cannot invert it") from None
         context.get_mutable_numeric_parameter(self._map).SetFromVector(A.reshape(-1))
         context.get_mutable_numeric_parameter(self._reference).SetFromVector(
             np.asarray(reference, dtype=float))

@@ -71,7 +71,13 @@ FAILURES = ("", "normal force over the safety limit", "shear over the safety lim
 class SpatialStiffnessConfig:
     """The spatial clamp's settings (module docstring).  Thresholds and target are issue 22's
     (10 N; 7.5 N and 0.15 N m); timing is the planar ``stiffness`` section's; ``regressor``:
-    ``"command"`` or ``"measured"`` (module docstring, "Which joint change")."""
+    ``"command"`` or ``"measured"`` (module docstring, "Which joint change").
+    ``probe_move_rad``: 0.0004 rad, the largest whose settled wrench stays within the
+    thresholds at the three panel locations: seated, joint 1's probe pushes the tool across
+    the panel's stiff membrane, 13.8 N of F_y per mrad (0.0004 rad: at most 5.6 N and
+    0.142 N m; 0.001 rad: 13.8 N and 0.35 N m).  ``probes_per_joint``: 2, because such small
+    probes need the averaging: with one pair each, a 2 mm panel at (200, -50) mm saw 14.4 N
+    of shear after the probes, with two 1.1 N (docs/spatial.md)."""
 
     target_normal_force_N: float = 10.0
     normal_force_increment_N: float = 1.0
@@ -80,8 +86,8 @@ class SpatialStiffnessConfig:
     torque_threshold_Nm: float = 0.15
     settle_s: float = 1.2
     start_s: float = 0.3
-    probe_move_rad: float = 0.001
-    probes_per_joint: int = 1
+    probe_move_rad: float = 0.0004
+    probes_per_joint: int = 2
     min_measured_move_rad: float = 0.0002
     max_joint_step_rad: float = 0.03
     damping: float = 1e-3
