@@ -8,7 +8,8 @@ from drake_clamp.experiments.spatial_clamp import run_spatial_clamp
 from drake_clamp.station import arm6
 from drake_clamp.station.spatial_station import MakeSpatialStation
 from drake_clamp.systems.spatial_stiffness import (SpatialStiffnessConfig,
-                                                   SpatialStiffnessController, spatial_moves)
+                                                   SpatialStiffnessController, probe_amplitudes,
+                                                   spatial_moves)
 
 
 def test_the_commanded_move_solves_dW_equals_K_dtheta():
@@ -74,3 +75,19 @@ def test_moves_under_a_deadband_move_each_joint_by_at_least_its_smallest_move():
         assert np.all(np.abs(move[touched]) >= 0.005)
         residual = np.linalg.norm((K[:5] @ move - wanted) / scale)
         assert residual <= np.linalg.norm(wanted / scale) + 1e-9
+
+
+def test_later_probes_are_sized_to_half_the_thresholds_by_the_first_round():
+    """A hand-made K0: joint 0 answers with 20 N of F_y per mrad (0.0004 rad: 8 N, over half
+    of 7.5 N: kept at the first round's 0.0004), joint 1 with 0.1 N m of T_y per mrad
+    (0.04 N m at 0.0004: half of 0.15 N m wants 0.00075 rad), joint 2 hardly at all (capped
+    at 0.005 rad)."""
+    K0 = np.zeros((6, 6))
+    K0[1, 0], K0[4, 1], K0[2, 2] = 2e4, 100.0, 1.0
+    for j in range(3, 6):
+        K0[2, j] = 5e3  # F_z: 2 N at 0.0004, wants 0.0004 * 3.75 / 2 = 0.00075
+    d0 = 0.0004
+    dtheta = np.vstack([d0 * np.eye(6), -d0 * np.eye(6)])
+    amplitudes = probe_amplitudes(dtheta @ K0.T, dtheta, d0, np.array([7.5] * 3 + [0.15] * 2),
+                                  0.5, 0.005)
+    np.testing.assert_allclose(amplitudes, [0.0004, 0.00075, 0.005, 0.00075, 0.00075, 0.00075])

@@ -7,8 +7,9 @@ The controller holds |F_x|, |F_y| and |T_x|, |T_y| under their thresholds while 
 F_z to the target; T_z is free, so its row is dropped: K (5 x 6) maps a joint change
 dtheta (rad) to the change of the controlled wrench dW = [F_x, F_y, F_z, T_x, T_y].
 
-* **Estimation.**  Probes: each joint moved by +d then -d (``probes_per_joint`` pairs),
-  each settled and read; K by least squares over the joint changes of all the probes
+* **Estimation.**  Probes: each joint moved by +d then -d, in ``probes_per_joint`` rounds
+  (the first of ``probe_move_rad``, the later ones sized by the first's estimate:
+  ``probe_amplitudes``), each settled and read; K by least squares over the joint changes of all the probes
   (``kalman.least_squares_estimate``), its covariance and the residual variances R_r.
   After every later move, one update of the matrix Kalman filter
   (``kalman.matrix_kalman_update``: dW = K dtheta with the change of all six joints;
@@ -72,12 +73,15 @@ class SpatialStiffnessConfig:
     """The spatial clamp's settings (module docstring).  Thresholds and target are issue 22's
     (10 N; 7.5 N and 0.15 N m); timing is the planar ``stiffness`` section's; ``regressor``:
     ``"command"`` or ``"measured"`` (module docstring, "Which joint change").
-    ``probe_move_rad``: 0.0004 rad, the largest whose settled wrench stays within the
-    thresholds at the three panel locations: seated, joint 1's probe pushes the tool across
-    the panel's stiff membrane, 13.8 N of F_y per mrad (0.0004 rad: at most 5.6 N and
-    0.142 N m; 0.001 rad: 13.8 N and 0.35 N m).  ``probes_per_joint``: 2, because such small
-    probes need the averaging: with one pair each, a 2 mm panel at (200, -50) mm saw 14.4 N
-    of shear after the probes, with two 1.1 N (docs/spatial.md)."""
+    ``probe_move_rad``: 0.0004 rad, the first round's probe: the largest whose settled wrench
+    stays within the thresholds at the three panel locations (seated, joint 1's probe pushes
+    the tool across the panel's stiff membrane, 13.8 N of F_y per mrad).  So small a probe
+    leaves the weak joints' columns in the sensor's noise, so the later rounds
+    (``probes_per_joint`` pairs in all) are sized by the first round's estimate
+    (``probe_amplitudes``): each joint's largest response ``probe_response_fraction`` of the
+    thresholds, at most ``probe_max_rad`` (the arm's 0.005 rad deadband, so that a probe
+    never has to be larger than a move).
+    """
 
     target_normal_force_N: float = 10.0
     normal_force_increment_N: float = 1.0
@@ -88,6 +92,8 @@ class SpatialStiffnessConfig:
     start_s: float = 0.3
     probe_move_rad: float = 0.0004
     probes_per_joint: int = 2
+    probe_response_fraction: float = 0.5
+    probe_max_rad: float = 0.005
     min_measured_move_rad: float = 0.0002
     max_joint_step_rad: float = 0.03
     damping: float = 1e-3
@@ -156,6 +162,25 @@ def spatial_moves(K: np.ndarray, dW: np.ndarray, scale: np.ndarray, damping: flo
     return best
 
 
+def probe_amplitudes(dW: np.ndarray, dtheta: np.ndarray, first_rad: float, scale: np.ndarray,
+                     fraction: float, largest_rad: float) -> np.ndarray:
+    """Each joint's probe (rad) for the rounds after the first: from the first round's probes
+    (``dW`` n x 6, ``dtheta`` n x 6, each of ``first_rad``), least squares K0; the joint's
+    largest response over the controlled channels, scaled by their thresholds ``scale`` (5),
+    is s_j = max_r |K0[r, j]| first_rad / scale_r, and its probe is the one that makes it
+    ``fraction`` of the thresholds: first_rad * fraction / s_j, within [first_rad,
+    largest_rad].  If the first round does not span the joints, every probe stays
+    ``first_rad``."""
+    try:
+        K0, _, _ = least_squares_estimate(dW, dtheta, np.zeros(dW.shape[1]))
+    except ValueError:
+        return np.full(JOINTS, first_rad)
+    response = np.max(np.abs(K0[CONTROLLED]) * first_rad / scale[:, None], axis=0)
+    with np.errstate(divide="ignore"):
+        wanted = np.where(response > 0, first_rad * fraction / response, largest_rad)
+    return np.clip(wanted, first_rad, largest_rad)
+
+
 class SpatialStiffnessController(LeafSystem):
     """Inputs ``joint_position_measured`` (6, rad) and ``wrench_measured`` (6: [F_x, F_y,
     F_z, T_x, T_y, T_z]); output ``joint_position_command`` (6, rad, from ``initial_position``).
@@ -189,6 +214,7 @@ class SpatialStiffnessController(LeafSystem):
         self._R = self.DeclareDiscreteState(M)
         self._previous = self.DeclareDiscreteState(6 + JOINTS)
         self._buffer = self.DeclareDiscreteState(self._probes * (M + JOINTS))
+        self._amplitudes = self.DeclareDiscreteState(np.full(JOINTS, config.probe_move_rad))
         self._log = self.DeclareDiscreteState(MAX_LOG * 8)
         self.DeclarePeriodicDiscreteUpdateEvent(period_s, 0.0, self._update)
         self.DeclareStateOutputPort("joint_position_command", self._command)
@@ -280,9 +306,16 @@ class SpatialStiffnessController(LeafSystem):
         c = self._c
         q_cmd = discrete_state.get_mutable_value(self._command)
         if s.probes < self._probes:
-            p = int(s.probes)
+            p, per_round = int(s.probes), 2 * JOINTS
+            amplitudes = discrete_state.get_mutable_value(self._amplitudes)
+            if p == per_round:  # the later rounds sized by the first round's estimate
+                buffer = discrete_state.get_value(self._buffer).reshape(self._probes, M + JOINTS)
+                amplitudes[:] = probe_amplitudes(buffer[:per_round, :M], buffer[:per_round, M:],
+                                                 c.probe_move_rad, self._scale,
+                                                 c.probe_response_fraction, c.probe_max_rad)
             dq = np.zeros(JOINTS)
-            dq[p // (2 * c.probes_per_joint)] = c.probe_move_rad if p % 2 == 0 else -c.probe_move_rad
+            joint = (p % per_round) // 2
+            dq[joint] = amplitudes[joint] if p % 2 == 0 else -amplitudes[joint]
             s.probes += 1
             kind = 1
         else:
