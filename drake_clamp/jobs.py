@@ -648,6 +648,7 @@ def drill(scenario: Scenario, out: Path, meshcat=None) -> dict:
     ``normal_force_dip_N``, ...; ``succeeded``, ``failure_reason``) and ``succeeded``; the
     ``drill``'s figures; ``succeeded`` (every run)."""
     from drake_clamp.experiments.drill_through import METHODS, run_drill_through
+    from drake_clamp.methods import drill_method
     from drake_clamp.report.markdown import drill_table
     from drake_clamp.report.plots import plot_drill
     from drake_clamp.scenario import with_overrides
@@ -667,7 +668,7 @@ def drill(scenario: Scenario, out: Path, meshcat=None) -> dict:
         for method in METHODS:
             say(f"  ({1e3 * x:.0f}, {1e3 * y:.0f}) mm, {method} ...")
             runs[method] = run_drill_through(
-                here, c, method, meshcat=recorder if (k == 0 and method == "admittance")
+                here, c, method, meshcat=recorder if (k == 0 and drill_method(method).feedback)
                 else None)
             summary = runs[method].summary
             if not summary["succeeded"]:

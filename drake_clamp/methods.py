@@ -18,6 +18,10 @@ module branches on a method's name.
   on the wrench error (``systems/admittance.py``); ``map_admittance``, both.
 * **Pose-map methods** (``MAPS``): how a pose map is learned and which trajectory source
   replays it: ``loess`` (chapter 3, one location) and ``gp`` (chapter 5, force and location).
+* **Drilling methods** (``DRILLS``): how the spatial clamp is held while a drill goes
+  through the panel (``experiments.drill_through``): ``hold``, the finished clamp's last
+  command; ``admittance``, the six-axis admittance (``systems/spatial_admittance.py``)
+  through the clamp's learned stiffness.
 
 A new interaction controller is one module in ``systems/`` (its LeafSystem, a subclass of
 ``StepMachineController``, and its ``add_*_controller`` function), its config section in
@@ -106,6 +110,17 @@ class MapMethod:
     file: type[PoseMapMethod]
 
 
+@dataclass(frozen=True)
+class DrillMethod:
+    """How the clamp is held while the drill goes through: ``feedback`` engages the six-axis
+    admittance at the clamp's end; without it the arm holds the clamp's last command."""
+
+    name: str
+    label: str
+    color: str
+    feedback: bool
+
+
 HEURISTIC = InteractionMethod(
     name="heuristic", label="Heuristic", section="heuristic", add=add_heuristic_controller,
     explain_failure=explain_heuristic_failure,
@@ -126,6 +141,10 @@ REPLAYS = {m.name: m for m in (
 LOESS = MapMethod(LoessMethod.name, "LOESS", PoseMapTrajectorySource, LoessMethod)
 GP = MapMethod(GpMethod.name, "GP", GpPoseMapTrajectorySource, GpMethod)
 MAPS = {m.name: m for m in (LOESS, GP)}
+
+DRILLS = {m.name: m for m in (
+    DrillMethod("hold", "held still", "tab:gray", feedback=False),
+    DrillMethod("admittance", "six-axis admittance", "tab:blue", feedback=True))}
 
 
 def _lookup(table: dict, kind: str, name: str):
@@ -149,6 +168,11 @@ def replay_method(name: str) -> ReplayMethod:
 def map_method(name: str) -> MapMethod:
     """The pose-map method called ``name`` (``loess``, ``gp``)."""
     return _lookup(MAPS, "pose-map method", name)
+
+
+def drill_method(name: str) -> DrillMethod:
+    """The drilling method called ``name`` (``hold``, ``admittance``)."""
+    return _lookup(DRILLS, "drilling method", name)
 
 
 def color(name: str) -> str:

@@ -11,7 +11,7 @@ foot's own force on the panel: the clamp force.  With the foot and the sensor ri
 weld's regularization is 1/dt^2-small at the spatial station's 1 ms), the pair moves
 nothing: the panel's total load stays, and the foot's share falls by the thrust.
 
-Methods (``METHODS``), from the feed's start:
+Methods (``METHODS``, the registry's ``DRILLS``), from the clamp's end:
 
 * ``hold``: no force feedback; the finished clamp holds its last command, and the clamp
   force dips by the thrust (a foot would lift off if the thrust passed it: the weld would
@@ -43,6 +43,7 @@ from pydrake.systems.framework import BasicVector, LeafSystem
 from pydrake.systems.primitives import LogVectorOutput
 
 from drake_clamp.experiments.runner import run_station
+from drake_clamp.methods import DRILLS, drill_method
 from drake_clamp.scenario import DrillConfig
 from drake_clamp.station import arm6
 from drake_clamp.station.drilling import DrillParameters
@@ -51,7 +52,7 @@ from drake_clamp.systems.spatial_admittance import SpatialAdmittance
 from drake_clamp.systems.spatial_stiffness import (SpatialStiffnessConfig,
                                                    add_spatial_stiffness_controller)
 
-METHODS = ("hold", "admittance")
+METHODS = tuple(DRILLS)  # the registry's (drake_clamp.methods)
 _SHEAR, _TORQUE = [0, 1], [3, 4]
 
 
@@ -142,8 +143,7 @@ def run_drill_through(station_config, drill: DrillConfig, method: str = "admitta
     on the panel of ``station_config`` (``kind: spatial``, ``spatial.workpiece: panel``) at
     its ``spatial.location_*``; the clamp is ``SpatialStiffnessConfig``'s to the section's
     target."""
-    if method not in METHODS:
-        raise ValueError(f"method must be one of {METHODS} (got {method!r})")
+    feedback = drill_method(method).feedback
     if station_config.kind != "spatial" or station_config.spatial.workpiece != "panel":
         raise ValueError("the drill runs on the spatial station's panel "
                          "(station.kind: spatial, station.spatial.workpiece: panel)")
@@ -195,7 +195,7 @@ def run_drill_through(station_config, drill: DrillConfig, method: str = "admitta
         if not controller.counters(c)["succeeded"]:
             return True
         feed.start_at(feed_context, t + drill.settle_s)
-        if method == "admittance":  # hold the clamp's last settled wrench, F_z at the target
+        if feedback:  # hold the clamp's last settled wrench, F_z at the target
             reference = controller.settled_points(c)[2][-1].copy()
             reference[2] = clamp.target_normal_force_N
             admittance = held["admittance"]

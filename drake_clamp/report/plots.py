@@ -12,7 +12,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from drake_clamp.methods import color as method_color  # noqa: E402
+from drake_clamp.methods import color as method_color, drill_method  # noqa: E402
 
 WRENCH_LABELS = (("F_z (N)", "normal force"), ("F_x (N)", "shear force"), ("T_y (N m)", "torque"))
 
@@ -412,9 +412,6 @@ def plot_stiffness_tracking(result, path: Path, title: str) -> Path:
     return _save(fig, path, title)
 
 
-DRILL_METHOD_COLORS = {"hold": "tab:gray", "admittance": "tab:blue"}
-
-
 def plot_drill(runs: dict, path: Path, title: str, target_N: float, shear_N: float,
                torque_Nm: float) -> Path:
     """Clamp, then drill, at one panel location (``experiments.drill_through``): against
@@ -425,7 +422,8 @@ def plot_drill(runs: dict, path: Path, title: str, target_N: float, shear_N: flo
     fig, axes = plt.subplots(3, 1, figsize=(9, 8), sharex=True)
     thrust_drawn = False
     for method, run in runs.items():
-        t, W, color = run.time_s, run.wrench, DRILL_METHOD_COLORS.get(method, "tab:red")
+        record = drill_method(method)
+        t, W, color = run.time_s, run.wrench, record.color
         keep = t >= -1.0
         axes[0].plot(t[keep], W[keep, 2], color=color, label=f"{method}: F_z (clamp force)")
         if not thrust_drawn:
