@@ -60,3 +60,9 @@ done
 run drake-clamp sweep --run stiffness --param station.beam.thickness_m --values 0.0025,0.00315,0.004,0.005 \
     --param stiffness.variant --values joint_by_joint,synchronized --out "$OUT/sweep_thickness" \
     --json "$OUT/sweep_thickness.json"
+# docs/spatial.md and the README's "Beyond the plane": the spatial station's calibration, its
+# clamp at the three locations and beyond, and clamp-then-drill.
+run drake-clamp calibrate --set station.kind=spatial --json "$OUT/calibrate_spatial.json"
+run python "$HERE/examples/spatial_clamp.py" > "$OUT/spatial_clamp.md"
+run python "$HERE/examples/spatial_clamp_range.py" > "$OUT/spatial_clamp_range.md"
+run drake-clamp drill --out "$OUT/drill" --json "$OUT/drill.json"
