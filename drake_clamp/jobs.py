@@ -669,7 +669,7 @@ def drill(scenario: Scenario, out: Path, meshcat=None) -> dict:
             say(f"  ({1e3 * x:.0f}, {1e3 * y:.0f}) mm, {method} ...")
             runs[method] = run_drill_through(
                 here, c, method, meshcat=recorder if (k == 0 and drill_method(method).feedback)
-                else None)
+                else None, safety=scenario.safety)
             summary = runs[method].summary
             if not summary["succeeded"]:
                 say(f"    failed: {summary['failure_reason']}")
@@ -677,7 +677,7 @@ def drill(scenario: Scenario, out: Path, meshcat=None) -> dict:
         locations.append({
             "location_m": [x, y], "clamp": first["clamp"],
             "methods": {m: {key: r.summary[key] for key in ("breakthrough", "succeeded",
-                                                            "failure_reason")
+                                                            "failure_reason", "safety_stop")
                             if key in r.summary} for m, r in runs.items()},
             "succeeded": all(r.summary["succeeded"] for r in runs.values())})
         plot_drill(runs, out / f"drill_{k}.png",

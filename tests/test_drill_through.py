@@ -13,7 +13,7 @@ from pydrake.trajectories import PiecewisePolynomial
 
 from drake_clamp.cli import main
 from drake_clamp.experiments.drill_through import (DrillWrenchApplier, SlideFeed,
-                                                   drill_parameters)
+                                                   drill_parameters, run_drill_through)
 from drake_clamp.experiments.runner import run_station
 from drake_clamp.scenario import Scenario, StationConfig, with_overrides
 from drake_clamp.station import arm6
@@ -159,3 +159,23 @@ def test_drill_command_refuses_a_location_off_the_panel(tmp_path, capsys):
                  "--set", "drill.locations_y_m=0"]) == 2
     assert "drill.locations_x_m" in capsys.readouterr().err
     assert not out.exists()
+
+
+def test_the_shared_safety_stop_ends_a_drilling_run_whose_admittance_diverges():
+    """An admittance that removes the whole error each period (gain 1, past its margin of 2
+    over the arm's lag) diverges once it is engaged; the shared safety stop (the scenario's
+    limits, on the six-axis wrench) ends the run at the first sample over one, within the
+    second between the clamp's end and the feed's start, and the run fails with it."""
+    scenario = with_overrides(Scenario(), {"drill.target_normal_force_N": 3.0,
+                                           "drill.admittance_gain_per_period": 1.0})
+    station = with_overrides(scenario.station, SPATIAL)
+    run = run_drill_through(station, scenario.drill, "admittance", max_duration_s=80.0,
+                            safety=scenario.safety)
+    s = run.summary
+    assert s["clamp"]["succeeded"] and not s["succeeded"]
+    assert s["safety_stop"] is not None and "safety stop" in s["failure_reason"]
+    f_z, shear, torque = s["safety_stop"]["wrench"]
+    limits = scenario.safety
+    assert f_z > limits.normal_N or abs(shear) > limits.shear_N or abs(torque) > limits.torque_Nm
+    assert -1.0 < run.time_s[-1] < 0.0  # time from the feed's start: it never started
+    assert "breakthrough" not in s

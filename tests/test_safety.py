@@ -10,7 +10,7 @@ from drake_clamp.experiments.replay import replay
 from drake_clamp.learning.loess import LoessPoseMap
 from drake_clamp.learning.record import Failure
 from drake_clamp.scenario import SafetyConfig
-from drake_clamp.systems.safety import SafetyStop, safety_violation
+from drake_clamp.systems.safety import SafetyStop, bounded_channels, safety_violation
 
 
 def test_safety_violation_by_hand():
@@ -34,6 +34,22 @@ def test_safety_stop_latches_the_first_sample_over_a_limit():
     context.SetDiscreteState(values)
     assert stop.stop(context) == {"reason": "shear force over its safety limit", "time_s": 0.2,
                                   "wrench": [0.0, 40.0, 0.0]}
+
+
+def test_the_spatial_wrench_is_bounded_on_its_larger_shear_and_torque_and_stops_alike():
+    """[F_x, F_y, F_z, T_x, T_y, T_z]: F_z, the larger-|.| of F_x and F_y, and of T_x and
+    T_y (T_z free); the six-channel stop trips on |F_y| as the planar one on |F_x|."""
+    assert bounded_channels([1.0, -2.0, 3.0, 0.1, -0.05, 9.0]) == (3.0, -2.0, 0.1)
+    assert bounded_channels([0.0, 40.0, 0.0]) == (0.0, 40.0, 0.0)  # planar: as it is
+    with pytest.raises(ValueError, match="3 or 6"):
+        bounded_channels([0.0] * 4)
+    stop = SafetyStop(SafetyConfig(), 0.01, active_after_s=0.1, wrench_size=6)
+    context = stop.CreateDefaultContext()
+    stop.get_input_port().FixValue(context, [1.0, -31.0, 5.0, 0.0, 0.2, 19.0])  # T_z free
+    context.SetTime(0.2)
+    context.SetDiscreteState(stop.EvalUniquePeriodicDiscreteUpdate(context))
+    assert stop.stop(context) == {"reason": "shear force over its safety limit", "time_s": 0.2,
+                                  "wrench": [5.0, -31.0, 0.2]}
 
 
 def test_a_replay_that_would_pass_the_shear_limit_stops_at_it(learned_4N):

@@ -26,7 +26,8 @@ The breakthrough's figures (``breakthrough``), from ``wrench_true`` (noise-free)
 ``wrench_before``, the whole wrench) less its minimum after; ``normal_force_after_N``, F_z
 over the run's last 0.25 s; ``within_thresholds``, the peaks under the clamp's thresholds
 (7.5 N, 0.15 N m).  A run succeeds if the clamp did, the drill got through, the clamp
-force stayed above zero and the wrench within the clamp's safety limits.
+force stayed above zero and the shared safety stop (``systems.safety``, the scenario's
+``safety`` limits, on the six-axis wrench) did not end it.
 """
 
 from __future__ import annotations
@@ -44,7 +45,7 @@ from pydrake.systems.primitives import LogVectorOutput
 
 from drake_clamp.experiments.runner import run_station
 from drake_clamp.methods import DRILLS, drill_method
-from drake_clamp.scenario import DrillConfig
+from drake_clamp.scenario import DrillConfig, SafetyConfig
 from drake_clamp.station import arm6
 from drake_clamp.station.drilling import DrillParameters
 from drake_clamp.systems.drill import Drill
@@ -138,11 +139,13 @@ class DrillRun:
 
 
 def run_drill_through(station_config, drill: DrillConfig, method: str = "admittance",
-                      max_duration_s: float = 200.0, meshcat=None) -> DrillRun:
+                      max_duration_s: float = 200.0, meshcat=None,
+                      safety: SafetyConfig = SafetyConfig()) -> DrillRun:
     """Clamp, then drill (``drill``, the scenario's section) with ``method`` (``METHODS``)
     on the panel of ``station_config`` (``kind: spatial``, ``spatial.workpiece: panel``) at
     its ``spatial.location_*``; the clamp is ``SpatialStiffnessConfig``'s to the section's
-    target."""
+    target.  ``safety``: the shared safety stop's limits (the scenario's ``safety``), which
+    end the run at the first sample over one, in the clamp or in the drilling."""
     feedback = drill_method(method).feedback
     if station_config.kind != "spatial" or station_config.spatial.workpiece != "panel":
         raise ValueError("the drill runs on the spatial station's panel "
@@ -156,7 +159,7 @@ def run_drill_through(station_config, drill: DrillConfig, method: str = "admitta
         arm = station.config.arm
         period = arm.command_period_s
         controller = add_spatial_stiffness_controller(builder, station, clamp,
-                                                      connect_command=False)
+                                                      connect_command=False, safety=safety)
         admittance = builder.AddNamedSystem("admittance", SpatialAdmittance(
             period, drill.admittance_gain_per_period))
         diagram = station.diagram
@@ -204,7 +207,7 @@ def run_drill_through(station_config, drill: DrillConfig, method: str = "admitta
         return False
 
     trace = run_station(station_config, add_commander, max_duration_s, stop=stop,
-                        check_period_s=0.1, meshcat=meshcat)
+                        check_period_s=0.1, meshcat=meshcat, safety=safety)
     controller, feed = held["controller"], held["feed"]
     controller_context = controller.GetMyContextFromRoot(trace.context)
     counters = controller.counters(controller_context)
@@ -214,6 +217,7 @@ def run_drill_through(station_config, drill: DrillConfig, method: str = "admitta
     thrust = np.interp(times, log.sample_times(), log.data()[0], left=0.0, right=0.0)
     summary = {"method": method, "clamp": counters, "drill": _drill_summary(drill, params, log),
                "succeeded": False, "failure_reason": ""}
+    summary["safety_stop"] = trace.safety_stop
     if not np.isfinite(t0):
         summary["failure_reason"] = (f"the clamp failed: {counters['failure_reason']}"
                                      if controller.finished(controller_context) else
@@ -224,6 +228,11 @@ def run_drill_through(station_config, drill: DrillConfig, method: str = "admitta
     t_exit = t0 + (drill.gap_m + params.exit_depth_m) / v
     before, during = (times >= t0 - drill.settle_s) & (times < t0), times >= t0
     through = (times >= t_tip_exit) & (times <= t_exit + drill.after_exit_s)
+    if not np.any(during):  # the safety stop ended the run before the feed started
+        summary["failure_reason"] = f"safety stop: {trace.safety_stop['reason']}"
+        return DrillRun(summary, times - t0, W, thrust)
+    if not np.any(through):  # ... or before the tip's exit: the peaks are the drilling's
+        through = during
     fz_before = float(np.mean(W[before, 2]))
     clamp_force_min = float(np.min(W[during, 2]))
     summary["breakthrough"] = {
@@ -240,19 +249,16 @@ def run_drill_through(station_config, drill: DrillConfig, method: str = "admitta
             np.max(np.abs(W[during][:, _TORQUE]), axis=0).tolist(),
         "window_s": [t_tip_exit - t0, t_exit + drill.after_exit_s - t0],
         "foot_lifted_off": clamp_force_min <= 0.0,
-        "within_thresholds": bool(
-            np.max(np.abs(W[through][:, _SHEAR])) < clamp.shear_threshold_N
-            and np.max(np.abs(W[through][:, _TORQUE])) < clamp.torque_threshold_Nm)}
+    }
+    b = summary["breakthrough"]
+    b["within_thresholds"] = bool(max(b["peak_abs_shear_N"]) < clamp.shear_threshold_N
+                                  and max(b["peak_abs_torque_Nm"]) < clamp.torque_threshold_Nm)
     through_ok = times[-1] >= t_exit
     reasons = [text for bad, text in (
         (not through_ok, "the run ended before the drill was through"),
         (clamp_force_min <= 0.0, "the clamp force fell to zero: the foot would lift off"),
-        (np.max(np.abs(W[during][:, _SHEAR])) > clamp.safety_shear_N,
-         f"shear over the safety limit {clamp.safety_shear_N} N"),
-        (np.max(np.abs(W[during][:, _TORQUE])) > clamp.safety_torque_Nm,
-         f"torque over the safety limit {clamp.safety_torque_Nm} N m"),
-        (np.max(W[during, 2]) > clamp.safety_normal_N,
-         f"normal force over the safety limit {clamp.safety_normal_N} N")) if bad]
+        (trace.stopped_on_safety,
+         f"safety stop: {(trace.safety_stop or {}).get('reason')}")) if bad]
     summary["succeeded"] = not reasons
     summary["failure_reason"] = "; ".join(reasons)
     summary["wall_s"] = trace.wall_s

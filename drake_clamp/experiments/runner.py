@@ -121,8 +121,10 @@ def run_station(config: StationConfig, add_commander: Callable[[DiagramBuilder, 
     period = config.arm.command_period_s
     guard = None
     if safety is not None:
+        wrench = station.diagram.GetOutputPort("wrench_measured")
         guard = builder.AddNamedSystem("safety_stop", SafetyStop(
-            safety, period, active_after_s=config.sensor.tare_time_s))
+            safety, period, active_after_s=config.sensor.tare_time_s,
+            wrench_size=wrench.size()))
         builder.Connect(station.diagram.GetOutputPort("wrench_measured"),
                         guard.GetInputPort("wrench_measured"))
     wanted = (*LOGGED_PORTS, "plant_state") if record_positions else LOGGED_PORTS

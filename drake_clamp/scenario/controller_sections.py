@@ -10,7 +10,7 @@ from dataclasses import dataclass
 
 from drake_clamp.scenario.fields import (PER_CHANNEL, ScenarioError, choice, integer,
                                          non_negative, positive, signed)
-from drake_clamp.scenario.station_sections import after_tare
+from drake_clamp.scenario.station_sections import after_tare, check_on_panel
 
 STIFFNESS_VARIANTS = ("joint_by_joint", "synchronized")
 STIFFNESS_FILTERS = ("matrix", "elementwise")
@@ -435,8 +435,5 @@ class DrillConfig:
         if self.point_angle_deg >= 180.0:
             raise ScenarioError(prefix + "point_angle_deg",
                                 f"must be below 180 (got {self.point_angle_deg})")
-        panel = scenario.station.spatial.panel
         for x, y in zip(self.locations_x_m, self.locations_y_m):
-            if not (0.0 < x <= panel.length_m and abs(y) <= panel.width_m / 2):
-                raise ScenarioError(prefix + "locations_x_m", f"({x}, {y}) m is not on the "
-                                    f"{panel.length_m} x {panel.width_m} m panel")
+            check_on_panel(prefix + "locations_x_m", scenario.station.spatial.panel, x, y)

@@ -303,6 +303,14 @@ STATION_KINDS = ("planar", "spatial")
 SPATIAL_WORKPIECES = ("panel", "beam")
 
 
+def check_on_panel(name: str, panel, x: float, y: float) -> None:
+    """ScenarioError naming the field ``name`` unless (x, y) m (x along the panel from its
+    clamp, y across it) is on ``panel`` (a ``PanelConfig``)."""
+    if not (0.0 < x <= panel.length_m and abs(y) <= panel.width_m / 2):
+        raise ScenarioError(name, f"({x}, {y}) m is not on the "
+                                  f"{panel.length_m} x {panel.width_m} m panel")
+
+
 @dataclass
 class SpatialConfig:
     """The spatial station (``station.kind: spatial``, issue 22; docs/spatial.md, "The
@@ -337,12 +345,9 @@ class SpatialConfig:
             raise ScenarioError(prefix + "calibration_y_m",
                                 f"must list as many values as calibration_x_m "
                                 f"({len(self.calibration_x_m)})")
-        p = self.panel
         for name, x, y in [("location_x_m", self.location_x_m, self.location_y_m)] + [
                 ("calibration_x_m", x, y) for x, y in zip(self.calibration_x_m, self.calibration_y_m)]:
-            if not (0.0 < x <= p.length_m and abs(y) <= p.width_m / 2):
-                raise ScenarioError(prefix + name, f"({x}, {y}) m is not on the "
-                                                   f"{p.length_m} x {p.width_m} m panel")
+            check_on_panel(prefix + name, self.panel, x, y)
 
 
 @dataclass

@@ -2,7 +2,8 @@
 
 ``safety_violation`` is the one definition of "over a safety limit" (F_z above
 ``normal_N``, |F_x| above ``shear_N``, |T_y| above ``torque_Nm``, on the measured wrench in
-the tool-contact frame).  ``SafetyStop`` applies it to every run of the station, whatever
+the tool-contact frame; on the spatial station's six-axis wrench the larger of |F_x|, |F_y|
+and of |T_x|, |T_y|, T_z free: ``bounded_channels``).  ``SafetyStop`` applies it to every run of the station, whatever
 drives it (the interaction controllers, map replays, admittance, map + admittance):
 ``experiments.runner.run_station`` adds one to every run given a ``SafetyConfig``.  In each
 command period after the sensor's tare it reads ``wrench_measured``; the first sample over a
@@ -23,6 +24,18 @@ from drake_clamp.learning.record import Failure
 from drake_clamp.scenario import SafetyConfig
 
 
+def bounded_channels(wrench) -> tuple[float, float, float]:
+    """(F_z, shear, torque) of a measured wrench: the planar [F_z, F_x, T_y] as it is; the
+    spatial [F_x, F_y, F_z, T_x, T_y, T_z] as F_z, the larger in size of F_x and F_y, and of
+    T_x and T_y (each with its sign; T_z is free)."""
+    w = [float(v) for v in wrench]
+    if len(w) == 3:
+        return w[0], w[1], w[2]
+    if len(w) != 6:
+        raise ValueError(f"a wrench has 3 or 6 channels (got {len(w)})")
+    return w[2], max(w[0], w[1], key=abs), max(w[3], w[4], key=abs)
+
+
 def safety_violation(f_z: float, f_x: float, t_y: float, limits: SafetyConfig) -> Failure:
     """Which limit the measured wrench (N, N, N m) passes (checked in this order), or
     ``Failure.NONE``."""
@@ -36,18 +49,21 @@ def safety_violation(f_z: float, f_x: float, t_y: float, limits: SafetyConfig) -
 
 
 class SafetyStop(LeafSystem):
-    """Input ``wrench_measured`` ([F_z, F_x, T_y], N, N, N m).  Discrete state ``Trip``:
-    ``tripped`` (0/1), ``failure`` (a ``Failure`` code), ``time_s`` and the wrench at the trip.
+    """Input ``wrench_measured`` (``wrench_size`` 3: [F_z, F_x, T_y], N, N, N m; 6: the
+    spatial station's [F_x, F_y, F_z, T_x, T_y, T_z], read through ``bounded_channels``).
+    Discrete state ``Trip``: ``tripped`` (0/1), ``failure`` (a ``Failure`` code), ``time_s``
+    and the bounded channels (F_z, shear, torque) at the trip.
     Checks every ``period_s`` from ``active_after_s`` (s, exclusive: the sensor's tare);
     the update that trips returns ReachedTermination, which ends ``Simulator.AdvanceTo``."""
 
     Trip = namedview("SafetyTrip", ("tripped", "failure", "time_s", "F_z_N", "F_x_N", "T_y_Nm"))
 
-    def __init__(self, limits: SafetyConfig, period_s: float, active_after_s: float = 0.0):
+    def __init__(self, limits: SafetyConfig, period_s: float, active_after_s: float = 0.0,
+                 wrench_size: int = 3):
         super().__init__()
         self._limits = limits
         self._active_after = float(active_after_s)
-        self._wrench = self.DeclareVectorInputPort("wrench_measured", 3)
+        self._wrench = self.DeclareVectorInputPort("wrench_measured", wrench_size)
         self._trip = self.DeclareDiscreteState(np.zeros(6))
         self.DeclarePeriodicDiscreteUpdateEvent(period_s, 0.0, self._update)
         self.DeclareStateOutputPort("trip", self._trip)
@@ -57,7 +73,7 @@ class SafetyStop(LeafSystem):
         t = context.get_time()
         if trip[0] or t <= self._active_after + 1e-12:
             return EventStatus.DidNothing()
-        f_z, f_x, t_y = self._wrench.Eval(context).tolist()
+        f_z, f_x, t_y = bounded_channels(self._wrench.Eval(context))
         failure = safety_violation(f_z, f_x, t_y, self._limits)
         if failure == Failure.NONE:
             return EventStatus.DidNothing()

@@ -51,6 +51,8 @@ from pydrake.common.containers import namedview
 from pydrake.systems.framework import DiagramBuilder, LeafSystem
 
 from drake_clamp.learning.kalman import least_squares_estimate, matrix_kalman_update
+from drake_clamp.scenario import SafetyConfig
+from drake_clamp.systems.safety import bounded_channels, safety_violation
 
 JOINTS = 6
 ROWS = (0, 1, 2, 3, 4, 5)  # the estimated channels: all of [F_x, F_y, F_z, T_x, T_y, T_z]
@@ -102,9 +104,6 @@ class SpatialStiffnessConfig:
     max_steps: int = 100
     torque_z_cap_Nm: float = 5.0
     regressor: str = "command"
-    safety_normal_N: float = 30.0
-    safety_shear_N: float = 30.0
-    safety_torque_Nm: float = 1.5
     velocity_limit_rad_per_s: tuple | None = None  # None: the station's, per joint
 
 
@@ -195,8 +194,9 @@ class SpatialStiffnessController(LeafSystem):
         "target", "updates", "have_previous", "logged"))
 
     def __init__(self, config: SpatialStiffnessConfig, period_s: float, initial_position,
-                 min_move_rad: float = 0.0):
+                 min_move_rad: float = 0.0, safety: SafetyConfig = SafetyConfig()):
         super().__init__()
+        self._safety = safety
         if config.regressor not in REGRESSORS:
             raise ValueError(f"regressor must be one of {REGRESSORS} (got {config.regressor!r})")
         self._min_move = float(min_move_rad)
@@ -252,9 +252,7 @@ class SpatialStiffnessController(LeafSystem):
             return
         w = self._w_in.Eval(context)
         if phase != WAITING:
-            failure = (1 if w[2] > c.safety_normal_N else
-                       2 if max(abs(w[0]), abs(w[1])) > c.safety_shear_N else
-                       3 if max(abs(w[3]), abs(w[4])) > c.safety_torque_Nm else 0)
+            failure = int(safety_violation(*bounded_channels(w), self._safety))  # FAILURES' codes
             if failure:
                 s.phase, s.failure = FAILED, failure
                 return
@@ -353,11 +351,14 @@ class SpatialStiffnessController(LeafSystem):
 
 def add_spatial_stiffness_controller(builder: DiagramBuilder, station,
                                      config: SpatialStiffnessConfig,
-                                     connect_command: bool = True) -> SpatialStiffnessController:
+                                     connect_command: bool = True,
+                                     safety: SafetyConfig = SafetyConfig()
+                                     ) -> SpatialStiffnessController:
     """Adds the controller named ``controller`` to ``builder`` and wires it to ``station`` (a
     ``SpatialStation`` on the position interface, already in the builder); it starts from
     the station's seat and decides once per command period.  ``connect_command=False``
-    leaves its ``joint_position_command`` for the caller (a system in between)."""
+    leaves its ``joint_position_command`` for the caller (a system in between); ``safety``:
+    the shared limits (the scenario's ``safety`` section)."""
     arm = station.config.arm
     if config.velocity_limit_rad_per_s is None:
         from drake_clamp.station.spatial_station import _per_joint
@@ -365,7 +366,7 @@ def add_spatial_stiffness_controller(builder: DiagramBuilder, station,
             _per_joint(arm.joint_velocity_limit_rad_per_s)))
     controller = builder.AddNamedSystem("controller", SpatialStiffnessController(
         config, arm.command_period_s, station.initial_joint_angles,
-        float(np.max(arm.min_joint_move_rad))))
+        float(np.max(arm.min_joint_move_rad)), safety))
     diagram = station.diagram
     if connect_command:
         builder.Connect(controller.GetOutputPort("joint_position_command"),
