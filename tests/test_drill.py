@@ -6,7 +6,7 @@ import math
 import numpy as np
 import pytest
 
-from drake_clamp.station.drilling import (ALUMINIUM_WROUGHT_AGED, DrillMaterial,
+from drake_clamp.physics.cutting import (ALUMINIUM_WROUGHT_AGED, DrillMaterial,
                                           DrillParameters, drill_wrench, engaged_radii,
                                           engagement, full_engagement_wrench)
 from drake_clamp.systems.drill import Drill

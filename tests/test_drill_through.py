@@ -17,7 +17,7 @@ from drake_clamp.experiments.drill_through import (DrillWrenchApplier, SlideFeed
 from drake_clamp.experiments.runner import run_station
 from drake_clamp.scenario import Scenario, StationConfig, with_overrides
 from drake_clamp.station import arm6
-from drake_clamp.station.drilling import drill_wrench
+from drake_clamp.physics.cutting import drill_wrench
 from drake_clamp.systems.spatial_admittance import SpatialAdmittance
 
 SPATIAL = {"kind": "spatial", "arm.min_joint_move_rad": 0.0}

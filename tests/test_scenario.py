@@ -389,20 +389,20 @@ def test_with_overrides_takes_numpy_values_as_python_ones():
 
 
 def test_the_beam_s_mechanics_is_the_station_s_on_plain_numbers():
-    """``BeamConfig``'s figures are ``station.mechanics``'s, which imports nothing (so the
+    """``BeamConfig``'s figures are ``physics.beams``'s, which imports nothing (so the
     scenario can call it without a cycle) and knows no scenario."""
     import subprocess
     import sys
 
-    from drake_clamp.station import mechanics
+    from drake_clamp.physics import beams
 
     beam = Scenario().station.beam
-    assert beam.second_moment_m4 == mechanics.second_moment_m4(0.0189, 0.00315)
-    assert beam.free_length_m(0.415) == mechanics.free_length_m(0.415, 0.031)
-    assert beam.euler_bernoulli_stiffness_N_per_m(0.415) == mechanics.cantilever_stiffness_N_per_m(
+    assert beam.second_moment_m4 == beams.second_moment_m4(0.0189, 0.00315)
+    assert beam.free_length_m(0.415) == beams.free_length_m(0.415, 0.031)
+    assert beam.euler_bernoulli_stiffness_N_per_m(0.415) == beams.cantilever_stiffness_N_per_m(
         68.9e9 * 0.0189 * 0.00315**3 / 12.0, 0.415 - 0.031)
-    assert mechanics.encoder_resolution_rad([4.0, 0.0]) == [math.pi / 2, 0.0]
-    loaded = subprocess.run([sys.executable, "-c", "import sys, drake_clamp.station.mechanics; "
+    assert beams.encoder_resolution_rad([4.0, 0.0]) == [math.pi / 2, 0.0]
+    loaded = subprocess.run([sys.executable, "-c", "import sys, drake_clamp.physics.beams; "
                              "print(sorted(m for m in sys.modules if m.startswith(('drake_clamp', "
                              "'pydrake'))))"], capture_output=True, text=True, check=True).stdout
-    assert loaded.strip() == "['drake_clamp', 'drake_clamp.station', 'drake_clamp.station.mechanics']"
+    assert loaded.strip() == "['drake_clamp', 'drake_clamp.physics', 'drake_clamp.physics.beams']"

@@ -7,21 +7,21 @@ import numpy as np
 import pytest
 
 from drake_clamp.scenario import BeamConfig, PanelConfig
-from drake_clamp.station import mechanics
+from drake_clamp.physics import beams
 from drake_clamp.station.beam3d import analytic_tip_stiffness, tip_stiffness
-from drake_clamp.station.plate_mechanics import (flexural_rigidity_Nm, lattice_springs,
+from drake_clamp.physics.plates import (flexural_rigidity_Nm, lattice_springs,
                                                  simply_supported_square_centre_compliance_m_per_N)
 
 skfem = pytest.importorskip("skfem")
 from drake_clamp.station.panel import point_stiffness_N_per_m  # noqa: E402
-from drake_clamp.station.plate_reference import point_compliance_m_per_N  # noqa: E402
+from drake_clamp.physics.plate_reference import point_compliance_m_per_N  # noqa: E402
 
 
 def test_torsion_coefficient_matches_timoshenko_and_goodiers_table():
     table = {1: 0.141, 1.5: 0.196, 2: 0.229, 2.5: 0.249, 3: 0.263, 4: 0.281, 5: 0.291, 10: 0.312}
     for ratio, beta in table.items():
-        assert mechanics.torsion_coefficient(ratio) == pytest.approx(beta, abs=6e-4)
-    assert mechanics.torsion_coefficient(1e4) == pytest.approx(1 / 3, rel=1e-4)
+        assert beams.torsion_coefficient(ratio) == pytest.approx(beta, abs=6e-4)
+    assert beams.torsion_coefficient(1e4) == pytest.approx(1 / 3, rel=1e-4)
 
 
 STEEL = dict(youngs_modulus_Pa=200e9, poissons_ratio=0.29, density_kg_per_m3=7850.0,
@@ -54,7 +54,7 @@ def test_reference_solver_meets_timoshenkos_simply_supported_square_and_a_narrow
     assert w / simply_supported_square_centre_compliance_m_per_N(1.0, D) == pytest.approx(1.019, abs=0.005)
     L, b = 0.4, 0.02
     w = point_compliance_m_per_N(L, b, t, E, nu, [(L, 0.0)], "cantilever", 40)[0]
-    assert w == pytest.approx(L**3 / (3 * mechanics.bending_rigidity_Nm2(E, b * t**3 / 12)), rel=0.01)
+    assert w == pytest.approx(L**3 / (3 * beams.bending_rigidity_Nm2(E, b * t**3 / 12)), rel=0.01)
 
 
 PANEL_POINTS = [(0.375, 0.125), (0.375, 0.0), (0.225, 0.025), (0.125, 0.125), (0.175, -0.075)]

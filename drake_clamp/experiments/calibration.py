@@ -241,7 +241,7 @@ def measure_spatial_stiffness(config: StationConfig) -> SpatialCalibration:
     K_tool = tool_stiffness_probe(config)
     spatial = config.spatial
     if spatial.workpiece == "panel":
-        from drake_clamp.station.plate_reference import point_compliance_m_per_N
+        from drake_clamp.physics.plate_reference import point_compliance_m_per_N
 
         p = spatial.panel
         locations = [[x, y] for x, y in zip(spatial.calibration_x_m, spatial.calibration_y_m)]

@@ -47,7 +47,7 @@ from drake_clamp.experiments.runner import run_station
 from drake_clamp.methods import DRILLS, drill_method
 from drake_clamp.scenario import DrillConfig, SafetyConfig
 from drake_clamp.station import arm6
-from drake_clamp.station.drilling import DrillParameters
+from drake_clamp.physics.cutting import DrillParameters
 from drake_clamp.systems.drill import Drill
 from drake_clamp.systems.spatial_admittance import SpatialAdmittance
 from drake_clamp.systems.spatial_stiffness import (SpatialStiffnessConfig,

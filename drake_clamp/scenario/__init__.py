@@ -13,7 +13,7 @@ The package, one module a job (import from here; the modules are its layout):
   file and overlays fields by their dotted names, for any schema;
 * ``station_sections``: the station (``StationConfig``: ``BeamConfig``, ``ArmConfig``,
   ``SensorConfig``), whose mechanics (Euler-Bernoulli, the free length) is computed in
-  ``drake_clamp.station.mechanics``;
+  ``drake_clamp.physics.beams``;
 * ``controller_sections``: the push, the safety stop, the heuristic and stiffness-based
   interactions, the replays, the pose map and the admittance baseline;
 * ``campaign_sections``: the demo, the control and chapter-4 comparisons, the trial

@@ -399,7 +399,7 @@ class DrillConfig:
     """Clamp, then drill, on the spatial station's panel (``drake-clamp drill``;
     ``experiments.drill_through``; docs/spatial.md, "Clamp, then drill").
 
-    The drill (``station.drilling``: ISCAR's formulas, Kienzle k_c1 = 800 N/mm^2 and
+    The drill (``physics.cutting``: ISCAR's formulas, Kienzle k_c1 = 800 N/mm^2 and
     m_c = 0.25 for wrought aluminium): ``diameter_m``, ``point_angle_deg``,
     ``spindle_speed_rpm``; it goes through the panel (``station.spatial.panel.thickness_m``).
     Its slide feeds at ``feed_rate_m_per_s`` from ``gap_m`` above the surface to

@@ -7,7 +7,7 @@ joints and the beam's bending joints turn about y.  The beam stands on its mount
 x = ``beam.mount_x_m``, z = ``beam.mount_z_m`` and rises along +z.
 
 The figures computed from these fields (Euler-Bernoulli's stiffness, the free length, the
-encoders' resolution) are mechanics, in ``drake_clamp.station.mechanics``; the properties
+encoders' resolution) are mechanics, in ``drake_clamp.physics.beams``; the properties
 here call it.
 """
 
@@ -15,9 +15,9 @@ here call it.
 # no "from __future__ import annotations": Drake's YAML reads the real types
 from dataclasses import dataclass, field
 
+from drake_clamp.physics import beams
 from drake_clamp.scenario.fields import (PER_CHANNEL, PER_JOINT, ScenarioError, choice,
                                          integer, non_negative, positive, signed)
-from drake_clamp.station import mechanics
 
 JOINT_SENSORS = ("link", "motor")
 
@@ -91,31 +91,31 @@ class BeamConfig:
     @property
     def second_moment_m4(self) -> float:
         """Area moment of inertia about the thin (bending) axis, b h^3 / 12."""
-        return mechanics.second_moment_m4(self.width_m, self.thickness_m)
+        return beams.second_moment_m4(self.width_m, self.thickness_m)
 
     @property
     def bending_rigidity_Nm2(self) -> float:
-        return mechanics.bending_rigidity_Nm2(self.youngs_modulus_Pa, self.second_moment_m4)
+        return beams.bending_rigidity_Nm2(self.youngs_modulus_Pa, self.second_moment_m4)
 
     @property
     def wide_bending_rigidity_Nm2(self) -> float:
         """E I about the wide axis (deflection across the beam, world y), E h b^3 / 12."""
-        return mechanics.bending_rigidity_Nm2(
-            self.youngs_modulus_Pa, mechanics.second_moment_m4(self.thickness_m, self.width_m))
+        return beams.bending_rigidity_Nm2(
+            self.youngs_modulus_Pa, beams.second_moment_m4(self.thickness_m, self.width_m))
 
     @property
     def torsional_rigidity_Nm2(self) -> float:
         """Saint-Venant's G J of the rectangular section, J = beta(b/t) b t^3."""
-        return (mechanics.shear_modulus_Pa(self.youngs_modulus_Pa, self.poissons_ratio)
-                * mechanics.rectangular_torsion_constant_m4(self.width_m, self.thickness_m))
+        return (beams.shear_modulus_Pa(self.youngs_modulus_Pa, self.poissons_ratio)
+                * beams.rectangular_torsion_constant_m4(self.width_m, self.thickness_m))
 
     def free_length_m(self, tool_location_m: float) -> float:
         """Length of beam that bends under a load at the guide, m."""
-        return mechanics.free_length_m(tool_location_m, self.clamp_length_m)
+        return beams.free_length_m(tool_location_m, self.clamp_length_m)
 
     def euler_bernoulli_stiffness_N_per_m(self, tool_location_m: float) -> float:
         """3 E I / L^3 at the guide, with L the free length."""
-        return mechanics.cantilever_stiffness_N_per_m(self.bending_rigidity_Nm2,
+        return beams.cantilever_stiffness_N_per_m(self.bending_rigidity_Nm2,
                                                       self.free_length_m(tool_location_m))
 
 
@@ -225,7 +225,7 @@ class ArmConfig:
 
     def encoder_resolution_rad(self) -> list[float]:
         """Per joint, 2 pi / counts per turn (rad; 0 where the angle is read exactly)."""
-        return mechanics.encoder_resolution_rad(self.encoder_counts_per_turn)
+        return beams.encoder_resolution_rad(self.encoder_counts_per_turn)
 
     def check(self, scenario, prefix: str) -> None:
         if self.joint_breakaway_friction_ratio < 1.0:
@@ -283,7 +283,7 @@ class PanelConfig:
 
     It is modelled as ``num_cells_x`` by ``num_cells_y`` rigid plates on a grid, joined by
     bushings whose stiffnesses follow from Kirchhoff's plate energy
-    (``drake_clamp.station.plate_mechanics.lattice_springs`` derives them); Poisson's
+    (``drake_clamp.physics.plates.lattice_springs`` derives them); Poisson's
     coupling needs nu <= 1/3 and cells no more elongated than 1/sqrt(nu) (1.74 at 0.33).
     ``damping_time_constant_s``: stiffness-proportional damping, d = tau k, on every
     bushing."""

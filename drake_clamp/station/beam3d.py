@@ -7,7 +7,7 @@ heights, three revolute springs in series through massless bodies:
 * ``beam_bend_x_{j}`` about x, E I_wide / l: bending about the wide axis (I = t b^3 / 12,
   deflection across the beam, world y);
 * ``beam_twist_{j}`` about the beam's axis z, G J / l: Saint-Venant torsion of the
-  rectangular section, J = beta(b/t) b t^3 (``mechanics.rectangular_torsion_constant_m4``:
+  rectangular section, J = beta(b/t) b t^3 (``beams.rectangular_torsion_constant_m4``:
   Timoshenko & Goodier's series; beta(6) = 0.298 for the thesis's 18.9 x 3.15 mm).
 
 For small rotations three orthogonal revolutes at one point are a ball joint whose
@@ -31,7 +31,7 @@ import numpy as np
 from pydrake.multibody.plant import MultibodyPlant
 
 from drake_clamp.scenario import BeamConfig
-from drake_clamp.station import mechanics
+from drake_clamp.physics import beams
 from drake_clamp.station.beam import Beam, add_compliant_beam
 from drake_clamp.station.statics import point_compliance
 
@@ -61,9 +61,9 @@ def analytic_tip_stiffness(config: BeamConfig, tool_location_m: float) -> BeamTi
     length."""
     L = config.free_length_m(tool_location_m)
     return BeamTipStiffness(
-        mechanics.cantilever_stiffness_N_per_m(config.bending_rigidity_Nm2, L),
-        mechanics.cantilever_stiffness_N_per_m(config.wide_bending_rigidity_Nm2, L),
-        mechanics.torsion_stiffness_Nm_per_rad(config.torsional_rigidity_Nm2, L))
+        beams.cantilever_stiffness_N_per_m(config.bending_rigidity_Nm2, L),
+        beams.cantilever_stiffness_N_per_m(config.wide_bending_rigidity_Nm2, L),
+        beams.torsion_stiffness_Nm_per_rad(config.torsional_rigidity_Nm2, L))
 
 
 def tip_stiffness(config: BeamConfig, tool_location_m: float) -> BeamTipStiffness:

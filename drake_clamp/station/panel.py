@@ -41,7 +41,7 @@ from pydrake.multibody.tree import (FixedOffsetFrame, LinearBushingRollPitchYaw,
                                     RigidBody, RpyFloatingJoint, SpatialInertia, UnitInertia)
 
 from drake_clamp.scenario import PanelConfig
-from drake_clamp.station.plate_mechanics import flexural_rigidity_Nm, lattice_springs
+from drake_clamp.physics.plates import flexural_rigidity_Nm, lattice_springs
 from drake_clamp.station.statics import generalized_stiffness, point_compliance
 
 PANEL_COLOR = np.array([0.55, 0.58, 0.62, 1.0])

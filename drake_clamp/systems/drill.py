@@ -1,4 +1,4 @@
-"""A drill as a LeafSystem: the thrust and torque of ``drake_clamp.station.drilling`` on a
+"""A drill as a LeafSystem: the thrust and torque of ``drake_clamp.physics.cutting`` on a
 tool that feeds into a plate, with the drill's depth in the Context.
 
 The design: the input is the feed rate, the tool's velocity along its own axis relative to
@@ -24,7 +24,7 @@ import numpy as np
 from pydrake.common.containers import namedview
 from pydrake.systems.framework import LeafSystem
 
-from drake_clamp.station.drilling import DrillParameters, drill_wrench
+from drake_clamp.physics.cutting import DrillParameters, drill_wrench
 
 
 class Drill(LeafSystem):

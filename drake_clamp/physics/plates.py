@@ -56,7 +56,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from drake_clamp.station.mechanics import shear_modulus_Pa
+from drake_clamp.physics.beams import shear_modulus_Pa
 
 SHEAR_CORRECTION = 5.0 / 6.0
 # Timoshenko & Woinowsky-Krieger, *Theory of Plates and Shells* (2nd ed., 1959), table 23
