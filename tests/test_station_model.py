@@ -106,7 +106,7 @@ def _hold(builder, station):
 def test_the_run_stops_at_the_first_check_after_stop_and_raises_on_a_non_finite_state():
     asked = []
 
-    def stop(root_context):
+    def stop(root_context, _handles):
         asked.append(root_context.get_time())
         return root_context.get_time() > 0.7
 

@@ -186,7 +186,7 @@ def run_drill_through(station_config, drill: DrillConfig, method: str = "admitta
         log = LogVectorOutput(drill_system.GetOutputPort("drill_wrench"), builder, period)
         held.update(controller=controller, admittance=admittance, feed=feed, log=log)
 
-    def stop(root):
+    def stop(root, _handles=None):
         controller, feed = held["controller"], held["feed"]
         feed_context = feed.GetMyMutableContextFromRoot(root)
         t, t0 = root.get_time(), feed.start(feed_context)

@@ -168,7 +168,7 @@ def run_interaction(scenario: Scenario, algorithm: str = "heuristic", meshcat=No
         held["controller"] = controller
         held["records"] = LogVectorOutput(controller.GetOutputPort("record"), builder, period)
 
-    def finished(root_context):
+    def finished(root_context, _handles=None):
         controller = held["controller"]
         return controller.finished(controller.GetMyContextFromRoot(root_context))
 

@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
-from typing import Callable
+from typing import Any, Callable
 
 import numpy as np
 from pydrake.geometry import Meshcat
@@ -54,7 +54,8 @@ class Trace:
     time the simulation took; ``station`` the station that ran, ``diagram`` the run's root
     Diagram (station, commander, logger) and ``context`` its context at the end of the run
     (read the commander's state or loggers from it); ``safety_stop`` None, or where the shared
-    safety stop ended the run (``SafetyStop.stop``: ``reason``, ``time_s``, ``wrench``)."""
+    safety stop ended the run (``SafetyStop.stop``: ``reason``, ``time_s``, ``wrench``);
+    ``handles`` what the run's ``add_commander`` returned (its systems' handles)."""
 
     time_s: np.ndarray
     signals: dict[str, np.ndarray]
@@ -64,6 +65,7 @@ class Trace:
     diagram: Diagram
     plant_state: np.ndarray | None
     safety_stop: dict | None = None
+    handles: object = None
 
     @property
     def stopped_on_safety(self) -> bool:
@@ -88,11 +90,11 @@ class Trace:
         return float(self.time_s[-1] / self.wall_s) if self.wall_s > 0 else float("inf")
 
 
-def run_station(config: StationConfig, add_commander: Callable[[DiagramBuilder, ClampStation], object],
+def run_station(config: StationConfig, add_commander: Callable[[DiagramBuilder, ClampStation], Any],
                 duration_s: float, meshcat: Meshcat | None = None, seed: int | None = None,
                 check_period_s: float = 0.5, interface: str = "position",
                 recording_fps: float | None = None,
-                stop: Callable[[Context], bool] | None = None,
+                stop: Callable[[Context, Any], bool] | None = None,
                 trial: TrialDraw | None = None, safety: SafetyConfig | None = None,
                 make_station: Callable[..., ClampStation] | None = None,
                 record_positions: bool = False) -> Trace:
@@ -100,9 +102,10 @@ def run_station(config: StationConfig, add_commander: Callable[[DiagramBuilder, 
 
     ``add_commander(builder, station)`` adds the system(s) that drive the station's command
     input (the station, built with ``interface``, is already in the builder, named
-    ``station``); their initial state is their construction default, and what it returns is
-    ignored.  Every ``check_period_s`` (s) of simulated time the run checks that the plant's
-    state is finite and asks ``stop(root_context)`` whether to end the run early.
+    ``station``); their initial state is their construction default, and what it returns (the
+    handles of what it added) is kept as ``Trace.handles``.  Every ``check_period_s`` (s) of
+    simulated time the run checks that the plant's state is finite and asks
+    ``stop(root_context, handles)`` whether to end the run early.
     ``seed`` seeds the sensor noise (default the scenario's); ``trial``: the station's trial
     variation (default nominal); ``safety``: the shared safety stop's limits (None: no stop,
     for the scripted, uncontrolled runs: calibration, the push, the benchmark);
@@ -117,7 +120,7 @@ def run_station(config: StationConfig, add_commander: Callable[[DiagramBuilder, 
     station = (make_station or MakeClampStation)(config, meshcat=meshcat, interface=interface,
                                                  trial=trial)
     builder.AddNamedSystem("station", station.diagram)
-    add_commander(builder, station)
+    handles = add_commander(builder, station)
     period = config.arm.command_period_s
     guard = None
     if safety is not None:
@@ -177,7 +180,7 @@ def run_station(config: StationConfig, add_commander: Callable[[DiagramBuilder, 
                 raise SimulationDiverged(reason)
             if status.reason() == SimulatorStatus.ReturnReason.kReachedTerminationCondition:
                 break  # the safety stop ended the run at its sample
-            if stop is not None and stop(context):
+            if stop is not None and stop(context, handles):
                 break
     except BaseException:
         if finish is not None:
@@ -197,4 +200,4 @@ def run_station(config: StationConfig, add_commander: Callable[[DiagramBuilder, 
     plant_state = columns["plant_state"].copy() if "plant_state" in columns else None
     tripped = guard.stop(guard.GetMyContextFromRoot(context)) if guard is not None else None
     return Trace(log.sample_times().copy(), signals, wall, station, context, diagram, plant_state,
-                 tripped)
+                 tripped, handles)

@@ -29,7 +29,7 @@ def run_spatial_clamp(station_config, config: SpatialStiffnessConfig = SpatialSt
         held["controller"] = add_spatial_stiffness_controller(builder, station, config,
                                                               safety=safety)
 
-    def finished(root_context):
+    def finished(root_context, _handles=None):
         controller = held["controller"]
         return controller.finished(controller.GetMyContextFromRoot(root_context))
 
