@@ -17,7 +17,9 @@ On a robot (learn and replay with --robot lcm): a status or F/T stream that stop
 from __future__ import annotations
 
 import argparse
+import difflib
 import os
+import re
 import sys
 import time
 from pathlib import Path
@@ -262,8 +264,51 @@ def robot_options(parser) -> None:
                         "robot.lcm_url, udpm://239.255.76.67:7667?ttl=0)")
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse's parser, whose errors are one line like every other bad input:
+    ``drake-clamp <command>: <what is wrong>``, with a "did you mean" for a misspelt command,
+    option or choice when one is close, and exit status 2 (argparse's own prints the usage
+    first and names no subcommand for an unknown option)."""
+
+    root: "_Parser | None" = None  # a subcommand's parser: the top-level one
+
+    def parse_known_args(self, args=None, namespace=None):
+        if self.root is None:
+            self.given = list(sys.argv[1:] if args is None else args)
+        return super().parse_known_args(args, namespace)
+
+    def _subcommand(self) -> "_Parser":
+        """The subcommand's parser the arguments name (self if none)."""
+        for action in self._actions:
+            if isinstance(action, argparse._SubParsersAction):
+                for word in self.given:
+                    if word in action.choices:
+                        return action.choices[word]
+        return self
+
+    def error(self, message):
+        parser = self
+        choice = re.search(r"invalid choice: '([^']*)' \(choose from (.*)\)", message)
+        if choice:
+            known = re.findall(r"'([^']*)'", choice.group(2))
+            close = difflib.get_close_matches(choice.group(1), known, n=1, cutoff=0.6)
+            if close:
+                message += f"; did you mean {close[0]}?"
+        else:
+            if self.root is None and message.startswith("unrecognized arguments"):
+                parser = self._subcommand()
+            known = [o for action in parser._actions for o in action.option_strings]
+            given = (self.root or self).given
+            for word in (w.split("=", 1)[0] for w in given if w.startswith("--")):
+                close = difflib.get_close_matches(word, known, n=1, cutoff=0.6)
+                if word not in known and close:
+                    message += f" (unknown option {word}; did you mean {close[0]}?)"
+                    break
+        self.exit(2, f"{parser.prog}: {message} (see {parser.prog} --help)\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="drake-clamp", description=__doc__.split("\n\n")[0].replace("\n", " "),
         epilog=__doc__.split("\n\n")[1].replace("\n", " "))
     parser.add_argument("--version", action="version", version=f"drake-clamp {__version__}")
@@ -271,6 +316,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     def add(name, help_text, simulates_arm=False):
         p = sub.add_parser(name, help=help_text, description=help_text)
+        p.root = parser
         p.add_argument("--config", help="scenario YAML file (default: the thesis's setup)")
         p.add_argument("--json", help="write the JSON summary to this file")
         p.add_argument("--no-variation", action="store_true",
