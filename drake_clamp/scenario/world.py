@@ -1,0 +1,79 @@
+"""One world: the true station drawn about the nominal one (``WorldConfig``).
+
+``draw_world(nominal, world)`` returns a ``World``: the true ``StationConfig`` that the
+physics is built from (beam, mount, clamp), the guide's true offset along the beam and each
+joint's true stiffness against the nominal one.  The same seed gives the same world, on a
+random stream of its own (independent of the trial variation's and the sensor noise's).
+Only the station factory reads a ``World``; a learner is given the nominal scenario.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from drake_clamp.scenario.fields import with_overrides
+from drake_clamp.scenario.station_sections import StationConfig
+from drake_clamp.scenario.world_sections import WorldConfig
+
+# The drawn station fields: (the world's tolerance field, the station field, relative?).
+_DRAWN_FIELDS = (
+    ("beam_thickness_tolerance_m", "beam.thickness_m", False),
+    ("beam_width_tolerance_m", "beam.width_m", False),
+    ("youngs_modulus_tolerance_fraction", "beam.youngs_modulus_Pa", True),
+    ("mount_stiffness_tolerance_fraction", "beam.mount_axial_stiffness_N_per_m", True),
+    ("clamp_length_tolerance_m", "beam.clamp_length_m", False),
+)
+_NUM_JOINTS = 3
+
+
+@dataclass(frozen=True)
+class World:
+    """The true station: ``station`` (its ``StationConfig``), ``guide_offset_m`` (m, along
+    the beam, + away from the mount) and ``joint_stiffness_factors`` (the true joint
+    stiffnesses over the nominal ones, per joint); ``seed`` the world seed, ``drawn`` each
+    drawn parameter that differs from nominal, ``{name: {"true": x, "nominal": x0}}``."""
+
+    seed: int
+    station: StationConfig
+    guide_offset_m: float
+    joint_stiffness_factors: tuple[float, ...]
+    drawn: dict
+
+    @property
+    def is_nominal(self) -> bool:
+        return not self.drawn
+
+    def as_dict(self) -> dict:
+        """The ``world`` JSON key: the seed and the parameters that differ from nominal."""
+        return {"seed": self.seed, "parameters": self.drawn}
+
+
+def nominal_world(nominal: StationConfig) -> World:
+    """The world that is the nominal station (``world.tolerances: none``)."""
+    return World(0, nominal, 0.0, (1.0,) * _NUM_JOINTS, {})
+
+
+def draw_world(nominal: StationConfig, world: WorldConfig) -> World:
+    """The true station of ``world.seed`` about ``nominal`` (``nominal_world`` when
+    ``world.tolerances`` is ``none``)."""
+    if world.tolerances == "none":
+        return nominal_world(nominal)
+    # A stream of its own: [seed, 2] never coincides with the trial's [seed, 1] or the noise's.
+    rng = np.random.default_rng([int(world.seed), 2])
+    overrides, drawn = {}, {}
+    for tolerance_name, field_name, relative in _DRAWN_FIELDS:
+        section, name = field_name.split(".")
+        x0 = float(getattr(getattr(nominal, section), name))
+        u = float(rng.uniform(-1.0, 1.0)) * getattr(world, tolerance_name)
+        x = x0 * (1.0 + u) if relative else x0 + u
+        overrides[field_name] = x
+        drawn[f"station.{field_name}"] = {"true": x, "nominal": x0}
+    guide = float(rng.uniform(-1.0, 1.0)) * world.guide_position_tolerance_m
+    drawn["guide_offset_m"] = {"true": guide, "nominal": 0.0}
+    factors = tuple(float(f) for f in 1.0 + rng.uniform(-1.0, 1.0, _NUM_JOINTS)
+                    * world.servo_stiffness_tolerance_fraction)
+    drawn["joint_stiffness_factors"] = {"true": list(factors), "nominal": [1.0] * _NUM_JOINTS}
+    drawn = {k: v for k, v in drawn.items() if v["true"] != v["nominal"]}
+    return World(int(world.seed), with_overrides(nominal, overrides), guide, factors, drawn)

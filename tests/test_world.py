@@ -1,0 +1,58 @@
+"""The world drawn about the nominal station (scenario.world), alone: no Drake."""
+
+import numpy as np
+import pytest
+
+from drake_clamp.scenario import StationConfig
+from drake_clamp.scenario.world import draw_world, nominal_world
+from drake_clamp.scenario.world_sections import WorldConfig
+
+PUBLISHED = WorldConfig(tolerances="published")
+
+
+def test_a_world_of_no_tolerances_is_the_nominal_station():
+    nominal = StationConfig()
+    world = draw_world(nominal, WorldConfig())
+    assert world.station == nominal and world.is_nominal
+    assert world.guide_offset_m == 0.0 and world.joint_stiffness_factors == (1.0, 1.0, 1.0)
+    assert world.as_dict() == {"seed": 0, "parameters": {}}
+    assert world == nominal_world(nominal)
+
+
+def test_a_world_is_its_seed_s_and_leaves_the_nominal_untouched():
+    nominal = StationConfig()
+    first = draw_world(nominal, WorldConfig(tolerances="published", seed=3))
+    again = draw_world(nominal, WorldConfig(tolerances="published", seed=3))
+    other = draw_world(nominal, WorldConfig(tolerances="published", seed=4))
+    assert first == again and first != other
+    assert nominal == StationConfig()
+    assert first.station.beam.thickness_m != nominal.beam.thickness_m
+    # what is not drawn stays nominal
+    assert first.station.arm == nominal.arm and first.station.tool_location_m == 0.415
+
+
+@pytest.mark.parametrize("seed", range(20))
+def test_every_drawn_parameter_lies_within_its_tolerance(seed):
+    nominal = StationConfig()
+    world = draw_world(nominal, WorldConfig(tolerances="published", seed=seed))
+    beam, beam0 = world.station.beam, nominal.beam
+    assert abs(beam.thickness_m - beam0.thickness_m) <= 1.0e-4
+    assert abs(beam.width_m - beam0.width_m) <= 1.0e-4
+    assert abs(beam.youngs_modulus_Pa / beam0.youngs_modulus_Pa - 1) <= 0.02
+    assert abs(beam.mount_axial_stiffness_N_per_m / beam0.mount_axial_stiffness_N_per_m - 1) <= 0.2
+    assert abs(beam.clamp_length_m - beam0.clamp_length_m) <= 1.0e-3
+    assert abs(world.guide_offset_m) <= 1.0e-3
+    assert all(abs(f - 1) <= 0.05 for f in world.joint_stiffness_factors)
+    for name, value in world.as_dict()["parameters"].items():
+        assert value["true"] != value["nominal"], name
+
+
+def test_the_draws_spread_uniformly_over_the_band():
+    """Over 400 worlds a uniform +/- t draw has mean 0 (std t/sqrt(3)/20) and reaches past
+    0.9 t on both sides."""
+    nominal = StationConfig()
+    t = np.array([draw_world(nominal, WorldConfig(tolerances="published", seed=s)).station.beam
+                  .thickness_m for s in range(400)]) - nominal.beam.thickness_m
+    assert abs(t.mean()) < 4 * 1e-4 / np.sqrt(3) / 20
+    assert t.max() > 0.9e-4 and t.min() < -0.9e-4
+    assert t.std() == pytest.approx(1e-4 / np.sqrt(3), rel=0.1)
