@@ -83,7 +83,7 @@ def campaign_options(parser) -> None:
 
 def campaign_backend(args, scenario) -> Backend:
     """``--jobs``, ``--backend`` and ``--scheduler`` as one ``Backend`` (``--jobs`` resolved
-    into ``args.jobs``); nothing is contacted yet (``jobs.reach_scheduler`` does)."""
+    into ``args.jobs``); nothing is contacted yet (``commands.preflight.reach_scheduler`` does)."""
     default = scenario.demo.jobs if args.command == "demo" else DEFAULT_JOBS
     args.jobs = resolve_jobs(default if args.jobs is None else args.jobs)
     if args.scheduler is not None and args.backend == "joblib":
@@ -124,11 +124,11 @@ def scenario_from_args(args) -> Scenario:
 
 def _check_options(args, scenario) -> None:
     """The command line's part of the preflight: ``--jobs`` resolved and the campaign options
-    made one ``Backend`` (``args.backend_spec``), ``--effects`` defaulted; then the jobs
-    layer's ``preflight`` checks every option, the scenario's reach and every path the
+    made one ``Backend`` (``args.backend_spec``), ``--effects`` defaulted; then the commands'
+    ``preflight`` (``commands.preflight``) checks every option, the scenario's reach and every path the
     command will write (a ``--scheduler`` reached, the report folder made) before anything
     is simulated, and gives a sweep its plan (``args.plan``)."""
-    from drake_clamp.jobs import preflight
+    from drake_clamp.commands.preflight import preflight
 
     if hasattr(args, "scheduler"):
         args.backend_spec = campaign_backend(args, scenario)
@@ -175,10 +175,9 @@ def _finish_meshcat(args, meshcat) -> None:
 
 
 def run(args, scenario) -> tuple[object, int]:
-    """Runs ``args.command``; returns (the JSON summary, a dict or a typed result with
-    ``as_dict()``, or None; the exit status)."""
-    from drake_clamp import jobs
-
+    """Runs ``args.command`` (its module in ``drake_clamp.commands``, or ``drake_clamp.hardware``);
+    returns (the JSON summary, a dict or a typed result with ``as_dict()``, or None; the exit
+    status)."""
     command = args.command
     if command in ("fit", "next-location", "trajectory", "replay", "import-bag", "sim-driver"):
         from drake_clamp import hardware
@@ -201,42 +200,55 @@ def run(args, scenario) -> tuple[object, int]:
     if command == "replay":
         return hardware.replay(scenario, args.trajectory, args.robot, args.lcm_url)
     if command == "calibrate":
-        return jobs.calibrate(scenario), 0
+        from drake_clamp.commands.calibrate import calibrate
+        return calibrate(scenario), 0
     if command == "bench":
-        return jobs.bench(scenario, args.repeats), 0
+        from drake_clamp.commands.bench import bench
+        return bench(scenario, args.repeats), 0
     if command == "diagram":
-        jobs.diagram(scenario, Path(args.out))
+        from drake_clamp.commands.diagram import diagram
+        diagram(scenario, Path(args.out))
         return None, 0
     if command == "compare-stiffness":
+        from drake_clamp.commands.compare_stiffness import compare_stiffness
         cells = args.cells or scenario.compare.cells_per_method
-        return jobs.compare_stiffness(scenario, Path(args.out), args.trials or scenario.compare.trials,
-                                      args.backend_spec, cells), 0
+        return compare_stiffness(scenario, Path(args.out), args.trials or scenario.compare.trials,
+                                 args.backend_spec, cells), 0
     if command == "compare-control":
-        return jobs.compare_control(scenario, Path(args.out), args.backend_spec), 0
+        from drake_clamp.commands.compare_control import compare_control
+        return compare_control(scenario, Path(args.out), args.backend_spec), 0
     if command == "pose-map":
-        return jobs.pose_map(scenario, Path(args.out), args.backend_spec), 0
+        from drake_clamp.commands.pose_map import pose_map
+        return pose_map(scenario, Path(args.out), args.backend_spec), 0
     if command == "sweep":
-        return jobs.sweep(args.plan, Path(args.out), args.backend_spec), 0
+        from drake_clamp.commands.sweep import sweep
+        return sweep(args.plan, Path(args.out), args.backend_spec), 0
     if command == "fidelity":
-        return jobs.fidelity(scenario, Path(args.out), args.effects, args.heuristic_trials,
-                             args.backend_spec), 0
+        from drake_clamp.commands.fidelity import fidelity
+        return fidelity(scenario, Path(args.out), args.effects, args.heuristic_trials,
+                        args.backend_spec), 0
     if command == "reproduce":
-        log = jobs.read_learned_log(Path(args.from_dir))
-        return jobs.reproduce(scenario, log, Path(args.out or args.from_dir)), 0
+        from drake_clamp.commands.reproduce import read_learned_log, reproduce
+        log = read_learned_log(Path(args.from_dir))
+        return reproduce(scenario, log, Path(args.out or args.from_dir)), 0
     meshcat = _meshcat(args)
     if command == "push":
-        summary, status = jobs.push(scenario, meshcat), 0
+        from drake_clamp.commands.push import push
+        summary, status = push(scenario, meshcat), 0
     elif command == "drill":
-        summary = jobs.drill(scenario, Path(args.out), meshcat)
+        from drake_clamp.commands.drill import drill
+        summary = drill(scenario, Path(args.out), meshcat)
         status = 0 if summary["succeeded"] else 1
     elif command == "learn":
-        summary = jobs.learn(scenario, Path(args.out), args.algorithm, meshcat,
-                             wording=lambda text: with_flags(text, command),
-                             robot=args.robot, lcm_url=args.lcm_url)
+        from drake_clamp.commands.learn import learn
+        summary = learn(scenario, Path(args.out), args.algorithm, meshcat,
+                        wording=lambda text: with_flags(text, command),
+                        robot=args.robot, lcm_url=args.lcm_url)
         status = 0 if summary.succeeded else 1
     else:
-        summary, status = jobs.demo(scenario, Path(args.out), meshcat, full=args.full,
-                                    backend=args.backend_spec), 0
+        from drake_clamp.commands.demo import demo
+        summary, status = demo(scenario, Path(args.out), meshcat, full=args.full,
+                               backend=args.backend_spec), 0
     _finish_meshcat(args, meshcat)
     return summary, status
 

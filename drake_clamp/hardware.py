@@ -7,7 +7,7 @@ it did, and returns a typed summary (``MapFit``, ``NextLocation``, ``TrajectoryW
 ``ReplaySummary`` or ``RobotReplay``, ``BagImport``) whose ``as_dict()`` ``--json``
 writes.  Bad input (a log cell, a map or trajectory file, an option, a refused request)
 raises a ``drake_clamp.errors.UserError`` (``LogError``, ``PoseMapFileError`` or
-``OptionError``), which the command line reports in one line with status 2.  Nothing here imports the jobs layer (``drake_clamp.jobs``).  The log
+``OptionError``), which the command line reports in one line with status 2.  Nothing here imports the commands layer (``drake_clamp.commands``).  The log
 format is documented in ``drake_clamp.learning.interaction_log``, the map file in
 ``drake_clamp.learning.map_file``, the trajectory files in ``drake_clamp.learning.trajectory``.
 """

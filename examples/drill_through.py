@@ -10,7 +10,7 @@ locations on the 3.15 mm panel and writes the report)."""
 import sys
 
 from drake_clamp.experiments.drill_through import METHODS, run_drill_through
-from drake_clamp.jobs import DRILL_STATION
+from drake_clamp.commands.drill import DRILL_STATION
 from drake_clamp.scenario import Scenario, with_overrides
 
 args = [float(v) for v in sys.argv[1:]]

@@ -6,7 +6,7 @@ strategies on one ground truth, the true max error against J on the noise-free t
     python examples/prior_mean_study.py                       # ground truth cached in /tmp
     python examples/prior_mean_study.py --truth out/ground_truth.npz --json /tmp/p.json
 
-The ground truth is ``drake_clamp.jobs.cached_ground_truth`` (measured once, about a
+The ground truth is ``drake_clamp.experiments.chapter5.cached_ground_truth`` (measured once, about a
 minute on two cores; reused while its key matches).
 """
 
@@ -18,10 +18,11 @@ from pathlib import Path
 
 import numpy as np
 
-from drake_clamp.experiments.chapter5 import (force_levels_N, gp_fit_options, true_pose)
-from drake_clamp.jobs import cached_ground_truth
+from drake_clamp.experiments.chapter5 import (cached_ground_truth, force_levels_N, gp_fit_options,
+                                              true_pose)
 from drake_clamp.learning.active import learn_pose_map
 from drake_clamp.learning.gp_pose_map import station_signature
+from drake_clamp.report.output import say
 from drake_clamp.scenario import PRIOR_MEANS, Scenario, with_overrides
 
 
@@ -65,7 +66,7 @@ def main(argv=None) -> int:
     parser.add_argument("--json", type=Path)
     args = parser.parse_args(argv)
     scenario = Scenario()
-    results = study(scenario, cached_ground_truth(scenario, args.truth))
+    results = study(scenario, cached_ground_truth(scenario, args.truth, progress=say))
     for kind, r in results.items():
         alone = r["prior_alone_max_error_rad"]
         print(f"{kind}: prior alone {'-' if alone is None else f'{alone:.4f}'} rad")

@@ -56,7 +56,7 @@ def reproduced_4N(learned_4N, tmp_path_factory):
     import json
 
     from drake_clamp.cli import main
-    from drake_clamp.jobs import LOG_NAME
+    from drake_clamp.commands.learn import LOG_NAME
     from drake_clamp.learning.interaction_log import write_log
     from drake_clamp.report.output import prepare_report_dir
 

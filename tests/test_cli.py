@@ -325,14 +325,12 @@ def test_every_user_error_is_one_base_and_the_rest_are_not():
     from drake_clamp.experiments.campaign import SchedulerError
     from drake_clamp.experiments.runner import SimulationDiverged
     from drake_clamp.experiments.sweep import SweepError
-    from drake_clamp.jobs import OptionError as jobs_option_error
     from drake_clamp.learning.gp_pose_map import PoseMapFileError
     from drake_clamp.learning.interaction_log import LogError
     from drake_clamp.learning.map_file import PoseMapError
     from drake_clamp.report.output import OutputError
     from drake_clamp.scenario import ConfigFileError, ScenarioError
 
-    assert jobs_option_error is OptionError  # re-exported where it was
     for error in (OptionError, OutputError, ScenarioError, ConfigFileError, SweepError,
                   PoseMapFileError, PoseMapError, LogError):
         assert issubclass(error, UserError) and issubclass(error, ValueError), error
@@ -340,14 +338,15 @@ def test_every_user_error_is_one_base_and_the_rest_are_not():
     assert not issubclass(SchedulerError, UserError)
 
 
-def test_hardware_does_not_import_the_jobs_layer():
+def test_hardware_does_not_import_the_commands_layer():
     import ast
     import drake_clamp.hardware as hardware
     tree = ast.parse(open(hardware.__file__).read())
     imported = {node.module for node in ast.walk(tree) if isinstance(node, ast.ImportFrom)}
     imported |= {alias.name for node in ast.walk(tree) if isinstance(node, ast.Import)
                  for alias in node.names}
-    assert "drake_clamp.jobs" not in imported and "drake_clamp" not in imported
+    assert not any(name and name.startswith("drake_clamp.commands") for name in imported)
+    assert "drake_clamp" not in imported
 
 
 def test_the_command_line_names_the_flag_of_a_choice_a_message_names_in_words():

@@ -80,7 +80,7 @@ def as_json(result) -> dict:
 
 def test_the_heuristic_learn_summary_has_todays_keys(learned_4N, tmp_path):
     _, result = learned_4N
-    summary = replace(result.summary, log_path="interaction_log.csv")  # as jobs.learn adds it
+    summary = replace(result.summary, log_path="interaction_log.csv")  # as commands.learn adds it
     assert skeleton(as_json(summary)) == stored("learn_summary_heuristic")
     path = write_json(tmp_path / "learn_summary.json", summary)
     assert json.loads(path.read_text()) == as_json(summary)
@@ -131,7 +131,7 @@ def _trial(method: str, seed: int, succeeded: bool = True) -> Trial:
 
 def test_the_compare_stiffness_summary_has_todays_keys():
     """Table 4.2 from hand-made trials (a campaign takes minutes) through ``cell_row`` and
-    ``ratios_at_1N``, with what ``jobs.compare_stiffness`` adds."""
+    ``ratios_at_1N``, with what ``commands.compare_stiffness`` adds."""
     scenario = Scenario()
     rows, trials = [], []
     for algorithm, variant, start, probes in METHODS:
@@ -248,7 +248,7 @@ def speed_limits(replayed) -> ReplaySpeedLimits:
 
 def test_the_fidelity_summary_has_todays_keys(speed_limits):
     """``fidelity.json`` (of ``fidelity --effects ft_noise --heuristic-trials 1``) from
-    hand-made rows with what ``jobs.fidelity`` adds."""
+    hand-made rows with what ``commands.fidelity`` adds."""
     limits = speed_limits
     row = FidelityRow(
         effect="ft_noise", size=1.0, unit="x resolution", source="ATI", documented=True,

@@ -8,7 +8,7 @@ appendix A, the same map replayed with the contact moved towards the mount, from
 poses.  Every sweep runs twice: tracked (``replay.tracking_gain_per_s``, 2 /s by default)
 and pure feed-forward (gain 0, as the thesis commanded), each judged under our limits and
 the thesis's; the feed-forward-only sweep under the thesis's limits is the one to set beside
-the thesis's figures.  Nothing here writes files or prints: ``drake_clamp.jobs`` does.
+the thesis's figures.  Nothing here writes files or prints: ``drake_clamp.commands`` does.
 """
 
 from __future__ import annotations

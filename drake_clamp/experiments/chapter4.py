@@ -164,7 +164,7 @@ class CampaignSummary(Result):
     (``iteration_ratio_at_1N``, ``time_ratio_at_1N``); the shared safety limits (N, N m; the
     JSON nests them as ``safety_limits`` {``normal_N``, ``shear_N``, ``torque_Nm``});
     ``joint_sensor``, the ``trial_variation`` configuration and the pilot's
-    ``heuristic_force_gain_N_per_mm`` (N of dF_z per mm of dz).  ``jobs.compare_stiffness``
+    ``heuristic_force_gain_N_per_mm`` (N of dF_z per mm of dz).  ``commands.compare_stiffness``
     adds ``thresholds``, ``example_estimates``, ``wall_time_s`` (s, the campaign's) and
     ``backend``; each is in the JSON once set."""
 

@@ -7,7 +7,7 @@ increments of dF_n = 0.5 N, the station in its initial pose for X_w; its settled
 poses (``InteractionLog.settled_poses``) are the samples of Theta(F_z, X_w).  Measuring
 every candidate once gives a ground truth the thesis did not have; it is used as the
 measurement each strategy gets when it asks for a location (the same simulation either way;
-``drake_clamp.jobs`` caches it on disk under ``ground_truth_key``).  The ground truth also
+``cached_ground_truth`` caches it on disk under ``ground_truth_key``).  The ground truth also
 measures the evaluation locations (``pose_map.evaluation_locations_m``, none of them a
 candidate, each its own simulation); the true error of every map, of both strategies and
 at every J, is scored there and nowhere else.
@@ -62,6 +62,7 @@ from __future__ import annotations
 
 import json
 from dataclasses import dataclass, fields
+from pathlib import Path
 from typing import Callable
 
 import numpy as np
@@ -333,6 +334,46 @@ def ground_truth(scenario: Scenario, backend: Backend = LOCAL,
                         for r in results}}
 
 
+def cached_ground_truth(scenario: Scenario, path: Path, backend: Backend = LOCAL,
+                        progress: Callable[[str], None] = lambda line: None) -> dict:
+    """Chapter 5's ground truth (``ground_truth``), read from ``path`` (npz) if it was
+    measured for the same ``ground_truth_key``, otherwise measured (on ``backend``) and
+    written there: the one file this module writes, the cache ``drake-clamp pose-map`` keeps
+    in its report folder (``commands.pose_map``).  ``progress`` gets the lines to print."""
+    key = ground_truth_key(scenario)
+    if path.is_file():
+        with np.load(path, allow_pickle=False) as data:
+            if str(data["key"]) == key:
+                progress(f"  ground truth: reusing {path}")
+                return _unpack_ground_truth(data)
+    truth = ground_truth(scenario, backend, progress)
+    arrays = {"key": np.array(key), "truth": np.array(truth["truth"]),
+              "locations": np.array(truth["locations"]),
+              "succeeded": np.array(truth["succeeded"]),
+              "evaluation_locations": np.array(truth["evaluation_locations"]),
+              "evaluation_succeeded": np.array(truth["evaluation_succeeded"])}
+    for prefix, locations in (("", truth["locations"]),
+                              ("evaluation_", truth["evaluation_locations"])):
+        for k, x in enumerate(locations):
+            arrays[f"{prefix}force_{k}"], arrays[f"{prefix}theta_{k}"] = truth["samples"][x]
+    np.savez(path, **arrays)
+    with np.load(path, allow_pickle=False) as data:
+        return _unpack_ground_truth(data)
+
+
+def _unpack_ground_truth(data) -> dict:
+    truth = {"truth": str(data["truth"]), "locations": [float(x) for x in data["locations"]],
+             "succeeded": [bool(s) for s in data["succeeded"]],
+             "evaluation_locations": [float(x) for x in data["evaluation_locations"]],
+             "evaluation_succeeded": [bool(s) for s in data["evaluation_succeeded"]],
+             "samples": {}}
+    for prefix, key in (("", "locations"), ("evaluation_", "evaluation_locations")):
+        for k, x in enumerate(truth[key]):
+            truth["samples"][x] = (np.array(data[f"{prefix}force_{k}"]),
+                                   np.array(data[f"{prefix}theta_{k}"]))
+    return truth
+
+
 def true_pose(truth: dict, location_m: float, forces_N) -> np.ndarray:
     """The truth's angles at ``location_m`` interpolated at ``forces_N`` (n, 3)."""
     F, theta = truth["samples"][location_m]
@@ -416,7 +457,7 @@ class PoseMapSummary(Result):
     ``evaluation_locations_mm`` (mm); ``ground_truth_all_succeeded``; how the ``truth`` was
     made; ``stopping_std``, ``prior_mean`` and the GP's ``min_location_length_scale_m`` (m);
     ``measurement_saving_percent`` (%) of active learning at epsilon (None: one never got
-    there).  ``jobs.pose_map`` adds ``wall_time_s`` (s) and ``backend``."""
+    there).  ``commands.pose_map`` adds ``wall_time_s`` (s) and ``backend``."""
 
     strategies: dict[str, StrategyResult]
     replay_location_m: float

@@ -395,7 +395,7 @@ class ControlSummary(Result):
     N m; JSON ``safety_limits``); ``contact_stiffness_tool`` the 3x3 tool-frame dW/dP (N/m,
     N m/rad) the admittance ``gains`` were tuned on (JSON ``admittance_gains``: mass,
     damping, spring, bandwidth); ``learning_duration_s`` (s) of the run at X_w.
-    ``jobs.compare_control`` adds ``wall_time_s`` (s) and ``backend``."""
+    ``commands.compare_control`` adds ``wall_time_s`` (s) and ``backend``."""
 
     rows: list[ControlRow]
     time_optimal_bound_s: dict[str, float]

@@ -276,7 +276,7 @@ class FidelitySummary(Result):
     effect (the JSON also lists their names as ``effects``); ``defaults`` the effects on by
     default, with their sizes; the ``speeds`` grid (speed factors), the GP's
     ``gp_locations_m`` (m), ``heuristic_trials`` and ``threshold_trials`` per row; the
-    ``thesis``'s figures.  ``jobs.fidelity`` adds ``wall_time_s`` (s) and ``backend``."""
+    ``thesis``'s figures.  ``commands.fidelity`` adds ``wall_time_s`` (s) and ``backend``."""
 
     rows: list[FidelityRow]
     effect_details: tuple[Effect, ...]

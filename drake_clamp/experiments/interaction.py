@@ -61,7 +61,7 @@ class InteractionSummary(Result):
     peaks of |F_x| and |T_y| (N, N m, tool frame, from the controller's start, a
     connection's preload included); ``recorded_steps`` and ``accepted_points`` of the log;
     ``seed`` of the sensor noise and the trial's ``trial_variation``; ``stiffness`` the
-    estimator's K_m (stiffness runs); ``log_path`` where ``jobs.learn`` wrote the log."""
+    estimator's K_m (stiffness runs); ``log_path`` where ``commands.learn`` wrote the log."""
 
     algorithm: str
     iterations: int

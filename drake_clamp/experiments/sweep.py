@@ -19,7 +19,7 @@ with dots, lists left out); each run kind's record (``SweepRun``) names the nume
 which ``--plot`` may take.
 
 The points run through ``campaign.run_tasks`` (one task each, results in grid order) on any
-``Backend``.  Nothing here prints or writes files: ``drake_clamp.jobs.sweep`` does.
+``Backend``.  Nothing here prints or writes files: ``drake_clamp.commands.sweep`` does.
 """
 
 from __future__ import annotations

@@ -583,7 +583,7 @@ def fidelity_markdown(summary) -> str:
 
 
 def drill_table(summary: dict) -> str:
-    """``drake-clamp drill``'s table (``jobs.drill``'s summary): per location and method,
+    """``drake-clamp drill``'s table (``commands.drill``'s summary): per location and method,
     the clamp force before the feed, the breakthrough's peaks (|F_x|, |F_y|, |T_x|, |T_y|)
     and the clamp force's dip and minimum, and whether the run succeeded."""
     d = summary["drill"] or {}

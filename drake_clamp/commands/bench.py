@@ -1,0 +1,36 @@
+"""``drake-clamp bench``: real-time factors of the bare plant, the station and the closed
+loop, planar and spatial side by side.  Its preflight: the common one and ``--repeats``
+(``commands.preflight``)."""
+
+from __future__ import annotations
+
+from drake_clamp.report.output import say
+from drake_clamp.scenario import Scenario
+
+
+def bench(scenario: Scenario, repeats: int):
+    """Real-time factors of the bare plant, the station and the closed loop, side by side,
+    and the closed loop's cost breakdown (``experiments.bench.BenchSummary``), on the planar
+    station and, in the same run, on the spatial one."""
+    from drake_clamp.experiments.bench import COST_UNIT, RUNS, benchmark
+
+    say(f"benchmarking: bare plant, station and closed loop, planar and spatial, {repeats} "
+        f"runs each ...")
+    summary = benchmark(scenario, repeats=repeats)
+    spatial = summary.spatial
+    say(f"{'real-time factor':30s} {'planar':>7s} {'spatial':>8s}  cost ratio spatial/planar "
+        f"(spatial: {spatial.workpiece})")
+    rows = (("bare plant (C++ only)", "realtime_factor_bare_plant"),
+            ("station (scripted push)", "realtime_factor_station"),
+            ("Python controller in loop", "realtime_factor_closed_loop"))
+    for (label, field), run in zip(rows, RUNS):
+        say(f"  {label:28s} {getattr(summary, field):7.1f} {getattr(spatial, field):8.1f}  "
+            f"{summary.spatial_to_planar_cost_ratio[run]:5.2f}")
+    say(f"closed-loop cost ratio to the bare plant: {summary.closed_loop_cost_ratio:.2f} planar, "
+        f"{spatial.closed_loop_cost_ratio:.2f} spatial  ({summary.machine})")
+    say(f"where the closed loop's time goes ({COST_UNIT}):")
+    say(f"  {'':26s} {'planar':>7s} {'spatial':>8s}")
+    for (name, value), (_, spatial_value) in zip(summary.cost_breakdown.parts(),
+                                                 spatial.cost_breakdown.parts()):
+        say(f"  {name:26s} {value:7.1f} {spatial_value:8.1f}")
+    return summary

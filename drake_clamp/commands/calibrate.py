@@ -1,0 +1,31 @@
+"""``drake-clamp calibrate``: the station's stiffnesses by probe loads (the planar station's
+four, or the spatial station's tool, workpiece and beam probes), printed as a table.  Its
+preflight: the common one (``commands.preflight``)."""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+from drake_clamp.report.output import say
+from drake_clamp.scenario import Scenario
+
+if TYPE_CHECKING:
+    from drake_clamp.experiments.calibration import Calibration
+
+
+def calibrate(scenario: Scenario) -> Calibration:
+    """The four stiffnesses by probe loads, printed as a table."""
+    from drake_clamp.experiments.calibration import measure_spatial_stiffness, measure_stiffness
+    from drake_clamp.report.markdown import calibration_table
+
+    if scenario.station.kind == "spatial":
+        say("calibrating the spatial station: tool, workpiece and beam probes ...")
+        spatial = measure_spatial_stiffness(scenario.station)
+        say(f"workpiece normal (N/mm): {spatial.workpiece_normal_N_per_mm} (theory "
+            f"{spatial.workpiece_normal_analytic_N_per_mm}); beam torsion "
+            f"{spatial.torsion_Nm_per_rad:.3f} N m/rad (G J / L {spatial.torsion_analytic_Nm_per_rad:.3f})")
+        return spatial
+    say("calibrating: four probe simulations ...")
+    summary = measure_stiffness(scenario.station)
+    say(calibration_table(summary))
+    return summary

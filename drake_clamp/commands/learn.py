@@ -1,0 +1,93 @@
+"""``drake-clamp learn``: one controlled interaction at X_w (chapter 3, or Algorithm 3 of
+chapter 4), logged, on the simulated station or (``--robot lcm``) a real arm.  Its preflight:
+the common one (``commands.preflight``); the command line checks the robot options."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+from drake_clamp.report.output import (offline_meshcat, prepare_report_dir, say, write_json,
+                                       write_meshcat_html)
+from drake_clamp.scenario import Scenario
+
+if TYPE_CHECKING:
+    from drake_clamp.experiments.interaction import InteractionSummary
+
+LOG_NAME = "interaction_log.csv"  # the log ``learn`` writes and ``reproduce --from`` reads
+
+
+def learn(scenario: Scenario, out: Path, algorithm: str = "heuristic", meshcat=None,
+          wording=None, robot: str | None = None, lcm_url: str | None = None) -> InteractionSummary:
+    """One controlled interaction at X_w into ``out``: ``interaction_log.csv``,
+    ``learn_summary.json``, ``learn_wrench.png`` (thesis Fig. 3.3) and ``learn.html``.
+    ``algorithm``: ``heuristic`` (Algorithms 1/2) or ``stiffness`` (Algorithm 3 in
+    ``stiffness.variant``).  The summary names the ``algorithm``; ``failure_reason`` is one
+    line saying why a failed run stopped and what to change (empty when it succeeded), in
+    scenario fields (``drake_clamp.diagnosis``).  ``wording``: how the console line words
+    that reason (the command line passes one that names each choice's flag,
+    ``cli.with_flags``); default as in the summary.  ``robot="lcm"``: on the arm behind
+    Drake's Kinova LCM protocol at ``lcm_url`` (default ``robot.lcm_url``,
+    ``station.lcm_interface``), paced by the wall clock, with no Meshcat scene and no
+    simulated reference; the summary adds ``robot`` and ``lcm_url``."""
+    from drake_clamp.experiments.interaction import run_interaction
+    from drake_clamp.learning.interaction_log import write_log
+    from drake_clamp.methods import interaction
+    from drake_clamp.report.plots import plot_wrench
+
+    out = prepare_report_dir(out)
+    on_robot, make_station = robot_station(scenario, robot, lcm_url)
+    meshcat = None if on_robot else meshcat or offline_meshcat()
+    method = interaction(algorithm)
+    c = method.config(scenario)
+    name = method.title(scenario)
+    location_mm = 1e3 * scenario.station.tool_location_m
+    say(f"learning ({algorithm}) at X_w = {location_mm:.1f} mm to {c.target_normal_force_N:g} N "
+        f"(|F_x| <= {c.shear_threshold_N} N, |T_y| <= {c.torque_threshold_Nm} N m) ...")
+    result = run_interaction(scenario, algorithm, meshcat=meshcat,
+                             reference="every" if method.estimates_stiffness and not on_robot
+                             else "none", make_station=make_station)
+    if meshcat is not None:
+        write_meshcat_html(meshcat, out / "learn.html")
+    log_path = write_log(result.log, out / LOG_NAME)
+    summary = replace(result.summary, log_path=str(log_path), **on_robot)
+    plot_wrench(result.trace, out / "learn_wrench.png",
+                f"{name} controlled interaction at X_w = {location_mm:.0f} mm: "
+                f"{summary.increments} increments, {summary.corrections} corrections, "
+                f"{summary.duration_s:.0f} s",
+                bands=[c.target_normal_force_N, c.shear_threshold_N, c.torque_threshold_Nm],
+                log=result.log)
+    if result.stiffness_reference is not None:
+        from drake_clamp.report.plots import plot_stiffness_tracking
+        plot_stiffness_tracking(result, out / "learn_stiffness.png",
+                                f"K_m over the run ({scenario.stiffness.filter} filter, "
+                                f"{scenario.stiffness.start} start): estimate against the "
+                                "station's true K_m")
+    write_json(out / "learn_summary.json", summary)
+    reason = (wording or str)(summary.failure_reason)
+    state = "succeeded" if summary.succeeded else f"FAILED: {reason}"
+    say(f"learning ({algorithm}) {state}\n  {summary.iterations} steps "
+        f"({summary.increments} increments, {summary.corrections} corrections) in "
+        f"{summary.duration_s:.1f} s, final F_z {summary.final_normal_force_N:.2f} N; "
+        f"log {log_path}")
+    if summary.stiffness is not None:
+        reference = summary.stiffness.reference
+        start, final = ((None, None) if reference is None else
+                        (reference.stiffness_relative_error_after_probes,
+                         reference.stiffness_relative_error_final))
+        say(f"  K_m: {summary.probes} probes, {summary.stiffness.kalman_updates} filter updates "
+            f"after them; relative error to the station's true K_m "
+            f"{'n/a' if start is None else f'{start:.3f}'} at the start, "
+            f"{'n/a' if final is None else f'{final:.3f}'} at the end")
+    return summary
+
+
+def robot_station(scenario: Scenario, robot: str | None, lcm_url: str | None):
+    """``--robot lcm --lcm-url URL`` (``station.lcm_interface.robot_station``), said on the
+    console."""
+    from drake_clamp.station.lcm_interface import robot_station as connect
+    on_robot, make_station = connect(scenario.robot, robot, lcm_url)
+    if on_robot:
+        say(on_robot.pop("line"))
+    return on_robot, make_station
