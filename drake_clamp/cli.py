@@ -25,7 +25,7 @@ from pathlib import Path
 from drake_clamp import __version__
 from drake_clamp.errors import OptionError, UserError
 from drake_clamp.experiments.campaign import Backend, SchedulerError
-from drake_clamp.experiments.diagnosis import STIFFNESS_CONTROLLER
+from drake_clamp.diagnosis import STIFFNESS_CONTROLLER
 from drake_clamp.experiments.sweep import RUNS
 from drake_clamp.methods import INTERACTIONS, MAPS
 from drake_clamp.scenario import Scenario, load_scenario, parse_value, with_overrides
@@ -36,7 +36,7 @@ DEFAULT_JOBS = 2  # --jobs when not given (demo: the scenario's demo.jobs)
 # each with the command and the flag that makes it on the command line.  ``with_flags`` adds
 # the flag after the phrase on the lines the command line prints: its error line and a failed
 # run's reason.
-FLAGS = ((STIFFNESS_CONTROLLER, "learn", "--algorithm stiffness"),  # experiments.diagnosis
+FLAGS = ((STIFFNESS_CONTROLLER, "learn", "--algorithm stiffness"),  # drake_clamp.diagnosis
          ("a GP map", "fit", "--method gp"))  # learning.map_file
 
 

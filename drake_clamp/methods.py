@@ -18,6 +18,12 @@ module branches on a method's name.
   on the wrench error (``systems/admittance.py``); ``map_admittance``, both.
 * **Pose-map methods** (``MAPS``): how a pose map is learned and which trajectory source
   replays it: ``loess`` (chapter 3, one location) and ``gp`` (chapter 5, force and location).
+* **Chapter 4's setups** (``CAMPAIGN_SETUPS``): the rows of Table 4.2, each an interaction
+  controller with its variant, its estimator's start and probes per joint
+  (``experiments.chapter4``).
+* **Control-comparison cases** (``CONTROL_CASES``): where ``compare-control`` clamps
+  (``experiments.control``): ``learned``, ``unmeasured`` and ``shifted``; the ``showcase``
+  case and replay method (``showcase``) are the run ``compare-control`` shows in Meshcat.
 * **Drilling methods** (``DRILLS``): how the spatial clamp is held while a drill goes
   through the panel (``experiments.drill_through``): ``hold``, the finished clamp's last
   command; ``admittance``, the six-axis admittance (``systems/spatial_admittance.py``)
@@ -26,14 +32,18 @@ module branches on a method's name.
 A new interaction controller is one module in ``systems/`` (its LeafSystem, a subclass of
 ``StepMachineController``, and its ``add_*_controller`` function), its config section in
 the scenario, and one ``InteractionMethod`` entry here.
+
+The registry imports downward only: ``learning``, ``systems`` and ``drake_clamp.diagnosis``
+(the failure advice its interaction records carry), never ``experiments``.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Callable
+from typing import Callable, NamedTuple
 
-from drake_clamp.experiments.diagnosis import explain_heuristic_failure, explain_stiffness_failure
+from drake_clamp.diagnosis import explain_heuristic_failure, explain_stiffness_failure
+from drake_clamp.errors import UserError
 from drake_clamp.learning.map_file import GpMethod, LoessMethod, PoseMapMethod
 from drake_clamp.systems.heuristic import add_heuristic_controller
 from drake_clamp.systems.pose_map_source import GpPoseMapTrajectorySource, PoseMapTrajectorySource
@@ -41,8 +51,8 @@ from drake_clamp.systems.step_machine import InteractionHandles
 from drake_clamp.systems.stiffness import add_stiffness_controller
 
 
-class UnknownMethodError(ValueError):
-    """A method name the registry does not hold."""
+class UnknownMethodError(UserError):
+    """A method name the registry does not hold (a user error: one line, exit status 2)."""
 
 
 @dataclass(frozen=True)
@@ -58,7 +68,7 @@ class InteractionMethod:
     that picks its variant, if it has variants; ``figure``: the thesis's figure of one of its
     trials; ``estimates_stiffness``: it runs a stiffness estimator (its handles hold it);
     ``explain_failure(reason, counters, rows, trace, command, scenario) -> str``: one line on
-    why a failed run stopped and which scenario field to change (``experiments.diagnosis``)."""
+    why a failed run stopped and which scenario field to change (``drake_clamp.diagnosis``)."""
 
     name: str
     label: str
@@ -96,6 +106,7 @@ class ReplayMethod:
     color: str
     follows_map: bool
     admittance: bool
+    showcase: bool = False  # the one compare-control shows in Meshcat (``showcase``)
 
 
 @dataclass(frozen=True)
@@ -136,11 +147,50 @@ INTERACTIONS = {m.name: m for m in (HEURISTIC, STIFFNESS)}
 REPLAYS = {m.name: m for m in (
     ReplayMethod("map", "map replay", "C1", follows_map=True, admittance=False),
     ReplayMethod("admittance", "admittance", "C4", follows_map=False, admittance=True),
-    ReplayMethod("map_admittance", "map + admittance", "C2", follows_map=True, admittance=True))}
+    ReplayMethod("map_admittance", "map + admittance", "C2", follows_map=True, admittance=True,
+                 showcase=True))}
 
 LOESS = MapMethod(LoessMethod.name, "LOESS", PoseMapTrajectorySource, LoessMethod)
 GP = MapMethod(GpMethod.name, "GP", GpPoseMapTrajectorySource, GpMethod)
 MAPS = {m.name: m for m in (LOESS, GP)}
+
+class CampaignSetup(NamedTuple):
+    """A setup of chapter 4's campaign (a group of Table 4.2's rows): the interaction
+    controller ``algorithm`` (``INTERACTIONS``) in its ``variant``, with its estimator's
+    ``start`` and ``probes_per_joint`` (None for a controller without an estimator)."""
+
+    algorithm: str
+    variant: str
+    start: str | None
+    probes_per_joint: int | None
+
+
+# The heuristic; Algorithm 3 as written; ours, synchronized, from the thesis's twelve probes,
+# from six (one +/- pair per joint, enough for the matrix filter's least squares) and from the
+# model with no probes.  The first is the heuristic's (its cells are distances).
+CAMPAIGN_SETUPS = (CampaignSetup(HEURISTIC.name, "as_written", None, None),
+                   CampaignSetup(STIFFNESS.name, "joint_by_joint", "probes", 2),
+                   CampaignSetup(STIFFNESS.name, "synchronized", "probes", 2),
+                   CampaignSetup(STIFFNESS.name, "synchronized", "probes", 1),
+                   CampaignSetup(STIFFNESS.name, "synchronized", "model", 0))
+
+
+@dataclass(frozen=True)
+class ControlCaseKind:
+    """A case of the control comparison (``experiments.control.ControlCase`` is one built):
+    ``name`` (the JSON's ``case``), ``label``; ``showcase``: the case whose run
+    ``compare-control`` shows in Meshcat (``showcase``)."""
+
+    name: str
+    label: str
+    showcase: bool = False
+
+
+LEARNED = ControlCaseKind("learned", "where the map was learned")
+UNMEASURED = ControlCaseKind("unmeasured", "where nothing was measured (the GP map)",
+                             showcase=True)
+SHIFTED = ControlCaseKind("shifted", "the learned map at a shifted contact")
+CONTROL_CASES = {c.name: c for c in (LEARNED, UNMEASURED, SHIFTED)}
 
 DRILLS = {m.name: m for m in (
     DrillMethod("hold", "held still", "tab:gray", feedback=False),
@@ -173,6 +223,14 @@ def map_method(name: str) -> MapMethod:
 def drill_method(name: str) -> DrillMethod:
     """The drilling method called ``name`` (``hold``, ``admittance``)."""
     return _lookup(DRILLS, "drilling method", name)
+
+
+def showcase() -> tuple[ReplayMethod, ControlCaseKind]:
+    """The replay method and the case of the run ``compare-control`` shows in Meshcat
+    (``control.html``): its fastest acceptable map + admittance run where nothing was
+    measured."""
+    return (next(m for m in REPLAYS.values() if m.showcase),
+            next(c for c in CONTROL_CASES.values() if c.showcase))
 
 
 def color(name: str) -> str:

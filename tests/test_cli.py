@@ -351,7 +351,7 @@ def test_hardware_does_not_import_the_commands_layer():
 
 def test_the_command_line_names_the_flag_of_a_choice_a_message_names_in_words():
     from drake_clamp.cli import with_flags
-    from drake_clamp.experiments.diagnosis import STIFFNESS_CONTROLLER
+    from drake_clamp.diagnosis import STIFFNESS_CONTROLLER
     line = f"torque over its safety limit ...; try {STIFFNESS_CONTROLLER}, which corrects all"
     assert with_flags(line, "learn").endswith(
         "try the stiffness-based controller (Algorithm 3, --algorithm stiffness), which corrects all")

@@ -1,4 +1,4 @@
-"""The failure advice alone (drake_clamp.experiments.diagnosis, no Drake): a log's rows and a
+"""The failure advice alone (drake_clamp.diagnosis, no Drake): a log's rows and a
 stand-in for the run's trace."""
 
 from types import SimpleNamespace
@@ -6,7 +6,7 @@ from types import SimpleNamespace
 import numpy as np
 
 from drake_clamp import methods
-from drake_clamp.experiments.diagnosis import (explain_heuristic_failure,
+from drake_clamp.diagnosis import (explain_heuristic_failure,
                                                explain_stiffness_failure)
 from drake_clamp.scenario import Scenario
 

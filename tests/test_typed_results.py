@@ -23,13 +23,14 @@ import numpy as np
 
 from drake_clamp.experiments.calibration import Calibration
 from drake_clamp.experiments.chapter3 import reproduce
-from drake_clamp.experiments.chapter4 import (METHODS, CampaignSummary, ExampleEstimate,
+from drake_clamp.experiments.chapter4 import (CampaignSummary, ExampleEstimate,
                                               ThresholdProcedure, Trial, cell_key, cell_row,
                                               ratios_at_1N)
 from drake_clamp.experiments.chapter5 import GpReplay, PoseMapSummary, StrategyResult
 from drake_clamp.experiments.control import (CASES, CaseSummary, ControlRow, ControlRun,
                                              ControlSummary, success_rates)
 from drake_clamp.experiments.control import METHODS as CONTROL_METHODS
+from drake_clamp.methods import CAMPAIGN_SETUPS
 from drake_clamp import hardware
 from drake_clamp.experiments.bench import benchmark
 from drake_clamp.experiments.fidelity import (EFFECTS, FidelityRow, FidelitySummary,
@@ -134,7 +135,7 @@ def test_the_compare_stiffness_summary_has_todays_keys():
     ``ratios_at_1N``, with what ``commands.compare_stiffness`` adds."""
     scenario = Scenario()
     rows, trials = [], []
-    for algorithm, variant, start, probes in METHODS:
+    for algorithm, variant, start, probes in CAMPAIGN_SETUPS:
         key = cell_key(algorithm, variant, start, probes)
         cell = [_trial(key, seed, succeeded=seed == 0 or key != "joint_by_joint")
                 for seed in (0, 1)]

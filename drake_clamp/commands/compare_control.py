@@ -26,12 +26,13 @@ def compare_control(scenario: Scenario, out: Path, backend: Backend = LOCAL,
     """The control comparison into ``out``: ``compare_control.md`` (the table and every
     run), ``compare_control.json``, one plot per case (``control_<case>.png``) and
     ``control.html``, the Meshcat replay of the fastest acceptable map + admittance run at
-    the unmeasured location.  ``speeds``: default ``control.speeds``; the runs on
+    the unmeasured location (``methods.showcase``).  ``speeds``: default ``control.speeds``; the runs on
     ``backend``.  The JSON adds ``wall_time_s`` (the comparison's, every run in it) and
     ``backend``."""
-    from drake_clamp.experiments.control import METHODS, replay_run
+    from drake_clamp.experiments.control import METHODS, case_target, replay_run
     from drake_clamp.experiments.control import compare_control as run_comparison
     from drake_clamp.experiments.replay import replay_limits
+    from drake_clamp.methods import showcase
     from drake_clamp.report.markdown import control_rows, control_table
     from drake_clamp.report.plots import plot_control_case
 
@@ -51,16 +52,17 @@ def compare_control(scenario: Scenario, out: Path, backend: Backend = LOCAL,
             shown[method] = min(acceptable, key=lambda r: r.row.time_to_target_s) \
                 if acceptable else runs[-1]
         plot_control_case(case.name, shown, out / f"control_{case.name}.png",
-                          (scenario.stiffness if case.gp else scenario.heuristic).target_normal_force_N,
+                          case_target(scenario, case),
                           scenario.replay.final_force_tolerance, shear_limit, torque_limit,
                           f"Clamping at X_w = {1e3 * case.location_m:.1f} mm ({case.name}): each "
                           f"method's fastest acceptable run, seed {first_seed}")
-    unmeasured = next(case for case in result.cases if case.name == "unmeasured")
-    best = [r for r in result.runs[("map_admittance", "unmeasured")] if r.row.acceptable]
+    method, kind = showcase()
+    shown_case = next(case for case in result.cases if case.name == kind.name)
+    best = [r for r in result.runs[(method.name, kind.name)] if r.row.acceptable]
     if best:
         fastest = min(best, key=lambda r: r.row.time_to_target_s)
         meshcat = offline_meshcat()
-        replay_run(scenario, unmeasured, "map_admittance", fastest.row.speed, result.gains,
+        replay_run(scenario, shown_case, method.name, fastest.row.speed, result.gains,
                    meshcat, seed=fastest.row.seed)
         write_meshcat_html(meshcat, out / "control.html")
     text = control_table(summary)

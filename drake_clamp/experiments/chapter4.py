@@ -23,7 +23,7 @@ from drake_clamp.experiments.campaign import LOCAL, Backend, run_tasks
 from drake_clamp.experiments.interaction import InteractionResult, run_interaction
 from drake_clamp.experiments.results import Result
 from drake_clamp.learning.interaction_log import InteractionLog
-from drake_clamp.methods import interaction
+from drake_clamp.methods import CAMPAIGN_SETUPS, interaction
 from drake_clamp.scenario import Scenario, TrialVariationConfig, with_overrides
 from drake_clamp.station.station import MakeClampStation
 from drake_clamp.station.variation import TrialDraw, trial_variation_summary
@@ -221,16 +221,6 @@ def increment_force_changes(log: InteractionLog) -> np.ndarray:
                      if kinds[k] == "increment" and log.accepted[k - 1]])
 
 
-# (algorithm, variant, estimator start, probes per joint): the heuristic; Algorithm 3 as
-# written; ours, synchronized, from the thesis's twelve probes, from six (one +/- pair per
-# joint, enough for the matrix filter's least squares) and from the model with no probes.
-METHODS = (("heuristic", "as_written", None, None),
-           ("stiffness", "joint_by_joint", "probes", 2),
-           ("stiffness", "synchronized", "probes", 2),
-           ("stiffness", "synchronized", "probes", 1),
-           ("stiffness", "synchronized", "model", 0))
-
-
 def method_key(variant: str, start: str, probes_per_joint: int) -> str:
     """The method's name in rows and ratios: the variant and its start
     (``synchronized_12_probes``, ``synchronized_6_probes``, ``synchronized_model_start``);
@@ -318,9 +308,9 @@ def campaign(scenario: Scenario, trials: int | None = None, backend: Backend = L
     cells_per_method = scenario.compare.cells_per_method if cells_per_method is None \
         else cells_per_method
     gain = heuristic_force_gain_N_per_m(scenario)
-    cells = [(METHODS[0], target / gain, target)
+    cells = [(CAMPAIGN_SETUPS[0], target / gain, target)
              for target in nearest_increments(HEURISTIC_INCREMENTS_N, cells_per_method)]
-    cells += [(method, target, target) for method in METHODS[1:]
+    cells += [(method, target, target) for method in CAMPAIGN_SETUPS[1:]
               for target in nearest_increments(STIFFNESS_INCREMENTS_N, cells_per_method)]
     tasks = [(method, increment, target, seed)
              for method, increment, target in cells for seed in range(trials)]
@@ -336,7 +326,7 @@ def campaign(scenario: Scenario, trials: int | None = None, backend: Backend = L
         cell = [r for r in results if r.method == key and r.target_increment_N == target]
         rows.append(cell_row(algorithm, variant, target, cell, key, start))
     by_variant = {method_key(variant, start, probes): ratios_at_1N(rows, method_key(variant, start, probes))
-                  for _, variant, start, probes in METHODS[1:]}
+                  for _, variant, start, probes in CAMPAIGN_SETUPS[1:]}
     c = scenario.stiffness
     chosen = method_key(c.variant, c.start, c.probes_per_joint)
     if chosen not in by_variant:  # a scenario's own setup outside the table: the default's
@@ -452,9 +442,9 @@ def example_trials(scenario: Scenario, summary: CampaignSummary
                    ) -> list[tuple[CellRow, Trial, InteractionResult]]:
     """Figs. 4.4 and 4.5: for each method, the cell nearest 1 N and, in it, the trial whose
     iteration count is nearest the cell's mean, rerun on its seed (the same run).  Returns
-    (row, trial, result) per method in ``METHODS`` order."""
+    (row, trial, result) per method in ``CAMPAIGN_SETUPS`` order."""
     examples = []
-    for algorithm, variant, start, probes in METHODS:
+    for algorithm, variant, start, probes in CAMPAIGN_SETUPS:
         key = cell_key(algorithm, variant, start, probes)
         row = min((r for r in summary.rows if r.method == key),
                   key=lambda r: abs(r.normal_force_increment_N - 1.0))

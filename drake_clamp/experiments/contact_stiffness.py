@@ -174,6 +174,7 @@ def reference_joint_stiffness(scenario: Scenario, poses, trial: TrialDraw | None
             PiecewisePolynomial.ZeroOrderHold(times, knots)))
         builder.Connect(source.get_output_port(),
                         station.diagram.GetInputPort("joint_position_command"))
+        return source
 
     trace = run_station(config, add_commander, t + 1e-6, trial=trial)
     W, theta = trace["wrench_measured"], trace["joint_position_measured"]

@@ -76,12 +76,13 @@ from drake_clamp.experiments.time_optimal import time_optimal_traversal
 from drake_clamp.learning.gp_pose_map import GpPoseMap, PoseMapAtLocation
 from drake_clamp.learning.loess import LoessPoseMap
 from drake_clamp.learning.profile import SigmoidForceProfile
-from drake_clamp.methods import GP, INTERACTIONS, LOESS, REPLAYS, MapMethod, interaction, replay_method
+from drake_clamp.methods import (CONTROL_CASES, GP, INTERACTIONS, LEARNED, LOESS, REPLAYS, SHIFTED,
+                                 UNMEASURED, MapMethod, interaction, replay_method)
 from drake_clamp.scenario import Scenario, with_overrides
 from drake_clamp.systems.admittance import AdmittanceGains, add_admittance, admittance_gains
 from drake_clamp.systems.pose_map_source import add_pose_map_source
 
-CASES = ("learned", "unmeasured", "shifted")
+CASES = tuple(CONTROL_CASES)  # the cases' names, in the registry's order
 # The registry's interaction controllers (run once a seed), then its replay methods (swept).
 METHODS = (*INTERACTIONS, *REPLAYS)
 
@@ -91,8 +92,9 @@ class ControlCase:
     """One case: the contact (the guide's nominal place) at ``location_m`` (m), the
     ``pose_map`` that serves it (any ``theta``/``dtheta_dforce`` map), its 1x profile
     duration (s), the start pose of the map-driven methods (``map``: the map's own pose),
-    whether the map is a GP (``PoseMapAtLocation``) and ``nominal_location_m`` (m), where the
-    methods without a map believe the guide is (default ``location_m``)."""
+    whether the map is a GP (``PoseMapAtLocation``), ``nominal_location_m`` (m), where the
+    methods without a map believe the guide is (default ``location_m``), and how the map's
+    locations were chosen (``positioning``: ``linear``; None for a one-location map)."""
 
     name: str
     location_m: float
@@ -101,6 +103,7 @@ class ControlCase:
     start_pose: str
     gp: bool
     nominal_location_m: float | None = None
+    positioning: str | None = None
 
     def __post_init__(self):
         if self.nominal_location_m is None:
@@ -110,6 +113,12 @@ class ControlCase:
     def map_method(self) -> MapMethod:
         """The pose-map method of the case's map (``methods``): GP or LOESS."""
         return GP if self.gp else LOESS
+
+    @property
+    def map_name(self) -> str:
+        """The map as the JSON names it: its method's name (``methods``) and, for a map over
+        several locations, how they were chosen (``gp_linear``, ``loess``)."""
+        return "_".join(filter(None, (self.map_method.name, self.positioning)))
 
 
 class SeatPose:
@@ -197,9 +206,10 @@ def build_cases(scenario: Scenario, backend: Backend = LOCAL,
                        np.concatenate([m["theta_rad"] for m in measured]),
                        **gp_fit_options(scenario, locations, [c.replay_location_m]))
     at = PoseMapAtLocation(gp, c.replay_location_m, scenario.stiffness.target_normal_force_N)
-    cases = [ControlCase("learned", x_w, loess, learned.log.duration_s, "map", False),
-             ControlCase("unmeasured", c.replay_location_m, at, c.measurement_duration_s, "map", True),
-             ControlCase("shifted", x_w - r.location_offset_m, loess, learned.log.duration_s,
+    cases = [ControlCase(LEARNED.name, x_w, loess, learned.log.duration_s, "map", False),
+             ControlCase(UNMEASURED.name, c.replay_location_m, at, c.measurement_duration_s, "map",
+                         True, positioning="linear"),
+             ControlCase(SHIFTED.name, x_w - r.location_offset_m, loess, learned.log.duration_s,
                          "map", False, nominal_location_m=x_w)]
     return cases, learned
 
@@ -210,7 +220,9 @@ def _at(scenario: Scenario, case: ControlCase) -> Scenario:
                           where=f"at the {case.name} case")
 
 
-def _target(scenario: Scenario, case: ControlCase) -> float:
+def case_target(scenario: Scenario, case: ControlCase) -> float:
+    """The case's force target (N): the stiffness-based map's for a GP case, else the
+    heuristic's (what its map was learned to)."""
     return (scenario.stiffness if case.gp else scenario.heuristic).target_normal_force_N
 
 
@@ -222,7 +234,7 @@ def _row(scenario, case, method, speed, trace, start_s, seed, *, max_abs_shear_N
          max_abs_torque_Nm, final_normal_force_fraction, acceptable, failed_on) -> ControlRun:
     """One run's row: the judged figures (as ``ReplaySummary`` names them) and when F_z
     reached the target."""
-    target = _target(scenario, case)
+    target = case_target(scenario, case)
     reached = time_to_target(trace.time_s, trace["wrench_measured"][:, 0], start_s, target,
                              scenario.replay.final_force_tolerance)
     draw = draw_trial(scenario.variation, scenario.station, seed)
@@ -250,7 +262,7 @@ def interaction_run(scenario: Scenario, case: ControlCase, algorithm: str,
                              believed_location_m=case.nominal_location_m)
     config = interaction(algorithm).config(moved)
     s = result.summary
-    target = _target(scenario, case)
+    target = case_target(scenario, case)
     shear_limit, torque_limit = replay_limits(scenario)
     fraction = s.final_normal_force_N / target
     force_ok = abs(fraction - 1) <= scenario.replay.final_force_tolerance
@@ -289,7 +301,7 @@ def replay_run(scenario: Scenario, case: ControlCase, method: str, speed: float,
     moved = _at(scenario, case)
     seed = _seed(scenario, seed)
     trial = draw_trial(moved.variation, moved.station, seed)
-    target = _target(scenario, case)
+    target = case_target(scenario, case)
     if not how.admittance:
         result = replay(moved, case.pose_map, case.duration_1x_s, speed, case.location_m, meshcat,
                         limits=replay_limits(scenario), make_source=case.map_method.source,
@@ -317,6 +329,7 @@ def replay_run(scenario: Scenario, case: ControlCase, method: str, speed: float,
                                      name=name, drive_station=False, **options)
         builder.Connect(source.GetOutputPort("joint_velocity_command"),
                         controller.GetInputPort("joint_velocity_feedforward"))
+        return controller, source
 
     trace = run_station(moved.station, add_commander, profile_start + profile.duration_s + r.hold_s,
                         meshcat, interface="velocity",
@@ -463,7 +476,7 @@ def time_optimal_bound(scenario: Scenario, case: ControlCase) -> float:
     """The time-optimal traversal (s) of the case's map path from 0 N to the lower edge of
     the target band, (1 - ``replay.final_force_tolerance``) x target: the force at which
     ``time_to_target`` can first count a run as there."""
-    target = _target(scenario, case)
+    target = case_target(scenario, case)
     end = (1.0 - scenario.replay.final_force_tolerance) * target
     return time_optimal_traversal(case.pose_map, (0.0, end), scenario=scenario).duration_s
 
@@ -544,7 +557,7 @@ def compare_control(scenario: Scenario, backend: Backend = LOCAL, speeds=None,
         rows=rows, time_optimal_bound_s=bounds, success=rates, seeds=seeds,
         variation_enabled=bool(scenario.variation.enabled),
         cases={case.name: CaseSummary(case.location_m, case.nominal_location_m, case.start_pose,
-                                      case.duration_1x_s, "gp_linear" if case.gp else "loess")
+                                      case.duration_1x_s, case.map_name)
                for case in cases},
         speeds=speeds, shear_limit_N=shear_limit, torque_limit_Nm=torque_limit,
         final_force_tolerance=scenario.replay.final_force_tolerance,

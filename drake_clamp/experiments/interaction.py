@@ -117,6 +117,18 @@ class InteractionResult:
     stiffness_reference: np.ndarray | None = None
 
 
+@dataclass(frozen=True)
+class _Wired:
+    """What ``run_interaction``'s commander wires beside the station (``Trace.handles``): the
+    ``controller``, the logger of its ``record`` port and, for a controller that estimates
+    the stiffness, its ``estimator`` and the logger of its ``stiffness_estimate``."""
+
+    controller: object
+    records: object
+    estimator: object = None
+    estimates: object = None
+
+
 def run_interaction(scenario: Scenario, algorithm: str = "heuristic", meshcat=None,
                     seed: int | None = None, believed_location_m: float | None = None,
                     reference: str = "none", make_station=None) -> InteractionResult:
@@ -152,24 +164,23 @@ def run_interaction(scenario: Scenario, algorithm: str = "heuristic", meshcat=No
         config = method.config(with_overrides(
             scenario, {start_s: config.start_s + scenario.replay.connection_s},
             where=f"{start_s} after the connection"))
-    held = {}
 
-    def add_commander(builder, station):
+    def add_commander(builder, station) -> _Wired:
         handles = method.add(builder, station, config, scenario.safety)
         controller = handles.controller
+        estimates = None
         if handles.estimator is not None:
-            held["estimator"] = handles.estimator
-            held["estimates"] = LogVectorOutput(
+            estimates = LogVectorOutput(
                 handles.estimator.GetOutputPort("stiffness_estimate"), builder, period)
         if connect_at is not None:
             controller.start_from(initial_joint_angles(
                 station.kinematics, station_cfg, believed_location_m, "believed_location_m"),
                 connect_at)
-        held["controller"] = controller
-        held["records"] = LogVectorOutput(controller.GetOutputPort("record"), builder, period)
+        records = LogVectorOutput(controller.GetOutputPort("record"), builder, period)
+        return _Wired(controller, records, handles.estimator, estimates)
 
-    def finished(root_context, _handles=None):
-        controller = held["controller"]
+    def finished(root_context, wired: _Wired):
+        controller = wired.controller
         return controller.finished(controller.GetMyContextFromRoot(root_context))
 
     seed = station_cfg.sensor.seed if seed is None else seed
@@ -179,10 +190,10 @@ def run_interaction(scenario: Scenario, algorithm: str = "heuristic", meshcat=No
                         stop=finished, check_period_s=1.0,
                         recording_fps=scenario.visualization.recording_fps, trial=draw,
                         safety=scenario.safety, make_station=make_station)
-    context = trace.context
-    controller = held["controller"]
+    context, wired = trace.context, trace.handles
+    controller = wired.controller
     counters = controller.counters(controller.GetMyContextFromRoot(context))
-    rows = records_from_samples(held["records"].FindLog(context).data().T,
+    rows = records_from_samples(wired.records.FindLog(context).data().T,
                                 station_cfg.tool_location_m)
     if not counters["succeeded"]:
         counters["failure_reason"] = method.explain_failure(
@@ -206,8 +217,8 @@ def run_interaction(scenario: Scenario, algorithm: str = "heuristic", meshcat=No
         stopped_on_safety=trace.stopped_on_safety,
         seed=seed, trial_variation=draw)
     result = InteractionResult(trace, log, summary)
-    if "estimator" in held:
-        estimator = held["estimator"]
+    if wired.estimator is not None:
+        estimator = wired.estimator
         estimator_context = estimator.GetMyContextFromRoot(context)
         estimate = StiffnessEstimate(
             stiffness_estimate=estimator.GetOutputPort("stiffness_estimate")
@@ -216,7 +227,7 @@ def run_interaction(scenario: Scenario, algorithm: str = "heuristic", meshcat=No
             .Eval(estimator_context).reshape(3, 3).tolist(),
             kalman_updates=estimator.updates(estimator_context),
             stiffness_filter=config.filter, stiffness_start=config.start)
-        result.stiffness_history = _estimates_at_records(held["estimates"].FindLog(context),
+        result.stiffness_history = _estimates_at_records(wired.estimates.FindLog(context),
                                                          log.time_s, period)
         if reference != "none":
             estimate = replace(estimate, reference=_compare_with_reference(

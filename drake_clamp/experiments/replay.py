@@ -118,13 +118,12 @@ def replay(scenario: Scenario, pose_map, duration_s: float, speed: float,
     target = scenario.heuristic.target_normal_force_N if target_N is None else target_N
     if profile is None:
         profile = SigmoidForceProfile(target, duration_s / speed, r.sigmoid_steepness)
-    sources = []
 
     def add_commander(builder, station):
-        sources.append(add_pose_map_source(
+        return add_pose_map_source(
             builder, station, pose_map, profile, r.start_s, r.connection_s,
             connect_to_map=r.start_pose == "map", tracking_gain_per_s=r.tracking_gain_per_s,
-            source_class=make_source))
+            source_class=make_source)
 
     trace = run_station(config, add_commander,
                         r.start_s + r.connection_s + profile.duration_s + r.hold_s,
@@ -132,7 +131,7 @@ def replay(scenario: Scenario, pose_map, duration_s: float, speed: float,
                         recording_fps=scenario.visualization.recording_fps,
                         safety=scenario.safety, seed=seed, trial=trial,
                         make_station=make_station)
-    profile_start_s = sources[0].profile_start_s
+    profile_start_s = trace.handles.profile_start_s  # the source add_commander returned
     summary = judge(scenario, trace, profile, profile_start_s, speed, target,
                     limits or replay_limits(scenario))
     return ReplayResult(summary, trace, profile, profile_start_s)

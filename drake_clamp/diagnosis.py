@@ -6,19 +6,32 @@ The advice names scenario fields (``heuristic.increment_m``, ``station.tool_loca
 choices in words (``STIFFNESS_CONTROLLER``), never command-line flags: the command line adds
 the flag where one exists (``drake_clamp.cli.FLAGS``).  No Drake here: the trace and the
 scenario are read, not built.
+
+It sits just below the registry (``drake_clamp.methods``), whose interaction records carry
+its ``explain_*`` functions, and above the scenario: at run time it imports numpy alone, and
+it imports nothing from ``experiments`` even for its annotations (a run's trace is anything
+shaped as ``TraceLike``, as ``experiments.runner.Trace`` is).
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
 
 if TYPE_CHECKING:
-    from drake_clamp.experiments.runner import Trace
     from drake_clamp.scenario import Scenario
+
+
+class TraceLike(Protocol):
+    """What the advice reads of a run's trace (``experiments.runner.Trace``): the sample
+    times and a logged port's samples by its name (``trace["wrench_measured"]``)."""
+
+    time_s: np.ndarray
+
+    def __getitem__(self, port: str) -> np.ndarray: ...
 
 # How the advice names the other controller (the command line adds its flag).
 STIFFNESS_CONTROLLER = "the stiffness-based controller (Algorithm 3)"
@@ -55,7 +68,7 @@ class _Measured:
     theta_last: np.ndarray  # the joint angles at the last record
 
 
-def _measure(reason: str, counters: dict, rows: list[dict], trace: Trace, command,
+def _measure(reason: str, counters: dict, rows: list[dict], trace: TraceLike, command,
              scenario: Scenario, target_N: float) -> _Measured:
     """Measured from the interaction log: the change of [F_z, F_x, T_y] across each recorded
     step, by the kind of move; for a safety stop, the move under way (the controller's last
@@ -83,7 +96,7 @@ def _measure(reason: str, counters: dict, rows: list[dict], trace: Trace, comman
                      theta_last)
 
 
-def explain_heuristic_failure(reason: str, counters: dict, rows: list[dict], trace: Trace,
+def explain_heuristic_failure(reason: str, counters: dict, rows: list[dict], trace: TraceLike,
                               command, scenario: Scenario) -> str:
     """One line on why a run of the heuristic (Algorithms 1/2, ``scenario.heuristic``)
     stopped: ``reason`` (the controller's), the controller's ``counters``, the log's
@@ -97,7 +110,7 @@ def explain_heuristic_failure(reason: str, counters: dict, rows: list[dict], tra
                               scenario.station.arm.min_joint_move_rad, counters)
 
 
-def explain_stiffness_failure(reason: str, counters: dict, rows: list[dict], trace: Trace,
+def explain_stiffness_failure(reason: str, counters: dict, rows: list[dict], trace: TraceLike,
                               command, scenario: Scenario) -> str:
     """One line on why a run of the stiffness-based controller (Algorithm 3,
     ``scenario.stiffness``) stopped; the arguments as ``explain_heuristic_failure``'s."""
