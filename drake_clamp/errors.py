@@ -4,8 +4,10 @@
 ``str()`` is one line naming what was given and why it cannot be used; the command line
 prints ``drake-clamp: <that line>`` and exits with status 2, before anything is simulated
 where the check can be made beforehand.  Each module's own error subclasses it
-(``ScenarioError``, ``OutputError``, ``SweepError``, ``LogError``, ``PoseMapFileError``...),
-so ``except UserError`` is the one place the command line catches them.
+(``ScenarioError``, ``OutputError``, ``SweepError``, ``LogError``, ``PoseMapFileError``,
+``PoseMapError``, ``BagError``, ``StartPoseError``, ``methods.UnknownMethodError``; an option
+is an ``OptionError``), so ``except UserError`` is the one place the command line catches
+them (``tests/test_cli.py`` checks the list).
 
 Not user errors (they subclass other bases, and the command line reports each in one line
 with its own status): ``experiments.runner.SimulationDiverged`` (the simulation's state went
@@ -19,7 +21,8 @@ from __future__ import annotations
 
 class UserError(ValueError):
     """An error the user caused: bad input, a file, an option.  The command line prints its
-    one line and exits 2.  A ``ValueError``, as each of its subclasses was before."""
+    one line and exits 2.  A ``ValueError`` too, so that code catching a ``ValueError`` for a
+bad value still catches it."""
 
 
 class OptionError(UserError):

@@ -327,12 +327,16 @@ def test_every_user_error_is_one_base_and_the_rest_are_not():
     from drake_clamp.experiments.sweep import SweepError
     from drake_clamp.learning.gp_pose_map import PoseMapFileError
     from drake_clamp.learning.interaction_log import LogError
+    from drake_clamp.learning.bag_import import BagError
     from drake_clamp.learning.map_file import PoseMapError
+    from drake_clamp.methods import UnknownMethodError
+    from drake_clamp.station.lcm_interface import StartPoseError
     from drake_clamp.report.output import OutputError
     from drake_clamp.scenario import ConfigFileError, ScenarioError
 
     for error in (OptionError, OutputError, ScenarioError, ConfigFileError, SweepError,
-                  PoseMapFileError, PoseMapError, LogError):
+                  PoseMapFileError, PoseMapError, LogError, BagError, StartPoseError,
+                  UnknownMethodError):
         assert issubclass(error, UserError) and issubclass(error, ValueError), error
     assert not issubclass(SimulationDiverged, UserError)
     assert not issubclass(SchedulerError, UserError)

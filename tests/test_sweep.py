@@ -7,7 +7,7 @@ import json
 import pytest
 
 from drake_clamp.cli import main
-from drake_clamp.experiments.sweep import RUNS, plan_sweep
+from drake_clamp.experiments.sweep import RUNS, SweepResult, plan_sweep
 from drake_clamp.report.markdown import sweep_table
 from drake_clamp.report.plots import plot_sweep
 from drake_clamp.scenario import Scenario
@@ -85,21 +85,23 @@ def test_the_plot_draws_flags_choices_and_missing_values(tmp_path):
                                                   ("joint_by_joint", 0.02, False, None),
                                                   ("synchronized", 0.0, True, 96.0),
                                                   ("synchronized", 0.02, True, 32.0))]
-    summary = {"run": "reproduce", "fields": ["stiffness.variant", "station.arm.command_latency_s"],
-               "points": points}
+    summary = SweepResult(run="reproduce", points=points, backend="", wall_time_s=0.0,
+                          plot_key="succeeded",
+                          fields=["stiffness.variant", "station.arm.command_latency_s"])
     for key in ("succeeded", "fastest_acceptable_speed"):
         path = plot_sweep(summary, key, tmp_path / f"{key}.png")
         assert path.stat().st_size > 10_000
 
 
 def test_the_table_says_why_each_failed_point_stopped():
-    summary = {"fields": ["station.beam.thickness_m"], "points": [
+    summary = SweepResult(run="learn", backend="", wall_time_s=0.0, plot_key="succeeded",
+                          fields=["station.beam.thickness_m"], points=[
         {"params": {"station.beam.thickness_m": 0.004},
          "summary": {"succeeded": True, "failure_reason": ""}},
         {"params": {"station.beam.thickness_m": 0.005},
          "summary": {"succeeded": False, "failure_reason": "torque over its safety limit"}},
         {"params": {"station.beam.thickness_m": 0.006},
-         "summary": {"learning_succeeded": False, "learning_failure_reason": "shear"}}]}
+         "summary": {"learning_succeeded": False, "learning_failure_reason": "shear"}}])
     table = sweep_table(summary, ["succeeded"]).splitlines()
     assert table[-3:] == ["Why the failed points stopped:",
                           "- station.beam.thickness_m = 0.005: torque over its safety limit",

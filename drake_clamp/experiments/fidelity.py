@@ -27,6 +27,7 @@ from typing import Callable
 
 import numpy as np
 
+from drake_clamp.errors import UserError
 from drake_clamp.experiments.campaign import LOCAL, Backend, run_tasks
 from drake_clamp.experiments.chapter4 import (HEURISTIC_INCREMENTS_N, ThresholdProcedure,
                                               increment_force_changes, threshold_procedure, trial)
@@ -345,7 +346,7 @@ def fidelity_study(scenario: Scenario, names=EFFECT_NAMES, heuristic_trials: int
     effects on by default and what was swept."""
     unknown = [n for n in names if n not in EFFECT_NAMES]
     if unknown:
-        raise ValueError(f"unknown effect(s) {', '.join(unknown)}; known: {', '.join(EFFECT_NAMES)}")
+        raise UserError(f"unknown effect(s) {', '.join(unknown)}; known: {', '.join(EFFECT_NAMES)}")
     threshold_trials = scenario.compare.threshold_trials if threshold_trials is None else threshold_trials
     cases = study_cases(scenario, names)
     rows = run_tasks(study_row, [(name, size, s, heuristic_trials, threshold_trials)

@@ -346,12 +346,6 @@ def _white_noise_level(kernel) -> float:
     return 0.0
 
 
-def fitted_noise_variance(model) -> float:
-    """The fitted white-noise variance of one joint's GP in rad^2 (a ``JointGp`` or a fitted
-    ``GaussianProcessRegressor``, see ``JointGp.wrap``)."""
-    return JointGp.wrap(model).noise_variance()
-
-
 class GpPoseMap:
     """theta_i(F_z, X_w) for i = 1..3.  ``fit`` it on measured poses; ``predict`` gives
     means and standard deviations (rad)."""

@@ -496,16 +496,16 @@ def _sweep_cell(value) -> str:
     return str(value)
 
 
-def sweep_table(summary: dict, keys) -> str:
-    """A parameter sweep (``sweep.json``'s dict, ``drake_clamp.experiments.sweep``) as one
-    table: a row per point, in grid order, with its swept values (as the command line writes
-    them) and then ``keys`` of its summary ("-": the run reported no value there)."""
+def sweep_table(summary, keys) -> str:
+    """A parameter sweep (``experiments.sweep.SweepResult``) as one table: a row per point,
+    in grid order, with its swept values (as the command line writes them) and then ``keys``
+    of its summary ("-": the run reported no value there; the points are scalar rows)."""
     from drake_clamp.experiments.sweep import format_value
 
-    fields = summary["fields"]
+    fields = summary.fields
     header = [*fields, *keys]
     lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
-    for point in summary["points"]:
+    for point in summary.points:
         cells = [format_value(point["params"][field]) for field in fields]
         cells += [_sweep_cell(point["summary"].get(key)) for key in keys]
         lines.append("| " + " | ".join(cells) + " |")
@@ -515,14 +515,14 @@ def sweep_table(summary: dict, keys) -> str:
     return "\n".join(lines)
 
 
-def sweep_failures(summary: dict) -> list[str]:
+def sweep_failures(summary) -> list[str]:
     """One line per failed run of a sweep: the point's swept values and each non-empty
     ``failure_reason`` in its summary (``failure_reason``, or a nested one such as
     ``learning_failure_reason``)."""
     from drake_clamp.experiments.sweep import format_value
 
     lines = []
-    for point in summary["points"]:
+    for point in summary.points:
         where = ", ".join(f"{field} = {format_value(value)}"
                           for field, value in point["params"].items())
         for key, value in point["summary"].items():

@@ -324,7 +324,7 @@ def plot_sweep(summary: dict, key: str, path: Path, title: str | None = None) ->
 
     from drake_clamp.experiments.sweep import format_value
 
-    fields, points = summary["fields"], summary["points"]
+    fields, points = summary.fields, summary.points
     first, others = fields[0], fields[1:]
     ticks = []
     for p in points:
@@ -385,7 +385,7 @@ def plot_sweep(summary: dict, key: str, path: Path, title: str | None = None) ->
     if ax.get_legend_handles_labels()[0]:
         ax.legend(fontsize=8, title=names[0] if len(names) == 1 else None, title_fontsize=8)
     if title is None:
-        title = f"Sweep (--run {summary.get('run', '')}): {key} against {first}"
+        title = f"Sweep (--run {summary.run}): {key} against {first}"
         if len(title) > 70:
             title = title.replace(" against ", "\nagainst ")
     return _save(fig, path, title)

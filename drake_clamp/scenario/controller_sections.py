@@ -114,7 +114,7 @@ class HeuristicConfig(InteractionConfig):
     minimum joint move (section 4.1.2).  Chapter 3's thresholds (2 N, 0.05 N m) are
     ``diagrams/heuristic_chapter3.yaml``: when one torque correction (eps) changes T_y by
     more than the width of the 0.1 N m band, Algorithm 2 limit-cycles there until
-    ``max_steps`` ends the run as failed (the README gives the figures and the command).
+    ``max_steps`` ends the run as failed (docs/chapter3.md gives the figures and the command).
     Each move travels at the joint speed limits and then waits ``settle_s`` before the sensor
     is read (``InteractionConfig`` has the shared fields).  The safety stop is
     ``SafetyConfig``'s; ``max_steps`` (600, three times the thesis's about 200 steps) stops
@@ -136,7 +136,7 @@ class StiffnessConfig(InteractionConfig):
     ``TrialVariationConfig``, so that a probe always moves its joint) forward and back this
     many times.  The matrix filter fits K_m to the probes by least squares, for which one
     pair per joint (six moves, three residual degrees of freedom) is enough: Table 4.2 in
-    the README measured six probes as accurate as twelve (relative error 0.010 against
+    docs/chapter4.md measured six probes as accurate as twelve (relative error 0.010 against
     0.010 after them, the same iterations and successes at every increment) and 7 s faster,
     so the default is 1; the elementwise filter takes each element's spread over its
     joint's probes as its sigma^2.  ``min_measured_move_rad``:
