@@ -23,13 +23,14 @@ import numpy as np
 
 from drake_clamp.experiments.calibration import Calibration
 from drake_clamp.experiments.chapter3 import reproduce
-from drake_clamp.experiments.chapter4 import (METHODS, CampaignSummary, ExampleEstimate,
+from drake_clamp.experiments.chapter4 import (CampaignSummary, ExampleEstimate,
                                               ThresholdProcedure, Trial, cell_key, cell_row,
                                               ratios_at_1N)
 from drake_clamp.experiments.chapter5 import GpReplay, PoseMapSummary, StrategyResult
 from drake_clamp.experiments.control import (CASES, CaseSummary, ControlRow, ControlRun,
                                              ControlSummary, success_rates)
 from drake_clamp.experiments.control import METHODS as CONTROL_METHODS
+from drake_clamp.methods import CAMPAIGN_SETUPS
 from drake_clamp import hardware
 from drake_clamp.experiments.bench import benchmark
 from drake_clamp.experiments.fidelity import (EFFECTS, FidelityRow, FidelitySummary,
@@ -80,7 +81,7 @@ def as_json(result) -> dict:
 
 def test_the_heuristic_learn_summary_has_todays_keys(learned_4N, tmp_path):
     _, result = learned_4N
-    summary = replace(result.summary, log_path="interaction_log.csv")  # as jobs.learn adds it
+    summary = replace(result.summary, log_path="interaction_log.csv")  # as commands.learn adds it
     assert skeleton(as_json(summary)) == stored("learn_summary_heuristic")
     path = write_json(tmp_path / "learn_summary.json", summary)
     assert json.loads(path.read_text()) == as_json(summary)
@@ -131,10 +132,10 @@ def _trial(method: str, seed: int, succeeded: bool = True) -> Trial:
 
 def test_the_compare_stiffness_summary_has_todays_keys():
     """Table 4.2 from hand-made trials (a campaign takes minutes) through ``cell_row`` and
-    ``ratios_at_1N``, with what ``jobs.compare_stiffness`` adds."""
+    ``ratios_at_1N``, with what ``commands.compare_stiffness`` adds."""
     scenario = Scenario()
     rows, trials = [], []
-    for algorithm, variant, start, probes in METHODS:
+    for algorithm, variant, start, probes in CAMPAIGN_SETUPS:
         key = cell_key(algorithm, variant, start, probes)
         cell = [_trial(key, seed, succeeded=seed == 0 or key != "joint_by_joint")
                 for seed in (0, 1)]
@@ -248,7 +249,7 @@ def speed_limits(replayed) -> ReplaySpeedLimits:
 
 def test_the_fidelity_summary_has_todays_keys(speed_limits):
     """``fidelity.json`` (of ``fidelity --effects ft_noise --heuristic-trials 1``) from
-    hand-made rows with what ``jobs.fidelity`` adds."""
+    hand-made rows with what ``commands.fidelity`` adds."""
     limits = speed_limits
     row = FidelityRow(
         effect="ft_noise", size=1.0, unit="x resolution", source="ATI", documented=True,
