@@ -228,7 +228,7 @@ def run(args, scenario) -> tuple[object, int]:
         summary, status = jobs.push(scenario, meshcat), 0
     elif command == "drill":
         summary = jobs.drill(scenario, Path(args.out), meshcat)
-        status = 0 if summary["succeeded"] else 1
+        status = 0 if summary.succeeded else 1
     elif command == "learn":
         summary = jobs.learn(scenario, Path(args.out), args.algorithm, meshcat,
                              wording=lambda text: with_flags(text, command),

@@ -9,8 +9,7 @@ locations on the 3.15 mm panel and writes the report)."""
 
 import sys
 
-from drake_clamp.experiments.drill_through import METHODS, run_drill_through
-from drake_clamp.jobs import DRILL_STATION
+from drake_clamp.experiments.drill_through import DRILL_STATION, METHODS, run_drill_through
 from drake_clamp.scenario import Scenario, with_overrides
 
 args = [float(v) for v in sys.argv[1:]]
@@ -21,10 +20,12 @@ station = with_overrides(scenario.station, {**DRILL_STATION, "spatial.location_x
                                             "spatial.location_y_m": y_mm / 1e3})
 print(f"{thickness_mm:g} mm panel at ({x_mm:g}, {y_mm:g}) mm")
 for method in METHODS:
-    run = run_drill_through(station, scenario.drill, method)
-    s, b = run.summary, run.summary.get("breakthrough", {})
-    print(f"{method:>10s}: succeeded {s['succeeded']} {s['failure_reason']}; thrust "
-          f"{s['drill']['peak_thrust_N']:.2f} N; F_z {b.get('normal_force_before_N', 0):.2f} N, "
+    run = run_drill_through(station, scenario.drill, method, safety=scenario.safety,
+                            clamp=scenario.spatial_clamp)
+    s = run.summary
+    b = s.breakthrough.as_dict() if s.breakthrough is not None else {}
+    print(f"{method:>10s}: succeeded {s.succeeded} {s.failure_reason}; thrust "
+          f"{s.drill.peak_thrust_N:.2f} N; F_z {b.get('normal_force_before_N', 0):.2f} N, "
           f"dip {b.get('normal_force_dip_N', 0):.2f} N; peak |F_x|, |F_y| "
           f"{[round(v, 2) for v in b.get('peak_abs_shear_N', [])]} N; peak |T_x|, |T_y| "
           f"{[round(v, 3) for v in b.get('peak_abs_torque_Nm', [])]} N m", flush=True)

@@ -6,32 +6,36 @@ arm's 0.005 rad deadband, and K regressed on the measured joints; prints one tab
     PYTHONPATH=. python examples/spatial_clamp_range.py
 """
 
-from dataclasses import replace
-
 from drake_clamp.experiments.spatial_clamp import run_spatial_clamp
-from drake_clamp.scenario import StationConfig, with_overrides
-from drake_clamp.systems.spatial_stiffness import SpatialStiffnessConfig
+from drake_clamp.scenario import Scenario, StationConfig, with_overrides
 
-DEFAULT = SpatialStiffnessConfig()
+
+def clamp(**fields):
+    """The scenario's ``spatial_clamp`` section with ``fields`` set (the validated overlay)."""
+    return with_overrides(Scenario(), {f"spatial_clamp.{k}": v for k, v in fields.items()}
+                          ).spatial_clamp
+
+
+DEFAULT = clamp()
 CASES = [(t, x, y, 0.0, DEFAULT) for t in (0.002, 0.00315, 0.004, 0.006)
          for x, y in ((0.375, 0.0), (0.3, 0.05), (0.2, -0.05))]
-CASES += [(0.00315, 0.375, 0.0, 0.0, replace(DEFAULT, target_normal_force_N=5.0)),
-          (0.00315, 0.375, 0.0, 0.0, replace(DEFAULT, target_normal_force_N=15.0)),
+CASES += [(0.00315, 0.375, 0.0, 0.0, clamp(target_normal_force_N=5.0)),
+          (0.00315, 0.375, 0.0, 0.0, clamp(target_normal_force_N=15.0)),
           (0.00315, 0.375, 0.0, 0.005, DEFAULT), (0.00315, 0.3, 0.05, 0.005, DEFAULT),
-          (0.004, 0.3, 0.05, 0.0, replace(DEFAULT, regressor="measured"))]
+          (0.004, 0.3, 0.05, 0.0, clamp(regressor="measured"))]
 
 print("| panel mm | (x, y) mm | deadband rad | target N | regressor | succeeded | iterations | "
       "final F_z N | max abs F_x, F_y N | max abs T_x, T_y N m |")
 print("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |")
-for thickness, x, y, deadband, clamp in CASES:
+for thickness, x, y, deadband, config in CASES:
     station = with_overrides(StationConfig(), {
         "kind": "spatial", "arm.min_joint_move_rad": deadband, "spatial.location_x_m": x,
         "spatial.location_y_m": y, "spatial.panel.thickness_m": thickness})
-    r = run_spatial_clamp(station, clamp, 200.0)
-    f_x, f_y, t_x, t_y = r["max_abs_after_probes"]
-    ok = "yes" if r["succeeded"] else f"no: {r['failure_reason']}"
-    figures = (f"{r['final_F_z_N']:.2f} | {f_x:.2f}, {f_y:.2f} | {t_x:.3f}, {t_y:.3f}"
-               if r["succeeded"] else " | | ")
+    r = run_spatial_clamp(station, config, 200.0)
+    f_x, f_y, t_x, t_y = r.max_abs_after_probes
+    ok = "yes" if r.succeeded else f"no: {r.failure_reason}"
+    figures = (f"{r.final_F_z_N:.2f} | {f_x:.2f}, {f_y:.2f} | {t_x:.3f}, {t_y:.3f}"
+               if r.succeeded else " | | ")
     print(f"| {thickness * 1e3:g} | ({x * 1e3:.0f}, {y * 1e3:.0f}) | {deadband:g} | "
-          f"{clamp.target_normal_force_N:g} | {clamp.regressor} | {ok} | {r['iterations']} | "
+          f"{config.target_normal_force_N:g} | {config.regressor} | {ok} | {r.iterations} | "
           f"{figures} |", flush=True)

@@ -12,12 +12,13 @@ from pydrake.systems.primitives import TrajectorySource
 from pydrake.trajectories import PiecewisePolynomial
 
 from drake_clamp.cli import main
-from drake_clamp.experiments.drill_through import (DrillWrenchApplier, SlideFeed,
-                                                   drill_parameters, run_drill_through)
+from drake_clamp.experiments.drill_through import (NotOnThePanelError, drill_parameters,
+                                                   run_drill_through)
 from drake_clamp.experiments.runner import run_station
 from drake_clamp.scenario import Scenario, StationConfig, with_overrides
 from drake_clamp.station import arm6
 from drake_clamp.physics.cutting import drill_wrench
+from drake_clamp.systems.drill_rig import DrillWrenchApplier, SlideFeed
 from drake_clamp.systems.spatial_admittance import SpatialAdmittance
 
 SPATIAL = {"kind": "spatial", "arm.min_joint_move_rad": 0.0}
@@ -172,10 +173,46 @@ def test_the_shared_safety_stop_ends_a_drilling_run_whose_admittance_diverges():
     run = run_drill_through(station, scenario.drill, "admittance", max_duration_s=80.0,
                             safety=scenario.safety)
     s = run.summary
-    assert s["clamp"]["succeeded"] and not s["succeeded"]
-    assert s["safety_stop"] is not None and "safety stop" in s["failure_reason"]
-    f_z, shear, torque = s["safety_stop"]["wrench"]
+    assert s.clamp.succeeded and not s.succeeded
+    assert s.safety_stop is not None and "safety stop" in s.failure_reason
+    f_z, shear, torque = s.safety_stop["wrench"]
     limits = scenario.safety
     assert f_z > limits.normal_N or abs(shear) > limits.shear_N or abs(torque) > limits.torque_Nm
     assert -1.0 < run.time_s[-1] < 0.0  # time from the feed's start: it never started
-    assert "breakthrough" not in s
+    assert s.breakthrough is None and "breakthrough" not in s.as_dict()
+
+
+def test_the_drill_refuses_a_station_that_is_not_the_panel_naming_the_field():
+    scenario = Scenario()
+    with pytest.raises(NotOnThePanelError, match=r"^station\.kind: "):
+        run_drill_through(scenario.station, scenario.drill)
+    beam = with_overrides(scenario.station, {"kind": "spatial", "spatial.workpiece": "beam"})
+    with pytest.raises(NotOnThePanelError, match=r"^station\.spatial\.workpiece: "):
+        run_drill_through(beam, scenario.drill)
+
+
+def test_the_campaign_clamps_with_the_scenarios_spatial_clamp_section(monkeypatch):
+    """``--set spatial_clamp.FIELD=VALUE`` reaches the drill's clamp: the campaign passes the
+    scenario's section (and its safety limits) to every run, on the ``DRILL_STATION``."""
+    from drake_clamp.experiments import drill_through
+    seen = []
+
+    def fake(station, drill, method, meshcat=None, safety=None, clamp=None):
+        seen.append((station, method, safety, clamp))
+        return _FakeRun()
+
+    monkeypatch.setattr(drill_through, "run_drill_through", fake)
+    scenario = with_overrides(Scenario(), {"spatial_clamp.probes_per_joint": 3,
+                                           "drill.locations_x_m": [0.3],
+                                           "drill.locations_y_m": [0.05]})
+    campaign = drill_through.run_drill_campaign(scenario)
+    assert [m for _, m, _, _ in seen] == list(drill_through.METHODS)
+    assert all(c.probes_per_joint == 3 and s is scenario.safety for _, _, s, c in seen)
+    assert all(st.kind == "spatial" and st.spatial.workpiece == "panel"
+               and st.spatial.location_x_m == 0.3 for st, _, _, _ in seen)
+    assert campaign.succeeded and campaign.locations[0].location_m == [0.3, 0.05]
+
+
+class _FakeRun:
+    class summary:  # noqa: N801 (a stand-in for a DrillRunSummary)
+        succeeded, failure_reason, clamp, drill = True, "", None, None

@@ -3,19 +3,18 @@
 import numpy as np
 import pytest
 
-from drake_clamp.scenario import StationConfig, with_overrides
+from drake_clamp.scenario import SpatialClampConfig, StationConfig, with_overrides
 from drake_clamp.experiments.spatial_clamp import run_spatial_clamp
 from drake_clamp.station import arm6
 from drake_clamp.station.spatial_station import MakeSpatialStation
-from drake_clamp.systems.spatial_stiffness import (SpatialStiffnessConfig,
-                                                   SpatialStiffnessController, probe_amplitudes,
+from drake_clamp.systems.spatial_stiffness import (SpatialStiffnessController, probe_amplitudes,
                                                    spatial_moves)
 
 
 def test_the_commanded_move_solves_dW_equals_K_dtheta():
     rng = np.random.default_rng(3)
     K = rng.normal(size=(6, 6)) * np.array([3e3, 3e3, 3e3, 100, 100, 1e3])[:, None]
-    config = SpatialStiffnessConfig(probes_per_joint=1, max_joint_step_rad=1.0, damping=1e-9)
+    config = SpatialClampConfig(probes_per_joint=1, max_joint_step_rad=1.0, damping=1e-9)
     q0 = np.linspace(0.1, 0.6, 6)
     controller = SpatialStiffnessController(config, 0.01, q0)
     context = controller.CreateDefaultContext()
@@ -42,23 +41,23 @@ def test_a_short_clamp_on_the_spatial_station_learns_the_statics_stiffness():
     (regressed on the commands) is the seated statics' C^-1 J (``seated_compliance``) within
     20% (Frobenius, relative), and it was updated after every move."""
     station = with_overrides(StationConfig(), {"kind": "spatial", "arm.min_joint_move_rad": 0.0})
-    r = run_spatial_clamp(station, SpatialStiffnessConfig(target_normal_force_N=3.0), 60.0)
-    assert r["succeeded"], r["failure_reason"]
-    assert r["final_F_z_N"] >= 3.0
-    f_x, f_y, t_x, t_y = r["max_abs_after_probes"]
+    r = run_spatial_clamp(station, SpatialClampConfig(target_normal_force_N=3.0), 60.0)
+    assert r.succeeded, r.failure_reason
+    assert r.final_F_z_N >= 3.0
+    f_x, f_y, t_x, t_y = r.max_abs_after_probes
     assert max(f_x, f_y) < 7.5 and max(t_x, t_y) < 0.15
-    assert r["filter_updates"] == r["iterations"] > 0
+    assert r.filter_updates == r.iterations > 0
     seated = MakeSpatialStation(station)
     plant_context = seated.plant.CreateDefaultContext()
     K_statics = np.linalg.solve(seated.seated_compliance(plant_context),
                                 arm6.jacobian(seated.initial_joint_angles))
-    error = np.linalg.norm(r["stiffness"] - K_statics) / np.linalg.norm(K_statics)
+    error = np.linalg.norm(r.stiffness - K_statics) / np.linalg.norm(K_statics)
     assert error < 0.2, error
 
 
 def test_the_regressor_is_checked():
     with pytest.raises(ValueError, match="regressor"):
-        SpatialStiffnessController(SpatialStiffnessConfig(regressor="link"), 0.01, np.zeros(6))
+        SpatialStiffnessController(SpatialClampConfig(regressor="link"), 0.01, np.zeros(6))
 
 
 def test_moves_under_a_deadband_move_each_joint_by_at_least_its_smallest_move():

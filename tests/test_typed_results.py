@@ -310,3 +310,62 @@ def test_the_robot_commands_summaries_have_todays_keys(tmp_path, replayed):
     on_robot = hardware.RobotReplay(replayed, "lcm", "udpm://239.255.76.67:7667?ttl=0")
     assert as_json(on_robot) == {**as_json(replayed), "robot": "lcm",
                                  "lcm_url": "udpm://239.255.76.67:7667?ttl=0"}
+
+
+def _drill_run(method: str, through: bool):
+    """A ``DrillRun`` of ``method`` by hand (a run takes 15 s): with the breakthrough, or
+    one whose clamp failed (no breakthrough, no wall time)."""
+    from drake_clamp.experiments.drill_through import (Breakthrough, DrillFigures, DrillRun,
+                                                       DrillRunSummary)
+    from drake_clamp.experiments.spatial_clamp import ClampCounters
+    clamp = ClampCounters(succeeded=through, failure_reason="" if through else "x",
+                          iterations=10, increments=10, corrections=0, probes=24,
+                          filter_updates=10)
+    figures = DrillFigures(2.0, 6000.0, 0.5, 0.005, 3.15, 10.0, 0.008)
+    summary = DrillRunSummary(method=method, clamp=clamp, drill=figures, succeeded=False,
+                              failure_reason="the clamp failed: x", safety_stop=None)
+    if through:
+        b = Breakthrough([0.3, 0.3], [0.005, 0.02], 10.1, [0.0] * 6, 10.0, 1.1, 9.0, 11.2,
+                         [0.3, 0.3], [0.005, 0.02], [6.5, 8.0], False, True)
+        summary = replace(summary, breakthrough=b, succeeded=True, failure_reason="",
+                          wall_s=12.0)
+    return DrillRun(summary, np.zeros(1), np.zeros((1, 6)), np.zeros(1))
+
+
+def test_the_drill_summary_has_todays_keys():
+    """``drill.json`` (``DrillCampaign``, of the untyped ``jobs.drill`` at commit 40ac13b on
+    the defaults: tests/data/drill.keys) from hand-made runs through the same constructors;
+    a run without a breakthrough leaves it (and its wall time) out, keeps ``safety_stop``."""
+    from drake_clamp.experiments.drill_through import (DRILL_STATION, DRILL_STATION_WHY,
+                                                       METHODS, DrillCampaign, DrillLocation)
+    runs = {m: _drill_run(m, True) for m in METHODS}
+    location = DrillLocation(location_m=[0.375, 0.0], clamp=runs[METHODS[0]].summary.clamp,
+                             runs=runs, succeeded=True)
+    campaign = DrillCampaign(locations=(location,), drill=runs[METHODS[0]].summary.drill,
+                             station_overrides=DRILL_STATION,
+                             station_overrides_why=DRILL_STATION_WHY, succeeded=True,
+                             wall_time_s=1.0)
+    assert skeleton(as_json(campaign)) == stored("drill")
+    failed = _drill_run(METHODS[0], False).summary
+    assert set(as_json(failed)) == {"method", "clamp", "drill", "succeeded", "failure_reason",
+                                    "safety_stop"}
+    assert set(failed.outcome()) == {"succeeded", "failure_reason", "safety_stop"}
+    empty = replace(campaign, locations=(), drill=None, succeeded=True)
+    assert as_json(empty)["drill"] == [] and as_json(empty)["locations"] == []
+    with pytest.raises(FrozenInstanceError):
+        campaign.succeeded = False
+
+
+def test_the_spatial_clamp_result_has_the_keys_of_the_untyped_dict():
+    """``run_spatial_clamp``'s result (tests/data/spatial_clamp.keys: the keys of the dict
+    it returned at commit 40ac13b, less ``settled``, its traces for plots) on a short clamp
+    (to 2 N)."""
+    from drake_clamp.experiments.spatial_clamp import run_spatial_clamp
+    scenario = with_overrides(Scenario(), {"spatial_clamp.target_normal_force_N": 2.0})
+    station = with_overrides(scenario.station, {"kind": "spatial", "arm.min_joint_move_rad": 0.0})
+    result = run_spatial_clamp(station, scenario.spatial_clamp, 40.0, scenario.safety)
+    assert result.succeeded, result.failure_reason
+    assert skeleton(as_json(result)) == stored("spatial_clamp")
+    assert np.asarray(as_json(result)["stiffness"]).shape == (6, 6)
+    times, kinds, W = result.settled
+    assert len(times) == len(kinds) == len(W) == result.probes + result.iterations

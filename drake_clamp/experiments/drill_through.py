@@ -11,6 +11,13 @@ foot's own force on the panel: the clamp force.  With the foot and the sensor ri
 weld's regularization is 1/dt^2-small at the spatial station's 1 ms), the pair moves
 nothing: the panel's total load stays, and the foot's share falls by the thrust.
 
+The drill's LeafSystems are in ``systems`` (``systems.drill.Drill``, ``systems.drill_rig``:
+``SlideFeed``, ``DrillWrenchApplier``); the clamp is the scenario's ``spatial_clamp``
+section to the ``drill`` section's target.  ``run_drill_through`` runs one location and
+method (``DrillRun``, its ``DrillRunSummary``); ``run_drill_campaign`` the whole of
+``drake-clamp drill`` (``DrillCampaign``, whose ``as_dict()`` is its JSON), on the station
+``DRILL_STATION`` sets.
+
 Methods (``METHODS``, the registry's ``DRILLS``), from the clamp's end:
 
 * ``hold``: no force feedback; the finished clamp holds its last command, and the clamp
@@ -32,29 +39,41 @@ force stayed above zero and the shared safety stop (``systems.safety``, the scen
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import time
+from dataclasses import dataclass, field, replace
+from typing import Callable
 
 import numpy as np
-from pydrake.common.value import AbstractValue
-from pydrake.math import RigidTransform
-from pydrake.multibody.math import SpatialForce
-from pydrake.multibody.plant import ExternallyAppliedSpatialForce
-from pydrake.multibody.tree import BodyIndex
-from pydrake.systems.framework import BasicVector, LeafSystem
 from pydrake.systems.primitives import LogVectorOutput
 
+from drake_clamp.errors import UserError
+from drake_clamp.experiments.results import Result
 from drake_clamp.experiments.runner import run_station
+from drake_clamp.experiments.spatial_clamp import ClampCounters
 from drake_clamp.methods import DRILLS, drill_method
-from drake_clamp.scenario import DrillConfig, SafetyConfig
-from drake_clamp.station import arm6
 from drake_clamp.physics.cutting import DrillParameters
+from drake_clamp.scenario import DrillConfig, SafetyConfig, SpatialClampConfig, with_overrides
+from drake_clamp.station import arm6
 from drake_clamp.systems.drill import Drill
+from drake_clamp.systems.drill_rig import DrillWrenchApplier, SlideFeed
 from drake_clamp.systems.spatial_admittance import SpatialAdmittance
-from drake_clamp.systems.spatial_stiffness import (SpatialStiffnessConfig,
+from drake_clamp.systems.spatial_stiffness import (SpatialStiffnessController,
                                                    add_spatial_stiffness_controller)
 
 METHODS = tuple(DRILLS)  # the registry's (drake_clamp.methods)
 _SHEAR, _TORQUE = [0, 1], [3, 4]
+
+# What ``drake-clamp drill`` sets on the scenario's station, and why (said on the console
+# and in the JSON).
+DRILL_STATION = {"kind": "spatial", "spatial.workpiece": "panel",
+                 "arm.min_joint_move_rad": 0.0}
+DRILL_STATION_WHY = ("the spatial station's panel; the joint deadband off: with Kinova's "
+                     "0.005 rad one joint's smallest move puts ~24 N of shear on the panel "
+                     "(docs/spatial.md)")
+
+
+class NotOnThePanelError(UserError):
+    """The drill asked of a station that is not the spatial station's panel."""
 
 
 def drill_parameters(drill: DrillConfig, panel) -> DrillParameters:
@@ -69,93 +88,165 @@ def travel_m(drill: DrillConfig, params: DrillParameters) -> float:
     return drill.gap_m + params.exit_depth_m + drill.overtravel_m
 
 
-class SlideFeed(LeafSystem):
-    """The slide's feed (m/s): ``rate`` from the start time (a parameter, +inf until
-    ``start_at``) for ``travel_m / rate`` seconds, then 0."""
-
-    def __init__(self, rate: float, travel_m: float):
-        super().__init__()
-        self._rate, self._duration = float(rate), float(travel_m) / float(rate)
-        self.DeclareNumericParameter(BasicVector([np.inf]))
-        self.DeclareVectorOutputPort("feed_rate_m_per_s", 1, self._calc)
-
-    def start_at(self, context, t: float) -> None:
-        context.get_mutable_numeric_parameter(0).SetAtIndex(0, t)
-
-    def start(self, context) -> float:
-        return float(context.get_numeric_parameter(0).GetAtIndex(0))
-
-    def _calc(self, context, output):
-        t0 = self.start(context)
-        output.SetFromVector([self._rate if t0 <= context.get_time() < t0 + self._duration
-                              else 0.0])
+# ---- the typed results ---------------------------------------------------------------------
+def _plain(value):
+    """``value`` with every typed result in it as its ``as_dict()`` (plain JSON values)."""
+    if isinstance(value, Result):
+        return _plain(value.as_dict())
+    if isinstance(value, dict):
+        return {key: _plain(item) for key, item in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_plain(item) for item in value]
+    return value
 
 
-class DrillWrenchApplier(LeafSystem):
-    """``tool_spatial_force`` (6: Drake's [torque; force] on the drill, in the tool frame T)
-    to the plant's ``applied_spatial_force``: that load on ``mount_body`` (the spindle's
-    mount) and its opposite on ``panel_body`` (the hole), both at the tool tip, in the world;
-    T's pose from the plant's ``body_poses``."""
+@dataclass(frozen=True)
+class DrillFigures(Result):
+    """The drill's figures: its size, speed and feed, the plate, and the largest thrust
+    (N) and spindle torque (N m) of the run."""
 
-    def __init__(self, tool_body_index, X_BT: RigidTransform, mount_body_index,
-                 panel_body_index):
-        super().__init__()
-        self._tool, self._X_BT = int(tool_body_index), X_BT
-        self._bodies = ((BodyIndex(int(mount_body_index)), 1.0),
-                        (BodyIndex(int(panel_body_index)), -1.0))
-        self._force = self.DeclareVectorInputPort("tool_spatial_force", 6)
-        self._poses = self.DeclareAbstractInputPort(
-            "body_poses", AbstractValue.Make([RigidTransform()]))
-        self.DeclareAbstractOutputPort(
-            "spatial_forces", lambda: AbstractValue.Make([ExternallyAppliedSpatialForce()]),
-            self._calc)
+    diameter_mm: float
+    spindle_speed_rpm: float
+    feed_rate_mm_per_s: float
+    feed_mm_per_rev: float
+    plate_thickness_mm: float
+    peak_thrust_N: float
+    peak_torque_Nm: float
 
-    def _calc(self, context, output):
-        poses = self._poses.Eval(context)
-        X_WT = poses[self._tool] @ self._X_BT
-        R = X_WT.rotation().matrix()
-        f = self._force.Eval(context)
-        torque_W, force_W = R @ f[:3], R @ f[3:]
-        loads = []
-        for index, sign in self._bodies:
-            load = ExternallyAppliedSpatialForce()
-            load.body_index = index
-            load.p_BoBq_B = poses[int(index)].inverse() @ X_WT.translation()
-            load.F_Bq_W = SpatialForce(sign * torque_W, sign * force_W)
-            loads.append(load)
-        output.set_value(loads)
+
+@dataclass(frozen=True)
+class Breakthrough(Result):
+    """The breakthrough's figures of the module docstring (``wrench_true``, N and N m, tool
+    frame; ``window_s`` from the feed's start)."""
+
+    peak_abs_shear_N: list
+    peak_abs_torque_Nm: list
+    normal_force_before_N: float
+    wrench_before: list
+    normal_force_after_N: float
+    normal_force_dip_N: float
+    normal_force_min_N: float
+    normal_force_peak_N: float
+    peak_abs_shear_while_drilling_N: list
+    peak_abs_torque_while_drilling_Nm: list
+    window_s: list
+    foot_lifted_off: bool
+    within_thresholds: bool
+
+
+@dataclass(frozen=True)
+class DrillRunSummary(Result):
+    """One clamp-then-drill run: the ``method``, the ``clamp``'s counters, the ``drill``'s
+    figures, ``succeeded``, ``failure_reason``, ``safety_stop`` (None or the shared stop's
+    ``reason``, ``time_s``, ``wrench``), and once the feed has run the ``breakthrough`` and
+    the run's ``wall_s`` (left out of the JSON while None)."""
+
+    method: str
+    clamp: ClampCounters
+    drill: DrillFigures
+    succeeded: bool
+    failure_reason: str
+    safety_stop: dict | None
+    breakthrough: Breakthrough | None = None
+    wall_s: float | None = None
+
+    OUTCOME = ("breakthrough", "succeeded", "failure_reason", "safety_stop")
+
+    def as_dict(self) -> dict:
+        return {key: _plain(value) for key, value in super().as_dict().items()
+                if value is not None or key == "safety_stop"}
+
+    def outcome(self) -> dict:
+        """What the campaign's JSON keeps of a run (``OUTCOME``, those present)."""
+        d = self.as_dict()
+        return {key: d[key] for key in self.OUTCOME if key in d}
 
 
 @dataclass
 class DrillRun:
-    """One clamp-then-drill run: ``summary`` (JSON-ready: ``clamp``, ``breakthrough``,
-    ``drill``, ``succeeded``, ``failure_reason``) and the traces for plots: ``time_s``
-    (s, from the feed's start), ``wrench`` (n x 6, ``wrench_true``), ``thrust_N`` (n)."""
+    """One clamp-then-drill run: ``summary`` (``DrillRunSummary``) and the traces for plots:
+    ``time_s`` (s, from the feed's start), ``wrench`` (n x 6, ``wrench_true``), ``thrust_N``
+    (n)."""
 
-    summary: dict
+    summary: DrillRunSummary
     time_s: np.ndarray
     wrench: np.ndarray
     thrust_N: np.ndarray
 
 
+@dataclass(frozen=True)
+class DrillLocation(Result):
+    """One panel location of the campaign: ``location_m`` [x, y], the first method's
+    ``clamp``, each method's run (``runs``: method -> ``DrillRun``; in the JSON as
+    ``methods``, each run's ``outcome``) and ``succeeded`` (every run)."""
+
+    location_m: list
+    clamp: ClampCounters
+    runs: dict = field(repr=False)
+    succeeded: bool
+
+    def as_dict(self) -> dict:
+        return {"location_m": list(self.location_m), "clamp": self.clamp.as_dict(),
+                "methods": {m: r.summary.outcome() for m, r in self.runs.items()},
+                "succeeded": self.succeeded}
+
+
+@dataclass(frozen=True)
+class DrillCampaign(Result):
+    """``drake-clamp drill``'s summary (its JSON): per location (``locations``) the
+    ``DrillLocation``; the ``drill``'s figures (the last location's first method's; [] with
+    no location); the ``station_overrides`` (``DRILL_STATION``) and why; ``succeeded``
+    (every run); the wall time (s)."""
+
+    locations: tuple
+    drill: DrillFigures | None
+    station_overrides: dict
+    station_overrides_why: str
+    succeeded: bool
+    wall_time_s: float
+
+    def as_dict(self) -> dict:
+        return {"locations": _plain(self.locations),
+                "drill": _plain(self.drill) if self.locations else [],
+                "station_overrides": self.station_overrides,
+                "station_overrides_why": self.station_overrides_why,
+                "succeeded": self.succeeded, "wall_time_s": self.wall_time_s}
+
+
+# ---- one run -------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class DrillHandles:
+    """What the drill's ``add_commander`` added: the clamp, the six-axis admittance, the
+    slide's feed and the drill's wrench log."""
+
+    controller: SpatialStiffnessController
+    admittance: SpatialAdmittance
+    feed: SlideFeed
+    log: object
+
+
 def run_drill_through(station_config, drill: DrillConfig, method: str = "admittance",
                       max_duration_s: float = 200.0, meshcat=None,
-                      safety: SafetyConfig = SafetyConfig()) -> DrillRun:
+                      safety: SafetyConfig = SafetyConfig(),
+                      clamp: SpatialClampConfig = SpatialClampConfig()) -> DrillRun:
     """Clamp, then drill (``drill``, the scenario's section) with ``method`` (``METHODS``)
     on the panel of ``station_config`` (``kind: spatial``, ``spatial.workpiece: panel``) at
-    its ``spatial.location_*``; the clamp is ``SpatialStiffnessConfig``'s to the section's
-    target.  ``safety``: the shared safety stop's limits (the scenario's ``safety``), which
-    end the run at the first sample over one, in the clamp or in the drilling."""
+    its ``spatial.location_*``; the clamp is ``clamp`` (the scenario's ``spatial_clamp``)
+    to the section's target.  ``safety``: the shared safety stop's limits (the scenario's
+    ``safety``), which end the run at the first sample over one, in the clamp or in the
+    drilling."""
     feedback = drill_method(method).feedback
-    if station_config.kind != "spatial" or station_config.spatial.workpiece != "panel":
-        raise ValueError("the drill runs on the spatial station's panel "
-                         "(station.kind: spatial, station.spatial.workpiece: panel)")
+    if station_config.kind != "spatial":
+        raise NotOnThePanelError("station.kind: the drill runs on the spatial station's panel "
+                                 f"(station.kind: spatial, got {station_config.kind!r})")
+    if station_config.spatial.workpiece != "panel":
+        raise NotOnThePanelError("station.spatial.workpiece: the drill runs on the panel "
+                                 f"(got {station_config.spatial.workpiece!r})")
     params = drill_parameters(drill, station_config.spatial.panel)
-    clamp = SpatialStiffnessConfig(target_normal_force_N=drill.target_normal_force_N)
+    clamp = replace(clamp, target_normal_force_N=drill.target_normal_force_N)
     travel = travel_m(drill, params)
-    held = {}
 
-    def add_commander(builder, station):
+    def add_commander(builder, station) -> DrillHandles:
         arm = station.config.arm
         period = arm.command_period_s
         controller = add_spatial_stiffness_controller(builder, station, clamp,
@@ -184,10 +275,10 @@ def run_drill_through(station_config, drill: DrillConfig, method: str = "admitta
         builder.Connect(diagram.GetOutputPort("body_poses"), applier.GetInputPort("body_poses"))
         builder.Connect(applier.get_output_port(), diagram.GetInputPort("external_force"))
         log = LogVectorOutput(drill_system.GetOutputPort("drill_wrench"), builder, period)
-        held.update(controller=controller, admittance=admittance, feed=feed, log=log)
+        return DrillHandles(controller, admittance, feed, log)
 
-    def stop(root, _handles=None):
-        controller, feed = held["controller"], held["feed"]
+    def stop(root, handles: DrillHandles) -> bool:
+        controller, feed = handles.controller, handles.feed
         feed_context = feed.GetMyMutableContextFromRoot(root)
         t, t0 = root.get_time(), feed.start(feed_context)
         if np.isfinite(t0):
@@ -201,74 +292,114 @@ def run_drill_through(station_config, drill: DrillConfig, method: str = "admitta
         if feedback:  # hold the clamp's last settled wrench, F_z at the target
             reference = controller.settled_points(c)[2][-1].copy()
             reference[2] = clamp.target_normal_force_N
-            admittance = held["admittance"]
+            admittance = handles.admittance
             admittance.engage(admittance.GetMyMutableContextFromRoot(root),
                               controller.stiffness(c), reference)
         return False
 
     trace = run_station(station_config, add_commander, max_duration_s, stop=stop,
                         check_period_s=0.1, meshcat=meshcat, safety=safety)
-    controller, feed = held["controller"], held["feed"]
+    handles: DrillHandles = trace.handles
+    controller, feed = handles.controller, handles.feed
     controller_context = controller.GetMyContextFromRoot(trace.context)
-    counters = controller.counters(controller_context)
+    counters = ClampCounters(**controller.counters(controller_context))
     t0 = feed.start(feed.GetMyContextFromRoot(trace.context))
     times, W = trace.time_s, trace["wrench_true"]
-    log = held["log"].FindLog(trace.context)
+    log = handles.log.FindLog(trace.context)
     thrust = np.interp(times, log.sample_times(), log.data()[0], left=0.0, right=0.0)
-    summary = {"method": method, "clamp": counters, "drill": _drill_summary(drill, params, log),
-               "succeeded": False, "failure_reason": ""}
-    summary["safety_stop"] = trace.safety_stop
+    summary = DrillRunSummary(method=method, clamp=counters,
+                              drill=_drill_figures(drill, params, log), succeeded=False,
+                              failure_reason="", safety_stop=trace.safety_stop)
     if not np.isfinite(t0):
-        summary["failure_reason"] = (f"the clamp failed: {counters['failure_reason']}"
-                                     if controller.finished(controller_context) else
-                                     f"the clamp did not finish in {max_duration_s} s")
-        return DrillRun(summary, times, W, thrust)
+        reason = (f"the clamp failed: {counters.failure_reason}"
+                  if controller.finished(controller_context) else
+                  f"the clamp did not finish in {max_duration_s} s")
+        return DrillRun(replace(summary, failure_reason=reason), times, W, thrust)
     v = drill.feed_rate_m_per_s
     t_tip_exit = t0 + (drill.gap_m + params.workpiece_thickness_m) / v
     t_exit = t0 + (drill.gap_m + params.exit_depth_m) / v
     before, during = (times >= t0 - drill.settle_s) & (times < t0), times >= t0
     through = (times >= t_tip_exit) & (times <= t_exit + drill.after_exit_s)
     if not np.any(during):  # the safety stop ended the run before the feed started
-        summary["failure_reason"] = f"safety stop: {trace.safety_stop['reason']}"
-        return DrillRun(summary, times - t0, W, thrust)
+        reason = f"safety stop: {trace.safety_stop['reason']}"
+        return DrillRun(replace(summary, failure_reason=reason), times - t0, W, thrust)
     if not np.any(through):  # ... or before the tip's exit: the peaks are the drilling's
         through = during
     fz_before = float(np.mean(W[before, 2]))
     clamp_force_min = float(np.min(W[during, 2]))
-    summary["breakthrough"] = {
-        "peak_abs_shear_N": np.max(np.abs(W[through][:, _SHEAR]), axis=0).tolist(),
-        "peak_abs_torque_Nm": np.max(np.abs(W[through][:, _TORQUE]), axis=0).tolist(),
-        "normal_force_before_N": fz_before,
-        "wrench_before": np.mean(W[before], axis=0).tolist(),
-        "normal_force_after_N": float(np.mean(W[times >= times[-1] - 0.25, 2])),
-        "normal_force_dip_N": fz_before - clamp_force_min,
-        "normal_force_min_N": clamp_force_min,
-        "normal_force_peak_N": float(np.max(W[during, 2])),
-        "peak_abs_shear_while_drilling_N": np.max(np.abs(W[during][:, _SHEAR]), axis=0).tolist(),
-        "peak_abs_torque_while_drilling_Nm":
-            np.max(np.abs(W[during][:, _TORQUE]), axis=0).tolist(),
-        "window_s": [t_tip_exit - t0, t_exit + drill.after_exit_s - t0],
-        "foot_lifted_off": clamp_force_min <= 0.0,
-    }
-    b = summary["breakthrough"]
-    b["within_thresholds"] = bool(max(b["peak_abs_shear_N"]) < clamp.shear_threshold_N
-                                  and max(b["peak_abs_torque_Nm"]) < clamp.torque_threshold_Nm)
+    peak_abs_shear = np.max(np.abs(W[through][:, _SHEAR]), axis=0).tolist()
+    peak_abs_torque = np.max(np.abs(W[through][:, _TORQUE]), axis=0).tolist()
+    breakthrough = Breakthrough(
+        peak_abs_shear_N=peak_abs_shear,
+        peak_abs_torque_Nm=peak_abs_torque,
+        normal_force_before_N=fz_before,
+        wrench_before=np.mean(W[before], axis=0).tolist(),
+        normal_force_after_N=float(np.mean(W[times >= times[-1] - 0.25, 2])),
+        normal_force_dip_N=fz_before - clamp_force_min,
+        normal_force_min_N=clamp_force_min,
+        normal_force_peak_N=float(np.max(W[during, 2])),
+        peak_abs_shear_while_drilling_N=np.max(np.abs(W[during][:, _SHEAR]), axis=0).tolist(),
+        peak_abs_torque_while_drilling_Nm=np.max(np.abs(W[during][:, _TORQUE]), axis=0).tolist(),
+        window_s=[t_tip_exit - t0, t_exit + drill.after_exit_s - t0],
+        foot_lifted_off=clamp_force_min <= 0.0,
+        within_thresholds=bool(max(peak_abs_shear) < clamp.shear_threshold_N
+                               and max(peak_abs_torque) < clamp.torque_threshold_Nm))
     through_ok = times[-1] >= t_exit
     reasons = [text for bad, text in (
         (not through_ok, "the run ended before the drill was through"),
         (clamp_force_min <= 0.0, "the clamp force fell to zero: the foot would lift off"),
         (trace.stopped_on_safety,
          f"safety stop: {(trace.safety_stop or {}).get('reason')}")) if bad]
-    summary["succeeded"] = not reasons
-    summary["failure_reason"] = "; ".join(reasons)
-    summary["wall_s"] = trace.wall_s
+    summary = replace(summary, breakthrough=breakthrough, succeeded=not reasons,
+                      failure_reason="; ".join(reasons), wall_s=trace.wall_s)
     return DrillRun(summary, times - t0, W, thrust)
 
 
-def _drill_summary(drill: DrillConfig, params: DrillParameters, log) -> dict:
-    return {"diameter_mm": params.diameter_m * 1e3, "spindle_speed_rpm": params.spindle_speed_rpm,
-            "feed_rate_mm_per_s": drill.feed_rate_m_per_s * 1e3,
-            "feed_mm_per_rev": params.feed_per_rev_m(drill.feed_rate_m_per_s) * 1e3,
-            "plate_thickness_mm": params.workpiece_thickness_m * 1e3,
-            "peak_thrust_N": float(np.max(log.data()[0])),
-            "peak_torque_Nm": float(np.max(log.data()[1]))}
+def _drill_figures(drill: DrillConfig, params: DrillParameters, log) -> DrillFigures:
+    return DrillFigures(
+        diameter_mm=params.diameter_m * 1e3, spindle_speed_rpm=params.spindle_speed_rpm,
+        feed_rate_mm_per_s=drill.feed_rate_m_per_s * 1e3,
+        feed_mm_per_rev=params.feed_per_rev_m(drill.feed_rate_m_per_s) * 1e3,
+        plate_thickness_mm=params.workpiece_thickness_m * 1e3,
+        peak_thrust_N=float(np.max(log.data()[0])),
+        peak_torque_Nm=float(np.max(log.data()[1])))
+
+
+# ---- the campaign --------------------------------------------------------------------------
+def drill_station(station_config):
+    """The station ``drake-clamp drill`` runs on: ``station_config`` with ``DRILL_STATION``."""
+    return with_overrides(station_config, DRILL_STATION)
+
+
+def run_drill_campaign(scenario, meshcat=None,
+                       progress: Callable[[str], None] = lambda line: None) -> DrillCampaign:
+    """``drake-clamp drill``'s runs: clamp, then drill, at each of ``drill.locations_*``
+    with each method (``METHODS``), on the scenario's station with ``DRILL_STATION`` set, the
+    clamp the scenario's ``spatial_clamp``, the safety stop its ``safety``.  The first
+    location's runs with feedback are recorded into ``meshcat`` (if given).  ``progress``
+    gets one line per run (and one per failed run)."""
+    c = scenario.drill
+    station = drill_station(scenario.station)
+    progress(f"clamp, then drill: the station with {DRILL_STATION} ({DRILL_STATION_WHY})")
+    start = time.perf_counter()
+    locations, first = [], None
+    for k, (x, y) in enumerate(zip(c.locations_x_m, c.locations_y_m)):
+        here = with_overrides(station, {"spatial.location_x_m": x, "spatial.location_y_m": y})
+        runs = {}
+        for method in METHODS:
+            progress(f"  ({1e3 * x:.0f}, {1e3 * y:.0f}) mm, {method} ...")
+            runs[method] = run_drill_through(
+                here, c, method, meshcat=meshcat if (k == 0 and drill_method(method).feedback)
+                else None, safety=scenario.safety, clamp=scenario.spatial_clamp)
+            summary = runs[method].summary
+            if not summary.succeeded:
+                progress(f"    failed: {summary.failure_reason}")
+        first = runs[METHODS[0]].summary
+        locations.append(DrillLocation(
+            location_m=[x, y], clamp=first.clamp, runs=runs,
+            succeeded=all(r.summary.succeeded for r in runs.values())))
+    return DrillCampaign(locations=tuple(locations), drill=first.drill if first else None,
+                         station_overrides=DRILL_STATION,
+                         station_overrides_why=DRILL_STATION_WHY,
+                         succeeded=all(loc.succeeded for loc in locations),
+                         wall_time_s=time.perf_counter() - start)

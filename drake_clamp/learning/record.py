@@ -59,6 +59,7 @@ class Failure(IntEnum):
     TORQUE_LIMIT = 3
     NO_CONVERGENCE = 4
     PROBE_DID_NOT_MOVE = 5
+    PROBES_DID_NOT_SPAN = 6  # the spatial clamp: its probes' least squares has no solution
 
     @property
     def reason(self) -> str:
@@ -73,6 +74,7 @@ _REASONS = {
     Failure.NO_CONVERGENCE: "no convergence within max_steps",
     Failure.PROBE_DID_NOT_MOVE: "an initialization probe did not move its joint (is "
                                 "stiffness.probe_move_rad above the joint's minimum move?)",
+    Failure.PROBES_DID_NOT_SPAN: "the probes did not span the joints",
 }
 
 WRENCH_FIELDS = ("F_z_N", "F_x_N", "T_y_Nm")

@@ -582,33 +582,38 @@ def fidelity_markdown(summary) -> str:
     return "\n".join(lines)
 
 
-def drill_table(summary: dict) -> str:
-    """``drake-clamp drill``'s table (``jobs.drill``'s summary): per location and method,
-    the clamp force before the feed, the breakthrough's peaks (|F_x|, |F_y|, |T_x|, |T_y|)
-    and the clamp force's dip and minimum, and whether the run succeeded."""
-    d = summary["drill"] or {}
-    lines = [f"Clamp, then drill: {d.get('diameter_mm', 0):g} mm drill at "
-             f"{d.get('spindle_speed_rpm', 0):g} rpm, {d.get('feed_rate_mm_per_s', 0):g} mm/s "
-             f"({d.get('feed_mm_per_rev', 0):.3f} mm/rev) through "
-             f"{d.get('plate_thickness_mm', 0):g} mm; peak thrust "
-             f"{d.get('peak_thrust_N', 0):.2f} N, torque {d.get('peak_torque_Nm', 0):.4f} N m.",
+def drill_table(summary) -> str:
+    """``drake-clamp drill``'s table (``summary``: the ``DrillCampaign`` of
+    ``experiments.drill_through``): per location and method, the clamp force before the
+    feed, the breakthrough's peaks (|F_x|, |F_y|, |T_x|, |T_y|) and the clamp force's dip
+    and minimum, and whether the run succeeded."""
+    d = summary.drill if summary.locations else None
+    figures = ("diameter_mm", "spindle_speed_rpm", "feed_rate_mm_per_s", "feed_mm_per_rev",
+               "plate_thickness_mm", "peak_thrust_N", "peak_torque_Nm")
+    d = d.as_dict() if d is not None else dict.fromkeys(figures, 0)
+    lines = [f"Clamp, then drill: {d['diameter_mm']:g} mm drill at "
+             f"{d['spindle_speed_rpm']:g} rpm, {d['feed_rate_mm_per_s']:g} mm/s "
+             f"({d['feed_mm_per_rev']:.3f} mm/rev) through "
+             f"{d['plate_thickness_mm']:g} mm; peak thrust "
+             f"{d['peak_thrust_N']:.2f} N, torque {d['peak_torque_Nm']:.4f} N m.",
              "", "| (x, y) mm | method | succeeded | F_z before (N) | peak abs F_x, F_y (N) | "
              "peak abs T_x, T_y (N m) | within 7.5 N, 0.15 N m | F_z dip (N) | F_z min (N) |",
              "| --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
-    for location in summary["locations"]:
-        x, y = (1e3 * v for v in location["location_m"])
-        for method, run in location["methods"].items():
-            b = run.get("breakthrough")
+    for location in summary.locations:
+        x, y = (1e3 * v for v in location.location_m)
+        for method, drill_run in location.runs.items():
+            run = drill_run.summary
+            b = run.breakthrough
             if b is None:
-                lines.append(f"| ({x:.0f}, {y:.0f}) | {method} | no: {run['failure_reason']} "
+                lines.append(f"| ({x:.0f}, {y:.0f}) | {method} | no: {run.failure_reason} "
                              "| | | | | | |")
                 continue
-            shear = ", ".join(f"{v:.2f}" for v in b["peak_abs_shear_N"])
-            torque = ", ".join(f"{v:.3f}" for v in b["peak_abs_torque_Nm"])
-            ok = "yes" if run["succeeded"] else f"no: {run['failure_reason']}"
+            shear = ", ".join(f"{v:.2f}" for v in b.peak_abs_shear_N)
+            torque = ", ".join(f"{v:.3f}" for v in b.peak_abs_torque_Nm)
+            ok = "yes" if run.succeeded else f"no: {run.failure_reason}"
             lines.append(f"| ({x:.0f}, {y:.0f}) | {method} | {ok} | "
-                         f"{b['normal_force_before_N']:.2f} | {shear} | "
-                         f"{torque} | {'yes' if b['within_thresholds'] else 'no'} | "
-                         f"{b['normal_force_dip_N']:.2f} | "
-                         f"{b['normal_force_min_N']:.2f} |")
+                         f"{b.normal_force_before_N:.2f} | {shear} | "
+                         f"{torque} | {'yes' if b.within_thresholds else 'no'} | "
+                         f"{b.normal_force_dip_N:.2f} | "
+                         f"{b.normal_force_min_N:.2f} |")
     return "\n".join(lines) + "\n"

@@ -418,9 +418,9 @@ def plot_drill(runs: dict, path: Path, title: str, target_N: float, shear_N: flo
     time from the feed's start (s), the clamp force F_z with the drill's thrust, |F_x| and
     |F_y|, and |T_x| and |T_y| (noise-free, tool frame), one line per method (``runs``:
     method -> ``DrillRun``); the target and the thresholds dashed, the breakthrough window
-    shaded."""
+    shaded (the last method's window)."""
     fig, axes = plt.subplots(3, 1, figsize=(9, 8), sharex=True)
-    thrust_drawn = False
+    thrust_drawn, window = False, None
     for method, run in runs.items():
         record = drill_method(method)
         t, W, color = run.time_s, run.wrench, record.color
@@ -435,7 +435,8 @@ def plot_drill(runs: dict, path: Path, title: str, target_N: float, shear_N: flo
                          label=f"{method}: |F_{'xy'[k]}|")
             axes[2].plot(t[keep], np.abs(W[keep, 3 + k]), color=color, ls=style,
                          label=f"{method}: |T_{'xy'[k]}|")
-        window = run.summary.get("breakthrough", {}).get("window_s")
+        breakthrough = run.summary.breakthrough
+        window = breakthrough.window_s if breakthrough is not None else None
     for ax, level, label in zip(axes, (target_N, shear_N, torque_Nm),
                                 ("F_z, thrust (N)", "shear (N)", "torque (N m)")):
         ax.axhline(level, color="k", ls="--", lw=0.8)
@@ -447,3 +448,19 @@ def plot_drill(runs: dict, path: Path, title: str, target_N: float, shear_N: flo
     axes[0].set_ylim(bottom=min(0.0, axes[0].get_ylim()[0]))
     axes[-1].set_xlabel("time from the feed's start (s); shaded: the breakthrough")
     return _save(fig, path, title)
+
+
+def plot_drill_campaign(campaign, out: Path, target_N: float, clamp) -> list[Path]:
+    """``drill_<k>.png`` in ``out`` per location of ``campaign`` (a ``DrillCampaign``):
+    ``plot_drill`` of its runs, titled with the drill's size and feed, against ``target_N``
+    and the thresholds of ``clamp`` (the scenario's ``spatial_clamp``)."""
+    paths = []
+    for k, location in enumerate(campaign.locations):
+        x, y = location.location_m
+        figures = next(iter(location.runs.values())).summary.drill
+        paths.append(plot_drill(location.runs, out / f"drill_{k}.png",
+                                f"Clamp, then drill at ({1e3 * x:.0f}, {1e3 * y:.0f}) mm: "
+                                f"{figures.diameter_mm:g} mm drill, "
+                                f"{figures.feed_mm_per_rev:.3f} mm/rev",
+                                target_N, clamp.shear_threshold_N, clamp.torque_threshold_Nm))
+    return paths

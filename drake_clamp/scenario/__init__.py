@@ -15,7 +15,8 @@ The package, one module a job (import from here; the modules are its layout):
   ``SensorConfig``), whose mechanics (Euler-Bernoulli, the free length) is computed in
   ``drake_clamp.physics.beams``;
 * ``controller_sections``: the push, the safety stop, the heuristic and stiffness-based
-  interactions, the replays, the pose map and the admittance baseline;
+  interactions, the replays, the pose map, the admittance baseline, the spatial clamp
+  (``SpatialClampConfig``) and the drill (``DrillConfig``);
 * ``campaign_sections``: the demo, the control and chapter-4 comparisons, the trial
   variation, the Meshcat views;
 * ``robot_sections``: the real arm over Drake's Kinova LCM protocol (``RobotConfig``);
@@ -32,18 +33,20 @@ mutating.
 
 from drake_clamp.scenario.campaign_sections import (CompareConfig, ControlConfig, DemoConfig,
                                                     TrialVariationConfig, VisualizationConfig)
-from drake_clamp.scenario.controller_sections import (PRIOR_MEANS, START_POSES, STIFFNESS_FILTERS,
-                                                      STIFFNESS_STARTS, STIFFNESS_VARIANTS,
-                                                      STOPPING_STDS, AdmittanceConfig,
-                                                      DrillConfig, HeuristicConfig, InteractionConfig,
+from drake_clamp.scenario.controller_sections import (PRIOR_MEANS, SPATIAL_REGRESSORS, START_POSES,
+                                                      STIFFNESS_FILTERS, STIFFNESS_STARTS,
+                                                      STIFFNESS_VARIANTS, STOPPING_STDS,
+                                                      AdmittanceConfig, DrillConfig,
+                                                      HeuristicConfig, InteractionConfig,
                                                       PoseMapConfig, PushConfig, ReplayConfig,
-                                                      SafetyConfig, StiffnessConfig)
+                                                      SafetyConfig, SpatialClampConfig,
+                                                      StiffnessConfig)
 from drake_clamp.scenario.fields import (CHECK, LIST_SEPARATOR, PER_CHANNEL, PER_JOINT, Check,
                                          ConfigFileError, ScenarioError, check_yaml, choice,
                                          flag, format_value, integer, non_negative, positive,
                                          signed, text, validate, with_overrides)
 from drake_clamp.scenario.robot_sections import RobotConfig
 from drake_clamp.scenario.station_sections import (JOINT_SENSORS, ArmConfig, BeamConfig, PanelConfig,
-                                                   SensorConfig, StationConfig)
+                                                   SensorConfig, SpatialConfig, StationConfig)
 from drake_clamp.scenario.whole import Scenario, field_type, load_scenario, parse_value
 

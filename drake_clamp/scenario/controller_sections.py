@@ -18,6 +18,8 @@ STIFFNESS_STARTS = ("probes", "model")
 START_POSES = ("kinematic", "map")
 PRIOR_MEANS = ("zero", "kinematic", "loaded")  # pose_map.prior_mean
 STOPPING_STDS = ("latent", "predictive")  # pose_map.stopping_std
+SPATIAL_REGRESSORS = ("command", "measured")  # spatial_clamp.regressor
+SPATIAL_CHANNELS = 6  # the spatial wrench's channels: F_x, F_y, F_z, T_x, T_y, T_z
 
 
 @dataclass
@@ -395,6 +397,68 @@ class AdmittanceConfig:
 
 
 @dataclass
+class SpatialClampConfig:
+    """The stiffness-based clamp on the spatial station (``systems.spatial_stiffness``:
+    Algorithm 3 on six joints and the six-axis wrench; docs/spatial.md, "Clamping on the
+    spatial station").  Thresholds and target are issue 22's (10 N; |F_x|, |F_y| 7.5 N and
+    |T_x|, |T_y| 0.15 N m); timing is the planar ``stiffness`` section's.  The drill's clamp
+    is this section with the ``drill`` section's ``target_normal_force_N``.
+
+    ``probe_move_rad``: 0.0004 rad, the first round's probe: the largest whose settled wrench
+    stays within the thresholds at the three panel locations (seated, joint 1's probe pushes
+    the tool across the panel's stiff membrane, 13.8 N of F_y per mrad).  So small a probe
+    leaves the weak joints' columns in the sensor's noise, so the later rounds
+    (``probes_per_joint`` pairs in all) are sized by the first round's estimate
+    (``probe_amplitudes``): each joint's largest response ``probe_response_fraction`` of the
+    thresholds, at most ``probe_max_rad`` (the arm's 0.005 rad deadband, so that a probe
+    never has to be larger than a move).
+    ``min_measured_move_rad``: a move updates the filter only if some joint changed at least
+    this much.  ``max_joint_step_rad``: the largest joint change of one move; ``damping``:
+    the damped least squares' lambda as a fraction of K's largest singular value.
+    ``process_noise_per_N``, ``sensor_noise_std``: per channel [F_x, F_y, F_z, T_x, T_y,
+    T_z], the filter's random walk per newton of F_z change and the sensor's resolution.
+    ``max_steps``: increments and corrections after which a run ends as failed;
+    ``torque_z_cap_Nm``: the bound on the predicted T_z of a move under a deadband.
+    ``regressor``: ``"command"`` (dW regressed on the controller's own command) or
+    ``"measured"`` (on the joint sensors' change, as the thesis's Algorithm 3);
+    ``systems.spatial_stiffness``'s docstring says why the command is the default.
+    The joints' speed limits are the station's (``station.arm``).
+    """
+
+    target_normal_force_N: float = positive(10.0)
+    normal_force_increment_N: float = positive(1.0)
+    final_margin_N: float = positive(0.5)
+    shear_threshold_N: float = positive(7.5)
+    torque_threshold_Nm: float = positive(0.15)
+    settle_s: float = positive(1.2)
+    start_s: float = non_negative(0.3)
+    probe_move_rad: float = positive(0.0004)
+    probes_per_joint: int = integer(2, minimum=1)
+    probe_response_fraction: float = positive(0.5)
+    probe_max_rad: float = positive(0.005)
+    min_measured_move_rad: float = non_negative(0.0002)
+    max_joint_step_rad: float = positive(0.03)
+    damping: float = positive(1e-3)
+    process_noise_per_N: list[float] = non_negative(factory=lambda: [0.0] * SPATIAL_CHANNELS)
+    sensor_noise_std: list[float] = non_negative(factory=lambda: [0.0] * SPATIAL_CHANNELS)
+    max_steps: int = integer(100, minimum=1)
+    torque_z_cap_Nm: float = positive(5.0)
+    regressor: str = choice(SPATIAL_REGRESSORS, "command")
+
+    def check(self, scenario, prefix: str) -> None:
+        InteractionConfig.check(self, scenario, prefix)  # the target and thresholds below
+        # the safety limits, the start after the tare
+        for name in ("process_noise_per_N", "sensor_noise_std"):
+            if len(getattr(self, name)) != SPATIAL_CHANNELS:
+                raise ScenarioError(prefix + name, f"must list {SPATIAL_CHANNELS} values: "
+                                    "F_x, F_y, F_z, T_x, T_y, T_z")
+        if self.probe_max_rad < self.probe_move_rad:
+            raise ScenarioError(prefix + "probe_max_rad",
+                                f"{self.probe_max_rad} rad is below probe_move_rad "
+                                f"({self.probe_move_rad} rad)")
+
+
+@dataclass
 class DrillConfig:
     """Clamp, then drill, on the spatial station's panel (``drake-clamp drill``;
     ``experiments.drill_through``; docs/spatial.md, "Clamp, then drill").
@@ -406,7 +470,7 @@ class DrillConfig:
     ``overtravel_m`` past the exit, ``settle_s`` after the clamp finishes; the run ends
     ``after_exit_s`` after the last lip's exit.  0.5 mm/s at 6000 rpm is 0.005 mm/rev: a
     thrust of 10.0 N with a 2 mm drill, as much as a 10 N clamp holds.
-    The clamp: ``target_normal_force_N`` (the spatial clamp's thresholds: 7.5 N, 0.15 N m)
+    The clamp: the ``spatial_clamp`` section to ``target_normal_force_N`` (its thresholds: 7.5 N, 0.15 N m)
     at each location (``locations_x_m``, ``locations_y_m``, pairwise: x along the panel from
     its clamp, y across it).  ``admittance_gain_per_period``: the six-axis admittance's
     fraction of the error removed per 10 ms period (``systems.spatial_admittance``; 0.1 has

@@ -12,7 +12,8 @@ from drake_clamp.scenario.campaign_sections import (CompareConfig, ControlConfig
                                                     TrialVariationConfig, VisualizationConfig)
 from drake_clamp.scenario.controller_sections import (AdmittanceConfig, DrillConfig,
                                                       HeuristicConfig, PoseMapConfig, PushConfig, ReplayConfig,
-                                                      SafetyConfig, StiffnessConfig)
+                                                      SafetyConfig, SpatialClampConfig,
+                                                      StiffnessConfig)
 from drake_clamp.scenario.robot_sections import RobotConfig
 from drake_clamp.scenario.station_sections import StationConfig
 
@@ -35,6 +36,7 @@ class Scenario:
     admittance: AdmittanceConfig = field(default_factory=AdmittanceConfig)
     control: ControlConfig = field(default_factory=ControlConfig)
     robot: RobotConfig = field(default_factory=RobotConfig)
+    spatial_clamp: SpatialClampConfig = field(default_factory=SpatialClampConfig)
     drill: DrillConfig = field(default_factory=DrillConfig)
 
 

@@ -30,6 +30,16 @@ from drake_clamp.physics.cutting import DrillParameters, drill_wrench
 class Drill(LeafSystem):
     """The drill of the module docstring.
 
+    .. pydrake_system::
+
+        name: Drill
+        input_ports:
+        - feed_rate_m_per_s
+        output_ports:
+        - drill_wrench
+        - tool_spatial_force
+        - state
+
     Input ``feed_rate_m_per_s`` (1): the tool's axial velocity relative to the workpiece
     (m/s, + into it).  Outputs, with direct feedthrough of the feed rate (the chip thickness
     is the feed per revolution) and the depth from state:

@@ -29,7 +29,18 @@ JOINTS = 6
 
 
 class SpatialAdmittance(LeafSystem):
-    """Inputs ``base_command`` (6, rad: the command it adds to, e.g. the finished clamp's)
+    """The six-axis admittance of the module docstring.
+
+    .. pydrake_system::
+
+        name: SpatialAdmittance
+        input_ports:
+        - base_command
+        - wrench_measured
+        output_ports:
+        - joint_position_command
+
+    Inputs ``base_command`` (6, rad: the command it adds to, e.g. the finished clamp's)
     and ``wrench_measured`` (6: W, N and N m, T); output ``joint_position_command`` (6, rad)
     = base + offset.  Discrete state: the offset (6, rad), updated once per ``period_s``
     while engaged.  Parameters, set by ``engage``: engaged (0/1), the map A = K^-1

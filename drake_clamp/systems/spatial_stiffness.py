@@ -4,7 +4,7 @@ spatial station".
 
 The spatial station's wrench is [F_x, F_y, F_z, T_x, T_y, T_z] in the tool-contact frame.
 The controller holds |F_x|, |F_y| and |T_x|, |T_y| under their thresholds while it raises
-F_z to the target; T_z is free, so its row is dropped: K (5 x 6) maps a joint change
+F_z to the target; T_z is free, so its row is dropped from the move: K's controlled rows (5 x 6) map a joint change
 dtheta (rad) to the change of the controlled wrench dW = [F_x, F_y, F_z, T_x, T_y].
 
 * **Estimation.**  Probes: each joint moved by +d then -d, in ``probes_per_joint`` rounds
@@ -36,23 +36,33 @@ dtheta (rad) to the change of the controlled wrench dW = [F_x, F_y, F_z, T_x, T_
   (the sixth direction, which only turns T_z, is left alone).  The whole move is scaled
   down, if needed, so that no joint moves more than ``max_joint_step_rad``.
 * **Safety.**  F_z over ``safety.normal_N``, |F_x| or |F_y| over ``safety.shear_N``,
-  |T_x| or |T_y| over ``safety.torque_Nm`` at any command period after the start: failed.
+  |T_x| or |T_y| over ``safety.torque_Nm`` at any command period after the start: failed
+  (the step machine's safety stop).
 
-A standalone LeafSystem (the planar ``StepMachineController`` is sized for three joints
-and three wrench channels, and stays as it is).
+On the step machine (``systems.step_machine.StepMachineController``, as the planar
+controllers): its phases (``Phase``), failure codes (``Failure``; ``PROBES_DID_NOT_SPAN``
+is the spatial clamp's own), step kinds (``StepKind``: ``PROBE``, and each move an
+``INCREMENT`` where the wrench was within the thresholds, else a ``CORRECTION``), its gate
+(wait for ``start_s``, then for each move to travel and settle), its safety stop (the
+shared ``safety_violation`` on the six-axis wrench's ``bounded_channels``, the test the
+run's ``SafetyStop`` applies) and its move (``_start_move``).  What it does not share, and
+why: the ``record`` port and the separate ``StiffnessEstimator`` it feeds (a record is the
+planar interaction log's row, [F_z, F_x, T_y] and three joints, and the estimator is sized
+for a 3 x 3 K; the six-axis K is estimated inside this system, and the settled readings are
+kept in its own log, ``settled_points``); and ``start_from`` (the clamp starts from the
+station's seat).
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
-
 import numpy as np
 from pydrake.common.containers import namedview
-from pydrake.systems.framework import DiagramBuilder, LeafSystem
+from pydrake.systems.framework import DiagramBuilder
 
 from drake_clamp.learning.kalman import least_squares_estimate, matrix_kalman_update
-from drake_clamp.scenario import SafetyConfig
-from drake_clamp.systems.safety import bounded_channels, safety_violation
+from drake_clamp.learning.record import Failure, Phase, StepKind
+from drake_clamp.scenario import SPATIAL_REGRESSORS, SafetyConfig, SpatialClampConfig
+from drake_clamp.systems.step_machine import MACHINE_FIELDS, StepMachineController
 
 JOINTS = 6
 ROWS = (0, 1, 2, 3, 4, 5)  # the estimated channels: all of [F_x, F_y, F_z, T_x, T_y, T_z]
@@ -61,50 +71,9 @@ M = len(ROWS)
 FZ = 2  # F_z's row in the controlled wrench
 MAX_LOG = 400
 
-REGRESSORS = ("command", "measured")  # SpatialStiffnessConfig.regressor
-PHASES = ("waiting", "settling", "done", "failed")
-WAITING, SETTLING, DONE, FAILED = range(4)
-KINDS = ("none", "probe", "move")
-FAILURES = ("", "normal force over the safety limit", "shear over the safety limit",
-            "torque over the safety limit", "no convergence in max_steps",
-            "the probes did not span the joints")
-
-
-@dataclass(frozen=True)
-class SpatialStiffnessConfig:
-    """The spatial clamp's settings (module docstring).  Thresholds and target are issue 22's
-    (10 N; 7.5 N and 0.15 N m); timing is the planar ``stiffness`` section's; ``regressor``:
-    ``"command"`` or ``"measured"`` (module docstring, "Which joint change").
-    ``probe_move_rad``: 0.0004 rad, the first round's probe: the largest whose settled wrench
-    stays within the thresholds at the three panel locations (seated, joint 1's probe pushes
-    the tool across the panel's stiff membrane, 13.8 N of F_y per mrad).  So small a probe
-    leaves the weak joints' columns in the sensor's noise, so the later rounds
-    (``probes_per_joint`` pairs in all) are sized by the first round's estimate
-    (``probe_amplitudes``): each joint's largest response ``probe_response_fraction`` of the
-    thresholds, at most ``probe_max_rad`` (the arm's 0.005 rad deadband, so that a probe
-    never has to be larger than a move).
-    """
-
-    target_normal_force_N: float = 10.0
-    normal_force_increment_N: float = 1.0
-    final_margin_N: float = 0.5
-    shear_threshold_N: float = 7.5
-    torque_threshold_Nm: float = 0.15
-    settle_s: float = 1.2
-    start_s: float = 0.3
-    probe_move_rad: float = 0.0004
-    probes_per_joint: int = 2
-    probe_response_fraction: float = 0.5
-    probe_max_rad: float = 0.005
-    min_measured_move_rad: float = 0.0002
-    max_joint_step_rad: float = 0.03
-    damping: float = 1e-3
-    process_noise_per_N: tuple = (0.0,) * M
-    sensor_noise_std: tuple = (0.0,) * M
-    max_steps: int = 100
-    torque_z_cap_Nm: float = 5.0
-    regressor: str = "command"
-    velocity_limit_rad_per_s: tuple | None = None  # None: the station's, per joint
+REGRESSORS = SPATIAL_REGRESSORS  # the scenario's spatial_clamp.regressor
+_PROBE = int(StepKind.PROBE)
+_MOVES = (int(StepKind.INCREMENT), int(StepKind.CORRECTION))
 
 
 def spatial_moves(K: np.ndarray, dW: np.ndarray, scale: np.ndarray, damping: float,
@@ -180,35 +149,48 @@ def probe_amplitudes(dW: np.ndarray, dtheta: np.ndarray, first_rad: float, scale
     return np.clip(wanted, first_rad, largest_rad)
 
 
-class SpatialStiffnessController(LeafSystem):
-    """Inputs ``joint_position_measured`` (6, rad) and ``wrench_measured`` (6: [F_x, F_y,
-    F_z, T_x, T_y, T_z]); output ``joint_position_command`` (6, rad, from ``initial_position``).
+class SpatialStiffnessController(StepMachineController):
+    """The spatial clamp of the module docstring.
 
-    Discrete state: ``machine`` (``State``), the command (6), K (30, row-major 5 x 6), P
-    (900), R (5), the previous settled reading [W (6), theta (6)], the probe buffer
-    (12 per probe: dW (5), dtheta (6), unused) and the log of settled points
-    (``MAX_LOG`` x [t, kind, W (6)], ``settled_points``)."""
+    .. pydrake_system::
 
-    State = namedview("SpatialStiffnessState", (
-        "phase", "decide_at", "kind", "failure", "probes", "increments", "corrections",
-        "target", "updates", "have_previous", "logged"))
+        name: SpatialStiffnessController
+        input_ports:
+        - joint_position_measured
+        - wrench_measured
+        output_ports:
+        - joint_position_command
 
-    def __init__(self, config: SpatialStiffnessConfig, period_s: float, initial_position,
-                 min_move_rad: float = 0.0, safety: SafetyConfig = SafetyConfig()):
-        super().__init__()
-        self._safety = safety
+    ``joint_position_measured`` (6, rad); ``wrench_measured`` (6: [F_x, F_y, F_z, T_x, T_y,
+    T_z], N and N m, tool-contact frame); ``joint_position_command`` (6, rad, from
+    ``initial_position``).  ``config``: the scenario's ``spatial_clamp`` section;
+    ``velocity_limit_rad_per_s``: each joint's speed (rad/s, the station's; None: moves take
+    no time); ``min_move_rad``: the arm's deadband; ``safety``: the shared limits.
+
+    Discrete state: ``machine`` (``State``: the step machine's ``phase``, ``decide_at``,
+    ``failure``, ``kind``, then the counters), the command (6), K (36, row-major 6 x 6: all
+    six wrench rows, T_z's estimated but not controlled), its covariance P (1296, row-major
+    36 x 36), the residual variances R (6), the previous settled reading [W (6), theta (6)],
+    the probe buffer (12 per probe: dW (6), dtheta (6)), each joint's probe amplitude (6)
+    and the log of settled points (``MAX_LOG`` x [t, kind, W (6)], ``settled_points``)."""
+
+    State = namedview("SpatialStiffnessState", MACHINE_FIELDS + (
+        "probes", "increments", "corrections", "target", "updates", "have_previous", "logged"))
+
+    def __init__(self, config: SpatialClampConfig, period_s: float, initial_position,
+                 min_move_rad: float = 0.0, safety: SafetyConfig = SafetyConfig(),
+                 velocity_limit_rad_per_s=None):
         if config.regressor not in REGRESSORS:
             raise ValueError(f"regressor must be one of {REGRESSORS} (got {config.regressor!r})")
+        super().__init__(config, safety, period_s, initial_position, joints=JOINTS,
+                         wrench_size=6, record=False)
         self._min_move = float(min_move_rad)
         self._c = config
-        self._limits = np.asarray(config.velocity_limit_rad_per_s, dtype=float)
+        self._limits = (np.full(JOINTS, np.inf) if velocity_limit_rad_per_s is None
+                        else np.asarray(velocity_limit_rad_per_s, dtype=float))
         self._scale = np.array([config.shear_threshold_N] * 2 + [config.shear_threshold_N]
                                + [config.torque_threshold_Nm] * 2)
         self._probes = 2 * JOINTS * config.probes_per_joint
-        self._q_in = self.DeclareVectorInputPort("joint_position_measured", JOINTS)
-        self._w_in = self.DeclareVectorInputPort("wrench_measured", 6)
-        self._machine = self.DeclareDiscreteState(np.zeros(len(self.State.Zero()[:])))
-        self._command = self.DeclareDiscreteState(np.asarray(initial_position, dtype=float))
         self._K = self.DeclareDiscreteState(M * JOINTS)
         self._P = self.DeclareDiscreteState((M * JOINTS) ** 2)
         self._R = self.DeclareDiscreteState(M)
@@ -216,60 +198,40 @@ class SpatialStiffnessController(LeafSystem):
         self._buffer = self.DeclareDiscreteState(self._probes * (M + JOINTS))
         self._amplitudes = self.DeclareDiscreteState(np.full(JOINTS, config.probe_move_rad))
         self._log = self.DeclareDiscreteState(MAX_LOG * 8)
-        self.DeclarePeriodicDiscreteUpdateEvent(period_s, 0.0, self._update)
-        self.DeclareStateOutputPort("joint_position_command", self._command)
 
     # ---- reading ------------------------------------------------------------------------
-    def state(self, context):
-        return self.State(context.get_discrete_state(self._machine).get_value().copy())
-
-    def finished(self, context) -> bool:
-        return int(self.state(context).phase) in (DONE, FAILED)
-
     def stiffness(self, context) -> np.ndarray:
         """The estimate K (6 x 6; rows F_x, F_y, F_z in N/rad, T_x, T_y, T_z in N m/rad)."""
         return context.get_discrete_state(self._K).get_value().reshape(M, JOINTS).copy()
 
     def settled_points(self, context) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(t (n,), kind (n,): 1 probe, 2 after a move, W (n, 6)) at every settled reading."""
+        """(t (n,), kind (n,): the ``StepKind`` of the move before it, ``PROBE`` or a move's
+        ``INCREMENT`` or ``CORRECTION``, W (n, 6)) at every settled reading."""
         s = self.state(context)
         log = context.get_discrete_state(self._log).get_value().reshape(MAX_LOG, 8)[:int(s.logged)]
         return log[:, 0], log[:, 1].astype(int), log[:, 2:]
 
     def counters(self, context) -> dict:
         s = self.state(context)
-        return {"succeeded": int(s.phase) == DONE, "failure_reason": FAILURES[int(s.failure)],
+        return {**self._counters(s),
                 "iterations": int(s.increments + s.corrections), "increments": int(s.increments),
                 "corrections": int(s.corrections), "probes": int(s.probes),
                 "filter_updates": int(s.updates)}
 
     # ---- the step machine ---------------------------------------------------------------
-    def _update(self, context, discrete_state):
-        c = self._c
-        s = self.State(discrete_state.get_mutable_value(self._machine))
-        phase, t = int(s.phase), context.get_time()
-        if phase in (DONE, FAILED):
-            return
-        w = self._w_in.Eval(context)
-        if phase != WAITING:
-            failure = int(safety_violation(*bounded_channels(w), self._safety))  # FAILURES' codes
-            if failure:
-                s.phase, s.failure = FAILED, failure
-                return
-        if (phase == WAITING and t < c.start_s - 1e-9) or \
-                (phase == SETTLING and t < s.decide_at - 1e-9):
-            return
-        q = (self._q_in.Eval(context) if c.regressor == "measured"
-             else context.get_discrete_state(self._command).get_value().copy())
+    def _step(self, context, w, s, q_cmd, record, discrete_state) -> None:
+        """One decision at a settled point (the base's gate has let ``w`` through)."""
+        t = context.get_time()
+        q = self._q_in.Eval(context) if self._c.regressor == "measured" else q_cmd.copy()
         self._read(t, w, q, s, discrete_state)
-        if int(s.phase) == FAILED:
+        if int(s.phase) == Phase.FAILED:
             return
-        self._decide(t, w, s, discrete_state)
+        self._decide(t, w, s, q_cmd, discrete_state)
 
     def _read(self, t, w, q, s, discrete_state):
         """Logs the settled reading and learns from the change since the previous one."""
         log = discrete_state.get_mutable_value(self._log).reshape(MAX_LOG, 8)
-        if int(s.logged) < MAX_LOG and int(s.kind) != 0:
+        if int(s.logged) < MAX_LOG and int(s.kind) != StepKind.INITIAL:
             log[int(s.logged)] = np.r_[t, s.kind, w]
             s.logged += 1
         previous = discrete_state.get_mutable_value(self._previous)
@@ -283,26 +245,25 @@ class SpatialStiffnessController(LeafSystem):
         k = discrete_state.get_mutable_value(self._K)
         P = discrete_state.get_mutable_value(self._P).reshape(M * JOINTS, M * JOINTS)
         R = discrete_state.get_mutable_value(self._R)
-        if int(s.kind) == 1:  # a probe's reading: buffered until the last one
+        if int(s.kind) == _PROBE:  # a probe's reading: buffered until the last one
             buffer = discrete_state.get_mutable_value(self._buffer).reshape(self._probes, M + JOINTS)
             buffer[int(s.probes) - 1] = np.r_[dW, dtheta]
             if int(s.probes) == self._probes:
                 try:
                     K0, P0, R0 = least_squares_estimate(buffer[:, :M], buffer[:, M:], np.zeros(M))
                 except ValueError:
-                    s.phase, s.failure = FAILED, 5
+                    self._fail(s, Failure.PROBES_DID_NOT_SPAN)
                     return
                 k[:], P[:], R[:] = K0.ravel(), P0, R0
-        elif int(s.kind) == 2 and np.max(np.abs(dtheta)) >= self._c.min_measured_move_rad:
+        elif int(s.kind) in _MOVES and np.max(np.abs(dtheta)) >= self._c.min_measured_move_rad:
             rows = np.linalg.norm(k.reshape(M, JOINTS), axis=1)
             std = np.asarray(self._c.process_noise_per_N) * rows * abs(dW[FZ])
             noise = 2.0 * np.asarray(self._c.sensor_noise_std, dtype=float) ** 2
             k[:], P[:] = matrix_kalman_update(k, P, dW, dtheta, R + noise, np.repeat(std**2, JOINTS))
             s.updates += 1
 
-    def _decide(self, t, w, s, discrete_state):
+    def _decide(self, t, w, s, q_cmd, discrete_state):
         c = self._c
-        q_cmd = discrete_state.get_mutable_value(self._command)
         if s.probes < self._probes:
             p, per_round = int(s.probes), 2 * JOINTS
             amplitudes = discrete_state.get_mutable_value(self._amplitudes)
@@ -315,22 +276,24 @@ class SpatialStiffnessController(LeafSystem):
             joint = (p % per_round) // 2
             dq[joint] = amplitudes[joint] if p % 2 == 0 else -amplitudes[joint]
             s.probes += 1
-            kind = 1
+            kind = StepKind.PROBE
         else:
             within = max(abs(w[0]), abs(w[1])) < c.shear_threshold_N and \
                 max(abs(w[3]), abs(w[4])) < c.torque_threshold_Nm
             if within and w[2] >= c.target_normal_force_N:
-                s.phase = DONE
+                s.phase = Phase.DONE
                 return
             if s.increments + s.corrections >= c.max_steps:
-                s.phase, s.failure = FAILED, 4
+                self._fail(s, Failure.NO_CONVERGENCE)
                 return
             if within:
                 s.target = min(max(s.target, w[2]) + c.normal_force_increment_N,
                                c.target_normal_force_N + c.final_margin_N)
                 s.increments += 1
+                kind = StepKind.INCREMENT
             else:
                 s.corrections += 1
+                kind = StepKind.CORRECTION
             W = w[CONTROLLED]
             wanted = -W
             wanted[FZ] = s.target - W[FZ]
@@ -340,33 +303,29 @@ class SpatialStiffnessController(LeafSystem):
                                c.torque_z_cap_Nm)
             if not np.any(dq):
                 dq = np.zeros(JOINTS)
-            kind = 2
-        q_cmd += dq
-        s.decide_at = t + np.max(np.abs(dq) / self._limits) + c.settle_s
-        s.phase, s.kind = SETTLING, kind
+        self._start_move(s, q_cmd, t, dq, self._limits, kind)
 
     def stiffness_from(self, discrete_state) -> np.ndarray:
         return discrete_state.get_value(self._K).reshape(M, JOINTS)
 
 
 def add_spatial_stiffness_controller(builder: DiagramBuilder, station,
-                                     config: SpatialStiffnessConfig,
+                                     config: SpatialClampConfig,
                                      connect_command: bool = True,
                                      safety: SafetyConfig = SafetyConfig()
                                      ) -> SpatialStiffnessController:
     """Adds the controller named ``controller`` to ``builder`` and wires it to ``station`` (a
     ``SpatialStation`` on the position interface, already in the builder); it starts from
-    the station's seat and decides once per command period.  ``connect_command=False``
-    leaves its ``joint_position_command`` for the caller (a system in between); ``safety``:
-    the shared limits (the scenario's ``safety`` section)."""
+    the station's seat, moves at the station's joint speed limits and decides once per
+    command period.  ``config``: the scenario's ``spatial_clamp`` section;
+    ``connect_command=False`` leaves its ``joint_position_command`` for the caller (a system
+    in between); ``safety``: the shared limits (the scenario's ``safety`` section)."""
+    from drake_clamp.station.spatial_station import _per_joint
     arm = station.config.arm
-    if config.velocity_limit_rad_per_s is None:
-        from drake_clamp.station.spatial_station import _per_joint
-        config = replace(config, velocity_limit_rad_per_s=tuple(
-            _per_joint(arm.joint_velocity_limit_rad_per_s)))
     controller = builder.AddNamedSystem("controller", SpatialStiffnessController(
         config, arm.command_period_s, station.initial_joint_angles,
-        float(np.max(arm.min_joint_move_rad)), safety))
+        float(np.max(arm.min_joint_move_rad)), safety,
+        velocity_limit_rad_per_s=_per_joint(arm.joint_velocity_limit_rad_per_s)))
     diagram = station.diagram
     if connect_command:
         builder.Connect(controller.GetOutputPort("joint_position_command"),

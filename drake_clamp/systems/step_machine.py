@@ -14,7 +14,7 @@ import numpy as np
 from pydrake.systems.framework import DiagramBuilder, LeafSystem
 
 from drake_clamp.learning.record import NO_RECORD, Failure, Phase, StepKind  # noqa: F401
-from drake_clamp.systems.safety import safety_violation
+from drake_clamp.systems.safety import bounded_channels, safety_violation
 
 # The fields every controller's ``machine`` state starts with.
 MACHINE_FIELDS = ("phase", "decide_at", "failure", "kind")
@@ -33,27 +33,35 @@ class StepMachineController(LeafSystem):
     ``kind`` (StepKind of the move under way), then the subclass's own fields; zero but where
     ``machine_defaults`` says), the commanded angles (``initial_position``, rad) and the last
     record (none yet).  ``safety`` (``SafetyConfig``) is the safety stop, one set of limits
-    shared by every controller."""
+    shared by every controller.
+
+    ``joints`` and ``wrench_size`` size the inputs (the planar station's 3 and 3; the
+    spatial station's 6 joints and six-axis wrench [F_x, F_y, F_z, T_x, T_y, T_z], whose
+    safety stop reads ``bounded_channels``); ``record=False`` declares no ``record`` state
+    or port (the spatial clamp, whose settled points do not fit the planar record)."""
 
     State: type  # namedview of the machine group; its fields start with MACHINE_FIELDS
 
     def __init__(self, config, safety, period_s: float, initial_position,
-                 machine_defaults: dict | None = None):
+                 machine_defaults: dict | None = None, joints: int = 3, wrench_size: int = 3,
+                 record: bool = True):
         super().__init__()
         self._config = config
         self._safety = safety
         self._connection = None
-        self._q_in = self.DeclareVectorInputPort("joint_position_measured", 3)
-        self._wrench_in = self.DeclareVectorInputPort("wrench_measured", 3)
+        self._planar_wrench = wrench_size == 3
+        self._q_in = self.DeclareVectorInputPort("joint_position_measured", joints)
+        self._wrench_in = self.DeclareVectorInputPort("wrench_measured", wrench_size)
         machine = self.State.Zero()
         for name, value in (machine_defaults or {}).items():
             setattr(machine, name, value)
         self._machine = self.DeclareDiscreteState(np.asarray(machine[:], dtype=float))
         self._command = self.DeclareDiscreteState(np.asarray(initial_position, dtype=float))
-        self._record = self.DeclareDiscreteState(NO_RECORD)
+        self._record = self.DeclareDiscreteState(NO_RECORD) if record else None
         self.DeclarePeriodicDiscreteUpdateEvent(period_s, 0.0, self._update)
         self.DeclareStateOutputPort("joint_position_command", self._command)
-        self.DeclareStateOutputPort("record", self._record)
+        if record:
+            self.DeclareStateOutputPort("record", self._record)
 
     def start_from(self, position, at_s: float) -> None:
         """Before the run: at ``at_s`` (s, after the sensor's tare and before the config's
@@ -85,7 +93,8 @@ class StepMachineController(LeafSystem):
     def _update(self, context, discrete_state):
         s = self.State(discrete_state.get_mutable_value(self._machine))
         q_cmd = discrete_state.get_mutable_value(self._command)
-        record = discrete_state.get_mutable_value(self._record)
+        record = (discrete_state.get_mutable_value(self._record)
+                  if self._record is not None else None)
         if self._connection is not None and int(s.phase) == _WAITING and \
                 context.get_time() >= self._connection[1] - 1e-9:
             q_cmd[:] = self._connection[0]  # the move to the believed seat (idempotent)
@@ -95,7 +104,7 @@ class StepMachineController(LeafSystem):
 
     def _step(self, context, w, s, q_cmd, record, discrete_state) -> None:
         """One decision with the measured wrench ``w``; ``s``, ``q_cmd`` and ``record`` alias
-        the next state, to be changed in place."""
+        the next state, to be changed in place (``record`` None without a record port)."""
         raise NotImplementedError
 
     def _fail(self, s, failure: Failure) -> None:
@@ -113,7 +122,8 @@ class StepMachineController(LeafSystem):
         w = self._wrench_in.Eval(context)
         t = context.get_time()
         if phase != _WAITING:
-            failure = safety_violation(*w.tolist(), self._safety)
+            failure = safety_violation(*(w.tolist() if self._planar_wrench
+                                         else bounded_channels(w)), self._safety)
             if failure:
                 self._fail(s, failure)
                 return None
