@@ -86,7 +86,6 @@ def test_the_seated_compliance_predicts_the_simulated_wrench():
     left out of C, shows on T_z)."""
     wanted = np.array([1.0, -0.5, 3.0, 0.02, -0.02, 0.01])
     station_config = with_overrides(StationConfig(), SPATIAL)
-    held = {}
 
     def add(builder, station):
         context = station.plant.CreateDefaultContext()
@@ -98,14 +97,14 @@ def test_the_seated_compliance_predicts_the_simulated_wrench():
         source = builder.AddSystem(TrajectorySource(steps))
         builder.Connect(source.get_output_port(),
                         station.diagram.GetInputPort("joint_position_command"))
-        held["C"] = C
+        return C  # kept as trace.handles
 
     trace = run_station(station_config, add, 2.0)
     got = trace["wrench_true"][-1]
     tolerance = np.r_[np.full(3, 0.05 * np.linalg.norm(wanted[:3])), np.full(3, 0.01)]
     assert np.all(np.abs(got - wanted) < tolerance), (got, wanted)
     # the workpiece's share: the arm alone would be several times stiffer along z_T
-    assert held["C"][2, 2] > 2 * (arm6.jacobian(np.asarray(trace.station.initial_joint_angles))
+    assert trace.handles[2, 2] > 2 * (arm6.jacobian(np.asarray(trace.station.initial_joint_angles))
                                   @ np.diag(1 / trace.station.joint_stiffness_Nm_per_rad)
                                   @ arm6.jacobian(np.asarray(trace.station.initial_joint_angles)).T)[2, 2]
 
