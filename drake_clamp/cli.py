@@ -240,7 +240,7 @@ def run(args, scenario) -> tuple[object, int]:
     elif command == "drill":
         from drake_clamp.commands.drill import drill
         summary = drill(scenario, Path(args.out), meshcat)
-        status = 0 if summary["succeeded"] else 1
+        status = 0 if summary.succeeded else 1
     elif command == "learn":
         from drake_clamp.commands.learn import learn
         summary = learn(scenario, Path(args.out), args.algorithm, meshcat,
