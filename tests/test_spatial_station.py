@@ -9,8 +9,8 @@ from pydrake.systems.analysis import Simulator
 
 from drake_clamp.scenario import load_scenario, with_overrides
 from drake_clamp.station import arm6
-from drake_clamp.station.spatial_station import (MakeSpatialStation, condense_panel,
-                                                 panel_compliance, seat_pose,
+from drake_clamp.station.panel import condense_panel, panel_compliance
+from drake_clamp.station.spatial_station import (MakeSpatialStation, seat_pose,
                                                  spatial_joint_stiffness)
 
 

@@ -46,8 +46,7 @@ from drake_clamp.experiments.results import Result
 from drake_clamp.experiments.runner import Trace, run_station
 from drake_clamp.scenario import PushConfig, Scenario, StationConfig
 from drake_clamp.station.devices import ArmInterface, StationSensors
-from drake_clamp.station.spatial_station import MakeSpatialBarePlant
-from drake_clamp.station.station import MakeBarePlant
+from drake_clamp.station.kinds import PLANAR, SPATIAL, station_kind
 from drake_clamp.systems.force_push import NormalForcePush, add_force_push
 
 # The Python LeafSystems of the closed loop and their periodic update methods.
@@ -157,8 +156,9 @@ def run_closed_loop(config: StationConfig, duration_s: float, start_s: float,
 def run_bare_plant(config: StationConfig, push: PushConfig) -> float:
     """Simulates the bare plant through the scripted push's joint motion (the command fed
     straight to the servos' set-point, position and velocity); returns the wall time (s).
-    The spatial station's (``config.kind``) is ``MakeSpatialBarePlant``."""
-    bare = (MakeSpatialBarePlant if config.kind == "spatial" else MakeBarePlant)(config)
+    The bare plant of the station's kind (``station_kind(config).make_bare_plant``:
+    ``MakeBarePlant`` or ``MakeSpatialBarePlant``)."""
+    bare = station_kind(config).make_bare_plant(config)
     builder = DiagramBuilder()
     builder.AddNamedSystem("bare_plant", bare.diagram)
     source = builder.AddNamedSystem("push_command", TrajectorySource(
@@ -206,7 +206,11 @@ class _Kind:
     config: StationConfig
     push: PushConfig
     gain_m_per_N: float
-    normal_axis: int  # F_z's index in its wrench
+
+    @property
+    def normal_axis(self) -> int:
+        """F_z's index in its wrench."""
+        return station_kind(self.config).normal_axis
 
 
 def _median_figures(kind: _Kind, duration_s: float, start_s: float, bare_walls, station_runs,
@@ -218,7 +222,8 @@ def _median_figures(kind: _Kind, duration_s: float, start_s: float, bare_walls, 
     loop_rtf = statistics.median(t.realtime_factor for t in loop_runs)
     final = loop_runs[-1]
     if not np.all(np.isfinite(final["wrench_true"])):
-        raise RuntimeError(f"the closed-loop benchmark run diverged ({kind.config.kind})")
+        raise RuntimeError(f"the closed-loop benchmark run diverged "
+                           f"({station_kind(kind.config).name})")
     # One more closed-loop run with the Python systems' updates timed (not one of the
     # runs above, so that the timing's own small cost stays out of the real-time factors).
     with timed_updates(TIMED_CALLBACKS) as python_s:
@@ -242,13 +247,13 @@ def benchmark(scenario: Scenario, duration_s: float = 10.0, repeats: int = 3) ->
     each (the push starts at ``push.start_s``) and the cost breakdown (see the module), of
     the planar station and, run by run beside it, of the spatial one (``scenario.station``
     with ``kind`` planar, then spatial: its ``spatial`` section chooses the workpiece)."""
-    planar_config = replace(scenario.station, kind="planar")
+    planar_config = replace(scenario.station, kind=PLANAR.name)
     push = PushConfig(start_s=scenario.push.start_s, duration_s=duration_s * 0.6,
                       hold_s=duration_s * 0.4 - scenario.push.start_s)
-    kinds = (_Kind(planar_config, push, PLANAR_FORCE_PUSH_GAIN_M_PER_N, 0),
-             _Kind(replace(scenario.station, kind="spatial"),
+    kinds = (_Kind(planar_config, push, PLANAR_FORCE_PUSH_GAIN_M_PER_N),
+             _Kind(replace(scenario.station, kind=SPATIAL.name),
                    replace(push, distance_m=SPATIAL_PUSH_DISTANCE_M),
-                   SPATIAL_FORCE_PUSH_GAIN_M_PER_N, 2))
+                   SPATIAL_FORCE_PUSH_GAIN_M_PER_N))
     start_s = scenario.push.start_s
     runs = [([], [], []) for _ in kinds]
     # Each run right after its counterpart on the other station, under the same load.
@@ -274,7 +279,7 @@ def benchmark(scenario: Scenario, duration_s: float = 10.0, repeats: int = 3) ->
         spatial=SpatialBench(
             **spatial,
             workpiece=kinds[1].config.spatial.workpiece,
-            joints=6,
+            joints=SPATIAL.joints,
             time_step_s=kinds[1].config.spatial.time_step_s,
             push_distance_m=SPATIAL_PUSH_DISTANCE_M,
             force_push_gain_m_per_N=SPATIAL_FORCE_PUSH_GAIN_M_PER_N),

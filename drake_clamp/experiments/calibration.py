@@ -19,8 +19,14 @@ from pydrake.systems.analysis import Simulator
 
 from drake_clamp.experiments.results import Result
 from drake_clamp.scenario import StationConfig, with_overrides
+from drake_clamp.station import arm6
 from drake_clamp.station.arm import TOOL_FRAME
+from drake_clamp.station.beam3d import analytic_tip_stiffness
+from drake_clamp.station.kinds import PLANAR, SPATIAL, station_kind
+from drake_clamp.station.spatial_station import (MakeSpatialStation, seat_pose,
+                                                 spatial_joint_stiffness)
 from drake_clamp.station.station import MakeClampStation
+from drake_clamp.station.workpieces import workpiece_kind
 
 # Thesis section 3.1.1, at the initial pose with the guide at 415 mm.
 TARGETS_N_PER_MM = {"robot_normal_N_per_mm": 5.17, "robot_shear_N_per_mm": 6.30,
@@ -205,9 +211,6 @@ TOOL_PROBE_TORQUE_NM = 0.05
 
 def tool_stiffness_probe(config: StationConfig) -> np.ndarray:
     """The spatial station's tool stiffness (6x6) by six probes, tool free."""
-    from drake_clamp.station import arm6
-    from drake_clamp.station.spatial_station import MakeSpatialStation
-
     station = MakeSpatialStation(config, attach_tool=False)
     frame = station.plant.GetFrameByName(arm6.TOOL_FRAME)
     loads = np.diag([TOOL_PROBE_FORCE_N] * 3 + [TOOL_PROBE_TORQUE_NM] * 3)
@@ -221,8 +224,6 @@ def workpiece_probe(config: StationConfig, force_N: float = 0.5,
     """The displacement of the spatial station's workpiece contact frame (tool free) under a
     normal force (into it, +z of the contact frame) and, if given, a torque about the
     contact frame's x (the beam's axis at the guide: x_T is world -z), in one run: 6 x n."""
-    from drake_clamp.station.spatial_station import MakeSpatialStation
-
     station = MakeSpatialStation(config, attach_tool=False)
     loads = [[0, 0, force_N, 0, 0, 0]]
     if torque_Nm:
@@ -231,33 +232,20 @@ def workpiece_probe(config: StationConfig, force_N: float = 0.5,
 
 
 def measure_spatial_stiffness(config: StationConfig) -> SpatialCalibration:
-    """The spatial station's calibration (``SpatialCalibration``)."""
-    from drake_clamp.station import arm6
-    from drake_clamp.station.beam3d import analytic_tip_stiffness
-    from drake_clamp.station.spatial_station import seat_pose, spatial_joint_stiffness
-
+    """The spatial station's calibration (``SpatialCalibration``): the workpiece probed
+    where its kind says (``workpieces.WorkpieceKind.calibration_points``), the 3-D beam's
+    torsion on the beam whatever the workpiece."""
     q0, _ = seat_pose(config)
     K_theory = arm6.cartesian_stiffness(arm6.jacobian(q0), spatial_joint_stiffness(config))
     K_tool = tool_stiffness_probe(config)
     spatial = config.spatial
-    if spatial.workpiece == "panel":
-        from drake_clamp.physics.plate_reference import point_compliance_m_per_N
-
-        p = spatial.panel
-        locations = [[x, y] for x, y in zip(spatial.calibration_x_m, spatial.calibration_y_m)]
-        measured = []
-        for x, y in locations:
-            c = with_overrides(config, {"spatial.location_x_m": x, "spatial.location_y_m": y})
-            d = workpiece_probe(c, 0.5)
-            measured.append(0.5 / d[2, 0] * 1e-3)
-        theory = (1.0 / point_compliance_m_per_N(p.length_m, p.width_m, p.thickness_m,
-                                                 p.youngs_modulus_Pa, p.poissons_ratio,
-                                                 locations, "cantilever", 64) * 1e-3).tolist()
-    else:
-        locations = [config.tool_location_m]
-        d = workpiece_probe(config, 0.5)
-        measured = [0.5 / d[2, 0] * 1e-3]
-        theory = [analytic_tip_stiffness(config.beam, config.tool_location_m).thin_N_per_m * 1e-3]
+    workpiece = workpiece_kind(config)
+    locations, probed = workpiece.calibration_points(config)
+    measured = []
+    for c in probed:
+        d = workpiece_probe(c, 0.5)
+        measured.append(0.5 / d[2, 0] * 1e-3)
+    theory = workpiece.normal_stiffness_theory_N_per_mm(config, locations)
     beam_config = with_overrides(config, {"spatial.workpiece": "beam"})
     torque = 0.05
     d = workpiece_probe(beam_config, 0.5, torque)
@@ -272,3 +260,13 @@ def measure_spatial_stiffness(config: StationConfig) -> SpatialCalibration:
         torsion_analytic_Nm_per_rad=float(analytic_tip_stiffness(
             config.beam, config.tool_location_m).torsion_Nm_per_rad),
         beam_location_m=config.tool_location_m)
+
+
+# The calibration of each station kind (``station.kinds``).
+CALIBRATIONS = {PLANAR: measure_stiffness, SPATIAL: measure_spatial_stiffness}
+
+
+def calibrate(config: StationConfig) -> Calibration | SpatialCalibration:
+    """``drake-clamp calibrate``: the calibration of the station's kind (``station_kind``):
+    ``measure_stiffness`` (planar) or ``measure_spatial_stiffness`` (spatial)."""
+    return CALIBRATIONS[station_kind(config)](config)

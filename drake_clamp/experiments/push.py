@@ -23,10 +23,9 @@ from drake_clamp.scenario import PushConfig, StationConfig
 def push_command(station, push: PushConfig, start_s: float) -> PiecewisePolynomial:
     """Joint command trajectory (rad) of the scripted push."""
     q0 = station.initial_joint_angles
-    # Along the tool: the planar station's [normal, shear, pitch]; the spatial station's
-    # [v_x, v_y, v_z, w_x, w_y, w_z] of the tool-contact frame (z_T the tool's axis).
-    along = [push.distance_m, 0.0, 0.0] if len(q0) == 3 else [0.0, 0.0, push.distance_m, 0, 0, 0]
-    dq = np.linalg.solve(station.kinematics.jacobian(q0), along)
+    # Along the tool (``along_tool``): the planar station's [normal, shear, pitch]; the
+    # spatial station's [v_x, v_y, v_z, w_x, w_y, w_z] of the tool-contact frame.
+    dq = np.linalg.solve(station.kinematics.jacobian(q0), station.along_tool(push.distance_m))
     end = start_s + push.duration_s
     times = [0.0, start_s, end, end + push.hold_s + 1.0]
     knots = np.column_stack([q0, q0, q0 + dq, q0 + dq])
@@ -81,7 +80,9 @@ class SpatialPushSummary(Result):
 
 
 def push_summary(trace: Trace, push: PushConfig):
-    """Figures of a push run: final and peak wrench (noise-free), deflection, speed."""
+    """Figures of a push run: final and peak wrench (noise-free), deflection, speed: a
+    ``PushSummary`` for the planar station's three wrench channels, a
+    ``SpatialPushSummary`` for the spatial station's six."""
     true = trace["wrench_true"]
     if true.shape[1] == 6:
         peak = np.max(np.abs(true), axis=0)

@@ -10,7 +10,7 @@ first command-period sample after the sensor's tare with the measured wrench ove
 ends the simulation there, and ``Trace.safety_stop`` says so.
 
 ``make_station`` builds something else with the station's ports in its place, such as the
-twin that talks to a real arm (``station.lcm_interface.MakeClampStationInterface``): the
+twin that talks to a real arm (``station.kinova.MakeClampStationInterface``): the
 run logs the ``LOGGED_PORTS`` it has (the others NaN, and no plant state), runs at its
 ``realtime_rate`` (the wall clock's pace: 1) and calls its ``finish(context, failed)``
 however the run ends (the interface commands zero velocity there, Ctrl-C included).
@@ -29,7 +29,8 @@ from pydrake.systems.framework import Context, Diagram, DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput, Multiplexer
 
 from drake_clamp.scenario import SafetyConfig, StationConfig, VisualizationConfig
-from drake_clamp.station.station import READOUT_PORTS, ClampStation, MakeClampStation
+from drake_clamp.station.base import READOUT_PORTS, StationBase
+from drake_clamp.station.kinds import station_kind
 from drake_clamp.station.variation import TrialDraw
 from drake_clamp.systems.safety import SafetyStop
 
@@ -60,7 +61,7 @@ class Trace:
     time_s: np.ndarray
     signals: dict[str, np.ndarray]
     wall_s: float
-    station: ClampStation
+    station: StationBase
     context: Context
     diagram: Diagram
     plant_state: np.ndarray | None
@@ -90,13 +91,13 @@ class Trace:
         return float(self.time_s[-1] / self.wall_s) if self.wall_s > 0 else float("inf")
 
 
-def run_station(config: StationConfig, add_commander: Callable[[DiagramBuilder, ClampStation], Any],
+def run_station(config: StationConfig, add_commander: Callable[[DiagramBuilder, StationBase], Any],
                 duration_s: float, meshcat: Meshcat | None = None, seed: int | None = None,
                 check_period_s: float = 0.5, interface: str = "position",
                 recording_fps: float | None = None,
                 stop: Callable[[Context, Any], bool] | None = None,
                 trial: TrialDraw | None = None, safety: SafetyConfig | None = None,
-                make_station: Callable[..., ClampStation] | None = None,
+                make_station: Callable[..., StationBase] | None = None,
                 record_positions: bool = False) -> Trace:
     """Builds station + commander, simulates ``duration_s`` (s) and returns the trace.
 
@@ -110,15 +111,12 @@ def run_station(config: StationConfig, add_commander: Callable[[DiagramBuilder, 
     variation (default nominal); ``safety``: the shared safety stop's limits (None: no stop,
     for the scripted, uncontrolled runs: calibration, the push, the benchmark);
     ``make_station(config, meshcat=, interface=, trial=)``: the station's factory (default
-    ``MakeClampStation``; see the module's docstring); ``record_positions``: also log the
+    the one of ``config.kind``, ``station.kinds.station_kind``; see the module's docstring); ``record_positions``: also log the
     plant's state every period (``Trace.plant_state``), for the read-outs ``tool_pose`` and
     ``beam_deflection`` (off: the trace holds none)."""
     builder = DiagramBuilder()
-    if make_station is None and config.kind == "spatial":
-        from drake_clamp.station.spatial_station import MakeSpatialStation
-        make_station = MakeSpatialStation
-    station = (make_station or MakeClampStation)(config, meshcat=meshcat, interface=interface,
-                                                 trial=trial)
+    make_station = make_station or station_kind(config).make_station
+    station = make_station(config, meshcat=meshcat, interface=interface, trial=trial)
     builder.AddNamedSystem("station", station.diagram)
     handles = add_commander(builder, station)
     period = config.arm.command_period_s

@@ -19,7 +19,7 @@ import math
 import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.geometry import Cylinder, Meshcat, Rgba
-from pydrake.math import RigidTransform, RotationMatrix
+from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
 from pydrake.multibody.math import SpatialForce
 from pydrake.systems.framework import LeafSystem
 
@@ -417,6 +417,33 @@ class StationObserver(LeafSystem):
 
     def _calc_deflection(self, context, output):
         output.SetFromVector(self._pose(context, self._guide) - self._rest)
+
+
+class SpatialObserver(LeafSystem):
+    """``tool_pose`` [x, y, z, roll, pitch, yaw] of the tool-contact frame and
+    ``beam_deflection`` [d; rotation vector] of the workpiece's contact frame from its rest
+    pose, in that rest frame; evaluated only on demand."""
+
+    def __init__(self, tool_body_index, X_BT, contact_body_index, X_BC, X_WC_rest):
+        super().__init__()
+        self._tool = (int(tool_body_index), X_BT)
+        self._contact = (int(contact_body_index), X_BC)
+        self._rest_inv = X_WC_rest.inverse()
+        self._poses = self.DeclareAbstractInputPort(
+            "body_poses", AbstractValue.Make([RigidTransform()]))
+        self.DeclareVectorOutputPort("tool_pose", 6, self._calc_tool)
+        self.DeclareVectorOutputPort("beam_deflection", 6, self._calc_deflection)
+
+    def _calc_tool(self, context, output):
+        index, X_BT = self._tool
+        X = self._poses.Eval(context)[index] @ X_BT
+        output.SetFromVector(np.r_[X.translation(), RollPitchYaw(X.rotation()).vector()])
+
+    def _calc_deflection(self, context, output):
+        index, X_BC = self._contact
+        X = self._rest_inv @ self._poses.Eval(context)[index] @ X_BC
+        aa = X.rotation().ToAngleAxis()
+        output.SetFromVector(np.r_[X.translation(), aa.angle() * aa.axis()])
 
 
 class WrenchArrow(LeafSystem):

@@ -38,7 +38,8 @@ from pydrake.geometry import Box
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import (FixedOffsetFrame, LinearBushingRollPitchYaw, ModelInstanceIndex,
-                                    RigidBody, RpyFloatingJoint, SpatialInertia, UnitInertia)
+                                    PdControllerGains, PrismaticJoint, RevoluteJoint, RigidBody,
+                                    RpyFloatingJoint, SpatialInertia, UnitInertia)
 
 from drake_clamp.scenario import PanelConfig
 from drake_clamp.physics.plates import flexural_rigidity_Nm, lattice_springs
@@ -159,3 +160,110 @@ def point_stiffness_N_per_m(config: PanelConfig, locations_m) -> np.ndarray:
         body, p_BQ = panel.locate(x, y)
         out.append(1.0 / point_compliance(plant, context, body.body_frame(), p_BQ, K)[5, 5])
     return np.array(out)
+
+
+# --- the condensed panel (the spatial station's) -------------------------------------
+
+def panel_compliance(config, x_m: float, y_m: float) -> np.ndarray:
+    """The lattice panel's 6x6 compliance at the work location (x, y) on its mid-surface,
+    [rotation; translation] per [torque; force], in the panel's frame P (``panel.py``'s
+    linear statics)."""
+    plant = MultibodyPlant(0.0)
+    panel = add_panel(plant, config)
+    plant.Finalize()
+    context = plant.CreateDefaultContext()
+    body, p_BQ = panel.locate(x_m, y_m)
+    return point_compliance(plant, context, body.body_frame(), p_BQ,
+                            generalized_stiffness(plant, context))
+
+
+@dataclass(frozen=True)
+class CondensedPanel:
+    """The chain that stands for the panel at one work location (in P, at the location's
+    mid-surface point Q): prismatic x and y and a revolute about z at Q (the membrane,
+    their compliances the lattice's diagonal), two revolutes about the in-plane
+    eigen-axes ``axes`` of the slope compliance through a pivot at Q - ``pivot_offset_m``,
+    and a prismatic along the normal: stiffnesses ``stiffness`` (N/m, N m/rad, in that
+    order).  Its compliance (``compliance``) equals the lattice's in the bending block
+    (slopes and normal deflection, their couplings included) exactly."""
+
+    stiffness: np.ndarray  # 6: ux, uy, rz, r_e1, r_e2, w
+    axes: np.ndarray  # 2 x 3, e1 and e2 (rows), in P
+    pivot_offset_m: np.ndarray  # r = Q - pivot, in P (in-plane)
+
+    def columns(self) -> np.ndarray:
+        """6 x 6: each joint's unit motion of Q, [rotation; translation] in P (columns)."""
+        cols = np.zeros((6, 6))
+        cols[3, 0] = cols[4, 1] = cols[2, 2] = cols[5, 5] = 1.0
+        for i, e in enumerate(self.axes):
+            cols[:3, 3 + i] = e
+            cols[3:, 3 + i] = np.cross(e, self.pivot_offset_m)
+        return cols
+
+    def compliance(self) -> np.ndarray:
+        cols = self.columns()
+        return cols @ np.diag(1.0 / self.stiffness) @ cols.T
+
+
+def condense_panel(C: np.ndarray) -> CondensedPanel:
+    """The chain (``CondensedPanel``) for the compliance ``C`` (``panel_compliance``)."""
+    C_rr = C[:2, :2]
+    c, V = np.linalg.eigh(C_rr)
+    axes = np.array([[V[0, i], V[1, i], 0.0] for i in range(2)])
+    coupling = C[:2, 5]
+    g = np.array([axes[i, :2] @ coupling / c[i] for i in range(2)])
+    # (e_i x r)_z = e_x r_y - e_y r_x = g_i
+    A = np.array([[-axes[i, 1], axes[i, 0]] for i in range(2)])
+    r = np.linalg.solve(A, g)
+    normal = C[5, 5] - float(np.sum(c * g ** 2))
+    if normal <= 0:
+        raise ValueError(f"panel compliance not condensable (normal remainder {normal})")
+    stiffness = np.array([1 / C[3, 3], 1 / C[4, 4], 1 / C[2, 2], 1 / c[0], 1 / c[1], 1 / normal])
+    return CondensedPanel(stiffness, axes, np.array([r[0], r[1], 0.0]))
+
+
+def add_condensed_panel(plant: MultibodyPlant, config, x_m: float, y_m: float,
+                        X_WP: RigidTransform, mass_fraction: float):
+    """Adds the condensed panel (before Finalize) and returns (model instance, contact body,
+    X_BQ the mid-surface point Q in the contact body (its origin), the chain).  The joints'
+    PD gains are the chain's stiffnesses, damping ``damping_time_constant_s`` times them;
+    their desired state is 0 (connect it).  The whole panel is drawn fixed (illustration)."""
+    chain = condense_panel(panel_compliance(config, x_m, y_m))
+    instance = plant.AddModelInstance("panel")
+    t = config.thickness_m
+    mass = config.density_kg_per_m3 * config.length_m * config.width_m * t * mass_fraction
+    X_WQ = X_WP @ RigidTransform([x_m, y_m, 0.0])
+    world = plant.world_frame()
+    parent = plant.AddFrame(FixedOffsetFrame("panel_location", world, X_WQ))
+    pivot = RigidTransform(-chain.pivot_offset_m)  # the pivot in a body at Q (P's axes)
+    light = 1e-3 * mass
+    specs = [("panel_ux", "prismatic", [1, 0, 0], None), ("panel_uy", "prismatic", [0, 1, 0], None),
+             ("panel_rz", "revolute", [0, 0, 1], None),
+             ("panel_r1", "revolute", chain.axes[0], pivot),
+             ("panel_r2", "revolute", chain.axes[1], pivot),
+             ("panel_w", "prismatic", [0, 0, 1], None)]
+    body = None
+    for k, (name, kind, axis, offset) in enumerate(specs):
+        m = mass if k == len(specs) - 1 else light
+        body = plant.AddRigidBody(f"{name}_body", instance,
+                                  SpatialInertia(m, [0, 0, 0], UnitInertia.SolidBox(
+                                      config.length_m, config.width_m, t)))
+        if offset is None:
+            frame_parent, frame_child = parent, body.body_frame()
+        else:
+            frame_parent = plant.AddFrame(FixedOffsetFrame(f"{name}_pivot_P", parent, offset))
+            frame_child = plant.AddFrame(FixedOffsetFrame(f"{name}_pivot_C", body.body_frame(), offset))
+        Joint = PrismaticJoint if kind == "prismatic" else RevoluteJoint
+        joint = plant.AddJoint(Joint(name, frame_parent, frame_child, np.asarray(axis, float)))
+        actuator = plant.AddJointActuator(name, joint, np.inf)
+        gain = float(chain.stiffness[k])
+        actuator.set_controller_gains(PdControllerGains(
+            p=gain, d=config.damping_time_constant_s * gain))
+        parent = body.body_frame()
+    if plant.geometry_source_is_registered():
+        plant.RegisterVisualGeometry(
+            plant.world_body(), X_WP @ RigidTransform([config.length_m / 2, 0, 0]),
+            Box(config.length_m, config.width_m, t), "panel_visual", PANEL_COLOR)
+        plant.RegisterVisualGeometry(body, RigidTransform([0, 0, t / 2]), Box(0.02, 0.02, 0.002),
+                                     "panel_contact_visual", np.array([0.9, 0.5, 0.1, 1.0]))
+    return instance, body, chain

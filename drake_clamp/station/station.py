@@ -38,25 +38,26 @@ tool and a light beam link diverges.  The tool and guide are in fact bolted-firm
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import ClassVar
 
 import numpy as np
-from pydrake.common import RandomDistribution, RandomGenerator
-from pydrake.geometry import Meshcat, MeshcatVisualizer, MeshcatVisualizerParams, Role
-from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlant, MultibodyPlantConfig
+from pydrake.geometry import Meshcat
+from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import ModelInstanceIndex, PdControllerGains
 from pydrake.systems.controllers import InverseDynamics
-from pydrake.systems.framework import Context, Diagram, DiagramBuilder
-from pydrake.systems.primitives import (Adder, ConstantVectorSource, MatrixGain, RandomSource,
-                                        Saturation)
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import Adder, ConstantVectorSource, MatrixGain, Saturation
 
 from drake_clamp.scenario import ScenarioError, StationConfig
 from drake_clamp.station.arm import (ARM_JOINTS, SENSOR_JOINT, TOOL_FRAME, ArmKinematics,
                                      add_arm, joint_stiffness_for_tool_stiffness,
                                      tool_pose_from_transform)
 from drake_clamp.station.beam import Beam, add_beam, guide_rest_pose, tool_frame_stiffness
+from drake_clamp.station.base import (BarePlant, DeviceFigures, StationBase,
+                                      StationPhysics, add_devices, add_plant, add_visualizer,
+                                      export_ports, make_bare_plant)
+from drake_clamp.station.devices import StationObserver, WrenchArrow
 from drake_clamp.station.variation import TrialDraw, nominal_draw
-from drake_clamp.station.devices import (ArmInterface, StationObserver, StationSensors, WrenchArrow,
-                                         calibration_error_matrix)
 
 
 def initial_joint_angles(kinematics: ArmKinematics, config: StationConfig,
@@ -131,9 +132,6 @@ def arm_joint_stiffness(kinematics: ArmKinematics, config: StationConfig) -> np.
         raise ScenarioError("station.arm.tool_stiffness_shear_N_per_mm", str(error)) from None
 
 
-# The station's kinematic read-outs for evaluation (StationObserver's outputs).
-READOUT_PORTS = ("tool_pose", "beam_deflection")
-
 CAMERA_FOV_DEG = 75.0  # Meshcat's default perspective camera, vertical field of view
 CAMERA_DIRECTION = np.array([0.5, -0.85, 0.15])  # from the scene towards the camera (world)
 ARM_REACH_M = 0.26  # the arm's links reach about this far behind its base (world -x)
@@ -153,42 +151,20 @@ def frame_camera(meshcat: Meshcat, config: StationConfig, fill: float = 0.7) -> 
 
 
 @dataclass
-class ClampStation:
-    """The built station: its Diagram and the handles needed to set it up and read it."""
+class ClampStation(StationBase):
+    """The built planar station (``StationBase``: its Diagram and handles) and its
+    ``beam``: three joints, wrench [F_z, F_x, T_y]."""
 
-    diagram: Diagram
-    plant: MultibodyPlant
-    config: StationConfig
-    kinematics: ArmKinematics
-    beam: Beam
-    initial_joint_angles: np.ndarray
-    joint_stiffness_Nm_per_rad: np.ndarray
-    interface: str
+    JOINTS: ClassVar[int] = 3
+    WRENCH_CHANNELS: ClassVar[int] = 3
+    NORMAL_AXIS: ClassVar[int] = 0
 
-    def set_initial_state(self, root_context: Context, seed: int | None = None) -> None:
-        """Every subsystem at its construction default (arm at the initial pose, servo and
-        command delay holding it, beam unloaded, sensor zeroed) and the sensor noise seeded
-        (``seed``, default the scenario's ``sensor.seed``), by ``SetRandomContext``.
+    beam: Beam = None
 
-        ``root_context`` is the context of the station's diagram or of any diagram that
-        contains it."""
-        context = self.diagram.GetMyMutableContextFromRoot(root_context)
-        self.diagram.SetRandomContext(
-            context, RandomGenerator(self.config.sensor.seed if seed is None else seed))
-
-    def readouts(self, plant_positions: np.ndarray) -> dict[str, np.ndarray]:
-        """``READOUT_PORTS`` (``tool_pose``, ``beam_deflection``) at each row of
-        ``plant_positions`` (the plant's generalized positions, rad and m), (n, 3) each:
-        the observer's outputs evaluated on a scratch context, after a run."""
-        context = self.diagram.CreateDefaultContext()
-        plant_context = self.diagram.GetMutableSubsystemContext(self.plant, context)
-        ports = [self.diagram.GetOutputPort(name) for name in READOUT_PORTS]
-        values = {name: np.empty((len(plant_positions), 3)) for name in READOUT_PORTS}
-        for k, q in enumerate(plant_positions):
-            self.plant.SetPositions(plant_context, q)
-            for name, port in zip(READOUT_PORTS, ports):
-                values[name][k] = port.Eval(context)
-        return values
+    @staticmethod
+    def along_tool(distance_m: float) -> np.ndarray:
+        """[normal, shear, pitch] of the tool: ``distance_m`` along its axis."""
+        return np.array([distance_m, 0.0, 0.0])
 
     def nominal_joint_stiffness(self, q=None) -> np.ndarray:
         """The model's K_m = dW/dtheta of the station's joint sensor at joint angles q
@@ -211,27 +187,14 @@ class ClampStation:
         compliance = np.diag(1.0 / self.joint_stiffness_Nm_per_rad)
         return K_link @ np.linalg.inv(np.eye(3) + compliance @ J.T @ K_link)
 
-    def create_initialized_context(self, seed: int | None = None) -> Context:
-        """A fresh context of the station alone, in the initial state."""
-        context = self.diagram.CreateDefaultContext()
-        self.set_initial_state(context, seed)
-        return context
-
 
 @dataclass
-class _Physics:
-    """The station's physics in a builder: the plant (arm, beam, weld), gravity compensation,
-    the joints' friction and the beam's rest set-point; the arm's servo set-point
-    ``servo_setpoint`` ([q, v] of the three joints) is left open."""
+class PlanarPhysics(StationPhysics):
+    """The planar station's physics in a builder (``StationPhysics``): the plant (arm, beam,
+    weld), gravity compensation, the joints' friction and the beam's rest set-point; the
+    servos' set-point ([q, v] of the three joints) left open; and the ``beam``."""
 
-    plant: MultibodyPlant
-    scene_graph: object
-    arm: ModelInstanceIndex
-    beam: Beam
-    kinematics: ArmKinematics
-    initial_joint_angles: np.ndarray
-    joint_stiffness_Nm_per_rad: np.ndarray
-    servo_setpoint: object  # an input port of 6
+    beam: Beam = None
 
 
 FRICTION_STICK_VELOCITY_RAD_PER_S = 1e-5  # the creep speed of a stuck joint at breakaway
@@ -294,14 +257,12 @@ def _connect_friction(builder: DiagramBuilder, plant: MultibodyPlant, arm, confi
 
 
 def _add_physics(builder: DiagramBuilder, config: StationConfig, trial: TrialDraw,
-                 attach_tool: bool) -> _Physics:
+                 attach_tool: bool) -> PlanarPhysics:
     kinematics = ArmKinematics()
     stiffness = arm_joint_stiffness(kinematics, config)
     location = config.tool_location_m + trial.contact_offset_m
     q0 = initial_joint_angles(kinematics, config, location, "station.tool_location_m")
-    plant, scene_graph = AddMultibodyPlant(
-        MultibodyPlantConfig(time_step=config.time_step_s, discrete_contact_approximation="sap"),
-        builder)
+    plant, scene_graph = add_plant(builder, config.time_step_s)
     arm = add_arm(plant)
     beam = add_beam(plant, config.beam, location)
     tool_frame = plant.GetFrameByName(TOOL_FRAME, arm)
@@ -325,39 +286,8 @@ def _add_physics(builder: DiagramBuilder, config: StationConfig, trial: TrialDra
     beam_rest = builder.AddNamedSystem("beam_rest", ConstantVectorSource(
         np.zeros(2 * beam.num_springs)))
     builder.Connect(beam_rest.get_output_port(), plant.get_desired_state_input_port(beam.instance))
-    return _Physics(plant, scene_graph, arm, beam, kinematics, q0, stiffness, servo_setpoint)
-
-
-@dataclass
-class BarePlant:
-    """The station's physics alone (no arm interface, no sensors): a reference for the cost
-    of the simulation.  ``diagram`` has the input ``desired_state`` = the servos' set-point
-    [q, v] (rad, rad/s) and the output ``plant_state``."""
-
-    diagram: Diagram
-    plant: MultibodyPlant
-    kinematics: ArmKinematics
-    initial_joint_angles: np.ndarray
-    gravity_model: MultibodyPlant | None = None  # the spatial one's: InverseDynamics refers to it
-
-
-def add_sensors(builder: DiagramBuilder, plant: MultibodyPlant, arm: ModelInstanceIndex, motor,
-                joint_sensor: str, sensors: StationSensors, channels: int,
-                sample_period_s: float) -> StationSensors:
-    """Adds ``sensors`` (named ``sensors``) and its F/T white-noise source (``ft_noise``,
-    ``channels`` Gaussians every ``sample_period_s``) to ``builder``, and feeds it the joint
-    state (the plant's link side, or the servos' set-point for a motor-side sensor,
-    ``joint_sensor``) and the plant's reaction forces.  Shared by the planar and the spatial
-    station."""
-    sensors = builder.AddNamedSystem("sensors", sensors)
-    sensed = plant.get_state_output_port(arm) if joint_sensor == "link" \
-        else motor.GetOutputPort("desired_state")
-    builder.Connect(sensed, sensors.GetInputPort("joint_state"))
-    noise = builder.AddNamedSystem("ft_noise", RandomSource(
-        RandomDistribution.kGaussian, channels, sample_period_s))
-    builder.Connect(plant.get_reaction_forces_output_port(), sensors.GetInputPort("reaction_forces"))
-    builder.Connect(noise.get_output_port(), sensors.GetInputPort("noise"))
-    return sensors
+    return PlanarPhysics(plant, scene_graph, arm, tool_frame, kinematics, q0, stiffness,
+                         servo_setpoint, beam.guide_body, beam.X_BG, beam.X_WG_rest, beam)
 
 
 def MakeBarePlant(config: StationConfig) -> BarePlant:
@@ -365,11 +295,12 @@ def MakeBarePlant(config: StationConfig) -> BarePlant:
     beam rest set-point (C++ systems only), and the servo set-point as the input."""
     builder = DiagramBuilder()
     physics = _add_physics(builder, config, nominal_draw(config), attach_tool=True)
-    builder.ExportInput(physics.servo_setpoint, "desired_state")
-    builder.ExportOutput(physics.plant.get_state_output_port(), "plant_state")
-    diagram = builder.Build()
-    diagram.set_name("bare_plant")
-    return BarePlant(diagram, physics.plant, physics.kinematics, physics.initial_joint_angles)
+    return make_bare_plant(physics, builder, "bare_plant", ClampStation)
+
+
+def _same(values):
+    """The planar station takes ``station.arm``'s and ``station.sensor``'s figures as they are."""
+    return values
 
 
 def MakeClampStation(config: StationConfig, meshcat: Meshcat | None = None,
@@ -384,59 +315,43 @@ def MakeClampStation(config: StationConfig, meshcat: Meshcat | None = None,
     joint has its own deadband, and the F/T offset drifts.
 
     ``attach_tool=False`` leaves the tool free of the guide (for calibration probes of the
-    arm or the beam alone).  With ``meshcat``, adds a MeshcatVisualizer and wrench arrows."""
+    arm or the beam alone).  With ``meshcat``, adds a MeshcatVisualizer and wrench arrows.
+
+    .. pydrake_system::
+
+        name: clamp_station
+        input_ports:
+        - joint_position_command (or joint_velocity_command)
+        - external_force
+        output_ports:
+        - joint_setpoint
+        - joint_position_measured
+        - wrench_measured
+        - wrench_true
+        - tool_pose
+        - beam_deflection
+        - plant_state
+        - query_object
+    """
     trial = trial or nominal_draw(config)
     builder = DiagramBuilder()
     physics = _add_physics(builder, config, trial, attach_tool)
-    plant, scene_graph, arm, beam = physics.plant, physics.scene_graph, physics.arm, physics.beam
-    kinematics, q0 = physics.kinematics, physics.initial_joint_angles
-    stiffness = physics.joint_stiffness_Nm_per_rad
-    tool_frame = plant.GetFrameByName(TOOL_FRAME, arm)
-
-    arm_cfg = config.arm
-    period = arm_cfg.command_period_s
-    motor = builder.AddNamedSystem("arm_interface", ArmInterface(
-        interface, q0, period, int(round(arm_cfg.command_latency_s / period)),
-        arm_cfg.joint_velocity_limit_rad_per_s, arm_cfg.velocity_time_constant_s,
-        trial.min_joint_move_rad, arm_cfg.joint_acceleration_limit_rad_per_s2,
-        arm_cfg.command_streaming_rate_hz, arm_cfg.command_buffer_size,
-        arm_cfg.velocity_deadband_rad_per_s))
-    builder.ExportInput(motor.get_input_port(), f"joint_{interface}_command")
-    builder.ExportOutput(motor.GetOutputPort("joint_setpoint"), "joint_setpoint")
-    builder.Connect(motor.GetOutputPort("desired_state"), physics.servo_setpoint)
-
-    sensor_cfg = config.sensor
-    sensor_joint = plant.GetJointByName(SENSOR_JOINT, arm)
-    X_JcT = sensor_joint.frame_on_child().GetFixedPoseInBodyFrame().inverse() \
-        @ tool_frame.GetFixedPoseInBodyFrame()
-    sensors = add_sensors(builder, plant, arm, motor, arm_cfg.joint_sensor, StationSensors(
-        q0, arm_cfg.encoder_resolution_rad(), period, int(sensor_joint.index()), X_JcT,
-        sensor_cfg.resolution, sensor_cfg.sample_period_s, sensor_cfg.tare_time_s,
-        trial.ft_drift_per_s, calibration_error_matrix(
-            sensor_cfg.accuracy_95_fraction, sensor_cfg.full_scale, sensor_cfg.calibration_seed)),
-        3, sensor_cfg.sample_period_s)
-    observer = builder.AddNamedSystem("observer", StationObserver(
-        int(tool_frame.body().index()), tool_frame.GetFixedPoseInBodyFrame(),
-        int(beam.guide_body.index()), beam.X_BG, beam.X_WG_rest))
-    builder.Connect(plant.get_body_poses_output_port(), observer.get_input_port())
-
-    builder.ExportInput(plant.get_applied_spatial_force_input_port(), "external_force")
-    for name in ("joint_position_measured", "wrench_measured", "wrench_true"):
-        builder.ExportOutput(sensors.GetOutputPort(name), name)
-    for name in READOUT_PORTS:
-        builder.ExportOutput(observer.GetOutputPort(name), name)
-    builder.ExportOutput(plant.get_state_output_port(), "plant_state")
-    builder.ExportOutput(scene_graph.get_query_output_port(), "query_object")
-
+    devices = add_devices(builder, physics, config, interface, DeviceFigures(
+        per_joint=_same, per_channel=_same, channels=3,
+        min_joint_move_rad=trial.min_joint_move_rad, ft_drift_per_s=trial.ft_drift_per_s,
+        observer=StationObserver), SENSOR_JOINT)
+    export_ports(builder, physics, devices)
     if meshcat is not None:
-        MeshcatVisualizer.AddToBuilder(builder, scene_graph, meshcat,
-                                       MeshcatVisualizerParams(role=Role.kIllustration))
+        add_visualizer(builder, physics, meshcat)
         frame_camera(meshcat, config)
         arrow = builder.AddNamedSystem("wrench_arrow", WrenchArrow(meshcat))
-        builder.Connect(observer.GetOutputPort("tool_pose"), arrow.GetInputPort("tool_pose"))
-        builder.Connect(sensors.GetOutputPort("wrench_measured"), arrow.GetInputPort("wrench"))
-
+        builder.Connect(devices.observer.GetOutputPort("tool_pose"), arrow.GetInputPort("tool_pose"))
+        builder.Connect(devices.sensors.GetOutputPort("wrench_measured"),
+                        arrow.GetInputPort("wrench"))
     diagram = builder.Build()
     diagram.set_name("clamp_station")
-    return ClampStation(diagram, plant, config, kinematics, beam, q0, stiffness, interface)
-
+    return ClampStation(diagram=diagram, plant=physics.plant, config=config,
+                        kinematics=physics.kinematics,
+                        initial_joint_angles=physics.initial_joint_angles,
+                        joint_stiffness_Nm_per_rad=physics.joint_stiffness_Nm_per_rad,
+                        interface=interface, beam=physics.beam)

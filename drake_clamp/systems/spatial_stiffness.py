@@ -361,7 +361,7 @@ def add_spatial_stiffness_controller(builder: DiagramBuilder, station,
     the shared limits (the scenario's ``safety`` section)."""
     arm = station.config.arm
     if config.velocity_limit_rad_per_s is None:
-        from drake_clamp.station.spatial_station import _per_joint
+        from drake_clamp.station.spatial_station import per_joint as _per_joint
         config = replace(config, velocity_limit_rad_per_s=tuple(
             _per_joint(arm.joint_velocity_limit_rad_per_s)))
     controller = builder.AddNamedSystem("controller", SpatialStiffnessController(
