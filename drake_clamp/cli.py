@@ -441,7 +441,7 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
     from drake_clamp.experiments.runner import SimulationDiverged
-    from drake_clamp.station.lcm_interface import StreamStopped
+    from drake_clamp.station.kinova import StreamStopped
     from drake_clamp.report.output import write_json
     try:
         scenario = scenario_from_args(args)

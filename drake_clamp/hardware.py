@@ -328,9 +328,9 @@ class RobotReplay(Result):
 def replay(scenario: Scenario, trajectory_path, robot: str | None = None,
            lcm_url: str | None = None) -> tuple[ReplaySummary | RobotReplay, int]:
     """``drake-clamp replay``: plays the trajectory file on the simulated station (or, with
-    ``robot="lcm"``, on the arm at ``lcm_url``: ``lcm_interface.robot_station``) and judges
+    ``robot="lcm"``, on the arm at ``lcm_url``: ``station.kinova.robot_station``) and judges
     it (``experiments.replay.judge``); status 0 if acceptable, 1 if not."""
-    from drake_clamp.station.lcm_interface import robot_station
+    from drake_clamp.station.kinova import robot_station
     from drake_clamp.experiments.replay import replay_limits
     from drake_clamp.experiments.trajectory_replay import replay_trajectory
     from drake_clamp.learning.trajectory import read_trajectory
@@ -478,11 +478,11 @@ def import_bag(scenario: Scenario, bag, joint_topic: str, joints: str, wrench_to
 
 def sim_driver(scenario: Scenario, lcm_url: str | None, duration_s: float | None) -> dict:
     """``drake-clamp sim-driver``: the simulated station behind the Kinova LCM protocol
-    (``station.sim_driver``) at ``lcm_url`` (default ``robot.lcm_url``), in real time, for
+    (``station.kinova.sim_driver``) at ``lcm_url`` (default ``robot.lcm_url``), in real time, for
     ``duration_s`` (None: until Ctrl-C)."""
     from pydrake.lcm import DrakeLcm
 
-    from drake_clamp.station.sim_driver import run_sim_driver
+    from drake_clamp.station.kinova.sim_driver import run_sim_driver
 
     if duration_s is not None:
         _positive("--duration", duration_s)

@@ -22,8 +22,9 @@ from drake_clamp.cli import main
 from drake_clamp.learning.interaction_log import read_log
 from drake_clamp.scenario import RobotConfig, Scenario, with_overrides
 from drake_clamp.station.arm import ArmKinematics
-from drake_clamp.station.lcm_interface import (PositionStreamer, contact_wrench, robot_angles,
-                                               robot_velocities, sensor_reading, station_angles)
+from drake_clamp.station.kinova.messages import (contact_wrench, robot_angles, robot_velocities,
+                                                 sensor_reading, station_angles)
+from drake_clamp.station.kinova.systems import PositionStreamer
 from drake_clamp.station.station import initial_joint_angles
 
 G = 9.81
@@ -178,7 +179,7 @@ class FakeArm:
         self.commands.append(lcmt_jaco_command.decode(data))
 
     def _run(self):
-        from drake_clamp.station.lcm_interface import contact_rotation
+        from drake_clamp.station.kinova.messages import contact_rotation
         start = time.monotonic()
         while not self._stop.is_set():
             now = time.monotonic()

@@ -11,11 +11,11 @@ interface, the trial of ``scenario.variation`` drawn with ``sensor.seed``, as
   arm's velocity streaming does, a command stream that stops (no new ``utime`` for longer
   than ``robot.stream_timeout_s``) stops the joints (zero velocity) until it resumes.
 * ``robot.status_channel``: ``lcmt_jaco_status`` out every command period: the station's
-  ``joint_position_measured`` mapped to the arm's joints (``lcm_interface.robot_angles``;
+  ``joint_position_measured`` mapped to the arm's joints (``messages.robot_angles``;
   the joints the station does not simulate report 0), their velocities from the plant.
 * ``robot.ft_channel``: ``lcmt_force_torque`` out every sensor period: the station's
   ``wrench_measured`` (noise, calibration error, its tare) as a raw sensor would read it
-  (``lcm_interface.sensor_reading``): the tool's weight at the measured pose and a constant
+  (``messages.sensor_reading``): the tool's weight at the measured pose and a constant
   offset ``FT_BIAS`` added, in the sensor frame, so that the interface's weight
   compensation and tare do the work they do on a real sensor.
 
@@ -36,8 +36,8 @@ from pydrake.systems.lcm import LcmInterfaceSystem, LcmPublisherSystem, LcmSubsc
 
 from drake_clamp.scenario import RobotConfig, Scenario
 from drake_clamp.station.arm import ARM_JOINTS, ArmKinematics
-from drake_clamp.station.lcm_interface import (contact_rotation, robot_angles, robot_velocities,
-                                               sensor_reading, station_velocities)
+from drake_clamp.station.kinova.messages import (contact_rotation, robot_angles, robot_velocities,
+                                                 sensor_reading, station_velocities)
 from drake_clamp.station.station import MakeClampStation
 from drake_clamp.station.variation import draw_trial
 
