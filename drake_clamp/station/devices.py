@@ -7,8 +7,9 @@ the station measures (joint encoders, the F/T sensor).  Both are discrete: each 
 its work in one periodic update per period, sampling its inputs at the start of the period,
 and publishes from its state through state output ports (no direct feedthrough, no Python
 output callbacks: every Python callback costs a round trip through the interpreter at
-100 Hz).  ``StationObserver`` gives kinematic read-outs for evaluation, computed only when
-something asks for them.  The device models themselves are the plain functions below, each
+100 Hz).  ``StationObserver`` (the planar station's) and ``SpatialObserver`` (the spatial
+station's) give kinematic read-outs for evaluation, computed only when something asks for
+them.  The device models themselves are the plain functions below, each
 tested by hand.  All state lives in the Context.
 """
 
@@ -150,7 +151,17 @@ class ArmInterface(LeafSystem):
     that arrived in it, and one without an arrival keeps the held set-point.  At exactly
     1 / period_s (the default) every period takes the command that arrived in it and no
     buffer is simulated.  Velocity commands below ``velocity_deadband_rad_per_s`` produce
-    no motion."""
+    no motion.
+
+    .. pydrake_system::
+
+        name: ArmInterface
+        input_ports:
+        - joint_position_command (or joint_velocity_command)
+        output_ports:
+        - desired_state
+        - joint_setpoint
+    """
 
     def __init__(self, interface: str, initial_position, period_s: float, latency_steps: int,
                  velocity_limit_rad_per_s, velocity_time_constant_s,
@@ -318,6 +329,18 @@ class StationSensors(LeafSystem):
     channels: the spatial station passes ``contact_wrench_map6(X_JcT)`` for the six-axis
     [F_x, F_y, F_z, T_x, T_y, T_z]; ``noise``, ``resolution``, ``drift_per_s`` and the
     m x m ``calibration_error`` then have m channels.
+
+    .. pydrake_system::
+
+        name: StationSensors
+        input_ports:
+        - joint_state
+        - reaction_forces
+        - noise
+        output_ports:
+        - joint_position_measured
+        - wrench_measured
+        - wrench_true
     """
 
     def __init__(self, initial_position, encoder_resolution_rad, encoder_period_s: float,
@@ -395,6 +418,15 @@ class StationObserver(LeafSystem):
     axis along +x) and ``beam_deflection`` = [normal, axial, rotation] of the guide frame
     (body ``guide_body_index``, frame ``X_BG``) from its unloaded pose ``X_WG_rest`` (m along
     world x, m along world z, rad about world y).
+
+    .. pydrake_system::
+
+        name: StationObserver
+        input_ports:
+        - body_poses
+        output_ports:
+        - tool_pose
+        - beam_deflection
     """
 
     def __init__(self, tool_body_index: int, X_BT: RigidTransform, guide_body_index: int,
@@ -422,7 +454,17 @@ class StationObserver(LeafSystem):
 class SpatialObserver(LeafSystem):
     """``tool_pose`` [x, y, z, roll, pitch, yaw] of the tool-contact frame and
     ``beam_deflection`` [d; rotation vector] of the workpiece's contact frame from its rest
-    pose, in that rest frame; evaluated only on demand."""
+    pose, in that rest frame; evaluated only on demand.
+
+    .. pydrake_system::
+
+        name: SpatialObserver
+        input_ports:
+        - body_poses
+        output_ports:
+        - tool_pose
+        - beam_deflection
+    """
 
     def __init__(self, tool_body_index, X_BT, contact_body_index, X_BC, X_WC_rest):
         super().__init__()
@@ -450,7 +492,15 @@ class WrenchArrow(LeafSystem):
     """Draws the measured normal and shear force as arrows at the tool tip in Meshcat
     (``scale_m_per_N`` of length per newton), recorded when Meshcat is recording.
 
-    Inputs ``tool_pose`` ([x, z, pitch]) and ``wrench`` ([F_z, F_x, T_y])."""
+    Inputs ``tool_pose`` ([x, z, pitch]) and ``wrench`` ([F_z, F_x, T_y]).
+
+    .. pydrake_system::
+
+        name: WrenchArrow
+        input_ports:
+        - tool_pose
+        - wrench
+    """
 
     def __init__(self, meshcat: Meshcat, period_s: float = 1 / 32, scale_m_per_N: float = 0.01,
                  path: str = "/drake/wrench"):

@@ -26,6 +26,10 @@ A bushing is an explicit force element: unlike the beam's PD springs (implicit i
 limits a simulation's time step (a cell's bending mode, sqrt(k / I) ~ 4e3 rad/s with 50 mm
 cells of 3.15 mm aluminium).  The statics (``point_stiffness_N_per_m``) are exact for the
 model at any step.
+
+The spatial station simulates not the lattice but its condensation at the work location
+(``panel_compliance``, ``condense_panel``, ``add_condensed_panel``: a chain of six PD-sprung
+joints with the lattice's compliance there, implicit under SAP), at the end of this module.
 """
 
 from __future__ import annotations

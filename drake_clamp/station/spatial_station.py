@@ -1,6 +1,9 @@
 """The spatial station (issue 22 item 3): the six-joint MICO with its compliant servos seated
 on a workpiece in three dimensions, with the planar station's ports.  Docs: docs/spatial.md,
-"The spatial station".
+"The spatial station".  The planar station's sibling: what both share (the plant skeleton,
+the devices, the ports, the bare plant, the initial state, the read-outs) is
+``station.base``; here are the arm, the workpieces (``station.workpieces``) and the ports'
+sizes.
 
 ``MakeSpatialStation(config)`` returns a ``SpatialStation`` whose ``diagram`` has the ports of
 ``station.MakeClampStation``, sized for six joints and six wrench channels:
@@ -30,15 +33,16 @@ Design:
   stiffnesses ``arm6.joint_stiffness_for_tool_stiffness`` at the thesis's pose, with the
   planar station's damping rule, and Kinova's gravity compensation (inverse dynamics of the
   arm's own model).  The arm's interface and sensors are the planar station's devices on
-  six joints (per-joint figures of ``station.arm`` by actuator class, ``JOINT6_FROM_PLANAR``),
-  and a six-axis F/T sensor (``devices.contact_wrench_map6``; ``SENSOR6_FROM_PLANAR``).
+  six joints (per-joint figures of ``station.arm`` by actuator class, ``JOINT6_FROM_PLANAR``,
+  ``per_joint``), and a six-axis F/T sensor (``devices.contact_wrench_map6``;
+  ``SENSOR6_FROM_PLANAR``, ``per_channel``); the read-outs are ``devices.SpatialObserver``'s.
 * The tool attached to the workpiece as the planar station attaches it to the guide: a SAP
   weld constraint between the tool-contact frame and the workpiece's contact frame
   (bolted-firm, thesis 3.1.1), solved implicitly.
 * The panel (``spatial.workpiece: panel``): the work location (x, y) sits at the arm's
   seat, the panel's normal along world -x (facing the tool), its clamp edge below along
   world y (the panel's x is world +z).  In the station the panel is *condensed* to its work
-  location (``condensed_panel``): the lattice's 6x6 compliance there (``panel.py``, linear
+  location (``panel.add_condensed_panel``): the lattice's 6x6 compliance there (``panel.py``, linear
   statics) realized exactly in bending and twist by a chain of six PD-sprung joints,
   implicit under SAP, because the lattice itself cannot be simulated at any affordable step
   (its bushings are explicit force elements; the membrane modes reach ~1e5 rad/s: a plant

@@ -1,5 +1,9 @@
 """The clamping station: one factory that builds the simulated hardware as a Drake Diagram.
 
+The planar sibling of the station family (``station.base`` holds what it shares with the
+spatial station, ``station.kinds`` the table of the kinds): the three-joint arm
+(``arm.py``) seated on the beam's guide (``beam.py``).
+
 ``MakeClampStation(config)`` returns a ``ClampStation`` whose ``diagram`` has these ports:
 
 input

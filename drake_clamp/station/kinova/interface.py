@@ -193,7 +193,18 @@ def MakeClampStationInterface(config: StationConfig, lcm, robot: RobotConfig | N
                               interface: str = "position") -> ClampStationInterface:
     """Connects to the arm on ``lcm`` (a ``pydrake.lcm.DrakeLcm``) and builds the interface
     (see the module's docstring).  Waits for both streams and checks the start pose first:
-    ``StreamStopped`` or ``StartPoseError``, and nothing is commanded."""
+    ``StreamStopped`` or ``StartPoseError``, and nothing is commanded.
+
+    .. pydrake_system::
+
+        name: clamp_station_interface
+        input_ports:
+        - joint_position_command (or joint_velocity_command)
+        output_ports:
+        - joint_setpoint (position interface only)
+        - joint_position_measured
+        - wrench_measured
+    """
     robot = robot or RobotConfig()
     if interface not in ("position", "velocity"):
         raise ValueError(f"interface must be 'position' or 'velocity' (got {interface!r})")

@@ -50,7 +50,16 @@ class JacoCommandReader(LeafSystem):
     """Input ``command`` (``lcmt_jaco_command``); state output ``joint_velocity_command``
     (the station's 3, rad/s), every ``period_s``; zero before the first command and while
     no new one has come for longer than ``timeout_s`` (of simulated time: the driver's clock
-    is the wall clock)."""
+    is the wall clock).
+
+    .. pydrake_system::
+
+        name: JacoCommandReader
+        input_ports:
+        - command
+        output_ports:
+        - joint_velocity_command
+    """
 
     def __init__(self, robot: RobotConfig, period_s: float, timeout_s: float):
         super().__init__()
@@ -76,7 +85,17 @@ class JacoCommandReader(LeafSystem):
 class JacoStatusWriter(LeafSystem):
     """Inputs ``joint_position_measured`` (rad) and ``plant_state``; output ``status``
     (``lcmt_jaco_status``, the arm's joints, the station's mapped; velocities from the
-    plant; torques and currents 0)."""
+    plant; torques and currents 0).
+
+    .. pydrake_system::
+
+        name: JacoStatusWriter
+        input_ports:
+        - joint_position_measured
+        - plant_state
+        output_ports:
+        - status
+    """
 
     def __init__(self, robot: RobotConfig, state_size: int, velocity_index):
         super().__init__()
@@ -105,7 +124,17 @@ class JacoStatusWriter(LeafSystem):
 
 class ForceTorqueWriter(LeafSystem):
     """Inputs ``wrench_measured`` ([F_z, F_x, T_y]) and ``joint_position_measured``;
-    output ``ft`` (``lcmt_force_torque``: ``sensor_reading`` with ``FT_BIAS``)."""
+    output ``ft`` (``lcmt_force_torque``: ``sensor_reading`` with ``FT_BIAS``).
+
+    .. pydrake_system::
+
+        name: ForceTorqueWriter
+        input_ports:
+        - wrench_measured
+        - joint_position_measured
+        output_ports:
+        - ft
+    """
 
     def __init__(self, robot: RobotConfig, kinematics: ArmKinematics):
         super().__init__()

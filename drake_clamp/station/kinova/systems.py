@@ -24,7 +24,17 @@ class JacoStatusReader(LeafSystem):
     (the station's 3 angles, rad, ``initial_position`` until the first message) and
     ``robot_position`` (the arm's ``num_joints``), sampled every ``period_s``.  A stream
     with no new message for longer than ``robot.stream_timeout_s`` latches ``stopped``
-    and ends the simulation (ReachedTermination)."""
+    and ends the simulation (ReachedTermination).
+
+    .. pydrake_system::
+
+        name: JacoStatusReader
+        input_ports:
+        - status
+        output_ports:
+        - joint_position_measured
+        - robot_position
+    """
 
     def __init__(self, robot: RobotConfig, initial_position, period_s: float):
         super().__init__()
@@ -64,7 +74,17 @@ class JacoStatusReader(LeafSystem):
 class ForceTorqueReader(LeafSystem):
     """Inputs ``ft`` (``lcmt_force_torque``) and ``joint_position_measured`` (rad); state
     output ``wrench_measured`` ([F_z, F_x, T_y], ``contact_wrench`` at the measured pose,
-    tared until ``tare_time_s``), every ``period_s``.  Its stream watched as the status's."""
+    tared until ``tare_time_s``), every ``period_s``.  Its stream watched as the status's.
+
+    .. pydrake_system::
+
+        name: ForceTorqueReader
+        input_ports:
+        - ft
+        - joint_position_measured
+        output_ports:
+        - wrench_measured
+    """
 
     def __init__(self, robot: RobotConfig, kinematics: ArmKinematics, period_s: float,
                  tare_time_s: float):
@@ -112,7 +132,17 @@ class PositionStreamer(LeafSystem):
     (rad); each ``period_s`` the minimum-move deadband (``min_move_rad``) on the set-point
     and one step of the trajectory generator (``rate_limit_step``) from ``initial_position``;
     state outputs ``joint_velocity_command`` (rad/s, the generator's motion this period)
-    and ``joint_setpoint`` (rad)."""
+    and ``joint_setpoint`` (rad).
+
+    .. pydrake_system::
+
+        name: PositionStreamer
+        input_ports:
+        - joint_position_command
+        output_ports:
+        - joint_velocity_command
+        - joint_setpoint
+    """
 
     def __init__(self, initial_position, period_s: float, velocity_limit_rad_per_s,
                  acceleration_limit_rad_per_s2: float, min_move_rad: float):
@@ -147,7 +177,17 @@ class JacoCommandWriter(LeafSystem):
     """Inputs ``joint_velocity_command`` (the station's 3, rad/s) and ``robot_position``
     (the arm's last reported angles); sampled every ``period_s`` into state, output
     ``command`` (``lcmt_jaco_command``: the arm's joint velocities, zero for the joints the
-    station does not use and for the fingers)."""
+    station does not use and for the fingers).
+
+    .. pydrake_system::
+
+        name: JacoCommandWriter
+        input_ports:
+        - joint_velocity_command
+        - robot_position
+        output_ports:
+        - command
+    """
 
     def __init__(self, robot: RobotConfig, period_s: float):
         super().__init__()
