@@ -15,17 +15,19 @@ if TYPE_CHECKING:
 
 def calibrate(scenario: Scenario) -> Calibration:
     """The four stiffnesses by probe loads, printed as a table."""
-    from drake_clamp.experiments.calibration import measure_spatial_stiffness, measure_stiffness
+    from drake_clamp.experiments.calibration import SpatialCalibration, calibrate as measure
     from drake_clamp.report.markdown import calibration_table
+    from drake_clamp.station.kinds import SPATIAL, station_kind
 
-    if scenario.station.kind == "spatial":
+    if station_kind(scenario.station) is SPATIAL:
         say("calibrating the spatial station: tool, workpiece and beam probes ...")
-        spatial = measure_spatial_stiffness(scenario.station)
+        spatial = measure(scenario.station)
+        assert isinstance(spatial, SpatialCalibration)
         say(f"workpiece normal (N/mm): {spatial.workpiece_normal_N_per_mm} (theory "
             f"{spatial.workpiece_normal_analytic_N_per_mm}); beam torsion "
             f"{spatial.torsion_Nm_per_rad:.3f} N m/rad (G J / L {spatial.torsion_analytic_Nm_per_rad:.3f})")
         return spatial
     say("calibrating: four probe simulations ...")
-    summary = measure_stiffness(scenario.station)
+    summary = measure(scenario.station)
     say(calibration_table(summary))
     return summary

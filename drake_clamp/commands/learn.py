@@ -29,7 +29,7 @@ def learn(scenario: Scenario, out: Path, algorithm: str = "heuristic", meshcat=N
     that reason (the command line passes one that names each choice's flag,
     ``cli.with_flags``); default as in the summary.  ``robot="lcm"``: on the arm behind
     Drake's Kinova LCM protocol at ``lcm_url`` (default ``robot.lcm_url``,
-    ``station.lcm_interface``), paced by the wall clock, with no Meshcat scene and no
+    ``station.kinova``), paced by the wall clock, with no Meshcat scene and no
     simulated reference; the summary adds ``robot`` and ``lcm_url``."""
     from drake_clamp.experiments.interaction import run_interaction
     from drake_clamp.learning.interaction_log import write_log
@@ -84,9 +84,9 @@ def learn(scenario: Scenario, out: Path, algorithm: str = "heuristic", meshcat=N
 
 
 def robot_station(scenario: Scenario, robot: str | None, lcm_url: str | None):
-    """``--robot lcm --lcm-url URL`` (``station.lcm_interface.robot_station``), said on the
+    """``--robot lcm --lcm-url URL`` (``station.kinova.robot_station``), said on the
     console."""
-    from drake_clamp.station.lcm_interface import robot_station as connect
+    from drake_clamp.station.kinova import robot_station as connect
     on_robot, make_station = connect(scenario.robot, robot, lcm_url)
     if on_robot:
         say(on_robot.pop("line"))

@@ -14,12 +14,12 @@ if TYPE_CHECKING:
 
 def push(scenario: Scenario, meshcat=None) -> PushSummary:
     """The scripted push along the tool axis; its figures printed."""
-    from drake_clamp.experiments.push import push_summary, run_push
+    from drake_clamp.experiments.push import SpatialPushSummary, push_summary, run_push
 
     trace = run_push(scenario.station, scenario.push, meshcat,
                      recording_fps=scenario.visualization.recording_fps)
     summary = push_summary(trace, scenario.push)
-    if scenario.station.kind == "spatial":
+    if isinstance(summary, SpatialPushSummary):
         say(f"push (spatial): F_z {summary.final_normal_force_N:.2f} N, max |F_x|, |F_y| "
             f"{summary.max_abs_shear_N} N, max |T_x|, |T_y|, |T_z| {summary.max_abs_torque_Nm} N m")
         return summary

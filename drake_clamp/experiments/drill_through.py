@@ -54,6 +54,8 @@ from drake_clamp.methods import DRILLS, drill_method
 from drake_clamp.physics.cutting import DrillParameters
 from drake_clamp.scenario import DrillConfig, SafetyConfig, SpatialClampConfig, with_overrides
 from drake_clamp.station import arm6
+from drake_clamp.station.kinds import SPATIAL, station_kind
+from drake_clamp.station.workpieces import workpiece_kind
 from drake_clamp.systems.drill import Drill
 from drake_clamp.systems.drill_rig import DrillWrenchApplier, SlideFeed
 from drake_clamp.systems.spatial_admittance import SpatialAdmittance
@@ -236,10 +238,10 @@ def run_drill_through(station_config, drill: DrillConfig, method: str = "admitta
     ``safety``), which end the run at the first sample over one, in the clamp or in the
     drilling."""
     feedback = drill_method(method).feedback
-    if station_config.kind != "spatial":
+    if station_kind(station_config) is not SPATIAL:
         raise NotOnThePanelError("station.kind: the drill runs on the spatial station's panel "
                                  f"(station.kind: spatial, got {station_config.kind!r})")
-    if station_config.spatial.workpiece != "panel":
+    if workpiece_kind(station_config).name != "panel":
         raise NotOnThePanelError("station.spatial.workpiece: the drill runs on the panel "
                                  f"(got {station_config.spatial.workpiece!r})")
     params = drill_parameters(drill, station_config.spatial.panel)

@@ -151,7 +151,7 @@ def run_interaction(scenario: Scenario, algorithm: str = "heuristic", meshcat=No
     connection.  None: it starts from the true seat (chapters 3 and 4).
 
     ``make_station``: the station's factory (``run_station``'s), e.g. the twin on a real arm
-    (``station.lcm_interface``); it draws no trial (the summary's ``trial_variation`` is
+    (``station.kinova``); it draws no trial (the summary's ``trial_variation`` is
     None)."""
     method = interaction(algorithm)
     station_cfg = scenario.station

@@ -1,6 +1,6 @@
 """The real arm's section of a scenario (``robot:``): how ``learn --robot lcm`` and
 ``replay --robot lcm`` reach a Kinova Gen2 arm over Drake's LCM protocol, and what the
-simulated driver (``drake-clamp sim-driver``) publishes.  ``drake_clamp.station.lcm_interface``
+simulated driver (``drake-clamp sim-driver``) publishes.  ``drake_clamp.station.kinova``
 reads it."""
 
 

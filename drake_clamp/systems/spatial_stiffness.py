@@ -320,12 +320,12 @@ def add_spatial_stiffness_controller(builder: DiagramBuilder, station,
     command period.  ``config``: the scenario's ``spatial_clamp`` section;
     ``connect_command=False`` leaves its ``joint_position_command`` for the caller (a system
     in between); ``safety``: the shared limits (the scenario's ``safety`` section)."""
-    from drake_clamp.station.spatial_station import _per_joint
+    from drake_clamp.station.spatial_station import per_joint
     arm = station.config.arm
     controller = builder.AddNamedSystem("controller", SpatialStiffnessController(
         config, arm.command_period_s, station.initial_joint_angles,
         float(np.max(arm.min_joint_move_rad)), safety,
-        velocity_limit_rad_per_s=_per_joint(arm.joint_velocity_limit_rad_per_s)))
+        velocity_limit_rad_per_s=per_joint(arm.joint_velocity_limit_rad_per_s)))
     diagram = station.diagram
     if connect_command:
         builder.Connect(controller.GetOutputPort("joint_position_command"),

@@ -11,11 +11,11 @@ interface, the trial of ``scenario.variation`` drawn with ``sensor.seed``, as
   arm's velocity streaming does, a command stream that stops (no new ``utime`` for longer
   than ``robot.stream_timeout_s``) stops the joints (zero velocity) until it resumes.
 * ``robot.status_channel``: ``lcmt_jaco_status`` out every command period: the station's
-  ``joint_position_measured`` mapped to the arm's joints (``lcm_interface.robot_angles``;
+  ``joint_position_measured`` mapped to the arm's joints (``messages.robot_angles``;
   the joints the station does not simulate report 0), their velocities from the plant.
 * ``robot.ft_channel``: ``lcmt_force_torque`` out every sensor period: the station's
   ``wrench_measured`` (noise, calibration error, its tare) as a raw sensor would read it
-  (``lcm_interface.sensor_reading``): the tool's weight at the measured pose and a constant
+  (``messages.sensor_reading``): the tool's weight at the measured pose and a constant
   offset ``FT_BIAS`` added, in the sensor frame, so that the interface's weight
   compensation and tare do the work they do on a real sensor.
 
@@ -36,8 +36,8 @@ from pydrake.systems.lcm import LcmInterfaceSystem, LcmPublisherSystem, LcmSubsc
 
 from drake_clamp.scenario import RobotConfig, Scenario
 from drake_clamp.station.arm import ARM_JOINTS, ArmKinematics
-from drake_clamp.station.lcm_interface import (contact_rotation, robot_angles, robot_velocities,
-                                               sensor_reading, station_velocities)
+from drake_clamp.station.kinova.messages import (contact_rotation, robot_angles, robot_velocities,
+                                                 sensor_reading, station_velocities)
 from drake_clamp.station.station import MakeClampStation
 from drake_clamp.station.variation import draw_trial
 
@@ -50,7 +50,16 @@ class JacoCommandReader(LeafSystem):
     """Input ``command`` (``lcmt_jaco_command``); state output ``joint_velocity_command``
     (the station's 3, rad/s), every ``period_s``; zero before the first command and while
     no new one has come for longer than ``timeout_s`` (of simulated time: the driver's clock
-    is the wall clock)."""
+    is the wall clock).
+
+    .. pydrake_system::
+
+        name: JacoCommandReader
+        input_ports:
+        - command
+        output_ports:
+        - joint_velocity_command
+    """
 
     def __init__(self, robot: RobotConfig, period_s: float, timeout_s: float):
         super().__init__()
@@ -76,7 +85,17 @@ class JacoCommandReader(LeafSystem):
 class JacoStatusWriter(LeafSystem):
     """Inputs ``joint_position_measured`` (rad) and ``plant_state``; output ``status``
     (``lcmt_jaco_status``, the arm's joints, the station's mapped; velocities from the
-    plant; torques and currents 0)."""
+    plant; torques and currents 0).
+
+    .. pydrake_system::
+
+        name: JacoStatusWriter
+        input_ports:
+        - joint_position_measured
+        - plant_state
+        output_ports:
+        - status
+    """
 
     def __init__(self, robot: RobotConfig, state_size: int, velocity_index):
         super().__init__()
@@ -105,7 +124,17 @@ class JacoStatusWriter(LeafSystem):
 
 class ForceTorqueWriter(LeafSystem):
     """Inputs ``wrench_measured`` ([F_z, F_x, T_y]) and ``joint_position_measured``;
-    output ``ft`` (``lcmt_force_torque``: ``sensor_reading`` with ``FT_BIAS``)."""
+    output ``ft`` (``lcmt_force_torque``: ``sensor_reading`` with ``FT_BIAS``).
+
+    .. pydrake_system::
+
+        name: ForceTorqueWriter
+        input_ports:
+        - wrench_measured
+        - joint_position_measured
+        output_ports:
+        - ft
+    """
 
     def __init__(self, robot: RobotConfig, kinematics: ArmKinematics):
         super().__init__()
