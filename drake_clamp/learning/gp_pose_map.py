@@ -47,7 +47,8 @@ import joblib
 import numpy as np
 from sklearn.exceptions import ConvergenceWarning
 from sklearn.gaussian_process import GaussianProcessRegressor
-from sklearn.gaussian_process.kernels import RBF, ConstantKernel, Sum, WhiteKernel
+from sklearn.gaussian_process.kernels import (RBF, ConstantKernel, Kernel, Product, Sum,
+                                              WhiteKernel)
 from threadpoolctl import threadpool_limits
 
 from drake_clamp.errors import UserError
@@ -237,12 +238,19 @@ class JointGp:
         self.scale = float(scale)
         self.noise_scale = self.scale if noise_scale is None else float(noise_scale)
 
-    @classmethod
-    def fit(cls, kernel, X, y, centred: bool = True, **options) -> "JointGp":
+    @staticmethod
+    def target_units(y, centred: bool = True) -> tuple[float, float]:
+        """(offset, scale) rad of the targets ``y``: their mean and std (``centred``), or 0
+        and their RMS (about a prior mean); a scale of 1 for targets all but constant."""
         y = np.asarray(y, dtype=float).ravel()
         offset = float(np.mean(y)) if centred else 0.0
         spread = float(np.std(y)) if centred else float(np.sqrt(np.mean(y**2)))
-        scale = spread if spread > 1e-12 else 1.0
+        return offset, (spread if spread > 1e-12 else 1.0)
+
+    @classmethod
+    def fit(cls, kernel, X, y, centred: bool = True, **options) -> "JointGp":
+        y = np.asarray(y, dtype=float).ravel()
+        offset, scale = cls.target_units(y, centred)
         regressor = GaussianProcessRegressor(kernel, normalize_y=False, **options)
         return cls(regressor.fit(X, (y - offset) / scale), offset, scale)
 
@@ -268,6 +276,15 @@ class JointGp:
     def noise_variance(self) -> float:
         """The fitted white-noise variance in rad^2 (Eq. 5.4's sigma^2)."""
         return _white_noise_level(self.kernel_) * self.noise_scale**2
+
+    def trial_offset_variance(self) -> float:
+        """The fitted per-trial offset's variance s_g^2 in rad^2 (0 without the term)."""
+        return _trial_offset_level(self.kernel_) * self.noise_scale**2
+
+    @property
+    def per_trial(self) -> bool:
+        """Whether this GP was fitted with a trial column (``TRIAL_COLUMN``)."""
+        return self.regressor.X_train_.shape[1] > TRIAL_COLUMN
 
     def predict(self, X, return_std: bool = False, return_cov: bool = False):
         """As ``GaussianProcessRegressor.predict``, in rad: the predictive (noisy) std or
@@ -327,13 +344,139 @@ def location_length_scale_floor_m(clamp_length_m: float, nearest_location_m: flo
     return max(float(nearest_location_m) - float(clamp_length_m), 0.0)
 
 
-def _kernel(min_location_length_scale_m: float | None = None):
+# The per-trial offset's level bounds, in units of the targets' spread squared (as the
+# noise's): an offset shared by a trial's poses may be as large as the targets' own spread
+# (about a prior mean that explains the pose, the residual may be mostly offset), no larger.
+TRIAL_OFFSET_LEVEL_BOUNDS = (1e-8, 1.0)
+# The signal amplitude's level bounds without ``residual_amplitude_bounds_rad`` (units of the
+# targets' spread squared), as before.
+SIGNAL_LEVEL_BOUNDS = (1e-3, 1e3)
+# With trials given, each input is [F_z / FORCE_SCALE_N, X_w / LOCATION_SCALE_M, trial]; the
+# trial is an integer code 0, 1, ... for a training sample and NO_TRIAL for a prediction.
+TRIAL_COLUMN = 2
+NO_TRIAL = -1.0
+
+
+class ColumnRBF(RBF):
+    """scikit-learn's ``RBF`` on the input columns ``columns`` only (the others, e.g. the
+    trial code, ignored)."""
+
+    def __init__(self, length_scale=1.0, length_scale_bounds=(1e-5, 1e5), columns=(0, 1)):
+        super().__init__(length_scale, length_scale_bounds)
+        self.columns = columns  # as given: scikit-learn's clone checks it is
+
+    def __call__(self, X, Y=None, eval_gradient=False):
+        columns = list(self.columns)
+        X = np.atleast_2d(X)[:, columns]
+        Y = None if Y is None else np.atleast_2d(Y)[:, columns]
+        return super().__call__(X, Y, eval_gradient)
+
+    def diag(self, X):
+        return np.ones(np.atleast_2d(X).shape[0])
+
+
+class SameTrial(Kernel):
+    """k(W, W') = 1 if W and W' come from the same trial, else 0, on the trial code in input
+    column ``column`` (an integer >= 0); an input of no trial (a negative code,
+    ``NO_TRIAL``: every prediction) has k = 0 with everything, itself included, so that a
+    prediction is of the smooth map alone.  No hyperparameters: the amplitude is a
+    ``ConstantKernel`` factor.  k = Phi Phi^T with Phi the one-hot trial indicator (all zero
+    for no trial), so positive semi-definite."""
+
+    def __init__(self, column: int = TRIAL_COLUMN):
+        self.column = column
+
+    def _codes(self, X):
+        return np.atleast_2d(X)[:, int(self.column)]
+
+    def __call__(self, X, Y=None, eval_gradient=False):
+        a = self._codes(X)
+        b = a if Y is None else self._codes(Y)
+        K = ((a[:, None] == b[None, :]) & (a[:, None] >= 0)).astype(float)
+        if eval_gradient:
+            if Y is not None:
+                raise ValueError("Gradient can only be evaluated when Y is None.")
+            return K, np.empty((K.shape[0], K.shape[0], 0))
+        return K
+
+    def diag(self, X):
+        return (self._codes(X) >= 0).astype(float)
+
+    def is_stationary(self):
+        return False
+
+    def __repr__(self):
+        return f"SameTrial(column={self.column})"
+
+
+def _level_bounds(bounds_rad, scale: float, default):
+    """A ConstantKernel's (value, bounds) for an amplitude bounded in rad: ((lo / scale)^2,
+    (hi / scale)^2) in the targets' units, "fixed" for lo == hi; ``default`` (a level
+    range in the targets' units) without bounds.  The start value is 1 clipped into them."""
+    if bounds_rad is None:
+        lo, hi = default
+    else:
+        lo_rad, hi_rad = (float(v) for v in bounds_rad)
+        if not 0.0 < lo_rad <= hi_rad:
+            raise ValueError(f"amplitude bounds must be 0 < lo <= hi rad (got {bounds_rad})")
+        lo, hi = (lo_rad / scale) ** 2, (hi_rad / scale) ** 2
+        if lo == hi:
+            return lo, "fixed"
+    return float(np.clip(1.0, lo, hi)), (lo, hi)
+
+
+def _per_joint(bounds_rad, joints: int, what: str) -> list:
+    """``bounds_rad`` as one (lo, hi) or None per joint: None, one (lo, hi) for every joint,
+    or (joints, 2)."""
+    if bounds_rad is None:
+        return [None] * joints
+    b = np.asarray(bounds_rad, dtype=float)
+    if b.shape == (2,):
+        return [tuple(b)] * joints
+    if b.shape == (joints, 2):
+        return [tuple(row) for row in b]
+    raise ValueError(f"{what} must be (lo, hi) or one (lo, hi) per joint, rad (got shape "
+                     f"{b.shape})")
+
+
+def _kernel(min_location_length_scale_m: float | None = None,
+            max_location_length_scale_m: float | None = None, amplitude_bounds_rad=None,
+            scale: float = 1.0, per_trial: bool = False, trial_offset_bounds_rad=None):
+    """C * RBF + White (the default, unchanged), its amplitude and X_w length scale bounded
+    when asked, and with ``per_trial`` + C_g * SameTrial on the trial column (the RBF then
+    on the first two columns only).  ``scale``: the targets' scale (rad) that amplitude
+    bounds in rad are divided by."""
     lo, hi = LENGTH_SCALE_BOUNDS
     floor = lo if min_location_length_scale_m is None else \
         min(max(lo, min_location_length_scale_m / LOCATION_SCALE_M), hi)
-    return (ConstantKernel(1.0, (1e-3, 1e3))
-            * RBF(length_scale=[1.0, max(1.0, floor)], length_scale_bounds=[(lo, hi), (floor, hi)])
-            + WhiteKernel(noise_level=1e-4, noise_level_bounds=NOISE_LEVEL_BOUNDS))
+    cap = hi if max_location_length_scale_m is None else \
+        min(max(lo, max_location_length_scale_m / LOCATION_SCALE_M), hi)
+    if cap < floor:
+        raise ValueError(f"the X_w length scale's upper bound {max_location_length_scale_m} m "
+                         f"is below its floor {floor * LOCATION_SCALE_M:g} m")
+    start = min(max(1.0, floor), cap)
+    length_bounds = [(lo, hi), (floor, cap)]
+    if amplitude_bounds_rad is None:
+        signal = ConstantKernel(1.0, SIGNAL_LEVEL_BOUNDS)
+    else:
+        signal = ConstantKernel(*_level_bounds(amplitude_bounds_rad, scale, SIGNAL_LEVEL_BOUNDS))
+    white = WhiteKernel(noise_level=1e-4, noise_level_bounds=NOISE_LEVEL_BOUNDS)
+    if not per_trial:
+        return signal * RBF(length_scale=[1.0, start], length_scale_bounds=length_bounds) + white
+    offset = ConstantKernel(*_level_bounds(trial_offset_bounds_rad, scale,
+                                           TRIAL_OFFSET_LEVEL_BOUNDS))
+    return (signal * ColumnRBF([1.0, start], length_bounds, columns=(0, 1))
+            + offset * SameTrial(TRIAL_COLUMN) + white)
+
+
+def _trial_offset_level(kernel) -> float:
+    """The level of the C_g * SameTrial terms summed into ``kernel`` (0 without any)."""
+    if isinstance(kernel, Sum):
+        return _trial_offset_level(kernel.k1) + _trial_offset_level(kernel.k2)
+    if isinstance(kernel, Product) and isinstance(kernel.k2, SameTrial) \
+            and isinstance(kernel.k1, ConstantKernel):
+        return float(kernel.k1.constant_value)
+    return 0.0
 
 
 def _white_noise_level(kernel) -> float:
@@ -344,6 +487,17 @@ def _white_noise_level(kernel) -> float:
     if isinstance(kernel, Sum):
         return _white_noise_level(kernel.k1) + _white_noise_level(kernel.k2)
     return 0.0
+
+
+def trial_codes(groups, n: int) -> np.ndarray:
+    """The trial column (n,): each sample's trial label as an integer code 0, 1, ... in order
+    of first appearance (labels of any kind; equal labels, one trial)."""
+    labels = np.asarray(groups).ravel()
+    if len(labels) != n:
+        raise ValueError(f"groups has {len(labels)} labels for {n} samples")
+    _, first, inverse = np.unique(labels, return_index=True, return_inverse=True)
+    order = np.argsort(np.argsort(first))
+    return order[inverse.ravel()].astype(float)
 
 
 class GpPoseMap:
@@ -366,16 +520,37 @@ class GpPoseMap:
     @classmethod
     def fit(cls, force_N, location_m, theta_rad, station: dict | None = None,
             seed: int = 0, prior_mean=None,
-            min_location_length_scale_m: float | None = None) -> "GpPoseMap":
+            min_location_length_scale_m: float | None = None,
+            max_location_length_scale_m: float | None = None,
+            residual_amplitude_bounds_rad=None, groups=None,
+            trial_offset_bounds_rad=None, restarts: int = 2) -> "GpPoseMap":
         """Trains one GP per joint on samples (F_z, X_w) -> theta (n, 3).  With
         ``prior_mean`` (X_w -> (3,) rad), on the residual theta - prior_mean(X_w).
         ``min_location_length_scale_m``: the floor of the X_w length scale (m; default the
-        generic 5 mm bound; ``location_length_scale_floor_m`` gives the physical one)."""
+        generic 5 mm bound; ``location_length_scale_floor_m`` gives the physical one), and
+        ``max_location_length_scale_m`` its upper bound (m; default the generic 10 m).
+        ``residual_amplitude_bounds_rad``: (lo, hi) rad, or one per joint (3, 2), bounding
+        each joint's signal amplitude sqrt(C) * scale (lo == hi fixes it); default the
+        generic (1e-3, 1e3) level in units of the targets' spread.  ``groups`` (n,): the
+        trial each sample was measured in (any labels; equal labels, one trial): adds a
+        per-trial offset C_g * [same trial] per joint, its amplitude within
+        ``trial_offset_bounds_rad`` ((lo, hi) rad or one per joint; default up to the
+        targets' spread).  ``restarts``: the optimizer's restarts per joint (2).  See the
+        module for what each is for."""
         X = scaled_inputs(force_N, location_m)
         theta = np.asarray(theta_rad, dtype=float).reshape(len(X), -1)
         if prior_mean is not None:
             theta = theta - prior_values(prior_mean, _locations(force_N, location_m),
                                          _forces(force_N))
+        if groups is None and trial_offset_bounds_rad is not None:
+            raise ValueError("trial_offset_bounds_rad needs groups (the trial of each sample)")
+        if groups is not None:
+            X = np.column_stack([X, trial_codes(groups, len(X))])
+        joints = theta.shape[1]
+        amplitudes = _per_joint(residual_amplitude_bounds_rad, joints,
+                                "residual_amplitude_bounds_rad")
+        offsets = _per_joint(trial_offset_bounds_rad, joints, "trial_offset_bounds_rad")
+        centred = prior_mean is None
         models = []
         # A few hundred samples: one BLAS thread is as fast, and several threads per process
         # thrash when campaigns already run a process per core.
@@ -383,22 +558,27 @@ class GpPoseMap:
             # Near-linear maps drive length scales to their upper bound and the noise to its
             # lower one; scikit-learn warns about it, and that is the expected answer here.
             warnings.simplefilter("ignore", ConvergenceWarning)
-            for j in range(theta.shape[1]):
-                models.append(JointGp.fit(_kernel(min_location_length_scale_m), X, theta[:, j],
-                                          centred=prior_mean is None, n_restarts_optimizer=2,
-                                          random_state=seed))
+            for j in range(joints):
+                _, scale = JointGp.target_units(theta[:, j], centred)
+                kernel = _kernel(min_location_length_scale_m, max_location_length_scale_m,
+                                 amplitudes[j], scale, groups is not None, offsets[j])
+                models.append(JointGp.fit(kernel, X, theta[:, j], centred=centred,
+                                          n_restarts_optimizer=restarts, random_state=seed))
         return cls(models, station, prior_mean)
 
     @classmethod
     def with_kernels(cls, force_N, location_m, theta_rad, kernels, station: dict | None = None,
-                     prior_mean=None) -> "GpPoseMap":
+                     prior_mean=None, groups=None) -> "GpPoseMap":
         """One GP per joint with the given (fixed) kernels on the samples, ``optimizer=None``:
-        the posterior of a fitted map rebuilt from its hyperparameters."""
+        the posterior of a fitted map rebuilt from its hyperparameters (with ``groups``, the
+        samples' trials, for kernels with a per-trial term)."""
         X = scaled_inputs(force_N, location_m)
         theta = np.asarray(theta_rad, dtype=float).reshape(len(X), -1)
         if prior_mean is not None:
             theta = theta - prior_values(prior_mean, _locations(force_N, location_m),
                                          _forces(force_N))
+        if groups is not None:
+            X = np.column_stack([X, trial_codes(groups, len(X))])
         return cls([JointGp.fit(kernel, X, theta[:, j], centred=prior_mean is None,
                                 optimizer=None) for j, kernel in enumerate(kernels)],
                    station, prior_mean)
@@ -407,17 +587,32 @@ class GpPoseMap:
     def num_joints(self) -> int:
         return len(self.models)
 
+    @property
+    def per_trial(self) -> bool:
+        """Whether the map was fitted with ``groups`` (a per-trial offset term)."""
+        return any(model.per_trial for model in self.models)
+
+    def _inputs(self, force_N, location_m) -> np.ndarray:
+        """The GPs' inputs at new points: ``scaled_inputs``, and for a per-trial map the
+        trial column at ``NO_TRIAL`` (a new input belongs to no training trial)."""
+        X = scaled_inputs(force_N, location_m)
+        return np.column_stack([X, np.full(len(X), NO_TRIAL)]) if self.per_trial else X
+
     def predict(self, force_N, location_m,
                 include_noise: bool = False) -> tuple[np.ndarray, np.ndarray]:
         """(mean (n, 3), std (n, 3)) at the inputs (Eqs. 5.6, 5.7).  The std is that of the
-        latent angle (Eq. 5.7); ``include_noise=True`` gives that of a new measurement, the
-        fitted white noise added."""
-        X = scaled_inputs(force_N, location_m)
+        latent angle (Eq. 5.7; with a per-trial term, of the smooth map alone, the
+        uncertainty the training trials' unknown offsets leave included);
+        ``include_noise=True`` gives that of a new measurement, the fitted white noise (and
+        a new trial's offset variance) added."""
+        X = self._inputs(force_N, location_m)
         means, stds = [], []
         for model in self.models:
             mean, std = model.predict(X, return_std=True)
             if not include_noise:
                 std = np.sqrt(np.clip(std**2 - model.noise_variance(), 0.0, None))
+            elif model.per_trial:
+                std = np.sqrt(std**2 + model.trial_offset_variance())
             means.append(mean)
             stds.append(std)
         mean = np.column_stack(means)
@@ -430,17 +625,26 @@ class GpPoseMap:
         """The fitted white-noise variance sigma^2 of Eq. 5.4 per joint, in rad^2 (3,)."""
         return np.array([model.noise_variance() for model in self.models])
 
+    def trial_offset_variance(self) -> np.ndarray:
+        """The fitted per-trial offset variance s_g^2 per joint, rad^2 (3,); zeros for a map
+        without ``groups``."""
+        return np.array([model.trial_offset_variance() for model in self.models])
+
     def covariance(self, force_N, location_m, include_noise: bool = False) -> np.ndarray:
         """Joint covariance of all joints' predictions at the inputs: block-diagonal over the
         joints (independent GPs), (3n, 3n), joint-major as Eq. 5.9's index map.  Of the latent
-        angles unless ``include_noise`` (then the fitted noise variance is on the diagonal)."""
-        X = scaled_inputs(force_N, location_m)
+        angles unless ``include_noise`` (then the fitted noise variance is on the diagonal,
+        and for a per-trial map a new trial's offset variance in every entry: the inputs
+        measured in one new trial)."""
+        X = self._inputs(force_N, location_m)
         blocks = []
         for model in self.models:
             block = model.predict(X, return_cov=True)[1]
             if not include_noise:
                 block = block - model.noise_variance() * np.eye(len(X))
                 np.fill_diagonal(block, np.clip(np.diag(block), 0.0, None))
+            elif model.per_trial:
+                block = block + model.trial_offset_variance()
             blocks.append(block)
         n = len(X)
         cov = np.zeros((self.num_joints * n, self.num_joints * n))
