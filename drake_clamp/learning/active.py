@@ -105,7 +105,8 @@ class LearningRun:
     the unexplored candidates and, with an evaluation set and its truth, the true max and RMS
     error over the evaluation set, the largest predicted latent std there, and whether the
     max error is within twice that; and the fitted white-noise std per joint (Eq. 5.4's
-    sigma, what the latent std leaves out).  ``prior_mean``: the GP's prior mean, ``zero`` or
+    sigma, what the latent std leaves out) and, with ``per_trial_offset``, the fitted
+    per-trial offset std s_g per joint (zeros without).  ``prior_mean``: the GP's prior mean, ``zero`` or
     its ``kind`` (``GpPoseMap.prior_mean_kind``).  ``coverage_2sigma`` and
     ``coverage_2sigma_predictive``: per J, the fraction of evaluation values within twice
     the latent and the predictive std; ``stopping_std``: the std sigma_bar is of."""
@@ -123,6 +124,7 @@ class LearningRun:
     stopping_std: str = "latent"
     evaluation_m: list[float] = field(default_factory=list)
     noise_std_rad: list[list[float]] = field(default_factory=list)
+    trial_offset_std_rad: list[list[float]] = field(default_factory=list)
     maps: list[GpPoseMap] = field(default_factory=list)
     measurements_to_epsilon: int | None = None
 
@@ -132,15 +134,23 @@ def learn_pose_map(measure: Callable[[float], tuple[np.ndarray, np.ndarray]], ca
                    truth: Callable[[float, np.ndarray], np.ndarray] | None = None,
                    station: dict | None = None, continue_to_max: bool = True,
                    evaluation_m=None, prior_mean=None, stopping_std: str = "latent",
-                   min_location_length_scale_m: float | None = None) -> LearningRun:
+                   min_location_length_scale_m: float | None = None,
+                   max_location_length_scale_m: float | None = None,
+                   residual_amplitude_bounds_rad=None, per_trial_offset: bool = False,
+                   trial_offset_bounds_rad=None) -> LearningRun:
     """Algorithm 4 (``strategy='active'``) or linear positioning (``'linear'``: the
     candidates in increasing order) from the first candidate.  With ``evaluation_m`` (fixed
     locations, none of them a candidate) and ``truth(X_w, forces)``, the true angles
     (len(forces), 3) there, each J also records the error columns over the evaluation set.
     ``prior_mean`` (X_w -> (3,) rad, default none: the zero-mean GP): every map's GP models
     the residual about it (``GpPoseMap.fit``).  ``stopping_std``: the std of sigma_bar and
-    so of the stopping rule (``sigma_bar``); ``min_location_length_scale_m``: the floor of
-    every map's X_w length scale (``GpPoseMap.fit``)."""
+    so of the stopping rule (``sigma_bar``); ``min_location_length_scale_m`` and
+    ``max_location_length_scale_m``: the floor and the cap of every map's X_w length scale,
+    ``residual_amplitude_bounds_rad`` the bounds of its signal amplitude (rad;
+    ``GpPoseMap.fit``).  ``per_trial_offset``: each measurement is one trial, and every map
+    is fitted with ``groups`` = the index of the measurement each sample came from (a
+    per-trial offset, its std within ``trial_offset_bounds_rad``, rad), so that the latent
+    std is that of the map alone; default off, the fits as before."""
     if stopping_std not in STOPPING_STDS:
         raise ValueError(f"stopping_std must be one of {STOPPING_STDS} (got {stopping_std!r})")
     if strategy not in STRATEGIES:
@@ -158,7 +168,17 @@ def learn_pose_map(measure: Callable[[float], tuple[np.ndarray, np.ndarray]], ca
     forces = np.asarray(forces_N, dtype=float)
     run = LearningRun(strategy, evaluation_m=evaluation, stopping_std=stopping_std)
     true_at = {x: np.asarray(truth(x, forces), dtype=float) for x in evaluation}
-    data_F, data_X, data_theta = [], [], []
+    if trial_offset_bounds_rad is not None and not per_trial_offset:
+        raise ValueError("trial_offset_bounds_rad needs per_trial_offset=True")
+    fit_options = {"prior_mean": prior_mean,
+                   "min_location_length_scale_m": min_location_length_scale_m}
+    if max_location_length_scale_m is not None:
+        fit_options["max_location_length_scale_m"] = max_location_length_scale_m
+    if residual_amplitude_bounds_rad is not None:
+        fit_options["residual_amplitude_bounds_rad"] = residual_amplitude_bounds_rad
+    if trial_offset_bounds_rad is not None:
+        fit_options["trial_offset_bounds_rad"] = trial_offset_bounds_rad
+    data_F, data_X, data_theta, data_trial = [], [], [], []
     location = candidates[0]
     while True:
         if location in run.sequence_m:
@@ -167,13 +187,16 @@ def learn_pose_map(measure: Callable[[float], tuple[np.ndarray, np.ndarray]], ca
         data_F.append(np.asarray(F, dtype=float))
         data_X.append(np.full(len(F), location))
         data_theta.append(np.asarray(theta, dtype=float))
+        data_trial.append(np.full(len(F), len(run.sequence_m)))
         run.sequence_m.append(location)
+        groups = np.concatenate(data_trial) if per_trial_offset else None
         gp = GpPoseMap.fit(np.concatenate(data_F), np.concatenate(data_X),
-                           np.concatenate(data_theta), station, prior_mean=prior_mean,
-                           min_location_length_scale_m=min_location_length_scale_m)
+                           np.concatenate(data_theta), station, groups=groups, **fit_options)
         run.prior_mean = gp.prior_mean_kind
         run.maps.append(gp)
         run.noise_std_rad.append([float(v) for v in np.sqrt(gp.noise_variance())])
+        run.trial_offset_std_rad.append([float(v) for v in
+                                         np.sqrt(gp.trial_offset_variance())])
         unexplored = [x for x in candidates if x not in run.sequence_m]
         run.sigma_bar_rad.append(sigma_bar(gp, unexplored, forces, stopping_std))
         if evaluation:
