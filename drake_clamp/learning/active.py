@@ -27,7 +27,13 @@ down as noise what is a trial-to-trial offset, and its latent std falls to 1-2 m
 true error at unmeasured locations stays at 8-10 mrad (coverage at 2 sigma 0.3-0.65 from
 J = 3 on, against a noise-free truth; the default study, 2026-12-15).  The predictive std adds the fitted noise back, i.e.
 claims what a new trial's pose would be known to, and covers 0.96-1.0 there: the honest one
-here, and the default (``pose_map.stopping_std``).
+here, and the default (``pose_map.stopping_std``).  ``per_trial_offset`` models that offset
+instead (each measurement one trial, ``GpPoseMap.fit``'s ``groups``): the latent std is then
+that of the map itself, the uncertainty that the trials' unknown offsets leave included, and
+the predictive one adds a new trial's offset and the white noise.  The residual's amplitude
+and X_w length scale may be bounded by what the prior mean's error can be
+(``residual_amplitude_bounds_rad``, ``max_location_length_scale_m``), so that a map does not
+get worse when a close location is added.  All default off: the fits as before.
 
 The true error is scored on one yardstick: a fixed evaluation set of locations, disjoint
 from the candidates and so never measured for training, the same for every strategy and

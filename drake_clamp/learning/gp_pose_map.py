@@ -28,6 +28,41 @@ why:
   joint sensor reads with the nominal workpiece deflected by F_z), the GP then modelling
   theta - m(F_z, X_w) the same way.
 
+Beyond the thesis, all opt-in (without them every fit and prediction is bit for bit as
+before):
+
+* a per-trial offset (``groups``, (n,): the trial each sample was measured in; chapter 5
+  measures each location in one trial).  A trial moves all of its poses together (the
+  re-clamped guide, the joints' deadband, F/T drift), which C * RBF + White can only call
+  white noise, averaged down over the trial's poses, or signal.  With ``groups`` each joint's
+  kernel is C * RBF(F_z, X_w) + C_g * [same trial] + White: the inputs get a third column,
+  the trial's code (``trial_codes``), that the RBF ignores (``ColumnRBF``) and
+  ``SameTrial`` reads; a prediction belongs to no trial (``NO_TRIAL``, k = 0 with every
+  input, itself included).  So the latent std (``include_noise=False``, the stopping rule's)
+  is that of the smooth map f alone: without the white noise and without a trial's own
+  offset variance C_g, but with the uncertainty about f that the training trials' unknown
+  offsets leave (with one trial, the map's level is uncertain by up to its offset).  The
+  predictive std (``include_noise=True``) is that of a new trial's measurement: white noise
+  and C_g added.  C_g is fitted within ``trial_offset_bounds_rad`` (rad), default a level of
+  1e-8 to 1 in units of the targets' spread squared (``TRIAL_OFFSET_LEVEL_BOUNDS``): an
+  offset no larger than the targets it is part of.  With two or three trials maximum
+  likelihood cannot tell C_g from C well; bounds from the trial variation (e.g. 2-6 mrad for
+  an offset of about 3 mrad) make the std honest: 2-sigma coverage 0.90 against 0.67 free
+  (tests/test_gp_correlated.py);
+* the residual's signal amplitude bounded in rad (``residual_amplitude_bounds_rad``: (lo,
+  hi), or one pair per joint; lo == hi fixes it).  The targets are scaled by their RMS (about
+  a prior mean; by their std without one), so a bound in rad becomes the level bounds
+  ((lo / scale)^2, (hi / scale)^2) of C, scale being that joint's RMS in rad.  For: a prior
+  mean whose error is known (a tolerance study) to be at most a few mrad; left free, two
+  close locations whose trials differ by a few mrad make a residual slope that the long X_w
+  length scale extrapolates across the beam (issue 29: 4.1 -> 38.6 mrad from J = 1 to 2).
+  Bounded at the prior's known error, the residual can be no larger than that error (its
+  prior std) anywhere;
+* the X_w length scale's upper bound (``max_location_length_scale_m``, m; default 10 m, the
+  generic bound): e.g. a few free lengths, beyond which no term of the beam's compliance
+  keeps its shape;
+* ``restarts``: the optimizer's restarts per joint (default 2, as before).
+
 Predictions give the mean and standard deviation (Eqs. 5.6-5.7) and, for Eq. 5.8, the joint
 covariance over a set of inputs.  Both are of the latent function theta_i(W) by default,
 as Eq. 5.7 is: scikit-learn's predictive variance with a ``+ WhiteKernel`` kernel is that of
