@@ -318,7 +318,12 @@ def test_learn_pose_map_fits_one_trial_per_measurement(tmp_path):
         learn_pose_map(measure, CANDIDATES_M, COVERAGE_FORCES, "linear", 0.0, 1,
                        trial_offset_bounds_rad=(0.001, 0.006))
     # A per-trial map survives its file (joblib) unchanged.
-    loaded = GpPoseMap.load(by_hand.save(tmp_path / "map.joblib"))
+    import joblib
+    saved = by_hand.save(tmp_path / "map.joblib")
+    assert joblib.load(saved)["version"] == 5
+    assert joblib.load(run.maps[0].save(tmp_path / "first.joblib"))["version"] == 5
+    assert joblib.load(plain.maps[0].save(tmp_path / "plain.joblib"))["version"] == 4
+    loaded = GpPoseMap.load(saved)
     assert loaded.per_trial
     np.testing.assert_array_equal(loaded.predict(COVERAGE_FORCES, 0.345)[0],
                                   by_hand.predict(COVERAGE_FORCES, 0.345)[0])

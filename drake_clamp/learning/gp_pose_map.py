@@ -91,9 +91,12 @@ from drake_clamp.learning.force_grid import ForceGridMap
 
 # 2: an optional tabulated prior mean; 3: the joints' GPs are ``JointGp`` (scikit-learn's
 # public API only); 4: the prior mean may be over (F_z, X_w) (``TabulatedLoadedPriorMean``).
-# Versions 1-3 are still read.
+# Versions 1-3 are still read.  5: a map with a per-trial offset (``groups``; its kernels
+# ``ColumnRBF`` and ``SameTrial``), written only for such a map, so that a reader of version
+# 4 refuses it by its version instead of failing to unpickle it; other maps are still 4.
 FORMAT_VERSION = 4
-READ_VERSIONS = (1, 2, 3, 4)
+PER_TRIAL_FORMAT_VERSION = 5
+READ_VERSIONS = (1, 2, 3, 4, 5)
 FORCE_SCALE_N = 10.0
 LOCATION_SCALE_M = 0.1
 
@@ -695,7 +698,8 @@ class GpPoseMap:
         """Writes the map (joblib).  A prior mean is stored as its table; a bare callable
         cannot be, and is refused (PoseMapFileError) before anything is written."""
         path = Path(path)
-        joblib.dump({"format": "drake-clamp-gp-pose-map", "version": FORMAT_VERSION,
+        version = PER_TRIAL_FORMAT_VERSION if self.per_trial else FORMAT_VERSION
+        joblib.dump({"format": "drake-clamp-gp-pose-map", "version": version,
                      "num_joints": self.num_joints, "station": self.station,
                      "prior_mean": prior_mean_to_json(self.prior_mean, f"pose map '{path}'"),
                      "models": self.models}, path)
