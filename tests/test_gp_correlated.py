@@ -87,8 +87,9 @@ def _coverage(per_trial: bool) -> dict[int, list[float]]:
 def test_the_latent_std_covers_the_map_when_a_trial_moves_its_poses_together():
     # 30 draws of a smooth truth, J = 2..6 locations, each measured in one trial with its
     # own N(0, 3 mrad) offset per joint and 0.3 mrad of white noise.  Measured (2026-12-22):
-    # 0.90 with the per-trial term (0.86-0.95 per J), 0.36 without: without it the offsets
-    # are either white noise, averaged down over a trial's poses, or signal.
+    # 0.90 with the per-trial term (0.88-0.91 per J), 0.40 without: without it the offsets
+    # are either white noise, averaged down over a trial's poses, or signal.  (Over three
+    # other sets of 30 draws: 0.88-0.89 with, 0.37-0.47 without.)
     with_term, without = _coverage(True), _coverage(False)
     covered = np.mean([v for values in with_term.values() for v in values])
     plain = np.mean([v for values in without.values() for v in values])

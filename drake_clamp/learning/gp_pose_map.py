@@ -46,9 +46,11 @@ before):
   and C_g added.  C_g is fitted within ``trial_offset_bounds_rad`` (rad), default a level of
   1e-8 to 1 in units of the targets' spread squared (``TRIAL_OFFSET_LEVEL_BOUNDS``): an
   offset no larger than the targets it is part of.  With two or three trials maximum
-  likelihood cannot tell C_g from C well; bounds from the trial variation (e.g. 2-6 mrad for
-  an offset of about 3 mrad) make the std honest: 2-sigma coverage 0.90 against 0.67 free
-  (tests/test_gp_correlated.py);
+  likelihood cannot tell C_g from C well; bounds from the trial variation and the prior's
+  error make the std honest.  On tests/test_gp_correlated.py's case (J = 2..6 trials with
+  3 mrad offsets, a 2 mrad residual): 2-sigma coverage of the truth 0.90 with both
+  amplitudes bounded to 2-6 mrad, 0.84 with the offset's amplitude free, 0.67 with neither bounded;
+  without the term 0.40 and 0.22;
 * the residual's signal amplitude bounded in rad (``residual_amplitude_bounds_rad``: (lo,
   hi), or one pair per joint; lo == hi fixes it).  The targets are scaled by their RMS (about
   a prior mean; by their std without one), so a bound in rad becomes the level bounds
@@ -56,12 +58,18 @@ before):
   mean whose error is known (a tolerance study) to be at most a few mrad; left free, two
   close locations whose trials differ by a few mrad make a residual slope that the long X_w
   length scale extrapolates across the beam (issue 29: 4.1 -> 38.6 mrad from J = 1 to 2).
-  Bounded at the prior's known error, the residual can be no larger than that error (its
-  prior std) anywhere;
+  Bounded at the prior's known error, the residual's prior std is at most that error, and
+  two close trials can no longer buy a steep slope with a large amplitude: they differ by
+  noise instead (tests/test_gp_correlated.py: 3.8 -> 53 mrad unbounded, 3.8 -> 1.8 mrad
+  bounded at 3 mrad);
 * the X_w length scale's upper bound (``max_location_length_scale_m``, m; default 10 m, the
-  generic bound): e.g. a few free lengths, beyond which no term of the beam's compliance
-  keeps its shape;
+  generic bound), for a cap the caller can justify (e.g. over how far the prior's error is
+  known to stay correlated): a long length scale is what carries a slope fitted between two
+  close locations across the beam;
 * ``restarts``: the optimizer's restarts per joint (default 2, as before).
+
+A per-trial map is saved (``save``, joblib) as format version 5, other maps still as 4;
+``map_file``'s JSON map stores C * RBF + White only and refuses a per-trial one.
 
 Predictions give the mean and standard deviation (Eqs. 5.6-5.7) and, for Eq. 5.8, the joint
 covariance over a set of inputs.  Both are of the latent function theta_i(W) by default,
