@@ -51,6 +51,10 @@ from drake_clamp.systems.admittance import admittance_gains
 DATA = Path(__file__).parent / "data"
 
 
+# The world key of a run on the nominal station (world.tolerances: none).
+NOMINAL_WORLD = {"tolerances": "none", "seed": 0, "parameters": {}}
+
+
 def skeleton(value, prefix: str = "", out: set | None = None) -> list[str]:
     """The sorted dotted key paths of a JSON value (as /tmp/tools/skeleton.py makes them)."""
     out = set() if out is None else out
@@ -151,7 +155,7 @@ def test_the_compare_stiffness_summary_has_todays_keys():
         heuristic_force_gain_N_per_mm=0.9,
         thresholds=ThresholdProcedure([4.0, 5.0, 6.0], [0.1, 0.12, 0.13], 6.0, 0.13, 2),
         example_estimates=[ExampleEstimate("synchronized_6_probes", 0, 12, 6, 0.1, None)],
-        wall_time_s=1.0, backend="joblib, 1 local process(es)")
+        wall_time_s=1.0, backend="joblib, 1 local process(es)", world=NOMINAL_WORLD)
     assert skeleton(as_json(summary)) == stored("compare_stiffness")
     assert summary.as_dict()["iteration_ratio_at_1N"] == summary.ratios.iteration_ratio_at_1N
     assert "trials" not in summary.as_dict()
@@ -183,7 +187,7 @@ def test_the_compare_control_summary_has_todays_keys():
         safety_normal_limit_N=30.0, safety_shear_limit_N=30.0, safety_torque_limit_Nm=1.0,
         contact_stiffness_tool=np.eye(3).tolist(),
         gains=admittance_gains(scenario.admittance, np.diag([5e3, 6e3, 10.0])),
-        learning_duration_s=16.0, wall_time_s=1.0, backend="joblib, 1 local process(es)")
+        learning_duration_s=16.0, wall_time_s=1.0, backend="joblib, 1 local process(es)", world=NOMINAL_WORLD)
     assert skeleton(as_json(summary)) == stored("compare_control")
 
 
@@ -212,7 +216,7 @@ def test_the_pose_map_summary_has_todays_keys(replayed):
         replay_start_pose="kinematic", evaluation_locations_mm=[350.0, 380.0],
         ground_truth_all_succeeded=True, truth="noise-free", stopping_std="predictive",
         prior_mean="loaded", min_location_length_scale_m=0.28, measurement_saving_percent=0.0,
-        wall_time_s=1.0, backend="joblib, 1 local process(es)")
+        wall_time_s=1.0, backend="joblib, 1 local process(es)", world=NOMINAL_WORLD)
     assert skeleton(as_json(summary)) == stored("pose_map_summary")
     assert as_json(strategy)["replay"] == as_json(strategy)["replays_by_start_pose"]["kinematic"]
 

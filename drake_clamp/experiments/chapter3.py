@@ -25,6 +25,7 @@ from drake_clamp.learning.interaction_log import InteractionLog
 from drake_clamp.learning.loess import LoessPoseMap
 from drake_clamp.learning.profile import SigmoidForceProfile
 from drake_clamp.scenario import START_POSES, Scenario, with_overrides
+from drake_clamp.scenario.world import world_summary
 
 
 def learn(scenario: Scenario, meshcat=None) -> InteractionResult:
@@ -106,6 +107,7 @@ class ReproduceSummary(Result):
     time_saved_s: float
     loess_residual_rms_rad: list
     appendix_a: AppendixA | None = None
+    world: dict | None = None  # the world replayed on (``world_summary``)
 
     def as_dict(self) -> dict:
         out = {**self.learned.as_dict(),
@@ -115,6 +117,8 @@ class ReproduceSummary(Result):
                "loess_residual_rms_rad": self.loess_residual_rms_rad}
         if self.appendix_a is not None:
             out["appendix_a"] = self.appendix_a.as_dict()
+        if self.world is not None:
+            out["world"] = self.world
         return out
 
 
@@ -211,6 +215,7 @@ def reproduce(scenario: Scenario, log: InteractionLog,
         appendix_a=AppendixA(r.location_offset_m, {
             pose: with_feedforward(scenario, results, feedforward[pose],
                                    location - r.location_offset_m)
-            for pose, results in appendix.items()}) if appendix_a else None)
+            for pose, results in appendix.items()}) if appendix_a else None,
+        world=world_summary(scenario.station))
     return ReproduceResult(summary, pose_map, replays, appendix, feedforward)
 

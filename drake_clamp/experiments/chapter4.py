@@ -25,6 +25,7 @@ from drake_clamp.experiments.results import Result
 from drake_clamp.learning.interaction_log import InteractionLog
 from drake_clamp.methods import CAMPAIGN_SETUPS, interaction
 from drake_clamp.scenario import Scenario, TrialVariationConfig, with_overrides
+from drake_clamp.scenario.world import world_summary
 from drake_clamp.station.station import MakeClampStation
 from drake_clamp.station.variation import TrialDraw, trial_variation_summary
 
@@ -183,6 +184,7 @@ class CampaignSummary(Result):
     example_estimates: list[ExampleEstimate] | None = None
     wall_time_s: float | None = None
     backend: str | None = None
+    world: dict | None = None  # the world the campaign ran on (``world_summary``)
 
     @property
     def ratios(self) -> RatiosAt1N:
@@ -210,6 +212,8 @@ class CampaignSummary(Result):
             out["wall_time_s"] = self.wall_time_s
         if self.backend is not None:
             out["backend"] = self.backend
+        if self.world is not None:
+            out["world"] = self.world
         return out
 
 
@@ -337,7 +341,7 @@ def campaign(scenario: Scenario, trials: int | None = None, backend: Backend = L
         ratios_by_variant=by_variant, safety_normal_limit_N=safety.normal_N,
         safety_shear_limit_N=safety.shear_N, safety_torque_limit_Nm=safety.torque_Nm,
         joint_sensor=scenario.station.arm.joint_sensor, trial_variation=scenario.variation,
-        heuristic_force_gain_N_per_mm=1e-3 * gain)
+        heuristic_force_gain_N_per_mm=1e-3 * gain, world=world_summary(scenario.station))
 
 
 def cell_row(algorithm: str, variant: str, target: float, cell: list[Trial],

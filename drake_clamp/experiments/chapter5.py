@@ -79,6 +79,7 @@ from drake_clamp.learning.gp_pose_map import (GpPoseMap, PoseMapAtLocation,
                                               location_length_scale_floor_m, station_signature)
 from drake_clamp.learning.profile import SigmoidForceProfile
 from drake_clamp.scenario import START_POSES, Scenario, with_overrides
+from drake_clamp.scenario.world import world_summary
 from drake_clamp.station.arm import ArmKinematics
 from drake_clamp.station.beam import loaded_guide_displacement
 from drake_clamp.station.station import arm_joint_stiffness, initial_joint_angles
@@ -471,11 +472,12 @@ class PoseMapSummary(Result):
     measurement_saving_percent: float | None
     wall_time_s: float | None = None
     backend: str | None = None
+    world: dict | None = None  # the world measured on (``world_summary``)
 
     def as_dict(self) -> dict:
         out = {f.name: getattr(self, f.name) for f in fields(self)}
         out["strategies"] = {name: s.as_dict() for name, s in self.strategies.items()}
-        for name in ("wall_time_s", "backend"):
+        for name in ("wall_time_s", "backend", "world"):
             if out[name] is None:
                 del out[name]
         return out
@@ -588,7 +590,8 @@ def pose_map_study(scenario: Scenario, truth: dict,
         truth=truth.get("truth", TRUTH), stopping_std=c.stopping_std, prior_mean=c.prior_mean,
         min_location_length_scale_m=options["min_location_length_scale_m"],
         measurement_saving_percent=(100.0 * (linear - active) / linear
-                                    if active and linear else None))
+                                    if active and linear else None),
+        world=world_summary(scenario.station))
     return PoseMapStudy(summary, runs, maps, replays)
 
 

@@ -79,6 +79,7 @@ from drake_clamp.learning.profile import SigmoidForceProfile
 from drake_clamp.methods import (CONTROL_CASES, GP, INTERACTIONS, LEARNED, LOESS, REPLAYS, SHIFTED,
                                  UNMEASURED, MapMethod, interaction, replay_method)
 from drake_clamp.scenario import Scenario, with_overrides
+from drake_clamp.scenario.world import world_summary
 from drake_clamp.systems.admittance import AdmittanceGains, add_admittance, admittance_gains
 from drake_clamp.systems.pose_map_source import add_pose_map_source
 
@@ -428,6 +429,7 @@ class ControlSummary(Result):
     learning_duration_s: float
     wall_time_s: float | None = None
     backend: str | None = None
+    world: dict | None = None  # the world the comparison ran on (``world_summary``)
 
     def as_dict(self) -> dict:
         def by(name):
@@ -458,6 +460,8 @@ class ControlSummary(Result):
             out["wall_time_s"] = self.wall_time_s
         if self.backend is not None:
             out["backend"] = self.backend
+        if self.world is not None:
+            out["world"] = self.world
         return out
 
 
@@ -565,5 +569,5 @@ def compare_control(scenario: Scenario, backend: Backend = LOCAL, speeds=None,
         safety_shear_limit_N=scenario.safety.shear_N,
         safety_torque_limit_Nm=scenario.safety.torque_Nm,
         contact_stiffness_tool=stiffness.tolist(), gains=gains,
-        learning_duration_s=learned.summary.duration_s)
+        learning_duration_s=learned.summary.duration_s, world=world_summary(scenario.station))
     return ControlComparison(summary, runs, cases, gains)

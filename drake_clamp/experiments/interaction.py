@@ -17,6 +17,7 @@ from drake_clamp.learning.interaction_log import InteractionLog, rows_to_log
 from drake_clamp.learning.record import records_from_samples
 from drake_clamp.methods import INTERACTIONS, interaction
 from drake_clamp.scenario import Scenario, with_overrides
+from drake_clamp.scenario.world import world_summary
 from drake_clamp.station.station import initial_joint_angles
 from drake_clamp.station.variation import TrialDraw, draw_trial
 
@@ -84,6 +85,7 @@ class InteractionSummary(Result):
     log_path: str | None = None
     robot: str | None = None  # on a robot (``learn --robot lcm``): "lcm"
     lcm_url: str | None = None
+    world: dict | None = None  # the simulated world (``world_summary``); None on a robot
 
     def as_dict(self) -> dict:
         """The JSON: every field by its name, the trial variation as a dict, the stiffness
@@ -215,7 +217,8 @@ def run_interaction(scenario: Scenario, algorithm: str = "heuristic", meshcat=No
         recorded_steps=len(rows),
         accepted_points=int(sum(r["accepted"] for r in rows)),
         stopped_on_safety=trace.stopped_on_safety,
-        seed=seed, trial_variation=draw)
+        seed=seed, trial_variation=draw,
+        world=world_summary(station_cfg) if make_station is None else None)
     result = InteractionResult(trace, log, summary)
     if wired.estimator is not None:
         estimator = wired.estimator

@@ -14,6 +14,9 @@ The package, one module a job (import from here; the modules are its layout):
 * ``station_sections``: the station (``StationConfig``: ``BeamConfig``, ``ArmConfig``,
   ``SensorConfig``), whose mechanics (Euler-Bernoulli, the free length) is computed in
   ``drake_clamp.physics.beams``;
+* ``world_sections`` and ``world``: the true station drawn about the nominal one from
+  tolerances (``WorldConfig``, ``station.world``; ``draw_world``, called by the station
+  factory and the reports, never by a learner);
 * ``controller_sections``: the push, the safety stop, the heuristic and stiffness-based
   interactions, the replays, the pose map, the admittance baseline, the spatial clamp
   (``SpatialClampConfig``) and the drill (``DrillConfig``);
@@ -49,4 +52,5 @@ from drake_clamp.scenario.robot_sections import RobotConfig
 from drake_clamp.scenario.station_sections import (JOINT_SENSORS, ArmConfig, BeamConfig, PanelConfig,
                                                    SensorConfig, SpatialConfig, StationConfig)
 from drake_clamp.scenario.whole import Scenario, field_type, load_scenario, parse_value
+from drake_clamp.scenario.world_sections import WORLD_TOLERANCES, WorldConfig
 

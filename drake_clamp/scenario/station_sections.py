@@ -18,6 +18,7 @@ from dataclasses import dataclass, field
 from drake_clamp.physics import beams
 from drake_clamp.scenario.fields import (PER_CHANNEL, PER_JOINT, ScenarioError, choice,
                                          integer, non_negative, positive, signed)
+from drake_clamp.scenario.world_sections import WorldConfig
 
 JOINT_SENSORS = ("link", "motor")
 
@@ -364,9 +365,24 @@ class StationConfig:
     sensor: SensorConfig = field(default_factory=SensorConfig)
     kind: str = choice(STATION_KINDS, "planar")
     spatial: SpatialConfig = field(default_factory=SpatialConfig)
+    world: WorldConfig = field(default_factory=WorldConfig)
 
     def check(self, scenario, prefix: str) -> None:
         beam = self.beam
+        world = self.world
+        for name, nominal in (("beam_thickness_tolerance_m", beam.thickness_m),
+                              ("beam_width_tolerance_m", beam.width_m),
+                              ("clamp_length_tolerance_m", beam.clamp_length_m + 0.01),
+                              ("youngs_modulus_tolerance_fraction", 1.0),
+                              ("mount_stiffness_tolerance_fraction", 1.0),
+                              ("servo_stiffness_tolerance_fraction", 1.0)):
+            if getattr(world, name) >= 0.5 * nominal:
+                raise ScenarioError(f"{prefix}world.{name}", f"must be under half the nominal "
+                                    f"value, {0.5 * nominal:g} (got {getattr(world, name)})")
+        if world.tolerances != "none" and self.kind != "planar":
+            raise ScenarioError(f"{prefix}world.tolerances", "the spatial station draws no "
+                                "world yet (its panel and six joints have no tolerances): use "
+                                "none")
         for name, x_w in (("tool_location_m", self.tool_location_m),
                           ("arm.calibration_location_m", self.arm.calibration_location_m)):
             lowest = beam.clamp_length_m + 0.01

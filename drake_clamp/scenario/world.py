@@ -77,3 +77,11 @@ def draw_world(nominal: StationConfig, world: WorldConfig) -> World:
     drawn["joint_stiffness_factors"] = {"true": list(factors), "nominal": [1.0] * _NUM_JOINTS}
     drawn = {k: v for k, v in drawn.items() if v["true"] != v["nominal"]}
     return World(int(world.seed), with_overrides(nominal, overrides), guide, factors, drawn)
+
+
+def world_summary(station: StationConfig) -> dict:
+    """The ``world`` JSON key of a run on ``station``: its world seed, whether it is drawn
+    (``tolerances``) and each drawn parameter that differs from nominal with its nominal
+    value.  For reports: a learner is given ``station`` itself, never this."""
+    return {"tolerances": station.world.tolerances,
+            **draw_world(station, station.world).as_dict()}

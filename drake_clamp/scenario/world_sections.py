@@ -7,6 +7,13 @@ physics simulates, may lie from it: one draw per ``world.seed``, each parameter 
 within +/- its tolerance (a tolerance is a bound, not a standard deviation).
 ``drake_clamp.scenario.world.draw_world`` makes the draw; only the station factory reads it.
 ``tolerances: none`` (the default) is the nominal station itself, today's figures.
+
+The section sits in the station's (``station.world``), so ``--set`` and sweeps reach it
+(``--set station.world.tolerances=published --set station.world.seed=3``) and every run of a
+scenario is on its world without a caller passing one; a learner that reads
+``scenario.station`` sees the tolerances and the seed, never the drawn values, which only
+``draw_world`` makes (called by the station factory, and by the reports).  The constraints
+against the nominal station (a tolerance under half its value) are ``StationConfig.check``'s.
 """
 
 # no "from __future__ import annotations": Drake's YAML reads the real types
@@ -56,15 +63,3 @@ class WorldConfig:
     clamp_length_tolerance_m: float = non_negative(1.0e-3)
     guide_position_tolerance_m: float = non_negative(1.0e-3)
     servo_stiffness_tolerance_fraction: float = non_negative(0.05)
-
-    def check(self, scenario, prefix: str) -> None:
-        from drake_clamp.scenario.fields import ScenarioError
-        beam = scenario.station.beam
-        for name, nominal in (("beam_thickness_tolerance_m", beam.thickness_m),
-                              ("beam_width_tolerance_m", beam.width_m),
-                              ("youngs_modulus_tolerance_fraction", 1.0),
-                              ("mount_stiffness_tolerance_fraction", 1.0),
-                              ("servo_stiffness_tolerance_fraction", 1.0)):
-            if getattr(self, name) >= 0.5 * nominal:
-                raise ScenarioError(f"{prefix}{name}", f"must be under half the nominal value "
-                                    f"({0.5 * nominal:g}), got {getattr(self, name)}")

@@ -33,6 +33,14 @@ its own noisy reading); ``StationObserver`` (the kinematic read-outs, evaluated 
 demand).
 ``MakeBarePlant`` builds the same physics without the devices, for the speed benchmark.
 
+The world and the model: ``config`` is the *nominal* station, what the lab knows.  The
+physics (the beam, its mount and clamp, where the guide sits, the servos' stiffnesses) is
+built from the true station that ``config.world`` draws about it
+(``scenario.world.draw_world``); everything the station hands to a controller
+(``ClampStation.config``, ``kinematics``, ``joint_stiffness_Nm_per_rad``,
+``nominal_joint_stiffness``) and Kinova's gravity compensation are the nominal model's.
+With ``world.tolerances: none`` the two are one, as before.
+
 Why a weld constraint and not a stiff bushing: the constraint is solved implicitly inside
 SAP and stays stable at the default step, where an explicit stiff bushing between a 40 g
 tool and a light beam link diverges.  The tool and guide are in fact bolted-firm (thesis
@@ -53,6 +61,7 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import Adder, ConstantVectorSource, MatrixGain, Saturation
 
 from drake_clamp.scenario import ScenarioError, StationConfig
+from drake_clamp.scenario.world import draw_world
 from drake_clamp.station.arm import (ARM_JOINTS, SENSOR_JOINT, TOOL_FRAME, ArmKinematics,
                                      add_arm, joint_stiffness_for_tool_stiffness,
                                      tool_pose_from_transform)
@@ -262,13 +271,19 @@ def _connect_friction(builder: DiagramBuilder, plant: MultibodyPlant, arm, confi
 
 def _add_physics(builder: DiagramBuilder, config: StationConfig, trial: TrialDraw,
                  attach_tool: bool) -> PlanarPhysics:
+    """The plant of the true station that ``config.world`` draws about the nominal
+    ``config``: its beam, mount and clamp, the guide ``guide_offset_m`` from X_w (and the
+    trial's offset on top), each servo's stiffness the nominal one times its factor.  Its
+    ``joint_stiffness_Nm_per_rad`` is the true one; the gravity compensation is the model's."""
+    world = draw_world(config, config.world)
+    true = world.station
     kinematics = ArmKinematics()
-    stiffness = arm_joint_stiffness(kinematics, config)
-    location = config.tool_location_m + trial.contact_offset_m
-    q0 = initial_joint_angles(kinematics, config, location, "station.tool_location_m")
-    plant, scene_graph = add_plant(builder, config.time_step_s)
+    stiffness = arm_joint_stiffness(kinematics, config) * np.asarray(world.joint_stiffness_factors)
+    location = true.tool_location_m + world.guide_offset_m + trial.contact_offset_m
+    q0 = initial_joint_angles(kinematics, true, location, "station.tool_location_m")
+    plant, scene_graph = add_plant(builder, true.time_step_s)
     arm = add_arm(plant)
-    beam = add_beam(plant, config.beam, location)
+    beam = add_beam(plant, true.beam, location)
     tool_frame = plant.GetFrameByName(TOOL_FRAME, arm)
     if attach_tool:
         plant.AddWeldConstraint(tool_frame.body(), tool_frame.GetFixedPoseInBodyFrame(),
@@ -357,5 +372,5 @@ def MakeClampStation(config: StationConfig, meshcat: Meshcat | None = None,
     return ClampStation(diagram=diagram, plant=physics.plant, config=config,
                         kinematics=physics.kinematics,
                         initial_joint_angles=physics.initial_joint_angles,
-                        joint_stiffness_Nm_per_rad=physics.joint_stiffness_Nm_per_rad,
+                        joint_stiffness_Nm_per_rad=arm_joint_stiffness(physics.kinematics, config),
                         interface=interface, beam=physics.beam)
