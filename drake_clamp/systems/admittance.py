@@ -106,7 +106,14 @@ def saturation_scale(joint_velocity, limits) -> float:
 
 class ForceReferenceSource(LeafSystem):
     """Output ``wrench_reference`` = [F_d(t - start_s), 0, 0] (N, N, N m): the profile's
-    normal force from ``start_s`` (0 before), zero shear and torque.  No inputs, no state."""
+    normal force from ``start_s`` (0 before), zero shear and torque.  No inputs, no state.
+
+    .. pydrake_system::
+
+        name: ForceReferenceSource
+        output_ports:
+        - wrench_reference
+    """
 
     def __init__(self, profile: SigmoidForceProfile, start_s: float):
         super().__init__()
@@ -141,7 +148,18 @@ class AdmittanceController(LeafSystem):
     Discrete state, initialized at construction: ``state`` (``State``: the commanded twist
     ``v_z`` (m/s), ``v_x`` (m/s), ``omega_y`` (rad/s); its integral ``z``, ``x`` (m),
     ``theta_y`` (rad), the springs' stretch; ``scale``, the last saturation factor, 1 =
-    unsaturated), all zero but ``scale``; and the command (3, rad/s), zero."""
+    unsaturated), all zero but ``scale``; and the command (3, rad/s), zero.
+
+    .. pydrake_system::
+
+        name: AdmittanceController
+        input_ports:
+        - wrench_error
+        - joint_position_measured
+        - joint_velocity_feedforward (when declared)
+        output_ports:
+        - joint_velocity_command
+    """
 
     State = namedview("AdmittanceState", ("v_z", "v_x", "omega_y", "z", "x", "theta_y", "scale"))
 

@@ -28,7 +28,17 @@ NORMAL_AXIS = {3: 0, 6: 2}
 class NormalForcePush(LeafSystem):
     """Inputs ``joint_position_measured`` (rad) and ``wrench_measured`` ([F_z, F_x, T_y] for
     three joints, [F_x, F_y, F_z, T_x, T_y, T_z] for six); output ``joint_position_command``
-    (rad), from state, ``initial_position`` (rad, three or six joints) until ``start_s`` (s)."""
+    (rad), from state, ``initial_position`` (rad, three or six joints) until ``start_s`` (s).
+
+    .. pydrake_system::
+
+        name: NormalForcePush
+        input_ports:
+        - joint_position_measured
+        - wrench_measured
+        output_ports:
+        - joint_position_command
+    """
 
     def __init__(self, kinematics: ArmKinematics, target_N: float, period_s: float,
                  start_s: float, initial_position, gain_m_per_N: float = 2e-4,

@@ -53,7 +53,18 @@ class HeuristicInteractionController(StepMachineController):
     that time each move.
 
     ``State``: the base's fields, then ``loop`` (Loop), ``steps``, ``increments`` and
-    ``corrections`` (counts)."""
+    ``corrections`` (counts).
+
+    .. pydrake_system::
+
+        name: HeuristicInteractionController
+        input_ports:
+        - joint_position_measured
+        - wrench_measured
+        output_ports:
+        - joint_position_command
+        - record
+    """
 
     State = namedview("HeuristicState",
                       MACHINE_FIELDS + ("loop", "steps", "increments", "corrections"))

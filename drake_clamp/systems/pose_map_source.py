@@ -30,6 +30,16 @@ class PoseMapTrajectorySource(LeafSystem):
     Theta_ref(t) = theta_start + delta c(t) + Theta(F_d(t - t_1)) - Theta(F_0), and
     v = d Theta_ref/dt + ``tracking_gain_per_s`` (Theta_ref - theta_sensed).  Before
     ``start_s`` it commands nothing.
+
+    .. pydrake_system::
+
+        name: PoseMapTrajectorySource
+        input_ports:
+        - joint_position_measured
+        output_ports:
+        - joint_velocity_command
+        - joint_position_reference
+        - force_desired
     """
 
     def __init__(self, pose_map, profile: SigmoidForceProfile, start_s: float,
@@ -105,7 +115,19 @@ class GpPoseMapTrajectorySource(PoseMapTrajectorySource):
 
     Guard: construction refuses (ValueError) a map whose predicted std anywhere on the
     profile exceeds ``max_std_rad``; the thesis's epsilon = 0.01 rad is the variation that
-    breaks normality (section 5.2)."""
+    breaks normality (section 5.2).
+
+    .. pydrake_system::
+
+        name: GpPoseMapTrajectorySource
+        input_ports:
+        - joint_position_measured
+        output_ports:
+        - joint_velocity_command
+        - joint_position_reference
+        - force_desired
+        - predicted_std
+    """
 
     def __init__(self, pose_map, profile: SigmoidForceProfile, start_s: float,
                  max_std_rad: float = np.inf, **replay):

@@ -54,7 +54,16 @@ class SafetyStop(LeafSystem):
     Discrete state ``Trip``: ``tripped`` (0/1), ``failure`` (a ``Failure`` code), ``time_s``
     and the bounded channels (F_z, shear, torque) at the trip.
     Checks every ``period_s`` from ``active_after_s`` (s, exclusive: the sensor's tare);
-    the update that trips returns ReachedTermination, which ends ``Simulator.AdvanceTo``."""
+    the update that trips returns ReachedTermination, which ends ``Simulator.AdvanceTo``.
+
+    .. pydrake_system::
+
+        name: SafetyStop
+        input_ports:
+        - wrench_measured
+        output_ports:
+        - trip
+    """
 
     Trip = namedview("SafetyTrip", ("tripped", "failure", "time_s", "F_z_N", "F_x_N", "T_y_Nm"))
 

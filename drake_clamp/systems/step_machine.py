@@ -38,7 +38,18 @@ class StepMachineController(LeafSystem):
     ``joints`` and ``wrench_size`` size the inputs (the planar station's 3 and 3; the
     spatial station's 6 joints and six-axis wrench [F_x, F_y, F_z, T_x, T_y, T_z], whose
     safety stop reads ``bounded_channels``); ``record=False`` declares no ``record`` state
-    or port (the spatial clamp, whose settled points do not fit the planar record)."""
+    or port (the spatial clamp, whose settled points do not fit the planar record).
+
+    .. pydrake_system::
+
+        name: StepMachineController
+        input_ports:
+        - joint_position_measured
+        - wrench_measured
+        output_ports:
+        - joint_position_command
+        - record (unless declared without)
+    """
 
     State: type  # namedview of the machine group; its fields start with MACHINE_FIELDS
 

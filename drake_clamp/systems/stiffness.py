@@ -69,7 +69,17 @@ class StiffnessEstimator(LeafSystem):
     ``initialized`` 0/1, filter ``updates`` after the start), ``previous`` (the last record
     read, a ``Record``), K (9), P (81, row-major 9 x 9), Q (9: the elementwise filter's
     Eq. 4.12 variance), s^2 (3: the matrix filter's residual variances) and the probes
-    (``MAX_PROBES`` x [dW, dtheta, joint])."""
+    (``MAX_PROBES`` x [dW, dtheta, joint]).
+
+    .. pydrake_system::
+
+        name: StiffnessEstimator
+        input_ports:
+        - record
+        output_ports:
+        - stiffness_estimate
+        - stiffness_variance
+    """
 
     def __init__(self, probe_records: int, min_measured_move_rad: float, variance_floor,
                  period_s: float, filter: str = "matrix", process_noise_per_N=(0.0, 0.0, 0.0),
@@ -205,7 +215,19 @@ class StiffnessBasedController(StepMachineController):
     ``State``: the base's fields, then ``probes`` (done), ``next_joint`` (of the pending
     increment, 3 = none), ``increments``, ``corrections``, ``target`` (the force target, N),
     ``fallbacks`` (damped solves) and ``estimate`` (Estimate); a further state group holds
-    the pending increment dTheta (rad)."""
+    the pending increment dTheta (rad).
+
+    .. pydrake_system::
+
+        name: StiffnessBasedController
+        input_ports:
+        - joint_position_measured
+        - wrench_measured
+        - stiffness_estimate
+        output_ports:
+        - joint_position_command
+        - record
+    """
 
     State = namedview("StiffnessState", MACHINE_FIELDS + (
         "probes", "next_joint", "increments", "corrections", "target", "fallbacks", "estimate"))
