@@ -19,10 +19,26 @@ malformed or does not answer; the preflight turns one at ``--scheduler`` into an
 from __future__ import annotations
 
 
+def _rebuilt(cls: type, message: str, state: dict) -> "UserError":
+    """A user error of class ``cls`` with ``message`` and attributes ``state``, made without
+    calling its ``__init__`` (whose arguments differ from class to class)."""
+    error = cls.__new__(cls)
+    Exception.__init__(error, message)
+    error.__dict__.update(state)
+    return error
+
+
 class UserError(ValueError):
     """An error the user caused: bad input, a file, an option.  The command line prints its
     one line and exits 2.  A ``ValueError`` too, so that code catching a ``ValueError`` for a
-bad value still catches it."""
+    bad value still catches it.
+
+    Every user error pickles with its message and attributes, whatever its ``__init__``
+    takes, so one raised in a campaign's worker process (joblib, Dask) reaches the command
+    line as itself and its one line, not as a failure to unpickle it."""
+
+    def __reduce__(self):
+        return _rebuilt, (type(self), str(self), dict(self.__dict__))
 
 
 class OptionError(UserError):

@@ -138,3 +138,34 @@ def test_a_campaign_on_a_dask_cluster_gives_the_same_table_as_on_joblib(cluster,
     for key in ("rows", "iteration_ratio_at_1N", "time_ratio_at_1N", "ratios_by_variant",
                 "heuristic_force_gain_N_per_mm", "trials_per_cell"):
         assert on_dask[key] == joblib_json[key], key
+
+
+def refuse(field_name: str) -> None:
+    """Raises the scenario's own error, whose ``__init__`` takes two arguments."""
+    from drake_clamp.scenario import ScenarioError
+    raise ScenarioError(field_name, "must be positive (got -1)")
+
+
+def test_every_user_error_pickles_with_its_message_and_fields():
+    import pickle
+
+    from drake_clamp.errors import OptionError, UserError
+    from drake_clamp.scenario import ScenarioError
+    from drake_clamp.scenario.fields import ConfigFileError
+    for error in (ScenarioError("station.beam.width_m", "must be positive"),
+                  ConfigFileError("a.yaml", "not found"), OptionError("--jobs: at least 1"),
+                  UserError("bad")):
+        again = pickle.loads(pickle.dumps(error))
+        assert type(again) is type(error) and str(again) == str(error)
+        assert vars(again) == vars(error)
+    assert pickle.loads(pickle.dumps(ScenarioError("a.b", "why"))).field_name == "a.b"
+
+
+@pytest.mark.parametrize("backend", ["joblib", "dask"])
+def test_a_user_error_in_a_worker_reaches_the_caller_as_itself(backend, cluster):
+    from drake_clamp.scenario import ScenarioError
+    where = Backend("joblib", 2) if backend == "joblib" else \
+        Backend("dask", scheduler=cluster.scheduler_address)
+    with pytest.raises(ScenarioError, match=r"^scenario field 'station.beam.width_m': must be "
+                                            r"positive \(got -1\)$"):
+        run_tasks(refuse, [("station.beam.width_m",), ("x",)], where, show_progress=False)

@@ -40,3 +40,21 @@ def test_a_word_far_from_every_choice_gets_no_guess(capsys):
     with pytest.raises(SystemExit):
         main(["zzzzzz"])
     assert "did you mean" not in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("command", [["pose-map"], ["compare-stiffness"], ["learn", "--out", "x"],
+                                     ["fidelity"], ["compare-control"]])
+def test_a_command_refuses_a_station_kind_it_does_not_run_on_before_anything_starts(
+        command, capsys, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    assert main([*command, "--set", "station.kind=spatial"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == [f"drake-clamp: scenario field 'station.kind': drake-clamp {command[0]} runs "
+                   f"on the planar station, not 'spatial'"]
+    assert list(tmp_path.iterdir()) == []  # nothing made
+
+
+def test_the_commands_of_both_stations_accept_the_spatial_one():
+    from drake_clamp.commands import module
+    for name in ("calibrate", "push", "bench", "drill"):
+        assert module(name).STATION_KINDS == ("planar", "spatial")

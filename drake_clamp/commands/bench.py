@@ -8,6 +8,9 @@ from drake_clamp.report.output import say
 from drake_clamp.scenario import Scenario
 
 
+STATION_KINDS = ("planar", "spatial")  # the kinds of station it runs on (the preflight checks)
+
+
 def bench(scenario: Scenario, repeats: int):
     """Real-time factors of the bare plant, the station and the closed loop, side by side,
     and the closed loop's cost breakdown (``experiments.bench.BenchSummary``), on the planar

@@ -13,6 +13,9 @@ if TYPE_CHECKING:
     from drake_clamp.experiments.calibration import Calibration
 
 
+STATION_KINDS = ("planar", "spatial")  # the kinds of station it runs on (the preflight checks)
+
+
 def calibrate(scenario: Scenario) -> Calibration:
     """The four stiffnesses by probe loads, printed as a table."""
     from drake_clamp.experiments.calibration import SpatialCalibration, calibrate as measure

@@ -16,6 +16,9 @@ if TYPE_CHECKING:
     from drake_clamp.experiments.drill_through import DrillCampaign
 
 
+STATION_KINDS = ("planar", "spatial")  # the kinds of station it runs on (the preflight checks)
+
+
 def drill(scenario: Scenario, out: Path, meshcat=None) -> "DrillCampaign":
     """Clamp, then drill, at each of ``drill.locations_*`` with each drilling method into
     ``out``: ``drill.json`` (the ``DrillCampaign``), ``drill.md`` (the table),

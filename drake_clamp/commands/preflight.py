@@ -1,7 +1,7 @@
 """The preflight every command shares: everything a command was given, checked before it
 simulates anything; what it refuses is a ``drake_clamp.errors.UserError`` (one line, exit
 status 2).  What a command adds is said in its own module (``drake_clamp.commands``:
-``CHECKS_REACH``, ``REPORT_FOLDER``, ``plan``)."""
+``STATION_KINDS``, ``CHECKS_REACH``, ``REPORT_FOLDER``, ``plan``)."""
 
 from __future__ import annotations
 
@@ -11,7 +11,7 @@ from drake_clamp.commands import module
 from drake_clamp.errors import OptionError
 from drake_clamp.experiments.campaign import Backend
 from drake_clamp.report.output import prepare_report_dir, say
-from drake_clamp.scenario import Scenario
+from drake_clamp.scenario import Scenario, ScenarioError
 
 
 def _at_least(option: str, value: int | None, least: int, why: str = "") -> None:
@@ -24,7 +24,8 @@ def preflight(command: str, scenario: Scenario, *, out: str | Path | None = None
               trials: int | None = None, heuristic_trials: int | None = None,
               repeats: int | None = None, backend: Backend | None = None, sweep=None):
     """Everything ``command`` was given, checked before it simulates anything, in this order:
-    the counts (``--trials``, ``--heuristic-trials``, ``--repeats``), the paths it will write
+    the station's kind (one of the command's ``STATION_KINDS``, default the planar station
+    alone), the counts (``--trials``, ``--heuristic-trials``, ``--repeats``), the paths it will write
     (``json_path``, ``html_path``), the scenario's chapter-5 locations (the command's
     ``CHECKS_REACH``), a sweep's grid (``sweep``: ``commands.sweep.plan``'s arguments as a
     dict; every point's scenario built and validated), the Dask scheduler of ``backend``
@@ -37,6 +38,10 @@ def preflight(command: str, scenario: Scenario, *, out: str | Path | None = None
     from drake_clamp.station.station import check_reach
 
     job = module(command)
+    kinds = getattr(job, "STATION_KINDS", ("planar",))
+    if scenario.station.kind not in kinds:
+        raise ScenarioError("station.kind", f"drake-clamp {command} runs on the "
+                            f"{' or the '.join(kinds)} station, not {scenario.station.kind!r}")
     _at_least("--trials", trials, 2, ", for a standard deviation")
     _at_least("--heuristic-trials", heuristic_trials, 1)
     _at_least("--repeats", repeats, 1)

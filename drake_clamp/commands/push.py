@@ -12,6 +12,9 @@ if TYPE_CHECKING:
     from drake_clamp.experiments.push import PushSummary
 
 
+STATION_KINDS = ("planar", "spatial")  # the kinds of station it runs on (the preflight checks)
+
+
 def push(scenario: Scenario, meshcat=None) -> PushSummary:
     """The scripted push along the tool axis; its figures printed."""
     from drake_clamp.experiments.push import SpatialPushSummary, push_summary, run_push
