@@ -30,7 +30,8 @@ def demo(scenario: Scenario, out: Path, meshcat=None, full: bool = False,
     ``demo.control_speeds``), with ``report.md`` and ``summary.json``.  The campaigns run on
     ``backend`` (default ``demo.jobs`` local processes)."""
     backend = backend or Backend("joblib", scenario.demo.jobs)
-    from drake_clamp.experiments.push import push_summary, run_push
+    from drake_clamp.commands.push import safety_line
+    from drake_clamp.experiments.push import push_safety, push_summary, run_push
     from drake_clamp.report import markdown
     from drake_clamp.report.plots import plot_deflection, plot_wrench
 
@@ -41,10 +42,12 @@ def demo(scenario: Scenario, out: Path, meshcat=None, full: bool = False,
     say("[2/7] scripted push along the tool axis ...")
     meshcat = meshcat or offline_meshcat()
     trace = run_push(scenario.station, scenario.push, meshcat,
-                     recording_fps=scenario.visualization.recording_fps)
+                     recording_fps=scenario.visualization.recording_fps,
+                     safety=push_safety(scenario))
     write_meshcat_html(meshcat, out / "push.html")
     pushed = push_summary(trace, scenario.push)
     say(push_line(pushed))
+    say(safety_line(pushed))
     plot_wrench(trace, out / "push_wrench.png",
                 f"Scripted push of {1e3 * scenario.push.distance_m:.1f} mm along the tool axis, "
                 f"X_w = {1e3 * scenario.station.tool_location_m:.0f} mm (no corrections)",

@@ -1,4 +1,6 @@
-"""``drake-clamp push``: the scripted push along the tool axis, its figures printed.  Its
+"""``drake-clamp push``: the scripted push along the tool axis, its figures printed.  It
+stops at the shared safety limits (``push.stop_at_limits``, on by default: with the defaults
+on T_y, at the 1.0 N m limit) and says where; off, it says that it runs without them.  Its
 preflight: the common one (``commands.preflight``)."""
 
 from __future__ import annotations
@@ -17,17 +19,34 @@ STATION_KINDS = ("planar", "spatial")  # the kinds of station it runs on (the pr
 
 def push(scenario: Scenario, meshcat=None) -> PushSummary:
     """The scripted push along the tool axis; its figures printed."""
-    from drake_clamp.experiments.push import SpatialPushSummary, push_summary, run_push
+    from drake_clamp.experiments.push import (SpatialPushSummary, push_safety, push_summary,
+                                              run_push)
 
     trace = run_push(scenario.station, scenario.push, meshcat,
-                     recording_fps=scenario.visualization.recording_fps)
+                     recording_fps=scenario.visualization.recording_fps,
+                     safety=push_safety(scenario))
     summary = push_summary(trace, scenario.push)
     if isinstance(summary, SpatialPushSummary):
         say(f"push (spatial): F_z {summary.final_normal_force_N:.2f} N, max |F_x|, |F_y| "
             f"{summary.max_abs_shear_N} N, max |T_x|, |T_y|, |T_z| {summary.max_abs_torque_Nm} N m")
-        return summary
-    say(push_line(summary))
+    else:
+        say(push_line(summary))
+    say(safety_line(summary))
     return summary
+
+
+def safety_line(summary) -> str:
+    """One line: where the safety stop ended the push, or that it ran to its end (with or
+    without the limits)."""
+    from drake_clamp.experiments.push import WITHOUT_LIMITS
+
+    stop = summary.safety_stop
+    if stop is not None:
+        return (f"push: safety stop at t = {stop['time_s']:.2f} s on {stop['channel']}: "
+                f"{stop['reason']}")
+    if not summary.safety_limits:
+        return f"push: {WITHOUT_LIMITS}; it ran to its end"
+    return "push: within the safety limits to its end"
 
 
 def push_line(summary: PushSummary) -> str:

@@ -5,6 +5,14 @@ axis with no change across it or in pitch (thesis Eq. 4.3).  The command ramps f
 q0 + dq with a smooth (cubic, zero end slopes) profile after the sensor's tare, then holds.
 No correction of shear or torque: this is the uncorrected push that the thesis's algorithms
 improve on, and it shows how F_x and T_y grow when the tool does not follow the beam.
+
+The push stops at the shared safety limits (``push_safety``: ``scenario.safety`` while
+``push.stop_at_limits``, the default), as every controlled run does: with the defaults it
+reaches the 1.0 N m T_y limit before its end (unstopped it would reach 1.885 N m) and stops
+there, which its summary reports (``stopped_on_safety``, ``safety_channel``).  ``run_push``
+without ``safety`` runs the whole push, stopped only by the sensor's saturation: the
+studies of the push's own physics (its stiffness, its convergence in the time step, the
+benchmark) do, and say so.
 """
 
 from __future__ import annotations
@@ -17,7 +25,17 @@ from pydrake.systems.primitives import TrajectorySource
 
 from drake_clamp.experiments.results import Result
 from drake_clamp.experiments.runner import Trace, run_station
-from drake_clamp.scenario import PushConfig, StationConfig
+from drake_clamp.scenario import PushConfig, SafetyConfig, StationConfig
+
+# What a run of the push without the safety limits says about them.
+WITHOUT_LIMITS = ("runs without the safety limits (push.stop_at_limits off): the push's "
+                  "own physics, past them; the F/T sensor's saturation still stops it")
+
+
+def push_safety(scenario) -> SafetyConfig | None:
+    """The limits the scenario's push stops at: ``scenario.safety``, or None with
+    ``push.stop_at_limits`` off."""
+    return scenario.safety if scenario.push.stop_at_limits else None
 
 
 def push_command(station, push: PushConfig, start_s: float) -> PiecewisePolynomial:
@@ -33,9 +51,11 @@ def push_command(station, push: PushConfig, start_s: float) -> PiecewisePolynomi
 
 
 def run_push(config: StationConfig, push: PushConfig, meshcat=None,
-             recording_fps: float | None = None) -> Trace:
+             recording_fps: float | None = None, safety: SafetyConfig | None = None) -> Trace:
     """Simulates the scripted push and returns its trace (starts at ``push.start_s``, after
-    the sensor's tare), with the plant's positions for the guide's deflection."""
+    the sensor's tare), with the plant's positions for the guide's deflection.  ``safety``:
+    the limits it stops at (``push_safety``; None: without them, to the end unless the
+    sensor saturates)."""
     start = push.start_s
 
     def add_commander(builder, station):
@@ -45,7 +65,7 @@ def run_push(config: StationConfig, push: PushConfig, meshcat=None,
                         station.diagram.GetInputPort("joint_position_command"))
 
     return run_station(config, add_commander, start + push.duration_s + push.hold_s, meshcat,
-                       recording_fps=recording_fps, record_positions=True)
+                       recording_fps=recording_fps, record_positions=True, safety=safety)
 
 
 @dataclass(frozen=True)
@@ -53,7 +73,11 @@ class PushSummary(Result):
     """Figures of a push run (``drake-clamp push``'s JSON: every field by its name): the
     ``push_distance_m`` (m) over ``push_duration_s`` (s); the final F_z and the peaks of
     |F_x| and |T_y| (N, N m, tool frame, noise-free); the guide's final deflection
-    ``final_beam_deflection_m`` (m, along the beam's normal); the run's ``realtime_factor``."""
+    ``final_beam_deflection_m`` (m, along the beam's normal); the run's ``realtime_factor``;
+    ``safety_limits`` (whether it ran with the shared safety limits), ``stopped_on_safety``,
+    ``safety_channel`` (the channel that stopped it, or None), ``saturated_channels`` and
+    ``safety_stop`` (``Trace.safety_stop``: its reason and time); the final figures are at
+    the stop when it stopped."""
 
     push_distance_m: float
     push_duration_s: float
@@ -62,6 +86,11 @@ class PushSummary(Result):
     max_abs_torque_Nm: float
     final_beam_deflection_m: float
     realtime_factor: float
+    safety_limits: bool
+    stopped_on_safety: bool
+    safety_channel: str | None
+    saturated_channels: list
+    safety_stop: dict | None
 
 
 @dataclass(frozen=True)
@@ -77,6 +106,11 @@ class SpatialPushSummary(Result):
     max_abs_torque_Nm: list
     final_workpiece_deflection_m: float
     realtime_factor: float
+    safety_limits: bool
+    stopped_on_safety: bool
+    safety_channel: str | None
+    saturated_channels: list
+    safety_stop: dict | None
 
 
 def push_summary(trace: Trace, push: PushConfig):
@@ -84,6 +118,8 @@ def push_summary(trace: Trace, push: PushConfig):
     ``PushSummary`` for the planar station's three wrench channels, a
     ``SpatialPushSummary`` for the spatial station's six."""
     true = trace["wrench_true"]
+    guard = dict(safety_limits=trace.limits_guarded, **trace.safety_keys(),
+                 safety_stop=trace.safety_stop)
     if true.shape[1] == 6:
         peak = np.max(np.abs(true), axis=0)
         return SpatialPushSummary(
@@ -91,7 +127,7 @@ def push_summary(trace: Trace, push: PushConfig):
             final_normal_force_N=float(true[-1, 2]), max_abs_shear_N=peak[:2].tolist(),
             max_abs_torque_Nm=peak[3:].tolist(),
             final_workpiece_deflection_m=float(trace["beam_deflection"][-1, 2]),
-            realtime_factor=trace.realtime_factor)
+            realtime_factor=trace.realtime_factor, **guard)
     return PushSummary(
         push_distance_m=push.distance_m,
         push_duration_s=push.duration_s,
@@ -99,4 +135,4 @@ def push_summary(trace: Trace, push: PushConfig):
         max_abs_shear_N=float(np.max(np.abs(true[:, 1]))),
         max_abs_torque_Nm=float(np.max(np.abs(true[:, 2]))),
         final_beam_deflection_m=float(trace["beam_deflection"][-1, 0]),
-        realtime_factor=trace.realtime_factor)
+        realtime_factor=trace.realtime_factor, **guard)

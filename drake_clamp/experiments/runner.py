@@ -5,9 +5,12 @@ trajectory source or a controller LeafSystem wired to the station's ports), logs
 station output at the command period, simulates, and returns a ``Trace``.  A check every
 ``check_period_s`` ends the run early when the caller's ``stop`` says so, and a run whose
 state becomes non-finite raises ``SimulationDiverged`` instead of returning NaN tables.
-Given a ``SafetyConfig``, every run has the shared safety stop (``systems.safety``): the
-first command-period sample after the sensor's tare with the measured wrench over a limit
-ends the simulation there, and ``Trace.safety_stop`` says so.
+Every run has the shared safety stop (``systems.safety``): given a ``SafetyConfig``, the
+first command-period sample after the sensor's tare with a measured channel over its limit
+(or F_z below its floor after contact) ends the simulation there; with or without one, so
+does a saturated reading of the F/T sensor (a station with ``wrench_saturated``).
+``Trace.safety_stop`` says so (``stopped_on_safety``, ``safety_channel``,
+``saturated_channels``), and ``Trace.limits_guarded`` whether the run had the limits.
 
 ``make_station`` builds something else with the station's ports in its place, such as the
 twin that talks to a real arm (``station.kinova.MakeClampStationInterface``): the
@@ -55,7 +58,9 @@ class Trace:
     time the simulation took; ``station`` the station that ran, ``diagram`` the run's root
     Diagram (station, commander, logger) and ``context`` its context at the end of the run
     (read the commander's state or loggers from it); ``safety_stop`` None, or where the shared
-    safety stop ended the run (``SafetyStop.stop``: ``reason``, ``time_s``, ``wrench``);
+    safety stop ended the run (``SafetyStop.stop``: ``reason``, ``time_s``, ``channel``,
+    ``value``, ``saturated_channels``, ``wrench``); ``limits_guarded`` whether the run had
+    the safety limits (False: saturation alone, or no stop at all);
     ``handles`` what the run's ``add_commander`` returned (its systems' handles)."""
 
     time_s: np.ndarray
@@ -67,10 +72,29 @@ class Trace:
     plant_state: np.ndarray | None
     safety_stop: dict | None = None
     handles: object = None
+    limits_guarded: bool = False
 
     @property
     def stopped_on_safety(self) -> bool:
         return self.safety_stop is not None
+
+    @property
+    def safety_channel(self) -> str | None:
+        """The channel that stopped the run (``"T_z"``, ``"F_z"``, ...), or None."""
+        return None if self.safety_stop is None else self.safety_stop["channel"]
+
+    @property
+    def saturated_channels(self) -> list[str]:
+        """The F/T sensor's channels saturated when the run stopped (a saturated reading
+        stops every run, so none if it did not stop on one)."""
+        return [] if self.safety_stop is None else list(self.safety_stop["saturated_channels"])
+
+    def safety_keys(self) -> dict:
+        """The JSON keys every controlled run reports: ``stopped_on_safety``,
+        ``safety_channel``, ``saturated_channels``."""
+        return {"stopped_on_safety": self.stopped_on_safety,
+                "safety_channel": self.safety_channel,
+                "saturated_channels": self.saturated_channels}
 
     def __getitem__(self, name: str) -> np.ndarray:
         if name in READOUT_PORTS and name not in self.signals:
@@ -108,8 +132,9 @@ def run_station(config: StationConfig, add_commander: Callable[[DiagramBuilder, 
     simulated time the run checks that the plant's state is finite and asks
     ``stop(root_context, handles)`` whether to end the run early.
     ``seed`` seeds the sensor noise (default the scenario's); ``trial``: the station's trial
-    variation (default nominal); ``safety``: the shared safety stop's limits (None: no stop,
-    for the scripted, uncontrolled runs: calibration, the push, the benchmark);
+    variation (default nominal); ``safety``: the shared safety stop's limits (None: the run
+    runs without them, stopped only by the sensor's saturation: the scripted runs that
+    say so, the push with ``push.stop_at_limits`` off, the benchmark);
     ``make_station(config, meshcat=, interface=, trial=)``: the station's factory (default
     the one of ``config.kind``, ``station.kinds.station_kind``; see the module's docstring); ``record_positions``: also log the
     plant's state every period (``Trace.plant_state``), for the read-outs ``tool_pose`` and
@@ -121,13 +146,18 @@ def run_station(config: StationConfig, add_commander: Callable[[DiagramBuilder, 
     handles = add_commander(builder, station)
     period = config.arm.command_period_s
     guard = None
-    if safety is not None:
+    saturates = station.diagram.HasOutputPort("wrench_saturated")
+    if safety is not None or saturates:
         wrench = station.diagram.GetOutputPort("wrench_measured")
+        full_scale = station.diagram.GetSubsystemByName("sensors").full_scale \
+            if saturates else None
         guard = builder.AddNamedSystem("safety_stop", SafetyStop(
             safety, period, active_after_s=config.sensor.tare_time_s,
-            wrench_size=wrench.size()))
-        builder.Connect(station.diagram.GetOutputPort("wrench_measured"),
-                        guard.GetInputPort("wrench_measured"))
+            wrench_size=wrench.size(), full_scale=full_scale))
+        builder.Connect(wrench, guard.GetInputPort("wrench_measured"))
+        if saturates:
+            builder.Connect(station.diagram.GetOutputPort("wrench_saturated"),
+                            guard.GetInputPort("wrench_saturated"))
     wanted = (*LOGGED_PORTS, "plant_state") if record_positions else LOGGED_PORTS
     logged = [name for name in wanted if station.diagram.HasOutputPort(name)]
     ports = [station.diagram.GetOutputPort(name) for name in logged]
@@ -198,4 +228,4 @@ def run_station(config: StationConfig, add_commander: Callable[[DiagramBuilder, 
     plant_state = columns["plant_state"].copy() if "plant_state" in columns else None
     tripped = guard.stop(guard.GetMyContextFromRoot(context)) if guard is not None else None
     return Trace(log.sample_times().copy(), signals, wall, station, context, diagram, plant_state,
-                 tripped, handles)
+                 tripped, handles, limits_guarded=safety is not None)

@@ -8,7 +8,7 @@ baseline.  Defaults are the thesis's (chapters 3-5) where it gives them.
 # no "from __future__ import annotations": Drake's YAML reads the real types
 from dataclasses import dataclass
 
-from drake_clamp.scenario.fields import (PER_CHANNEL, ScenarioError, choice, integer,
+from drake_clamp.scenario.fields import (PER_CHANNEL, ScenarioError, choice, flag, integer,
                                          non_negative, positive, signed)
 from drake_clamp.scenario.station_sections import after_tare, check_on_panel
 
@@ -30,12 +30,20 @@ class PushConfig:
     ``start_s``: when the push starts, s of simulated time; 0.3 s is 0.2 s after the
     sensor's tare (``station.sensor.tare_time_s``, 0.1 s), so the tare sees the unloaded
     tool.  It must come after the tare, which would take away any force applied before it.
+
+    ``stop_at_limits``: the push stops at the shared ``safety`` limits, as every controlled
+    run does.  On by default: it is the arm pushing on the workpiece like any other run,
+    and the uncorrected push shows the growth of F_x and T_y up to a limit as well as past
+    it; the defaults' push would reach T_y 1.885 N m, so it stops on T_y at the 1.0 N m
+    limit.  Off, it runs the whole push without them (the sensor's saturation still stops
+    it), as the studies of the push's own physics do, and says so.
     """
 
     distance_m: float = non_negative(0.014)
     duration_s: float = positive(4.0)
     hold_s: float = non_negative(2.0)
     start_s: float = non_negative(0.3)
+    stop_at_limits: bool = flag(True)
 
     def check(self, scenario, prefix: str) -> None:
         after_tare(scenario, f"{prefix}start_s", self.start_s)
@@ -43,24 +51,56 @@ class PushConfig:
 
 @dataclass
 class SafetyConfig:
-    """The process limits every controller stops at (its safety stop), one set for all.
+    """The process limits every controlled run stops at (its safety stop), one set for all.
 
-    If the measured F_z, |F_x| or |T_y| passes its limit in any command period after the
-    sensor's tare, the run ends at that sample, whatever drives the arm (the interaction
-    controllers, map replays, admittance, map + admittance): one ``SafetyStop``
+    If a measured channel passes its limit in any command period after the sensor's tare,
+    the run ends at that sample, whatever drives the arm (the interaction controllers, map
+    replays, admittance, map + admittance, the spatial clamp, the push): one ``SafetyStop``
     (``drake_clamp.systems.safety``) in every run (``experiments.runner.run_station``), and
-    the run reports it (``stopped_on_safety``; an interaction fails with the limit as its
-    ``failure_reason``).  The thesis
-    gives no such limits; these are ours: about 3 times the target normal force and 4 and
-    6.7 times chapter 4's shear (7.5 N) and torque (0.15 N m) thresholds, well inside the
-    Mini45's range, so that a correction can still recover from a transient but a run that
-    shears or twists the beam without bound stops.  A target at or above ``normal_N`` is
-    refused by validation.
+    the run reports it (``stopped_on_safety``, ``safety_channel``, ``saturated_channels``;
+    an interaction fails with the limit as its ``failure_reason``).  The thesis gives no
+    such limits; these are ours.  Every channel the station reads is bounded:
+
+    * ``normal_N``: F_z above it; 30 N, about 3 times the target normal force.
+    * ``shear_N``: |F_x| (and |F_y| on the six-axis wrench) above it; 30 N, 4 times
+      chapter 4's shear threshold (7.5 N).
+    * ``torque_Nm``: |T_y| (and |T_x|) above it; 1.0 N m, 6.7 times chapter 4's torque
+      threshold (0.15 N m).
+    * ``torque_z_Nm``: |T_z|, the torque about the tool's axis (the six-axis wrench only),
+      above it; 2.5 N m.  No controller corrects T_z (it is free), so its limit is looser
+      than ``torque_Nm``'s, but it is half the Mini45's 5 N m T_z range (ATI's SI-145-5
+      calibration, ``station.sensor.full_scale``): the run stops before the sensor
+      saturates, and before a tool twisting on the workpiece's surface can scuff it.
+    * ``normal_floor_N``: F_z below it, once the run has been in contact (F_z above
+      ``normal_floor_N + normal_floor_margin_N``): the tool has left the workpiece.  0.25 N
+      is four standard deviations of the sensor's F_z noise (its resolution, 1/16 N), so
+      the noise of a clamp held at any force the controllers aim for never reads below it,
+      and under it a contact cannot be told from none; the drill's hold, the lowest clamp
+      force of any run here (0.58 N at breakthrough), stays above it.  0 turns it off.
+    * ``normal_floor_margin_N``: 1.0 N, how far above the floor F_z must have been for the
+      run to count as in contact: 20 standard deviations of the F_z noise, so a run that
+      has not touched the workpiece never arms the floor, and a tenth of the 10 N target.
+
+    All are well inside the Mini45's calibrated range (290 N F_z, 145 N F_x, F_y, 5 N m
+    torques): so that a correction can still recover from a transient but a run that
+    shears or twists the workpiece without bound stops.  Beyond them the sensor saturates
+    (``station.sensor.full_scale``), which stops any run, limits or not.  A target at or
+    above ``normal_N`` is refused by validation.
     """
 
     normal_N: float = positive(30.0)
     shear_N: float = positive(30.0)
     torque_Nm: float = positive(1.0)
+    torque_z_Nm: float = positive(2.5)
+    normal_floor_N: float = non_negative(0.25)
+    normal_floor_margin_N: float = positive(1.0)
+
+    def check(self, scenario, prefix: str) -> None:
+        if self.normal_floor_N + self.normal_floor_margin_N >= self.normal_N:
+            raise ScenarioError(f"{prefix}normal_floor_N",
+                                f"{self.normal_floor_N} N plus normal_floor_margin_N "
+                                f"({self.normal_floor_margin_N} N) is not below normal_N "
+                                f"({self.normal_N} N)")
 
 
 @dataclass

@@ -255,7 +255,13 @@ class SensorConfig:
       so that under a full-scale load on all three channels the error of channel i is
       within a_i FS_i at 95% (``calibration_error_matrix``).
     * ``full_scale``: the Mini45's SI-145-5 calibration, 290 N (F_z), 145 N (F_x), 5 N m
-      (T_y), the calibration whose resolution is ``resolution``.
+      (T_y), the calibration whose resolution is ``resolution``; the six-axis sensor of
+      the spatial station takes F_x's for F_x and F_y, T_y's for T_x, T_y and T_z
+      (``spatial_station.per_channel``), which is ATI's SI-145-5 by axis: F_x, F_y 145 N,
+      F_z 290 N, T_x, T_y, T_z 5 N m.  The one source of the sensor's range: the
+      calibration error is sized by it and the reading saturates at it (a raw reading,
+      before the tare, clipped to +-full scale; ``StationSensors``), which stops any run
+      with one line naming the channel (``systems.safety.SafetyStop``).
     * ``resolution``: ATI's resolution for that calibration (1/16 N, 1/16 N, 1/752 N m);
       the sensor's white noise has this standard deviation on every channel.
     * The sensor is tared (its offset removed) at ``tare_time_s``, before any controller

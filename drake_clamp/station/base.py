@@ -32,7 +32,7 @@ from drake_clamp.station.devices import ArmInterface, StationSensors, calibratio
 # The station's kinematic read-outs for evaluation (the observer's outputs).
 READOUT_PORTS = ("tool_pose", "beam_deflection")
 # The sensors' outputs every station exports.
-SENSOR_PORTS = ("joint_position_measured", "wrench_measured", "wrench_true")
+SENSOR_PORTS = ("joint_position_measured", "wrench_measured", "wrench_true", "wrench_saturated")
 
 
 def add_plant(builder: DiagramBuilder, time_step_s: float):
@@ -141,7 +141,8 @@ def add_devices(builder: DiagramBuilder, physics: StationPhysics, config: Statio
         per_channel(sensor_cfg.resolution), sensor_cfg.sample_period_s, sensor_cfg.tare_time_s,
         figures.ft_drift_per_s, calibration_error_matrix(
             per_channel(sensor_cfg.accuracy_95_fraction), per_channel(sensor_cfg.full_scale),
-            sensor_cfg.calibration_seed), wrench_map=wrench_map),
+            sensor_cfg.calibration_seed), wrench_map=wrench_map,
+        full_scale=per_channel(sensor_cfg.full_scale)),
         figures.channels, sensor_cfg.sample_period_s)
     observer = builder.AddNamedSystem("observer", figures.observer(
         int(tool_frame.body().index()), tool_frame.GetFixedPoseInBodyFrame(),

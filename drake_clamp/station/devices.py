@@ -317,7 +317,12 @@ class StationSensors(LeafSystem):
     the force and moment the tool applies to the workpiece (F_z > 0 pushing into it).  The
     sensor reads r = (I + E) w + sigma * noise: its calibration error E
     (``calibration_error``, 3x3) and white noise of standard deviation sigma = ``resolution``
-    per channel.  Until ``tare_time_s`` the sensor tares: the offset follows its own noisy
+    per channel.  The reading saturates at the sensor's calibrated range ``full_scale`` (per
+    channel, N and N m; None: no saturation): r is clipped to +-full scale, and the output
+    ``wrench_saturated`` is 1 on each channel whose reading was at its full scale in the last
+    sample (0 elsewhere); the run's ``SafetyStop`` stops on it.  The range is of the raw
+    reading, before the tare: the tool's weight and any preload take part of it.
+    Until ``tare_time_s`` the sensor tares: the offset follows its own noisy
     reading r (tool weight, any preload, the calibration error on them and that sample's
     noise); after, the offset is frozen and the sensor's own offset drifts at
     ``drift_per_s`` (N/s, N/s, N m/s).  Outputs ``wrench_measured`` = r - offset +
@@ -327,8 +332,8 @@ class StationSensors(LeafSystem):
 
     ``wrench_map`` (m x 6, default ``contact_wrench_map(X_JcT)``, m = 3) chooses the
     channels: the spatial station passes ``contact_wrench_map6(X_JcT)`` for the six-axis
-    [F_x, F_y, F_z, T_x, T_y, T_z]; ``noise``, ``resolution``, ``drift_per_s`` and the
-    m x m ``calibration_error`` then have m channels.
+    [F_x, F_y, F_z, T_x, T_y, T_z]; ``noise``, ``resolution``, ``drift_per_s``,
+    ``full_scale`` and the m x m ``calibration_error`` then have m channels.
 
     .. pydrake_system::
 
@@ -341,12 +346,13 @@ class StationSensors(LeafSystem):
         - joint_position_measured
         - wrench_measured
         - wrench_true
+        - wrench_saturated
     """
 
     def __init__(self, initial_position, encoder_resolution_rad, encoder_period_s: float,
                  sensor_joint_index: int, X_JcT: RigidTransform, resolution,
                  sensor_period_s: float, tare_time_s: float, drift_per_s=(0.0, 0.0, 0.0),
-                 calibration_error=None, wrench_map=None):
+                 calibration_error=None, wrench_map=None, full_scale=None):
         super().__init__()
         q0 = np.asarray(initial_position, dtype=float)
         self._n = n = len(q0)
@@ -364,6 +370,8 @@ class StationSensors(LeafSystem):
         self._noise_std = np.asarray(resolution, dtype=float)
         self._tare_time = float(tare_time_s)
         self._drift = np.asarray(drift_per_s, dtype=float)
+        self._full_scale = np.full(m, np.inf) if full_scale is None \
+            else np.broadcast_to(np.asarray(full_scale, dtype=float), (m,)).copy()
         self._joint_state = self.DeclareVectorInputPort("joint_state", 2 * n)
         self._reactions = self.DeclareAbstractInputPort(
             "reaction_forces", AbstractValue.Make([SpatialForce()]))
@@ -373,6 +381,7 @@ class StationSensors(LeafSystem):
         self._measured = self.DeclareDiscreteState(m)
         self._offset = self.DeclareDiscreteState(m)
         self._true_offset = self.DeclareDiscreteState(m)
+        self._saturated = self.DeclareDiscreteState(m)
         if abs(encoder_period_s - sensor_period_s) < 1e-12:
             self.DeclarePeriodicDiscreteUpdateEvent(encoder_period_s, 0.0, self._update_all)
         else:
@@ -381,6 +390,12 @@ class StationSensors(LeafSystem):
         self.DeclareStateOutputPort("joint_position_measured", self._joints)
         self.DeclareStateOutputPort("wrench_measured", self._measured)
         self.DeclareStateOutputPort("wrench_true", self._true)
+        self.DeclareStateOutputPort("wrench_saturated", self._saturated)
+
+    @property
+    def full_scale(self) -> np.ndarray:
+        """The sensor's range per channel (N, N m; inf: none)."""
+        return self._full_scale.copy()
 
     def _update_all(self, context, discrete_state):
         self._update_encoders(context, discrete_state)
@@ -396,6 +411,11 @@ class StationSensors(LeafSystem):
         both = self._maps @ self._reactions.Eval(context)[self._joint_index].get_coeffs()
         w = both[:self._m]
         reading = both[self._m:] + self._noise_std * self._noise.Eval(context)
+        fs = self._full_scale
+        saturated = np.abs(reading) >= fs
+        if saturated.any():
+            reading = np.clip(reading, -fs, fs)
+        discrete_state.set_value(self._saturated, saturated.astype(float))
         t = context.get_time()
         if t <= self._tare_time + 1e-12:
             offset, true_offset = reading, w

@@ -17,6 +17,9 @@ output
       the tool applies to the workpiece at the tool-contact frame T's origin (the tool tip),
       expressed in T (z_T along the tool, into the workpiece: F_z > 0 pushes; x_T, y_T
       across it; at the seat x_T is world -z and y_T world +y)
+  ``wrench_saturated`` (6): 1 on each channel whose raw reading is at the Mini45's
+      calibrated range (ATI's SI-145-5: F_x, F_y 145 N; F_z 290 N; T_x, T_y, T_z 5 N m,
+      ``station.sensor.full_scale`` through ``per_channel``), else 0
   ``tool_pose`` [x, y, z, roll, pitch, yaw] of T in the world (m, rad; ``RollPitchYaw``)
   ``beam_deflection`` [d_x, d_y, d_z, r_x, r_y, r_z]: the workpiece's contact frame's
       displacement from its rest pose, in that rest frame (the wrench's axes; m, rad
@@ -90,8 +93,10 @@ from drake_clamp.station.workpieces import workpiece_kind
 JOINT6_FROM_PLANAR = (0, 0, 1, 2, 2, 2)
 # Which of the planar sensor's channels [F_z, F_x, T_y] each six-axis channel
 # [F_x, F_y, F_z, T_x, T_y, T_z] takes (accuracy, full scale, resolution, drift): the
-# Mini45's forces across the tool are its F_x's, its torques its T_y's (an assumption for
-# T_z, which the thesis's sensor section does not quote).
+# Mini45's forces across the tool are its F_x's, its torques its T_y's.  For the full scale
+# this is ATI's SI-145-5 calibration by axis (F_x, F_y 145 N; F_z 290 N; T_x, T_y, T_z
+# 5 N m); for the accuracy and resolution it is an assumption for F_y, T_x and T_z, which
+# the thesis's sensor section does not quote.
 SENSOR6_FROM_PLANAR = (1, 1, 0, 2, 2, 2)
 
 
@@ -259,6 +264,7 @@ def MakeSpatialStation(config: StationConfig, meshcat: Meshcat | None = None,
         - joint_position_measured
         - wrench_measured
         - wrench_true
+        - wrench_saturated
         - tool_pose
         - beam_deflection
         - plant_state

@@ -15,6 +15,8 @@ output
                                link or the motor side (``ArmConfig.joint_sensor``)
   ``wrench_measured``          [F_z, F_x, T_y] in the tool-contact frame (N, N, N m), noisy
   ``wrench_true``              the same without noise, for evaluation only
+  ``wrench_saturated``         1 on each channel whose raw reading is at the Mini45's
+                               calibrated range (``SensorConfig.full_scale``), else 0
   ``tool_pose``                [x, z, pitch] of the tool tip in the world (m, m, rad)
   ``beam_deflection``          [normal, axial, rotation] of the guide from rest (m, m, rad)
   ``joint_setpoint``           what the servo is holding after the minimum-move deadband
@@ -347,6 +349,7 @@ def MakeClampStation(config: StationConfig, meshcat: Meshcat | None = None,
         - joint_position_measured
         - wrench_measured
         - wrench_true
+        - wrench_saturated
         - tool_pose
         - beam_deflection
         - plant_state

@@ -92,7 +92,9 @@ def spatial_moves(K: np.ndarray, dW: np.ndarray, scale: np.ndarray, damping: flo
     ``tz_row`` . dtheta, N m) within ``tz_cap`` when ``tz_row`` (K's T_z row) is given.  Without it a small correction is held
     whole, and one joint's smallest move (joint 1: about 24 N of F_y) is larger than the
     threshold.  Without a deadband and with ``tz_row``, alpha takes T_z back to zero
-    (T_z is free, but the F/T sensor saturates at its full scale, 20 N m).
+    (T_z is free of the controller, but the F/T sensor saturates at its full scale, 5 N m
+    on T_z, ATI's SI-145-5, and the shared safety stop ends a run at
+    ``safety.torque_z_Nm``, 2.5 N m).
 
     The planned move is K_s's minimum-norm solution before alpha."""
     Ks = np.nan_to_num(np.asarray(K, dtype=float)) / scale[:, None]
@@ -102,7 +104,8 @@ def spatial_moves(K: np.ndarray, dW: np.ndarray, scale: np.ndarray, damping: flo
     dtheta = Ks.T @ np.linalg.solve(Ks @ Ks.T + lam2 * np.eye(len(dWs)), dWs)
     n = Vt[-1]
     if tz_row is not None and min_move_rad <= 0.0 and abs(np.dot(tz_row, n)) > 0:
-        # T_z is free, but the sensor saturates (20 N m): the null direction takes it back
+        # T_z is free, but the sensor saturates (5 N m) and the safety stop ends a run at
+        # safety.torque_z_Nm (2.5 N m): the null direction takes it back
         # to zero (it changes the controlled rows by nothing, to first order).
         dtheta = dtheta + (-tz_now - np.dot(tz_row, dtheta)) / np.dot(tz_row, n) * n
     largest = np.max(np.abs(dtheta))
