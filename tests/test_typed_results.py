@@ -226,8 +226,10 @@ def test_the_calibration_and_push_summaries_have_todays_keys():
     probes take 30 s): both are flat, every field by its name."""
     scenario = with_overrides(Scenario(), {"push.distance_m": 0.001, "push.duration_s": 0.5,
                                            "push.hold_s": 0.2})
-    pushed = push_summary(run_push(scenario.station, scenario.push), scenario.push)
+    pushed = push_summary(run_push(scenario.station, scenario.push, safety=scenario.safety),
+                          scenario.push)
     assert skeleton(as_json(pushed)) == stored("push_summary")
+    assert as_json(pushed)["safety_channel"] is None and as_json(pushed)["safety_limits"]
     calibration = Calibration(5.17, 6.30, 0.18, 10.12, 0.18, 0.17, 0.415)
     assert skeleton(as_json(calibration)) == stored("calibration")
 
@@ -352,9 +354,11 @@ def test_the_drill_summary_has_todays_keys():
                              wall_time_s=1.0)
     assert skeleton(as_json(campaign)) == stored("drill")
     failed = _drill_run(METHODS[0], False).summary
+    guard = {"safety_stop", "stopped_on_safety", "safety_channel", "saturated_channels"}
     assert set(as_json(failed)) == {"method", "clamp", "drill", "succeeded", "failure_reason",
-                                    "safety_stop"}
-    assert set(failed.outcome()) == {"succeeded", "failure_reason", "safety_stop"}
+                                    *guard}
+    assert set(failed.outcome()) == {"succeeded", "failure_reason", *guard}
+    assert as_json(failed)["safety_channel"] is None and as_json(failed)["saturated_channels"] == []
     empty = replace(campaign, locations=(), drill=None, succeeded=True)
     assert as_json(empty)["drill"] == [] and as_json(empty)["locations"] == []
     with pytest.raises(FrozenInstanceError):

@@ -140,7 +140,9 @@ class Breakthrough(Result):
 class DrillRunSummary(Result):
     """One clamp-then-drill run: the ``method``, the ``clamp``'s counters, the ``drill``'s
     figures, ``succeeded``, ``failure_reason``, ``safety_stop`` (None or the shared stop's
-    ``reason``, ``time_s``, ``wrench``), and once the feed has run the ``breakthrough`` and
+    ``reason``, ``time_s``, ``channel``, ``wrench``, ...), ``stopped_on_safety``,
+    ``safety_channel`` (the channel that stopped it, or None), ``saturated_channels``, and
+    once the feed has run the ``breakthrough`` and
     the run's ``wall_s`` (left out of the JSON while None)."""
 
     method: str
@@ -149,14 +151,18 @@ class DrillRunSummary(Result):
     succeeded: bool
     failure_reason: str
     safety_stop: dict | None
+    stopped_on_safety: bool = False
+    safety_channel: str | None = None
+    saturated_channels: list = field(default_factory=list)
     breakthrough: Breakthrough | None = None
     wall_s: float | None = None
 
-    OUTCOME = ("breakthrough", "succeeded", "failure_reason", "safety_stop")
+    OUTCOME = ("breakthrough", "succeeded", "failure_reason", "safety_stop", "stopped_on_safety",
+               "safety_channel", "saturated_channels")
 
     def as_dict(self) -> dict:
         return {key: _plain(value) for key, value in super().as_dict().items()
-                if value is not None or key == "safety_stop"}
+                if value is not None or key in ("safety_stop", "safety_channel")}
 
     def outcome(self) -> dict:
         """What the campaign's JSON keeps of a run (``OUTCOME``, those present)."""
@@ -311,7 +317,8 @@ def run_drill_through(station_config, drill: DrillConfig, method: str = "admitta
     thrust = np.interp(times, log.sample_times(), log.data()[0], left=0.0, right=0.0)
     summary = DrillRunSummary(method=method, clamp=counters,
                               drill=_drill_figures(drill, params, log), succeeded=False,
-                              failure_reason="", safety_stop=trace.safety_stop)
+                              failure_reason="", safety_stop=trace.safety_stop,
+                              **trace.safety_keys())
     if not np.isfinite(t0):
         reason = (f"the clamp failed: {counters.failure_reason}"
                   if controller.finished(controller_context) else

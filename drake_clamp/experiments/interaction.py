@@ -77,6 +77,8 @@ class InteractionSummary(Result):
     recorded_steps: int
     accepted_points: int
     stopped_on_safety: bool
+    safety_channel: str | None  # the channel that stopped it (Trace.safety_channel), or None
+    saturated_channels: list  # the F/T sensor's channels saturated at the stop
     seed: int
     trial_variation: TrialDraw | None  # None on a robot (``make_station``): no trial drawn
     probes: int | None = None
@@ -198,8 +200,12 @@ def run_interaction(scenario: Scenario, algorithm: str = "heuristic", meshcat=No
     rows = records_from_samples(wired.records.FindLog(context).data().T,
                                 station_cfg.tool_location_m)
     if not counters["succeeded"]:
+        # A stop the controller's own test does not make (T_z, the normal floor, the
+        # sensor's saturation) is the run's failure as the safety stop words it.
+        unfinished = f"safety stop: {trace.safety_stop['reason']}" if trace.stopped_on_safety \
+            else f"not finished within {max_duration_s:.0f} s"
         counters["failure_reason"] = method.explain_failure(
-            counters["failure_reason"] or f"not finished within {max_duration_s:.0f} s",
+            counters["failure_reason"] or unfinished,
             counters, rows, trace, controller.GetOutputPort("joint_position_command").Eval(
                 controller.GetMyContextFromRoot(context)), scenario)
     # Peaks from the start, the connection's preload included (as a replay is judged).
@@ -216,7 +222,8 @@ def run_interaction(scenario: Scenario, algorithm: str = "heuristic", meshcat=No
         max_abs_torque_Nm=float(np.max(np.abs(measured[:, 2]))),
         recorded_steps=len(rows),
         accepted_points=int(sum(r["accepted"] for r in rows)),
-        stopped_on_safety=trace.stopped_on_safety,
+        stopped_on_safety=trace.stopped_on_safety, safety_channel=trace.safety_channel,
+        saturated_channels=trace.saturated_channels,
         seed=seed, trial_variation=draw,
         world=world_summary(station_cfg) if make_station is None else None)
     result = InteractionResult(trace, log, summary)

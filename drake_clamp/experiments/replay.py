@@ -31,7 +31,8 @@ class ReplaySummary(Result):
     ``connection_wrench`` [F_z N, F_x N, T_y N m] when the profile starts; F_z over the last
     second as a ``final_normal_force_fraction`` of the target and ``force_ok`` (within
     ``replay.final_force_tolerance``); ``stopped_on_safety`` (the shared safety stop,
-    ``scenario.safety``, ended the run: its reason and time in ``safety_stop``);
+    ``scenario.safety``, ended the run: its reason and time in ``safety_stop``, the channel
+    in ``safety_channel``, the sensor's saturated channels in ``saturated_channels``);
     ``shear_ok``, ``torque_ok``, ``acceptable`` and ``failed_on`` under the replay's limits,
     and the last two under the thesis's chapter-3 limits (``..._thesis_limits``)."""
 
@@ -45,6 +46,8 @@ class ReplaySummary(Result):
     force_ok: bool
     stopped_on_safety: bool
     safety_stop: dict | None
+    safety_channel: str | None
+    saturated_channels: list
     shear_ok: bool
     torque_ok: bool
     acceptable: bool
@@ -168,6 +171,7 @@ def judge(scenario: Scenario, trace: Trace, profile: SigmoidForceProfile, profil
         max_abs_shear_N=shear, max_abs_torque_Nm=torque, connection_wrench=connected.tolist(),
         final_normal_force_fraction=fraction, force_ok=force_ok,
         stopped_on_safety=trace.stopped_on_safety, safety_stop=trace.safety_stop,
+        safety_channel=trace.safety_channel, saturated_channels=trace.saturated_channels,
         shear_ok=shear_ok, torque_ok=torque_ok, acceptable=acceptable, failed_on=failed_on,
         acceptable_thesis_limits=acceptable_thesis, failed_on_thesis_limits=failed_on_thesis)
 

@@ -37,7 +37,10 @@ class SpatialClampResult(ClampCounters):
     last settled F_z (``final_F_z_N``), the largest |F_x|, |F_y|, |T_x|, |T_y| over the
     settled points after the probes (``max_abs_after_probes``) and over all of them
     (``max_abs_all``), the duration (s, simulated, from the start), the wall time (s), the
-    final K (``stiffness``, 6 x 6) and, for plots and not in ``as_dict()``, the settled
+    final K (``stiffness``, 6 x 6), the shared safety stop's ``stopped_on_safety``,
+    ``safety_channel`` (the channel that stopped it, or None) and ``saturated_channels``
+    (a stop the controller's own test does not make, on T_z, the normal floor or the
+    sensor's saturation, is its ``failure_reason``) and, for plots and not in ``as_dict()``, the settled
     points (``settled``: t, kind, W as ``settled_points`` gives them)."""
 
     final_wrench: list
@@ -46,6 +49,9 @@ class SpatialClampResult(ClampCounters):
     max_abs_all: list
     duration_s: float
     wall_s: float
+    stopped_on_safety: bool
+    safety_channel: str | None
+    saturated_channels: list
     stiffness: np.ndarray = field(repr=False)
     settled: tuple = field(repr=False)
 
@@ -79,8 +85,11 @@ def run_spatial_clamp(station_config, config: SpatialClampConfig = SpatialClampC
     moves = kinds != int(StepKind.PROBE)
     after = W[moves] if np.any(moves) else np.zeros((1, 6))
     final = trace["wrench_measured"][-1]
+    counters = controller.counters(controller_context)
+    if trace.stopped_on_safety and not counters["succeeded"] and not counters["failure_reason"]:
+        counters["failure_reason"] = f"safety stop: {trace.safety_stop['reason']}"
     return SpatialClampResult(
-        **controller.counters(controller_context),
+        **counters, **trace.safety_keys(),
         final_wrench=final.tolist(),
         final_F_z_N=float(W[-1, 2]) if len(W) else float(final[2]),
         max_abs_after_probes=np.max(np.abs(after[:, _SHEAR_AND_TORQUES]), axis=0).tolist(),
