@@ -22,8 +22,9 @@ def plain_diagram():
 
 
 def test_plain_diagram_clamps_towards_the_target(plain_diagram):
-    log, station, controller, context = plain_diagram.run(duration_s=15.0)
+    log, station, controller, context, stop = plain_diagram.run(duration_s=15.0)
     assert context.get_time() == pytest.approx(15.0)
+    assert stop is None  # the shared safety stop is in the Diagram and never tripped
     wrench = log.data().T  # (n, 3): F_z, F_x, T_y at the command period
     limits = SafetyConfig()
     # The tool is pressed into the beam, well on the way to 10 N, and nothing passed a

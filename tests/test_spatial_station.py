@@ -73,14 +73,24 @@ def test_short_push_raises_fz_and_records_meshcat(scenario):
     s = with_overrides(scenario, {"push.distance_m": 0.002, "push.duration_s": 1.0,
                                   "push.hold_s": 0.5})
     meshcat = Meshcat()
-    trace = run_push(s.station, s.push, meshcat, recording_fps=16)
+    # The push's own physics, past the Mini45's 5 N m T_z range (docs/spatial.md: T_z
+    # 11.3 N m): the saturated reading clipped, the run carried on.
+    trace = run_push(s.station, s.push, meshcat, recording_fps=16, saturation_stop=False)
     summary = push_summary(trace, s.push)
+    assert not summary.stopped_on_safety and summary.max_abs_torque_Nm[2] > 5.0
     assert summary.final_normal_force_N > 5.0
     # Across the arm's plane (y_T) the push stays small; along x_T the arm's own coupling
     # (K_xz of J^-T K J^-1, 142 kN/m beside K_zz 155 kN/m) gives shear: the uncorrected push.
     assert summary.max_abs_shear_N[1] < 0.2 * summary.final_normal_force_N
     assert summary.max_abs_shear_N[0] < summary.final_normal_force_N
     assert meshcat.HasPath("/drake/visualizer")
+    # As a run is made (the sensor's saturation stops it), it stops when T_z reaches the
+    # sensor's range, with the channel named; with the limits, at T_z's own 2.5 N m first.
+    saturated = push_summary(run_push(s.station, s.push), s.push)
+    assert saturated.stopped_on_safety and saturated.safety_channel == "T_z"
+    assert saturated.saturated_channels == ["T_z"]
+    limited = push_summary(run_push(s.station, s.push, safety=s.safety), s.push)
+    assert limited.safety_channel in ("T_z", "T_y") and limited.saturated_channels == []
 
 
 def _seated_wrench_and_weld_offset(time_step_s, duration_s=1.0, along_tool_m=0.003):

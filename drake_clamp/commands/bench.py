@@ -15,10 +15,11 @@ def bench(scenario: Scenario, repeats: int):
     """Real-time factors of the bare plant, the station and the closed loop, side by side,
     and the closed loop's cost breakdown (``experiments.bench.BenchSummary``), on the planar
     station and, in the same run, on the spatial one."""
-    from drake_clamp.experiments.bench import COST_UNIT, RUNS, benchmark
+    from drake_clamp.experiments.bench import COST_UNIT, RUNS, WITHOUT_SAFETY_STOP, benchmark
 
     say(f"benchmarking: bare plant, station and closed loop, planar and spatial, {repeats} "
         f"runs each ...")
+    say(f"bench: {WITHOUT_SAFETY_STOP}")
     summary = benchmark(scenario, repeats=repeats)
     spatial = summary.spatial
     say(f"{'real-time factor':30s} {'planar':>7s} {'spatial':>8s}  cost ratio spatial/planar "

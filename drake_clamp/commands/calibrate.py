@@ -18,10 +18,12 @@ STATION_KINDS = ("planar", "spatial")  # the kinds of station it runs on (the pr
 
 def calibrate(scenario: Scenario) -> Calibration:
     """The four stiffnesses by probe loads, printed as a table."""
-    from drake_clamp.experiments.calibration import SpatialCalibration, calibrate as measure
+    from drake_clamp.experiments.calibration import (WITHOUT_SAFETY_STOP, SpatialCalibration,
+                                                     calibrate as measure)
     from drake_clamp.report.markdown import calibration_table
     from drake_clamp.station.kinds import SPATIAL, station_kind
 
+    say(f"calibration: {WITHOUT_SAFETY_STOP}")
     if station_kind(scenario.station) is SPATIAL:
         say("calibrating the spatial station: tool, workpiece and beam probes ...")
         spatial = measure(scenario.station)

@@ -25,6 +25,12 @@ its scripted push moves ``SPATIAL_PUSH_DISTANCE_M`` along the tool (the panel is
 times as stiff as the beam at 415 mm: about 13 N); its closed loop is ``NormalForcePush``
 on six joints at ``SPATIAL_FORCE_PUSH_GAIN_M_PER_N`` (a loop gain per period near the
 planar one's; at the planar gain the loop goes unstable on the panel).
+
+The benchmark's runs run without the safety stop (``WITHOUT_SAFETY_STOP``, which
+``drake-clamp bench`` prints): it measures what a whole run of ``duration_s`` costs, and
+the spatial push and closed loop pass the Mini45's 5 N m T_z range (the sensor's reading is
+clipped there, the run carried on), which would end them early (at 3.4 s and 0.54 s of
+10 s).
 """
 
 from __future__ import annotations
@@ -59,6 +65,10 @@ COST_UNIT = "wall ms per simulated s"
 
 # The spatial station's scripted push (m along the tool) and closed-loop gain (m/N).
 SPATIAL_PUSH_DISTANCE_M = 0.002
+WITHOUT_SAFETY_STOP = ("the benchmark's runs run without the safety stop (limits and the "
+                       "sensor's saturation): it measures the cost of a whole run, and the "
+                       "spatial push and closed loop pass the Mini45's 5 N m T_z range, which "
+                       "would end them early")
 SPATIAL_FORCE_PUSH_GAIN_M_PER_N = 1e-5
 PLANAR_FORCE_PUSH_GAIN_M_PER_N = 2e-4  # NormalForcePush's default
 # The runs' names in ``spatial_to_planar_cost_ratio``.
@@ -150,7 +160,7 @@ def run_closed_loop(config: StationConfig, duration_s: float, start_s: float,
     """The station (planar or spatial) with the NormalForcePush controller in the loop."""
 
     return run_station(config, lambda builder, station: add_force_push(
-        builder, station, target_N, start_s, gain_m_per_N), duration_s)
+        builder, station, target_N, start_s, gain_m_per_N), duration_s, saturation_stop=False)
 
 
 def run_bare_plant(config: StationConfig, push: PushConfig) -> float:
@@ -261,7 +271,7 @@ def benchmark(scenario: Scenario, duration_s: float = 10.0, repeats: int = 3) ->
         for kind, (bare_walls, _, _) in zip(kinds, runs):
             bare_walls.append(run_bare_plant(kind.config, kind.push))
         for kind, (_, station_runs, _) in zip(kinds, runs):
-            station_runs.append(run_push(kind.config, kind.push))
+            station_runs.append(run_push(kind.config, kind.push, saturation_stop=False))
         for kind, (_, _, loop_runs) in zip(kinds, runs):
             loop_runs.append(run_closed_loop(kind.config, duration_s, start_s,
                                              gain_m_per_N=kind.gain_m_per_N))

@@ -6,6 +6,12 @@ guide for the beam), and divides the force by the measured displacement (the cha
 ``tool_pose`` or ``beam_deflection`` between the unloaded and the loaded steady state).
 Nothing is read back from the parameters: the figures include everything the simulation
 does (joint servos, gravity and its compensation, the chain's discretization, SAP).
+
+The probes run without the shared safety stop (``WITHOUT_SAFETY_STOP``, which
+``drake-clamp calibrate`` prints): the tool is free of the workpiece, so there is no
+contact to guard and no normal force to lose, and each probe's load is fixed by
+construction (at most 2 N and 0.05 N m on the tool, 0.5 N on the workpiece), far inside
+every limit and the sensor's range.
 """
 
 from __future__ import annotations
@@ -204,6 +210,10 @@ class SpatialCalibration(Result):
     torsion_analytic_Nm_per_rad: float
     beam_location_m: float
 
+
+WITHOUT_SAFETY_STOP = ("the probes run without the safety stop: the tool is free of the "
+                       "workpiece, and each probe's load is fixed (at most 2 N, 0.05 N m), far "
+                       "inside the safety limits and the sensor's range")
 
 TOOL_PROBE_FORCE_N = 2.0
 TOOL_PROBE_TORQUE_NM = 0.05

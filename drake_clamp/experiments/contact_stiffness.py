@@ -18,6 +18,10 @@ displacement of each hold is read from the servo's set-point (``joint_setpoint``
 mapped by J(theta_0), so the fit needs no assumption about how the command is sampled.
 K and the preload W_0 are then the least-squares fit W = W_0 + K P over the 10 settled
 windows (the rest pose and the nine holds).
+
+The probes run without the shared safety limits: they move the seated tool +h, -2h, +h
+about its rest, through F_z = 0 by design, so the normal force's floor after contact would
+stop them, and their moves are small and fixed (far inside the shear and torque limits).
 """
 
 from __future__ import annotations

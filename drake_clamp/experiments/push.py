@@ -51,11 +51,12 @@ def push_command(station, push: PushConfig, start_s: float) -> PiecewisePolynomi
 
 
 def run_push(config: StationConfig, push: PushConfig, meshcat=None,
-             recording_fps: float | None = None, safety: SafetyConfig | None = None) -> Trace:
+             recording_fps: float | None = None, safety: SafetyConfig | None = None,
+             saturation_stop: bool = True) -> Trace:
     """Simulates the scripted push and returns its trace (starts at ``push.start_s``, after
     the sensor's tare), with the plant's positions for the guide's deflection.  ``safety``:
     the limits it stops at (``push_safety``; None: without them, to the end unless the
-    sensor saturates)."""
+    sensor saturates; ``saturation_stop`` False: not even then, ``run_station``)."""
     start = push.start_s
 
     def add_commander(builder, station):
@@ -65,7 +66,8 @@ def run_push(config: StationConfig, push: PushConfig, meshcat=None,
                         station.diagram.GetInputPort("joint_position_command"))
 
     return run_station(config, add_commander, start + push.duration_s + push.hold_s, meshcat,
-                       recording_fps=recording_fps, record_positions=True, safety=safety)
+                       recording_fps=recording_fps, record_positions=True, safety=safety,
+                       saturation_stop=saturation_stop)
 
 
 @dataclass(frozen=True)

@@ -122,7 +122,7 @@ def run_station(config: StationConfig, add_commander: Callable[[DiagramBuilder, 
                 stop: Callable[[Context, Any], bool] | None = None,
                 trial: TrialDraw | None = None, safety: SafetyConfig | None = None,
                 make_station: Callable[..., StationBase] | None = None,
-                record_positions: bool = False) -> Trace:
+                record_positions: bool = False, saturation_stop: bool = True) -> Trace:
     """Builds station + commander, simulates ``duration_s`` (s) and returns the trace.
 
     ``add_commander(builder, station)`` adds the system(s) that drive the station's command
@@ -138,7 +138,9 @@ def run_station(config: StationConfig, add_commander: Callable[[DiagramBuilder, 
     ``make_station(config, meshcat=, interface=, trial=)``: the station's factory (default
     the one of ``config.kind``, ``station.kinds.station_kind``; see the module's docstring); ``record_positions``: also log the
     plant's state every period (``Trace.plant_state``), for the read-outs ``tool_pose`` and
-    ``beam_deflection`` (off: the trace holds none)."""
+    ``beam_deflection`` (off: the trace holds none); ``saturation_stop`` False (with
+    ``safety`` None): no safety stop at all, the sensor's saturated readings clipped but the
+    run carried to its end (the benchmark, which measures the cost of a whole run)."""
     builder = DiagramBuilder()
     make_station = make_station or station_kind(config).make_station
     station = make_station(config, meshcat=meshcat, interface=interface, trial=trial)
@@ -146,7 +148,7 @@ def run_station(config: StationConfig, add_commander: Callable[[DiagramBuilder, 
     handles = add_commander(builder, station)
     period = config.arm.command_period_s
     guard = None
-    saturates = station.diagram.HasOutputPort("wrench_saturated")
+    saturates = saturation_stop and station.diagram.HasOutputPort("wrench_saturated")
     if safety is not None or saturates:
         wrench = station.diagram.GetOutputPort("wrench_measured")
         full_scale = station.diagram.GetSubsystemByName("sensors").full_scale \
