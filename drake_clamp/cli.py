@@ -215,7 +215,7 @@ def run(args, scenario) -> tuple[object, int]:
         from drake_clamp.commands.compare_stiffness import compare_stiffness
         cells = args.cells or scenario.compare.cells_per_method
         return compare_stiffness(scenario, Path(args.out), args.trials or scenario.compare.trials,
-                                 args.backend_spec, cells), 0
+                                 args.backend_spec, cells, args.worlds, args.world_trials), 0
     if command == "compare-control":
         from drake_clamp.commands.compare_control import compare_control
         return compare_control(scenario, Path(args.out), args.backend_spec), 0
@@ -374,6 +374,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--trials", type=int, help="seeded trials per cell (default compare.trials, 7)")
     p.add_argument("--cells", type=int, choices=range(1, 7), metavar="1-6",
                    help="increments per method, nearest 1 N first (default compare.cells_per_method, 6)")
+    p.add_argument("--worlds", type=int, help="drawn worlds beside the zero-tolerance one "
+                   "(default compare.worlds, 5; 0: the scenario's own world only)")
+    p.add_argument("--world-trials", type=int, help="seeded trials per cell on each drawn "
+                   "world (default --trials)")
     campaign_options(p)
     p = add("pose-map", "GP pose map, active against linear positioning, replays where "
             "nothing was measured (chapter 5)")

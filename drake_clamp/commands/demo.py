@@ -25,8 +25,9 @@ CHECKS_REACH = True  # every chapter-5 location on the beam and within reach
 def demo(scenario: Scenario, out: Path, meshcat=None, full: bool = False,
          backend: Backend | None = None) -> dict:
     """Every chapter as one report folder: calibration, the scripted push, chapter 3 (learn,
-    reproduce), chapter 4 (short campaigns; ``full``: ``compare.trials`` a cell over
-    ``compare.cells_per_method`` increments), chapter 5 and the control comparison (at
+    reproduce), chapter 4 (short campaigns over ``demo.compare_worlds`` drawn worlds; ``full``:
+    ``compare.trials`` a cell over ``compare.cells_per_method`` increments and
+    ``compare.worlds`` drawn worlds), chapter 5 and the control comparison (at
     ``demo.control_speeds``), with ``report.md`` and ``summary.json``.  The campaigns run on
     ``backend`` (default ``demo.jobs`` local processes)."""
     backend = backend or Backend("joblib", scenario.demo.jobs)
@@ -59,7 +60,10 @@ def demo(scenario: Scenario, out: Path, meshcat=None, full: bool = False,
     trials = scenario.compare.trials if full else scenario.demo.compare_trials
     cells = scenario.compare.cells_per_method if full else scenario.demo.compare_cells
     say(f"[5/7] chapter 4: heuristic against stiffness estimation, {trials} trials a cell ...")
-    compared = compare_stiffness(scenario, out / "chapter4", trials, backend, cells)
+    worlds = scenario.compare.worlds if full else scenario.demo.compare_worlds
+    world_trials = trials if full else scenario.demo.compare_world_trials
+    compared = compare_stiffness(scenario, out / "chapter4", trials, backend, cells, worlds,
+                                 world_trials)
 
     say("[6/7] chapter 5: GP pose map, active learning, replays where nothing was measured ...")
     mapped = pose_map(scenario, out / "chapter5", backend)

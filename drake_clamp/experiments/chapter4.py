@@ -156,6 +156,38 @@ class ExampleEstimate(Result):
 
 
 @dataclass(frozen=True)
+class WorldCampaign(Result):
+    """Table 4.2's cells on one drawn world (``station.world.tolerances: published``):
+    ``world`` its ``world_summary`` (the world seed and each drawn parameter with its nominal
+    value), ``rows`` (the cells nearest 1 N), ``ratios_by_variant`` (``ratios_at_1N``, by
+    ``method_key``), the world's own pilot ``heuristic_force_gain_N_per_mm``; ``trials`` in
+    task order (not in the JSON).  The JSON entry is ``world`` flattened, then the rest."""
+
+    world: dict
+    rows: list[CellRow]
+    ratios_by_variant: dict[str, RatiosAt1N]
+    heuristic_force_gain_N_per_mm: float
+    trials: list[Trial]
+
+    def as_dict(self) -> dict:
+        return {**self.world, "heuristic_force_gain_N_per_mm": self.heuristic_force_gain_N_per_mm,
+                "ratios_by_variant": {name: r.as_dict() for name, r in self.ratios_by_variant.items()},
+                "rows": [row.as_dict() for row in self.rows]}
+
+
+def spread(values) -> dict:
+    """``mean``, ``std`` (ddof 1; 0 for one value), ``min``, ``max`` and ``count`` of the
+    values that are not None (a ratio is None where a cell had a failed trial); all None
+    (count 0) when none is."""
+    given = np.array([v for v in values if v is not None], dtype=float)
+    if not len(given):
+        return {"mean": None, "std": None, "min": None, "max": None, "count": 0}
+    return {"mean": float(given.mean()),
+            "std": float(given.std(ddof=1)) if len(given) > 1 else 0.0,
+            "min": float(given.min()), "max": float(given.max()), "count": int(len(given))}
+
+
+@dataclass(frozen=True)
 class CampaignSummary(Result):
     """Table 4.2 in simulation (``compare_stiffness.json``).
 
@@ -167,7 +199,17 @@ class CampaignSummary(Result):
     ``joint_sensor``, the ``trial_variation`` configuration and the pilot's
     ``heuristic_force_gain_N_per_mm`` (N of dF_z per mm of dz).  ``commands.compare_stiffness``
     adds ``thresholds``, ``example_estimates``, ``wall_time_s`` (s, the campaign's) and
-    ``backend``; each is in the JSON once set."""
+    ``backend``; each is in the JSON once set.
+
+    Over worlds (``worlds``, one ``WorldCampaign`` per drawn world): ``rows``,
+    ``ratios_by_variant``, ``world`` and the pilot's gain are the zero-tolerance world's, and
+    the JSON adds ``worlds`` (their entries), ``iteration_ratio_at_1N_by_world`` and
+    ``time_ratio_at_1N_by_world`` (``ratio_variant``'s, one per drawn world, None where a
+    cell failed), ``ratio_spread_by_variant`` (per variant and ratio, ``spread`` over the
+    drawn worlds) and ``nominal_world`` (the zero-tolerance world's ``world`` and ratios);
+    the top-level ``iteration_ratio_at_1N`` and ``time_ratio_at_1N`` are then the means over
+    the drawn worlds (``time_ratio_at_1N_std`` and ``iteration_ratio_at_1N_std`` their
+    sample deviations)."""
 
     rows: list[CellRow]
     trials: list[Trial]
@@ -185,11 +227,22 @@ class CampaignSummary(Result):
     wall_time_s: float | None = None
     backend: str | None = None
     world: dict | None = None  # the world the campaign ran on (``world_summary``)
+    worlds: list[WorldCampaign] | None = None  # the drawn worlds, if the campaign ran any
 
     @property
     def ratios(self) -> RatiosAt1N:
-        """The ratios of ``ratio_variant``."""
+        """The ratios of ``ratio_variant`` (on the zero-tolerance world, over worlds)."""
         return self.ratios_by_variant[self.ratio_variant]
+
+    def ratios_by_world(self, name: str, variant: str | None = None) -> list[float | None]:
+        """``name`` (``time_ratio_at_1N`` or ``iteration_ratio_at_1N``) of ``variant``
+        (default ``ratio_variant``) on each drawn world, in world order."""
+        variant = variant or self.ratio_variant
+        return [getattr(w.ratios_by_variant[variant], name) for w in self.worlds or []]
+
+    def ratio_spread(self, name: str, variant: str | None = None) -> dict:
+        """``spread`` of ``ratios_by_world(name, variant)``."""
+        return spread(self.ratios_by_world(name, variant))
 
     def as_dict(self) -> dict:
         out = {"rows": [row.as_dict() for row in self.rows],
@@ -214,6 +267,19 @@ class CampaignSummary(Result):
             out["backend"] = self.backend
         if self.world is not None:
             out["world"] = self.world
+        if self.worlds:
+            names = ("iteration_ratio_at_1N", "time_ratio_at_1N")
+            out["nominal_world"] = {"world": self.world,
+                                    **{name: getattr(self.ratios, name) for name in names},
+                                    "ratios_by_variant": out["ratios_by_variant"]}
+            out["worlds"] = [w.as_dict() for w in self.worlds]
+            for name in names:
+                out[f"{name}_by_world"] = self.ratios_by_world(name)
+                out[name] = self.ratio_spread(name)["mean"]
+                out[f"{name}_std"] = self.ratio_spread(name)["std"]
+            out["ratio_spread_by_variant"] = {
+                variant: {name: self.ratio_spread(name, variant) for name in names}
+                for variant in self.ratios_by_variant}
         return out
 
 
@@ -300,30 +366,29 @@ def nearest_increments(increments, count: int) -> list[float]:
     return sorted(sorted(increments, key=lambda f: abs(f - 1.0))[:count])
 
 
-def campaign(scenario: Scenario, trials: int | None = None, backend: Backend = LOCAL,
-             progress: Callable[[str], None] = lambda line: None,
-             cells_per_method: int | None = None) -> CampaignSummary:
-    """Table 4.2 in simulation, for the heuristic and both variants of Algorithm 3, with one
-    set of safety limits: rows per method and increment, and the ratios at about 1 N.
-    ``trials`` per cell and ``cells_per_method`` (< 6 keeps only the increments nearest 1 N)
-    default to ``scenario.compare``.  The trials run on ``backend`` (``run_tasks``: results
-    in task order, so the same seeds give the same table on every backend)."""
-    trials = scenario.compare.trials if trials is None else trials
-    cells_per_method = scenario.compare.cells_per_method if cells_per_method is None \
-        else cells_per_method
-    gain = heuristic_force_gain_N_per_m(scenario)
+def world_scenarios(scenario: Scenario, worlds: int) -> list[Scenario]:
+    """The worlds a campaign runs on: ``scenario`` itself for ``worlds`` = 0; else the
+    zero-tolerance world (``station.world.tolerances: none``) and ``worlds`` drawn worlds
+    (``tolerances: published``, world seeds 1 .. ``worlds``), each ``scenario`` with only its
+    world changed, so that every controller, prior and model start is the same nominal one."""
+    if worlds == 0:
+        return [scenario]
+    return [with_overrides(scenario, {"station.world.tolerances": "none"})] + [
+        with_overrides(scenario, {"station.world.tolerances": "published",
+                                  "station.world.seed": seed})
+        for seed in range(1, worlds + 1)]
+
+
+def _cells(gain: float, cells_per_method: int) -> list:
+    """(setup, increment, target) of each cell: the heuristic's dz from the pilot's gain."""
     cells = [(CAMPAIGN_SETUPS[0], target / gain, target)
              for target in nearest_increments(HEURISTIC_INCREMENTS_N, cells_per_method)]
-    cells += [(method, target, target) for method in CAMPAIGN_SETUPS[1:]
-              for target in nearest_increments(STIFFNESS_INCREMENTS_N, cells_per_method)]
-    tasks = [(method, increment, target, seed)
-             for method, increment, target in cells for seed in range(trials)]
-    progress(f"  pilot: heuristic dF_z per mm of dz = {1e-3 * gain:.3f} N/mm; "
-             f"{len(tasks)} trials on {backend.description}")
-    results = run_tasks(trial, [(scenario, algorithm, increment, seed, variant, start, probes)
-                                for (algorithm, variant, start, probes), increment, _, seed in tasks],
-                        backend, "Table 4.2 trials")
-    results = [replace(result, target_increment_N=task[2]) for result, task in zip(results, tasks)]
+    return cells + [(method, target, target) for method in CAMPAIGN_SETUPS[1:]
+                    for target in nearest_increments(STIFFNESS_INCREMENTS_N, cells_per_method)]
+
+
+def _table(cells: list, results: list[Trial]) -> tuple[list[CellRow], dict[str, RatiosAt1N]]:
+    """The rows of ``cells`` from their trials, and the ratios at 1 N by variant."""
     rows = []
     for (algorithm, variant, start, probes), _, target in cells:
         key = cell_key(algorithm, variant, start, probes)
@@ -331,17 +396,72 @@ def campaign(scenario: Scenario, trials: int | None = None, backend: Backend = L
         rows.append(cell_row(algorithm, variant, target, cell, key, start))
     by_variant = {method_key(variant, start, probes): ratios_at_1N(rows, method_key(variant, start, probes))
                   for _, variant, start, probes in CAMPAIGN_SETUPS[1:]}
+    return rows, by_variant
+
+
+def campaign(scenario: Scenario, trials: int | None = None, backend: Backend = LOCAL,
+             progress: Callable[[str], None] = lambda line: None,
+             cells_per_method: int | None = None, worlds: int | None = None,
+             world_trials: int | None = None,
+             world_cells_per_method: int | None = None) -> CampaignSummary:
+    """Table 4.2 in simulation, for the heuristic and both variants of Algorithm 3, with one
+    set of safety limits: rows per method and increment, and the ratios at about 1 N.
+    ``trials`` per cell and ``cells_per_method`` (< 6 keeps only the increments nearest 1 N)
+    default to ``scenario.compare``.  The trials run on ``backend`` (``run_tasks``: results
+    in task order, so the same seeds give the same table on every backend).
+
+    Over worlds (``worlds`` > 0, default ``compare.worlds``; ``world_scenarios``): the table
+    above on the zero-tolerance world, and on each drawn world its ``world_cells_per_method``
+    cells nearest 1 N (default ``compare.world_cells_per_method``) with ``world_trials``
+    trials each (default ``trials``); each world's heuristic dz from its own pilot (what a
+    lab measures on its station).  The pilots, then every world's trials together, are
+    spread over ``backend``."""
+    trials = scenario.compare.trials if trials is None else trials
+    cells_per_method = scenario.compare.cells_per_method if cells_per_method is None \
+        else cells_per_method
+    worlds = scenario.compare.worlds if worlds is None else worlds
+    world_trials = trials if world_trials is None else world_trials
+    world_cells_per_method = scenario.compare.world_cells_per_method \
+        if world_cells_per_method is None else world_cells_per_method
+    scenarios = world_scenarios(scenario, worlds)
+    if len(scenarios) == 1:
+        gains = [heuristic_force_gain_N_per_m(scenario)]
+    else:
+        gains = run_tasks(heuristic_force_gain_N_per_m, [(s,) for s in scenarios], backend,
+                          "Table 4.2 pilots")
+    plans = [(_cells(gain, cells_per_method if j == 0 else world_cells_per_method),
+              trials if j == 0 else world_trials) for j, gain in enumerate(gains)]
+    tasks = [(j, setup, increment, target, seed) for j, (cells, n) in enumerate(plans)
+             for setup, increment, target in cells for seed in range(n)]
+    progress(f"  pilot: heuristic dF_z per mm of dz = {1e-3 * gains[0]:.3f} N/mm"
+             + (f" (drawn worlds: {', '.join(f'{1e-3 * g:.3f}' for g in gains[1:])})"
+                if worlds else "")
+             + f"; {len(tasks)} trials on {len(scenarios)} world(s) on {backend.description}")
+    results = run_tasks(trial, [(scenarios[j], algorithm, increment, seed, variant, start, probes)
+                                for j, (algorithm, variant, start, probes), increment, _, seed
+                                in tasks], backend, "Table 4.2 trials")
+    results = [replace(result, target_increment_N=task[3]) for result, task in zip(results, tasks)]
+    by_world = [[r for r, task in zip(results, tasks) if task[0] == j] for j in range(len(plans))]
+    rows, by_variant = _table(plans[0][0], by_world[0])
+    drawn = []
+    for j in range(1, len(plans)):
+        world_rows, world_ratios = _table(plans[j][0], by_world[j])
+        drawn.append(WorldCampaign(world=world_summary(scenarios[j].station), rows=world_rows,
+                                   ratios_by_variant=world_ratios,
+                                   heuristic_force_gain_N_per_mm=1e-3 * gains[j],
+                                   trials=by_world[j]))
     c = scenario.stiffness
     chosen = method_key(c.variant, c.start, c.probes_per_joint)
     if chosen not in by_variant:  # a scenario's own setup outside the table: the default's
         chosen = method_key("synchronized", "probes", 1)
     safety = scenario.safety
     return CampaignSummary(
-        rows=rows, trials=results, trials_per_cell=trials, ratio_variant=chosen,
+        rows=rows, trials=by_world[0], trials_per_cell=trials, ratio_variant=chosen,
         ratios_by_variant=by_variant, safety_normal_limit_N=safety.normal_N,
         safety_shear_limit_N=safety.shear_N, safety_torque_limit_Nm=safety.torque_Nm,
         joint_sensor=scenario.station.arm.joint_sensor, trial_variation=scenario.variation,
-        heuristic_force_gain_N_per_mm=1e-3 * gain, world=world_summary(scenario.station))
+        heuristic_force_gain_N_per_mm=1e-3 * gains[0],
+        world=world_summary(scenarios[0].station), worlds=drawn or None)
 
 
 def cell_row(algorithm: str, variant: str, target: float, cell: list[Trial],

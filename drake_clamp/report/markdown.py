@@ -259,7 +259,7 @@ Threshold procedure (section 4.1.2, each joint moved by the smallest command, {t
 **{t.shear_threshold_N:.2f} N and {t.torque_threshold_Nm:.3f} N m** against the thesis's 7.5 N and 0.15 N m.
 
 Table 4.2 in simulation, {trials} seeded trials per cell (`drake-clamp compare-stiffness
---trials 7` for the thesis's seven):
+--trials 7` for the thesis's seven){", on the zero-tolerance world" if compared.worlds else ""}:
 
 {table_markdown(compared.rows)}
 
@@ -305,7 +305,54 @@ def estimate_lines(compared) -> str:
     return "\n".join(lines)
 
 
+def _ratio(value, digits=2) -> str:
+    return "n/a" if value is None else f"{value:.{digits}f}x"
+
+
+def _spread(sp) -> str:
+    if not sp["count"]:
+        return "n/a (a cell failed on every world)"
+    return (f"{sp['mean']:.2f}x ± {sp['std']:.2f} ({sp['min']:.2f}-{sp['max']:.2f}, "
+            f"{sp['count']} world(s))")
+
+
+def worlds_markdown(compared) -> str:
+    """The ratios at about 1 N over the drawn worlds (a ``CampaignSummary`` with ``worlds``):
+    per setup, the zero-tolerance world's beside the mean ± sample deviation (min-max) over
+    the drawn worlds; then each drawn world's heuristic and ``ratio_variant`` cells."""
+    lines = [f"Ratios at about 1 N (heuristic / stiffness estimation) over {len(compared.worlds)} "
+             "drawn worlds (`station.world.tolerances: published`, world seeds "
+             f"{', '.join(str(w.world['seed']) for w in compared.worlds)}) beside the "
+             "zero-tolerance world (mean ± std (min-max) over worlds; n/a where a cell had a "
+             "failed trial):", "",
+             "| setup | zero world: iterations | zero world: time | worlds: iterations | "
+             "worlds: time |", "|---|---|---|---|---|"]
+    for variant, r in compared.ratios_by_variant.items():
+        lines.append(f"| {variant} | {_ratio(r.iteration_ratio_at_1N)} | "
+                     f"{_ratio(r.time_ratio_at_1N)} | "
+                     f"{_spread(compared.ratio_spread('iteration_ratio_at_1N', variant))} | "
+                     f"{_spread(compared.ratio_spread('time_ratio_at_1N', variant))} |")
+    v = compared.ratio_variant
+    lines += ["", f"Per world (`{v}`; N_i and durations are cell means):", "",
+              "| world seed | heuristic dF_z (N) | heuristic N_i | heuristic duration (s) | "
+              f"{v} N_i | {v} duration (s) | iterations | time |", "|---|---|---|---|---|---|---|---|"]
+
+    def near(rows, method):
+        return min((r for r in rows if r.method == method),
+                   key=lambda r: abs(r.normal_force_increment_N - 1.0))
+    for label, rows, ratios in ([("0 (zero tolerances)", compared.rows, compared.ratios)]
+                                + [(str(w.world["seed"]), w.rows, w.ratios_by_variant[v])
+                                   for w in compared.worlds]):
+        h, k = near(rows, "as_written"), near(rows, v)
+        lines.append(f"| {label} | {h.normal_force_increment_N:.2f} | {h.iterations_mean:.1f} | "
+                     f"{h.duration_s_mean:.1f} | {k.iterations_mean:.1f} | {k.duration_s_mean:.1f} | "
+                     f"{_ratio(ratios.iteration_ratio_at_1N)} | {_ratio(ratios.time_ratio_at_1N)} |")
+    return "\n".join(lines)
+
+
 def ratio_lines(compared) -> str:
+    if compared.worlds:
+        return worlds_markdown(compared)
     lines = []
     for variant, r in compared.ratios_by_variant.items():
         if r.all_succeeded:

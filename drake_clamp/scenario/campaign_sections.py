@@ -17,10 +17,16 @@ class DemoConfig:
     cell of the chapter-4 comparison (``--full`` runs the thesis's 7), at the
     ``compare_cells`` increments per method nearest 1 N (of Table 4.2's six), on ``jobs``
     processes; the control comparison at ``control_speeds`` only (``control.speeds`` for
-    ``drake-clamp compare-control``)."""
+    ``drake-clamp compare-control``).  ``compare_worlds``: the drawn worlds the chapter-4
+    campaign also runs (``compare.worlds`` for ``--full``), 3, the fewest that give a spread;
+    ``compare_world_trials``: trials per cell on each of them (``compare.trials`` for
+    ``--full``), 1, so that Table 4.2 over the worlds stays near two minutes on two cores
+    (docs/chapter4.md gives the measured times)."""
 
     compare_trials: int = integer(2, minimum=2, why="a standard deviation needs two trials")
     compare_cells: int = integer(6, minimum=1, maximum=6, why="Table 4.2 has six increments per method")
+    compare_worlds: int = integer(3, minimum=0)
+    compare_world_trials: int = integer(1, minimum=1)
     jobs: int = integer(2, minimum=1)
     control_speeds: list[float] = positive(factory=lambda: [1.0, 4.0, 16.0],
                                            at_least_one="speed factor")
@@ -55,7 +61,13 @@ class CompareConfig:
     for a standard deviation.  ``cells_per_method``: how many of Table 4.2's increments per
     method are run (a count, 1 to 6); all six by default, as in the thesis.
     ``threshold_trials``: trials of the threshold procedure of section 4.1.2 (a count); 5,
-    the thesis's.  ``threshold_settle_s``: how long, s, the procedure waits after each
+    the thesis's.  ``worlds``: how many drawn worlds (``station.world.tolerances:
+    published``, world seeds 1, 2, ...) the campaign runs besides the zero-tolerance world
+    (``tolerances: none``), for the ratios' mean and spread over worlds; 5.  0 runs the
+    scenario's own world only, as before.  ``world_cells_per_method``: how many increments
+    per method nearest 1 N each drawn world runs (1 to 6); 1, the cells the ratios at 1 N
+    are taken from (the zero-tolerance world runs ``cells_per_method``).
+    ``threshold_settle_s``: how long, s, the procedure waits after each
     minimum joint move before it reads the sensor; 1.5 s, longer than an interaction's
     1.2 s ``settle_s`` so that the reading is of the settled wrench it measures.
     ``threshold_start_s``: when the procedure starts, s of simulated time; 0.3 s, 0.2 s after
@@ -64,6 +76,9 @@ class CompareConfig:
 
     trials: int = integer(7, minimum=2, why="a standard deviation needs two trials")
     cells_per_method: int = integer(6, minimum=1, maximum=6, why="Table 4.2 has six increments per method")
+    worlds: int = integer(5, minimum=0)
+    world_cells_per_method: int = integer(1, minimum=1, maximum=6,
+                                          why="Table 4.2 has six increments per method")
     threshold_trials: int = integer(5, minimum=1)
     threshold_settle_s: float = positive(1.5)
     threshold_start_s: float = non_negative(0.3)
