@@ -103,14 +103,16 @@ stiffness:
 def test_a_campaign_on_a_dask_cluster_gives_the_same_table_as_on_joblib(cluster, tmp_path,
                                                                         monkeypatch, capsys):
     """Table 4.2's campaign (2 trials, the cell nearest 1 N of each method, both algorithms
-    to 2 N: about 6 s of trials on 2 cores) on joblib, and through the command line on the
+    to 2 N: about 6 s of trials on 2 cores; and one drawn world, one trial a cell) on joblib,
+    and through the command line on the
     cluster's scheduler: the same rows, number for number.  (To 2 N rather than 4 N and
     with 0.8 s settles, as test_control's end-to-end run: the test is about where the trials
     run, not what they measure, and the shorter trials are half the time.)"""
     config = tmp_path / "short.yaml"
     config.write_text(SHORT)
     scenario = load_scenario(config)
-    on_joblib = campaign(scenario, trials=2, backend=Backend("joblib", 2), cells_per_method=1)
+    on_joblib = campaign(scenario, trials=2, backend=Backend("joblib", 2), cells_per_method=1,
+                         worlds=1, world_trials=1)  # and one drawn world, one trial a cell
     assert len(on_joblib.rows) == 5  # the heuristic and four setups of Algorithm 3
     assert [(t.method, t.seed) for t in on_joblib.trials] == [
         (method, seed) for method in ("as_written", "joint_by_joint", "synchronized_12_probes",
@@ -126,7 +128,8 @@ def test_a_campaign_on_a_dask_cluster_gives_the_same_table_as_on_joblib(cluster,
     out, summary_path = tmp_path / "ch4", tmp_path / "ch4.json"
     address = cluster.scheduler_address
     assert main(["compare-stiffness", "--scheduler", address, "--config", str(config),
-                 "--trials", "2", "--cells", "1", "--out", str(out),
+                 "--trials", "2", "--cells", "1", "--worlds", "1", "--world-trials", "1",
+                 "--out", str(out),
                  "--json", str(summary_path)]) == 0
     assert f"Dask scheduler {address}: 2 worker(s), 2 thread(s)" in capsys.readouterr().out
     on_dask = json.loads(summary_path.read_text())
@@ -136,5 +139,6 @@ def test_a_campaign_on_a_dask_cluster_gives_the_same_table_as_on_joblib(cluster,
     # Exactly, not approximately: the same seeds give the same runs on any backend.
     joblib_json = json.loads(json.dumps(on_joblib.as_dict()))
     for key in ("rows", "iteration_ratio_at_1N", "time_ratio_at_1N", "ratios_by_variant",
-                "heuristic_force_gain_N_per_mm", "trials_per_cell"):
+                "heuristic_force_gain_N_per_mm", "trials_per_cell", "worlds",
+                "time_ratio_at_1N_by_world", "nominal_world"):
         assert on_dask[key] == joblib_json[key], key

@@ -24,8 +24,8 @@ import numpy as np
 from drake_clamp.experiments.calibration import Calibration
 from drake_clamp.experiments.chapter3 import reproduce
 from drake_clamp.experiments.chapter4 import (CampaignSummary, ExampleEstimate,
-                                              ThresholdProcedure, Trial, cell_key, cell_row,
-                                              ratios_at_1N)
+                                              ThresholdProcedure, Trial, WorldCampaign, cell_key,
+                                              cell_row, ratios_at_1N)
 from drake_clamp.experiments.chapter5 import GpReplay, PoseMapSummary, StrategyResult
 from drake_clamp.experiments.control import (CASES, CaseSummary, ControlRow, ControlRun,
                                              ControlSummary, success_rates)
@@ -136,7 +136,9 @@ def _trial(method: str, seed: int, succeeded: bool = True) -> Trial:
 
 def test_the_compare_stiffness_summary_has_todays_keys():
     """Table 4.2 from hand-made trials (a campaign takes minutes) through ``cell_row`` and
-    ``ratios_at_1N``, with what ``commands.compare_stiffness`` adds."""
+    ``ratios_at_1N``, with what ``commands.compare_stiffness`` adds, over two drawn worlds
+    (the keys today's and, since the world/nominal split, ``worlds``, the ratios by world,
+    their spread and ``nominal_world``)."""
     scenario = Scenario()
     rows, trials = [], []
     for algorithm, variant, start, probes in CAMPAIGN_SETUPS:
@@ -155,9 +157,15 @@ def test_the_compare_stiffness_summary_has_todays_keys():
         heuristic_force_gain_N_per_mm=0.9,
         thresholds=ThresholdProcedure([4.0, 5.0, 6.0], [0.1, 0.12, 0.13], 6.0, 0.13, 2),
         example_estimates=[ExampleEstimate("synchronized_6_probes", 0, 12, 6, 0.1, None)],
-        wall_time_s=1.0, backend="joblib, 1 local process(es)", world=NOMINAL_WORLD)
+        wall_time_s=1.0, backend="joblib, 1 local process(es)", world=NOMINAL_WORLD,
+        worlds=[WorldCampaign({"tolerances": "published", "seed": seed,
+                               "parameters": {"station.beam.thickness_m": {
+                                   "true": 0.00316, "nominal": 0.00315}}},
+                              rows, by_variant, 0.9, trials) for seed in (1, 2)])
     assert skeleton(as_json(summary)) == stored("compare_stiffness")
-    assert summary.as_dict()["iteration_ratio_at_1N"] == summary.ratios.iteration_ratio_at_1N
+    assert summary.as_dict()["time_ratio_at_1N_by_world"] == [summary.ratios.time_ratio_at_1N] * 2
+    assert summary.as_dict()["iteration_ratio_at_1N"] == pytest.approx(
+        summary.ratios.iteration_ratio_at_1N)
     assert "trials" not in summary.as_dict()
 
 
