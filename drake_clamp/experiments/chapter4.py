@@ -6,6 +6,10 @@ trials differ by the sensor noise seed).  The heuristic's dz is chosen per cell 
 dF_z comes out near the thesis's 0.67 ... 1.62 N: a pilot run at the default dz measures the
 mean dF_z per metre of dz.  N_i = increments + corrections (probes not counted), N_c = the
 corrections' share of N_i in percent, both exactly as Table 4.2 defines them.
+
+Over worlds (``compare.worlds``): the table on the zero-tolerance world and its cells nearest
+1 N on each drawn world (``world_scenarios``), every world's pilot and trials on the one
+backend; the ratios at 1 N per world, their mean and spread (``CampaignSummary``).
 """
 
 from __future__ import annotations
