@@ -20,8 +20,9 @@ class DemoConfig:
     ``drake-clamp compare-control``).  ``compare_worlds``: the drawn worlds the chapter-4
     campaign also runs (``compare.worlds`` for ``--full``), 3, the fewest that give a spread;
     ``compare_world_trials``: trials per cell on each of them (``compare.trials`` for
-    ``--full``), 1, so that Table 4.2 over the worlds stays near two minutes on two cores
-    (docs/chapter4.md gives the measured times)."""
+    ``--full``), 1, with only the cells nearest 1 N (``compare.world_cells_per_method``):
+    the three worlds then add about a third to the short campaign's time (docs/chapter4.md
+    gives the cost)."""
 
     compare_trials: int = integer(2, minimum=2, why="a standard deviation needs two trials")
     compare_cells: int = integer(6, minimum=1, maximum=6, why="Table 4.2 has six increments per method")
