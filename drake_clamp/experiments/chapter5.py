@@ -60,6 +60,7 @@ settling within its thresholds: the truth is the station's pose on the controlle
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from dataclasses import dataclass, fields
 from pathlib import Path
@@ -73,13 +74,14 @@ from drake_clamp.experiments.replay import (ReplayResult, ReplaySummary, fastest
                                             feedforward_only, sweep, velocity_limit_speed)
 from drake_clamp.experiments.results import Result
 from drake_clamp.learning.active import force_levels_N as active_force_levels_N
-from drake_clamp.learning.active import learn_pose_map
+from drake_clamp.learning.active import learn_pose_map, stopping_measurements
 from drake_clamp.learning.gp_pose_map import (GpPoseMap, PoseMapAtLocation,
                                               TabulatedLoadedPriorMean, TabulatedPriorMean,
                                               location_length_scale_floor_m, station_signature)
 from drake_clamp.learning.profile import SigmoidForceProfile
 from drake_clamp.scenario import START_POSES, Scenario, with_overrides
-from drake_clamp.scenario.world import world_summary
+from drake_clamp.scenario.world import draw_world, world_summary
+from drake_clamp.scenario.world_sections import WorldConfig
 from drake_clamp.station.arm import ArmKinematics
 from drake_clamp.station.beam import loaded_guide_displacement
 from drake_clamp.station.station import arm_joint_stiffness, initial_joint_angles
@@ -211,6 +213,12 @@ _LOADED_TABLES: dict[tuple, np.ndarray] = {}
 _LOADED_TABLES_KEPT = 16
 
 
+def _nominal_repr(station) -> str:
+    """The nominal station's repr, its world section left out: a prior mean reads the
+    nominal station alone, the same in every world."""
+    return repr(dataclasses.replace(station, world=WorldConfig()))
+
+
 def loaded_prior_mean(scenario: Scenario, locations_m=None) -> TabulatedLoadedPriorMean:
     """``loaded_pose`` tabulated at ``locations_m`` (default ``prior_grid_m`` every
     ``LOADED_GRID_STEP_M``) times ``loaded_force_grid_N``; a table made before in this
@@ -219,7 +227,7 @@ def loaded_prior_mean(scenario: Scenario, locations_m=None) -> TabulatedLoadedPr
     locations = (prior_grid_m(scenario, LOADED_GRID_STEP_M) if locations_m is None
                  else np.asarray(locations_m, dtype=float))
     forces = loaded_force_grid_N(scenario)
-    key = (repr(scenario.station), tuple(locations.tolist()), tuple(forces.tolist()))
+    key = (_nominal_repr(scenario.station), tuple(locations.tolist()), tuple(forces.tolist()))
     table = _LOADED_TABLES.get(key)
     if table is None:
         kinematics = ArmKinematics()
@@ -260,6 +268,155 @@ def gp_fit_options(scenario: Scenario, locations_m, prior_locations_m=None) -> d
     return {"prior_mean": mean, "min_location_length_scale_m": floor}
 
 
+# The J = 0 row (``prior_only_errors``): every prior mean alone, no measurement.  The linear
+# compliance is no ``pose_map.prior_mean`` choice (the GP never fits about it), but
+# ``loaded_pose``'s ``model="linear"`` (the seat moved by K_wp^-1 [F_z, 0, 0]) is reported
+# beside the three that are.
+PRIOR_ONLY_KINDS = ("loaded", "linear_compliance", "kinematic", "zero")
+
+
+def prior_alone_pose(scenario: Scenario, kind: str, location_m: float, forces_N,
+                     kinematics: ArmKinematics | None = None) -> np.ndarray:
+    """The prior mean ``kind`` (``PRIOR_ONLY_KINDS``) alone at ``location_m`` and each of
+    ``forces_N`` (n, 3) rad, of the nominal scenario: the map at J = 0.  ``zero`` is 0 rad
+    (the thesis's zero-mean GP before any data)."""
+    forces = np.atleast_1d(np.asarray(forces_N, dtype=float))
+    kinematics = kinematics or ArmKinematics()
+    if kind == "loaded":
+        return loaded_pose(scenario, location_m, forces, kinematics)
+    if kind == "linear_compliance":
+        return loaded_pose(scenario, location_m, forces, kinematics, model="linear")
+    if kind == "kinematic":
+        return np.tile(kinematic_pose(scenario, location_m, kinematics), (len(forces), 1))
+    if kind == "zero":
+        return np.zeros((len(forces), 3))
+    raise ValueError(f"prior kind must be one of {PRIOR_ONLY_KINDS} (got {kind!r})")
+
+
+def prior_only_errors(scenario: Scenario, truth: dict) -> dict[str, float]:
+    """J = 0: the largest |prior mean - truth| (rad) of every ``PRIOR_ONLY_KINDS`` over the
+    evaluation locations, the force levels and the joints, the truth of ``truth``
+    (``ground_truth``, of the world it was measured on) and the prior of the nominal
+    ``scenario``."""
+    forces = force_levels_N(scenario)
+    kinematics = ArmKinematics()
+    out = {}
+    for kind in PRIOR_ONLY_KINDS:
+        out[kind] = float(max(
+            np.abs(prior_alone_pose(scenario, kind, x, forces, kinematics)
+                   - true_pose(truth, x, forces)).max()
+            for x in truth["evaluation_locations"]))
+    return out
+
+
+# The GP's bounds from a tolerance study (``gp_bounds``).  The loaded model's own error on the
+# nominal station, which no tolerance draw shows: ``loaded_pose``'s largest against noise-free
+# nominal runs, 315-415 mm (6.2 mrad, elastica, link side; its docstring), the lab's own
+# validation of its model.
+MODEL_ERROR_ALLOWANCE_RAD = 0.0062
+STUDY_LOCATION_STEP_M = 0.020  # the study's locations: the candidates' span every 20 mm
+AMPLITUDE_FLOOR_RAD = 1e-4     # the lower bound of both amplitudes
+_STUDIES: dict[str, dict] = {}
+
+
+def tolerance_study(scenario: Scenario) -> dict:
+    """What the prior mean's error can be over worlds, from the tolerances and the nominal
+    model alone (no simulation, so nothing the evaluation measures): for each world of
+    ``pose_map.tolerance_study_seeds`` (``station.world`` published tolerances, reserved
+    seeds, never evaluated), the model's pose in that world (``loaded_pose`` of the drawn
+    beam, mount and clamp, at the drawn guide position; the drawn joint stiffnesses on a
+    motor-side sensor) against the nominal prior mean, over the candidates' span every
+    20 mm and the force levels.  Returns ``prior_error_rad`` (per joint, the largest over
+    the study's worlds, plus ``MODEL_ERROR_ALLOWANCE_RAD``), ``worlds`` (seeds) and the
+    per-trial offset's size ``trial_offset_rad`` per joint from the trial variation: the
+    pose's slope along X_w times ``variation.contact_location_tolerance_m``, plus its slope
+    in F_z times twice the F_z drift std over ``pose_map.measurement_duration_s``, plus the
+    deadband spread ``variation.min_joint_move_spread_rad`` (each a bound on how far one
+    trial's poses move together).  The same for every world seed of a campaign (cached per
+    nominal scenario in this process)."""
+    c, v = scenario.pose_map, scenario.variation
+    key = json.dumps([_nominal_repr(scenario.station), c.prior_mean, c.tolerance_study_seeds,
+                      c.first_location_m, c.last_location_m, vars(v), c.measurement_duration_s,
+                      scenario.stiffness.target_normal_force_N, c.normal_force_increment_N],
+                     default=str)
+    if key in _STUDIES:
+        return _STUDIES[key]
+    nominal = dataclasses.replace(scenario, station=dataclasses.replace(
+        scenario.station, world=WorldConfig()))
+    forces = force_levels_N(scenario)
+    n = int(round((c.last_location_m - c.first_location_m) / STUDY_LOCATION_STEP_M)) + 1
+    locations = np.linspace(c.first_location_m, c.last_location_m, max(n, 2))
+    kinematics = ArmKinematics()
+    prior_kind = c.prior_mean
+    prior_at = {x: prior_alone_pose(nominal, prior_kind, x, forces, kinematics)
+                for x in locations}
+    worst = np.zeros(3)
+    motor = scenario.station.arm.joint_sensor == "motor"
+    for seed in c.tolerance_study_seeds:
+        world = draw_world(nominal.station, dataclasses.replace(
+            scenario.station.world, tolerances="published", seed=int(seed)))
+        drawn = dataclasses.replace(nominal, station=world.station)
+        stiffness = (np.asarray(arm_joint_stiffness(kinematics, world.station))
+                     * np.asarray(world.joint_stiffness_factors) if motor else None)
+        for x in locations:
+            pose = loaded_pose(drawn, x + world.guide_offset_m, forces, kinematics,
+                               joint_stiffness=stiffness)
+            worst = np.maximum(worst, np.abs(pose - prior_at[x]).max(axis=0))
+    loaded = {x: loaded_pose(nominal, x, forces, kinematics) for x in locations}
+    dx = 1e-3
+    slope_x = np.max([np.abs(loaded_pose(nominal, x + dx, forces, kinematics) - loaded[x]).max(axis=0)
+                      / dx for x in locations], axis=0)
+    slope_F = np.max([np.abs(np.diff(loaded[x], axis=0)).max(axis=0) / np.diff(forces).min()
+                      for x in locations], axis=0)
+    if v.enabled:
+        drift_N = 2.0 * v.ft_drift_std_per_s[0] * c.measurement_duration_s
+        offset = (slope_x * v.contact_location_tolerance_m + slope_F * drift_N
+                  + v.min_joint_move_spread_rad)
+    else:
+        offset = np.zeros(3)
+    study = {"worlds": [int(k) for k in c.tolerance_study_seeds],
+             "prior_mean": prior_kind,
+             "prior_error_rad": [float(e) for e in worst + MODEL_ERROR_ALLOWANCE_RAD],
+             "trial_offset_rad": [float(max(o, 2 * AMPLITUDE_FLOOR_RAD)) for o in offset]}
+    _STUDIES[key] = study
+    return study
+
+
+def gp_bounds(scenario: Scenario, study: dict | None = None) -> dict:
+    """``learn_pose_map``'s amplitude bounds for ``pose_map.amplitude_bounds``: none
+    (``none``: maximum likelihood alone) or, from ``tolerance_study`` (``tolerance_study``),
+    each joint's residual amplitude within (1e-4 rad, the prior's largest error over the
+    study's worlds) and, with ``per_trial_offset``, the per-trial offset's within (1e-4 rad,
+    the trial variation's size).  The zero prior mean's residual is the angles themselves
+    (the GP centred on their mean), which no tolerance bounds: its residual is left free."""
+    c = scenario.pose_map
+    if c.amplitude_bounds == "none":
+        return {}
+    study = study or tolerance_study(scenario)
+    out = {}
+    if c.prior_mean != "zero":
+        out["residual_amplitude_bounds_rad"] = [(AMPLITUDE_FLOOR_RAD, e)
+                                                for e in study["prior_error_rad"]]
+    if c.per_trial_offset:
+        out["trial_offset_bounds_rad"] = [(AMPLITUDE_FLOOR_RAD, o)
+                                          for o in study["trial_offset_rad"]]
+    return out
+
+
+def learning_options(scenario: Scenario, truth: dict, study: dict | None = None) -> dict:
+    """Every keyword ``learn_pose_map`` takes from the scenario beyond the data: the prior mean
+    and the length-scale floor (``gp_fit_options``), the per-trial offset, the amplitude bounds
+    (``gp_bounds``; ``study`` a ``tolerance_study`` made before), the stopping std and the
+    least J to stop at."""
+    c = scenario.pose_map
+    options = gp_fit_options(scenario, truth["locations"],
+                             truth["evaluation_locations"] + [c.replay_location_m])
+    options.update(gp_bounds(scenario, study), per_trial_offset=c.per_trial_offset,
+                   stopping_std=c.stopping_std,
+                   min_measurements_to_stop=c.min_measurements_to_stop)
+    return options
+
+
 TRUTH = "noise-free"  # how the truth is made (the summary's ``truth``), see the module
 
 
@@ -289,7 +446,8 @@ def measure_location(scenario: Scenario, location_m: float, seed: int | None = N
 
 def ground_truth_key(scenario: Scenario) -> str:
     """What a ground truth depends on (JSON): the station, the stiffness-based interaction,
-    the candidates, the evaluation locations, dF_n, the trial variation and the seed; not
+    the candidates, the evaluation locations, dF_n, the trial variation, the world
+    (``station.world``: its tolerances and seed) and the seed; not
     the GP's prior mean (``pose_map.prior_mean``), which the measurements do not depend on."""
     return json.dumps({"station": station_signature(scenario.station),
                        "location": scenario.station.tool_location_m,
@@ -299,6 +457,7 @@ def ground_truth_key(scenario: Scenario) -> str:
                        "increment_N": scenario.pose_map.normal_force_increment_N,
                        "variation": vars(scenario.variation),
                        "sensor": vars(scenario.station.sensor),
+                       "world": vars(scenario.station.world),
                        "truth": TRUTH,
                        "seed": scenario.station.sensor.seed},
                       sort_keys=True, default=str)
@@ -404,7 +563,11 @@ class StrategyResult(Result):
     and RMS errors (rad), ``sigma_bar_evaluation_rad`` (rad, the largest predicted latent
     std there), ``within_2sigma``, the 2-sigma ``coverage_2sigma`` (latent) and
     ``coverage_2sigma_predictive`` (fractions); ``measurements_to_epsilon`` (None: never)
-    and the true max error there (rad); ``noise_std_rad`` (rad, per joint) the fitted noise.
+    and the true max error there (rad), ``measurements_to_epsilon_one_location`` where the
+    same run stops if one location may stop it; ``prior_only_max_error_rad`` (rad) the J = 0
+    row, the prior mean alone against the truth (``prior_only_errors``);
+    ``noise_std_rad`` (rad, per joint) the fitted noise, ``trial_offset_std_rad`` (rad, per J
+    and joint) the fitted per-trial offset's std (zeros without ``per_trial_offset``).
     The replayed map has ``replay_map_measurements`` J (``replay_location_measured``: it
     measured the replay location); its replays by start pose, tracked at
     ``tracking_gain_per_s`` (1/s) and pure feed-forward, with their fastest acceptable speeds
@@ -416,6 +579,8 @@ class StrategyResult(Result):
     sequence_mm: list[float]
     sigma_bar_rad: list[float]
     measurements_to_epsilon: int | None
+    measurements_to_epsilon_one_location: int | None
+    prior_only_max_error_rad: float
     true_max_error_rad: list[float]
     true_rms_error_rad: list[float]
     sigma_bar_evaluation_rad: list[float]
@@ -425,6 +590,7 @@ class StrategyResult(Result):
     coverage_2sigma_predictive: list[float]
     stopping_std: str
     noise_std_rad: list[float]
+    trial_offset_std_rad: list[list[float]]
     replay_map_measurements: int
     replay_location_measured: bool
     start_pose: str
@@ -446,8 +612,10 @@ class StrategyResult(Result):
                 value = {pose: [r.as_dict() for r in replays] for pose, replays in value.items()}
             if f.name != "start_pose":
                 out[f.name] = value
-        out["replay"] = out["replays_by_start_pose"][self.start_pose]
-        out["fastest_acceptable_speed"] = self.fastest_acceptable_speed_by_start_pose[self.start_pose]
+        if self.start_pose:  # no replays (a drawn world's learning alone): no replay keys
+            out["replay"] = out["replays_by_start_pose"][self.start_pose]
+            out["fastest_acceptable_speed"] = \
+                self.fastest_acceptable_speed_by_start_pose[self.start_pose]
         return out
 
 
@@ -458,7 +626,13 @@ class PoseMapSummary(Result):
     ``evaluation_locations_mm`` (mm); ``ground_truth_all_succeeded``; how the ``truth`` was
     made; ``stopping_std``, ``prior_mean`` and the GP's ``min_location_length_scale_m`` (m);
     ``measurement_saving_percent`` (%) of active learning at epsilon (None: one never got
-    there).  ``commands.pose_map`` adds ``wall_time_s`` (s) and ``backend``."""
+    there) under the rule that the ``min_measurements_to_stop``-th measurement is the first
+    that may stop, ``measurement_saving_percent_one_location`` if the first may;
+    ``prior_only_max_error_by_prior_rad`` the J = 0 row of every ``PRIOR_ONLY_KINDS``;
+    ``per_trial_offset``, ``amplitude_bounds`` and the bounds they gave (rad, per joint);
+    ``true_max_error_by_prior_rad`` per prior mean and strategy the true max error per J
+    (learning only, no replays; ``{}`` unless asked).  ``commands.pose_map`` adds
+    ``wall_time_s`` (s) and ``backend``."""
 
     strategies: dict[str, StrategyResult]
     replay_location_m: float
@@ -470,6 +644,14 @@ class PoseMapSummary(Result):
     prior_mean: str
     min_location_length_scale_m: float | None
     measurement_saving_percent: float | None
+    measurement_saving_percent_one_location: float | None
+    min_measurements_to_stop: int
+    prior_only_max_error_by_prior_rad: dict[str, float]
+    per_trial_offset: bool
+    amplitude_bounds: str
+    residual_amplitude_bounds_rad: list | None
+    trial_offset_bounds_rad: list | None
+    true_max_error_by_prior_rad: dict[str, dict[str, list[float]]]
     wall_time_s: float | None = None
     backend: str | None = None
     world: dict | None = None  # the world measured on (``world_summary``)
@@ -495,25 +677,48 @@ class PoseMapStudy:
     replays: dict[str, dict[str, list[ReplayResult]]]
 
 
-def pose_map_study(scenario: Scenario, truth: dict,
-                   progress: Callable[[str], None] = lambda line: None) -> PoseMapStudy:
-    """Both strategies on ``truth`` (``ground_truth``), their sigma_bar and true errors
-    against J, and replays at the unmeasured location with the J-measurement maps from both
-    start poses."""
+def learn_both(scenario: Scenario, truth: dict, study: dict | None = None) -> dict:
+    """Both strategies' ``LearningRun`` on ``truth`` with the scenario's options
+    (``learning_options``), no replays."""
     c = scenario.pose_map
     forces = force_levels_N(scenario)
-    signature = station_signature(scenario.station)
+    options = learning_options(scenario, truth, study)
+    return {strategy: learn_pose_map(
+        lambda x: truth["samples"][x], truth["locations"], forces, strategy, c.epsilon_rad,
+        c.max_measurements, truth=lambda x, f: true_pose(truth, x, f),
+        station=station_signature(scenario.station), evaluation_m=truth["evaluation_locations"],
+        **options) for strategy in ("active", "linear")}
+
+
+def pose_map_study(scenario: Scenario, truth: dict,
+                   progress: Callable[[str], None] = lambda line: None,
+                   study: dict | None = None, replays_too: bool = True,
+                   every_prior: bool = False) -> PoseMapStudy:
+    """Both strategies on ``truth`` (``ground_truth``), their sigma_bar and true errors
+    against J, and (``replays_too``) replays at the unmeasured location with the
+    J-measurement maps from both start poses; the J = 0 row of every prior mean; with
+    ``every_prior`` also both strategies' learning about every ``pose_map.prior_mean``.
+    ``study``: the ``tolerance_study`` for the bounds (default: made here)."""
+    c = scenario.pose_map
+    forces = force_levels_N(scenario)
     target = scenario.stiffness.target_normal_force_N
     runs, maps, replays, strategies = {}, {}, {}, {}
-    options = gp_fit_options(scenario, truth["locations"],
-                             truth["evaluation_locations"] + [c.replay_location_m])
+    if c.amplitude_bounds != "none" and study is None:
+        study = tolerance_study(scenario)
+    options = learning_options(scenario, truth, study)
+    prior_only = prior_only_errors(scenario, truth)
+    progress(f"  J = 0, the prior mean alone: true max error "
+             f"{ {k: round(v, 4) for k, v in prior_only.items()} } rad")
+    learned = learn_both(scenario, truth, study)
+    by_prior = {}
+    if every_prior:
+        for kind in ("zero", "kinematic", "loaded"):
+            other = learned if kind == c.prior_mean else learn_both(
+                with_overrides(scenario, {"pose_map.prior_mean": kind}), truth, study)
+            by_prior[kind] = {name: run.true_max_error_rad for name, run in other.items()}
     for strategy in ("active", "linear"):
         progress(f"{strategy} learning (GP prior mean: {c.prior_mean}) ...")
-        run = learn_pose_map(lambda x: truth["samples"][x], truth["locations"], forces, strategy,
-                             c.epsilon_rad, c.max_measurements,
-                             truth=lambda x, f: true_pose(truth, x, f),
-                             station=signature, evaluation_m=truth["evaluation_locations"],
-                             stopping_std=c.stopping_std, **options)
+        run = learned[strategy]
         runs[strategy] = run
         progress(f"  sequence {[round(1e3 * x) for x in run.sequence_m]} mm; sigma_bar "
                  f"{[round(s, 4) for s in run.sigma_bar_rad]} rad; epsilon reached at J = "
@@ -525,13 +730,19 @@ def pose_map_study(scenario: Scenario, truth: dict,
                  f"{[round(v, 2) for v in run.coverage_2sigma_predictive]}")
         J = min(c.replay_measurements, len(run.maps))
         maps[strategy] = gp = run.maps[J - 1]
+        if any(abs(x - c.replay_location_m) < 1e-9 for x in run.sequence_m[:J]):
+            raise RuntimeError(f"the {strategy} map of J = {J} measured the replay location "
+                               f"{c.replay_location_m} m: it must be one never measured")
         at = PoseMapAtLocation(gp, c.replay_location_m, target)
-        replays[strategy] = by_pose = {pose: _replay_sweep(scenario, at, pose, progress)
-                                       for pose in START_POSES}
-        ff_by_pose = {pose: _replay_sweep(feedforward_only(scenario), at, pose, progress,
-                                          "feed-forward replay")
-                      if scenario.replay.tracking_gain_per_s > 0 else by_pose[pose]
-                      for pose in START_POSES}
+        if replays_too:
+            replays[strategy] = by_pose = {pose: _replay_sweep(scenario, at, pose, progress)
+                                           for pose in START_POSES}
+            ff_by_pose = {pose: _replay_sweep(feedforward_only(scenario), at, pose, progress,
+                                              "feed-forward replay")
+                          if scenario.replay.tracking_gain_per_s > 0 else by_pose[pose]
+                          for pose in START_POSES}
+        else:
+            replays[strategy] = by_pose = ff_by_pose = {}
 
         def fastest(sweeps, thesis_limits=False):
             return {pose: fastest_acceptable_speed(results, thesis_limits)
@@ -547,6 +758,9 @@ def pose_map_study(scenario: Scenario, truth: dict,
             sequence_mm=[1e3 * x for x in run.sequence_m],
             sigma_bar_rad=run.sigma_bar_rad,
             measurements_to_epsilon=run.measurements_to_epsilon,
+            measurements_to_epsilon_one_location=stopping_measurements(
+                run.sigma_bar_rad, c.epsilon_rad, 1, len(truth["locations"])),
+            prior_only_max_error_rad=prior_only[c.prior_mean],
             true_max_error_rad=run.true_max_error_rad,
             true_rms_error_rad=run.true_rms_error_rad,
             sigma_bar_evaluation_rad=run.sigma_bar_evaluation_rad,
@@ -558,10 +772,11 @@ def pose_map_study(scenario: Scenario, truth: dict,
             coverage_2sigma_predictive=run.coverage_2sigma_predictive,
             stopping_std=run.stopping_std,
             noise_std_rad=run.noise_std_rad,
+            trial_offset_std_rad=run.trial_offset_std_rad,
             replay_map_measurements=J,
             replay_location_measured=any(abs(x - c.replay_location_m) < 1e-9
                                          for x in run.sequence_m[:J]),
-            start_pose=scenario.replay.start_pose,
+            start_pose=scenario.replay.start_pose if replays_too else "",
             replays_by_start_pose=with_std(by_pose),
             fastest_acceptable_speed_by_start_pose=fastest(by_pose),
             # The replays judged alike: the tracked sweep under the thesis's chapter-3
@@ -582,6 +797,8 @@ def pose_map_study(scenario: Scenario, truth: dict,
             kernels=gp.kernels())
     active = strategies["active"].measurements_to_epsilon
     linear = strategies["linear"].measurements_to_epsilon
+    active1 = strategies["active"].measurements_to_epsilon_one_location
+    linear1 = strategies["linear"].measurements_to_epsilon_one_location
     summary = PoseMapSummary(
         strategies=strategies, replay_location_m=c.replay_location_m,
         replay_start_pose=scenario.replay.start_pose,
@@ -589,10 +806,26 @@ def pose_map_study(scenario: Scenario, truth: dict,
         ground_truth_all_succeeded=all(truth["succeeded"]) and all(truth["evaluation_succeeded"]),
         truth=truth.get("truth", TRUTH), stopping_std=c.stopping_std, prior_mean=c.prior_mean,
         min_location_length_scale_m=options["min_location_length_scale_m"],
-        measurement_saving_percent=(100.0 * (linear - active) / linear
-                                    if active and linear else None),
+        measurement_saving_percent=saving_percent(active, linear),
+        measurement_saving_percent_one_location=saving_percent(active1, linear1),
+        min_measurements_to_stop=c.min_measurements_to_stop,
+        prior_only_max_error_by_prior_rad=prior_only,
+        per_trial_offset=c.per_trial_offset, amplitude_bounds=c.amplitude_bounds,
+        residual_amplitude_bounds_rad=_listed(options.get("residual_amplitude_bounds_rad")),
+        trial_offset_bounds_rad=_listed(options.get("trial_offset_bounds_rad")),
+        true_max_error_by_prior_rad=by_prior,
         world=world_summary(scenario.station))
     return PoseMapStudy(summary, runs, maps, replays)
+
+
+def saving_percent(active: int | None, linear: int | None) -> float | None:
+    """Active learning's measurement saving against linear positioning (%), None where
+    either never reached epsilon."""
+    return 100.0 * (linear - active) / linear if active and linear else None
+
+
+def _listed(bounds):
+    return None if bounds is None else [[float(lo), float(hi)] for lo, hi in bounds]
 
 
 def _replay_sweep(scenario: Scenario, at: PoseMapAtLocation, start_pose: str,

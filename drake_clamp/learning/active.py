@@ -70,6 +70,17 @@ def force_levels_N(target_N: float, step_N: float) -> np.ndarray:
     return np.arange(K + 1) * step_N
 
 
+def stopping_measurements(sigma_bar_rad, epsilon_rad: float, min_measurements: int,
+                          candidates: int | None = None) -> int | None:
+    """Where the stopping rule stops on a run's sigma_bar per J = 1, 2, ... (None: never):
+    the first J >= ``min_measurements`` with sigma_bar <= ``epsilon_rad``, or J =
+    ``candidates`` (nothing left unexplored) whatever the rule."""
+    for J, s in enumerate(sigma_bar_rad, start=1):
+        if s <= epsilon_rad and (J >= min_measurements or J == candidates):
+            return J
+    return None
+
+
 def sigma_bar(gp: GpPoseMap, unexplored, forces, stopping_std: str = "latent") -> float:
     """Eq. 5.11 (rad): the largest predicted std over the unexplored locations and the force
     levels, of the latent angles (``stopping_std='latent'``, noise excluded, Eq. 5.7) or of
@@ -143,7 +154,8 @@ def learn_pose_map(measure: Callable[[float], tuple[np.ndarray, np.ndarray]], ca
                    min_location_length_scale_m: float | None = None,
                    max_location_length_scale_m: float | None = None,
                    residual_amplitude_bounds_rad=None, per_trial_offset: bool = False,
-                   trial_offset_bounds_rad=None) -> LearningRun:
+                   trial_offset_bounds_rad=None,
+                   min_measurements_to_stop: int = MIN_MEASUREMENTS_TO_STOP) -> LearningRun:
     """Algorithm 4 (``strategy='active'``) or linear positioning (``'linear'``: the
     candidates in increasing order) from the first candidate.  With ``evaluation_m`` (fixed
     locations, none of them a candidate) and ``truth(X_w, forces)``, the true angles
@@ -156,7 +168,10 @@ def learn_pose_map(measure: Callable[[float], tuple[np.ndarray, np.ndarray]], ca
     ``GpPoseMap.fit``).  ``per_trial_offset``: each measurement is one trial, and every map
     is fitted with ``groups`` = the index of the measurement each sample came from (a
     per-trial offset, its std within ``trial_offset_bounds_rad``, rad), so that the latent
-    std is that of the map alone; default off, the fits as before."""
+    std is that of the map alone; default off, the fits as before.
+    ``min_measurements_to_stop``: the least J at which sigma_bar <= epsilon stops
+    (``MIN_MEASUREMENTS_TO_STOP``, 2, Algorithm 4's own loop; ``stopping_measurements`` gives
+    it for another rule from the same run)."""
     if stopping_std not in STOPPING_STDS:
         raise ValueError(f"stopping_std must be one of {STOPPING_STDS} (got {stopping_std!r})")
     if strategy not in STRATEGIES:
@@ -222,7 +237,7 @@ def learn_pose_map(measure: Callable[[float], tuple[np.ndarray, np.ndarray]], ca
             run.within_2sigma.append(bool(max_error <= 2.0 * claimed))
         J = len(run.sequence_m)
         if run.measurements_to_epsilon is None and run.sigma_bar_rad[-1] <= epsilon_rad \
-                and (J >= MIN_MEASUREMENTS_TO_STOP or not unexplored):
+                and (J >= min_measurements_to_stop or not unexplored):
             run.measurements_to_epsilon = J
         stop = J >= max_measurements or not unexplored or \
             (run.measurements_to_epsilon is not None and not continue_to_max)

@@ -8,7 +8,7 @@ baseline.  Defaults are the thesis's (chapters 3-5) where it gives them.
 # no "from __future__ import annotations": Drake's YAML reads the real types
 from dataclasses import dataclass
 
-from drake_clamp.scenario.fields import (PER_CHANNEL, ScenarioError, choice, integer,
+from drake_clamp.scenario.fields import (PER_CHANNEL, ScenarioError, choice, flag, integer,
                                          non_negative, positive, signed)
 from drake_clamp.scenario.station_sections import after_tare, check_on_panel
 
@@ -18,6 +18,7 @@ STIFFNESS_STARTS = ("probes", "model")
 START_POSES = ("kinematic", "map")
 PRIOR_MEANS = ("zero", "kinematic", "loaded")  # pose_map.prior_mean
 STOPPING_STDS = ("latent", "predictive")  # pose_map.stopping_std
+AMPLITUDE_BOUNDS = ("tolerance_study", "none")  # pose_map.amplitude_bounds
 SPATIAL_REGRESSORS = ("command", "measured")  # spatial_clamp.regressor
 SPATIAL_CHANNELS = 6  # the spatial wrench's channels: F_x, F_y, F_z, T_x, T_y, T_z
 
@@ -282,8 +283,12 @@ class PoseMapConfig:
     Candidate set S: ``first_location_m`` to ``last_location_m`` every ``location_step_m``
     (315-415 mm, 11 locations); each measured by the stiffness-based interaction in
     ``normal_force_increment_N`` steps (0.5 N) to the stiffness target; ``epsilon_rad``
-    (0.01 rad) and ``max_measurements`` (M = 11) stop Algorithm 4.  Replays at the unmeasured
-    ``replay_location_m`` (355 mm) use the map of ``replay_measurements`` (J = 4) locations;
+    (0.01 rad) and ``max_measurements`` (M = 11) stop Algorithm 4, from the
+    ``min_measurements_to_stop``-th measurement on (2, Algorithm 4's own loop: see
+    ``chapter5``).  Replays at the unmeasured ``replay_location_m`` (360 mm, an evaluation
+    location: never a candidate, so no map of either strategy has measured it; it was 355 mm,
+    a candidate, and active learning's fourth location) use the map of
+    ``replay_measurements`` (J = 4) locations;
     1x is a sigmoid of ``measurement_duration_s`` (93 s, section 5.2.2), acceptable while
     |F_x| < ``shear_limit_N`` (15 N) and |T_y| < ``torque_limit_Nm`` (0.3 N m) and F_z ends
     within ``replay.final_force_tolerance`` of the target.
@@ -321,7 +326,21 @@ class PoseMapConfig:
     poses together, which the GP's independent white noise averages away, so the latent std
     claims 1-2 mrad where the map is 8-10 mrad off a noise-free truth (2-sigma coverage
     0.3-0.65); the predictive std covers 0.96-1.0 (``drake_clamp.learning.active``).
-    ``drake-clamp next-location`` uses it too.
+    ``drake-clamp next-location`` uses it too.  With ``per_trial_offset`` (the default) the
+    latent std is the map's own error and ``latent`` is the default.
+
+    The honest map (issue 29; ``drake_clamp.learning.active``): ``per_trial_offset`` (true)
+    gives every measurement a per-trial offset term, so that a trial's correlated variation
+    is not averaged away as white noise; ``amplitude_bounds``: ``tolerance_study`` (the
+    default) bounds each joint's residual amplitude by the prior mean's largest error over
+    the worlds ``tolerance_study_seeds`` draws (reserved: never evaluated) and the
+    per-trial offset's amplitude by the trial variation's sizes (``chapter5.gp_bounds``),
+    ``none`` leaves both to maximum likelihood.  Today's map before issue 29:
+    ``per_trial_offset: false``, ``amplitude_bounds: none``, ``stopping_std: predictive``.
+
+    ``world_seeds``: the drawn worlds (``station.world.tolerances: published``, one per seed)
+    that ``drake-clamp pose-map`` runs beside the zero-tolerance world (``[]``: that world
+    alone); they must be disjoint from ``tolerance_study_seeds``.
     """
 
     first_location_m: float = positive(0.315)
@@ -330,7 +349,7 @@ class PoseMapConfig:
     normal_force_increment_N: float = positive(0.5)
     epsilon_rad: float = positive(0.01)
     max_measurements: int = integer(11, minimum=1)
-    replay_location_m: float = positive(0.355)
+    replay_location_m: float = positive(0.360)
     replay_measurements: int = integer(4, minimum=1)
     measurement_duration_s: float = positive(93.0)
     replay_speeds: list[float] = positive(factory=lambda: [1, 2, 4, 8, 16, 32, 64, 128, 256, 512],
@@ -341,7 +360,13 @@ class PoseMapConfig:
         factory=lambda: [round(0.320 + 0.010 * k, 6) for k in range(10)],
         at_least_one="location (the true error is scored there)")
     prior_mean: str = choice(PRIOR_MEANS, "loaded")
-    stopping_std: str = choice(STOPPING_STDS, "predictive")
+    stopping_std: str = choice(STOPPING_STDS, "latent")
+    per_trial_offset: bool = flag(True)
+    amplitude_bounds: str = choice(AMPLITUDE_BOUNDS, "tolerance_study")
+    tolerance_study_seeds: list[int] = integer(
+        minimum=0, factory=lambda: list(range(1000, 1016)))
+    world_seeds: list[int] = integer(minimum=1, factory=lambda: [1, 2, 3])
+    min_measurements_to_stop: int = integer(2, minimum=1)
 
     def candidate_locations_m(self) -> list[float]:
         """The candidate set S: first to last location every step (m, rounded to 1 um)."""
@@ -359,6 +384,16 @@ class PoseMapConfig:
                                 "the evaluation set must be disjoint from the candidates "
                                 f"({self.first_location_m:g}-{self.last_location_m:g} m "
                                 f"every {self.location_step_m:g} m)")
+        if any(abs(self.replay_location_m - c) < 1e-6 for c in candidates):
+            raise ScenarioError(f"{prefix}replay_location_m",
+                                f"{self.replay_location_m:g} m is a candidate, so a map may have "
+                                "measured it; the replays are at a location never measured "
+                                "(take one of evaluation_locations_m)")
+        shared = sorted(set(self.world_seeds) & set(self.tolerance_study_seeds))
+        if shared:
+            raise ScenarioError(f"{prefix}world_seeds",
+                                f"{shared} also in tolerance_study_seeds: the worlds that set "
+                                "the GP's bounds must not be the worlds it is evaluated on")
 
 
 
