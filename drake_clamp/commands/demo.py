@@ -76,7 +76,7 @@ def demo(scenario: Scenario, out: Path, meshcat=None, full: bool = False,
     (out / "report.md").write_text(markdown.demo_header(scenario, calibration, pushed)
                                    + markdown.chapter3_section(scenario, learned, reproduced)
                                    + markdown.chapter4_section(compared, trials)
-                                   + markdown.chapter5_section(scenario, mapped)
+                                   + markdown.chapter5_section(scenario, mapped.zero_world)
                                    + markdown.control_section(controlled))
     say(f"wrote report {out / 'report.md'}")
     return summary

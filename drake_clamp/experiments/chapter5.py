@@ -467,20 +467,22 @@ def ground_truth(scenario: Scenario, backend: Backend = LOCAL,
                  progress: Callable[[str], None] = lambda line: None) -> dict:
     """All candidates measured once each (noisy, varied: what the strategies learn from) and
     the truth at every evaluation location (``truth_scenario``: noise-free, variation-free),
-    on ``backend``.  Each location is measured with its own seed (the scenario's plus its
-    index), as each re-clamping of the guide is its own (the truth runs do not depend on
-    it).  Returns ``truth`` (``TRUTH``), ``locations``, ``succeeded``, ``evaluation_locations``,
+    on ``backend``, in the scenario's world (``station.world``: the truth is that world's).
+    Each location is measured with its own seed (the scenario's plus its index), as each
+    re-clamping of the guide is its own (the truth runs do not depend on it).  Returns
+    ``truth`` (``TRUTH``), ``locations``, ``succeeded``, ``evaluation_locations``,
     ``evaluation_succeeded`` and ``samples``: (F_z (n,) N, theta (n, 3) rad) keyed by
     location in m (the two sets are disjoint)."""
+    progress(f"  ground truth: measuring {len(candidates_m(scenario))} candidate and "
+             f"{len(evaluation_m(scenario))} evaluation locations on {backend.description} ...")
+    results = run_tasks(measure_location, _ground_truth_tasks(scenario), backend,
+                        "ground-truth locations")
+    return _assemble_ground_truth(scenario, results, progress)
+
+
+def _assemble_ground_truth(scenario: Scenario, results: list[dict],
+                           progress: Callable[[str], None] = lambda line: None) -> dict:
     locations, evaluation = candidates_m(scenario), evaluation_m(scenario)
-    every = locations + evaluation
-    progress(f"  ground truth: measuring {len(locations)} candidate and {len(evaluation)} "
-             f"evaluation locations on {backend.description} ...")
-    noise_free = truth_scenario(scenario)
-    results = run_tasks(measure_location,
-                        [(scenario if k < len(locations) else noise_free, x,
-                          scenario.station.sensor.seed + k) for k, x in enumerate(every)],
-                        backend, "ground-truth locations")
     for k, result in enumerate(results):
         kind = "candidate" if k < len(locations) else f"evaluation, {TRUTH} truth"
         progress(f"  X_w = {1e3 * result['location_m']:.0f} mm ({kind}): "
@@ -492,6 +494,19 @@ def ground_truth(scenario: Scenario, backend: Backend = LOCAL,
             "evaluation_succeeded": [r["succeeded"] for r in results[len(locations):]],
             "samples": {r["location_m"]: (np.asarray(r["force_N"]), np.asarray(r["theta_rad"]))
                         for r in results}}
+
+
+def _write_ground_truth(scenario: Scenario, path: Path, truth: dict) -> None:
+    arrays = {"key": np.array(ground_truth_key(scenario)), "truth": np.array(truth["truth"]),
+              "locations": np.array(truth["locations"]),
+              "succeeded": np.array(truth["succeeded"]),
+              "evaluation_locations": np.array(truth["evaluation_locations"]),
+              "evaluation_succeeded": np.array(truth["evaluation_succeeded"])}
+    for prefix, locations in (("", truth["locations"]),
+                              ("evaluation_", truth["evaluation_locations"])):
+        for k, x in enumerate(locations):
+            arrays[f"{prefix}force_{k}"], arrays[f"{prefix}theta_{k}"] = truth["samples"][x]
+    np.savez(path, **arrays)
 
 
 def cached_ground_truth(scenario: Scenario, path: Path, backend: Backend = LOCAL,
@@ -506,17 +521,7 @@ def cached_ground_truth(scenario: Scenario, path: Path, backend: Backend = LOCAL
             if str(data["key"]) == key:
                 progress(f"  ground truth: reusing {path}")
                 return _unpack_ground_truth(data)
-    truth = ground_truth(scenario, backend, progress)
-    arrays = {"key": np.array(key), "truth": np.array(truth["truth"]),
-              "locations": np.array(truth["locations"]),
-              "succeeded": np.array(truth["succeeded"]),
-              "evaluation_locations": np.array(truth["evaluation_locations"]),
-              "evaluation_succeeded": np.array(truth["evaluation_succeeded"])}
-    for prefix, locations in (("", truth["locations"]),
-                              ("evaluation_", truth["evaluation_locations"])):
-        for k, x in enumerate(locations):
-            arrays[f"{prefix}force_{k}"], arrays[f"{prefix}theta_{k}"] = truth["samples"][x]
-    np.savez(path, **arrays)
+    _write_ground_truth(scenario, path, ground_truth(scenario, backend, progress))
     with np.load(path, allow_pickle=False) as data:
         return _unpack_ground_truth(data)
 
@@ -840,3 +845,222 @@ def _replay_sweep(scenario: Scenario, at: PoseMapAtLocation, start_pose: str,
                  limits=(c.shear_limit_N, c.torque_limit_Nm),
                  make_source=GpPoseMapTrajectorySource,
                  target_N=scenario.stiffness.target_normal_force_N)
+
+
+# --- chapter 5 over worlds ---------------------------------------------------------------
+# A drawn world's measurements get a noise and trial-variation seed of their own (the
+# scenario's plus WORLD_NOISE_SEED_STEP times the world seed), so that the worlds also differ
+# in their noise draws; the zero-tolerance world keeps the scenario's, today's figures.
+WORLD_NOISE_SEED_STEP = 100
+
+
+def world_scenarios(scenario: Scenario) -> list[Scenario]:
+    """The campaign's worlds: the zero-tolerance world (``station.world.tolerances: none``)
+    and one drawn world (``published``) per ``pose_map.world_seeds``, each with its own
+    noise seed (``WORLD_NOISE_SEED_STEP``).  Only the physics reads the world; every prior,
+    bound and learner reads the nominal station, the same in all of them."""
+    seed = scenario.station.sensor.seed
+    out = [with_overrides(scenario, {"station.world.tolerances": "none",
+                                     "station.world.seed": 0})]
+    for k in scenario.pose_map.world_seeds:
+        out.append(with_overrides(scenario, {
+            "station.world.tolerances": "published", "station.world.seed": int(k),
+            "station.sensor.seed": seed + WORLD_NOISE_SEED_STEP * int(k)}))
+    return out
+
+
+def _ground_truth_tasks(scenario: Scenario) -> list[tuple]:
+    locations, evaluation = candidates_m(scenario), evaluation_m(scenario)
+    noise_free = truth_scenario(scenario)
+    return [(scenario if k < len(locations) else noise_free, x, scenario.station.sensor.seed + k)
+            for k, x in enumerate(locations + evaluation)]
+
+
+def ground_truths(scenarios: list[Scenario], paths: list[Path], backend: Backend = LOCAL,
+                  progress: Callable[[str], None] = lambda line: None) -> list[dict]:
+    """``cached_ground_truth`` of each scenario (world) into its path, every location of
+    the worlds not cached measured together on ``backend`` (one task a location)."""
+    out: list[dict | None] = [None] * len(scenarios)
+    todo = []
+    for k, (scenario, path) in enumerate(zip(scenarios, paths)):
+        key = ground_truth_key(scenario)
+        if path.is_file():
+            with np.load(path, allow_pickle=False) as data:
+                if str(data["key"]) == key:
+                    progress(f"  ground truth: reusing {path}")
+                    out[k] = _unpack_ground_truth(data)
+                    continue
+        todo.append(k)
+    tasks = [(k, task) for k in todo for task in _ground_truth_tasks(scenarios[k])]
+    if tasks:
+        progress(f"  ground truth: measuring {len(tasks)} locations of {len(todo)} world(s) "
+                 f"on {backend.description} ...")
+    results = run_tasks(measure_location, [task for _, task in tasks], backend,
+                        "ground-truth locations")
+    for k in todo:
+        mine = [r for (j, _), r in zip(tasks, results) if j == k]
+        _write_ground_truth(scenarios[k], paths[k], _assemble_ground_truth(scenarios[k], mine))
+        with np.load(paths[k], allow_pickle=False) as data:
+            out[k] = _unpack_ground_truth(data)
+    return out
+
+
+def _world_study(scenario: Scenario, truth: dict, study: dict | None, replays_too: bool,
+                 every_prior: bool) -> PoseMapStudy:
+    """One world's ``pose_map_study`` (a campaign's task), its replays' traces without
+    their Diagram, context, station and handles (which do not pickle; the plots read the
+    logged signals alone)."""
+    result = pose_map_study(scenario, truth, study=study, replays_too=replays_too,
+                            every_prior=every_prior)
+    for by_pose in result.replays.values():
+        for pose, replays in by_pose.items():
+            by_pose[pose] = [dataclasses.replace(r, trace=dataclasses.replace(
+                r.trace, station=None, context=None, diagram=None, handles=None))
+                for r in replays]
+    return result
+
+
+def _mean(rows) -> list[float]:
+    """The mean per J of lists of per-J figures (None kept out; J up to the shortest)."""
+    n = min(len(r) for r in rows)
+    return [float(np.mean([r[j] for r in rows])) for j in range(n)]
+
+
+def _spread(rows) -> list[list[float]]:
+    n = min(len(r) for r in rows)
+    return [[float(min(r[j] for r in rows)), float(max(r[j] for r in rows))] for j in range(n)]
+
+
+@dataclass(frozen=True)
+class CampaignStrategy(Result):
+    """One strategy over the campaign's worlds (the zero-tolerance world first): per J the
+    mean over worlds of the true max error ``true_max_error_rad`` (rad, beside its
+    ``true_max_error_spread_rad`` [min, max] and ``true_max_error_by_world_rad``) and of the
+    2-sigma coverage of the latent (``coverage_2sigma``) and predictive
+    (``coverage_2sigma_predictive``) std, by world too; ``prior_only_max_error_rad`` the
+    J = 0 row per world (rad); ``measurements_to_epsilon_by_world`` and
+    ``sequence_mm_by_world``; ``stopping_std``."""
+
+    true_max_error_rad: list[float]
+    true_max_error_spread_rad: list[list[float]]
+    true_max_error_by_world_rad: list[list[float]]
+    prior_only_max_error_rad: list[float]
+    coverage_2sigma: list[float]
+    coverage_2sigma_predictive: list[float]
+    coverage_2sigma_by_world: list[list[float]]
+    coverage_2sigma_predictive_by_world: list[list[float]]
+    measurements_to_epsilon_by_world: list[int | None]
+    sequence_mm_by_world: list[list[float]]
+    stopping_std: str
+
+
+@dataclass(frozen=True)
+class PoseMapCampaign(Result):
+    """Chapter 5 over worlds (``pose_map_summary.json`` of ``drake-clamp pose-map``):
+    ``worlds`` (``world_summary`` each, the zero-tolerance world first), ``by_world`` each
+    world's ``PoseMapSummary``, ``strategies`` (``CampaignStrategy``), the saving of active
+    learning against linear positioning per world ``saving_by_world`` (%, None where one
+    never reached epsilon) under the rule that the ``min_measurements_to_stop``-th
+    measurement is the first that may stop, its ``saving_mean`` (over the worlds where it
+    is defined) and ``saving_spread`` [min, max], the same if the first measurement may
+    stop (``saving_one_location_*``); ``prior_only_max_error_by_prior_rad`` the J = 0 row of
+    every prior per world; ``true_max_error_by_prior_rad`` per prior and strategy the true
+    max error per J averaged over worlds; ``tolerance_study`` (``chapter5.tolerance_study``)
+    and the bounds it gave; ``commands.pose_map`` adds ``wall_time_s`` (s) and ``backend``."""
+
+    worlds: list[dict]
+    world_seeds: list[int]
+    strategies: dict[str, CampaignStrategy]
+    saving_by_world: list[float | None]
+    saving_mean: float | None
+    saving_spread: list[float] | None
+    saving_one_location_by_world: list[float | None]
+    saving_one_location_mean: float | None
+    min_measurements_to_stop: int
+    prior_only_max_error_by_prior_rad: dict[str, list[float]]
+    true_max_error_by_prior_rad: dict[str, dict[str, list[float]]]
+    tolerance_study: dict | None
+    replay_location_m: float
+    by_world: list[PoseMapSummary]
+    wall_time_s: float | None = None
+    backend: str | None = None
+
+    @property
+    def zero_world(self) -> PoseMapSummary:
+        return self.by_world[0]
+
+    def as_dict(self) -> dict:
+        out = {f.name: getattr(self, f.name) for f in fields(self)}
+        out["strategies"] = {name: s.as_dict() for name, s in self.strategies.items()}
+        out["by_world"] = [w.as_dict() for w in self.by_world]
+        for name in ("wall_time_s", "backend"):
+            if out[name] is None:
+                del out[name]
+        return out
+
+
+def _defined_mean(values) -> tuple[float | None, list[float] | None]:
+    defined = [v for v in values if v is not None]
+    if not defined:
+        return None, None
+    return float(np.mean(defined)), [float(min(defined)), float(max(defined))]
+
+
+def pose_map_campaign(scenario: Scenario, truths: list[dict], backend: Backend = LOCAL,
+                      progress: Callable[[str], None] = lambda line: None
+                      ) -> tuple[PoseMapCampaign, list[PoseMapStudy]]:
+    """Chapter 5 in every world of ``world_scenarios`` on its ground truth of ``truths``
+    (``ground_truths``), one world a task on ``backend``: both strategies, the J = 0 row,
+    every prior's learning, and the replays (in every world, or in the zero-tolerance one
+    alone: ``pose_map.replay_worlds``).  Returns the campaign and each world's study."""
+    scenarios = world_scenarios(scenario)
+    study = tolerance_study(scenario) if scenario.pose_map.amplitude_bounds != "none" else None
+    if study:
+        progress(f"  tolerance study ({len(study['worlds'])} reserved worlds): prior error up to "
+                 f"{[round(e, 4) for e in study['prior_error_rad']]} rad, per-trial offset up to "
+                 f"{[round(e, 4) for e in study['trial_offset_rad']]} rad")
+    all_replays = scenario.pose_map.replay_worlds == "all"
+    studies = run_tasks(_world_study, [(s, t, study, all_replays or k == 0, True)
+                                       for k, (s, t) in enumerate(zip(scenarios, truths))],
+                        backend, "chapter-5 worlds")
+    summaries = [st.summary for st in studies]
+    for summary in summaries:
+        w = summary.world
+        progress(f"  world {w['tolerances']} seed {w['seed']}: J = 0 (prior alone) "
+                 f"{summary.strategies['active'].prior_only_max_error_rad:.4f} rad; to epsilon "
+                 f"active {summary.strategies['active'].measurements_to_epsilon}, linear "
+                 f"{summary.strategies['linear'].measurements_to_epsilon}; saving "
+                 f"{summary.measurement_saving_percent}")
+    strategies = {}
+    for name in ("active", "linear"):
+        runs = [s.strategies[name] for s in summaries]
+        strategies[name] = CampaignStrategy(
+            true_max_error_rad=_mean([r.true_max_error_rad for r in runs]),
+            true_max_error_spread_rad=_spread([r.true_max_error_rad for r in runs]),
+            true_max_error_by_world_rad=[r.true_max_error_rad for r in runs],
+            prior_only_max_error_rad=[r.prior_only_max_error_rad for r in runs],
+            coverage_2sigma=_mean([r.coverage_2sigma for r in runs]),
+            coverage_2sigma_predictive=_mean([r.coverage_2sigma_predictive for r in runs]),
+            coverage_2sigma_by_world=[r.coverage_2sigma for r in runs],
+            coverage_2sigma_predictive_by_world=[r.coverage_2sigma_predictive for r in runs],
+            measurements_to_epsilon_by_world=[r.measurements_to_epsilon for r in runs],
+            sequence_mm_by_world=[r.sequence_mm for r in runs],
+            stopping_std=runs[0].stopping_std)
+    saving = [s.measurement_saving_percent for s in summaries]
+    saving1 = [s.measurement_saving_percent_one_location for s in summaries]
+    mean, spread = _defined_mean(saving)
+    by_prior = {}
+    for kind in summaries[0].true_max_error_by_prior_rad:
+        by_prior[kind] = {name: _mean([s.true_max_error_by_prior_rad[kind][name]
+                                       for s in summaries]) for name in ("active", "linear")}
+    campaign = PoseMapCampaign(
+        worlds=[s.world for s in summaries], world_seeds=list(scenario.pose_map.world_seeds),
+        strategies=strategies, saving_by_world=saving, saving_mean=mean, saving_spread=spread,
+        saving_one_location_by_world=saving1, saving_one_location_mean=_defined_mean(saving1)[0],
+        min_measurements_to_stop=scenario.pose_map.min_measurements_to_stop,
+        prior_only_max_error_by_prior_rad={
+            kind: [s.prior_only_max_error_by_prior_rad[kind] for s in summaries]
+            for kind in PRIOR_ONLY_KINDS},
+        true_max_error_by_prior_rad=by_prior, tolerance_study=study,
+        replay_location_m=scenario.pose_map.replay_location_m, by_world=summaries)
+    return campaign, studies

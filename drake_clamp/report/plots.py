@@ -464,3 +464,30 @@ def plot_drill_campaign(campaign, out: Path, target_N: float, clamp) -> list[Pat
                                 f"{figures.feed_mm_per_rev:.3f} mm/rev",
                                 target_N, clamp.shear_threshold_N, clamp.torque_threshold_Nm))
     return paths
+
+
+def plot_true_error_against_J(campaign, path: Path, epsilon_rad: float | None = None) -> Path:
+    """Chapter 5 over worlds: the true max error on the evaluation set against J for every
+    prior mean (colour) and strategy (solid active, dashed linear), the mean over the
+    campaign's worlds, from J = 0 (the prior mean alone) on (``PoseMapCampaign``'s
+    ``prior_only_max_error_by_prior_rad`` and ``true_max_error_by_prior_rad``)."""
+    fig, ax = plt.subplots(figsize=(7.5, 4.5))
+    colors = {"zero": "C1", "kinematic": "C2", "loaded": "C0"}
+    for kind, by_strategy in campaign.true_max_error_by_prior_rad.items():
+        alone = float(np.mean(campaign.prior_only_max_error_by_prior_rad[kind]))
+        for strategy, style in (("active", "o-"), ("linear", "s--")):
+            errors = [alone] + list(by_strategy[strategy])
+            ax.semilogy(np.arange(len(errors)), errors, style, color=colors.get(kind, "k"),
+                        ms=4, label=f"{kind} prior, {strategy}")
+    if epsilon_rad:
+        ax.axhline(epsilon_rad, color="k", lw=0.8, ls=":", label="epsilon")
+    ax.set_xlabel("measured locations J (J = 0: the prior mean alone)")
+    ax.set_ylabel("true max error on the evaluation set (rad)")
+    ax.set_title(f"Mean over {len(campaign.worlds)} worlds (the zero-tolerance one and "
+                 f"{len(campaign.worlds) - 1} drawn)")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=7, ncol=2)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
