@@ -80,13 +80,24 @@ def test_the_learner_reports_coverage_for_both_stds():
     run = learn_pose_map(measure, [0.315, 0.365, 0.415], FORCES, "linear", 0.01, 3,
                          truth=truth, evaluation_m=[0.34])
     assert len(run.coverage_2sigma) == len(run.coverage_2sigma_predictive) == 3
+    # 21 force levels x 3 joints at one evaluation location: 63 values, each coverage a whole
+    # number of them, counted here by hand (not with ``coverage``).
     for J, gp in enumerate(run.maps):
         mean, latent = gp.predict(FORCES, 0.34)
         noisy = gp.predict(FORCES, 0.34, include_noise=True)[1]
-        error = mean - truth(0.34, FORCES)
-        assert run.coverage_2sigma[J] == coverage(error, latent)
-        assert run.coverage_2sigma_predictive[J] == coverage(error, noisy)
-        assert run.coverage_2sigma_predictive[J] >= run.coverage_2sigma[J]
+        error = np.abs(mean - truth(0.34, FORCES))
+        assert run.coverage_2sigma[J] == sum(int(e <= 2 * s) for e, s in
+                                             zip(error.ravel(), latent.ravel())) / 63
+        assert run.coverage_2sigma_predictive[J] == sum(int(e <= 2 * s) for e, s in
+                                                        zip(error.ravel(), noisy.ravel())) / 63
+    # Worked by hand: joints 2 and 3 are planes in F_z alone, measured without noise, so the
+    # map has them at every J (to 1 mrad); joint 1 at 0.34 m is 8 (0.025)^2 = 5 mrad above
+    # its value at 0.365 m and 15 mrad below that at 0.315 m, so the chord between the two
+    # logs is 5 mrad above the truth there; the fit of all three logs (through a parabola's
+    # three points) is no further off than that chord, with 2.5 mrad of margin.
+    final = run.maps[-1].predict(FORCES, 0.34)[0] - truth(0.34, FORCES)
+    assert np.abs(final[:, 1:]).max() < 1e-3
+    assert run.true_max_error_rad[-1] < 0.0075
 
 
 def test_the_truth_has_no_noise_and_no_variation():

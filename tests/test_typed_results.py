@@ -26,7 +26,8 @@ from drake_clamp.experiments.chapter3 import reproduce
 from drake_clamp.experiments.chapter4 import (CampaignSummary, ExampleEstimate,
                                               ThresholdProcedure, Trial, cell_key, cell_row,
                                               ratios_at_1N)
-from drake_clamp.experiments.chapter5 import GpReplay, PoseMapSummary, StrategyResult
+from drake_clamp.experiments.chapter5 import (PRIOR_ONLY_KINDS, CampaignStrategy, GpReplay,
+                                              PoseMapCampaign, PoseMapSummary, StrategyResult)
 from drake_clamp.experiments.control import (CASES, CaseSummary, ControlRow, ControlRun,
                                              ControlSummary, success_rates)
 from drake_clamp.experiments.control import METHODS as CONTROL_METHODS
@@ -199,7 +200,9 @@ def test_the_pose_map_summary_has_todays_keys(replayed):
     per_J = [0.01, 0.005, 0.002]
     strategy = StrategyResult(
         prior_mean="loaded", sequence_mm=[335.0, 365.0, 395.0], sigma_bar_rad=per_J,
-        measurements_to_epsilon=2, true_max_error_rad=per_J, true_rms_error_rad=per_J,
+        measurements_to_epsilon=2, measurements_to_epsilon_one_location=1,
+        prior_only_max_error_rad=0.004, trial_offset_std_rad=[[1e-3] * 3] * 3,
+        true_max_error_rad=per_J, true_rms_error_rad=per_J,
         sigma_bar_evaluation_rad=per_J, within_2sigma=[True] * 3,
         true_max_error_at_epsilon_rad=0.005, coverage_2sigma=[0.9] * 3,
         coverage_2sigma_predictive=[0.95] * 3, stopping_std="predictive",
@@ -212,13 +215,38 @@ def test_the_pose_map_summary_has_todays_keys(replayed):
         fastest_acceptable_speed_thesis_limits_feedforward_only_by_start_pose=fastest,
         velocity_limit_speed=20.0, kernels=["1**2 * RBF(length_scale=[1, 1])"] * 3)
     summary = PoseMapSummary(
-        strategies={"active": strategy, "linear": strategy}, replay_location_m=0.355,
+        strategies={"active": strategy, "linear": strategy}, replay_location_m=0.36,
         replay_start_pose="kinematic", evaluation_locations_mm=[350.0, 380.0],
         ground_truth_all_succeeded=True, truth="noise-free", stopping_std="predictive",
         prior_mean="loaded", min_location_length_scale_m=0.28, measurement_saving_percent=0.0,
-        wall_time_s=1.0, backend="joblib, 1 local process(es)", world=NOMINAL_WORLD)
-    assert skeleton(as_json(summary)) == stored("pose_map_summary")
+        measurement_saving_percent_one_location=0.0, min_measurements_to_stop=2,
+        prior_only_max_error_by_prior_rad={kind: 0.004 for kind in PRIOR_ONLY_KINDS},
+        per_trial_offset=True, amplitude_bounds="tolerance_study",
+        residual_amplitude_bounds_rad=[[1e-4, 0.03]] * 3, trial_offset_bounds_rad=[[1e-4, 0.01]] * 3,
+        true_max_error_by_prior_rad={"loaded": {"active": per_J, "linear": per_J}},
+        world=NOMINAL_WORLD)
     assert as_json(strategy)["replay"] == as_json(strategy)["replays_by_start_pose"]["kinematic"]
+    # The command's JSON: the campaign over worlds, each world's summary in ``by_world``.
+    over_worlds = CampaignStrategy(
+        true_max_error_rad=per_J, true_max_error_spread_rad=[[e, e] for e in per_J],
+        true_max_error_by_world_rad=[per_J], prior_only_max_error_rad=[0.004],
+        coverage_2sigma=[0.9] * 3, coverage_2sigma_predictive=[0.95] * 3,
+        coverage_2sigma_by_world=[[0.9] * 3], coverage_2sigma_predictive_by_world=[[0.95] * 3],
+        measurements_to_epsilon_by_world=[2], sequence_mm_by_world=[[335.0, 365.0, 395.0]],
+        stopping_std="latent")
+    campaign = PoseMapCampaign(
+        worlds=[NOMINAL_WORLD], world_seeds=[], strategies={"active": over_worlds,
+                                                            "linear": over_worlds},
+        saving_by_world=[0.0], saving_mean=0.0, saving_spread=[0.0, 0.0],
+        saving_one_location_by_world=[0.0], saving_one_location_mean=0.0,
+        min_measurements_to_stop=2,
+        prior_only_max_error_by_prior_rad={kind: [0.004] for kind in PRIOR_ONLY_KINDS},
+        true_max_error_by_prior_rad={"loaded": {"active": per_J, "linear": per_J}},
+        tolerance_study={"worlds": [1000], "prior_mean": "loaded",
+                         "prior_error_rad": [0.03] * 3, "trial_offset_rad": [0.01] * 3},
+        replay_location_m=0.36, by_world=[summary], wall_time_s=1.0,
+        backend="joblib, 1 local process(es)")
+    assert skeleton(as_json(campaign)) == stored("pose_map_summary")
 
 
 def test_the_calibration_and_push_summaries_have_todays_keys():
