@@ -181,6 +181,8 @@ def test_the_chapter_5_table_shows_the_truth_and_both_coverages():
         true_max_error_rad=[0.1, 0.01], true_rms_error_rad=[0.05, 0.004],
         within_2sigma=[False, True], coverage_2sigma=[0.25, 0.5],
         coverage_2sigma_predictive=[0.5, 0.96], measurements_to_epsilon=2,
+        measurements_to_epsilon_one_location=2, prior_only_max_error_rad=0.2,
+        trial_offset_std_rad=[[0.0] * 3] * 2,
         replay_map_measurements=2, replays_by_start_pose={"kinematic": []},
         true_max_error_at_epsilon_rad=0.01, sigma_bar_evaluation_rad=[0.01, 0.004],
         stopping_std="predictive", noise_std_rad=[0.001] * 3, replay_location_measured=False,
@@ -195,7 +197,11 @@ def test_the_chapter_5_table_shows_the_truth_and_both_coverages():
         strategies={"active": run, "linear": run}, measurement_saving_percent=0.0,
         evaluation_locations_mm=[365.0], prior_mean="kinematic", truth="noise-free",
         stopping_std="predictive", min_location_length_scale_m=0.284, replay_location_m=0.365,
-        replay_start_pose="kinematic", ground_truth_all_succeeded=True)
+        replay_start_pose="kinematic", ground_truth_all_succeeded=True,
+        measurement_saving_percent_one_location=0.0, min_measurements_to_stop=2,
+        prior_only_max_error_by_prior_rad={"kinematic": 0.2}, per_trial_offset=False,
+        amplitude_bounds="none", residual_amplitude_bounds_rad=None,
+        trial_offset_bounds_rad=None, true_max_error_by_prior_rad={})
     text = chapter5_section(Scenario(), summary)
     assert "coverage 2 sigma, latent | coverage 2 sigma, predictive |" in text
     assert "| active | 2 (stops) | 415 | 0.0050 | 0.0100 | 0.0040 | yes | 50% | 96% |" in text

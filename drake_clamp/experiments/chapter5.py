@@ -1,6 +1,7 @@
 """Thesis chapter 5: a GP pose map over force and location, measurement locations chosen by
 active learning (Algorithm 4) or in order (linear positioning), and fast replays at a
-location never measured.
+location never measured (``pose_map.replay_location_m``, 360 mm by default: an evaluation
+location, never a candidate, so no map has measured it; the scenario refuses a candidate).
 
 A measurement at X_w is the stiffness-based interaction (section 5.1.2) from 0 to 10 N in
 increments of dF_n = 0.5 N, the station in its initial pose for X_w; its settled accepted
@@ -24,20 +25,26 @@ inverse kinematics, and on a motor-side sensor the joints' own deflection), tabu
 5 mm and every 0.5 N (``loaded_prior_mean``).  Known in any real cell without a
 measurement, neither enters the ground truth's cache key.
 
-Why ``loaded`` (measured 2026-12-15: ``pose_map_study``'s learning, replays aside, on the
-default scenario's ground truth, noise-free truth, predictive stopping std): the true max
-error at J = 1 / 2 / 3 is 0.624 / 0.024 / 0.004 rad (active) and 0.624 / 0.129 / 0.212
-(linear) about the zero mean, 0.141 / 0.016 / 0.005 and 0.141 / 0.103 / 0.249 about the
-kinematic one, 0.004 / 0.006 / 0.018 and 0.004 / 0.034 / 0.003 about the loaded one, and
-from J = 5 on 0.002-0.003 (active; linear 0.002-0.015) against 0.003-0.005 (zero, active);
-a two-location map (logs at 315 and 415 mm) is 0.028 / 0.022 / 0.004 rad off at 365 mm,
-with a max latent std of 0.045 / 0.021 / 0.0008 rad.  What it does not fix: a map whose
-newest location is its second near another (active J = 3: 315, 415, 405 mm; linear J = 2:
-315, 325 mm) carries the two trials' difference in variation far along the long X_w length
-scale, 0.018 and 0.034 rad off with a predictive 2-sigma coverage of 0.18 and 0.48; the
-linear strategy stops there (J = 2, predictive sigma_bar 0.0086 rad), so the measurement
-saving is 0% (2 against 2) where it is 57% (3 against 7) about the zero mean; the latent
-std's 2-sigma coverage is 0.08-0.59.
+Why ``loaded``: it is known in any cell without a measurement (the nominal beam, the arm's
+kinematics), and the residual it leaves is the model's own error and the world's tolerances,
+not the beam's X_w^3 deflection.  Its J = 0 row (``prior_only_errors``: every prior mean
+alone against each world's truth, ``loaded``, the linear compliance K_wp^-1, which is no
+``prior_mean`` choice, ``kinematic`` and zero) says what the measurements add; on the
+zero-tolerance world the loaded prior alone is within epsilon, so that world alone cannot
+tell the strategies apart, and the campaign over drawn worlds (``pose_map_campaign``,
+``pose_map.world_seeds``) is the chapter's result (docs/chapter5.md has the figures).
+
+The honest map (issue 29, the defaults): a per-trial offset per measurement
+(``pose_map.per_trial_offset``), so the latent std is the map's own error and the stopping
+rule uses it (``stopping_std: latent``); the residual's amplitude bounded by the prior mean's
+largest error over reserved worlds and the trial offset's by the trial variation's sizes
+(``tolerance_study``, ``gp_bounds``; ``amplitude_bounds: none`` for maximum likelihood
+alone).  Today's map before it: ``per_trial_offset: false``, ``amplitude_bounds: none``,
+``stopping_std: predictive``.  The least number of measurements that may stop Algorithm 4
+is ``pose_map.min_measurements_to_stop`` (2): Algorithm 4's own loop, and with one location
+the map has seen no change along X_w, so its std there is the length-scale floor's
+assumption, not data; the saving if one location may stop is reported beside it
+(``measurement_saving_percent_one_location``, ``saving_one_location_*``).
 
 Every map's X_w length scale is bounded below by the beam's free length at the location
 nearest the clamp (``gp_fit_options``, ``location_length_scale_floor_m``): no shorter
@@ -54,8 +61,10 @@ about 1.5 mrad at n = 5 for five times the cost) and mixes poses the controller 
 different forces; the noise-free run is the station's own settled pose at each force level,
 what a map learned from noisy, varied measurements should recover, and its error is the map's
 alone.  The measurements the strategies learn from stay noisy and varied.  What it keeps is
-the encoder's quantization (2 pi / 65536, 0.1 mrad, deterministic) and the controller's own
-settling within its thresholds: the truth is the station's pose on the controller's path.
+the encoders' quantization (``station.arm.encoder_counts_per_turn``, Kinova's 3,686,400 and
+2,534,400 counts a turn: 1.7 and 2.5 urad, deterministic) and the controller's own settling
+within its thresholds: the truth is the station's pose on the controller's path, in the
+scenario's world (``station.world``).
 """
 
 from __future__ import annotations

@@ -319,8 +319,54 @@ def ratio_lines(compared) -> str:
     return "\n".join(lines)
 
 
+def chapter5_worlds(campaign) -> str:
+    """Chapter 5 over worlds (a ``PoseMapCampaign``): per world the J = 0 row, where each
+    strategy stops and the saving; per J the true max error and the latent coverage, mean
+    over worlds."""
+    def n(v, f="{:.4f}"):
+        return "-" if v is None else f.format(v)
+
+    rows = []
+    for k, w in enumerate(campaign.worlds):
+        a, l = (campaign.strategies[s] for s in ("active", "linear"))
+        priors = " / ".join(n(campaign.prior_only_max_error_by_prior_rad[kind][k])
+                            for kind in ("loaded", "linear_compliance", "kinematic"))
+        rows.append(f"| {w['tolerances']} {w['seed']} | {priors} | "
+                    f"{n(a.measurements_to_epsilon_by_world[k], '{}')} | "
+                    f"{n(l.measurements_to_epsilon_by_world[k], '{}')} | "
+                    f"{n(campaign.saving_by_world[k], '{:.0f}%')} | "
+                    f"{n(campaign.saving_one_location_by_world[k], '{:.0f}%')} |")
+    per_J = []
+    a, l = campaign.strategies["active"], campaign.strategies["linear"]
+    for J in range(len(a.true_max_error_rad)):
+        per_J.append(f"| {J + 1} | {a.true_max_error_rad[J]:.4f} | {100 * a.coverage_2sigma[J]:.0f}% | "
+                     f"{100 * a.coverage_2sigma_predictive[J]:.0f}% | {l.true_max_error_rad[J]:.4f} | "
+                     f"{100 * l.coverage_2sigma[J]:.0f}% | {100 * l.coverage_2sigma_predictive[J]:.0f}% |")
+    mean = campaign.saving_mean
+    return f"""
+Over {len(campaign.worlds)} worlds (the zero-tolerance world and drawn ones, `pose_map.world_seeds`):
+saving of active learning, mean **{n(mean, '{:.0f}%')}** (from the
+{campaign.min_measurements_to_stop}-th measurement on; if one location may stop:
+{n(campaign.saving_one_location_mean, '{:.0f}%')}).
+
+| world | J = 0, prior alone: loaded / linear compliance / kinematic (rad) | active stops at | linear stops at | saving | saving, one location may stop |
+|---|---|---|---|---|---|
+{chr(10).join(rows)}
+
+| J | active: true max error (rad), mean | latent coverage | predictive coverage | linear: true max error (rad), mean | latent coverage | predictive coverage |
+|---|---|---|---|---|---|---|
+{chr(10).join(per_J)}
+
+![true error against J](chapter5/true_error_against_J.png)
+"""
+
+
 def chapter5_section(scenario, summary) -> str:
-    """The demo report's chapter 5 (a ``PoseMapSummary``)."""
+    """The demo report's chapter 5: a ``PoseMapSummary``, or a ``PoseMapCampaign`` (its
+    zero-tolerance world in full, then ``chapter5_worlds``)."""
+    campaign = summary if hasattr(summary, "by_world") else None
+    if campaign is not None:
+        summary = campaign.zero_world
     c = scenario.pose_map
     lines = []
     for name, s in summary.strategies.items():
@@ -370,7 +416,7 @@ Candidates {1e3 * c.first_location_m:.0f}-{1e3 * c.last_location_m:.0f} mm every
 measured by the stiffness-based interaction in {c.normal_force_increment_N} N steps; epsilon = {c.epsilon_rad} rad;
 GP prior mean: {summary.prior_mean} (`pose_map.prior_mean`); X_w length scale at least
 {floor} (the beam's free length nearest the clamp). Stopping rule: sigma_bar of the
-**{stopping}** std <= epsilon (`pose_map.stopping_std`), from the second location on.
+**{stopping}** std <= epsilon (`pose_map.stopping_std`), from location {summary.min_measurements_to_stop} on.
 Sequences: {sequences}. Measurement saving of active learning:
 **{'n/a' if saving is None else f'{saving:.1f}%'}** (the thesis: 77.8%).
 
@@ -401,7 +447,7 @@ every run stops at the shared safety limits:
 ![active replays](chapter5/replay_active.png)
 
 ![linear replays](chapter5/replay_linear.png)
-"""
+""" + ("" if campaign is None else chapter5_worlds(campaign))
 
 
 def control_table(summary) -> str:

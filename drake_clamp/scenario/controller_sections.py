@@ -321,13 +321,13 @@ class PoseMapConfig:
     ``stopping_std``: the std of Algorithm 4's sigma_bar (Eq. 5.11) and so of its stopping
     rule sigma_bar <= epsilon: ``latent`` (Eq. 5.7, the thesis's: the std of the map's mean)
     or ``predictive`` (of a new measurement: the latent variance plus the fitted white
-    noise, Eq. 5.4's sigma^2).  ``predictive`` by default: on this station a trial's
-    variation (the re-clamped guide, the deadband draws, the F/T drift) moves all of its
-    poses together, which the GP's independent white noise averages away, so the latent std
-    claims 1-2 mrad where the map is 8-10 mrad off a noise-free truth (2-sigma coverage
-    0.3-0.65); the predictive std covers 0.96-1.0 (``drake_clamp.learning.active``).
-    ``drake-clamp next-location`` uses it too.  With ``per_trial_offset`` (the default) the
-    latent std is the map's own error and ``latent`` is the default.
+    noise, Eq. 5.4's sigma^2).  ``latent`` by default, with ``per_trial_offset``: on this
+    station a trial's variation (the re-clamped guide, the deadband draws, the F/T drift)
+    moves all of its poses together, which a GP with independent white noise alone averages
+    away, so its latent std claimed 1-2 mrad where the map was 8-10 mrad off a noise-free
+    truth (2-sigma coverage 0.3-0.65) and ``predictive`` (which over-covers, 0.96-1.0) was
+    the default; with the per-trial term the latent std is the map's own error
+    (``drake_clamp.learning.active``).  ``drake-clamp next-location`` uses the field too.
 
     The honest map (issue 29; ``drake_clamp.learning.active``): ``per_trial_offset`` (true)
     gives every measurement a per-trial offset term, so that a trial's correlated variation
