@@ -224,7 +224,11 @@ def next_location(scenario: Scenario, log_paths, candidates: str | None = None,
     target = _positive("--target", scenario.stiffness.target_normal_force_N if target_N is None
                        else target_N)
     step = scenario.pose_map.normal_force_increment_N
-    stopping_std = scenario.pose_map.stopping_std
+    # This fit has no per-trial term (``pose_map.per_trial_offset`` is chapter 5's), so its
+    # latent std is the one that claims 1-2 mrad where a map is 8-10 mrad off (2-sigma
+    # coverage 0.3-0.65, ``drake_clamp.learning.active``): it is judged by the predictive std,
+    # as before the per-trial default, whatever ``pose_map.stopping_std`` says.
+    stopping_std = "predictive"
     discrete = parse_candidates(candidates) if candidates is not None else None
     span = parse_range(location_range) if location_range is not None else None
     logs, names = _read_logs(log_paths)

@@ -77,16 +77,19 @@ def test_demo_writes_a_report_and_never_writes_into_a_foreign_folder(tmp_path):
                 "success_rate", "final_normal_force_N_std", "iterations_std"} <= set(row)
     # the synchronized variant: at least twice the heuristic's speed at about 1 N
     assert compare["time_ratio_at_1N"] > 2.0 and compare["iteration_ratio_at_1N"] > 2.0
-    pose_map = summary["pose_map"]
+    campaign = summary["pose_map"]  # over worlds: the zero-tolerance world first
+    assert [w["tolerances"] for w in campaign["worlds"]] == ["none"] + ["published"] * 3
+    assert len(campaign["saving_by_world"]) == 4
+    pose_map = campaign["by_world"][0]
     for strategy in ("active", "linear"):
         s = pose_map["strategies"][strategy]
         assert len(s["sigma_bar_rad"]) == len(s["sequence_mm"]) == 3
         assert len(s["coverage_2sigma"]) == len(s["coverage_2sigma_predictive"]) == 3
-        assert s["stopping_std"] == "predictive"
+        assert s["stopping_std"] == "latent"
         assert s["replay"] and "fastest_acceptable_speed" in s
         assert set(s["replays_by_start_pose"]) == {"kinematic", "map"}
     assert pose_map["replay_start_pose"] == "kinematic"
-    assert pose_map["truth"] == "noise-free" and pose_map["stopping_std"] == "predictive"
+    assert pose_map["truth"] == "noise-free" and pose_map["stopping_std"] == "latent"
     control = summary["compare_control"]
     assert {(r["method"], r["case"]) for r in control["rows"]} == {
         (m, c) for m in ("heuristic", "stiffness", "map", "admittance", "map_admittance")

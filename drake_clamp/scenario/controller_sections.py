@@ -341,7 +341,9 @@ class PoseMapConfig:
     ``world_seeds``: the drawn worlds (``station.world.tolerances: published``, one per seed)
     that ``drake-clamp pose-map`` runs beside the zero-tolerance world (``[]``: that world
     alone); they must be disjoint from ``tolerance_study_seeds``.  ``replay_worlds``: the
-    replays in every world (``all``) or in the zero-tolerance one alone (``zero``).
+    replays in the zero-tolerance world alone (``zero``, the default: the replays take most
+    of a world's time, and the campaign must fit the demo's 15 minutes) or in every world
+    (``all``).
     """
 
     first_location_m: float = positive(0.315)
@@ -368,7 +370,7 @@ class PoseMapConfig:
         minimum=0, factory=lambda: list(range(1000, 1016)))
     world_seeds: list[int] = integer(minimum=1, factory=lambda: [1, 2, 3])
     min_measurements_to_stop: int = integer(2, minimum=1)
-    replay_worlds: str = choice(("all", "zero"), "all")
+    replay_worlds: str = choice(("all", "zero"), "zero")
 
     def candidate_locations_m(self) -> list[float]:
         """The candidate set S: first to last location every step (m, rounded to 1 um)."""
