@@ -345,8 +345,8 @@ def chapter5_worlds(campaign) -> str:
     mean = campaign.saving_mean
     return f"""
 Over {len(campaign.worlds)} worlds (the zero-tolerance world and drawn ones, `pose_map.world_seeds`):
-saving of active learning, mean **{n(mean, '{:.0f}%')}** (from the
-{campaign.min_measurements_to_stop}-th measurement on; if one location may stop:
+saving of active learning, mean **{n(mean, '{:.0f}%')}** (Algorithm 4 may stop from
+measurement {campaign.min_measurements_to_stop} on; if one location may stop:
 {n(campaign.saving_one_location_mean, '{:.0f}%')}).
 
 | world | J = 0, prior alone: loaded / linear compliance / kinematic (rad) | active stops at | linear stops at | saving | saving, one location may stop |
