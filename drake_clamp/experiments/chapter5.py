@@ -1029,7 +1029,8 @@ def pose_map_campaign(scenario: Scenario, truths: list[dict], backend: Backend =
                  f"{[round(e, 4) for e in study['prior_error_rad']]} rad, per-trial offset up to "
                  f"{[round(e, 4) for e in study['trial_offset_rad']]} rad")
     all_replays = scenario.pose_map.replay_worlds == "all"
-    studies = run_tasks(_world_study, [(s, t, study, all_replays or k == 0, True)
+    compare = scenario.pose_map.compare_priors
+    studies = run_tasks(_world_study, [(s, t, study, all_replays or k == 0, compare)
                                        for k, (s, t) in enumerate(zip(scenarios, truths))],
                         backend, "chapter-5 worlds")
     summaries = [st.summary for st in studies]

@@ -343,7 +343,9 @@ class PoseMapConfig:
     alone); they must be disjoint from ``tolerance_study_seeds``.  ``replay_worlds``: the
     replays in the zero-tolerance world alone (``zero``, the default: the replays take most
     of a world's time, and the campaign must fit the demo's 15 minutes) or in every world
-    (``all``).
+    (``all``).  ``compare_priors``: also learn about every ``prior_mean`` in every world
+    (learning only, for the true error against J of every prior; about half a world's
+    learning time).
     """
 
     first_location_m: float = positive(0.315)
@@ -371,6 +373,7 @@ class PoseMapConfig:
     world_seeds: list[int] = integer(minimum=1, factory=lambda: [1, 2, 3])
     min_measurements_to_stop: int = integer(2, minimum=1)
     replay_worlds: str = choice(("all", "zero"), "zero")
+    compare_priors: bool = flag(True)
 
     def candidate_locations_m(self) -> list[float]:
         """The candidate set S: first to last location every step (m, rounded to 1 um)."""
