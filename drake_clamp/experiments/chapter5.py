@@ -1,6 +1,7 @@
 """Thesis chapter 5: a GP pose map over force and location, measurement locations chosen by
 active learning (Algorithm 4) or in order (linear positioning), and fast replays at a
-location never measured.
+location never measured (``pose_map.replay_location_m``, 360 mm by default: an evaluation
+location, never a candidate, so no map has measured it; the scenario refuses a candidate).
 
 A measurement at X_w is the stiffness-based interaction (section 5.1.2) from 0 to 10 N in
 increments of dF_n = 0.5 N, the station in its initial pose for X_w; its settled accepted
@@ -24,20 +25,26 @@ inverse kinematics, and on a motor-side sensor the joints' own deflection), tabu
 5 mm and every 0.5 N (``loaded_prior_mean``).  Known in any real cell without a
 measurement, neither enters the ground truth's cache key.
 
-Why ``loaded`` (measured 2026-12-15: ``pose_map_study``'s learning, replays aside, on the
-default scenario's ground truth, noise-free truth, predictive stopping std): the true max
-error at J = 1 / 2 / 3 is 0.624 / 0.024 / 0.004 rad (active) and 0.624 / 0.129 / 0.212
-(linear) about the zero mean, 0.141 / 0.016 / 0.005 and 0.141 / 0.103 / 0.249 about the
-kinematic one, 0.004 / 0.006 / 0.018 and 0.004 / 0.034 / 0.003 about the loaded one, and
-from J = 5 on 0.002-0.003 (active; linear 0.002-0.015) against 0.003-0.005 (zero, active);
-a two-location map (logs at 315 and 415 mm) is 0.028 / 0.022 / 0.004 rad off at 365 mm,
-with a max latent std of 0.045 / 0.021 / 0.0008 rad.  What it does not fix: a map whose
-newest location is its second near another (active J = 3: 315, 415, 405 mm; linear J = 2:
-315, 325 mm) carries the two trials' difference in variation far along the long X_w length
-scale, 0.018 and 0.034 rad off with a predictive 2-sigma coverage of 0.18 and 0.48; the
-linear strategy stops there (J = 2, predictive sigma_bar 0.0086 rad), so the measurement
-saving is 0% (2 against 2) where it is 57% (3 against 7) about the zero mean; the latent
-std's 2-sigma coverage is 0.08-0.59.
+Why ``loaded``: it is known in any cell without a measurement (the nominal beam, the arm's
+kinematics), and the residual it leaves is the model's own error and the world's tolerances,
+not the beam's X_w^3 deflection.  Its J = 0 row (``prior_only_errors``: every prior mean
+alone against each world's truth, ``loaded``, the linear compliance K_wp^-1, which is no
+``prior_mean`` choice, ``kinematic`` and zero) says what the measurements add; on the
+zero-tolerance world the loaded prior alone is within epsilon, so that world alone cannot
+tell the strategies apart, and the campaign over drawn worlds (``pose_map_campaign``,
+``pose_map.world_seeds``) is the chapter's result (docs/chapter5.md has the figures).
+
+The honest map (issue 29, the defaults): a per-trial offset per measurement
+(``pose_map.per_trial_offset``), so the latent std is the map's own error and the stopping
+rule uses it (``stopping_std: latent``); the residual's amplitude bounded by the prior mean's
+largest error over reserved worlds and the trial offset's by the trial variation's sizes
+(``tolerance_study``, ``gp_bounds``; ``amplitude_bounds: none`` for maximum likelihood
+alone).  Today's map before it: ``per_trial_offset: false``, ``amplitude_bounds: none``,
+``stopping_std: predictive``.  The least number of measurements that may stop Algorithm 4
+is ``pose_map.min_measurements_to_stop`` (2): Algorithm 4's own loop, and with one location
+the map has seen no change along X_w, so its std there is the length-scale floor's
+assumption, not data; the saving if one location may stop is reported beside it
+(``measurement_saving_percent_one_location``, ``saving_one_location_*``).
 
 Every map's X_w length scale is bounded below by the beam's free length at the location
 nearest the clamp (``gp_fit_options``, ``location_length_scale_floor_m``): no shorter
@@ -54,12 +61,15 @@ about 1.5 mrad at n = 5 for five times the cost) and mixes poses the controller 
 different forces; the noise-free run is the station's own settled pose at each force level,
 what a map learned from noisy, varied measurements should recover, and its error is the map's
 alone.  The measurements the strategies learn from stay noisy and varied.  What it keeps is
-the encoder's quantization (2 pi / 65536, 0.1 mrad, deterministic) and the controller's own
-settling within its thresholds: the truth is the station's pose on the controller's path.
+the encoders' quantization (``station.arm.encoder_counts_per_turn``, Kinova's 3,686,400 and
+2,534,400 counts a turn: 1.7 and 2.5 urad, deterministic) and the controller's own settling
+within its thresholds: the truth is the station's pose on the controller's path, in the
+scenario's world (``station.world``).
 """
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from dataclasses import dataclass, fields
 from pathlib import Path
@@ -73,13 +83,14 @@ from drake_clamp.experiments.replay import (ReplayResult, ReplaySummary, fastest
                                             feedforward_only, sweep, velocity_limit_speed)
 from drake_clamp.experiments.results import Result
 from drake_clamp.learning.active import force_levels_N as active_force_levels_N
-from drake_clamp.learning.active import learn_pose_map
+from drake_clamp.learning.active import learn_pose_map, stopping_measurements
 from drake_clamp.learning.gp_pose_map import (GpPoseMap, PoseMapAtLocation,
                                               TabulatedLoadedPriorMean, TabulatedPriorMean,
                                               location_length_scale_floor_m, station_signature)
 from drake_clamp.learning.profile import SigmoidForceProfile
 from drake_clamp.scenario import START_POSES, Scenario, with_overrides
-from drake_clamp.scenario.world import world_summary
+from drake_clamp.scenario.world import draw_world, world_summary
+from drake_clamp.scenario.world_sections import WorldConfig
 from drake_clamp.station.arm import ArmKinematics
 from drake_clamp.station.beam import loaded_guide_displacement
 from drake_clamp.station.station import arm_joint_stiffness, initial_joint_angles
@@ -211,6 +222,12 @@ _LOADED_TABLES: dict[tuple, np.ndarray] = {}
 _LOADED_TABLES_KEPT = 16
 
 
+def _nominal_repr(station) -> str:
+    """The nominal station's repr, its world section left out: a prior mean reads the
+    nominal station alone, the same in every world."""
+    return repr(dataclasses.replace(station, world=WorldConfig()))
+
+
 def loaded_prior_mean(scenario: Scenario, locations_m=None) -> TabulatedLoadedPriorMean:
     """``loaded_pose`` tabulated at ``locations_m`` (default ``prior_grid_m`` every
     ``LOADED_GRID_STEP_M``) times ``loaded_force_grid_N``; a table made before in this
@@ -219,7 +236,7 @@ def loaded_prior_mean(scenario: Scenario, locations_m=None) -> TabulatedLoadedPr
     locations = (prior_grid_m(scenario, LOADED_GRID_STEP_M) if locations_m is None
                  else np.asarray(locations_m, dtype=float))
     forces = loaded_force_grid_N(scenario)
-    key = (repr(scenario.station), tuple(locations.tolist()), tuple(forces.tolist()))
+    key = (_nominal_repr(scenario.station), tuple(locations.tolist()), tuple(forces.tolist()))
     table = _LOADED_TABLES.get(key)
     if table is None:
         kinematics = ArmKinematics()
@@ -260,6 +277,155 @@ def gp_fit_options(scenario: Scenario, locations_m, prior_locations_m=None) -> d
     return {"prior_mean": mean, "min_location_length_scale_m": floor}
 
 
+# The J = 0 row (``prior_only_errors``): every prior mean alone, no measurement.  The linear
+# compliance is no ``pose_map.prior_mean`` choice (the GP never fits about it), but
+# ``loaded_pose``'s ``model="linear"`` (the seat moved by K_wp^-1 [F_z, 0, 0]) is reported
+# beside the three that are.
+PRIOR_ONLY_KINDS = ("loaded", "linear_compliance", "kinematic", "zero")
+
+
+def prior_alone_pose(scenario: Scenario, kind: str, location_m: float, forces_N,
+                     kinematics: ArmKinematics | None = None) -> np.ndarray:
+    """The prior mean ``kind`` (``PRIOR_ONLY_KINDS``) alone at ``location_m`` and each of
+    ``forces_N`` (n, 3) rad, of the nominal scenario: the map at J = 0.  ``zero`` is 0 rad
+    (the thesis's zero-mean GP before any data)."""
+    forces = np.atleast_1d(np.asarray(forces_N, dtype=float))
+    kinematics = kinematics or ArmKinematics()
+    if kind == "loaded":
+        return loaded_pose(scenario, location_m, forces, kinematics)
+    if kind == "linear_compliance":
+        return loaded_pose(scenario, location_m, forces, kinematics, model="linear")
+    if kind == "kinematic":
+        return np.tile(kinematic_pose(scenario, location_m, kinematics), (len(forces), 1))
+    if kind == "zero":
+        return np.zeros((len(forces), 3))
+    raise ValueError(f"prior kind must be one of {PRIOR_ONLY_KINDS} (got {kind!r})")
+
+
+def prior_only_errors(scenario: Scenario, truth: dict) -> dict[str, float]:
+    """J = 0: the largest |prior mean - truth| (rad) of every ``PRIOR_ONLY_KINDS`` over the
+    evaluation locations, the force levels and the joints, the truth of ``truth``
+    (``ground_truth``, of the world it was measured on) and the prior of the nominal
+    ``scenario``."""
+    forces = force_levels_N(scenario)
+    kinematics = ArmKinematics()
+    out = {}
+    for kind in PRIOR_ONLY_KINDS:
+        out[kind] = float(max(
+            np.abs(prior_alone_pose(scenario, kind, x, forces, kinematics)
+                   - true_pose(truth, x, forces)).max()
+            for x in truth["evaluation_locations"]))
+    return out
+
+
+# The GP's bounds from a tolerance study (``gp_bounds``).  The loaded model's own error on the
+# nominal station, which no tolerance draw shows: ``loaded_pose``'s largest against noise-free
+# nominal runs, 315-415 mm (6.2 mrad, elastica, link side; its docstring), the lab's own
+# validation of its model.
+MODEL_ERROR_ALLOWANCE_RAD = 0.0062
+STUDY_LOCATION_STEP_M = 0.020  # the study's locations: the candidates' span every 20 mm
+AMPLITUDE_FLOOR_RAD = 1e-4     # the lower bound of both amplitudes
+_STUDIES: dict[str, dict] = {}
+
+
+def tolerance_study(scenario: Scenario) -> dict:
+    """What the prior mean's error can be over worlds, from the tolerances and the nominal
+    model alone (no simulation, so nothing the evaluation measures): for each world of
+    ``pose_map.tolerance_study_seeds`` (``station.world`` published tolerances, reserved
+    seeds, never evaluated), the model's pose in that world (``loaded_pose`` of the drawn
+    beam, mount and clamp, at the drawn guide position; the drawn joint stiffnesses on a
+    motor-side sensor) against the nominal prior mean, over the candidates' span every
+    20 mm and the force levels.  Returns ``prior_error_rad`` (per joint, the largest over
+    the study's worlds, plus ``MODEL_ERROR_ALLOWANCE_RAD``), ``worlds`` (seeds) and the
+    per-trial offset's size ``trial_offset_rad`` per joint from the trial variation: the
+    pose's slope along X_w times ``variation.contact_location_tolerance_m``, plus its slope
+    in F_z times twice the F_z drift std over ``pose_map.measurement_duration_s``, plus the
+    deadband spread ``variation.min_joint_move_spread_rad`` (each a bound on how far one
+    trial's poses move together).  The same for every world seed of a campaign (cached per
+    nominal scenario in this process)."""
+    c, v = scenario.pose_map, scenario.variation
+    key = json.dumps([_nominal_repr(scenario.station), c.prior_mean, c.tolerance_study_seeds,
+                      c.first_location_m, c.last_location_m, vars(v), c.measurement_duration_s,
+                      scenario.stiffness.target_normal_force_N, c.normal_force_increment_N],
+                     default=str)
+    if key in _STUDIES:
+        return _STUDIES[key]
+    nominal = dataclasses.replace(scenario, station=dataclasses.replace(
+        scenario.station, world=WorldConfig()))
+    forces = force_levels_N(scenario)
+    n = int(round((c.last_location_m - c.first_location_m) / STUDY_LOCATION_STEP_M)) + 1
+    locations = np.linspace(c.first_location_m, c.last_location_m, max(n, 2))
+    kinematics = ArmKinematics()
+    prior_kind = c.prior_mean
+    prior_at = {x: prior_alone_pose(nominal, prior_kind, x, forces, kinematics)
+                for x in locations}
+    worst = np.zeros(3)
+    motor = scenario.station.arm.joint_sensor == "motor"
+    for seed in c.tolerance_study_seeds:
+        world = draw_world(nominal.station, dataclasses.replace(
+            scenario.station.world, tolerances="published", seed=int(seed)))
+        drawn = dataclasses.replace(nominal, station=world.station)
+        stiffness = (np.asarray(arm_joint_stiffness(kinematics, world.station))
+                     * np.asarray(world.joint_stiffness_factors) if motor else None)
+        for x in locations:
+            pose = loaded_pose(drawn, x + world.guide_offset_m, forces, kinematics,
+                               joint_stiffness=stiffness)
+            worst = np.maximum(worst, np.abs(pose - prior_at[x]).max(axis=0))
+    loaded = {x: loaded_pose(nominal, x, forces, kinematics) for x in locations}
+    dx = 1e-3
+    slope_x = np.max([np.abs(loaded_pose(nominal, x + dx, forces, kinematics) - loaded[x]).max(axis=0)
+                      / dx for x in locations], axis=0)
+    slope_F = np.max([np.abs(np.diff(loaded[x], axis=0)).max(axis=0) / np.diff(forces).min()
+                      for x in locations], axis=0)
+    if v.enabled:
+        drift_N = 2.0 * v.ft_drift_std_per_s[0] * c.measurement_duration_s
+        offset = (slope_x * v.contact_location_tolerance_m + slope_F * drift_N
+                  + v.min_joint_move_spread_rad)
+    else:
+        offset = np.zeros(3)
+    study = {"worlds": [int(k) for k in c.tolerance_study_seeds],
+             "prior_mean": prior_kind,
+             "prior_error_rad": [float(e) for e in worst + MODEL_ERROR_ALLOWANCE_RAD],
+             "trial_offset_rad": [float(max(o, 2 * AMPLITUDE_FLOOR_RAD)) for o in offset]}
+    _STUDIES[key] = study
+    return study
+
+
+def gp_bounds(scenario: Scenario, study: dict | None = None) -> dict:
+    """``learn_pose_map``'s amplitude bounds for ``pose_map.amplitude_bounds``: none
+    (``none``: maximum likelihood alone) or, from ``tolerance_study`` (``tolerance_study``),
+    each joint's residual amplitude within (1e-4 rad, the prior's largest error over the
+    study's worlds) and, with ``per_trial_offset``, the per-trial offset's within (1e-4 rad,
+    the trial variation's size).  The zero prior mean's residual is the angles themselves
+    (the GP centred on their mean), which no tolerance bounds: its residual is left free."""
+    c = scenario.pose_map
+    if c.amplitude_bounds == "none":
+        return {}
+    study = study or tolerance_study(scenario)
+    out = {}
+    if c.prior_mean != "zero":
+        out["residual_amplitude_bounds_rad"] = [(AMPLITUDE_FLOOR_RAD, e)
+                                                for e in study["prior_error_rad"]]
+    if c.per_trial_offset:
+        out["trial_offset_bounds_rad"] = [(AMPLITUDE_FLOOR_RAD, o)
+                                          for o in study["trial_offset_rad"]]
+    return out
+
+
+def learning_options(scenario: Scenario, truth: dict, study: dict | None = None) -> dict:
+    """Every keyword ``learn_pose_map`` takes from the scenario beyond the data: the prior mean
+    and the length-scale floor (``gp_fit_options``), the per-trial offset, the amplitude bounds
+    (``gp_bounds``; ``study`` a ``tolerance_study`` made before), the stopping std and the
+    least J to stop at."""
+    c = scenario.pose_map
+    options = gp_fit_options(scenario, truth["locations"],
+                             truth["evaluation_locations"] + [c.replay_location_m])
+    options.update(gp_bounds(scenario, study), per_trial_offset=c.per_trial_offset,
+                   stopping_std=c.stopping_std,
+                   min_measurements_to_stop=c.min_measurements_to_stop)
+    return options
+
+
 TRUTH = "noise-free"  # how the truth is made (the summary's ``truth``), see the module
 
 
@@ -289,7 +455,8 @@ def measure_location(scenario: Scenario, location_m: float, seed: int | None = N
 
 def ground_truth_key(scenario: Scenario) -> str:
     """What a ground truth depends on (JSON): the station, the stiffness-based interaction,
-    the candidates, the evaluation locations, dF_n, the trial variation and the seed; not
+    the candidates, the evaluation locations, dF_n, the trial variation, the world
+    (``station.world``: its tolerances and seed) and the seed; not
     the GP's prior mean (``pose_map.prior_mean``), which the measurements do not depend on."""
     return json.dumps({"station": station_signature(scenario.station),
                        "location": scenario.station.tool_location_m,
@@ -299,6 +466,7 @@ def ground_truth_key(scenario: Scenario) -> str:
                        "increment_N": scenario.pose_map.normal_force_increment_N,
                        "variation": vars(scenario.variation),
                        "sensor": vars(scenario.station.sensor),
+                       "world": vars(scenario.station.world),
                        "truth": TRUTH,
                        "seed": scenario.station.sensor.seed},
                       sort_keys=True, default=str)
@@ -308,20 +476,22 @@ def ground_truth(scenario: Scenario, backend: Backend = LOCAL,
                  progress: Callable[[str], None] = lambda line: None) -> dict:
     """All candidates measured once each (noisy, varied: what the strategies learn from) and
     the truth at every evaluation location (``truth_scenario``: noise-free, variation-free),
-    on ``backend``.  Each location is measured with its own seed (the scenario's plus its
-    index), as each re-clamping of the guide is its own (the truth runs do not depend on
-    it).  Returns ``truth`` (``TRUTH``), ``locations``, ``succeeded``, ``evaluation_locations``,
+    on ``backend``, in the scenario's world (``station.world``: the truth is that world's).
+    Each location is measured with its own seed (the scenario's plus its index), as each
+    re-clamping of the guide is its own (the truth runs do not depend on it).  Returns
+    ``truth`` (``TRUTH``), ``locations``, ``succeeded``, ``evaluation_locations``,
     ``evaluation_succeeded`` and ``samples``: (F_z (n,) N, theta (n, 3) rad) keyed by
     location in m (the two sets are disjoint)."""
+    progress(f"  ground truth: measuring {len(candidates_m(scenario))} candidate and "
+             f"{len(evaluation_m(scenario))} evaluation locations on {backend.description} ...")
+    results = run_tasks(measure_location, _ground_truth_tasks(scenario), backend,
+                        "ground-truth locations")
+    return _assemble_ground_truth(scenario, results, progress)
+
+
+def _assemble_ground_truth(scenario: Scenario, results: list[dict],
+                           progress: Callable[[str], None] = lambda line: None) -> dict:
     locations, evaluation = candidates_m(scenario), evaluation_m(scenario)
-    every = locations + evaluation
-    progress(f"  ground truth: measuring {len(locations)} candidate and {len(evaluation)} "
-             f"evaluation locations on {backend.description} ...")
-    noise_free = truth_scenario(scenario)
-    results = run_tasks(measure_location,
-                        [(scenario if k < len(locations) else noise_free, x,
-                          scenario.station.sensor.seed + k) for k, x in enumerate(every)],
-                        backend, "ground-truth locations")
     for k, result in enumerate(results):
         kind = "candidate" if k < len(locations) else f"evaluation, {TRUTH} truth"
         progress(f"  X_w = {1e3 * result['location_m']:.0f} mm ({kind}): "
@@ -333,6 +503,19 @@ def ground_truth(scenario: Scenario, backend: Backend = LOCAL,
             "evaluation_succeeded": [r["succeeded"] for r in results[len(locations):]],
             "samples": {r["location_m"]: (np.asarray(r["force_N"]), np.asarray(r["theta_rad"]))
                         for r in results}}
+
+
+def _write_ground_truth(scenario: Scenario, path: Path, truth: dict) -> None:
+    arrays = {"key": np.array(ground_truth_key(scenario)), "truth": np.array(truth["truth"]),
+              "locations": np.array(truth["locations"]),
+              "succeeded": np.array(truth["succeeded"]),
+              "evaluation_locations": np.array(truth["evaluation_locations"]),
+              "evaluation_succeeded": np.array(truth["evaluation_succeeded"])}
+    for prefix, locations in (("", truth["locations"]),
+                              ("evaluation_", truth["evaluation_locations"])):
+        for k, x in enumerate(locations):
+            arrays[f"{prefix}force_{k}"], arrays[f"{prefix}theta_{k}"] = truth["samples"][x]
+    np.savez(path, **arrays)
 
 
 def cached_ground_truth(scenario: Scenario, path: Path, backend: Backend = LOCAL,
@@ -347,17 +530,7 @@ def cached_ground_truth(scenario: Scenario, path: Path, backend: Backend = LOCAL
             if str(data["key"]) == key:
                 progress(f"  ground truth: reusing {path}")
                 return _unpack_ground_truth(data)
-    truth = ground_truth(scenario, backend, progress)
-    arrays = {"key": np.array(key), "truth": np.array(truth["truth"]),
-              "locations": np.array(truth["locations"]),
-              "succeeded": np.array(truth["succeeded"]),
-              "evaluation_locations": np.array(truth["evaluation_locations"]),
-              "evaluation_succeeded": np.array(truth["evaluation_succeeded"])}
-    for prefix, locations in (("", truth["locations"]),
-                              ("evaluation_", truth["evaluation_locations"])):
-        for k, x in enumerate(locations):
-            arrays[f"{prefix}force_{k}"], arrays[f"{prefix}theta_{k}"] = truth["samples"][x]
-    np.savez(path, **arrays)
+    _write_ground_truth(scenario, path, ground_truth(scenario, backend, progress))
     with np.load(path, allow_pickle=False) as data:
         return _unpack_ground_truth(data)
 
@@ -404,7 +577,11 @@ class StrategyResult(Result):
     and RMS errors (rad), ``sigma_bar_evaluation_rad`` (rad, the largest predicted latent
     std there), ``within_2sigma``, the 2-sigma ``coverage_2sigma`` (latent) and
     ``coverage_2sigma_predictive`` (fractions); ``measurements_to_epsilon`` (None: never)
-    and the true max error there (rad); ``noise_std_rad`` (rad, per joint) the fitted noise.
+    and the true max error there (rad), ``measurements_to_epsilon_one_location`` where the
+    same run stops if one location may stop it; ``prior_only_max_error_rad`` (rad) the J = 0
+    row, the prior mean alone against the truth (``prior_only_errors``);
+    ``noise_std_rad`` (rad, per joint) the fitted noise, ``trial_offset_std_rad`` (rad, per J
+    and joint) the fitted per-trial offset's std (zeros without ``per_trial_offset``).
     The replayed map has ``replay_map_measurements`` J (``replay_location_measured``: it
     measured the replay location); its replays by start pose, tracked at
     ``tracking_gain_per_s`` (1/s) and pure feed-forward, with their fastest acceptable speeds
@@ -416,6 +593,8 @@ class StrategyResult(Result):
     sequence_mm: list[float]
     sigma_bar_rad: list[float]
     measurements_to_epsilon: int | None
+    measurements_to_epsilon_one_location: int | None
+    prior_only_max_error_rad: float
     true_max_error_rad: list[float]
     true_rms_error_rad: list[float]
     sigma_bar_evaluation_rad: list[float]
@@ -425,6 +604,7 @@ class StrategyResult(Result):
     coverage_2sigma_predictive: list[float]
     stopping_std: str
     noise_std_rad: list[float]
+    trial_offset_std_rad: list[list[float]]
     replay_map_measurements: int
     replay_location_measured: bool
     start_pose: str
@@ -446,8 +626,10 @@ class StrategyResult(Result):
                 value = {pose: [r.as_dict() for r in replays] for pose, replays in value.items()}
             if f.name != "start_pose":
                 out[f.name] = value
-        out["replay"] = out["replays_by_start_pose"][self.start_pose]
-        out["fastest_acceptable_speed"] = self.fastest_acceptable_speed_by_start_pose[self.start_pose]
+        if self.start_pose:  # no replays (a drawn world's learning alone): no replay keys
+            out["replay"] = out["replays_by_start_pose"][self.start_pose]
+            out["fastest_acceptable_speed"] = \
+                self.fastest_acceptable_speed_by_start_pose[self.start_pose]
         return out
 
 
@@ -458,7 +640,13 @@ class PoseMapSummary(Result):
     ``evaluation_locations_mm`` (mm); ``ground_truth_all_succeeded``; how the ``truth`` was
     made; ``stopping_std``, ``prior_mean`` and the GP's ``min_location_length_scale_m`` (m);
     ``measurement_saving_percent`` (%) of active learning at epsilon (None: one never got
-    there).  ``commands.pose_map`` adds ``wall_time_s`` (s) and ``backend``."""
+    there) under the rule that the ``min_measurements_to_stop``-th measurement is the first
+    that may stop, ``measurement_saving_percent_one_location`` if the first may;
+    ``prior_only_max_error_by_prior_rad`` the J = 0 row of every ``PRIOR_ONLY_KINDS``;
+    ``per_trial_offset``, ``amplitude_bounds`` and the bounds they gave (rad, per joint);
+    ``true_max_error_by_prior_rad`` per prior mean and strategy the true max error per J
+    (learning only, no replays; ``{}`` unless asked).  ``commands.pose_map`` adds
+    ``wall_time_s`` (s) and ``backend``."""
 
     strategies: dict[str, StrategyResult]
     replay_location_m: float
@@ -470,6 +658,14 @@ class PoseMapSummary(Result):
     prior_mean: str
     min_location_length_scale_m: float | None
     measurement_saving_percent: float | None
+    measurement_saving_percent_one_location: float | None
+    min_measurements_to_stop: int
+    prior_only_max_error_by_prior_rad: dict[str, float]
+    per_trial_offset: bool
+    amplitude_bounds: str
+    residual_amplitude_bounds_rad: list | None
+    trial_offset_bounds_rad: list | None
+    true_max_error_by_prior_rad: dict[str, dict[str, list[float]]]
     wall_time_s: float | None = None
     backend: str | None = None
     world: dict | None = None  # the world measured on (``world_summary``)
@@ -495,25 +691,48 @@ class PoseMapStudy:
     replays: dict[str, dict[str, list[ReplayResult]]]
 
 
-def pose_map_study(scenario: Scenario, truth: dict,
-                   progress: Callable[[str], None] = lambda line: None) -> PoseMapStudy:
-    """Both strategies on ``truth`` (``ground_truth``), their sigma_bar and true errors
-    against J, and replays at the unmeasured location with the J-measurement maps from both
-    start poses."""
+def learn_both(scenario: Scenario, truth: dict, study: dict | None = None) -> dict:
+    """Both strategies' ``LearningRun`` on ``truth`` with the scenario's options
+    (``learning_options``), no replays."""
     c = scenario.pose_map
     forces = force_levels_N(scenario)
-    signature = station_signature(scenario.station)
+    options = learning_options(scenario, truth, study)
+    return {strategy: learn_pose_map(
+        lambda x: truth["samples"][x], truth["locations"], forces, strategy, c.epsilon_rad,
+        c.max_measurements, truth=lambda x, f: true_pose(truth, x, f),
+        station=station_signature(scenario.station), evaluation_m=truth["evaluation_locations"],
+        **options) for strategy in ("active", "linear")}
+
+
+def pose_map_study(scenario: Scenario, truth: dict,
+                   progress: Callable[[str], None] = lambda line: None,
+                   study: dict | None = None, replays_too: bool = True,
+                   every_prior: bool = False) -> PoseMapStudy:
+    """Both strategies on ``truth`` (``ground_truth``), their sigma_bar and true errors
+    against J, and (``replays_too``) replays at the unmeasured location with the
+    J-measurement maps from both start poses; the J = 0 row of every prior mean; with
+    ``every_prior`` also both strategies' learning about every ``pose_map.prior_mean``.
+    ``study``: the ``tolerance_study`` for the bounds (default: made here)."""
+    c = scenario.pose_map
+    forces = force_levels_N(scenario)
     target = scenario.stiffness.target_normal_force_N
     runs, maps, replays, strategies = {}, {}, {}, {}
-    options = gp_fit_options(scenario, truth["locations"],
-                             truth["evaluation_locations"] + [c.replay_location_m])
+    if c.amplitude_bounds != "none" and study is None:
+        study = tolerance_study(scenario)
+    options = learning_options(scenario, truth, study)
+    prior_only = prior_only_errors(scenario, truth)
+    progress(f"  J = 0, the prior mean alone: true max error "
+             f"{ {k: round(v, 4) for k, v in prior_only.items()} } rad")
+    learned = learn_both(scenario, truth, study)
+    by_prior = {}
+    if every_prior:
+        for kind in ("zero", "kinematic", "loaded"):
+            other = learned if kind == c.prior_mean else learn_both(
+                with_overrides(scenario, {"pose_map.prior_mean": kind}), truth, study)
+            by_prior[kind] = {name: run.true_max_error_rad for name, run in other.items()}
     for strategy in ("active", "linear"):
         progress(f"{strategy} learning (GP prior mean: {c.prior_mean}) ...")
-        run = learn_pose_map(lambda x: truth["samples"][x], truth["locations"], forces, strategy,
-                             c.epsilon_rad, c.max_measurements,
-                             truth=lambda x, f: true_pose(truth, x, f),
-                             station=signature, evaluation_m=truth["evaluation_locations"],
-                             stopping_std=c.stopping_std, **options)
+        run = learned[strategy]
         runs[strategy] = run
         progress(f"  sequence {[round(1e3 * x) for x in run.sequence_m]} mm; sigma_bar "
                  f"{[round(s, 4) for s in run.sigma_bar_rad]} rad; epsilon reached at J = "
@@ -525,13 +744,19 @@ def pose_map_study(scenario: Scenario, truth: dict,
                  f"{[round(v, 2) for v in run.coverage_2sigma_predictive]}")
         J = min(c.replay_measurements, len(run.maps))
         maps[strategy] = gp = run.maps[J - 1]
+        if any(abs(x - c.replay_location_m) < 1e-9 for x in run.sequence_m[:J]):
+            raise RuntimeError(f"the {strategy} map of J = {J} measured the replay location "
+                               f"{c.replay_location_m} m: it must be one never measured")
         at = PoseMapAtLocation(gp, c.replay_location_m, target)
-        replays[strategy] = by_pose = {pose: _replay_sweep(scenario, at, pose, progress)
-                                       for pose in START_POSES}
-        ff_by_pose = {pose: _replay_sweep(feedforward_only(scenario), at, pose, progress,
-                                          "feed-forward replay")
-                      if scenario.replay.tracking_gain_per_s > 0 else by_pose[pose]
-                      for pose in START_POSES}
+        if replays_too:
+            replays[strategy] = by_pose = {pose: _replay_sweep(scenario, at, pose, progress)
+                                           for pose in START_POSES}
+            ff_by_pose = {pose: _replay_sweep(feedforward_only(scenario), at, pose, progress,
+                                              "feed-forward replay")
+                          if scenario.replay.tracking_gain_per_s > 0 else by_pose[pose]
+                          for pose in START_POSES}
+        else:
+            replays[strategy] = by_pose = ff_by_pose = {}
 
         def fastest(sweeps, thesis_limits=False):
             return {pose: fastest_acceptable_speed(results, thesis_limits)
@@ -547,6 +772,9 @@ def pose_map_study(scenario: Scenario, truth: dict,
             sequence_mm=[1e3 * x for x in run.sequence_m],
             sigma_bar_rad=run.sigma_bar_rad,
             measurements_to_epsilon=run.measurements_to_epsilon,
+            measurements_to_epsilon_one_location=stopping_measurements(
+                run.sigma_bar_rad, c.epsilon_rad, 1, len(truth["locations"])),
+            prior_only_max_error_rad=prior_only[c.prior_mean],
             true_max_error_rad=run.true_max_error_rad,
             true_rms_error_rad=run.true_rms_error_rad,
             sigma_bar_evaluation_rad=run.sigma_bar_evaluation_rad,
@@ -558,10 +786,11 @@ def pose_map_study(scenario: Scenario, truth: dict,
             coverage_2sigma_predictive=run.coverage_2sigma_predictive,
             stopping_std=run.stopping_std,
             noise_std_rad=run.noise_std_rad,
+            trial_offset_std_rad=run.trial_offset_std_rad,
             replay_map_measurements=J,
             replay_location_measured=any(abs(x - c.replay_location_m) < 1e-9
                                          for x in run.sequence_m[:J]),
-            start_pose=scenario.replay.start_pose,
+            start_pose=scenario.replay.start_pose if replays_too else "",
             replays_by_start_pose=with_std(by_pose),
             fastest_acceptable_speed_by_start_pose=fastest(by_pose),
             # The replays judged alike: the tracked sweep under the thesis's chapter-3
@@ -582,6 +811,8 @@ def pose_map_study(scenario: Scenario, truth: dict,
             kernels=gp.kernels())
     active = strategies["active"].measurements_to_epsilon
     linear = strategies["linear"].measurements_to_epsilon
+    active1 = strategies["active"].measurements_to_epsilon_one_location
+    linear1 = strategies["linear"].measurements_to_epsilon_one_location
     summary = PoseMapSummary(
         strategies=strategies, replay_location_m=c.replay_location_m,
         replay_start_pose=scenario.replay.start_pose,
@@ -589,10 +820,26 @@ def pose_map_study(scenario: Scenario, truth: dict,
         ground_truth_all_succeeded=all(truth["succeeded"]) and all(truth["evaluation_succeeded"]),
         truth=truth.get("truth", TRUTH), stopping_std=c.stopping_std, prior_mean=c.prior_mean,
         min_location_length_scale_m=options["min_location_length_scale_m"],
-        measurement_saving_percent=(100.0 * (linear - active) / linear
-                                    if active and linear else None),
+        measurement_saving_percent=saving_percent(active, linear),
+        measurement_saving_percent_one_location=saving_percent(active1, linear1),
+        min_measurements_to_stop=c.min_measurements_to_stop,
+        prior_only_max_error_by_prior_rad=prior_only,
+        per_trial_offset=c.per_trial_offset, amplitude_bounds=c.amplitude_bounds,
+        residual_amplitude_bounds_rad=_listed(options.get("residual_amplitude_bounds_rad")),
+        trial_offset_bounds_rad=_listed(options.get("trial_offset_bounds_rad")),
+        true_max_error_by_prior_rad=by_prior,
         world=world_summary(scenario.station))
     return PoseMapStudy(summary, runs, maps, replays)
+
+
+def saving_percent(active: int | None, linear: int | None) -> float | None:
+    """Active learning's measurement saving against linear positioning (%), None where
+    either never reached epsilon."""
+    return 100.0 * (linear - active) / linear if active and linear else None
+
+
+def _listed(bounds):
+    return None if bounds is None else [[float(lo), float(hi)] for lo, hi in bounds]
 
 
 def _replay_sweep(scenario: Scenario, at: PoseMapAtLocation, start_pose: str,
@@ -607,3 +854,223 @@ def _replay_sweep(scenario: Scenario, at: PoseMapAtLocation, start_pose: str,
                  limits=(c.shear_limit_N, c.torque_limit_Nm),
                  make_source=GpPoseMapTrajectorySource,
                  target_N=scenario.stiffness.target_normal_force_N)
+
+
+# --- chapter 5 over worlds ---------------------------------------------------------------
+# A drawn world's measurements get a noise and trial-variation seed of their own (the
+# scenario's plus WORLD_NOISE_SEED_STEP times the world seed), so that the worlds also differ
+# in their noise draws; the zero-tolerance world keeps the scenario's, today's figures.
+WORLD_NOISE_SEED_STEP = 100
+
+
+def world_scenarios(scenario: Scenario) -> list[Scenario]:
+    """The campaign's worlds: the zero-tolerance world (``station.world.tolerances: none``)
+    and one drawn world (``published``) per ``pose_map.world_seeds``, each with its own
+    noise seed (``WORLD_NOISE_SEED_STEP``).  Only the physics reads the world; every prior,
+    bound and learner reads the nominal station, the same in all of them."""
+    seed = scenario.station.sensor.seed
+    out = [with_overrides(scenario, {"station.world.tolerances": "none",
+                                     "station.world.seed": 0})]
+    for k in scenario.pose_map.world_seeds:
+        out.append(with_overrides(scenario, {
+            "station.world.tolerances": "published", "station.world.seed": int(k),
+            "station.sensor.seed": seed + WORLD_NOISE_SEED_STEP * int(k)}))
+    return out
+
+
+def _ground_truth_tasks(scenario: Scenario) -> list[tuple]:
+    locations, evaluation = candidates_m(scenario), evaluation_m(scenario)
+    noise_free = truth_scenario(scenario)
+    return [(scenario if k < len(locations) else noise_free, x, scenario.station.sensor.seed + k)
+            for k, x in enumerate(locations + evaluation)]
+
+
+def ground_truths(scenarios: list[Scenario], paths: list[Path], backend: Backend = LOCAL,
+                  progress: Callable[[str], None] = lambda line: None) -> list[dict]:
+    """``cached_ground_truth`` of each scenario (world) into its path, every location of
+    the worlds not cached measured together on ``backend`` (one task a location)."""
+    out: list[dict | None] = [None] * len(scenarios)
+    todo = []
+    for k, (scenario, path) in enumerate(zip(scenarios, paths)):
+        key = ground_truth_key(scenario)
+        if path.is_file():
+            with np.load(path, allow_pickle=False) as data:
+                if str(data["key"]) == key:
+                    progress(f"  ground truth: reusing {path}")
+                    out[k] = _unpack_ground_truth(data)
+                    continue
+        todo.append(k)
+    tasks = [(k, task) for k in todo for task in _ground_truth_tasks(scenarios[k])]
+    if tasks:
+        progress(f"  ground truth: measuring {len(tasks)} locations of {len(todo)} world(s) "
+                 f"on {backend.description} ...")
+    results = run_tasks(measure_location, [task for _, task in tasks], backend,
+                        "ground-truth locations")
+    for k in todo:
+        mine = [r for (j, _), r in zip(tasks, results) if j == k]
+        _write_ground_truth(scenarios[k], paths[k], _assemble_ground_truth(scenarios[k], mine))
+        with np.load(paths[k], allow_pickle=False) as data:
+            out[k] = _unpack_ground_truth(data)
+    return out
+
+
+def _world_study(scenario: Scenario, truth: dict, study: dict | None, replays_too: bool,
+                 every_prior: bool) -> PoseMapStudy:
+    """One world's ``pose_map_study`` (a campaign's task), its replays' traces without
+    their Diagram, context, station and handles (which do not pickle; the plots read the
+    logged signals alone)."""
+    result = pose_map_study(scenario, truth, study=study, replays_too=replays_too,
+                            every_prior=every_prior)
+    for by_pose in result.replays.values():
+        for pose, replays in by_pose.items():
+            by_pose[pose] = [dataclasses.replace(r, trace=dataclasses.replace(
+                r.trace, station=None, context=None, diagram=None, handles=None))
+                for r in replays]
+    return result
+
+
+def _mean(rows) -> list[float]:
+    """The mean per J of lists of per-J figures (None kept out; J up to the shortest)."""
+    n = min(len(r) for r in rows)
+    return [float(np.mean([r[j] for r in rows])) for j in range(n)]
+
+
+def _spread(rows) -> list[list[float]]:
+    n = min(len(r) for r in rows)
+    return [[float(min(r[j] for r in rows)), float(max(r[j] for r in rows))] for j in range(n)]
+
+
+@dataclass(frozen=True)
+class CampaignStrategy(Result):
+    """One strategy over the campaign's worlds (the zero-tolerance world first): per J the
+    mean over worlds of the true max error ``true_max_error_rad`` (rad, beside its
+    ``true_max_error_spread_rad`` [min, max] and ``true_max_error_by_world_rad``) and of the
+    2-sigma coverage of the latent (``coverage_2sigma``) and predictive
+    (``coverage_2sigma_predictive``) std, by world too; ``prior_only_max_error_rad`` the
+    J = 0 row per world (rad); ``measurements_to_epsilon_by_world`` and
+    ``sequence_mm_by_world``; ``stopping_std``."""
+
+    true_max_error_rad: list[float]
+    true_max_error_spread_rad: list[list[float]]
+    true_max_error_by_world_rad: list[list[float]]
+    prior_only_max_error_rad: list[float]
+    coverage_2sigma: list[float]
+    coverage_2sigma_predictive: list[float]
+    coverage_2sigma_by_world: list[list[float]]
+    coverage_2sigma_predictive_by_world: list[list[float]]
+    measurements_to_epsilon_by_world: list[int | None]
+    sequence_mm_by_world: list[list[float]]
+    stopping_std: str
+
+
+@dataclass(frozen=True)
+class PoseMapCampaign(Result):
+    """Chapter 5 over worlds (``pose_map_summary.json`` of ``drake-clamp pose-map``):
+    ``worlds`` (``world_summary`` each, the zero-tolerance world first), ``by_world`` each
+    world's ``PoseMapSummary``, ``strategies`` (``CampaignStrategy``), the saving of active
+    learning against linear positioning per world ``saving_by_world`` (%, None where one
+    never reached epsilon) under the rule that the ``min_measurements_to_stop``-th
+    measurement is the first that may stop, its ``saving_mean`` (over the worlds where it
+    is defined) and ``saving_spread`` [min, max], the same if the first measurement may
+    stop (``saving_one_location_*``); ``prior_only_max_error_by_prior_rad`` the J = 0 row of
+    every prior per world; ``true_max_error_by_prior_rad`` per prior and strategy the true
+    max error per J averaged over worlds; ``tolerance_study`` (``chapter5.tolerance_study``)
+    and the bounds it gave; ``commands.pose_map`` adds ``wall_time_s`` (s) and ``backend``."""
+
+    worlds: list[dict]
+    world_seeds: list[int]
+    strategies: dict[str, CampaignStrategy]
+    saving_by_world: list[float | None]
+    saving_mean: float | None
+    saving_spread: list[float] | None
+    saving_one_location_by_world: list[float | None]
+    saving_one_location_mean: float | None
+    min_measurements_to_stop: int
+    prior_only_max_error_by_prior_rad: dict[str, list[float]]
+    true_max_error_by_prior_rad: dict[str, dict[str, list[float]]]
+    tolerance_study: dict | None
+    replay_location_m: float
+    by_world: list[PoseMapSummary]
+    wall_time_s: float | None = None
+    backend: str | None = None
+
+    @property
+    def zero_world(self) -> PoseMapSummary:
+        return self.by_world[0]
+
+    def as_dict(self) -> dict:
+        out = {f.name: getattr(self, f.name) for f in fields(self)}
+        out["strategies"] = {name: s.as_dict() for name, s in self.strategies.items()}
+        out["by_world"] = [w.as_dict() for w in self.by_world]
+        for name in ("wall_time_s", "backend"):
+            if out[name] is None:
+                del out[name]
+        return out
+
+
+def _defined_mean(values) -> tuple[float | None, list[float] | None]:
+    defined = [v for v in values if v is not None]
+    if not defined:
+        return None, None
+    return float(np.mean(defined)), [float(min(defined)), float(max(defined))]
+
+
+def pose_map_campaign(scenario: Scenario, truths: list[dict], backend: Backend = LOCAL,
+                      progress: Callable[[str], None] = lambda line: None
+                      ) -> tuple[PoseMapCampaign, list[PoseMapStudy]]:
+    """Chapter 5 in every world of ``world_scenarios`` on its ground truth of ``truths``
+    (``ground_truths``), one world a task on ``backend``: both strategies, the J = 0 row,
+    every prior's learning, and the replays (in every world, or in the zero-tolerance one
+    alone: ``pose_map.replay_worlds``).  Returns the campaign and each world's study."""
+    scenarios = world_scenarios(scenario)
+    study = tolerance_study(scenario) if scenario.pose_map.amplitude_bounds != "none" else None
+    if study:
+        progress(f"  tolerance study ({len(study['worlds'])} reserved worlds): prior error up to "
+                 f"{[round(e, 4) for e in study['prior_error_rad']]} rad, per-trial offset up to "
+                 f"{[round(e, 4) for e in study['trial_offset_rad']]} rad")
+    all_replays = scenario.pose_map.replay_worlds == "all"
+    compare = scenario.pose_map.compare_priors
+    studies = run_tasks(_world_study, [(s, t, study, all_replays or k == 0, compare)
+                                       for k, (s, t) in enumerate(zip(scenarios, truths))],
+                        backend, "chapter-5 worlds")
+    summaries = [st.summary for st in studies]
+    for summary in summaries:
+        w = summary.world
+        progress(f"  world {w['tolerances']} seed {w['seed']}: J = 0 (prior alone) "
+                 f"{summary.strategies['active'].prior_only_max_error_rad:.4f} rad; to epsilon "
+                 f"active {summary.strategies['active'].measurements_to_epsilon}, linear "
+                 f"{summary.strategies['linear'].measurements_to_epsilon}; saving "
+                 f"{summary.measurement_saving_percent}")
+    strategies = {}
+    for name in ("active", "linear"):
+        runs = [s.strategies[name] for s in summaries]
+        strategies[name] = CampaignStrategy(
+            true_max_error_rad=_mean([r.true_max_error_rad for r in runs]),
+            true_max_error_spread_rad=_spread([r.true_max_error_rad for r in runs]),
+            true_max_error_by_world_rad=[r.true_max_error_rad for r in runs],
+            prior_only_max_error_rad=[r.prior_only_max_error_rad for r in runs],
+            coverage_2sigma=_mean([r.coverage_2sigma for r in runs]),
+            coverage_2sigma_predictive=_mean([r.coverage_2sigma_predictive for r in runs]),
+            coverage_2sigma_by_world=[r.coverage_2sigma for r in runs],
+            coverage_2sigma_predictive_by_world=[r.coverage_2sigma_predictive for r in runs],
+            measurements_to_epsilon_by_world=[r.measurements_to_epsilon for r in runs],
+            sequence_mm_by_world=[r.sequence_mm for r in runs],
+            stopping_std=runs[0].stopping_std)
+    saving = [s.measurement_saving_percent for s in summaries]
+    saving1 = [s.measurement_saving_percent_one_location for s in summaries]
+    mean, spread = _defined_mean(saving)
+    by_prior = {}
+    for kind in summaries[0].true_max_error_by_prior_rad:
+        by_prior[kind] = {name: _mean([s.true_max_error_by_prior_rad[kind][name]
+                                       for s in summaries]) for name in ("active", "linear")}
+    campaign = PoseMapCampaign(
+        worlds=[s.world for s in summaries], world_seeds=list(scenario.pose_map.world_seeds),
+        strategies=strategies, saving_by_world=saving, saving_mean=mean, saving_spread=spread,
+        saving_one_location_by_world=saving1, saving_one_location_mean=_defined_mean(saving1)[0],
+        min_measurements_to_stop=scenario.pose_map.min_measurements_to_stop,
+        prior_only_max_error_by_prior_rad={
+            kind: [s.prior_only_max_error_by_prior_rad[kind] for s in summaries]
+            for kind in PRIOR_ONLY_KINDS},
+        true_max_error_by_prior_rad=by_prior, tolerance_study=study,
+        replay_location_m=scenario.pose_map.replay_location_m, by_world=summaries)
+    return campaign, studies

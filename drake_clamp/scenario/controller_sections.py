@@ -18,6 +18,7 @@ STIFFNESS_STARTS = ("probes", "model")
 START_POSES = ("kinematic", "map")
 PRIOR_MEANS = ("zero", "kinematic", "loaded")  # pose_map.prior_mean
 STOPPING_STDS = ("latent", "predictive")  # pose_map.stopping_std
+AMPLITUDE_BOUNDS = ("tolerance_study", "none")  # pose_map.amplitude_bounds
 SPATIAL_REGRESSORS = ("command", "measured")  # spatial_clamp.regressor
 SPATIAL_CHANNELS = 6  # the spatial wrench's channels: F_x, F_y, F_z, T_x, T_y, T_z
 
@@ -322,8 +323,12 @@ class PoseMapConfig:
     Candidate set S: ``first_location_m`` to ``last_location_m`` every ``location_step_m``
     (315-415 mm, 11 locations); each measured by the stiffness-based interaction in
     ``normal_force_increment_N`` steps (0.5 N) to the stiffness target; ``epsilon_rad``
-    (0.01 rad) and ``max_measurements`` (M = 11) stop Algorithm 4.  Replays at the unmeasured
-    ``replay_location_m`` (355 mm) use the map of ``replay_measurements`` (J = 4) locations;
+    (0.01 rad) and ``max_measurements`` (M = 11) stop Algorithm 4, from the
+    ``min_measurements_to_stop``-th measurement on (2, Algorithm 4's own loop: see
+    ``chapter5``).  Replays at the unmeasured ``replay_location_m`` (360 mm, an evaluation
+    location: never a candidate, so no map of either strategy has measured it; it was 355 mm,
+    a candidate, and active learning's fourth location) use the map of
+    ``replay_measurements`` (J = 4) locations;
     1x is a sigmoid of ``measurement_duration_s`` (93 s, section 5.2.2), acceptable while
     |F_x| < ``shear_limit_N`` (15 N) and |T_y| < ``torque_limit_Nm`` (0.3 N m) and F_z ends
     within ``replay.final_force_tolerance`` of the target.
@@ -355,13 +360,32 @@ class PoseMapConfig:
 
     ``stopping_std``: the std of Algorithm 4's sigma_bar (Eq. 5.11) and so of its stopping
     rule sigma_bar <= epsilon: ``latent`` (Eq. 5.7, the thesis's: the std of the map's mean)
-    or ``predictive`` (of a new measurement: the latent variance plus the fitted white
-    noise, Eq. 5.4's sigma^2).  ``predictive`` by default: on this station a trial's
-    variation (the re-clamped guide, the deadband draws, the F/T drift) moves all of its
-    poses together, which the GP's independent white noise averages away, so the latent std
-    claims 1-2 mrad where the map is 8-10 mrad off a noise-free truth (2-sigma coverage
-    0.3-0.65); the predictive std covers 0.96-1.0 (``drake_clamp.learning.active``).
-    ``drake-clamp next-location`` uses it too.
+    or ``predictive`` (of a new measurement in a new trial: the latent variance plus the
+    fitted white noise, Eq. 5.4's sigma^2, and, with ``per_trial_offset``, a new trial's
+    offset).  ``predictive`` by default, chosen by measured coverage: over the zero world and
+    three drawn worlds (docs/chapter5.md) the latent std, even with the per-trial term,
+    covered the noise-free truth at 2 sigma in only 37-72% of the evaluation points for
+    J = 2..7 (with one trial a location, the trial offsets absorb each location's residual
+    and the map claims 0.1-2 mrad where it is 4-9 mrad off), the predictive std in 88-100%
+    (``drake_clamp.learning.active``).  ``drake-clamp next-location`` uses the field too.
+
+    The honest map (issue 29; ``drake_clamp.learning.active``): ``per_trial_offset`` (true)
+    gives every measurement a per-trial offset term, so that a trial's correlated variation
+    is not averaged away as white noise; ``amplitude_bounds``: ``tolerance_study`` (the
+    default) bounds each joint's residual amplitude by the prior mean's largest error over
+    the worlds ``tolerance_study_seeds`` draws (reserved: never evaluated) and the
+    per-trial offset's amplitude by the trial variation's sizes (``chapter5.gp_bounds``),
+    ``none`` leaves both to maximum likelihood.  Today's map before issue 29:
+    ``per_trial_offset: false``, ``amplitude_bounds: none``, ``stopping_std: predictive``.
+
+    ``world_seeds``: the drawn worlds (``station.world.tolerances: published``, one per seed)
+    that ``drake-clamp pose-map`` runs beside the zero-tolerance world (``[]``: that world
+    alone); they must be disjoint from ``tolerance_study_seeds``.  ``replay_worlds``: the
+    replays in the zero-tolerance world alone (``zero``, the default: the replays take most
+    of a world's time, and the campaign must fit the demo's 15 minutes) or in every world
+    (``all``).  ``compare_priors``: also learn about every ``prior_mean`` in every world
+    (learning only, for the true error against J of every prior; about half a world's
+    learning time).
     """
 
     first_location_m: float = positive(0.315)
@@ -370,7 +394,7 @@ class PoseMapConfig:
     normal_force_increment_N: float = positive(0.5)
     epsilon_rad: float = positive(0.01)
     max_measurements: int = integer(11, minimum=1)
-    replay_location_m: float = positive(0.355)
+    replay_location_m: float = positive(0.360)
     replay_measurements: int = integer(4, minimum=1)
     measurement_duration_s: float = positive(93.0)
     replay_speeds: list[float] = positive(factory=lambda: [1, 2, 4, 8, 16, 32, 64, 128, 256, 512],
@@ -382,6 +406,14 @@ class PoseMapConfig:
         at_least_one="location (the true error is scored there)")
     prior_mean: str = choice(PRIOR_MEANS, "loaded")
     stopping_std: str = choice(STOPPING_STDS, "predictive")
+    per_trial_offset: bool = flag(True)
+    amplitude_bounds: str = choice(AMPLITUDE_BOUNDS, "tolerance_study")
+    tolerance_study_seeds: list[int] = integer(
+        minimum=0, factory=lambda: list(range(1000, 1016)))
+    world_seeds: list[int] = integer(minimum=1, factory=lambda: [1, 2, 3])
+    min_measurements_to_stop: int = integer(2, minimum=1)
+    replay_worlds: str = choice(("all", "zero"), "zero")
+    compare_priors: bool = flag(True)
 
     def candidate_locations_m(self) -> list[float]:
         """The candidate set S: first to last location every step (m, rounded to 1 um)."""
@@ -399,6 +431,16 @@ class PoseMapConfig:
                                 "the evaluation set must be disjoint from the candidates "
                                 f"({self.first_location_m:g}-{self.last_location_m:g} m "
                                 f"every {self.location_step_m:g} m)")
+        if any(abs(self.replay_location_m - c) < 1e-6 for c in candidates):
+            raise ScenarioError(f"{prefix}replay_location_m",
+                                f"{self.replay_location_m:g} m is a candidate, so a map may have "
+                                "measured it; the replays are at a location never measured "
+                                "(take one of evaluation_locations_m)")
+        shared = sorted(set(self.world_seeds) & set(self.tolerance_study_seeds))
+        if shared:
+            raise ScenarioError(f"{prefix}world_seeds",
+                                f"{shared} also in tolerance_study_seeds: the worlds that set "
+                                "the GP's bounds must not be the worlds it is evaluated on")
 
 
 
