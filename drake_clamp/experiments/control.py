@@ -63,6 +63,7 @@ from typing import Callable
 
 import numpy as np
 
+from drake_clamp.errors import UserError
 from drake_clamp.experiments.campaign import LOCAL, Backend, run_tasks
 from drake_clamp.experiments.chapter5 import candidates_m, gp_fit_options, measure_location
 from drake_clamp.experiments.contact_stiffness import tool_contact_stiffness
@@ -73,6 +74,7 @@ from drake_clamp.experiments.runner import run_station
 from drake_clamp.station.station import initial_joint_angles
 from drake_clamp.station.variation import draw_trial
 from drake_clamp.experiments.time_optimal import time_optimal_traversal
+from drake_clamp.experiments.unmeasured import require_unmeasured
 from drake_clamp.learning.gp_pose_map import GpPoseMap, PoseMapAtLocation
 from drake_clamp.learning.loess import LoessPoseMap
 from drake_clamp.learning.profile import SigmoidForceProfile
@@ -144,7 +146,15 @@ class ControlRow(Result):
     ``speed`` factor (None for an interaction, run once), ``time_to_target_s`` (s from the
     end of the connection; None: never settled), whether it ``stopped_on_safety``, the peaks
     ``max_abs_shear_N`` (N) and ``max_abs_torque_Nm`` (N m, tool frame, from the start), the
-    ``final_normal_force_fraction`` of the target, ``acceptable`` and what it ``failed_on``."""
+    ``final_normal_force_fraction`` of the target, ``acceptable`` and what it ``failed_on``
+    under the one judging rule (``judge_hold``: in the band and within the limits over the
+    hold after the method reports completion); ``completed_s`` (s, from the end of the
+    connection) when it reported completion (None: never), the hold's peaks
+    ``hold_max_abs_shear_N``, ``hold_max_abs_torque_Nm`` and its F_z range
+    ``hold_normal_force_fraction`` [min, max] of the target; ``acceptable_thesis_judging``
+    and ``failed_on_thesis_judging`` under the thesis's own judging (an interaction's limits
+    at its settled points, a replay's over the run); ``world_seed`` the world's seed (None:
+    the scenario's own world, the maps' training world)."""
 
     method: str
     case: str
@@ -158,6 +168,80 @@ class ControlRow(Result):
     final_normal_force_fraction: float
     acceptable: bool
     failed_on: list[str]
+    completed_s: float | None = None
+    hold_max_abs_shear_N: float | None = None
+    hold_max_abs_torque_Nm: float | None = None
+    hold_normal_force_fraction: list[float] | None = None
+    acceptable_thesis_judging: bool | None = None
+    failed_on_thesis_judging: list[str] | None = None
+    world_seed: int | None = None
+
+    def accepted(self, judging: str = "hold") -> bool:
+        """Acceptable under ``judging``: ``hold`` (the one rule) or ``thesis``."""
+        return bool(self.acceptable if judging == "hold" else self.acceptable_thesis_judging)
+
+
+JUDGINGS = ("hold", "thesis")
+
+
+@dataclass(frozen=True)
+class HoldVerdict(Result):
+    """The one judging rule on one run (``judge_hold``): ``acceptable``, what it
+    ``failed_on``; over the hold its peaks |F_x| (N) and |T_y| (N m) and F_z's [min, max]
+    as fractions of the target (None: no sample in the hold)."""
+
+    acceptable: bool
+    failed_on: list[str]
+    max_abs_shear_N: float | None
+    max_abs_torque_Nm: float | None
+    normal_force_fraction: list[float] | None
+
+
+def judge_hold(time_s, wrench, completed_s: float | None, hold_s: float, target_N: float,
+               tolerance: float, shear_limit_N: float, torque_limit_Nm: float,
+               stopped_on_safety: bool = False, sample_s: float = 0.011) -> HoldVerdict:
+    """The one judging rule, the same for every method: from ``completed_s`` (s, the trace's
+    time at which the method reported completion: an interaction's last record, a replay's
+    end of profile; None: it never did) over ``hold_s`` (s), every sample of the measured
+    wrench [F_z, F_x, T_y] has F_z within ``tolerance`` (a fraction) of ``target_N`` and
+    |F_x|, |T_y| within the limits; a run the shared safety stop ended, or whose trace ends
+    more than ``sample_s`` before the hold does, fails.  Transients before completion are
+    not judged here (the rows report the whole-run peaks beside it)."""
+    time_s, wrench = np.asarray(time_s, dtype=float), np.asarray(wrench, dtype=float)
+    failed = ["safety stop"] if stopped_on_safety else []
+    if completed_s is None:
+        return HoldVerdict(False, failed + ["never reported completion"], None, None, None)
+    inside = (time_s >= completed_s) & (time_s <= completed_s + hold_s)
+    if not np.any(inside):
+        return HoldVerdict(False, failed + ["no hold recorded"], None, None, None)
+    held = wrench[inside]
+    shear, torque = float(np.max(np.abs(held[:, 1]))), float(np.max(np.abs(held[:, 2])))
+    fraction = held[:, 0] / target_N
+    band = [float(np.min(fraction)), float(np.max(fraction))]
+    if time_s[-1] < completed_s + hold_s - sample_s:
+        failed.append("hold cut short")
+    failed += [name for name, ok in (
+        ("shear over the hold", shear <= shear_limit_N),
+        ("torque over the hold", torque <= torque_limit_Nm),
+        ("normal force out of the band over the hold",
+         band[0] >= 1 - tolerance and band[1] <= 1 + tolerance)) if not ok]
+    return HoldVerdict(not failed, failed, shear, torque, band)
+
+
+def judge_settled_points(records_wrench, succeeded: bool, failure_reason: str | None,
+                         target_N: float, tolerance: float, shear_limit_N: float,
+                         torque_limit_Nm: float) -> tuple[bool, list[str]]:
+    """The thesis's judging of an interaction: the limits at its settled points (every
+    record, each read ``settle_s`` after a move; ``records_wrench`` (n, 3) [F_z, F_x, T_y])
+    and the last record's F_z within ``tolerance`` of ``target_N``, the controller having
+    succeeded.  Returns (acceptable, failed_on)."""
+    w = np.asarray(records_wrench, dtype=float).reshape(-1, 3)
+    failed = [] if succeeded else [failure_reason or "did not succeed"]
+    failed += [name for name, ok in (
+        ("shear at a settled point", np.max(np.abs(w[:, 1])) <= shear_limit_N),
+        ("torque at a settled point", np.max(np.abs(w[:, 2])) <= torque_limit_Nm),
+        ("final normal force", abs(w[-1, 0] / target_N - 1) <= tolerance)) if not ok]
+    return not failed, failed
 
 
 @dataclass
@@ -197,6 +281,7 @@ def build_cases(scenario: Scenario, backend: Backend = LOCAL,
         raise RuntimeError(f"the learning run at X_w failed: {learned.summary.failure_reason}")
     loess = LoessPoseMap.from_log(learned.log, r.loess_frac)
     locations = candidates_m(scenario)[:c.replay_measurements]  # linear positioning
+    require_unmeasured(locations, c.replay_location_m, "compare-control's unmeasured case")
     progress(f"  measuring {', '.join(f'{1e3 * x:.0f}' for x in locations)} mm for the "
              f"linear-positioning GP map ({backend.description}) ...")
     measured = run_tasks(measure_location, [(scenario, x, scenario.station.sensor.seed + k)
@@ -206,6 +291,8 @@ def build_cases(scenario: Scenario, backend: Backend = LOCAL,
                        np.concatenate([np.full(len(m["force_N"]), m["location_m"]) for m in measured]),
                        np.concatenate([m["theta_rad"] for m in measured]),
                        **gp_fit_options(scenario, locations, [c.replay_location_m]))
+    require_unmeasured([m["location_m"] for m in measured if len(m["force_N"])],
+                       c.replay_location_m, "compare-control's unmeasured case")
     at = PoseMapAtLocation(gp, c.replay_location_m, scenario.stiffness.target_normal_force_N)
     cases = [ControlCase(LEARNED.name, x_w, loess, learned.log.duration_s, "map", False),
              ControlCase(UNMEASURED.name, c.replay_location_m, at, c.measurement_duration_s, "map",
@@ -231,22 +318,42 @@ def _seed(scenario: Scenario, seed: int | None) -> int:
     return scenario.station.sensor.seed if seed is None else int(seed)
 
 
+def _world_seed(scenario: Scenario) -> int | None:
+    w = scenario.station.world
+    return int(w.seed) if w.tolerances != "none" else None
+
+
 def _row(scenario, case, method, speed, trace, start_s, seed, *, max_abs_shear_N,
-         max_abs_torque_Nm, final_normal_force_fraction, acceptable, failed_on) -> ControlRun:
-    """One run's row: the judged figures (as ``ReplaySummary`` names them) and when F_z
-    reached the target."""
+         max_abs_torque_Nm, final_normal_force_fraction, completed_s, acceptable_thesis,
+         failed_on_thesis) -> ControlRun:
+    """One run's row: the whole-run figures (as ``ReplaySummary`` names them), the one
+    judging rule over the hold after ``completed_s`` (s of the trace's time; None: never
+    completed), the thesis's verdict, and when F_z reached the target."""
     target = case_target(scenario, case)
-    reached = time_to_target(trace.time_s, trace["wrench_measured"][:, 0], start_s, target,
-                             scenario.replay.final_force_tolerance)
-    draw = draw_trial(scenario.variation, scenario.station, seed)
+    r = scenario.replay
+    wrench = trace["wrench_measured"]
+    reached = time_to_target(trace.time_s, wrench[:, 0], start_s, target, r.final_force_tolerance)
+    shear_limit, torque_limit = replay_limits(scenario)
+    held = judge_hold(trace.time_s, wrench, completed_s, r.hold_s, target,
+                      r.final_force_tolerance, shear_limit, torque_limit,
+                      trace.stopped_on_safety)
+    acceptable, failed_on = held.acceptable, list(held.failed_on)
     if reached is None and acceptable:
         acceptable, failed_on = False, failed_on + ["never settled"]
+    draw = draw_trial(scenario.variation, scenario.station, seed)
     row = ControlRow(method=method, case=case.name, seed=seed,
                      contact_offset_m=draw.contact_offset_m, speed=speed,
                      time_to_target_s=reached, stopped_on_safety=trace.stopped_on_safety,
                      max_abs_shear_N=max_abs_shear_N, max_abs_torque_Nm=max_abs_torque_Nm,
                      final_normal_force_fraction=final_normal_force_fraction,
-                     acceptable=acceptable, failed_on=failed_on)
+                     acceptable=acceptable, failed_on=failed_on,
+                     completed_s=None if completed_s is None else float(completed_s - start_s),
+                     hold_max_abs_shear_N=held.max_abs_shear_N,
+                     hold_max_abs_torque_Nm=held.max_abs_torque_Nm,
+                     hold_normal_force_fraction=held.normal_force_fraction,
+                     acceptable_thesis_judging=bool(acceptable_thesis),
+                     failed_on_thesis_judging=list(failed_on_thesis),
+                     world_seed=_world_seed(scenario))
     keep = trace.time_s >= start_s - 1.0
     return ControlRun(row, trace.time_s[keep] - start_s, trace["wrench_measured"][keep])
 
@@ -260,30 +367,37 @@ def interaction_run(scenario: Scenario, case: ControlCase, algorithm: str,
     moved = _at(scenario, case)
     seed = _seed(scenario, seed)
     result = run_interaction(moved, algorithm, seed=seed,
-                             believed_location_m=case.nominal_location_m)
+                             believed_location_m=case.nominal_location_m,
+                             hold_after_s=scenario.replay.hold_s)
     config = interaction(algorithm).config(moved)
     s = result.summary
     target = case_target(scenario, case)
     shear_limit, torque_limit = replay_limits(scenario)
     fraction = s.final_normal_force_N / target
-    force_ok = abs(fraction - 1) <= scenario.replay.final_force_tolerance
-    failed = [name for name, ok in (("shear", s.max_abs_shear_N <= shear_limit),
-                                    ("torque", s.max_abs_torque_Nm <= torque_limit),
-                                    ("final normal force", force_ok),
-                                    (s.failure_reason, s.succeeded)) if not ok]
+    thesis_ok, thesis_failed = judge_settled_points(
+        result.log.wrench, s.succeeded, s.failure_reason, target,
+        scenario.replay.final_force_tolerance, shear_limit, torque_limit)
+    # Completion: the last record of a controller that succeeded (it holds its command
+    # from there); a failed or unfinished one never completed.
+    completed = float(result.log.time_s[-1]) if s.succeeded else None
     # The steps start after the connection, as a replay's profile does.
     return _row(scenario, case, algorithm, None, result.trace,
                 config.start_s + moved.replay.connection_s, seed,
                 max_abs_shear_N=s.max_abs_shear_N, max_abs_torque_Nm=s.max_abs_torque_Nm,
-                final_normal_force_fraction=fraction, acceptable=not failed, failed_on=failed)
+                final_normal_force_fraction=fraction, completed_s=completed,
+                acceptable_thesis=thesis_ok, failed_on_thesis=thesis_failed)
 
 
 def _replay_row(scenario, case, method, speed, judged: ReplaySummary, trace, start_s,
                 seed) -> ControlRun:
+    """A replay's row: completion at the end of its profile (``start_s`` + its duration);
+    the thesis's judging is ``replay.judge``'s (the limits over the run from the start, the
+    last second's mean F_z), under the comparison's limits."""
     return _row(scenario, case, method, speed, trace, start_s, seed,
                 max_abs_shear_N=judged.max_abs_shear_N, max_abs_torque_Nm=judged.max_abs_torque_Nm,
                 final_normal_force_fraction=judged.final_normal_force_fraction,
-                acceptable=judged.acceptable, failed_on=judged.failed_on)
+                completed_s=start_s + judged.duration_s,
+                acceptable_thesis=judged.acceptable, failed_on_thesis=judged.failed_on)
 
 
 def replay_run(scenario: Scenario, case: ControlCase, method: str, speed: float,
@@ -343,13 +457,16 @@ def replay_run(scenario: Scenario, case: ControlCase, method: str, speed: float,
 def method_runs(scenario: Scenario, case: ControlCase, method: str, gains: AdmittanceGains,
                 speeds, seed: int | None = None) -> list[ControlRun]:
     """One method on one case and seed: a replay method's sweep over ``speeds`` until a run
-    is unacceptable, or one interaction run (a campaign task)."""
+    has been unacceptable under both judgings (``JUDGINGS``; a run at one speed that fails
+    one of them counts as failing it at every faster speed, ``success_rates``), or one
+    interaction run (a campaign task)."""
     if method in INTERACTIONS:
         return [interaction_run(scenario, case, method, seed)]
-    runs = []
+    runs, failed = [], set()
     for speed in speeds:
         runs.append(replay_run(scenario, case, method, speed, gains, seed=seed))
-        if not runs[-1].row.acceptable:
+        failed |= {j for j in JUDGINGS if not runs[-1].row.accepted(j)}
+        if len(failed) == len(JUDGINGS):
             break
     return runs
 
@@ -429,7 +546,13 @@ class ControlSummary(Result):
     learning_duration_s: float
     wall_time_s: float | None = None
     backend: str | None = None
-    world: dict | None = None  # the world the comparison ran on (``world_summary``)
+    world: dict | None = None  # the maps' training world (``world_summary``)
+    training_seeds: list[int] | None = None
+    success_thesis_judging: dict | None = None  # as ``success``, the thesis's judging
+    worlds: list[dict] | None = None  # the drawn evaluation worlds (``world_summary``)
+    world_rows: list[ControlRow] | None = None  # their runs (``ControlRow.world_seed``)
+    success_by_world: dict | None = None  # judging -> [method -> case -> rate] per world
+    success_rate_over_worlds: dict | None = None  # judging -> method -> case -> ``spread``
 
     def as_dict(self) -> dict:
         def by(name):
@@ -462,6 +585,26 @@ class ControlSummary(Result):
             out["backend"] = self.backend
         if self.world is not None:
             out["world"] = self.world
+            out["training_world"] = self.world
+        if self.training_seeds is not None:
+            out["training_seeds"] = self.training_seeds
+            out["evaluation_seeds"] = self.seeds
+        if self.success_thesis_judging is not None:
+            out["judging"] = JUDGING_DEFINITION
+            out["success_rate_thesis_judging"] = {
+                method: {case: rates.success_rate for case, rates in by_case.items()}
+                for method, by_case in self.success_thesis_judging.items()}
+            out["success_thesis_judging"] = {
+                method: {case: rates.as_dict() for case, rates in by_case.items()}
+                for method, by_case in self.success_thesis_judging.items()}
+        if self.worlds is not None:
+            out["worlds"] = self.worlds
+            out["maps_learned_on"] = ("the training world (training_world) and the training "
+                                      "seeds; evaluated on evaluation_seeds of the training "
+                                      "world and of every drawn world (worlds)")
+            out["world_rows"] = [row.as_dict() for row in self.world_rows or []]
+            out["success_rate_by_world"] = self.success_by_world
+            out["success_rate_over_worlds"] = self.success_rate_over_worlds
         return out
 
 
@@ -474,6 +617,7 @@ class ControlComparison:
     runs: dict[tuple[str, str], list[ControlRun]]
     cases: list[ControlCase]
     gains: AdmittanceGains
+    runs_by_world: list | None = None  # the training world's ``runs``, then each drawn world's
 
 
 def time_optimal_bound(scenario: Scenario, case: ControlCase) -> float:
@@ -485,12 +629,15 @@ def time_optimal_bound(scenario: Scenario, case: ControlCase) -> float:
     return time_optimal_traversal(case.pose_map, (0.0, end), scenario=scenario).duration_s
 
 
-def success_rates(runs: list[ControlRun], seeds: list[int], speeds) -> SuccessRates:
-    """How one method fared on one case over ``seeds``, from its runs (every seed's).
+def success_rates(runs: list[ControlRun], seeds: list[int], speeds,
+                  judging: str = "hold") -> SuccessRates:
+    """How one method fared on one case over ``seeds``, from its runs (every seed's), under
+    ``judging`` (``hold``, the one rule, or ``thesis``).
 
     ``rate_by_speed``: per speed (a sweep's, as text; ``"once"`` for an interaction), the
-    fraction of seeds whose run there was acceptable; a seed whose sweep stopped at a slower
-    unacceptable speed counts as failing at every faster one.  ``speed``: the fastest speed
+    fraction of seeds whose run there and at every slower speed was acceptable: a seed
+    unacceptable at a slower speed counts as failing at every faster one (a sweep stops
+    there), whether or not it ran them.  ``speed``: the fastest speed
     at which every seed was acceptable (None if at none); ``success_rate``: the fraction
     there (1 by construction), or, when no speed had every seed acceptable, the best
     fraction over the speeds, at the fastest speed that has it (``success_rate_speed``).
@@ -499,12 +646,15 @@ def success_rates(runs: list[ControlRun], seeds: list[int], speeds) -> SuccessRa
     swept = any(run.row.speed is not None for run in runs)
     keys = [float(s) for s in speeds] if swept else [None]
     rate, worst = {}, {}
+    alive = set(seeds)  # the seeds acceptable at every speed so far
     for key in keys:
-        at = [run.row for run in runs if run.row.speed == key]
-        good = [row for row in at if row.acceptable]
-        rate[key] = len({row.seed for row in good}) / len(seeds)
+        at = [run.row for run in runs if run.row.speed == key and run.row.seed in alive]
+        good = [row for row in at if row.accepted(judging)]
+        alive = {row.seed for row in good}
+        rate[key] = len(alive) / len(seeds)
         times = [row.time_to_target_s for row in good]
-        worst[key] = max(times) if len(good) == len(seeds) and times else None
+        worst[key] = max(times) if len(good) == len(seeds) and times and None not in times \
+            else None
     every = [key for key in keys if rate[key] == 1.0]
     best = max(rate.values())
     chosen = every[-1] if every else [key for key in keys if rate[key] == best][-1]
@@ -515,18 +665,95 @@ def success_rates(runs: list[ControlRun], seeds: list[int], speeds) -> SuccessRa
                         time_to_target_s=worst[every[-1]] if every else None)
 
 
-def compare_control(scenario: Scenario, backend: Backend = LOCAL, speeds=None,
-                    progress: Callable[[str], None] = lambda line: None) -> ControlComparison:
-    """Every method on every case over ``control.seeds`` seeded trials (module docstring);
-    ``speeds`` default ``control.speeds``; the GP map's measurements and the
-    method x case x seed runs on ``backend``.
+class SeedOverlapError(UserError):
+    """Evaluation trials or worlds that the maps were learned on."""
 
+
+def training_seeds(scenario: Scenario) -> list[int]:
+    """The trial seeds the maps and the admittance tuning are learned on: the learning run
+    at X_w and the contact-stiffness probes (``station.sensor.seed``) and the GP map's
+    measurements (``station.sensor.seed`` + 0 .. ``pose_map.replay_measurements`` - 1)."""
+    first = scenario.station.sensor.seed
+    return [first + k for k in range(max(1, scenario.pose_map.replay_measurements))]
+
+
+def evaluation_seeds(scenario: Scenario) -> list[int]:
+    """The trial seeds every method is evaluated on, ``control.evaluation_first_seed`` + 0,
+    1, ...: disjoint from ``training_seeds``, or ``SeedOverlapError``."""
+    c = scenario.control
+    seeds = [c.evaluation_first_seed + k for k in range(c.seeds)]
+    shared = sorted(set(seeds) & set(training_seeds(scenario)))
+    if shared:
+        raise SeedOverlapError(
+            f"compare-control would evaluate on trial seed(s) {', '.join(map(str, shared))}, "
+            f"which the maps are learned on (training seeds "
+            f"{', '.join(map(str, training_seeds(scenario)))}: station.sensor.seed + 0 .. "
+            f"pose_map.replay_measurements - 1); set control.evaluation_first_seed to at "
+            f"least {max(training_seeds(scenario)) + 1}")
+    return seeds
+
+
+def evaluation_worlds(scenario: Scenario) -> list[Scenario]:
+    """The drawn worlds besides the scenario's own (the maps' training world):
+    ``control.worlds`` of them, published tolerances, world seeds
+    ``control.first_world_seed`` + 0, 1, ...; none is the training world, or
+    ``SeedOverlapError``."""
+    c, own = scenario.control, scenario.station.world
+    seeds = [c.first_world_seed + k for k in range(c.worlds)]
+    if own.tolerances != "none" and own.seed in seeds:
+        raise SeedOverlapError(
+            f"compare-control would evaluate on world seed {own.seed}, the world the maps are "
+            f"learned on (station.world); set control.first_world_seed past it")
+    return [with_overrides(scenario, {"station.world.tolerances": "published",
+                                      "station.world.seed": k}, where=f"world {k}")
+            for k in seeds]
+
+
+def spread(values) -> dict:
+    """``mean``, ``std`` (population), ``min``, ``max`` of ``values`` and ``by_world``."""
+    v = np.asarray(values, dtype=float)
+    return {"mean": float(np.mean(v)), "std": float(np.std(v)), "min": float(np.min(v)),
+            "max": float(np.max(v)), "by_world": [float(x) for x in v]}
+
+
+JUDGING_DEFINITION = {
+    "hold": ("the one rule for every method: over replay.hold_s after the method reports "
+             "completion (an interaction: its last record, having succeeded; a replay: the "
+             "end of its profile), F_z within replay.final_force_tolerance of the target and "
+             "|F_x|, |T_y| within the limits at every sample, no safety stop, and F_z in the "
+             "band for good (time_to_target); transients before completion are reported "
+             "(max_abs_*), not judged"),
+    "thesis": ("the thesis's own: an interaction's limits at its settled points (every "
+               "record) and its last record's F_z in the band, having succeeded; a replay's "
+               "limits over the run from replay.start_s and its last second's mean F_z in "
+               "the band, no safety stop (replay.judge); the comparison's limits")}
+
+
+def compare_control(scenario: Scenario, backend: Backend = LOCAL, speeds=None,
+                    progress: Callable[[str], None] = lambda line: None,
+                    worlds: int | None = None) -> ControlComparison:
+    """Every method on every case over ``control.seeds`` held-out trials (module
+    docstring); ``speeds`` default ``control.speeds``; ``worlds`` default ``control.worlds``
+    drawn worlds besides the scenario's own; the GP map's measurements and the
+    world x method x case x seed runs on ``backend``.
+
+    The maps and the admittance tuning are learned once, on the scenario's own world (the
+    training world) and on the training seeds (``training_seeds``: the learning run and the
+    GP measurements on their own trials, as chapters 3 and 5 learn them), and then used on
+    the evaluation seeds (``evaluation_seeds``, disjoint from them) of the training world
+    and of every drawn world (``evaluation_worlds``, none of them the training world).
     The station's trial variation is the scenario's (``variation.enabled``; on by default):
-    each seed re-clamps the guide, draws the deadbands and the F/T drift, and seeds the sensor
-    noise.  The maps are learned once (the learning run and the GP measurements on their own
-    seeds' trials, as chapters 3 and 5 learn them) and then used on every seed's station."""
+    each seed re-clamps the guide, draws the deadbands and the F/T drift, and seeds the
+    sensor noise."""
     speeds = list(scenario.control.speeds if speeds is None else speeds)
-    seeds = [scenario.station.sensor.seed + k for k in range(scenario.control.seeds)]
+    seeds = evaluation_seeds(scenario)  # refuses an overlap before anything runs
+    trained_on = training_seeds(scenario)
+    if worlds is not None:
+        scenario = with_overrides(scenario, {"control.worlds": int(worlds)},
+                                  where="control.worlds")
+    drawn = evaluation_worlds(scenario)
+    require_unmeasured(candidates_m(scenario)[:scenario.pose_map.replay_measurements],
+                       scenario.pose_map.replay_location_m, "compare-control's unmeasured case")
     progress("identifying the tool-frame contact stiffness at X_w (three probe moves) ...")
     stiffness = tool_contact_stiffness(scenario)
     gains = admittance_gains(scenario.admittance, stiffness)
@@ -534,28 +761,56 @@ def compare_control(scenario: Scenario, backend: Backend = LOCAL, speeds=None,
              f"admittance critically damped at {gains.bandwidth_rad_per_s:g} rad/s")
     cases, learned = build_cases(scenario, backend, progress)
     by_name = {case.name: case for case in cases}
-    tasks = [(method, case.name, seed) for case in cases for method in METHODS for seed in seeds]
-    progress(f"  {len(tasks)} method x case x seed runs and sweeps over seeds "
-             f"{', '.join(map(str, seeds))} (trial variation "
+    on = [scenario, *drawn]  # the training world first
+    tasks = [(w, method, case.name, seed) for w in range(len(on)) for case in cases
+             for method in METHODS for seed in seeds]
+    progress(f"  {len(tasks)} world x method x case x seed runs and sweeps: held-out seeds "
+             f"{', '.join(map(str, seeds))} (the maps learned on "
+             f"{', '.join(map(str, trained_on))}), the training world and "
+             f"{len(drawn)} drawn world(s) (trial variation "
              f"{'on' if scenario.variation.enabled else 'off'}) on {backend.description} ...")
-    results = run_tasks(method_runs, [(scenario, by_name[name], method, gains, speeds, seed)
-                                      for method, name, seed in tasks],
-                        backend, "method x case x seed runs")
-    runs: dict[tuple[str, str], list[ControlRun]] = {}
-    for (method, name, _), result in zip(tasks, results):
-        runs.setdefault((method, name), []).extend(result)
-    rates = {method: {case: success_rates(runs[(method, case)], seeds, speeds) for case in CASES}
-             for method in METHODS}
+    results = run_tasks(method_runs, [(on[w], by_name[name], method, gains, speeds, seed)
+                                      for w, method, name, seed in tasks],
+                        backend, "world x method x case x seed runs")
+    runs_by_world: list[dict[tuple[str, str], list[ControlRun]]] = [{} for _ in on]
+    for (w, method, name, _), result in zip(tasks, results):
+        runs_by_world[w].setdefault((method, name), []).extend(result)
+
+    def rates_of(runs, judging):
+        return {method: {case: success_rates(runs[(method, case)], seeds, speeds, judging)
+                         for case in CASES} for method in METHODS}
+
+    runs = runs_by_world[0]
+    rates = rates_of(runs, "hold")
+    thesis_rates = rates_of(runs, "thesis")
     for method in METHODS:
         for case in CASES:
-            s = rates[method][case]
+            s, t = rates[method][case], thesis_rates[method][case]
             progress(f"  {method} / {case}: success {100 * s.success_rate:.0f}% of "
                      f"{len(seeds)} seeds"
                      + ("" if s.success_rate_speed is None else f" at {s.success_rate_speed:g}x")
                      + ("; every seed acceptable: none" if s.time_to_target_s is None else
-                        f"; every seed acceptable in {s.time_to_target_s:.1f} s"))
+                        f"; every seed acceptable in {s.time_to_target_s:.1f} s")
+                     + f" (thesis judging {100 * t.success_rate:.0f}%"
+                     + ("" if t.success_rate_speed is None else f" at {t.success_rate_speed:g}x")
+                     + ")")
+    over_worlds, by_world_rates = {}, {}
+    for judging in JUDGINGS:
+        per_world = [rates_of(r, judging) for r in runs_by_world[1:]]
+        by_world_rates[judging] = per_world
+        over_worlds[judging] = {} if not per_world else {
+            method: {case: spread([w[method][case].success_rate for w in per_world])
+                     for case in CASES} for method in METHODS}
+    for method in METHODS:
+        for case in CASES:
+            if over_worlds["hold"]:
+                o = over_worlds["hold"][method][case]
+                progress(f"  over {len(drawn)} drawn worlds, {method} / {case}: "
+                         f"{100 * o['mean']:.0f}% +/- {100 * o['std']:.0f}%")
     bounds = {case.name: time_optimal_bound(scenario, case) for case in cases}
     rows = [run.row for method in METHODS for case in CASES for run in runs[(method, case)]]
+    world_rows = [run.row for r in runs_by_world[1:] for method in METHODS for case in CASES
+                  for run in r[(method, case)]]
     shear_limit, torque_limit = replay_limits(scenario)
     summary = ControlSummary(
         rows=rows, time_optimal_bound_s=bounds, success=rates, seeds=seeds,
@@ -569,5 +824,11 @@ def compare_control(scenario: Scenario, backend: Backend = LOCAL, speeds=None,
         safety_shear_limit_N=scenario.safety.shear_N,
         safety_torque_limit_Nm=scenario.safety.torque_Nm,
         contact_stiffness_tool=stiffness.tolist(), gains=gains,
-        learning_duration_s=learned.summary.duration_s, world=world_summary(scenario.station))
-    return ControlComparison(summary, runs, cases, gains)
+        learning_duration_s=learned.summary.duration_s, world=world_summary(scenario.station),
+        training_seeds=trained_on, success_thesis_judging=thesis_rates,
+        worlds=[world_summary(w.station) for w in drawn], world_rows=world_rows,
+        success_by_world={j: [{m: {c: r.success_rate for c, r in by_case.items()}
+                               for m, by_case in w.items()} for w in by_world_rates[j]]
+                          for j in JUDGINGS},
+        success_rate_over_worlds=over_worlds)
+    return ControlComparison(summary, runs, cases, gains, runs_by_world)

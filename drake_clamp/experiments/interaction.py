@@ -133,7 +133,8 @@ class _Wired:
 
 def run_interaction(scenario: Scenario, algorithm: str = "heuristic", meshcat=None,
                     seed: int | None = None, believed_location_m: float | None = None,
-                    reference: str = "none", make_station=None) -> InteractionResult:
+                    reference: str = "none", make_station=None,
+                    hold_after_s: float = 0.0) -> InteractionResult:
     """Runs ``algorithm`` at ``scenario.station.tool_location_m`` until it succeeds, fails or
     its config's ``max_duration_s`` passes.  ``seed`` (default the scenario's ``sensor.seed``) seeds the
     sensor noise and the trial's variation (``scenario.variation``).
@@ -154,7 +155,12 @@ def run_interaction(scenario: Scenario, algorithm: str = "heuristic", meshcat=No
 
     ``make_station``: the station's factory (``run_station``'s), e.g. the twin on a real arm
     (``station.kinova``); it draws no trial (the summary's ``trial_variation`` is
-    None)."""
+    None).
+
+    ``hold_after_s`` (s): the run goes on this long after the controller finishes (it holds
+    its last command), for a judging over a hold after completion
+    (``experiments.control``); a controller that has not finished by ``max_duration_s``
+    still ends there."""
     method = interaction(algorithm)
     station_cfg = scenario.station
     period = station_cfg.arm.command_period_s
@@ -181,14 +187,22 @@ def run_interaction(scenario: Scenario, algorithm: str = "heuristic", meshcat=No
         records = LogVectorOutput(controller.GetOutputPort("record"), builder, period)
         return _Wired(controller, records, handles.estimator, estimates)
 
+    done_at = []  # when the run first saw the controller finished
+
     def finished(root_context, wired: _Wired):
         controller = wired.controller
-        return controller.finished(controller.GetMyContextFromRoot(root_context))
+        now = root_context.get_time()
+        if not controller.finished(controller.GetMyContextFromRoot(root_context)):
+            return now >= max_duration_s
+        if not done_at:
+            done_at.append(now)
+        return now >= done_at[0] + hold_after_s
 
     seed = station_cfg.sensor.seed if seed is None else seed
     draw = draw_trial(scenario.variation, station_cfg, seed) if make_station is None else None
     max_duration_s = config.max_duration_s
-    trace = run_station(station_cfg, add_commander, max_duration_s, meshcat, seed=seed,
+    trace = run_station(station_cfg, add_commander, max_duration_s + max(hold_after_s, 0.0),
+                        meshcat, seed=seed,
                         stop=finished, check_period_s=1.0,
                         recording_fps=scenario.visualization.recording_fps, trial=draw,
                         safety=scenario.safety, make_station=make_station)

@@ -31,6 +31,7 @@ from drake_clamp.learning.loess import LoessPoseMap
 from drake_clamp.learning.profile import SigmoidForceProfile
 from drake_clamp.scenario import Scenario, with_overrides
 from drake_clamp.systems.pose_map_source import GpPoseMapTrajectorySource, PoseMapTrajectorySource
+from drake_clamp.experiments.unmeasured import require_unmeasured
 
 LATENCIES_S = (0.0, 0.01, 0.02, 0.05)
 GP_LOCATIONS_M = (0.315, 0.415, 0.365, 0.335)  # four measured locations around 355 mm
@@ -173,7 +174,10 @@ def replay_speed_limits(scenario: Scenario, learned=None,
                       whole_grid=whole_grid)
 
     c = scenario.pose_map
+    require_unmeasured(GP_LOCATIONS_M, c.replay_location_m, "the unmeasured-location sweep")
     samples = [measure_location(scenario, x) for x in GP_LOCATIONS_M]
+    require_unmeasured([m["location_m"] for m in samples if len(m["force_N"])],
+                       c.replay_location_m, "the unmeasured-location sweep")
     gp = GpPoseMap.fit(np.concatenate([m["force_N"] for m in samples]),
                        np.concatenate([np.full(len(m["force_N"]), m["location_m"]) for m in samples]),
                        np.concatenate([m["theta_rad"] for m in samples]),

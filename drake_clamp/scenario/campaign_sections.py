@@ -39,11 +39,23 @@ class ControlConfig:
     ``station.sensor.seed`` + 0, 1, ...) every method runs on every case, for its success
     rate; 3 by default, the fewest that say more than "it worked once" at a cost the demo
     can carry (the demo runs the same count).
+    ``evaluation_first_seed``: the first evaluation trial's seed (seeds
+    ``evaluation_first_seed`` + 0, 1, ...); 100, far from the trials the maps are learned
+    on (``station.sensor.seed`` + 0 .. J-1); a scenario that makes the two overlap is
+    refused (``experiments.control.evaluation_seeds``).
+    ``worlds``: how many drawn worlds (``station.world.tolerances: published``, world seeds
+    ``first_world_seed`` + 0, 1, ...) every method is evaluated on besides the scenario's
+    own world, with the maps learned on the scenario's own world (0: its world only); 3, the
+    fewest with a spread.  ``first_world_seed``: 1; a drawn world that is the training world
+    (the scenario's own, when it is drawn) is refused.
     """
 
     speeds: list[float] = positive(factory=lambda: [1.0, 2.0, 4.0, 8.0, 16.0, 32.0, 64.0, 128.0],
                                    at_least_one="speed factor")
     seeds: int = integer(3, minimum=1, why="a success rate needs at least one seeded trial")
+    evaluation_first_seed: int = integer(100, minimum=0)
+    worlds: int = integer(3, minimum=0)
+    first_world_seed: int = integer(1, minimum=0)
 
 
 @dataclass
