@@ -113,5 +113,20 @@ def test_the_six_joint_calibration_agrees_with_the_planar_stations():
     for source in ("jacobian", "push"):
         assert summary[f"{source}_normal_N_per_mm"] == pytest.approx(PLANAR_N_PER_MM["normal"], rel=0.02)
         assert summary[f"{source}_shear_N_per_mm"] == pytest.approx(PLANAR_N_PER_MM["shear"], rel=0.02)
-    assert summary["jacobian_normal_N_per_mm"] == pytest.approx(5.17, rel=1e-9)
-    assert summary["jacobian_shear_N_per_mm"] == pytest.approx(6.30, rel=1e-9)
+
+
+def test_the_calibrated_joints_give_the_thesis_stiffness_by_finite_differences():
+    """Independent of ``arm6.jacobian`` and of the solve: the tool point's position Jacobian
+    by central differences of the DH forward kinematics, and the compliance a pure force
+    sees, u^T J_p K_q^-1 J_p^T u (the tool free to turn), along the tool (world +x) and
+    across it (world -z), against the thesis's 5.17 / 6.30 N/mm (appendix B)."""
+    q = arm6.planar_pose()
+    k = np.array(arm6.calibration(simulate=False)["joint_stiffness_Nm_per_rad"])
+    h = 1e-6
+    J_p = np.column_stack([(arm6.forward_kinematics(q + h * e)[:3, 3]
+                            - arm6.forward_kinematics(q - h * e)[:3, 3]) / (2 * h)
+                           for e in np.eye(6)])
+    C = J_p @ np.diag(1 / k) @ J_p.T
+    for u, thesis_N_per_m in (([1.0, 0.0, 0.0], 5170.0), ([0.0, 0.0, -1.0], 6300.0)):
+        u = np.array(u)
+        assert 1 / (u @ C @ u) == pytest.approx(thesis_N_per_m, rel=1e-6)

@@ -67,9 +67,32 @@ def test_panel_point_stiffness_within_ten_percent_of_the_kirchhoff_reference():
                                              PANEL_POINTS, "cantilever", 64)
     model = point_stiffness_N_per_m(config, PANEL_POINTS)
     assert np.all(np.abs(model / reference - 1) < 0.10)
-    assert model[0] == pytest.approx(model[0], rel=1e-6)  # symmetric about y = 0 below
     mirrored = point_stiffness_N_per_m(config, [(0.375, -0.125)])
-    assert mirrored[0] == pytest.approx(model[0], rel=1e-6)
+    assert mirrored[0] == pytest.approx(model[0], rel=1e-6)  # symmetric about y = 0
+
+
+def test_panel_point_stiffness_scales_and_is_bounded_as_kirchhoff_theory_says():
+    """A Kirchhoff plate's stiffness is D = E t^3 / (12 (1 - nu^2)) times a function of the
+    geometry: E x 1.5 gives 1.5 x (exactly, linear statics), t x 2 gives 8 x (7.98-8.00
+    measured: the lattice's elements are not pure bending).  A point load on the centre line
+    at x deflects the plate more than the same force spread along the width at x, which
+    bends it cylindrically (a cantilever of D per width: 3 D b / x^3), and the free edge's
+    off-centre point is softer than the centre line's."""
+    import dataclasses
+
+    config = PanelConfig()
+    points = [(0.375, 0.0), (0.375, 0.125)]
+    k = point_stiffness_N_per_m(config, points)
+    stiffer = point_stiffness_N_per_m(
+        dataclasses.replace(config, youngs_modulus_Pa=1.5 * config.youngs_modulus_Pa), points)
+    assert stiffer / k == pytest.approx([1.5, 1.5], rel=1e-6)
+    thicker = point_stiffness_N_per_m(
+        dataclasses.replace(config, thickness_m=2 * config.thickness_m), points)
+    assert thicker / k == pytest.approx([8.0, 8.0], rel=0.005)
+    D = flexural_rigidity_Nm(config.youngs_modulus_Pa, config.thickness_m, config.poissons_ratio)
+    cylindrical = 3 * D * config.width_m / 0.375**3  # 3437 N/m; the model's 3160 N/m
+    assert k[0] < cylindrical
+    assert k[1] < k[0]
 
 
 def test_lattice_refuses_what_it_cannot_carry():

@@ -42,6 +42,7 @@ def compare_control(scenario: Scenario, out: Path, backend: Backend = LOCAL,
     summary = replace(result.summary, wall_time_s=time.perf_counter() - start,
                       backend=backend.description)
     say(f"  comparison: {summary.wall_time_s:.1f} s on {backend.description}")
+    write_json(out / "compare_control.json", summary)  # first: the figures survive a plot's failure
     shear_limit, torque_limit = replay_limits(scenario)
     first_seed = summary.seeds[0]
     for case in result.cases:
