@@ -228,7 +228,7 @@ def run(args, scenario) -> tuple[object, int]:
     if command == "fidelity":
         from drake_clamp.commands.fidelity import fidelity
         return fidelity(scenario, Path(args.out), args.effects, args.heuristic_trials,
-                        args.backend_spec), 0
+                        args.backend_spec, args.worlds), 0
     if command == "reproduce":
         from drake_clamp.commands.reproduce import read_learned_log, reproduce
         log = read_learned_log(Path(args.from_dir))
@@ -412,6 +412,10 @@ def build_parser() -> argparse.ArgumentParser:
                    help="only these effects' rows (default: every effect)")
     p.add_argument("--heuristic-trials", type=int, default=3, metavar="N",
                    help="seeded trials of the heuristic at about 1 N per row (default 3)")
+    p.add_argument("--worlds", type=int, default=3, metavar="N",
+                   help="the defaults row also on N drawn worlds (published tolerances, world "
+                        "seeds 1..N), its mean and spread beside the scenario's own world "
+                        "(default 3; 0: none)")
     campaign_options(p)
     p = add("bench", "real-time factor of the station alone and with a Python controller")
     p.add_argument("--repeats", type=int, default=3, help="runs of each (the median is kept)")

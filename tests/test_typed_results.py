@@ -27,7 +27,8 @@ from drake_clamp.experiments.chapter4 import (CampaignSummary, ExampleEstimate,
                                               ThresholdProcedure, Trial, cell_key, cell_row,
                                               ratios_at_1N)
 from drake_clamp.experiments.chapter5 import GpReplay, PoseMapSummary, StrategyResult
-from drake_clamp.experiments.control import (CASES, CaseSummary, ControlRow, ControlRun,
+from drake_clamp.experiments.control import (CASES, JUDGINGS, CaseSummary, ControlRow, ControlRun,
+                                             spread,
                                              ControlSummary, success_rates)
 from drake_clamp.experiments.control import METHODS as CONTROL_METHODS
 from drake_clamp.methods import CAMPAIGN_SETUPS
@@ -172,11 +173,22 @@ def test_the_compare_control_summary_has_todays_keys():
                          speed=None if method in ("heuristic", "stiffness") else 8.0,
                          time_to_target_s=3.0, stopped_on_safety=False, max_abs_shear_N=1.0,
                          max_abs_torque_Nm=0.01, final_normal_force_fraction=1.0,
-                         acceptable=seed == 0, failed_on=[] if seed == 0 else ["shear"])
+                         acceptable=seed == 0, failed_on=[] if seed == 0 else ["shear"],
+                         completed_s=2.5, hold_max_abs_shear_N=0.5, hold_max_abs_torque_Nm=0.01,
+                         hold_normal_force_fraction=[0.95, 1.02],
+                         acceptable_thesis_judging=True, failed_on_thesis_judging=[],
+                         world_seed=None)
         return ControlRun(row, np.zeros(0), np.zeros((0, 3)))
 
     runs = {(m, c): [run(m, c, seed) for seed in seeds] for m in CONTROL_METHODS for c in CASES}
+    by_world = {j: [{m: {c: 0.5 for c in CASES} for m in CONTROL_METHODS}] for j in JUDGINGS}
     summary = ControlSummary(
+        training_seeds=[0, 1], worlds=[NOMINAL_WORLD], world_rows=[runs[key][0].row for key in runs],
+        success_thesis_judging={m: {c: success_rates(runs[(m, c)], seeds, speeds, "thesis")
+                                    for c in CASES} for m in CONTROL_METHODS},
+        success_by_world=by_world,
+        success_rate_over_worlds={j: {m: {c: spread([0.5]) for c in CASES}
+                                      for m in CONTROL_METHODS} for j in JUDGINGS},
         rows=[r.row for key in runs for r in runs[key]],
         time_optimal_bound_s={case: 1.0 for case in CASES},
         success={m: {c: success_rates(runs[(m, c)], seeds, speeds) for c in CASES}
@@ -189,6 +201,10 @@ def test_the_compare_control_summary_has_todays_keys():
         gains=admittance_gains(scenario.admittance, np.diag([5e3, 6e3, 10.0])),
         learning_duration_s=16.0, wall_time_s=1.0, backend="joblib, 1 local process(es)", world=NOMINAL_WORLD)
     assert skeleton(as_json(summary)) == stored("compare_control")
+    from drake_clamp.report.markdown import control_judgings, control_rows
+    table = control_judgings(summary)
+    assert "| heuristic | learned | 50% | 100% | 50% +/- 0% [50-50%] | 50% +/- 0% [50-50%] |" in table
+    assert "| training | 0 |" in control_rows(summary)
 
 
 def test_the_pose_map_summary_has_todays_keys(replayed):
@@ -261,10 +277,20 @@ def test_the_fidelity_summary_has_todays_keys(speed_limits):
         unmeasured_location=limits.unmeasured_location, gp_measurements_succeeded=True,
         heuristic_at_1N=HeuristicAt1N(1.03, 1.0, None, [40], False, ["shear"]),
         threshold_procedure=ThresholdProcedure([4.0, 5.0, 6.0], [0.1, 0.12, 0.13], 6.0, 0.13, 1))
-    summary = FidelitySummary(rows=[row], effect_details=EFFECTS, defaults=defaults(),
+    own = replace(row, effect="defaults", size=None, unit=None, documented=False)
+    summary = FidelitySummary(rows=[row, own], effect_details=EFFECTS, defaults=defaults(),
                               speeds=[16, 64], gp_locations_m=[0.315], heuristic_trials=1,
-                              threshold_trials=1, wall_time_s=1.0, backend="joblib")
+                              threshold_trials=1, wall_time_s=1.0, backend="joblib",
+                              defaults_by_world=[own, own], worlds=[NOMINAL_WORLD] * 2)
     assert skeleton(as_json(summary)) == stored("fidelity")
+    over = as_json(summary)["defaults_over_worlds"]
+    assert over["fastest_acceptable_speed"] == {"by_world": [8.0, 8.0], "none": 0,
+                                                "own_world": 8.0, "mean": 8.0, "std": 0.0,
+                                                "min": 8.0, "max": 8.0}
+    assert over["heuristic_iterations_at_1N"]["none"] == 2  # its trial failed on each world
+    assert over["heuristic_iterations_at_1N"]["mean"] is None
+    from drake_clamp.report.markdown import fidelity_markdown
+    assert "| fastest_acceptable_speed | 8 | 8 +/- 0 | 8-8 | 8, 8 | 0 |" in fidelity_markdown(summary)
     out = as_json(summary)
     assert out["effects"] == [e.name for e in EFFECTS]
     assert out["rows"][0]["fastest_acceptable_speed_unmeasured_feedforward"] == 8.0

@@ -33,7 +33,7 @@ def compare_control(scenario: Scenario, out: Path, backend: Backend = LOCAL,
     from drake_clamp.experiments.control import compare_control as run_comparison
     from drake_clamp.experiments.replay import replay_limits
     from drake_clamp.methods import showcase
-    from drake_clamp.report.markdown import control_rows, control_table
+    from drake_clamp.report.markdown import control_judgings, control_rows, control_table
     from drake_clamp.report.plots import plot_control_case
 
     out = prepare_report_dir(out)
@@ -66,8 +66,10 @@ def compare_control(scenario: Scenario, out: Path, backend: Backend = LOCAL,
         replay_run(scenario, shown_case, method.name, fastest.row.speed, result.gains,
                    meshcat, seed=fastest.row.seed)
         write_meshcat_html(meshcat, out / "control.html")
-    text = control_table(summary)
-    (out / "compare_control.md").write_text(f"{text}\n\n{control_rows(summary)}\n")
+    text = f"{control_table(summary)}\n\n{control_judgings(summary)}"
+    world_rows = ("" if not summary.world_rows else
+                  f"\n\nThe drawn worlds' runs:\n\n{control_rows(summary, summary.world_rows)}")
+    (out / "compare_control.md").write_text(f"{text}\n\n{control_rows(summary)}{world_rows}\n")
     write_json(out / "compare_control.json", summary)
     say(text)
     return summary

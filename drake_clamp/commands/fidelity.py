@@ -20,16 +20,18 @@ CHECKS_REACH = True  # the GP's measured locations and 355 mm on the beam and wi
 
 
 def fidelity(scenario: Scenario, out: Path, names, heuristic_trials: int,
-             backend: Backend = LOCAL) -> FidelitySummary:
+             backend: Backend = LOCAL, worlds: int = 0) -> FidelitySummary:
     """The fidelity study (``experiments.fidelity``) into ``out``: ``fidelity.md`` and
     ``fidelity.json``; the rows on ``backend``.  Its ``FidelitySummary`` with
-    ``wall_time_s`` and ``backend``."""
+    ``wall_time_s`` and ``backend``; ``worlds``: the defaults row on that many drawn worlds
+    too (``defaults_over_worlds``)."""
     from drake_clamp.experiments.fidelity import fidelity_study
     from drake_clamp.report.markdown import fidelity_markdown
 
     out = prepare_report_dir(out)
     start = time.perf_counter()
-    summary = replace(fidelity_study(scenario, names, heuristic_trials, backend=backend),
+    summary = replace(fidelity_study(scenario, names, heuristic_trials, backend=backend,
+                                     worlds=worlds),
                       wall_time_s=time.perf_counter() - start, backend=backend.description)
     text = fidelity_markdown(summary)
     (out / "fidelity.md").write_text(text + "\n")

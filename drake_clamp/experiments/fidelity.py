@@ -10,7 +10,11 @@ with its source and sizes.  The study runs the same measurements on:
   and at two other sizes;
 * ``defaults``: the station as shipped, every documented effect at its documented size and
   every assumed one off (``Scenario()``);
-* ``all``: the defaults plus every assumed effect at its middle size.
+* ``all``: the defaults plus every assumed effect at its middle size;
+* with ``worlds`` > 0, the ``defaults`` row again on each of that many drawn worlds
+  (``station.world.tolerances: published``, world seeds 1, 2, ...): its key figures' mean
+  and spread over them (``defaults_over_worlds``) beside the scenario's own world (the
+  zero-tolerance one by default).
 
 On each: the chapter-3 learning run and its LOESS map replayed at the learned location, and
 a GP map from four stiffness-based measurements replayed at 355 mm, tracked and pure
@@ -36,6 +40,7 @@ from drake_clamp.experiments.results import Result
 from drake_clamp.experiments.sensitivity import (GP_LOCATIONS_M, SPEEDS, SpeedSweep,
                                                  replay_speed_limits)
 from drake_clamp.scenario import ArmConfig, Scenario, SensorConfig, with_overrides
+from drake_clamp.scenario.world import world_summary
 
 # The documented sizes the effects scale: the shipped defaults (see ``ArmConfig`` and
 # ``SensorConfig`` for their sources).
@@ -289,6 +294,8 @@ class FidelitySummary(Result):
     thesis: ThesisFigures = field(default_factory=ThesisFigures)
     wall_time_s: float | None = None
     backend: str | None = None
+    defaults_by_world: list[FidelityRow] | None = None  # the defaults row on each drawn world
+    worlds: list[dict] | None = None  # those worlds (``world_summary``)
 
     def as_dict(self) -> dict:
         out = {"rows": [row.as_dict() for row in self.rows],
@@ -299,7 +306,37 @@ class FidelitySummary(Result):
                "threshold_trials": self.threshold_trials, "thesis": self.thesis.as_dict()}
         out.update({name: getattr(self, name) for name in ("wall_time_s", "backend")
                     if getattr(self, name) is not None})
+        own = next((row for row in self.rows if row.effect == "defaults"), None)
+        if self.defaults_by_world:
+            out["worlds"] = self.worlds
+            out["defaults_by_world"] = [row.as_dict() for row in self.defaults_by_world]
+            out["defaults_over_worlds"] = defaults_over_worlds(own, self.defaults_by_world)
         return out
+
+
+# The defaults row's figures taken over worlds (``FidelityRow.as_dict`` keys).
+OVER_WORLD_FIGURES = ("fastest_acceptable_speed", "fastest_acceptable_speed_thesis_limits",
+                      "fastest_acceptable_speed_feedforward",
+                      "fastest_acceptable_speed_unmeasured",
+                      "fastest_acceptable_speed_unmeasured_feedforward",
+                      "heuristic_iterations_at_1N", "shear_threshold_N", "torque_threshold_Nm")
+
+
+def defaults_over_worlds(own: FidelityRow | None, by_world: list[FidelityRow]) -> dict:
+    """Per figure of ``OVER_WORLD_FIGURES``: ``by_world`` (None where a world had none: no
+    acceptable speed, a failed heuristic trial), the ``mean``, ``std`` (population),
+    ``min`` and ``max`` of the worlds that had one (None if none did), how many had
+    ``none``, and the scenario's own world's (``own_world``)."""
+    out = {}
+    for name in OVER_WORLD_FIGURES:
+        values = [row.as_dict()[name] for row in by_world]
+        have = np.array([v for v in values if v is not None], dtype=float)
+        out[name] = {"by_world": values, "none": len(values) - len(have),
+                     "own_world": None if own is None else own.as_dict()[name],
+                     **({k: None for k in ("mean", "std", "min", "max")} if not len(have) else
+                        {"mean": float(have.mean()), "std": float(have.std()),
+                         "min": float(have.min()), "max": float(have.max())})}
+    return out
 
 
 def heuristic_at_1N(scenario: Scenario, learned, trials: int) -> HeuristicAt1N:
@@ -341,16 +378,25 @@ def study_row(effect_name: str, size, scenario: Scenario, heuristic_trials: int,
 
 
 def fidelity_study(scenario: Scenario, names=EFFECT_NAMES, heuristic_trials: int = 3,
-                   threshold_trials: int | None = None, backend: Backend = LOCAL) -> FidelitySummary:
+                   threshold_trials: int | None = None, backend: Backend = LOCAL,
+                   worlds: int = 0) -> FidelitySummary:
     """Every row of ``study_cases`` on ``backend`` (one row a task), with every effect, the
-    effects on by default and what was swept."""
+    effects on by default and what was swept; with ``worlds``, the defaults row on each of
+    that many drawn worlds too (world seeds 1 .. ``worlds``)."""
     unknown = [n for n in names if n not in EFFECT_NAMES]
     if unknown:
         raise UserError(f"unknown effect(s) {', '.join(unknown)}; known: {', '.join(EFFECT_NAMES)}")
     threshold_trials = scenario.compare.threshold_trials if threshold_trials is None else threshold_trials
     cases = study_cases(scenario, names)
+    drawn = [with_overrides(scenario, {"station.world.tolerances": "published",
+                                       "station.world.seed": k}, where=f"world {k}")
+             for k in range(1, worlds + 1)]
+    cases += [("defaults", None, w) for w in drawn]
     rows = run_tasks(study_row, [(name, size, s, heuristic_trials, threshold_trials)
                                  for name, size, s in cases], backend, "fidelity rows")
-    return FidelitySummary(rows=rows, effect_details=EFFECTS, defaults=defaults(scenario),
+    own, on_worlds = rows[:len(rows) - len(drawn)], rows[len(rows) - len(drawn):]
+    return FidelitySummary(rows=own, effect_details=EFFECTS, defaults=defaults(scenario),
                            speeds=list(SPEEDS), gp_locations_m=list(GP_LOCATIONS_M),
-                           heuristic_trials=heuristic_trials, threshold_trials=threshold_trials)
+                           heuristic_trials=heuristic_trials, threshold_trials=threshold_trials,
+                           defaults_by_world=on_worlds or None,
+                           worlds=[world_summary(w.station) for w in drawn] or None)

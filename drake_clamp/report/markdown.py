@@ -3,6 +3,8 @@ JSON summaries (the same dictionaries the ``--json`` files hold)."""
 
 from __future__ import annotations
 
+import numpy as np
+
 from drake_clamp.experiments.calibration import TARGETS_LOCATION_M, TARGETS_N_PER_MM
 from drake_clamp.methods import interaction
 
@@ -434,20 +436,61 @@ def control_table(summary) -> str:
     return "\n".join(lines)
 
 
-def control_rows(summary) -> str:
-    """Every run of the control comparison (a ``ControlSummary``), one row each."""
-    lines = ["| method | case | seed | guide offset (mm) | speed | time to target (s) "
-             "| max abs F_x (N) | max abs T_y (N m) | final F_z (%) | stopped on safety "
-             "| acceptable |", "|---|---|---|---|---|---|---|---|---|---|---|"]
-    for r in summary.rows:
+def control_judgings(summary) -> str:
+    """Per method and case the success rate under the one rule (over the hold after
+    completion) and under the thesis's own judging, on the training world's held-out trials
+    and as mean +/- spread (population std) [min-max] over the drawn worlds."""
+    cases = list(summary.time_optimal_bound_s)
+    over = summary.success_rate_over_worlds or {}
+    n_worlds = len(summary.worlds or [])
+    head = ["| method | case | one rule: training world | thesis's judging: training world"]
+    if n_worlds:
+        head.append(f" | one rule: {n_worlds} drawn worlds | thesis's judging: {n_worlds} drawn worlds")
+    lines = ["".join(head) + " |", "|---|---|---|---" + ("|---|---" if n_worlds else "") + "|"]
+
+    def rate(rates):
+        return (f"{100 * rates.success_rate:.0f}%"
+                + ("" if rates.success_rate_speed is None else f" at {rates.success_rate_speed:g}x"))
+
+    def spread_cell(o):
+        return (f"{100 * o['mean']:.0f}% +/- {100 * o['std']:.0f}% "
+                f"[{100 * o['min']:.0f}-{100 * o['max']:.0f}%]")
+
+    for method, by_case in summary.success.items():
+        for case in cases:
+            cells = [rate(by_case[case])]
+            thesis = (summary.success_thesis_judging or {}).get(method, {}).get(case)
+            cells.append("-" if thesis is None else rate(thesis))
+            if n_worlds:
+                cells += [spread_cell(over[j][method][case]) for j in ("hold", "thesis")]
+            lines.append(f"| {method} | {case} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def control_rows(summary, rows=None) -> str:
+    """Every run of the control comparison (a ``ControlSummary``; ``rows`` default its
+    training world's), one row each: the whole-run peaks, the hold's figures and both
+    verdicts."""
+    lines = ["| method | case | world | seed | guide offset (mm) | speed | time to target (s) "
+             "| max abs F_x (N) | max abs T_y (N m) | hold: max abs F_x (N) / T_y (N m) "
+             "| hold: F_z (%) | stopped on safety | one rule | thesis's judging |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    for r in summary.rows if rows is None else rows:
         reached = "-" if r.time_to_target_s is None else f"{r.time_to_target_s:.1f}"
         speed = "-" if r.speed is None else f"{r.speed:g}x"
-        lines.append(f"| {r.method} | {r.case} | {r.seed} | "
+        hold = ("-" if r.hold_max_abs_shear_N is None else
+                f"{r.hold_max_abs_shear_N:.2f} / {r.hold_max_abs_torque_Nm:.3f}")
+        band = ("-" if r.hold_normal_force_fraction is None else
+                "{:.0f}-{:.0f}".format(*(100 * np.asarray(r.hold_normal_force_fraction))))
+        thesis = ("-" if r.acceptable_thesis_judging is None else
+                  "yes" if r.acceptable_thesis_judging else
+                  "no: " + ", ".join(r.failed_on_thesis_judging or []))
+        lines.append(f"| {r.method} | {r.case} | "
+                     f"{'training' if r.world_seed is None else r.world_seed} | {r.seed} | "
                      f"{1e3 * r.contact_offset_m:+.2f} | {speed} | {reached} | "
-                     f"{r.max_abs_shear_N:.2f} | {r.max_abs_torque_Nm:.3f} | "
-                     f"{100 * r.final_normal_force_fraction:.0f} | "
+                     f"{r.max_abs_shear_N:.2f} | {r.max_abs_torque_Nm:.3f} | {hold} | {band} | "
                      f"{'yes' if r.stopped_on_safety else 'no'} | "
-                     f"{'yes' if r.acceptable else 'no: ' + ', '.join(r.failed_on)} |")
+                     f"{'yes' if r.acceptable else 'no: ' + ', '.join(r.failed_on)} | {thesis} |")
     return "\n".join(lines)
 
 
@@ -475,6 +518,12 @@ every seed achieved at the fastest speed at which every seed was acceptable; the
 over the seeds there (or, where no speed had every seed acceptable, the best rate, at its speed).
 
 {control_table(summary)}
+
+Both judgings (the one rule: in the band and within the limits over the hold after the method
+reports completion; the thesis's: an interaction's limits at its settled points, a replay's over the
+run), on the held-out trials of the training world and over the drawn worlds:
+
+{control_judgings(summary)}
 
 {control_rows(summary)}
 
@@ -579,6 +628,25 @@ def fidelity_markdown(summary) -> str:
         lines.append(f"- `{e.name}`: {e.what}. Source: {e.source}.")
     on = ", ".join(f"`{d.effect}` ({d.size:g} {d.unit})" for d in summary.defaults)
     lines += ["", f"On by default: {on or 'none'}."]
+    if summary.defaults_by_world:
+        from drake_clamp.experiments.fidelity import defaults_over_worlds
+        own = next((row for row in summary.rows if row.effect == "defaults"), None)
+        over = defaults_over_worlds(own, summary.defaults_by_world)
+        n = len(summary.defaults_by_world)
+        lines += ["", f"The defaults row over {n} drawn worlds (published tolerances, world "
+                  f"seeds {', '.join(str(w['seed']) for w in summary.worlds)}) beside the "
+                  "scenario's own world:", "",
+                  "| figure | own world | mean +/- std over worlds | min-max | each world | worlds without one |",
+                  "|---|---|---|---|---|---|"]
+
+        def number(v):
+            return "none" if v is None else f"{v:.4g}"
+
+        for name, o in over.items():
+            spread = ("-" if o["mean"] is None else f"{o['mean']:.4g} +/- {o['std']:.2g}")
+            range_ = "-" if o["min"] is None else f"{o['min']:.4g}-{o['max']:.4g}"
+            lines.append(f"| {name} | {number(o['own_world'])} | {spread} | {range_} | "
+                         f"{', '.join(number(v) for v in o['by_world'])} | {o['none']} |")
     return "\n".join(lines)
 
 
