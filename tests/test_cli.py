@@ -29,6 +29,7 @@ QUICK_DEMO = """
 demo:
   compare_cells: 1
   control_speeds: [8]
+  control_worlds: 1
 replay:
   speeds: [1, 8]
 pose_map:

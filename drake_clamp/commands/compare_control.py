@@ -22,11 +22,12 @@ CHECKS_REACH = True  # every chapter-5 location on the beam and within reach
 
 
 def compare_control(scenario: Scenario, out: Path, backend: Backend = LOCAL,
-                    speeds=None) -> ControlSummary:
+                    speeds=None, worlds: int | None = None) -> ControlSummary:
     """The control comparison into ``out``: ``compare_control.md`` (the table and every
     run), ``compare_control.json``, one plot per case (``control_<case>.png``) and
     ``control.html``, the Meshcat replay of the fastest acceptable map + admittance run at
-    the unmeasured location (``methods.showcase``).  ``speeds``: default ``control.speeds``; the runs on
+    the unmeasured location (``methods.showcase``).  ``speeds``: default ``control.speeds``;
+    ``worlds``: default ``control.worlds`` drawn worlds; the runs on
     ``backend``.  The JSON adds ``wall_time_s`` (the comparison's, every run in it) and
     ``backend``."""
     from drake_clamp.experiments.control import METHODS, case_target, replay_run
@@ -38,7 +39,7 @@ def compare_control(scenario: Scenario, out: Path, backend: Backend = LOCAL,
 
     out = prepare_report_dir(out)
     start = time.perf_counter()
-    result = run_comparison(scenario, backend, speeds, say)
+    result = run_comparison(scenario, backend, speeds, say, worlds=worlds)
     summary = replace(result.summary, wall_time_s=time.perf_counter() - start,
                       backend=backend.description)
     say(f"  comparison: {summary.wall_time_s:.1f} s on {backend.description}")

@@ -17,7 +17,7 @@ from drake_clamp.commands.reproduce import read_learned_log, reproduce
 from drake_clamp.experiments.campaign import Backend
 from drake_clamp.report.output import (offline_meshcat, prepare_report_dir, say, write_json,
                                        write_meshcat_html)
-from drake_clamp.scenario import Scenario
+from drake_clamp.scenario import Scenario, with_overrides
 
 CHECKS_REACH = True  # every chapter-5 location on the beam and within reach
 
@@ -65,9 +65,13 @@ def demo(scenario: Scenario, out: Path, meshcat=None, full: bool = False,
     mapped = pose_map(scenario, out / "chapter5", backend)
 
     say(f"[7/7] against what practitioners use: admittance control and the time-optimal bound, "
-        f"at {', '.join(f'{s:g}x' for s in scenario.demo.control_speeds)} ...")
-    controlled = compare_control(scenario, out / "control", backend,
-                                 scenario.demo.control_speeds)
+        f"at {', '.join(f'{s:g}x' for s in scenario.demo.control_speeds)}, "
+        f"{scenario.demo.control_seeds} held-out seed(s) on the training world and "
+        f"{scenario.demo.control_worlds} drawn world(s) ...")
+    controlled = compare_control(
+        with_overrides(scenario, {"control.seeds": scenario.demo.control_seeds},
+                       where="demo.control_seeds"),
+        out / "control", backend, scenario.demo.control_speeds, scenario.demo.control_worlds)
 
     summary = {"calibration": calibration, "push": pushed, "learn": learned,
                "reproduce": reproduced, "compare_stiffness": compared, "pose_map": mapped,

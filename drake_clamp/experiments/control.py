@@ -38,12 +38,32 @@ true seat than a real one would, and its next move of that joint is off by the d
 (it can leave a probe of Algorithm 3 under the deadband: "an initialization probe did not
 move its joint").
 
-Every method runs on the varied station (``variation``, on unless ``--no-variation``) over
-``control.seeds`` seeded trials (sensor noise and trial draw, seeds ``sensor.seed`` + k),
-with the one shared safety stop, and is judged as the replays are (``replay.judge``: peak
-|F_x| and |T_y| from the start, final F_z over the last second within
-``replay.final_force_tolerance``) and timed by ``time_to_target``.  ``success_rates`` says
-how the seeds fared.  Nothing here writes files.
+Held out: the maps and the admittance tuning are learned on the training seeds
+(``training_seeds``: the learning run at X_w and the contact-stiffness probes on
+``sensor.seed``, the GP map's measurements on ``sensor.seed`` + 0 .. J-1) and on the
+scenario's own world (the training world: the nominal station unless ``station.world``
+draws one); every method is evaluated on ``control.seeds`` other trials
+(``evaluation_seeds``, from ``control.evaluation_first_seed``; a scenario that makes them
+overlap is refused, ``SeedOverlapError``), on the training world and on each of
+``control.worlds`` drawn worlds (``evaluation_worlds``: published tolerances, none of them
+the training world).  So no evaluation trial re-clamps the guide where a map was learned,
+and on a drawn world the maps meet a beam, a mount, a guide and servos they were not
+learned on.  The unmeasured case's map has no measurement within
+``unmeasured.UNMEASURED_CLEARANCE_M`` of its location (refused otherwise, before anything
+runs).
+
+Every method runs on the varied station (``variation``, on unless ``--no-variation``), with
+the one shared safety stop, and is judged by one rule (``judge_hold``): from when it reports
+completion (an interaction: its last record, having succeeded, after which the run goes on
+holding its last command; a replay: the end of its force profile) over ``replay.hold_s``,
+F_z within ``replay.final_force_tolerance`` of the target and |F_x|, |T_y| within the
+limits at every sample, and no safety stop.  Transients before completion are reported (the
+whole-run peaks ``max_abs_shear_N``, ``max_abs_torque_Nm``) but not judged by it.  Beside
+it, the thesis's own judging (``acceptable_thesis_judging``): an interaction's limits at its
+settled points (``judge_settled_points``: every record, and its last F_z in the band), a
+replay's over the run (``replay.judge``: peaks from ``replay.start_s``, the last second's
+mean F_z).  ``time_to_target`` times every run; ``success_rates`` says how the seeds fared
+under each judging, ``spread`` how the drawn worlds did.  Nothing here writes files.
 
 The time to target and the time-optimal bound end at the same force: the lower edge of
 the target band, (1 - ``replay.final_force_tolerance``) x target (9 N of 10 N).

@@ -17,13 +17,21 @@ class DemoConfig:
     cell of the chapter-4 comparison (``--full`` runs the thesis's 7), at the
     ``compare_cells`` increments per method nearest 1 N (of Table 4.2's six), on ``jobs``
     processes; the control comparison at ``control_speeds`` only (``control.speeds`` for
-    ``drake-clamp compare-control``)."""
+    ``drake-clamp compare-control``), on ``control_seeds`` held-out trials on the training
+    world and on each of ``control_worlds`` drawn worlds.  Its cost is set by the simulated
+    time: an interaction to 10 N about 100 s, a sweep at 1x, 4x and 16x about 140 s, at 4x
+    and 16x about 40 s; 1 seed on 1 + 3 worlds at 4x and 16x is about 3,800 s of simulated
+    time, against the 5,600 s of the previous demo's 3 seeds on one world at 1x, 4x and
+    16x (4 worlds at 1x, 4x and 16x would be 7,400 s).  So the demo's success rates are
+    each 0 or 1 per world, and their spread is over the worlds."""
 
     compare_trials: int = integer(2, minimum=2, why="a standard deviation needs two trials")
     compare_cells: int = integer(6, minimum=1, maximum=6, why="Table 4.2 has six increments per method")
     jobs: int = integer(2, minimum=1)
-    control_speeds: list[float] = positive(factory=lambda: [1.0, 4.0, 16.0],
+    control_speeds: list[float] = positive(factory=lambda: [4.0, 16.0],
                                            at_least_one="speed factor")
+    control_seeds: int = integer(1, minimum=1)
+    control_worlds: int = integer(3, minimum=0)
 
 
 @dataclass
