@@ -227,7 +227,8 @@ def test_on_the_shifted_contact_every_method_starts_from_what_it_knows(short):
         assert row.method == method and row.case == "shifted" and row.speed == speed
     # Appendix A: the map alone from its own pose shears the beam past the limit; the
     # admittance feedback takes the wrench error out that the feed-forward alone leaves.
-    assert "shear" in rows["map"].failed_on
+    assert "shear over the hold" in rows["map"].failed_on
+    assert "shear" in rows["map"].failed_on_thesis_judging
     assert rows["map_admittance"].acceptable, rows["map_admittance"]
     assert rows["map_admittance"].max_abs_torque_Nm < rows["map"].max_abs_torque_Nm
     # No run beats the time-optimal traversal of the map's path to the band's lower edge.
