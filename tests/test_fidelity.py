@@ -98,3 +98,20 @@ def test_the_table_says_where_slow_replays_fail_and_fast_ones_pass():
     line = fidelity_markdown(summary).splitlines()[2]
     assert line.startswith("| velocity_deadband | 0.005 rad/s | 16x (from 4x) / none | 2x / 1x |")
     assert "fails 1/3" in line and "7.70 / 0.196" in line
+
+
+def test_the_unmeasured_sweep_refuses_a_measured_location():
+    """Unmeasured means unmeasured: the GP map of the unmeasured-location sweep is measured
+    at 315, 415, 365 and 335 mm; a replay location at one of them is refused before
+    anything runs."""
+    from drake_clamp.experiments.fidelity import fidelity_study
+    from drake_clamp.experiments.sensitivity import GP_LOCATIONS_M, replay_speed_limits
+    from drake_clamp.experiments.unmeasured import UnmeasuredLocationError
+    from drake_clamp.scenario import Scenario, with_overrides
+
+    assert min(abs(x - Scenario().pose_map.replay_location_m) for x in GP_LOCATIONS_M) >= 0.01
+    measured = with_overrides(Scenario(), {"pose_map.replay_location_m": 0.3355})
+    with pytest.raises(UnmeasuredLocationError, match="0.50 mm"):
+        replay_speed_limits(measured)
+    with pytest.raises(UnmeasuredLocationError):
+        fidelity_study(measured)

@@ -40,6 +40,7 @@ from drake_clamp.experiments.results import Result
 from drake_clamp.experiments.sensitivity import (GP_LOCATIONS_M, SPEEDS, SpeedSweep,
                                                  replay_speed_limits)
 from drake_clamp.scenario import ArmConfig, Scenario, SensorConfig, with_overrides
+from drake_clamp.experiments.unmeasured import require_unmeasured
 from drake_clamp.scenario.world import world_summary
 
 # The documented sizes the effects scale: the shipped defaults (see ``ArmConfig`` and
@@ -387,6 +388,8 @@ def fidelity_study(scenario: Scenario, names=EFFECT_NAMES, heuristic_trials: int
     if unknown:
         raise UserError(f"unknown effect(s) {', '.join(unknown)}; known: {', '.join(EFFECT_NAMES)}")
     threshold_trials = scenario.compare.threshold_trials if threshold_trials is None else threshold_trials
+    require_unmeasured(GP_LOCATIONS_M, scenario.pose_map.replay_location_m,
+                       "the fidelity study's unmeasured-location sweep")  # before anything runs
     cases = study_cases(scenario, names)
     drawn = [with_overrides(scenario, {"station.world.tolerances": "published",
                                        "station.world.seed": k}, where=f"world {k}")

@@ -164,6 +164,8 @@ def replay_speed_limits(scenario: Scenario, learned=None,
     (``unmeasured_location``); each tracked, with the pure feed-forward sweep under
     ``feedforward_only``; each until its first unacceptable speed or, with ``whole_grid``,
     over every speed of ``SPEEDS``."""
+    require_unmeasured(GP_LOCATIONS_M, scenario.pose_map.replay_location_m,
+                       "the unmeasured-location sweep")  # before anything runs
     learned = learned or run_interaction(scenario, "heuristic")
     loess = LoessPoseMap.from_log(learned.log, scenario.replay.loess_frac)
     duration = learned.summary.duration_s
@@ -174,7 +176,6 @@ def replay_speed_limits(scenario: Scenario, learned=None,
                       whole_grid=whole_grid)
 
     c = scenario.pose_map
-    require_unmeasured(GP_LOCATIONS_M, c.replay_location_m, "the unmeasured-location sweep")
     samples = [measure_location(scenario, x) for x in GP_LOCATIONS_M]
     require_unmeasured([m["location_m"] for m in samples if len(m["force_N"])],
                        c.replay_location_m, "the unmeasured-location sweep")
