@@ -187,7 +187,8 @@ def test_the_compare_control_summary_has_todays_keys():
         success_thesis_judging={m: {c: success_rates(runs[(m, c)], seeds, speeds, "thesis")
                                     for c in CASES} for m in CONTROL_METHODS},
         success_by_world=by_world,
-        success_rate_over_worlds={j: {m: {c: spread([0.5]) for c in CASES}
+        success_rate_over_worlds={j: {m: {c: {**spread([0.5]), "speed_by_world": [8.0]}
+                                          for c in CASES}
                                       for m in CONTROL_METHODS} for j in JUDGINGS},
         rows=[r.row for key in runs for r in runs[key]],
         time_optimal_bound_s={case: 1.0 for case in CASES},
@@ -203,7 +204,7 @@ def test_the_compare_control_summary_has_todays_keys():
     assert skeleton(as_json(summary)) == stored("compare_control")
     from drake_clamp.report.markdown import control_judgings, control_rows
     table = control_judgings(summary)
-    assert "| heuristic | learned | 50% | 100% | 50% +/- 0% [50-50%] | 50% +/- 0% [50-50%] |" in table
+    assert "| heuristic | learned | 50% | 100% | 50% +/- 0% [50-50%] at 8x | 50% +/- 0% [50-50%] at 8x |" in table
     assert "| training | 0 |" in control_rows(summary)
 
 

@@ -819,7 +819,10 @@ def compare_control(scenario: Scenario, backend: Backend = LOCAL, speeds=None,
         per_world = [rates_of(r, judging) for r in runs_by_world[1:]]
         by_world_rates[judging] = per_world
         over_worlds[judging] = {} if not per_world else {
-            method: {case: spread([w[method][case].success_rate for w in per_world])
+            method: {case: {**spread([w[method][case].success_rate for w in per_world]),
+                            # the speed of each world's rate (None: an interaction)
+                            "speed_by_world": [w[method][case].success_rate_speed
+                                               for w in per_world]}
                      for case in CASES} for method in METHODS}
     for method in METHODS:
         for case in CASES:

@@ -453,8 +453,10 @@ def control_judgings(summary) -> str:
                 + ("" if rates.success_rate_speed is None else f" at {rates.success_rate_speed:g}x"))
 
     def spread_cell(o):
+        speeds = [v for v in o.get("speed_by_world", []) if v is not None]
         return (f"{100 * o['mean']:.0f}% +/- {100 * o['std']:.0f}% "
-                f"[{100 * o['min']:.0f}-{100 * o['max']:.0f}%]")
+                f"[{100 * o['min']:.0f}-{100 * o['max']:.0f}%]"
+                + (" at " + "/".join(f"{v:g}x" for v in o["speed_by_world"]) if speeds else ""))
 
     for method, by_case in summary.success.items():
         for case in cases:
