@@ -31,6 +31,7 @@ from drake_clamp.learning.loess import LoessPoseMap
 from drake_clamp.learning.profile import SigmoidForceProfile
 from drake_clamp.scenario import Scenario, with_overrides
 from drake_clamp.systems.pose_map_source import GpPoseMapTrajectorySource, PoseMapTrajectorySource
+from drake_clamp.experiments.unmeasured import require_unmeasured
 
 LATENCIES_S = (0.0, 0.01, 0.02, 0.05)
 GP_LOCATIONS_M = (0.315, 0.415, 0.365, 0.335)  # four measured locations around 355 mm
@@ -163,6 +164,8 @@ def replay_speed_limits(scenario: Scenario, learned=None,
     (``unmeasured_location``); each tracked, with the pure feed-forward sweep under
     ``feedforward_only``; each until its first unacceptable speed or, with ``whole_grid``,
     over every speed of ``SPEEDS``."""
+    require_unmeasured(GP_LOCATIONS_M, scenario.pose_map.replay_location_m,
+                       "the unmeasured-location sweep")  # before anything runs
     learned = learned or run_interaction(scenario, "heuristic")
     loess = LoessPoseMap.from_log(learned.log, scenario.replay.loess_frac)
     duration = learned.summary.duration_s
@@ -174,6 +177,8 @@ def replay_speed_limits(scenario: Scenario, learned=None,
 
     c = scenario.pose_map
     samples = [measure_location(scenario, x) for x in GP_LOCATIONS_M]
+    require_unmeasured([m["location_m"] for m in samples if len(m["force_N"])],
+                       c.replay_location_m, "the unmeasured-location sweep")
     gp = GpPoseMap.fit(np.concatenate([m["force_N"] for m in samples]),
                        np.concatenate([np.full(len(m["force_N"]), m["location_m"]) for m in samples]),
                        np.concatenate([m["theta_rad"] for m in samples]),

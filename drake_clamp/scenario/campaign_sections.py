@@ -22,15 +22,23 @@ class DemoConfig:
     ``compare_world_trials``: trials per cell on each of them (``compare.trials`` for
     ``--full``), 1, with only the cells nearest 1 N (``compare.world_cells_per_method``):
     the three worlds then add about a third to the short campaign's time (docs/chapter4.md
-    gives the cost)."""
+    gives the cost).  The control comparison runs on ``control_seeds`` held-out trials on
+    the training world and on each of ``control_worlds`` drawn worlds.  Its cost is set by the simulated
+    time: an interaction to 10 N about 100 s, a sweep at 1x, 4x and 16x about 140 s, at 4x
+    and 16x about 40 s; 1 seed on 1 + 3 worlds at 4x and 16x is about 3,800 s of simulated
+    time, against the 5,600 s of the previous demo's 3 seeds on one world at 1x, 4x and
+    16x (4 worlds at 1x, 4x and 16x would be 7,400 s).  So the demo's success rates are
+    each 0 or 1 per world, and their spread is over the worlds."""
 
     compare_trials: int = integer(2, minimum=2, why="a standard deviation needs two trials")
     compare_cells: int = integer(6, minimum=1, maximum=6, why="Table 4.2 has six increments per method")
     compare_worlds: int = integer(3, minimum=0)
     compare_world_trials: int = integer(1, minimum=1)
     jobs: int = integer(2, minimum=1)
-    control_speeds: list[float] = positive(factory=lambda: [1.0, 4.0, 16.0],
+    control_speeds: list[float] = positive(factory=lambda: [4.0, 16.0],
                                            at_least_one="speed factor")
+    control_seeds: int = integer(1, minimum=1)
+    control_worlds: int = integer(3, minimum=0)
 
 
 @dataclass
@@ -46,11 +54,23 @@ class ControlConfig:
     ``station.sensor.seed`` + 0, 1, ...) every method runs on every case, for its success
     rate; 3 by default, the fewest that say more than "it worked once" at a cost the demo
     can carry (the demo runs the same count).
+    ``evaluation_first_seed``: the first evaluation trial's seed (seeds
+    ``evaluation_first_seed`` + 0, 1, ...); 100, far from the trials the maps are learned
+    on (``station.sensor.seed`` + 0 .. J-1); a scenario that makes the two overlap is
+    refused (``experiments.control.evaluation_seeds``).
+    ``worlds``: how many drawn worlds (``station.world.tolerances: published``, world seeds
+    ``first_world_seed`` + 0, 1, ...) every method is evaluated on besides the scenario's
+    own world, with the maps learned on the scenario's own world (0: its world only); 3, the
+    fewest with a spread.  ``first_world_seed``: 1; a drawn world that is the training world
+    (the scenario's own, when it is drawn) is refused.
     """
 
     speeds: list[float] = positive(factory=lambda: [1.0, 2.0, 4.0, 8.0, 16.0, 32.0, 64.0, 128.0],
                                    at_least_one="speed factor")
     seeds: int = integer(3, minimum=1, why="a success rate needs at least one seeded trial")
+    evaluation_first_seed: int = integer(100, minimum=0)
+    worlds: int = integer(3, minimum=0)
+    first_world_seed: int = integer(1, minimum=0)
 
 
 @dataclass
