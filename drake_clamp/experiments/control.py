@@ -195,6 +195,8 @@ class ControlRow(Result):
     acceptable_thesis_judging: bool | None = None
     failed_on_thesis_judging: list[str] | None = None
     world_seed: int | None = None
+    safety_channel: str | None = None  # the channel that stopped the run (``Trace``), or None
+    saturated_channels: list[str] | None = None  # the F/T channels that saturated
 
     def accepted(self, judging: str = "hold") -> bool:
         """Acceptable under ``judging``: ``hold`` (the one rule) or ``thesis``."""
@@ -363,7 +365,7 @@ def _row(scenario, case, method, speed, trace, start_s, seed, *, max_abs_shear_N
     draw = draw_trial(scenario.variation, scenario.station, seed)
     row = ControlRow(method=method, case=case.name, seed=seed,
                      contact_offset_m=draw.contact_offset_m, speed=speed,
-                     time_to_target_s=reached, stopped_on_safety=trace.stopped_on_safety,
+                     time_to_target_s=reached, **trace.safety_keys(),
                      max_abs_shear_N=max_abs_shear_N, max_abs_torque_Nm=max_abs_torque_Nm,
                      final_normal_force_fraction=final_normal_force_fraction,
                      acceptable=acceptable, failed_on=failed_on,
