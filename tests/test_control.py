@@ -18,7 +18,7 @@ from drake_clamp.experiments.unmeasured import UnmeasuredLocationError, require_
 from drake_clamp.learning.profile import SigmoidForceProfile
 from drake_clamp.experiments.interaction import run_interaction
 from drake_clamp.learning.loess import LoessPoseMap
-from drake_clamp.scenario import Scenario
+from drake_clamp.scenario import Scenario, ScenarioError
 from drake_clamp.station.arm import ArmKinematics
 from drake_clamp.station.station import initial_joint_angles
 from drake_clamp.systems.admittance import admittance_gains
@@ -179,9 +179,10 @@ def test_unmeasured_means_unmeasured():
     with pytest.raises(UnmeasuredLocationError, match="355.0 mm"):
         require_unmeasured([0.315, 0.355], 0.3555, "x")
     s = Scenario()
-    s.pose_map.replay_measurements = 5  # 315 .. 355 mm: the replay location is measured
+    s.pose_map.replay_measurements = 5  # 315 .. 355 mm, and the replay there: measured
+    s.pose_map.replay_location_m = 0.355  # (set past validation, which refuses a candidate)
     assert 0.355 in [round(x, 6) for x in s.pose_map.candidate_locations_m()[:5]]
-    with pytest.raises(UnmeasuredLocationError):
+    with pytest.raises((UnmeasuredLocationError, ScenarioError), match="355"):
         compare_control(s)  # refused before anything runs
 
 
