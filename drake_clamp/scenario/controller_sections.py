@@ -78,9 +78,13 @@ class SafetyConfig:
       the noise of a clamp held at any force the controllers aim for never reads below it,
       and under it a contact cannot be told from none; the drill's hold, the lowest clamp
       force of any run here (0.58 N at breakthrough), stays above it.  0 turns it off.
-    * ``normal_floor_margin_N``: 1.0 N, how far above the floor F_z must have been for the
-      run to count as in contact: 20 standard deviations of the F_z noise, so a run that
-      has not touched the workpiece never arms the floor, and a tenth of the 10 N target.
+    * ``normal_floor_margin_N``: 4.75 N, how far above the floor F_z must have been for
+      the run to count as clamping (the floor arms at 5 N, half the thesis's 10 N target).
+      Measured: with 1.0 N (arming at 1.25 N) the floor ended 6 of chapter 5's 44
+      stiffness-based measurements at 1.6-2.5 N, where one correction gives back up to the
+      whole force built so far (F_z 0.00-0.24 N) on a tool that is still seated
+      (docs/chapter5.md); a run that has built half its clamp force and then loses it to
+      under 0.25 N has lost its contact.
 
     All are well inside the Mini45's calibrated range (290 N F_z, 145 N F_x, F_y, 5 N m
     torques): so that a correction can still recover from a transient but a run that
@@ -94,7 +98,7 @@ class SafetyConfig:
     torque_Nm: float = positive(1.0)
     torque_z_Nm: float = positive(2.5)
     normal_floor_N: float = non_negative(0.25)
-    normal_floor_margin_N: float = positive(1.0)
+    normal_floor_margin_N: float = positive(4.75)
 
     def check(self, scenario, prefix: str) -> None:
         if self.normal_floor_N + self.normal_floor_margin_N >= self.normal_N:
