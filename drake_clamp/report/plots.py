@@ -208,14 +208,14 @@ def plot_sigma_bar(runs: dict, epsilon_rad: float, path: Path) -> Path:
         sigma = np.asarray(run.sigma_bar_rad, dtype=float)
         drawn = sigma > 0
         axes[0].semilogy(J[drawn], sigma[drawn], "o-", color=color,
-                         label=f"{strategy}: sigma_bar")
+                         label=f"{strategy}: sigma_bar ({run.stopping_std} std)")
         if run.true_max_error_rad:
             axes[0].semilogy(J, run.true_max_error_rad, "^:", color=color, ms=4, alpha=0.7,
                              label=f"{strategy}: true max error (evaluation set)")
             axes[1].semilogy(J, run.true_max_error_rad, "o-", color=color,
                              label=f"{strategy}: true max error")
             axes[1].semilogy(J, 2.0 * np.asarray(run.sigma_bar_evaluation_rad), "s--",
-                             color=color, ms=4, label=f"{strategy}: 2 x max predicted std")
+                             color=color, ms=4, label=f"{strategy}: 2 x max latent std")
             missed = [j for j, ok in zip(J, run.within_2sigma) if not ok]
             if missed:
                 axes[1].semilogy(missed, [run.true_max_error_rad[j - 1] for j in missed], "x",
@@ -223,7 +223,7 @@ def plot_sigma_bar(runs: dict, epsilon_rad: float, path: Path) -> Path:
         axes[0].set_xticks(J)
         axes[1].set_xticks(J)
     if any(not ok for run in runs.values() for ok in run.within_2sigma):
-        axes[1].plot([], [], "x", color="k", ms=9, mew=2, label="error above 2 x std")
+        axes[1].plot([], [], "x", color="k", ms=9, mew=2, label="error above 2 x latent std")
     empty = sorted({j + 1 for run in runs.values() for j, v in enumerate(run.sigma_bar_rad)
                     if v <= 0})
     left = "sigma_bar (Eq. 5.11) over the unexplored candidates" + (
