@@ -35,8 +35,10 @@ tell the strategies apart, and the campaign over drawn worlds (``pose_map_campai
 ``pose_map.world_seeds``) is the chapter's result (docs/chapter5.md has the figures).
 
 The honest map (issue 29, the defaults): a per-trial offset per measurement
-(``pose_map.per_trial_offset``), so the latent std is the map's own error and the stopping
-rule uses it (``stopping_std: latent``); the residual's amplitude bounded by the prior mean's
+(``pose_map.per_trial_offset``), so that the latent std is meant to be the map's own error
+(the stopping rule still uses the predictive std, ``stopping_std: predictive``: over the
+campaign's worlds the latent one covered the noise-free truth at 2 sigma in only 37-72% at
+J = 2..7, docs/chapter5.md); the residual's amplitude bounded by the prior mean's
 largest error over reserved worlds and the trial offset's by the trial variation's sizes
 (``tolerance_study``, ``gp_bounds``; ``amplitude_bounds: none`` for maximum likelihood
 alone).  Today's map before it: ``per_trial_offset: false``, ``amplitude_bounds: none``,
