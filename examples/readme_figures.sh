@@ -2,7 +2,8 @@
 # Regenerates every figure the README's results table and the pages in docs/ quote, into one
 # folder (default readme_figures/):
 #   bash examples/readme_figures.sh [OUT]
-# About 2.5 hours on 2 cores.  Each step's JSON (and report folder) is named after the
+# Several hours on 2 cores (it was 2.5 before the campaigns ran over drawn worlds; not timed
+# since).  Each step's JSON (and report folder) is named after the
 # section that quotes it; the comment above each step names its page in docs/.  Nothing
 # outside OUT is written (docs/workpieces.md included: its table goes to OUT too).
 set -euo pipefail
@@ -14,6 +15,11 @@ run() { echo "== $*"; "$@"; }
 # docs/station.md (Measured figures): the calibration and the scripted push.
 run drake-clamp calibrate --json "$OUT/calibrate.json"
 run drake-clamp push --json "$OUT/push.json"
+# docs/station.md (The world and the nominal model): the stiffnesses of five drawn worlds.
+for K in 1 2 3 4 5; do
+    run drake-clamp calibrate --set station.world.tolerances=published --set station.world.seed=$K \
+        --json "$OUT/calibrate_world_$K.json"
+done
 # docs/benchmarks.md: speed, and the discretization study.
 run drake-clamp bench --repeats 5 --json "$OUT/bench.json"
 run python "$HERE/examples/discretization_study.py" > "$OUT/discretization.md"
@@ -27,6 +33,11 @@ drake-clamp learn --config "$HERE/diagrams/heuristic_chapter3.yaml" --out "$OUT/
 run drake-clamp compare-stiffness --out "$OUT/chapter4_link" --json "$OUT/compare_stiffness_link.json"
 run drake-clamp compare-stiffness --config "$HERE/diagrams/joint_sensor_motor.yaml" \
     --out "$OUT/chapter4_motor" --json "$OUT/compare_stiffness_motor.json"
+# docs/chapter4.md and the README: the short Table 4.2 over three drawn worlds, and why the
+# heuristic needs its iterations.
+run drake-clamp compare-stiffness --trials 2 --cells 6 --worlds 3 --world-trials 1 \
+    --out "$OUT/chapter4_worlds" --json "$OUT/compare_stiffness_worlds.json"
+run python "$HERE/examples/heuristic_corrections.py" 1.16 0 | tee "$OUT/heuristic_corrections.txt"
 # docs/chapter4.md: how the true K_m changes along a clamping (the filter's process noise).
 run python "$HERE/examples/stiffness_drift.py" | tee "$OUT/stiffness_drift.md"
 # docs/chapter5.md: the GP pose map and the three prior means.
@@ -35,6 +46,9 @@ run python "$HERE/examples/prior_mean_study.py" --truth "$OUT/chapter5/ground_tr
     --json "$OUT/prior_mean_study.json"
 # docs/control.md: admittance control, map + admittance, the time-optimal bound.
 run drake-clamp compare-control --out "$OUT/control" --json "$OUT/compare_control.json"
+# docs/control.md and the README: one held-out trial on the training world and three drawn worlds.
+run drake-clamp compare-control --set control.speeds=1/4/16 --set control.seeds=1 --set control.worlds=3 \
+    --out "$OUT/control_worlds" --json "$OUT/compare_control_worlds.json"
 # docs/chapter4.md: the trial spread with the variation off.
 run python "$HERE/examples/trial_spread.py" | tee "$OUT/trial_spread.txt"
 # docs/latency.md: the latency table.
