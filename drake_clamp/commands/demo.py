@@ -69,7 +69,10 @@ def demo(scenario: Scenario, out: Path, meshcat=None, full: bool = False,
                                  world_trials)
 
     say("[6/7] chapter 5: GP pose map, active learning, replays where nothing was measured ...")
-    mapped = pose_map(scenario, out / "chapter5", backend)
+    short = {"pose_map.world_seeds": scenario.pose_map.world_seeds[:scenario.demo.pose_map_worlds],
+             "pose_map.compare_priors": False}
+    mapped = pose_map(scenario if full else with_overrides(scenario, short), out / "chapter5",
+                      backend)
 
     say(f"[7/7] against what practitioners use: admittance control and the time-optimal bound, "
         f"at {', '.join(f'{s:g}x' for s in scenario.demo.control_speeds)}, "

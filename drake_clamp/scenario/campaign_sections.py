@@ -28,7 +28,10 @@ class DemoConfig:
     and 16x about 40 s; 1 seed on 1 + 3 worlds at 4x and 16x is about 3,800 s of simulated
     time, against the 5,600 s of the previous demo's 3 seeds on one world at 1x, 4x and
     16x (4 worlds at 1x, 4x and 16x would be 7,400 s).  So the demo's success rates are
-    each 0 or 1 per world, and their spread is over the worlds."""
+    each 0 or 1 per world, and their spread is over the worlds.  Chapter 5 runs on the zero
+    world and the first ``pose_map_worlds`` of ``pose_map.world_seeds`` (2: three worlds in
+    all, the fewest that give a spread), without learning about the other priors
+    (``pose_map.compare_priors`` off; ``--full`` runs the pose-map command's own settings)."""
 
     compare_trials: int = integer(2, minimum=2, why="a standard deviation needs two trials")
     compare_cells: int = integer(6, minimum=1, maximum=6, why="Table 4.2 has six increments per method")
@@ -39,6 +42,7 @@ class DemoConfig:
                                            at_least_one="speed factor")
     control_seeds: int = integer(1, minimum=1)
     control_worlds: int = integer(3, minimum=0)
+    pose_map_worlds: int = integer(2, minimum=0)
 
 
 @dataclass
