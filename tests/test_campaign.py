@@ -172,4 +172,4 @@ def test_a_user_error_in_a_worker_reaches_the_caller_as_itself(backend, cluster)
         Backend("dask", scheduler=cluster.scheduler_address)
     with pytest.raises(ScenarioError, match=r"^scenario field 'station.beam.width_m': must be "
                                             r"positive \(got -1\)$"):
-        run_tasks(refuse, [("station.beam.width_m",), ("x",)], where, show_progress=False)
+        run_tasks(refuse, [("station.beam.width_m",)] * 2, where, show_progress=False)

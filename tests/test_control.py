@@ -86,6 +86,10 @@ class _Trace:
     def __init__(self, t, wrench):
         self.time_s, self._w = t, wrench
         self.stopped_on_safety, self.safety_stop = False, None
+        self.safety_channel, self.saturated_channels = None, []
+
+    def safety_keys(self):
+        return {"stopped_on_safety": False, "safety_channel": None, "saturated_channels": []}
 
     def __getitem__(self, name):
         assert name == "wrench_measured"

@@ -174,9 +174,11 @@ def test_the_shared_safety_stop_ends_a_drilling_run_whose_admittance_diverges():
     s = run.summary
     assert s.clamp.succeeded and not s.succeeded
     assert s.safety_stop is not None and "safety stop" in s.failure_reason
-    f_z, shear, torque = s.safety_stop["wrench"]
     limits = scenario.safety
-    assert f_z > limits.normal_N or abs(shear) > limits.shear_N or abs(torque) > limits.torque_Nm
+    limit = {"F_z": limits.normal_N, "F_x": limits.shear_N, "F_y": limits.shear_N,
+             "T_x": limits.torque_Nm, "T_y": limits.torque_Nm, "T_z": limits.torque_z_Nm}
+    channel, value = s.safety_stop["channel"], s.safety_stop["value"]
+    assert abs(value) > limit[channel] or (channel == "F_z" and value < limits.normal_floor_N)
     assert -1.0 < run.time_s[-1] < 0.0  # time from the feed's start: it never started
     assert s.breakthrough is None and "breakthrough" not in s.as_dict()
 

@@ -109,7 +109,9 @@ def test_the_unmeasured_sweep_refuses_a_measured_location():
     from drake_clamp.experiments.unmeasured import UnmeasuredLocationError
     from drake_clamp.scenario import Scenario, with_overrides
 
-    assert min(abs(x - Scenario().pose_map.replay_location_m) for x in GP_LOCATIONS_M) >= 0.01
+    # the default replay location (360 mm) is 5 mm from the nearest measured one (365 mm)
+    assert min(abs(x - Scenario().pose_map.replay_location_m) for x in GP_LOCATIONS_M) \
+        == pytest.approx(0.005)
     measured = with_overrides(Scenario(), {"pose_map.replay_location_m": 0.3355})
     with pytest.raises(UnmeasuredLocationError, match="0.50 mm"):
         replay_speed_limits(measured)

@@ -17,7 +17,8 @@ from drake_clamp.learning.trajectory import make_trajectory, read_trajectory
 REPLAY_KEYS = {"speed", "duration_s", "start_pose", "max_abs_shear_N", "max_abs_torque_Nm",
                "connection_wrench", "final_normal_force_fraction", "force_ok", "shear_ok",
                "torque_ok", "acceptable", "failed_on", "acceptable_thesis_limits",
-               "failed_on_thesis_limits", "stopped_on_safety", "safety_stop"}
+               "failed_on_thesis_limits", "stopped_on_safety", "safety_stop", "safety_channel",
+               "saturated_channels"}
 
 
 def true_pose(force, location):

@@ -137,7 +137,9 @@ def test_loopback_reproduces_the_in_process_interaction_short(tmp_path):
     assert status == 0 and summary["succeeded"]
     assert abs(summary["iterations"] - in_process["iterations"]) <= 0.1 * in_process["iterations"]
     assert abs(summary["final_normal_force_N"] - in_process["final_normal_force_N"]) <= 0.5
-    assert set(in_process) | {"log_path", "robot", "lcm_url"} <= set(summary)
+    # a robot's summary has every in-process key but the simulated world's
+    assert (set(in_process) - {"world"}) | {"log_path", "robot", "lcm_url"} <= set(summary)
+    assert "world" not in summary
     assert summary["robot"] == "lcm" and summary["lcm_url"] == url(7731)
     log = read_log(tmp_path / "robot" / "interaction_log.csv")  # the simulated runs' format
     assert len(log.time_s) == summary["recorded_steps"]

@@ -38,7 +38,7 @@ def test_pose_map_study_end_to_end_on_short_settings():
     assert truth["truth"] == "noise-free" and all(truth["succeeded"])
     study = pose_map_study(scenario, truth)
     s = study.summary
-    assert s.truth == "noise-free" and s.stopping_std == "latent" and s.per_trial_offset
+    assert s.truth == "noise-free" and s.stopping_std == "predictive" and s.per_trial_offset
     forces = force_levels_N(scenario)
     # 2 evaluation locations x 9 force levels (0-4 N every 0.5 N) x 3 joints = 54 values:
     # every coverage is a whole number of them.
