@@ -54,7 +54,8 @@ def test_demo_writes_a_report_and_never_writes_into_a_foreign_folder(tmp_path):
                  "chapter5/ground_truth.npz"):
         assert (out / name).stat().st_size > 0
     summary = json.loads((out / "summary.json").read_text())
-    assert summary["push"]["final_normal_force_N"] > 5.0
+    # the push stops at the shared T_y limit (1 N m) with about 5 N of F_z
+    assert summary["push"]["final_normal_force_N"] > 4.0
     learn = summary["learn"]
     for key in ("iterations", "increments", "corrections", "duration_s", "final_normal_force_N",
                 "max_abs_shear_N", "max_abs_torque_Nm", "succeeded", "log_path"):
@@ -79,18 +80,19 @@ def test_demo_writes_a_report_and_never_writes_into_a_foreign_folder(tmp_path):
     # the synchronized variant: at least twice the heuristic's speed at about 1 N
     assert compare["time_ratio_at_1N"] > 2.0 and compare["iteration_ratio_at_1N"] > 2.0
     campaign = summary["pose_map"]  # over worlds: the zero-tolerance world first
-    assert [w["tolerances"] for w in campaign["worlds"]] == ["none"] + ["published"] * 3
-    assert len(campaign["saving_by_world"]) == 4
+    # the demo's chapter 5: the zero world and demo.pose_map_worlds (2) drawn worlds
+    assert [w["tolerances"] for w in campaign["worlds"]] == ["none"] + ["published"] * 2
+    assert len(campaign["saving_by_world"]) == 3
     pose_map = campaign["by_world"][0]
     for strategy in ("active", "linear"):
         s = pose_map["strategies"][strategy]
         assert len(s["sigma_bar_rad"]) == len(s["sequence_mm"]) == 3
         assert len(s["coverage_2sigma"]) == len(s["coverage_2sigma_predictive"]) == 3
-        assert s["stopping_std"] == "latent"
+        assert s["stopping_std"] == "predictive"
         assert s["replay"] and "fastest_acceptable_speed" in s
         assert set(s["replays_by_start_pose"]) == {"kinematic", "map"}
     assert pose_map["replay_start_pose"] == "kinematic"
-    assert pose_map["truth"] == "noise-free" and pose_map["stopping_std"] == "latent"
+    assert pose_map["truth"] == "noise-free" and pose_map["stopping_std"] == "predictive"
     control = summary["compare_control"]
     assert {(r["method"], r["case"]) for r in control["rows"]} == {
         (m, c) for m in ("heuristic", "stiffness", "map", "admittance", "map_admittance")
