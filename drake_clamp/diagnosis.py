@@ -198,7 +198,22 @@ def _explain_heuristic(head, reason, channel, c, limits, deltas, w, dq, trip, J,
         steps = counters["iterations"]
         needed = int(_ceil_to(1.2 * steps * c.target_normal_force_N / w[-1, 0], 10))
         return f"{head}: try heuristic.max_steps >= {needed}"
+    if FLOOR_REASON in reason:
+        return f"{head}: {_floor_advice(w, 'a smaller heuristic.increment_m')}"
     return head
+
+
+# The shared safety stop's reason when F_z falls below its floor after contact
+# (``systems.safety``); not a channel over its limit, so it has advice of its own.
+FLOOR_REASON = "fell below its floor"
+
+
+def _floor_advice(w, smaller: str) -> str:
+    """What to change when a run's F_z fell away after contact (the safety stop's floor)."""
+    return (f"the moves took back the clamp force the run had built (F_z up to "
+            f"{np.max(w[:, 0]):.2f} N before); try {smaller}, a longer free length "
+            "(station.tool_location_m), or safety.normal_floor_N: 0 if the tool cannot lift "
+            "off this workpiece")
 
 
 def _explain_stiffness(head, reason, channel, c, limits, deltas, w, dq, trip, counters,
@@ -267,4 +282,6 @@ def _explain_stiffness(head, reason, channel, c, limits, deltas, w, dq, trip, co
         if w[-1, 0] > 0:
             needed = int(_ceil_to(1.2 * counters["iterations"] * c.target_normal_force_N / w[-1, 0], 10))
             return f"{head}: try stiffness.max_steps >= {needed}"
+    if FLOOR_REASON in reason:
+        return f"{head}: {_floor_advice(w, 'a smaller stiffness.normal_force_increment_N')}"
     return head

@@ -45,3 +45,20 @@ def test_a_run_out_of_steps_is_told_the_steps_it_needs_in_scenario_fields():
     assert "--" not in heuristic + stiffness  # scenario fields, never flags
     assert explain_heuristic_failure("x", counters, [], trace, np.zeros(3), scenario) == "x"
 
+
+
+def test_a_run_whose_clamp_force_fell_away_is_told_what_to_change():
+    """The safety stop's floor (F_z below it after contact) is no channel over its limit; the
+    advice names the field of each controller's move and the floor itself."""
+    scenario = Scenario()
+    rows = _rows([0.0, 4.0, 8.3, 0.23], ["start", "increment", "increment", "correction"])
+    counters = {"increments": 2, "corrections": 1, "iterations": 3}
+    trace = _Trace([[8.3, 0.0, 0.0], [0.23, 0.0, 0.0]], [2.0, 3.0])
+    reason = ("normal force fell below its floor after contact (F_z 0.23 N < 0.25 N: the tool "
+              "left the workpiece)")
+    args = (reason, counters, rows, trace, np.zeros(3), scenario)
+    stiffness = explain_stiffness_failure(*args)
+    assert "F_z up to 8.30 N before" in stiffness
+    assert "try a smaller stiffness.normal_force_increment_N" in stiffness
+    assert "safety.normal_floor_N: 0" in stiffness
+    assert "try a smaller heuristic.increment_m" in explain_heuristic_failure(*args)
