@@ -473,10 +473,15 @@ def plot_true_error_against_J(campaign, path: Path, epsilon_rad: float | None = 
     ``prior_only_max_error_by_prior_rad`` and ``true_max_error_by_prior_rad``)."""
     fig, ax = plt.subplots(figsize=(7.5, 4.5))
     colors = {"zero": "C1", "kinematic": "C2", "loaded": "C0"}
-    for kind, by_strategy in campaign.true_max_error_by_prior_rad.items():
-        alone = float(np.mean(campaign.prior_only_max_error_by_prior_rad[kind]))
+    curves = dict(campaign.true_max_error_by_prior_rad)
+    if not curves:  # the other priors not learned (compare_priors off): the scenario's own
+        curves = {campaign.by_world[0].prior_mean: {
+            name: campaign.strategies[name].true_max_error_rad for name in ("active", "linear")}}
+    for kind, by_strategy in curves.items():
+        alone = campaign.prior_only_max_error_by_prior_rad.get(kind)
         for strategy, style in (("active", "o-"), ("linear", "s--")):
-            errors = [alone] + list(by_strategy[strategy])
+            errors = ([float(np.mean(alone))] if alone is not None else []) + \
+                list(by_strategy[strategy])
             ax.semilogy(np.arange(len(errors)), errors, style, color=colors.get(kind, "k"),
                         ms=4, label=f"{kind} prior, {strategy}")
     if epsilon_rad:
