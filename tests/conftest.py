@@ -27,7 +27,7 @@ def fixed_gp_map() -> GpPoseMap:
 @pytest.fixture(scope="session")
 def learned_4N():
     """(scenario, InteractionResult): the heuristic learning run at X_w = 415 mm to 4 N
-    (about 12 steps, 16 s simulated), the thresholds and everything else the defaults."""
+    (30 steps, 36.5 s simulated), the thresholds and everything else the defaults."""
     scenario = Scenario()
     for config in (scenario.heuristic, scenario.stiffness):
         config.target_normal_force_N = 4.0
@@ -84,3 +84,15 @@ def contact_stiffness():
 def default_calibration() -> dict:
     """``measure_stiffness`` of the default station (the four probe simulations)."""
     return measure_stiffness(StationConfig())
+
+
+@pytest.fixture(scope="session")
+def spatial_clamp_3N():
+    """``run_spatial_clamp`` on the six-joint station to 3 N (60 s at most, the shared safety
+    limits, the arm's minimum joint move off): (station config, SpatialClampResult).  Shared by
+    test_spatial_clamp (the physics) and test_typed_results (the keys)."""
+    from drake_clamp.experiments.spatial_clamp import run_spatial_clamp
+    from drake_clamp.scenario import with_overrides
+    scenario = with_overrides(Scenario(), {"spatial_clamp.target_normal_force_N": 3.0})
+    station = with_overrides(scenario.station, {"kind": "spatial", "arm.min_joint_move_rad": 0.0})
+    return station, run_spatial_clamp(station, scenario.spatial_clamp, 60.0, scenario.safety)

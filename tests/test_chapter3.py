@@ -25,7 +25,7 @@ def replays_2x(learned_4N):
 
 
 def test_learn_at_415_and_replay_at_2x_within_the_limits(learned_4N, replays_2x):
-    scenario, result = learned_4N  # to 4 N: a short run, about 12 steps
+    scenario, result = learned_4N  # to 4 N: a short run, 30 steps
     s = result.summary
     assert s.succeeded, s.failure_reason
     assert s.final_normal_force_N >= 4.0

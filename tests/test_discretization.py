@@ -21,6 +21,8 @@ CALIBRATION_N_PER_MM = {"robot_normal_N_per_mm": 5.178, "robot_shear_N_per_mm": 
                         "beam_normal_N_per_mm": 0.1777, "beam_axial_N_per_mm": 9.529}
 PUSH = {"final_normal_force_N": 9.844, "max_abs_shear_N": 7.696, "max_abs_torque_Nm": 1.885}
 LEARN = {"iterations": 78, "duration_s": 94.9, "final_normal_force_N": 10.79}
+# The conftest's ``learned_4N`` run (the same heuristic to 4 N at 120 s), measured 2026-12-22.
+LEARN_4N = {"iterations": 30, "duration_s": 36.54, "final_normal_force_N": 4.447}
 
 
 def test_the_default_discretization_keeps_the_calibration(default_calibration):
@@ -32,16 +34,31 @@ def test_the_default_discretization_keeps_the_calibration(default_calibration):
         assert getattr(measured, name) == pytest.approx(value, rel=0.005), name
 
 
-def test_the_default_discretization_keeps_the_push_and_the_learning_run():
+def test_the_default_discretization_keeps_the_push():
     scenario = Scenario()
     sensor = scenario.station.sensor
     push = push_summary(run_push(scenario.station, scenario.push), scenario.push)
     for (name, value), std in zip(PUSH.items(), sensor.resolution):
         assert getattr(push, name) == pytest.approx(value, abs=std), name
 
-    learned = run_interaction(scenario, "heuristic").summary
-    assert learned.succeeded
-    assert learned.iterations == pytest.approx(LEARN["iterations"], abs=2)
-    assert learned.duration_s == pytest.approx(LEARN["duration_s"], abs=2.0)
-    assert learned.final_normal_force_N == pytest.approx(LEARN["final_normal_force_N"],
-                                                            abs=sensor.resolution[0])
+
+def assert_learning_run(summary, figures, noise_N):
+    assert summary.succeeded
+    assert summary.iterations == pytest.approx(figures["iterations"], abs=2)
+    assert summary.duration_s == pytest.approx(figures["duration_s"], abs=2.0)
+    assert summary.final_normal_force_N == pytest.approx(figures["final_normal_force_N"],
+                                                         abs=noise_N)
+
+
+def test_the_default_discretization_keeps_the_learning_run_to_4N(learned_4N):
+    """The first 30 steps of the learning run (to 4 N), shared with test_chapter3; the whole
+    run to 10 N is the slow set's."""
+    scenario, result = learned_4N
+    assert_learning_run(result.summary, LEARN_4N, scenario.station.sensor.resolution[0])
+
+
+@pytest.mark.slow
+def test_the_default_discretization_keeps_the_learning_run_to_10N():
+    scenario = Scenario()
+    assert_learning_run(run_interaction(scenario, "heuristic").summary, LEARN,
+                        scenario.station.sensor.resolution[0])

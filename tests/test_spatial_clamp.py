@@ -36,12 +36,11 @@ def test_the_commanded_move_solves_dW_equals_K_dtheta():
     assert abs(K[5] @ dtheta + w[5]) < 1e-6  # the null direction took T_z to 0
 
 
-def test_a_short_clamp_on_the_spatial_station_learns_the_statics_stiffness():
+def test_a_short_clamp_on_the_spatial_station_learns_the_statics_stiffness(spatial_clamp_3N):
     """To 3 N within the thresholds at every settled point after the probes; the filter's K
     (regressed on the commands) is the seated statics' C^-1 J (``seated_compliance``) within
     20% (Frobenius, relative), and it was updated after every move."""
-    station = with_overrides(StationConfig(), {"kind": "spatial", "arm.min_joint_move_rad": 0.0})
-    r = run_spatial_clamp(station, SpatialClampConfig(target_normal_force_N=3.0), 60.0)
+    station, r = spatial_clamp_3N
     assert r.succeeded, r.failure_reason
     assert r.final_F_z_N >= 3.0
     f_x, f_y, t_x, t_y = r.max_abs_after_probes

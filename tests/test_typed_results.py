@@ -428,14 +428,11 @@ def test_the_drill_summary_has_todays_keys():
         campaign.succeeded = False
 
 
-def test_the_spatial_clamp_result_has_the_keys_of_the_untyped_dict():
+def test_the_spatial_clamp_result_has_the_keys_of_the_untyped_dict(spatial_clamp_3N):
     """``run_spatial_clamp``'s result (tests/data/spatial_clamp.keys: the keys of the dict
     it returned at commit 40ac13b, less ``settled``, its traces for plots) on a short clamp
-    (to 2 N)."""
-    from drake_clamp.experiments.spatial_clamp import run_spatial_clamp
-    scenario = with_overrides(Scenario(), {"spatial_clamp.target_normal_force_N": 2.0})
-    station = with_overrides(scenario.station, {"kind": "spatial", "arm.min_joint_move_rad": 0.0})
-    result = run_spatial_clamp(station, scenario.spatial_clamp, 40.0, scenario.safety)
+    (to 3 N, shared with test_spatial_clamp)."""
+    _, result = spatial_clamp_3N
     assert result.succeeded, result.failure_reason
     assert skeleton(as_json(result)) == stored("spatial_clamp")
     assert np.asarray(as_json(result)["stiffness"]).shape == (6, 6)
