@@ -43,6 +43,11 @@ def test_every_drawn_parameter_lies_within_its_tolerance(seed):
     assert abs(beam.clamp_length_m - beam0.clamp_length_m) <= 1.0e-3
     assert abs(world.guide_offset_m) <= 1.0e-3
     assert all(abs(f - 1) <= 0.05 for f in world.joint_stiffness_factors)
+    assert all(abs(e) <= 5.0e-4 for e in world.link_length_errors_m)
+    assert all(abs(z) <= 3.5e-3 for z in world.joint_zero_offsets_rad)
+    assert abs(world.sensor_mounting_rad) <= 2.5e-3
+    assert abs(world.tool_mass_factor - 1) <= 0.10
+    assert not world.arm_is_nominal
     for name, value in world.as_dict()["parameters"].items():
         assert value["true"] != value["nominal"], name
 
@@ -56,3 +61,32 @@ def test_the_draws_spread_uniformly_over_the_band():
     assert abs(t.mean()) < 4 * 1e-4 / np.sqrt(3) / 20
     assert t.max() > 0.9e-4 and t.min() < -0.9e-4
     assert t.std() == pytest.approx(1e-4 / np.sqrt(3), rel=0.1)
+
+
+def test_the_arm_s_errors_are_drawn_after_the_rest_and_leave_their_draws_alone():
+    """The arm's tolerances come last on a world's stream: with them off, a seed's beam,
+    guide and servos are what they are with them on, and the arm is the model's."""
+    nominal = StationConfig()
+    off = WorldConfig(tolerances="published", seed=5, link_length_tolerance_m=0.0,
+                      joint_zero_offset_tolerance_rad=0.0, sensor_mounting_tolerance_rad=0.0,
+                      tool_mass_tolerance_fraction=0.0)
+    with_arm = draw_world(nominal, WorldConfig(tolerances="published", seed=5))
+    without = draw_world(nominal, off)
+    assert without.station == with_arm.station and without.guide_offset_m == with_arm.guide_offset_m
+    assert without.joint_stiffness_factors == with_arm.joint_stiffness_factors
+    assert without.arm_is_nominal and not any(without.joint_zero_offsets_rad)
+    assert without.sensor_mounting_rad == 0.0
+    assert {"link_length_errors_m", "joint_zero_offsets_rad", "sensor_mounting_rad",
+            "tool_mass_factor"} <= set(with_arm.drawn)
+    assert not {"link_length_errors_m", "joint_zero_offsets_rad"} & set(without.drawn)
+
+
+@pytest.mark.parametrize("name, value, reason", [
+    ("joint_zero_offset_tolerance_rad", 0.06, "under 0.05 rad"),
+    ("sensor_mounting_tolerance_rad", 0.2, "under 0.05 rad"),
+    ("link_length_tolerance_m", 0.09, "under half the nominal value, 0.08"),
+    ("tool_mass_tolerance_fraction", 0.6, "under half the nominal value, 0.5")])
+def test_an_arm_tolerance_out_of_its_range_names_its_field(name, value, reason):
+    from drake_clamp.scenario import Scenario, ScenarioError, with_overrides
+    with pytest.raises(ScenarioError, match=f"station.world.{name}.*{reason}"):
+        with_overrides(Scenario(), {f"station.world.{name}": value}).validate()

@@ -93,7 +93,7 @@ from drake_clamp.learning.profile import SigmoidForceProfile
 from drake_clamp.scenario import START_POSES, Scenario, with_overrides
 from drake_clamp.scenario.world import draw_world, world_summary
 from drake_clamp.scenario.world_sections import WorldConfig
-from drake_clamp.station.arm import ArmKinematics
+from drake_clamp.station.arm import ArmKinematics, planar_arm_text
 from drake_clamp.station.beam import loaded_guide_displacement
 from drake_clamp.station.station import arm_joint_stiffness, initial_joint_angles
 from drake_clamp.systems.pose_map_source import GpPoseMapTrajectorySource
@@ -335,8 +335,9 @@ def tolerance_study(scenario: Scenario) -> dict:
     model alone (no simulation, so nothing the evaluation measures): for each world of
     ``pose_map.tolerance_study_seeds`` (``station.world`` published tolerances, reserved
     seeds, never evaluated), the model's pose in that world (``loaded_pose`` of the drawn
-    beam, mount and clamp, at the drawn guide position; the drawn joint stiffnesses on a
-    motor-side sensor) against the nominal prior mean, over the candidates' span every
+    beam, mount and clamp, at the drawn guide position, by the drawn arm's links and read
+    through its joints' zero offsets; the drawn joint stiffnesses on a motor-side sensor)
+    against the nominal prior mean, over the candidates' span every
     20 mm and the force levels.  Returns ``prior_error_rad`` (per joint, the largest over
     the study's worlds, plus ``MODEL_ERROR_ALLOWANCE_RAD``), ``worlds`` (seeds) and the
     per-trial offset's size ``trial_offset_rad`` per joint from the trial variation: the
@@ -369,9 +370,12 @@ def tolerance_study(scenario: Scenario) -> dict:
         drawn = dataclasses.replace(nominal, station=world.station)
         stiffness = (np.asarray(arm_joint_stiffness(kinematics, world.station))
                      * np.asarray(world.joint_stiffness_factors) if motor else None)
+        # The world's own arm (its links and tool), read through its joints' zero offsets.
+        true_kinematics = kinematics if world.arm_is_nominal else ArmKinematics(
+            planar_arm_text(world.link_length_errors_m, world.tool_mass_factor))
         for x in locations:
-            pose = loaded_pose(drawn, x + world.guide_offset_m, forces, kinematics,
-                               joint_stiffness=stiffness)
+            pose = loaded_pose(drawn, x + world.guide_offset_m, forces, true_kinematics,
+                               joint_stiffness=stiffness) - np.asarray(world.joint_zero_offsets_rad)
             worst = np.maximum(worst, np.abs(pose - prior_at[x]).max(axis=0))
     loaded = {x: loaded_pose(nominal, x, forces, kinematics) for x in locations}
     dx = 1e-3

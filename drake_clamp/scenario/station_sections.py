@@ -381,10 +381,16 @@ class StationConfig:
                               ("clamp_length_tolerance_m", beam.clamp_length_m + 0.01),
                               ("youngs_modulus_tolerance_fraction", 1.0),
                               ("mount_stiffness_tolerance_fraction", 1.0),
-                              ("servo_stiffness_tolerance_fraction", 1.0)):
+                              ("servo_stiffness_tolerance_fraction", 1.0),
+                              ("link_length_tolerance_m", 0.160),  # the shortest link
+                              ("tool_mass_tolerance_fraction", 1.0)):
             if getattr(world, name) >= 0.5 * nominal:
                 raise ScenarioError(f"{prefix}world.{name}", f"must be under half the nominal "
                                     f"value, {0.5 * nominal:g} (got {getattr(world, name)})")
+        for name in ("joint_zero_offset_tolerance_rad", "sensor_mounting_tolerance_rad"):
+            if getattr(world, name) >= 0.05:  # 3 deg: a misassembled arm, not a tolerance
+                raise ScenarioError(f"{prefix}world.{name}", "must be under 0.05 rad (3 deg: "
+                                    f"beyond, the arm is misassembled; got {getattr(world, name)})")
         if world.tolerances != "none" and self.kind != "planar":
             raise ScenarioError(f"{prefix}world.tolerances", "the spatial station draws no "
                                 "world yet (its panel and six joints have no tolerances): use "

@@ -1,8 +1,10 @@
 """One world: the true station drawn about the nominal one (``WorldConfig``).
 
 ``draw_world(nominal, world)`` returns a ``World``: the true ``StationConfig`` that the
-physics is built from (beam, mount, clamp), the guide's true offset along the beam and each
-joint's true stiffness against the nominal one.  The same seed gives the same world, on a
+physics is built from (beam, mount, clamp), the guide's true offset along the beam, each
+joint's true stiffness against the nominal one, and the arm's and the sensor's own errors
+against the model (link lengths, the joints' zero offsets, the F/T sensor's mounting angle,
+the tool's mass), which ``drake_clamp.station`` applies to the arm's model.  The same seed gives the same world, on a
 random stream of its own (independent of the trial variation's and the sensor noise's).
 Only the station factory reads a ``World``; a learner is given the nominal scenario.
 """
@@ -32,14 +34,28 @@ _NUM_JOINTS = 3
 class World:
     """The true station: ``station`` (its ``StationConfig``), ``guide_offset_m`` (m, along
     the beam, + away from the mount) and ``joint_stiffness_factors`` (the true joint
-    stiffnesses over the nominal ones, per joint); ``seed`` the world seed, ``drawn`` each
-    drawn parameter that differs from nominal, ``{name: {"true": x, "nominal": x0}}``."""
+    stiffnesses over the nominal ones, per joint); the arm against its model:
+    ``link_length_errors_m`` (true - nominal, m: upper arm, forearm, wrist-to-flange),
+    ``joint_zero_offsets_rad`` (true angle - reported angle, rad, per joint),
+    ``sensor_mounting_rad`` (rad, the F/T sensor's axes rotated about the tool's y from the
+    tool's) and ``tool_mass_factor`` (true mass over the model's); ``seed`` the world
+    seed, ``drawn`` each drawn parameter that differs from nominal,
+    ``{name: {"true": x, "nominal": x0}}``."""
 
     seed: int
     station: StationConfig
     guide_offset_m: float
     joint_stiffness_factors: tuple[float, ...]
     drawn: dict
+    link_length_errors_m: tuple[float, ...] = (0.0,) * _NUM_JOINTS
+    joint_zero_offsets_rad: tuple[float, ...] = (0.0,) * _NUM_JOINTS
+    sensor_mounting_rad: float = 0.0
+    tool_mass_factor: float = 1.0
+
+    @property
+    def arm_is_nominal(self) -> bool:
+        """Whether the arm's links and tool are the model's (its zeros and sensor aside)."""
+        return not any(self.link_length_errors_m) and self.tool_mass_factor == 1.0
 
     @property
     def is_nominal(self) -> bool:
@@ -75,8 +91,24 @@ def draw_world(nominal: StationConfig, world: WorldConfig) -> World:
     factors = tuple(float(f) for f in 1.0 + rng.uniform(-1.0, 1.0, _NUM_JOINTS)
                     * world.servo_stiffness_tolerance_fraction)
     drawn["joint_stiffness_factors"] = {"true": list(factors), "nominal": [1.0] * _NUM_JOINTS}
+    # The arm against its model, drawn after the rest so that the draws above are a seed's
+    # own whatever tolerances follow.
+    links = _uniform(rng, _NUM_JOINTS, world.link_length_tolerance_m)
+    zeros = _uniform(rng, _NUM_JOINTS, world.joint_zero_offset_tolerance_rad)
+    (mounting,) = _uniform(rng, 1, world.sensor_mounting_tolerance_rad)
+    (mass,) = _uniform(rng, 1, world.tool_mass_tolerance_fraction)
+    drawn["link_length_errors_m"] = {"true": list(links), "nominal": [0.0] * _NUM_JOINTS}
+    drawn["joint_zero_offsets_rad"] = {"true": list(zeros), "nominal": [0.0] * _NUM_JOINTS}
+    drawn["sensor_mounting_rad"] = {"true": mounting, "nominal": 0.0}
+    drawn["tool_mass_factor"] = {"true": 1.0 + mass, "nominal": 1.0}
     drawn = {k: v for k, v in drawn.items() if v["true"] != v["nominal"]}
-    return World(int(world.seed), with_overrides(nominal, overrides), guide, factors, drawn)
+    return World(int(world.seed), with_overrides(nominal, overrides), guide, factors, drawn,
+                 links, zeros, mounting, 1.0 + mass)
+
+
+def _uniform(rng, n: int, tolerance: float) -> tuple[float, ...]:
+    """``n`` draws uniform within +/- ``tolerance`` (exact zeros for a zero tolerance)."""
+    return tuple(float(u) * tolerance for u in rng.uniform(-1.0, 1.0, n))
 
 
 def world_summary(station: StationConfig) -> dict:

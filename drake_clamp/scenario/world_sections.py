@@ -52,6 +52,23 @@ class WorldConfig:
       the lab's own calibration (thesis appendix B: 5.17 and 6.30 N/mm at the tool, each
       from one load-deflection fit); Kinova publishes none.  5% is the scatter such a fit
       has between repeated measurements.  Our assumption.
+    * ``link_length_tolerance_m``: +/- 0.5 mm on each of the upper arm (290 mm), the forearm
+      (200 mm) and the wrist-to-flange segment (160 mm): ISO 2768-1's general tolerance,
+      class m, for lengths of 120-400 mm (Kinova publishes nominal lengths only).
+    * ``joint_zero_offset_tolerance_rad``: +/- 3.5 mrad (0.2 deg) per joint, the angle the
+      arm reports against its true angle (its encoder's zero).  Kinova publishes no
+      tolerance on the zeros it sets at the factory.  Our assumption: 0.2 deg at each of the
+      three joints moves the tool by up to about 5 mm at its 0.65 m reach, what a lab would
+      see when it seats the tool on its guide by hand, so larger offsets would have been
+      found and corrected.
+    * ``sensor_mounting_tolerance_rad``: +/- 2.5 mrad, the F/T sensor's measuring axes
+      against the tool's axis, about y: the play of the doweled adapter plate plus the
+      squareness of the 3D-printed tool's flange (about 0.1 mm over 40 mm).  Our assumption
+      from that geometry; ATI gives the sensor's own axes, not the assembly's.
+    * ``tool_mass_tolerance_fraction``: +/- 10% of the tool's 40 g: a 3D-printed part's
+      infill and wall thickness scatter its mass by this order, and the lab's model takes
+      its mass from CAD.  Our assumption.  (The tare removes the tool's weight at the start;
+      what remains is the gravity compensation's model error as the wrist turns.)
     """
 
     tolerances: str = choice(WORLD_TOLERANCES, "none")
@@ -63,3 +80,7 @@ class WorldConfig:
     clamp_length_tolerance_m: float = non_negative(1.0e-3)
     guide_position_tolerance_m: float = non_negative(1.0e-3)
     servo_stiffness_tolerance_fraction: float = non_negative(0.05)
+    link_length_tolerance_m: float = non_negative(5.0e-4)
+    joint_zero_offset_tolerance_rad: float = non_negative(3.5e-3)
+    sensor_mounting_tolerance_rad: float = non_negative(2.5e-3)
+    tool_mass_tolerance_fraction: float = non_negative(0.10)

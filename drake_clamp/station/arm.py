@@ -35,14 +35,40 @@ def models_dir() -> Path:
     raise FileNotFoundError("drake_clamp models (package.xml) not found; reinstall drake-clamp")
 
 
+# The planar model's links whose pose along their parent's x sets the parent's length:
+# (link, the segment it ends) for the upper arm, the forearm and the wrist-to-flange.
+_LINK_ENDS = ("forearm", "wrist", "ft_sensor")
+_TOOL_LINK = "tool"
+
+
+def planar_arm_text(link_length_errors_m=(0.0, 0.0, 0.0), tool_mass_factor: float = 1.0) -> str:
+    """The planar model's SDF (models/mico_planar.sdf) with each of its three segments
+    ``link_length_errors_m`` longer (m: upper arm 290 mm, forearm 200 mm, wrist-to-flange
+    160 mm) and the tool's mass and inertia times ``tool_mass_factor``: a true arm drawn
+    about the model (``scenario.world``)."""
+    import xml.etree.ElementTree as ElementTree
+    root = ElementTree.parse(models_dir() / "mico_planar.sdf").getroot()
+    links = {link.get("name"): link for link in root.iter("link")}
+    for name, error in zip(_LINK_ENDS, link_length_errors_m):
+        pose = links[name].find("pose")
+        values = [float(v) for v in pose.text.split()]
+        values[0] += float(error)
+        pose.text = " ".join(repr(v) for v in values)
+    inertial = links[_TOOL_LINK].find("inertial")
+    for element in [inertial.find("mass"), *inertial.find("inertia")]:
+        element.text = repr(float(element.text) * float(tool_mass_factor))
+    return ElementTree.tostring(root, encoding="unicode")
+
+
 def add_arm(plant: MultibodyPlant, url: str = ARM_URL,
-            X_WB: RigidTransform | None = None) -> ModelInstanceIndex:
-    """Parses the arm (``url``, default the planar model) into ``plant`` through the
-    project's own package.xml (nothing is fetched from the network) and welds its base to
-    the world at ``X_WB`` (default the origin)."""
+            X_WB: RigidTransform | None = None, model_text: str | None = None) -> ModelInstanceIndex:
+    """Parses the arm (``url``, default the planar model; or the SDF ``model_text``, for a
+    drawn arm) into ``plant`` through the project's own package.xml (nothing is fetched from
+    the network) and welds its base to the world at ``X_WB`` (default the origin)."""
     parser = Parser(plant)
     parser.package_map().AddPackageXml(str(models_dir() / "package.xml"))
-    (arm,) = parser.AddModels(url=url)
+    (arm,) = parser.AddModels(url=url) if model_text is None \
+        else parser.AddModelsFromString(model_text, "sdf")
     plant.WeldFrames(plant.world_frame(), plant.GetFrameByName("base", arm),
                      RigidTransform() if X_WB is None else X_WB)
     return arm
@@ -64,9 +90,10 @@ class ArmKinematics:
     plane, theta_y about the tool's y axis (= world y).  Lengths in m, angles in rad.
     """
 
-    def __init__(self):
+    def __init__(self, model_text: str | None = None):
+        """The model's arm, or the arm of the SDF ``model_text`` (``planar_arm_text``)."""
         self.plant = MultibodyPlant(0.0)
-        self.arm = add_arm(self.plant)
+        self.arm = add_arm(self.plant, model_text=model_text)
         self.plant.Finalize()
         self._context = self.plant.CreateDefaultContext()  # scratch workspace, not state
         self.tool_frame = self.plant.GetFrameByName(TOOL_FRAME, self.arm)

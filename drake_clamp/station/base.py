@@ -24,7 +24,7 @@ from pydrake.math import RigidTransform
 from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlant, MultibodyPlantConfig
 from pydrake.multibody.tree import ModelInstanceIndex
 from pydrake.systems.framework import Context, Diagram, DiagramBuilder, LeafSystem
-from pydrake.systems.primitives import RandomSource
+from pydrake.systems.primitives import Adder, ConstantVectorSource, RandomSource
 
 from drake_clamp.scenario import StationConfig
 from drake_clamp.station.devices import ArmInterface, StationSensors, calibration_error_matrix
@@ -49,7 +49,10 @@ class StationPhysics:
     ``initial_joint_angles`` on the workpiece (the tool welded to the workpiece's contact
     frame ``X_BC`` on ``contact_body``, at rest ``X_WC_rest``), gravity compensation and the
     workpiece's rest set-point connected; the servos' set-point ``servo_setpoint`` ([q, v],
-    an input port of 2 x joints) left open."""
+    an input port of 2 x joints) left open.  ``initial_joint_angles`` are the seat as the arm
+    reports it; ``joint_zero_offsets_rad`` (true - reported, per joint; None: none) and
+    ``sensor_mounting`` (the F/T sensor's channels against the tool's, m x m; None: aligned)
+    are the drawn world's, for the sensors."""
 
     plant: MultibodyPlant
     scene_graph: object
@@ -62,6 +65,34 @@ class StationPhysics:
     contact_body: object
     X_BC: RigidTransform
     X_WC_rest: RigidTransform
+    joint_zero_offsets_rad: np.ndarray | None = None
+    sensor_mounting: np.ndarray | None = None
+
+
+def with_offset(builder: DiagramBuilder, port, offset, name: str):
+    """The output ``port`` plus the constant ``offset`` (an ``Adder`` named ``name``), or
+    ``port`` itself where the offset is all zeros."""
+    offset = np.asarray(offset, dtype=float)
+    if not offset.any():
+        return port
+    adder = builder.AddNamedSystem(name, Adder(2, len(offset)))
+    builder.Connect(port, adder.get_input_port(0))
+    constant = builder.AddNamedSystem(f"{name}_value", ConstantVectorSource(offset))
+    builder.Connect(constant.get_output_port(), adder.get_input_port(1))
+    return adder.get_output_port()
+
+
+def offset_input(builder: DiagramBuilder, port, offset, name: str):
+    """An input port whose value plus the constant ``offset`` feeds the input ``port`` (an
+    ``Adder`` named ``name``), or ``port`` itself where the offset is all zeros."""
+    offset = np.asarray(offset, dtype=float)
+    if not offset.any():
+        return port
+    adder = builder.AddNamedSystem(name, Adder(2, len(offset)))
+    builder.Connect(adder.get_output_port(), port)
+    constant = builder.AddNamedSystem(f"{name}_value", ConstantVectorSource(offset))
+    builder.Connect(constant.get_output_port(), adder.get_input_port(1))
+    return adder.get_input_port(0)
 
 
 @dataclass
@@ -84,14 +115,20 @@ class DeviceFigures:
 
 def add_sensors(builder: DiagramBuilder, plant: MultibodyPlant, arm: ModelInstanceIndex, motor,
                 joint_sensor: str, sensors: StationSensors, channels: int,
-                sample_period_s: float) -> StationSensors:
+                sample_period_s: float, joint_zero_offsets_rad=None) -> StationSensors:
     """Adds ``sensors`` (named ``sensors``) and its F/T white-noise source (``ft_noise``,
     ``channels`` Gaussians every ``sample_period_s``) to ``builder``, and feeds it the joint
-    state (the plant's link side, or the servos' set-point for a motor-side sensor,
-    ``joint_sensor``) and the plant's reaction forces."""
+    state (the plant's link side less the joints' zero offsets ``joint_zero_offsets_rad``,
+    or the servos' set-point for a motor-side sensor, ``joint_sensor``, which is in the
+    arm's reported angles already) and the plant's reaction forces."""
     sensors = builder.AddNamedSystem("sensors", sensors)
-    sensed = plant.get_state_output_port(arm) if joint_sensor == "link" \
-        else motor.GetOutputPort("desired_state")
+    if joint_sensor == "link":
+        zeros = np.zeros(plant.num_positions(arm)) if joint_zero_offsets_rad is None \
+            else np.asarray(joint_zero_offsets_rad, dtype=float)
+        sensed = with_offset(builder, plant.get_state_output_port(arm),
+                             np.r_[-zeros, np.zeros(plant.num_velocities(arm))], "joint_zeros")
+    else:
+        sensed = motor.GetOutputPort("desired_state")
     builder.Connect(sensed, sensors.GetInputPort("joint_state"))
     noise = builder.AddNamedSystem("ft_noise", RandomSource(
         RandomDistribution.kGaussian, channels, sample_period_s))
@@ -142,8 +179,8 @@ def add_devices(builder: DiagramBuilder, physics: StationPhysics, config: Statio
         figures.ft_drift_per_s, calibration_error_matrix(
             per_channel(sensor_cfg.accuracy_95_fraction), per_channel(sensor_cfg.full_scale),
             sensor_cfg.calibration_seed), wrench_map=wrench_map,
-        full_scale=per_channel(sensor_cfg.full_scale)),
-        figures.channels, sensor_cfg.sample_period_s)
+        full_scale=per_channel(sensor_cfg.full_scale), mounting=physics.sensor_mounting),
+        figures.channels, sensor_cfg.sample_period_s, physics.joint_zero_offsets_rad)
     observer = builder.AddNamedSystem("observer", figures.observer(
         int(tool_frame.body().index()), tool_frame.GetFixedPoseInBodyFrame(),
         int(physics.contact_body.index()), physics.X_BC, physics.X_WC_rest))

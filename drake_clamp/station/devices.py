@@ -278,6 +278,17 @@ def calibration_error_matrix(accuracy_95_fraction, full_scale, seed: int) -> np.
     return np.random.default_rng([int(seed), 2]).standard_normal(std.shape) * std
 
 
+def sensor_mounting_map(angle_rad: float) -> np.ndarray | None:
+    """What a planar F/T sensor whose axes are turned by ``angle_rad`` about the tool's y
+    (from the tool's axes) reports of the tool-frame wrench [F_z, F_x, T_y], 3 x 3 (None for
+    0: aligned).  The force's components in the turned axes: F_z' = cos a F_z + sin a F_x,
+    F_x' = -sin a F_z + cos a F_x; T_y, about the axis of the turn, is unchanged."""
+    if angle_rad == 0.0:
+        return None
+    c, s = np.cos(angle_rad), np.sin(angle_rad)
+    return np.array([[c, s, 0.0], [-s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
 def contact_wrench_map(X_JcT: RigidTransform) -> np.ndarray:
     """The 3x6 matrix that maps the sensor joint's reaction, as SpatialForce coefficients
     [tau; f] (the force of the parent on the child at the joint's child frame Jc, expressed
@@ -315,9 +326,10 @@ class StationSensors(LeafSystem):
     ``sensor_joint_index``, its child frame Jc, the tool-contact frame at ``X_JcT``) and
     ``noise`` (3 standard normal samples).  The reaction is w = [F_z, F_x, T_y] (N, N, N m),
     the force and moment the tool applies to the workpiece (F_z > 0 pushing into it).  The
-    sensor reads r = (I + E) w + sigma * noise: its calibration error E
-    (``calibration_error``, 3x3) and white noise of standard deviation sigma = ``resolution``
-    per channel.  The reading saturates at the sensor's calibrated range ``full_scale`` (per
+    sensor reads r = (I + E) M w + sigma * noise: its mounting M (``mounting``, m x m, the
+    channels of its own axes against the tool's, ``sensor_mounting_map``; None: aligned), its
+    calibration error E (``calibration_error``, 3x3) and white noise of standard deviation
+    sigma = ``resolution`` per channel.  The reading saturates at the sensor's calibrated range ``full_scale`` (per
     channel, N and N m; None: no saturation): r is clipped to +-full scale, and the output
     ``wrench_saturated`` is 1 on each channel whose reading was at its full scale in the last
     sample (0 elsewhere); the run's ``SafetyStop`` stops on it.  The range is of the raw
@@ -352,7 +364,7 @@ class StationSensors(LeafSystem):
     def __init__(self, initial_position, encoder_resolution_rad, encoder_period_s: float,
                  sensor_joint_index: int, X_JcT: RigidTransform, resolution,
                  sensor_period_s: float, tare_time_s: float, drift_per_s=(0.0, 0.0, 0.0),
-                 calibration_error=None, wrench_map=None, full_scale=None):
+                 calibration_error=None, wrench_map=None, full_scale=None, mounting=None):
         super().__init__()
         q0 = np.asarray(initial_position, dtype=float)
         self._n = n = len(q0)
@@ -364,8 +376,9 @@ class StationSensors(LeafSystem):
             else np.asarray(wrench_map, dtype=float)
         m = len(self._wrench_map)
         error = np.zeros((m, m)) if calibration_error is None else np.asarray(calibration_error)
+        mounted = self._wrench_map if mounting is None else np.asarray(mounting) @ self._wrench_map
         # One product gives both: rows 0-2 the true wrench, rows 3-5 the sensor's reading.
-        self._maps = np.vstack([self._wrench_map, (np.eye(m) + error) @ self._wrench_map])
+        self._maps = np.vstack([self._wrench_map, (np.eye(m) + error) @ mounted])
         self._m = m
         self._noise_std = np.asarray(resolution, dtype=float)
         self._tare_time = float(tare_time_s)

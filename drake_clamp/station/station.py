@@ -66,12 +66,13 @@ from drake_clamp.scenario import ScenarioError, StationConfig
 from drake_clamp.scenario.world import draw_world
 from drake_clamp.station.arm import (ARM_JOINTS, SENSOR_JOINT, TOOL_FRAME, ArmKinematics,
                                      add_arm, joint_stiffness_for_tool_stiffness,
-                                     tool_pose_from_transform)
+                                     planar_arm_text, tool_pose_from_transform)
 from drake_clamp.station.beam import Beam, add_beam, guide_rest_pose, tool_frame_stiffness
 from drake_clamp.station.base import (BarePlant, DeviceFigures, StationBase,
                                       StationPhysics, add_devices, add_plant, add_visualizer,
-                                      export_ports, make_bare_plant)
-from drake_clamp.station.devices import StationObserver, WrenchArrow
+                                      export_ports, make_bare_plant, offset_input,
+                                      with_offset)
+from drake_clamp.station.devices import StationObserver, WrenchArrow, sensor_mounting_map
 from drake_clamp.station.variation import TrialDraw, nominal_draw
 
 
@@ -275,23 +276,30 @@ def _add_physics(builder: DiagramBuilder, config: StationConfig, trial: TrialDra
                  attach_tool: bool) -> PlanarPhysics:
     """The plant of the true station that ``config.world`` draws about the nominal
     ``config``: its beam, mount and clamp, the guide ``guide_offset_m`` from X_w (and the
-    trial's offset on top), each servo's stiffness the nominal one times its factor.  Its
-    ``joint_stiffness_Nm_per_rad`` is the true one; the gravity compensation is the model's."""
+    trial's offset on top), each servo's stiffness the nominal one times its factor, the
+    arm's true links and tool (``planar_arm_text``), its joints' zero offsets and the F/T
+    sensor's mounting.  Its ``joint_stiffness_Nm_per_rad`` is the true one; the gravity
+    compensation is the model's, on the angles the arm reports; ``initial_joint_angles`` are
+    the seat as the arm reports it (the true seat less the zero offsets)."""
     world = draw_world(config, config.world)
     true = world.station
     kinematics = ArmKinematics()
+    true_arm = None if world.arm_is_nominal else planar_arm_text(
+        world.link_length_errors_m, world.tool_mass_factor)
+    true_kinematics = kinematics if true_arm is None else ArmKinematics(true_arm)
     stiffness = arm_joint_stiffness(kinematics, config) * np.asarray(world.joint_stiffness_factors)
     location = true.tool_location_m + world.guide_offset_m + trial.contact_offset_m
-    q0 = initial_joint_angles(kinematics, true, location, "station.tool_location_m")
+    q0 = initial_joint_angles(true_kinematics, true, location, "station.tool_location_m")
+    zeros = np.asarray(world.joint_zero_offsets_rad)  # true angle - reported angle
     plant, scene_graph = add_plant(builder, true.time_step_s)
-    arm = add_arm(plant)
+    arm = add_arm(plant, model_text=true_arm)
     beam = add_beam(plant, true.beam, location)
     tool_frame = plant.GetFrameByName(TOOL_FRAME, arm)
     if attach_tool:
         plant.AddWeldConstraint(tool_frame.body(), tool_frame.GetFixedPoseInBodyFrame(),
                                 beam.guide_body, beam.X_BG)
     # Series-elastic servos: PD joint actuators; damping from the joint's own inertia.
-    mass_matrix = kinematics.mass_matrix(q0)
+    mass_matrix = true_kinematics.mass_matrix(q0)
     for i, name in enumerate(ARM_JOINTS):
         actuator = plant.GetJointActuatorByName(name, arm)
         k = stiffness[i]
@@ -302,13 +310,22 @@ def _add_physics(builder: DiagramBuilder, config: StationConfig, trial: TrialDra
     plant.SetDefaultPositions(arm, q0)
     gravity = builder.AddNamedSystem("gravity_compensation", InverseDynamics(
         kinematics.plant, InverseDynamics.InverseDynamicsMode.kGravityCompensation))
-    builder.Connect(plant.get_state_output_port(arm), gravity.get_input_port_estimated_state())
+    reported_state = with_offset(builder, plant.get_state_output_port(arm), np.r_[-zeros, 0 * zeros],
+                                 "reported_joint_state")
+    builder.Connect(reported_state, gravity.get_input_port_estimated_state())
     servo_setpoint = _connect_friction(builder, plant, arm, config.arm, gravity)
+    # The servos close their loops on the angles they report: the true set-point is the
+    # commanded one plus the zero offsets.
+    servo_setpoint = offset_input(builder, servo_setpoint, np.r_[zeros, 0 * zeros],
+                                  "servo_zero_offsets")
     beam_rest = builder.AddNamedSystem("beam_rest", ConstantVectorSource(
         np.zeros(2 * beam.num_springs)))
     builder.Connect(beam_rest.get_output_port(), plant.get_desired_state_input_port(beam.instance))
-    return PlanarPhysics(plant, scene_graph, arm, tool_frame, kinematics, q0, stiffness,
-                         servo_setpoint, beam.guide_body, beam.X_BG, beam.X_WG_rest, beam)
+    return PlanarPhysics(plant, scene_graph, arm, tool_frame, kinematics, q0 - zeros, stiffness,
+                         servo_setpoint, beam.guide_body, beam.X_BG, beam.X_WG_rest,
+                         joint_zero_offsets_rad=zeros,
+                         sensor_mounting=sensor_mounting_map(world.sensor_mounting_rad),
+                         beam=beam)
 
 
 def MakeBarePlant(config: StationConfig) -> BarePlant:
