@@ -406,3 +406,11 @@ def test_the_beam_s_mechanics_is_the_station_s_on_plain_numbers():
                              "print(sorted(m for m in sys.modules if m.startswith(('drake_clamp', "
                              "'pydrake'))))"], capture_output=True, text=True, check=True).stdout
     assert loaded.strip() == "['drake_clamp', 'drake_clamp.physics', 'drake_clamp.physics.beams']"
+
+
+def test_a_t_z_cap_at_the_safety_stop_is_refused_naming_the_field():
+    from drake_clamp.scenario import ScenarioError, with_overrides
+    with pytest.raises(ScenarioError, match=r"'spatial_clamp.torque_z_cap_Nm': 2.5 N m is not "
+                                            r"below the safety stop's safety.torque_z_Nm"):
+        with_overrides(Scenario(), {"spatial_clamp.torque_z_cap_Nm": 2.5})
+    with_overrides(Scenario(), {"spatial_clamp.torque_z_cap_Nm": 2.4})  # below: accepted

@@ -89,4 +89,4 @@ def test_the_arm_s_errors_are_drawn_after_the_rest_and_leave_their_draws_alone()
 def test_an_arm_tolerance_out_of_its_range_names_its_field(name, value, reason):
     from drake_clamp.scenario import Scenario, ScenarioError, with_overrides
     with pytest.raises(ScenarioError, match=f"station.world.{name}.*{reason}"):
-        with_overrides(Scenario(), {f"station.world.{name}": value}).validate()
+        with_overrides(Scenario(), {f"station.world.{name}": value})

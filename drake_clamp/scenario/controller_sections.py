@@ -504,7 +504,9 @@ class SpatialClampConfig:
     ``process_noise_per_N``, ``sensor_noise_std``: per channel [F_x, F_y, F_z, T_x, T_y,
     T_z], the filter's random walk per newton of F_z change and the sensor's resolution.
     ``max_steps``: increments and corrections after which a run ends as failed;
-    ``torque_z_cap_Nm``: the bound on the predicted T_z of a move under a deadband.
+    ``torque_z_cap_Nm``: the bound on the predicted T_z of a move under a deadband, 2 N m:
+    below the shared safety stop's ``safety.torque_z_Nm`` (2.5 N m), so that no planned move
+    reaches the stop (``check`` refuses a cap at or above it).
     ``regressor``: ``"command"`` (dW regressed on the controller's own command) or
     ``"measured"`` (on the joint sensors' change, as the thesis's Algorithm 3);
     ``systems.spatial_stiffness``'s docstring says why the command is the default.
@@ -528,7 +530,7 @@ class SpatialClampConfig:
     process_noise_per_N: list[float] = non_negative(factory=lambda: [0.0] * SPATIAL_CHANNELS)
     sensor_noise_std: list[float] = non_negative(factory=lambda: [0.0] * SPATIAL_CHANNELS)
     max_steps: int = integer(100, minimum=1)
-    torque_z_cap_Nm: float = positive(5.0)
+    torque_z_cap_Nm: float = positive(2.0)
     regressor: str = choice(SPATIAL_REGRESSORS, "command")
 
     def check(self, scenario, prefix: str) -> None:
@@ -542,6 +544,11 @@ class SpatialClampConfig:
             raise ScenarioError(prefix + "probe_max_rad",
                                 f"{self.probe_max_rad} rad is below probe_move_rad "
                                 f"({self.probe_move_rad} rad)")
+        if self.torque_z_cap_Nm >= scenario.safety.torque_z_Nm:
+            raise ScenarioError(prefix + "torque_z_cap_Nm",
+                                f"{self.torque_z_cap_Nm} N m is not below the safety stop's "
+                                f"safety.torque_z_Nm ({scenario.safety.torque_z_Nm} N m): a "
+                                "planned move would reach the stop")
 
 
 @dataclass
