@@ -91,27 +91,33 @@ def joint_frames(q) -> list[np.ndarray]:
     return frames
 
 
-def forward_kinematics(q) -> np.ndarray:
-    """X_WT (4x4): the tool-contact frame in the world (the base frame) at DH angles q."""
-    X = joint_frames(q)[-1].copy()
+def _tool_frame(frame6: np.ndarray) -> np.ndarray:
+    """X_WT from frame 6: moved ``TOOL_OFFSET_M`` along its z."""
+    X = frame6.copy()
     X[:3, 3] += TOOL_OFFSET_M * X[:3, 2]
     return X
+
+
+def forward_kinematics(q) -> np.ndarray:
+    """X_WT (4x4): the tool-contact frame in the world (the base frame) at DH angles q."""
+    return _tool_frame(joint_frames(q)[-1])
 
 
 def jacobian(q) -> np.ndarray:
     """The 6x6 geometric Jacobian of the tool-contact frame T, in T: rows
     [v_x, v_y, v_z, w_x, w_y, w_z] (the velocity of T's origin and T's angular velocity,
-    both expressed in T), columns the joints; m/rad and 1."""
-    frames = joint_frames(q)
-    X_WT = forward_kinematics(q)
-    p_T = X_WT[:3, 3]
-    J_W = np.empty((6, 6))
-    for i in range(6):
-        z, p = frames[i][:3, 2], frames[i][:3, 3]
-        J_W[:3, i] = np.cross(z, p_T - p)
-        J_W[3:, i] = z
+    both expressed in T), columns the joints; m/rad and 1.
+
+    The frames once and the six cross products z_i x (p_T - p_i) column-wise (controllers
+    evaluate it every command period; ``np.cross``'s own arithmetic, without its overhead)."""
+    frames = np.stack(joint_frames(q))
+    X_WT = _tool_frame(frames[6])
+    z, p = frames[:6, :3, 2], frames[:6, :3, 3]  # joint i's axis and origin (frame i-1)
+    r = X_WT[:3, 3] - p
+    z0, z1, z2, r0, r1, r2 = z[:, 0], z[:, 1], z[:, 2], r[:, 0], r[:, 1], r[:, 2]
+    linear = np.array([z1 * r2 - z2 * r1, z2 * r0 - z0 * r2, z0 * r1 - z1 * r0])
     R_TW = X_WT[:3, :3].T
-    return np.vstack([R_TW @ J_W[:3], R_TW @ J_W[3:]])
+    return np.vstack([R_TW @ linear, R_TW @ z.T])
 
 
 def cartesian_stiffness(J: np.ndarray, joint_stiffness) -> np.ndarray:
