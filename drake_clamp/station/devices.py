@@ -33,7 +33,8 @@ def deadband_step(held, command, min_move_rad) -> list[float]:
     ``min_move_rad`` (one value or one per joint); a smaller change produces no motion.
     Angles in rad, as sequences of floats (NumPy arrays or lists); a list out."""
     held = _floats(held)
-    minimum = _floats(min_move_rad) if np.ndim(min_move_rad) else [float(min_move_rad)] * len(held)
+    per_joint = isinstance(min_move_rad, (list, tuple)) or np.ndim(min_move_rad)
+    minimum = _floats(min_move_rad) if per_joint else [float(min_move_rad)] * len(held)
     # A tiny tolerance so that a command of exactly min_move (in floating point) moves.
     return [c if abs(c - h) >= m - 1e-12 else h
             for h, c, m in zip(held, _floats(command), minimum)]
@@ -208,25 +209,27 @@ class ArmInterface(LeafSystem):
 
     def _update(self, context, discrete_state):
         # On Python floats: for three joints that is cheaper than NumPy's per-call overhead,
-        # and this runs every command period.
+        # and this runs every command period.  The state is read from ``discrete_state``,
+        # which Drake fills with the context's before the update (one call fewer a group);
+        # each group is read before it is written.
         n, dt = self._n, self._dt
         command = self._command.Eval(context).tolist()
         if self._latency:
-            buffer = context.get_discrete_state(self._buffer).get_value().tolist()
+            buffer = discrete_state.get_value(self._buffer).tolist()
             arrived = buffer[:n]
             discrete_state.set_value(self._buffer, buffer[n:] + command)
         else:
             arrived = command
-        held = context.get_discrete_state(self._setpoint).get_value()
+        held = discrete_state.get_value(self._setpoint).tolist()
         if self._streamed and self._position:
             cycle = int(round(context.get_time() / dt))
             if not streamed_arrivals(cycle, self._rate, dt):
-                arrived = held.tolist()  # no new goal this period: the set-point holds
+                arrived = held  # no new goal this period: the set-point holds
         elif self._streamed:
             arrived = self._buffered(context, discrete_state, arrived)
             if arrived is None:  # the buffer is empty: nothing to execute this period
                 arrived = [0.0] * n
-        reference = context.get_discrete_state(self._reference).get_value()
+        reference = discrete_state.get_value(self._reference).tolist()
         if self._position:
             q_ref, v_ref = rate_limit_step(reference[:n], reference[n:], held, self._limit,
                                            self._accel, dt)
@@ -236,9 +239,9 @@ class ArmInterface(LeafSystem):
             if self._deadband > 0:
                 arrived = velocity_deadband(arrived, self._deadband)
             q_ref = [q + min(max(v, -limit), limit) * dt
-                     for q, v, limit in zip(reference.tolist(), arrived, self._limit)]
+                     for q, v, limit in zip(reference, arrived, self._limit)]
             discrete_state.set_value(self._reference, q_ref)
-        q_motor = context.get_discrete_state(self._motor).get_value()[:n].tolist()
+        q_motor = discrete_state.get_value(self._motor).tolist()[:n]
         q_new = [q + alpha * (r - q) for q, r, alpha in zip(q_motor, q_ref, self._alpha)]
         discrete_state.set_value(self._motor, q_new + [(b - a) / dt for a, b in zip(q_motor, q_new)])
         if not self._position:
@@ -422,8 +425,9 @@ class StationSensors(LeafSystem):
             discrete_state.set_value(self._offset, offset)
             discrete_state.set_value(self._true_offset, true_offset)
         else:
-            offset = context.get_discrete_state(self._offset).get_value()
-            true_offset = context.get_discrete_state(self._true_offset).get_value()
+            # Read from ``discrete_state``: Drake fills it with the context's state first.
+            offset = discrete_state.get_value(self._offset)
+            true_offset = discrete_state.get_value(self._true_offset)
         drift = self._drift * max(t - self._tare_time, 0.0)
         discrete_state.set_value(self._true, w - true_offset)
         discrete_state.set_value(self._measured, reading - offset + drift)

@@ -62,7 +62,6 @@ class NormalForcePush(LeafSystem):
         self.DeclareStateOutputPort("joint_position_command", self._command)
 
     def _update(self, context, discrete_state):
-        command = context.get_discrete_state(self._command).get_value()
         if context.get_time() < self._start:
             return
         f_z = float(self._wrench.Eval(context)[self._axis])
@@ -70,6 +69,8 @@ class NormalForcePush(LeafSystem):
         J = self._kinematics.jacobian(self._q.Eval(context))
         step = self._step.copy()
         step[self._axis] = dz
+        # ``discrete_state`` holds the current command (Drake fills it before the update).
+        command = discrete_state.get_value(self._command)
         discrete_state.set_value(self._command, command + np.linalg.solve(J, step))
 
 
