@@ -48,6 +48,18 @@ def test_benchmark_reports_the_keys_other_tools_read_and_a_breakdown_that_adds_u
     assert set(figures) | {"cost_breakdown"} <= set(data["spatial"])
     assert data["spatial"]["cost_breakdown"]["unit"] == data["cost_breakdown"]["unit"]
     assert np.isfinite(data["spatial_to_planar_cost_ratio"]["station"])
+    # Issue 30's names for the closed loop's figures, in both sections.
+    for section, station in ((data, summary), (data["spatial"], spatial)):
+        assert section["closed_loop_to_bare_cost_ratio"] == station.closed_loop_cost_ratio
+        assert section["closed_loop_rtf"] == station.realtime_factor_closed_loop
+        # Each part's share of the closed loop's cost: the parts, over the total.
+        share = section["cost_breakdown"]["fraction"]
+        assert list(share) == [name for name, _ in station.cost_breakdown.parts()][1:]
+        assert sum(share.values()) == pytest.approx(1.0)
+        assert share["plant"] == pytest.approx(
+            section["cost_breakdown"]["plant"] / section["cost_breakdown"]["total"])
+    assert set(data["load_average"]) == {"before", "after"}
+    assert all(load >= 0 for load in data["load_average"].values())
 
 
 def test_timed_updates_restores_the_methods_it_patches():

@@ -31,10 +31,19 @@ def bench(scenario: Scenario, repeats: int):
         say(f"  {label:28s} {getattr(summary, field):7.1f} {getattr(spatial, field):8.1f}  "
             f"{summary.spatial_to_planar_cost_ratio[run]:5.2f}")
     say(f"closed-loop cost ratio to the bare plant: {summary.closed_loop_cost_ratio:.2f} planar, "
-        f"{spatial.closed_loop_cost_ratio:.2f} spatial  ({summary.machine})")
-    say(f"where the closed loop's time goes ({COST_UNIT}):")
-    say(f"  {'':26s} {'planar':>7s} {'spatial':>8s}")
+        f"{spatial.closed_loop_cost_ratio:.2f} spatial; the spatial closed loop at "
+        f"{spatial.realtime_factor_closed_loop:.1f}x real time ({spatial.time_step_s * 1e3:g} ms "
+        f"step)")
+    load = summary.load_average
+    say(f"{summary.machine}; one-minute load average {load['before']:.2f} before, "
+        f"{load['after']:.2f} after")
+    say(f"where the closed loop's time goes ({COST_UNIT}, and the share of the total):")
+    say(f"  {'':24s} {'planar':>15s} {'spatial':>15s}")
+    planar_share, spatial_share = (station.cost_breakdown.fractions()
+                                  for station in (summary, spatial))
     for (name, value), (_, spatial_value) in zip(summary.cost_breakdown.parts(),
                                                  spatial.cost_breakdown.parts()):
-        say(f"  {name:26s} {value:7.1f} {spatial_value:8.1f}")
+        shares = ("", "") if name == "total" else (f"{planar_share[name]:5.0%}",
+                                                   f"{spatial_share[name]:5.0%}")
+        say(f"  {name:24s} {value:7.1f} {shares[0]:>7s} {spatial_value:7.1f} {shares[1]:>7s}")
     return summary

@@ -93,8 +93,13 @@ class CostBreakdown(Result):
         return [("total", self.total_ms), ("plant", self.plant_ms), *self.python_ms.items(),
                 ("simulator_and_loggers", self.simulator_and_loggers_ms)]
 
+    def fractions(self) -> dict[str, float]:
+        """Each part's share of the total (the parts sum to 1; the remainder can come out
+        negative when the machine's load changes between the runs)."""
+        return {name: ms / self.total_ms for name, ms in self.parts()[1:]}
+
     def as_dict(self) -> dict:
-        return {"unit": COST_UNIT, **dict(self.parts())}
+        return {"unit": COST_UNIT, **dict(self.parts()), "fraction": self.fractions()}
 
 
 @dataclass(frozen=True)
@@ -103,7 +108,9 @@ class StationSpeed(Result):
     (``SpatialBench``) under the same names: median real-time factors (simulated s per wall
     s) of the bare plant, the station under the scripted push and the closed loop; the
     closed loop's and the station's cost ratios to the bare plant; the ``cost_breakdown``;
-    the closed loop's final true F_z (N, tool frame)."""
+    the closed loop's final true F_z (N, tool frame).  The JSON also gives the closed loop's
+    figures under issue 30's names: ``closed_loop_rtf`` (its real-time factor) and
+    ``closed_loop_to_bare_cost_ratio`` (its cost per simulated s over the bare plant's)."""
 
     realtime_factor_bare_plant: float
     realtime_factor_station: float
@@ -114,7 +121,9 @@ class StationSpeed(Result):
     closed_loop_final_normal_force_N: float
 
     def as_dict(self) -> dict:
-        return {**super().as_dict(), "cost_breakdown": self.cost_breakdown.as_dict()}
+        return {**super().as_dict(), "cost_breakdown": self.cost_breakdown.as_dict(),
+                "closed_loop_rtf": self.realtime_factor_closed_loop,
+                "closed_loop_to_bare_cost_ratio": self.closed_loop_cost_ratio}
 
 
 @dataclass(frozen=True)
@@ -136,7 +145,9 @@ class SpatialBench(StationSpeed):
 class BenchSummary(StationSpeed):
     """The benchmark (``benchmark``): the planar station's ``StationSpeed`` figures; what
     ran: ``simulated_s`` (s) each, ``repeats``, the plant's ``time_step_s`` and the arm's
-    ``command_period_s`` (s), ``beam_links``; the ``machine``.  Then the spatial station's
+    ``command_period_s`` (s), ``beam_links``; the ``machine`` and its one-minute
+    ``load_average`` before and after the benchmark (``os.getloadavg``: the machine may be
+    shared, and every figure moves with it).  Then the spatial station's
     figures, measured in the same run (``spatial``, a ``SpatialBench``), and
     ``spatial_to_planar_cost_ratio``: per run (``RUNS``) the planar real-time factor over
     the spatial one (above 1: the spatial station costs more)."""
@@ -147,6 +158,7 @@ class BenchSummary(StationSpeed):
     command_period_s: float
     beam_links: int
     machine: str
+    load_average: dict[str, float]
     spatial: SpatialBench
     spatial_to_planar_cost_ratio: dict[str, float]
 
@@ -265,6 +277,7 @@ def benchmark(scenario: Scenario, duration_s: float = 10.0, repeats: int = 3) ->
                    replace(push, distance_m=SPATIAL_PUSH_DISTANCE_M),
                    SPATIAL_FORCE_PUSH_GAIN_M_PER_N))
     start_s = scenario.push.start_s
+    load_before = os.getloadavg()[0]
     runs = [([], [], []) for _ in kinds]
     # Each run right after its counterpart on the other station, under the same load.
     for _ in range(repeats):
@@ -286,6 +299,7 @@ def benchmark(scenario: Scenario, duration_s: float = 10.0, repeats: int = 3) ->
         command_period_s=config.arm.command_period_s,
         beam_links=config.beam.num_links,
         machine=f"{platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}",
+        load_average={"before": load_before, "after": os.getloadavg()[0]},
         spatial=SpatialBench(
             **spatial,
             workpiece=kinds[1].config.spatial.workpiece,
