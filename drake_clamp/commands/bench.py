@@ -38,7 +38,7 @@ def bench(scenario: Scenario, repeats: int):
     say(f"{summary.machine}; one-minute load average {load['before']:.2f} before, "
         f"{load['after']:.2f} after")
     say(f"where the closed loop's time goes ({COST_UNIT}, and the share of the total):")
-    say(f"  {'':24s} {'planar':>15s} {'spatial':>15s}")
+    say(f"  {'':24s} {'planar':>7s} {'share':>7s} {'spatial':>7s} {'share':>7s}")
     planar_share, spatial_share = (station.cost_breakdown.fractions()
                                   for station in (summary, spatial))
     for (name, value), (_, spatial_value) in zip(summary.cost_breakdown.parts(),
