@@ -15,7 +15,9 @@ since the machine is shared):
 run: the plant (from the bare run), each Python LeafSystem's periodic updates, timed in the
 run (``timed_updates``; a system's time includes the plant outputs that it reads), and the
 rest (the Simulator's event handling, the C++ loggers and sources, and any plant work
-that the bare run does not do).
+that the bare run does not do); and each part's share of the total (``fraction``).  The
+summary records the machine's one-minute load average before and after (``load_average``):
+on a shared machine every figure moves with it.
 
 The spatial station (``station.kind: spatial``, issue 22 item 6; docs/spatial.md, "Speed")
 runs the same three runs and breakdown in the same process, each run right after its planar
