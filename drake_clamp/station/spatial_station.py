@@ -231,7 +231,7 @@ def _add_physics(builder: DiagramBuilder, config: StationConfig,
                                             contact_body.body_frame()) @ X_BC
     return SpatialPhysics(plant, scene_graph, arm, tool_frame, Arm6Kinematics(), q0, stiffness,
                           plant.get_desired_state_input_port(arm), contact_body, X_BC,
-                          X_WC_rest, workpiece.chain, model)
+                          X_WC_rest, chain=workpiece.chain, gravity_model=model)
 
 
 def MakeSpatialBarePlant(config: StationConfig) -> BarePlant:
