@@ -530,7 +530,9 @@ def main(argv=None) -> int:
         print(f"drake-clamp: interrupted{'; commanded zero velocity' if robot else ''}",
               file=sys.stderr)
         return 130
-    except StreamStopped as error:  # a robot's status or F/T stream stopped: the run did
+    except StreamStopped as error:  # a robot's status or F/T stream was lost: the run stopped
+        if args.json and error.summary is not None:
+            print(f"wrote {write_json(args.json, error.summary)}")
         return _report(error, 1, args.command)
 
 

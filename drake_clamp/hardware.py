@@ -318,15 +318,19 @@ def trajectory(scenario: Scenario, map_path, location_m: float, speed: float, ou
 
 @dataclass(frozen=True)
 class RobotReplay(Result):
-    """A trajectory replayed on a robot: its ``replay`` summary and the ``robot`` ("lcm")
-    at ``lcm_url``, which the JSON has beside the replay's keys."""
+    """A trajectory replayed on a robot: its ``replay`` summary, the ``robot`` ("lcm") at
+    ``lcm_url`` and the streams' watchdog (``streams``: ``late_messages``,
+    ``longest_gap_s``, ``stopped_on_stream_loss``, ``ClampStationInterface.stream_report``),
+    which the JSON has beside the replay's keys."""
 
     replay: ReplaySummary
     robot: str
     lcm_url: str
+    streams: dict
 
     def as_dict(self) -> dict:
-        return {**self.replay.as_dict(), "robot": self.robot, "lcm_url": self.lcm_url}
+        return {**self.replay.as_dict(), "robot": self.robot, "lcm_url": self.lcm_url,
+                **self.streams}
 
 
 def replay(scenario: Scenario, trajectory_path, robot: str | None = None,
@@ -356,12 +360,14 @@ def replay(scenario: Scenario, trajectory_path, robot: str | None = None,
     on_robot, make_station = robot_station(scenario.robot, robot, lcm_url)
     if on_robot:
         say(on_robot.pop("line"))
-    s = replay_trajectory(scenario, tr, make_station=make_station).summary
+    result = replay_trajectory(scenario, tr, make_station=make_station)
+    s = result.summary
     verdict = "acceptable" if s.acceptable else f"unacceptable ({', '.join(s.failed_on)})"
     say(f"  max |F_x| {s.max_abs_shear_N:.2f} N (limit {shear:g}), max |T_y| "
         f"{s.max_abs_torque_Nm:.3f} N m (limit {torque:g}), F_z "
         f"{100 * s.final_normal_force_fraction:.0f}% of {tr.target_N:g} N -> {verdict}")
-    summary = RobotReplay(s, on_robot["robot"], on_robot["lcm_url"]) if on_robot else s
+    summary = RobotReplay(s, on_robot["robot"], on_robot["lcm_url"], result.trace.station.stream_report(
+        result.trace.context)) if on_robot else s
     return summary, 0 if s.acceptable else 1
 
 

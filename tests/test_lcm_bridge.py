@@ -10,6 +10,7 @@ import subprocess
 import sys
 import threading
 import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -93,6 +94,99 @@ def test_position_streamer_moves_to_the_command_within_the_limits():
     assert np.allclose(velocity_out.Eval(context), 0)
 
 
+# ---- the watchdog on a fake clock -----------------------------------------------------------
+
+class FakeClock:
+    """A wall clock the test sets (s)."""
+
+    def __init__(self):
+        self.now = 100.0
+
+    def __call__(self):
+        return self.now
+
+
+def test_the_watch_alone_counts_late_messages_and_stops_on_loss():
+    """Bounds 0.05 s (late) and 0.15 s (lost).  Gaps of 0.01, 0.04 (not late), 0.07 and
+    0.12 s (late): 2 late, the longest 0.12 s; then silence: a check at 0.149 s still
+    rides, the one at 0.16 s stops with the gap and the run's time in its line."""
+    from drake_clamp.station.kinova.watchdog import LATE, LONGEST, StreamWatch
+    clock = FakeClock()
+    watch_of = StreamWatch("status stream (S)", 0.05, 0.15, 2.0, clock)
+    watch = watch_of.new_watch()
+    stamp = 0
+    for gap in (0.0, 0.01, 0.04, 0.07, 0.12):
+        clock.now += gap
+        stamp += 1
+        assert watch_of.fresh(watch, stamp, True) == (True, None)
+        assert watch_of.fresh(watch, stamp, True) == (False, None)  # the same message again
+    assert watch[LATE] == 2 and watch[LONGEST] == pytest.approx(0.12)
+    clock.now += 0.149
+    assert watch_of.fresh(watch, stamp, True, t=3.0) == (False, None)
+    clock.now += 0.011
+    new, stopped = watch_of.fresh(watch, stamp, True, t=3.01)
+    assert not new and stopped == ("the status stream (S) was lost: no new message for 160 ms "
+                                   "(more than 150 ms, robot.stream_timeout_s) at t = 3.01 s")
+    assert watch[LONGEST] == pytest.approx(0.16) and watch[LATE] == 2
+
+
+def test_the_watch_waits_connect_timeout_for_the_first_message():
+    from drake_clamp.station.kinova.watchdog import StreamWatch
+    clock = FakeClock()
+    watch_of = StreamWatch("F/T stream (F)", 0.05, 0.15, 2.0, clock)
+    watch = watch_of.new_watch()
+    assert watch_of.fresh(watch, 0, False) == (False, None)
+    clock.now += 1.9
+    assert watch_of.fresh(watch, 0, False) == (False, None)
+    clock.now += 0.2
+    assert watch_of.fresh(watch, 0, False)[1] == "the F/T stream (F) sent nothing for 2.1 s"
+
+
+def _status(stamp: int, theta, robot) -> lcmt_jaco_status:
+    msg = lcmt_jaco_status()
+    msg.utime, msg.num_joints = stamp, robot.num_joints
+    msg.joint_position = robot_angles(theta, robot).tolist()
+    return msg
+
+
+def test_the_status_reader_holds_the_last_message_while_late_and_stops_when_lost():
+    """The reader alone, its input fixed, on the fake clock paced with its 10 ms periods:
+    messages every period to t = 0.1 s, one 0.1 s late (counted, the angles held meanwhile),
+    then none: the simulation ends (ReachedTermination) at the first period more than
+    robot.stream_timeout_s (0.155 s here, off the 10 ms grid) after the last message,
+    with the reader's line."""
+    from pydrake.systems.analysis import SimulatorStatus
+
+    from drake_clamp.station.kinova.systems import JacoStatusReader
+    from drake_clamp.station.kinova.watchdog import LATE, LONGEST
+    robot = with_overrides(Scenario(), {"robot.stream_timeout_s": 0.155}).robot
+    clock, period = FakeClock(), 0.01
+    q0 = np.array([-2.3, 1.87, 0.44])
+    reader = JacoStatusReader(robot, q0, period, clock)
+    context = reader.CreateDefaultContext()
+    port = reader.get_input_port()
+    simulator = Simulator(reader, context)
+    start = clock.now
+    arrivals = [0.01 * k for k in range(11)] + [0.21]  # a 0.1 s gap before the last
+    status = None
+    for k in range(60):
+        t = k * period
+        clock.now = start + t
+        arrived = [a for a in arrivals if a <= t + 1e-9]
+        port.FixValue(context, _status(len(arrived), q0 + 0.001 * len(arrived), robot))
+        status = simulator.AdvanceTo(t + 1e-6)  # this period's update
+        if status.reason() == SimulatorStatus.ReturnReason.kReachedTerminationCondition:
+            break
+        if 0.11 <= t < 0.21:  # late: the last message's angles held
+            assert np.allclose(reader.GetOutputPort("joint_position_measured").Eval(context),
+                               q0 + 0.011)
+    assert k == 37  # t = 0.37 s: 0.16 s after the last message at 0.21 s
+    assert "no new message for 160 ms" in status.message() and "at t = 0.37 s" in status.message()
+    watch = reader.watch(context)
+    assert watch[LATE] == 1 and watch[LONGEST] == pytest.approx(0.16)
+    assert reader.stopped(context).startswith("the status stream (KINOVA_JACO_STATUS) was lost")
+
+
 # ---- the loopback ---------------------------------------------------------------------------
 
 def _driver(lcm_url: str, duration_s: float, *settings):
@@ -106,7 +200,30 @@ def _driver(lcm_url: str, duration_s: float, *settings):
     raise AssertionError(f"sim-driver did not start (status {process.wait()})")
 
 
-def _loopback(tmp_path, port: int, target_N: float, **heuristic):
+# On a 2-core machine shared with other work the Python driver is at times descheduled for
+# longer than the default robot.stream_timeout_s (0.15 s, for a lab's control PC: what it is
+# and why is in RobotConfig), once 230 ms here; the loopbacks relax it to 1 s, which
+# tests the same logic.  The bounds themselves have their own tests below.
+RELAXED = ("--set", "robot.late_message_s=0.15", "--set", "robot.stream_timeout_s=1.0")
+
+
+def _relay(lcm_url: str, duration_s: float, every_s: float, hold_s: float):
+    """tests/lcm_jitter_relay.py from the driver's channels (SIM_STATUS, SIM_FT) to the
+    client's (the defaults), holding both every ``every_s`` for ``hold_s``."""
+    robot = RobotConfig()
+    process = subprocess.Popen(
+        [sys.executable, str(Path(__file__).with_name("lcm_jitter_relay.py")), lcm_url,
+         f"SIM_STATUS:{robot.status_channel}", f"SIM_FT:{robot.ft_channel}",
+         "--every", str(every_s), "--hold", str(hold_s), "--duration", str(duration_s)],
+        stdout=subprocess.PIPE, text=True)
+    assert process.stdout.readline().strip() == "relaying"
+    return process
+
+
+def _loopback(tmp_path, port: int, target_N: float, jitter=None, **heuristic):
+    """``learn --robot lcm`` against ``sim-driver`` and the same run in process: (status,
+    the robot's JSON, the in-process summary).  ``jitter`` (every_s, hold_s): the driver's
+    status and F/T go through the jitter relay."""
     from drake_clamp.experiments.interaction import run_interaction
 
     fields = {"heuristic.target_normal_force_N": target_N,
@@ -114,43 +231,65 @@ def _loopback(tmp_path, port: int, target_N: float, **heuristic):
     settings = [part for field, value in fields.items() for part in ("--set", f"{field}={value}")]
     scenario = with_overrides(Scenario(), {"variation.enabled": False, **fields})
     in_process = run_interaction(scenario, "heuristic").summary.as_dict()
-    driver = _driver(url(port), in_process["duration_s"] + 10, *settings)
+    duration = in_process["duration_s"] + 10
+    channels = [] if jitter is None else ["--set", "robot.status_channel=SIM_STATUS",
+                                          "--set", "robot.ft_channel=SIM_FT"]
+    driver = _driver(url(port), duration, *settings, *channels)
+    relay = None if jitter is None else _relay(url(port), duration, *jitter)
     try:
-        # The stream timeout relaxed: on a 2-core machine shared with other work the Python
-        # driver is at times descheduled for a few hundred ms (once 230 ms here), which the
-        # default 25 ms rightly stops; a real arm's driver is a C++ process.  The stop
-        # itself has its own tests below.
         status = main(["learn", "--robot", "lcm", "--lcm-url", url(port), "--no-variation",
-                       *settings, "--set", "robot.stream_timeout_s=0.5", "--out", str(tmp_path / "robot"),
+                       *settings, *RELAXED, "--out", str(tmp_path / "robot"),
                        "--json", str(tmp_path / "robot.json")])
     finally:
-        driver.kill()
-        driver.wait()
+        for process in (driver, relay):
+            if process is not None:
+                process.kill()
+                process.wait()
     summary = json.loads((tmp_path / "robot.json").read_text())
     return status, summary, in_process
+
+
+def _same_run(summary, in_process):
+    """The loopback's result is the in-process run's: 10% of the iterations, 0.5 N."""
+    assert summary["succeeded"]
+    assert abs(summary["iterations"] - in_process["iterations"]) <= 0.1 * in_process["iterations"]
+    assert abs(summary["final_normal_force_N"] - in_process["final_normal_force_N"]) <= 0.5
 
 
 def test_loopback_reproduces_the_in_process_interaction_short(tmp_path):
     """To 1 N with 0.8 s settles: 7 steps (3 increments, 4 corrections) in 5.7 s of the
     wall clock, where 10% of the iterations means the same count."""
     status, summary, in_process = _loopback(tmp_path, 7731, 1.0, settle_s=0.8)
-    assert status == 0 and summary["succeeded"]
-    assert abs(summary["iterations"] - in_process["iterations"]) <= 0.1 * in_process["iterations"]
-    assert abs(summary["final_normal_force_N"] - in_process["final_normal_force_N"]) <= 0.5
-    # a robot's summary has every in-process key but the simulated world's
-    assert (set(in_process) - {"world"}) | {"log_path", "robot", "lcm_url"} <= set(summary)
+    assert status == 0
+    _same_run(summary, in_process)
+    # a robot's summary has every in-process key but the simulated world's, and the watchdog's
+    assert (set(in_process) - {"world"}) | {"log_path", "robot", "lcm_url", "late_messages",
+                                            "longest_gap_s", "stopped_on_stream_loss"} <= set(summary)
     assert "world" not in summary
     assert summary["robot"] == "lcm" and summary["lcm_url"] == url(7731)
+    assert summary["stopped_on_stream_loss"] is False and summary["longest_gap_s"] < 1.0
     log = read_log(tmp_path / "robot" / "interaction_log.csv")  # the simulated runs' format
     assert len(log.time_s) == summary["recorded_steps"]
+
+
+def test_late_messages_within_the_bound_are_ridden_through_to_the_same_result(tmp_path):
+    """Both streams held 0.3 s every 1.5 s (late: over 0.15 s; lost: over 1 s): the run
+    completes with the in-process result, each hold counted as a late message on both
+    streams, the longest gap the hold's."""
+    status, summary, in_process = _loopback(tmp_path, 7733, 1.0, jitter=(1.5, 0.3), settle_s=0.8)
+    assert status == 0
+    _same_run(summary, in_process)
+    holds = int(summary["duration_s"] // 1.5) - 1  # the holds inside the run, at least
+    assert summary["late_messages"] >= 2 * holds >= 4
+    assert 0.3 <= summary["longest_gap_s"] < 1.0
+    assert summary["stopped_on_stream_loss"] is False
 
 
 @pytest.mark.slow
 def test_loopback_reproduces_the_in_process_interaction_full(tmp_path):
     status, summary, in_process = _loopback(tmp_path, 7732, Scenario().heuristic.target_normal_force_N)
-    assert status == 0 and summary["succeeded"]
-    assert abs(summary["iterations"] - in_process["iterations"]) <= 0.1 * in_process["iterations"]
-    assert abs(summary["final_normal_force_N"] - in_process["final_normal_force_N"]) <= 0.5
+    assert status == 0
+    _same_run(summary, in_process)
 
 
 # ---- the safety behaviour on a fake arm ------------------------------------------------------
@@ -170,7 +309,7 @@ class FakeArm:
         self.seat = initial_joint_angles(self.kinematics, station, station.tool_location_m, "x")
         self.theta = self.seat + np.asarray(offset_rad)
         self.wrench, self.status_for, self.ft_for = wrench, status_for_s, ft_for_s
-        self.commands, self.first_command = [], None
+        self.commands, self.command_times, self.first_command = [], [], None
         self.lcm.Subscribe(self.robot.command_channel, self._command)
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._run, daemon=True)
@@ -179,6 +318,7 @@ class FakeArm:
         if self.first_command is None:
             self.first_command = time.monotonic()
         self.commands.append(lcmt_jaco_command.decode(data))
+        self.command_times.append(time.monotonic())
 
     def _run(self):
         from drake_clamp.station.kinova.messages import contact_rotation
@@ -220,10 +360,11 @@ class FakeArm:
         return list(self.commands[-1].joint_velocity)
 
 
-# The fake arm is a Python thread on a shared test machine, where a gap of 25 ms (the
-# default robot.stream_timeout_s, for a robot's real-time PC) can come from the scheduler
-# alone; the stops tested here are seconds apart, so a 0.5 s timeout tests the same logic.
-SHARED_MACHINE = ("--set", "robot.stream_timeout_s=0.5")
+# The fake arm is a Python thread on a shared test machine, where a gap of 0.15 s (the
+# default robot.stream_timeout_s, for a lab's control PC) can come from the scheduler
+# alone; the stops tested here are seconds apart, so a 0.5 s bound tests the same logic.
+LOSS_S = 0.5
+SHARED_MACHINE = ("--set", "robot.late_message_s=0.15", "--set", f"robot.stream_timeout_s={LOSS_S}")
 
 
 def _learn(tmp_path, port, *extra):
@@ -236,14 +377,24 @@ def _learn(tmp_path, port, *extra):
     return done.returncode, done.stdout, done.stderr
 
 
-def test_a_stopped_ft_stream_stops_the_run_with_exit_1_and_zero_velocity(tmp_path):
+def test_a_lost_ft_stream_stops_the_run_within_the_bound_with_zero_velocity(tmp_path):
+    """The F/T stream ends 1.5 s into the run: the run stops after robot.stream_timeout_s
+    (its watchdog checks every 10 ms period; 0.1 s allowed for it and a shared machine),
+    its last commands zero velocity, exit 1 with one line, and the JSON says so."""
     with FakeArm(7741, ft_for_s=1.5) as arm:
         status, _, err = _learn(tmp_path, 7741)
     assert status == 1, err
-    line = err.strip()
-    assert line.startswith("drake-clamp: the F/T stream (FT_SENSOR) stopped: no new message for")
+    line = err.strip().splitlines()[-1]
+    assert line.startswith("drake-clamp: the F/T stream (FT_SENSOR) was lost: no new message for")
     assert "commanded zero velocity" in line
     assert arm.last_velocity() == [0.0] * 6
+    summary = json.loads((tmp_path / "s.json").read_text())
+    assert summary["stopped_on_stream_loss"] is True and summary["succeeded"] is False
+    assert LOSS_S < summary["longest_gap_s"] < LOSS_S + 0.1
+    assert summary["failure_reason"] in line
+    # the stop: the last command (the third zero-velocity one, 20 ms after the first)
+    lost_at = arm.first_command + 1.5
+    assert arm.command_times[-1] - lost_at < LOSS_S + 0.1 + 0.02 + 0.1
 
 
 def test_a_driver_that_sends_nothing_is_refused(tmp_path):

@@ -30,7 +30,8 @@ def learn(scenario: Scenario, out: Path, algorithm: str = "heuristic", meshcat=N
     ``cli.with_flags``); default as in the summary.  ``robot="lcm"``: on the arm behind
     Drake's Kinova LCM protocol at ``lcm_url`` (default ``robot.lcm_url``,
     ``station.kinova``), paced by the wall clock, with no Meshcat scene and no
-    simulated reference; the summary adds ``robot`` and ``lcm_url``."""
+    simulated reference; the summary adds ``robot``, ``lcm_url`` and the streams' watchdog's
+    ``late_messages``, ``longest_gap_s`` and ``stopped_on_stream_loss``."""
     from drake_clamp.experiments.interaction import run_interaction
     from drake_clamp.learning.interaction_log import write_log
     from drake_clamp.methods import interaction
@@ -51,7 +52,8 @@ def learn(scenario: Scenario, out: Path, algorithm: str = "heuristic", meshcat=N
     if meshcat is not None:
         write_meshcat_html(meshcat, out / "learn.html")
     log_path = write_log(result.log, out / LOG_NAME)
-    summary = replace(result.summary, log_path=str(log_path), **on_robot)
+    streams = result.trace.station.stream_report(result.trace.context) if on_robot else {}
+    summary = replace(result.summary, log_path=str(log_path), **on_robot, **streams)
     plot_wrench(result.trace, out / "learn_wrench.png",
                 f"{name} controlled interaction at X_w = {location_mm:.0f} mm: "
                 f"{summary.increments} increments, {summary.corrections} corrections, "
@@ -71,6 +73,9 @@ def learn(scenario: Scenario, out: Path, algorithm: str = "heuristic", meshcat=N
         f"({summary.increments} increments, {summary.corrections} corrections) in "
         f"{summary.duration_s:.1f} s, final F_z {summary.final_normal_force_N:.2f} N; "
         f"log {log_path}")
+    if streams:
+        say(f"  streams: {streams['late_messages']} late messages, the longest gap "
+            f"{1e3 * streams['longest_gap_s']:.0f} ms (robot.late_message_s, robot.stream_timeout_s)")
     if summary.stiffness is not None:
         reference = summary.stiffness.reference
         start, final = ((None, None) if reference is None else

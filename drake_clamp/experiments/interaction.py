@@ -87,6 +87,9 @@ class InteractionSummary(Result):
     log_path: str | None = None
     robot: str | None = None  # on a robot (``learn --robot lcm``): "lcm"
     lcm_url: str | None = None
+    late_messages: int | None = None  # on a robot: the streams' watchdog (station.kinova)
+    longest_gap_s: float | None = None
+    stopped_on_stream_loss: bool | None = None
     world: dict | None = None  # the simulated world (``world_summary``); None on a robot
 
     def as_dict(self) -> dict:

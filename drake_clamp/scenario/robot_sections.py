@@ -46,10 +46,30 @@ class RobotConfig:
     Safety: ``start_tolerance_rad``: the largest difference, on any station joint, between
     the arm's first reported pose and the seated pose at ``station.tool_location_m``; more
     is refused before anything moves (0.02 rad is about 10 mm at the tool).
-    ``stream_timeout_s``: a status or F/T stream with no new message for longer than this
-    stops the run (more than two periods of the 100 Hz streams; a half period of margin
-    for the 10 ms check).  ``connect_timeout_s``: how long to wait for the first status
-    and F/T messages before refusing to start."""
+    ``late_message_s`` and ``stream_timeout_s``: the streams' watchdog
+    (``station.kinova.watchdog``), by the wall clock.  A status or F/T message more than
+    ``late_message_s`` after the one before is late: counted (``late_messages`` in the
+    run's JSON) and ridden through, the last command held (the interface streams the
+    position interface's generator, whose velocities depend on the set-point, not on the
+    message).  0.05 s: above the longest gap the run's own watchdog saw on this 2-core
+    machine with nothing added beside the driver and the client (41 ms in 61 s; 68 ms
+    with two busy processes beside them; docs/hardware.md, ``examples/stream_timing.py``),
+    so a late message is one a load made.  No new message for longer than
+    ``stream_timeout_s``: the stream is lost, the run stops and commands zero velocity
+    (``stopped_on_stream_loss``).  0.15 s, from what blind motion does to the workpiece:
+    at 1x a clamp moves its joints at about 8 mrad/s, and the station's K_m at the seat
+    (``reference_joint_stiffness``, the thesis beam at 415 mm; its rows change by under 7%
+    over a clamp to 10 N, docs/chapter4.md) has row norms of 176 N/rad (F_z), 4916 N/rad
+    (F_x) and 70 N m/rad (T_y): moving blind in the worst direction adds 1.4 mN of F_z,
+    39 mN of F_x and 0.56 mN m of T_y per ms.  Our budget is a fifth of each safety limit
+    past the point where the safety stop would have stopped the run (6 N, 6 N, 0.2 N m at
+    the defaults; a run so stopped still ends under a quarter of the Mini45's calibrated
+    range, which the limits are well inside of): F_x's 6 N in 153 ms is the tightest (T_y's
+    in 356 ms, F_z's in 4.3 s).  Along the clamp's own path (K_m^-1 along F_z) 150 ms at
+    8 mrad/s adds 27 mN of F_z, under half a count of the sensor.  It is 2.2 times the
+    longest gap measured under load (68 ms).  The figures are for 1x: a replay at s x
+    moves s times as far per ms.  ``connect_timeout_s``: how long to wait for the first
+    status and F/T messages before refusing to start."""
 
     lcm_url: str = text("udpm://239.255.76.67:7667?ttl=0")
     command_channel: str = text("KINOVA_JACO_COMMAND")
@@ -71,7 +91,8 @@ class RobotConfig:
     sensor_to_contact_rpy_rad: list[float] = signed(
         factory=lambda: [0.0, 0.0, 0.0], length3=": roll, pitch, yaw")
     start_tolerance_rad: float = positive(0.02)
-    stream_timeout_s: float = positive(0.025)
+    late_message_s: float = positive(0.05)
+    stream_timeout_s: float = positive(0.15)
     connect_timeout_s: float = positive(2.0)
 
     def check(self, scenario, prefix: str) -> None:
@@ -81,6 +102,11 @@ class RobotConfig:
         if max(joints) > self.num_joints:
             raise ScenarioError(f"{prefix}station_joints",
                                 f"joint {max(joints)} is beyond the arm's {self.num_joints} joints")
+        if self.late_message_s >= self.stream_timeout_s:
+            raise ScenarioError(f"{prefix}late_message_s",
+                                f"{self.late_message_s} s must be below {prefix}stream_timeout_s "
+                                f"= {self.stream_timeout_s} s (a late message comes before the "
+                                "stream is lost)")
         if any(abs(abs(s) - 1.0) > 1e-12 for s in self.joint_signs):
             raise ScenarioError(f"{prefix}joint_signs", f"each must be 1 or -1 (got {self.joint_signs})")
 

@@ -46,12 +46,16 @@ its own reading until ``sensor.tare_time_s`` (the sensor's offset, and any prelo
 seat, removed).
 
 **Timing and safety.**  The diagram runs at the wall clock's pace (``realtime_rate`` 1);
-``LcmInterfaceSystem`` hands the received messages to the subscribers at every step.  A
-status or F/T stream with no new message for longer than ``robot.stream_timeout_s`` (by
-the wall clock, checked every period) ends the run there (``StreamStopped``); after any
-end of a run (done, safety stop, stream stop, Ctrl-C) ``finish`` commands zero velocity.
-Before anything is built the factory waits up to ``robot.connect_timeout_s`` for both
-streams and refuses a first pose more than ``robot.start_tolerance_rad`` from the seat
+``LcmInterfaceSystem`` hands the received messages to the subscribers at every step.  Each
+stream has a watchdog (``watchdog.StreamWatch``, checked every period by the wall clock): a
+message more than ``robot.late_message_s`` after the one before is late (counted; the run
+rides through it, holding the last command); no new message for longer than
+``robot.stream_timeout_s`` is a lost stream, and ends the run there (``StreamStopped``,
+``stopped_on_stream_loss``).  ``stream_report`` gives the run's JSON its
+``late_messages``, ``longest_gap_s`` and ``stopped_on_stream_loss``.  After any end of a
+run (done, safety stop, stream loss, Ctrl-C) ``finish`` commands zero velocity.  Before
+anything is built the factory waits up to ``robot.connect_timeout_s`` for both streams and
+refuses a first pose more than ``robot.start_tolerance_rad`` from the seat
 (``StartPoseError``).
 """
 
@@ -71,7 +75,7 @@ from drake_clamp.station.arm import ArmKinematics
 from drake_clamp.station.kinova.messages import robot_angles, station_angles, zero_command
 from drake_clamp.station.kinova.systems import (ForceTorqueReader, JacoCommandWriter,
                                                 JacoStatusReader, PositionStreamer)
-from drake_clamp.station.kinova.watchdog import CTRL_C, StreamStopped
+from drake_clamp.station.kinova.watchdog import CTRL_C, LATE, LONGEST, StreamStopped
 from drake_clamp.station.station import ClampStation, arm_joint_stiffness, initial_joint_angles
 
 ZERO_COMMANDS = 3  # zero-velocity commands sent at the end of a run, one a period
@@ -113,12 +117,22 @@ class ClampStationInterface:
         return {"tool_pose": np.full((n, 3), np.nan), "beam_deflection": np.full((n, 3), np.nan)}
 
     def stream_stop(self, root_context) -> str | None:
-        """What stopped the run (``"the status stream (CHANNEL) stopped: ..."``), or None."""
+        """What stopped the run (``"the status stream (CHANNEL) was lost: ..."``), or None."""
         for reader in (self.status_reader, self.ft_reader):
             what = reader.stopped(reader.GetMyContextFromRoot(root_context))
             if what:
                 return what
         return None
+
+    def stream_report(self, root_context) -> dict:
+        """The run's JSON keys of the two streams' watchdogs: ``late_messages`` (both
+        streams' late messages), ``longest_gap_s`` (s, the longest gap between messages on
+        either, by the wall clock) and ``stopped_on_stream_loss``."""
+        watches = [reader.watch(reader.GetMyContextFromRoot(root_context))
+                   for reader in (self.status_reader, self.ft_reader)]
+        return {"late_messages": int(sum(w[LATE] for w in watches)),
+                "longest_gap_s": float(max(w[LONGEST] for w in watches)),
+                "stopped_on_stream_loss": self.stream_stop(root_context) is not None}
 
     def command_zero(self) -> None:
         """Publishes ``ZERO_COMMANDS`` zero-velocity commands, one a period."""
@@ -133,7 +147,8 @@ class ClampStationInterface:
     def finish(self, root_context, failed: bool = False) -> None:
         """After a run (however it ended): command zero velocity; then raise
         KeyboardInterrupt if Ctrl-C ended it (``CTRL_C``), and, unless the run is already
-        failing (``failed``: an exception), ``StreamStopped`` if a stream stopped it."""
+        failing (``failed``: an exception), ``StreamStopped`` if a stream was lost (its
+        ``summary``: the run's JSON then)."""
         try:
             self.command_zero()
         finally:
@@ -144,7 +159,11 @@ class ClampStationInterface:
             return
         stopped = self.stream_stop(root_context)
         if stopped:
-            raise StreamStopped(f"{stopped}; commanded zero velocity and stopped the run")
+            error = StreamStopped(f"{stopped}; commanded zero velocity and stopped the run")
+            error.summary = {"succeeded": False, "failure_reason": str(error),
+                             **self.stream_report(root_context), "robot": "lcm",
+                             "lcm_url": self.lcm.get_lcm_url()}
+            raise error
 
 
 def wait_for_streams(lcm, robot: RobotConfig) -> tuple[lcmt_jaco_status, lcmt_force_torque]:

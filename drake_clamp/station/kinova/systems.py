@@ -1,10 +1,12 @@
 """The LeafSystems of the station's twin on the arm: the status and F/T readers (each with
-its stream's watchdog, ``watchdog.StreamWatch``), the position interface streamed as
-velocities and the command writer.  Each does its work in a periodic discrete update and
-publishes from its state.
+its stream's watchdog, ``watchdog.StreamWatch``, on the wall clock ``clock``), the position
+interface streamed as velocities and the command writer.  Each does its work in a periodic
+discrete update and publishes from its state.
 """
 
 from __future__ import annotations
+
+import time
 
 import numpy as np
 from drake import lcmt_force_torque, lcmt_jaco_command, lcmt_jaco_status
@@ -16,15 +18,17 @@ from drake_clamp.station.arm import ArmKinematics
 from drake_clamp.station.devices import deadband_step, rate_limit_step
 from drake_clamp.station.kinova.messages import (contact_rotation, contact_wrench, jaco_command,
                                                  robot_angles, robot_velocities, station_angles)
-from drake_clamp.station.kinova.watchdog import CTRL_C, StreamWatch
+from drake_clamp.station.kinova.watchdog import CTRL_C, STOPPED, StreamWatch
 
 
 class JacoStatusReader(LeafSystem):
     """Input ``status`` (``lcmt_jaco_status``); state output ``joint_position_measured``
-    (the station's 3 angles, rad, ``initial_position`` until the first message) and
-    ``robot_position`` (the arm's ``num_joints``), sampled every ``period_s``.  A stream
-    with no new message for longer than ``robot.stream_timeout_s`` latches ``stopped``
-    and ends the simulation (ReachedTermination).
+    (the station's 3 angles, rad, ``initial_position`` until the first message; the last
+    message's while the next is late) and ``robot_position`` (the arm's ``num_joints``),
+    sampled every ``period_s``.  Its watchdog counts the late messages (more than
+    ``robot.late_message_s`` after the one before); a stream with no new message for longer
+    than ``robot.stream_timeout_s`` latches ``stopped`` and ends the simulation
+    (ReachedTermination).
 
     .. pydrake_system::
 
@@ -36,15 +40,17 @@ class JacoStatusReader(LeafSystem):
         - robot_position
     """
 
-    def __init__(self, robot: RobotConfig, initial_position, period_s: float):
+    def __init__(self, robot: RobotConfig, initial_position, period_s: float,
+                 clock=time.monotonic):
         super().__init__()
         self._robot = robot
         self._watch = StreamWatch(f"status stream ({robot.status_channel})",
-                                   robot.stream_timeout_s, robot.connect_timeout_s)
+                                   robot.late_message_s, robot.stream_timeout_s,
+                                   robot.connect_timeout_s, clock)
         self._status = self.DeclareAbstractInputPort("status", AbstractValue.Make(lcmt_jaco_status()))
         self._q = self.DeclareDiscreteState(np.asarray(initial_position, dtype=float))
         self._q_robot = self.DeclareDiscreteState(robot_angles(initial_position, robot))
-        self._watch_state = self.DeclareDiscreteState(np.zeros(5))
+        self._watch_state = self.DeclareDiscreteState(StreamWatch.new_watch())
         self.DeclarePeriodicDiscreteUpdateEvent(period_s, 0.0, self._update)
         self.DeclareStateOutputPort("joint_position_measured", self._q)
         self.DeclareStateOutputPort("robot_position", self._q_robot)
@@ -54,7 +60,7 @@ class JacoStatusReader(LeafSystem):
             return EventStatus.ReachedTermination(self, "interrupted (Ctrl-C)")
         msg = self._status.Eval(context)
         watch = discrete_state.get_mutable_value(self._watch_state)
-        if watch[2]:
+        if watch[STOPPED]:
             return EventStatus.DidNothing()
         new, stopped = self._watch.fresh(watch, msg.utime,
                                          msg.num_joints >= self._robot.num_joints,
@@ -68,13 +74,19 @@ class JacoStatusReader(LeafSystem):
         return EventStatus.Succeeded()
 
     def stopped(self, context) -> str | None:
-        return self._watch.stopped(context.get_discrete_state(self._watch_state).get_value())
+        """What stopped the stream, in words, or None."""
+        return self._watch.stopped(self.watch(context))
+
+    def watch(self, context) -> np.ndarray:
+        """The watch state (``watchdog.StreamWatch``)."""
+        return context.get_discrete_state(self._watch_state).get_value()
 
 
 class ForceTorqueReader(LeafSystem):
     """Inputs ``ft`` (``lcmt_force_torque``) and ``joint_position_measured`` (rad); state
     output ``wrench_measured`` ([F_z, F_x, T_y], ``contact_wrench`` at the measured pose,
-    tared until ``tare_time_s``), every ``period_s``.  Its stream watched as the status's.
+    tared until ``tare_time_s``), every ``period_s``.  Its stream watched as the status's
+    (the last message's wrench held while the next is late).
 
     .. pydrake_system::
 
@@ -87,25 +99,25 @@ class ForceTorqueReader(LeafSystem):
     """
 
     def __init__(self, robot: RobotConfig, kinematics: ArmKinematics, period_s: float,
-                 tare_time_s: float):
+                 tare_time_s: float, clock=time.monotonic):
         super().__init__()
         self._robot = robot
         self._kinematics = kinematics
         self._tare_time = float(tare_time_s)
-        self._watch = StreamWatch(f"F/T stream ({robot.ft_channel})", robot.stream_timeout_s,
-                                   robot.connect_timeout_s)
+        self._watch = StreamWatch(f"F/T stream ({robot.ft_channel})", robot.late_message_s,
+                                   robot.stream_timeout_s, robot.connect_timeout_s, clock)
         self._ft = self.DeclareAbstractInputPort("ft", AbstractValue.Make(lcmt_force_torque()))
         self._q = self.DeclareVectorInputPort("joint_position_measured", 3)
         self._wrench = self.DeclareDiscreteState(3)
         self._offset = self.DeclareDiscreteState(3)
-        self._watch_state = self.DeclareDiscreteState(np.zeros(5))
+        self._watch_state = self.DeclareDiscreteState(StreamWatch.new_watch())
         self.DeclarePeriodicDiscreteUpdateEvent(period_s, 0.0, self._update)
         self.DeclareStateOutputPort("wrench_measured", self._wrench)
 
     def _update(self, context, discrete_state):
         msg = self._ft.Eval(context)
         watch = discrete_state.get_mutable_value(self._watch_state)
-        if watch[2]:
+        if watch[STOPPED]:
             return EventStatus.DidNothing()
         new, stopped = self._watch.fresh(watch, msg.timestamp, msg.timestamp != 0,
                                          context.get_time())
@@ -124,7 +136,12 @@ class ForceTorqueReader(LeafSystem):
         return EventStatus.Succeeded()
 
     def stopped(self, context) -> str | None:
-        return self._watch.stopped(context.get_discrete_state(self._watch_state).get_value())
+        """What stopped the stream, in words, or None."""
+        return self._watch.stopped(self.watch(context))
+
+    def watch(self, context) -> np.ndarray:
+        """The watch state (``watchdog.StreamWatch``)."""
+        return context.get_discrete_state(self._watch_state).get_value()
 
 
 class PositionStreamer(LeafSystem):

@@ -1,7 +1,19 @@
 """Stopping a run on the arm safely: Ctrl-C (``CTRL_C``, a flag the status reader checks
-every period), the streams' staleness test (``StreamWatch``: a status or F/T stream with no
-new message for longer than ``robot.stream_timeout_s``, by the wall clock) and the error a
-stopped stream ends the run with (``StreamStopped``).
+every period), the streams' watchdog (``StreamWatch``) and the error a lost stream ends the
+run with (``StreamStopped``).
+
+The watchdog tells jitter from loss, by the wall clock, per stream (status, F/T):
+
+* a message that comes more than ``robot.late_message_s`` after the one before it is
+  *late*: counted (``late_messages``), and the run rides through it.  While it waits the
+  interface holds the last command (it goes on streaming the position interface's
+  generator, whose velocities depend on the set-point, not on the late message) and the
+  controllers read the last message received;
+* no new message for more than ``robot.stream_timeout_s``: the stream is *lost*; the run
+  stops there and commands zero velocity (``stopped_on_stream_loss``).
+
+Both bounds, and why, are in ``RobotConfig``'s docstring; docs/hardware.md has the
+measured distribution they come from.
 """
 
 from __future__ import annotations
@@ -11,6 +23,10 @@ import threading
 import time
 
 import numpy as np
+
+# The watch state (a discrete state of the reader that owns it), by index.
+STAMP, SEEN, STOPPED, STOP_GAP, STOP_TIME, LATE, LONGEST = range(7)
+WATCH_SIZE = 7
 
 
 class CtrlC:
@@ -39,38 +55,57 @@ CTRL_C = CtrlC()
 
 
 class StreamStopped(RuntimeError):
-    """A status or F/T stream stopped (or never started): the run ended there (exit 1)."""
+    """A status or F/T stream was lost (or never started): the run ended there (exit 1).
+    ``summary``: what the run's JSON says then (``stopped_on_stream_loss`` true,
+    ``late_messages``, ``longest_gap_s``, ...), or None before the run started."""
+
+    summary: dict | None = None
 
 
 class StreamWatch:
-    """The staleness test both readers share: the watch state [last stamp, wall time it was
-    first seen (0 before the first update), stopped, the gap that stopped it (s), the run's
-    time then (s)]."""
+    """The watchdog of one stream (see the module's docstring), on a watch state of
+    ``WATCH_SIZE`` (``new_watch()``): [last stamp (-1: none yet), wall time (s, ``clock``)
+    it was first seen (0 before the first check), stopped (0/1), the gap that stopped it
+    (s), the run's time then (s), late messages, longest gap between messages (s)].
+    ``late_s``, ``loss_s``: the two bounds (s); ``connect_s``: how long the first message
+    may take; ``clock``: the wall clock (s, ``time.monotonic``; a test passes its own)."""
 
-    def __init__(self, what: str, timeout_s: float, connect_timeout_s: float):
-        self.what, self.timeout, self.connect_timeout = what, float(timeout_s), float(connect_timeout_s)
+    def __init__(self, what: str, late_s: float, loss_s: float, connect_s: float,
+                 clock=time.monotonic):
+        self.what = what
+        self.late, self.loss, self.connect = float(late_s), float(loss_s), float(connect_s)
+        self.clock = clock
+
+    @staticmethod
+    def new_watch() -> np.ndarray:
+        return np.zeros(WATCH_SIZE)
 
     def fresh(self, watch: np.ndarray, stamp: int, has_data: bool, t: float = 0.0):
-        """(new data this period, the stop message or None); updates ``watch`` in place."""
-        now = time.monotonic()
-        if watch[1] == 0.0:
-            watch[1] = now
-            watch[0] = -1.0
-        if has_data and stamp != watch[0]:
-            watch[0], watch[1] = stamp, now
+        """One check: (a new message this period, the stop message or None); updates
+        ``watch`` in place."""
+        now = self.clock()
+        if watch[SEEN] == 0.0:
+            watch[SEEN], watch[STAMP] = now, -1.0
+        gap = now - watch[SEEN]
+        if has_data and stamp != watch[STAMP]:
+            if watch[STAMP] >= 0:  # the gap from the message before
+                watch[LATE] += gap > self.late
+                watch[LONGEST] = max(watch[LONGEST], gap)
+            watch[STAMP], watch[SEEN] = stamp, now
             return True, None
-        limit = self.timeout if watch[0] >= 0 else self.connect_timeout
-        if now - watch[1] > limit:
-            watch[2], watch[3], watch[4] = 1.0, now - watch[1], t
+        if gap > (self.loss if watch[STAMP] >= 0 else self.connect):
+            watch[STOPPED], watch[STOP_GAP], watch[STOP_TIME] = 1.0, gap, t
+            if watch[STAMP] >= 0:
+                watch[LONGEST] = max(watch[LONGEST], gap)
             return False, self.stopped(watch)
         return False, None
 
     def stopped(self, watch) -> str | None:
         """What stopped, in words, or None."""
-        if not watch[2]:
+        if not watch[STOPPED]:
             return None
-        if watch[0] < 0:
-            return f"the {self.what} sent nothing for {watch[3]:.1f} s"
-        return (f"the {self.what} stopped: no new message for {1e3 * watch[3]:.0f} ms (more "
-                f"than {1e3 * self.timeout:.0f} ms, robot.stream_timeout_s) at t = "
-                f"{watch[4]:.2f} s")
+        if watch[STAMP] < 0:
+            return f"the {self.what} sent nothing for {watch[STOP_GAP]:.1f} s"
+        return (f"the {self.what} was lost: no new message for {1e3 * watch[STOP_GAP]:.0f} ms "
+                f"(more than {1e3 * self.loss:.0f} ms, robot.stream_timeout_s) at t = "
+                f"{watch[STOP_TIME]:.2f} s")
