@@ -155,7 +155,8 @@ def export_ports(builder: DiagramBuilder, physics: StationPhysics, devices: Devi
                  body_poses: bool = False) -> None:
     """Exports the station's ports (after ``add_devices``'s): ``external_force``; the
     sensors' ``SENSOR_PORTS``, the observer's ``READOUT_PORTS``; ``plant_state``, the
-    plant's ``body_poses`` where asked, ``query_object``."""
+    plant's ``reaction_forces`` (what its F/T sensor measures, for ``sim-driver``), its
+    ``body_poses`` where asked, ``query_object``."""
     plant = physics.plant
     builder.ExportInput(plant.get_applied_spatial_force_input_port(), "external_force")
     for name in SENSOR_PORTS:
@@ -163,6 +164,7 @@ def export_ports(builder: DiagramBuilder, physics: StationPhysics, devices: Devi
     for name in READOUT_PORTS:
         builder.ExportOutput(devices.observer.GetOutputPort(name), name)
     builder.ExportOutput(plant.get_state_output_port(), "plant_state")
+    builder.ExportOutput(plant.get_reaction_forces_output_port(), "reaction_forces")
     if body_poses:
         builder.ExportOutput(plant.get_body_poses_output_port(), "body_poses")
     builder.ExportOutput(physics.scene_graph.get_query_output_port(), "query_object")

@@ -268,6 +268,7 @@ def MakeSpatialStation(config: StationConfig, meshcat: Meshcat | None = None,
         - tool_pose
         - beam_deflection
         - plant_state
+        - reaction_forces
         - body_poses
         - query_object
     """

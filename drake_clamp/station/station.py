@@ -21,6 +21,8 @@ output
   ``beam_deflection``          [normal, axial, rotation] of the guide from rest (m, m, rad)
   ``joint_setpoint``           what the servo is holding after the minimum-move deadband
   ``plant_state``              the MultibodyPlant's full state (for visualization, logs)
+  ``reaction_forces``          the plant's joint reaction forces; the F/T sensor's weld
+                               among them (``sim-driver`` publishes its reading from it)
   ``external_force``           (input) spatial forces on bodies, for calibration probes
 
 Inside: command -> ``ArmInterface`` (transport delay ``command_latency_s``, the arm's
@@ -353,6 +355,7 @@ def MakeClampStation(config: StationConfig, meshcat: Meshcat | None = None,
         - tool_pose
         - beam_deflection
         - plant_state
+        - reaction_forces
         - query_object
     """
     trial = trial or nominal_draw(config)

@@ -13,11 +13,17 @@ interface, the trial of ``scenario.variation`` drawn with ``sensor.seed``, as
 * ``robot.status_channel``: ``lcmt_jaco_status`` out every command period: the station's
   ``joint_position_measured`` mapped to the arm's joints (``messages.robot_angles``;
   the joints the station does not simulate report 0), their velocities from the plant.
-* ``robot.ft_channel``: ``lcmt_force_torque`` out every sensor period: the station's
-  ``wrench_measured`` (noise, calibration error, its tare) as a raw sensor would read it
-  (``messages.sensor_reading``): the tool's weight at the measured pose and a constant
-  offset ``FT_BIAS`` added, in the sensor frame, so that the interface's weight
-  compensation and tare do the work they do on a real sensor.
+* ``robot.ft_channel``: ``lcmt_force_torque`` out every sensor period, what the plant's
+  own sensor measures (``ForceTorqueWriter``): the reaction at the sensor's weld
+  (``arm.SENSOR_JOINT``) turned into ATI's convention, the load the tool applies to the
+  sensor at the sensor frame S, in S, the tool's weight (the plant's tool, 40 g) in it;
+  S is placed on the plant's tool by the mounting the scenario gives
+  (``robot.contact_position_m``, ``robot.sensor_to_contact_rpy_rad``), and a constant
+  offset ``FT_BIAS`` is added.  The station's sensor errors (noise, calibration error,
+  drift: its ``wrench_measured`` less its ``wrench_true``) are added as a load at the
+  contact, so that a run against the driver sees the station's noise.  Nothing here uses
+  the bridge's conversion (``messages.contact_wrench``), so a sign, frame or weight error
+  on either side shows.
 
 ``run_sim_driver`` runs it at the wall clock's pace (Simulator target real-time rate 1), from
 the first command on (see there why).
@@ -30,14 +36,15 @@ import time
 import numpy as np
 from drake import lcmt_force_torque, lcmt_jaco_command, lcmt_jaco_status
 from pydrake.common.value import AbstractValue
+from pydrake.math import RigidTransform, RollPitchYaw
+from pydrake.multibody.math import SpatialForce
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder, LeafSystem
 from pydrake.systems.lcm import LcmInterfaceSystem, LcmPublisherSystem, LcmSubscriberSystem
 
 from drake_clamp.scenario import RobotConfig, Scenario
-from drake_clamp.station.arm import ARM_JOINTS, ArmKinematics
-from drake_clamp.station.kinova.messages import (contact_rotation, robot_angles, robot_velocities,
-                                                 sensor_reading, station_velocities)
+from drake_clamp.station.arm import ARM_JOINTS, SENSOR_JOINT, TOOL_FRAME
+from drake_clamp.station.kinova.messages import robot_angles, robot_velocities, station_velocities
 from drake_clamp.station.station import MakeClampStation
 from drake_clamp.station.variation import draw_trial
 
@@ -123,35 +130,70 @@ class JacoStatusWriter(LeafSystem):
 
 
 class ForceTorqueWriter(LeafSystem):
-    """Inputs ``wrench_measured`` ([F_z, F_x, T_y]) and ``joint_position_measured``;
-    output ``ft`` (``lcmt_force_torque``: ``sensor_reading`` with ``FT_BIAS``).
+    """Inputs ``reaction_forces`` (the station plant's), ``wrench_measured`` and
+    ``wrench_true`` ([F_z, F_x, T_y], the station's); output ``ft``
+    (``lcmt_force_torque``): the raw reading [f; tau] of a sensor at frame S, in ATI's
+    convention (the load the tool applies to the sensor, at S's origin, in S).
+
+    The plant's reaction at the sensor joint (``joint_index``) is the force of the sensor
+    body on the tool at the joint's child frame Jc, in Jc; the reading is minus it, shifted
+    to S (``X_JcS``) and expressed in S.  Added: the station's sensor error e =
+    ``wrench_measured`` - ``wrench_true`` as a change of the contact load (the tool pushing
+    e more at the contact frame T, ``X_ST``: T in S), and ``bias`` (6).
 
     .. pydrake_system::
 
         name: ForceTorqueWriter
         input_ports:
+        - reaction_forces
         - wrench_measured
-        - joint_position_measured
+        - wrench_true
         output_ports:
         - ft
     """
 
-    def __init__(self, robot: RobotConfig, kinematics: ArmKinematics):
+    def __init__(self, joint_index: int, X_JcS: RigidTransform, X_ST: RigidTransform, bias):
         super().__init__()
-        self._robot = robot
-        self._kinematics = kinematics
-        self._w = self.DeclareVectorInputPort("wrench_measured", 3)
-        self._q = self.DeclareVectorInputPort("joint_position_measured", 3)
+        self._joint = int(joint_index)
+        self._X_SJc = X_JcS.inverse()
+        self._X_ST = X_ST
+        self._bias = np.asarray(bias, dtype=float)
+        self._reactions = self.DeclareAbstractInputPort(
+            "reaction_forces", AbstractValue.Make([SpatialForce()]))
+        self._measured = self.DeclareVectorInputPort("wrench_measured", 3)
+        self._true = self.DeclareVectorInputPort("wrench_true", 3)
         self.DeclareAbstractOutputPort("ft", lambda: AbstractValue.Make(lcmt_force_torque()),
                                        self._calc)
 
+    @staticmethod
+    def _at(F_B: SpatialForce, X_AB: RigidTransform) -> SpatialForce:
+        """A spatial force at B's origin, in B, moved to A's origin and expressed in A."""
+        return F_B.Rotate(X_AB.rotation()).Shift(-X_AB.translation())
+
     def _calc(self, context, output):
-        R_WT = contact_rotation(self._kinematics, self._q.Eval(context))
-        r = sensor_reading(self._w.Eval(context), R_WT, self._robot, FT_BIAS)
+        F_Jc = self._reactions.Eval(context)[self._joint]  # the sensor body on the tool
+        on_sensor = self._at(F_Jc, self._X_SJc)
+        F_z, F_x, T_y = self._measured.Eval(context) - self._true.Eval(context)
+        pushing = self._at(SpatialForce(tau=[0.0, T_y, 0.0], f=[F_x, 0.0, F_z]), self._X_ST)
+        # The tool pushing e more loads the sensor by -e (the tool's statics).
+        r = -np.r_[on_sensor.translational() + pushing.translational(),
+                   on_sensor.rotational() + pushing.rotational()] + self._bias
         msg = lcmt_force_torque()
         msg.timestamp = int(round(1e6 * context.get_time()))
         msg.fx, msg.fy, msg.fz, msg.tx, msg.ty, msg.tz = (float(x) for x in r)
         output.set_value(msg)
+
+
+def sensor_mounting(plant, robot: RobotConfig) -> tuple[RigidTransform, RigidTransform]:
+    """(X_JcS, X_ST): the sensor frame S on the plant's tool, placed so that the plant's
+    tool-contact frame T is where ``robot`` says it is in S (``contact_position_m``,
+    ``sensor_to_contact_rpy_rad``), and T in S."""
+    joint = plant.GetJointByName(SENSOR_JOINT)
+    X_JcT = joint.frame_on_child().GetFixedPoseInBodyFrame().inverse() \
+        @ plant.GetFrameByName(TOOL_FRAME).GetFixedPoseInBodyFrame()
+    X_ST = RigidTransform(RollPitchYaw(robot.sensor_to_contact_rpy_rad),
+                          np.asarray(robot.contact_position_m, dtype=float))
+    return X_JcT @ X_ST.inverse(), X_ST
 
 
 def MakeSimDriver(scenario: Scenario, lcm):
@@ -174,12 +216,13 @@ def MakeSimDriver(scenario: Scenario, lcm):
                       for name in ARM_JOINTS]
     status = builder.AddNamedSystem("status_writer", JacoStatusWriter(
         robot, plant.num_multibody_states(), velocity_index))
-    ft = builder.AddNamedSystem("ft_writer", ForceTorqueWriter(robot, ArmKinematics()))
-    for name in ("joint_position_measured",):
+    X_JcS, X_ST = sensor_mounting(plant, robot)
+    ft = builder.AddNamedSystem("ft_writer", ForceTorqueWriter(
+        plant.GetJointByName(SENSOR_JOINT).index(), X_JcS, X_ST, FT_BIAS))
+    for name in ("joint_position_measured", "plant_state"):
         builder.Connect(station.diagram.GetOutputPort(name), status.GetInputPort(name))
+    for name in ("reaction_forces", "wrench_measured", "wrench_true"):
         builder.Connect(station.diagram.GetOutputPort(name), ft.GetInputPort(name))
-    builder.Connect(station.diagram.GetOutputPort("plant_state"), status.GetInputPort("plant_state"))
-    builder.Connect(station.diagram.GetOutputPort("wrench_measured"), ft.GetInputPort("wrench_measured"))
     for name, port, channel, kind, rate in (
             ("status_publisher", status.get_output_port(), robot.status_channel, lcmt_jaco_status, period),
             ("ft_publisher", ft.get_output_port(), robot.ft_channel, lcmt_force_torque,
