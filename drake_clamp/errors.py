@@ -5,7 +5,8 @@
 prints ``drake-clamp: <that line>`` and exits with status 2, before anything is simulated
 where the check can be made beforehand.  Each module's own error subclasses it
 (``ScenarioError``, ``OutputError``, ``SweepError``, ``LogError``, ``PoseMapFileError``,
-``PoseMapError``, ``BagError``, ``StartPoseError``, ``methods.UnknownMethodError``; an option
+``PoseMapError``, ``BagError``, ``StartPoseError``, ``SensorMountingError``,
+``methods.UnknownMethodError``; an option
 is an ``OptionError``), so ``except UserError`` is the one place the command line catches
 them (``tests/test_cli.py`` checks the list).
 

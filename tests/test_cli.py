@@ -336,13 +336,13 @@ def test_every_user_error_is_one_base_and_the_rest_are_not():
     from drake_clamp.learning.bag_import import BagError
     from drake_clamp.learning.map_file import PoseMapError
     from drake_clamp.methods import UnknownMethodError
-    from drake_clamp.station.kinova import StartPoseError
+    from drake_clamp.station.kinova import SensorMountingError, StartPoseError
     from drake_clamp.report.output import OutputError
     from drake_clamp.scenario import ConfigFileError, ScenarioError
 
     for error in (OptionError, OutputError, ScenarioError, ConfigFileError, SweepError,
                   PoseMapFileError, PoseMapError, LogError, BagError, StartPoseError,
-                  UnknownMethodError):
+                  SensorMountingError, UnknownMethodError):
         assert issubclass(error, UserError) and issubclass(error, ValueError), error
     assert not issubclass(SimulationDiverged, UserError)
     assert not issubclass(SchedulerError, UserError)

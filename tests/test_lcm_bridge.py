@@ -187,6 +187,98 @@ def test_the_status_reader_holds_the_last_message_while_late_and_stops_when_lost
     assert reader.stopped(context).startswith("the status stream (KINOVA_JACO_STATUS) was lost")
 
 
+# ---- the conventions from both sides ---------------------------------------------------------
+
+TURNED = {"robot.sensor_to_contact_rpy_rad": [0.3, 0.0, 0.7]}  # tilted 17 deg, turned 40 deg
+
+
+def _driver_against_bridge(driver_fields: dict, bridge_fields: dict):
+    """``sim-driver``'s diagram (noise-free sensor, in-memory LCM) moved along the pure-F_z
+    direction of K_m at 4 N/s from 0.3 to 0.8 s and held to 1.2 s, its F/T messages read by
+    the bridge's ``ForceTorqueReader`` (its own robot section, inputs fixed every period):
+    (bridge's wrench, the station's own, the reader, its context, the station's measured
+    angles at the seat and at the end)."""
+    from drake_clamp.experiments.contact_stiffness import noise_free
+    from drake_clamp.station.kinova.messages import jaco_command
+    from drake_clamp.station.kinova.sim_driver import MakeSimDriver
+    from drake_clamp.station.kinova.systems import ForceTorqueReader
+
+    scenario = with_overrides(Scenario(), {"variation.enabled": False, **driver_fields})
+    scenario.station = noise_free(scenario.station)
+    bridge = with_overrides(Scenario(), bridge_fields).robot
+    lcm = DrakeLcm("memq://")
+    driver, station = MakeSimDriver(scenario, lcm)
+    simulator = Simulator(driver)
+    context = simulator.get_mutable_context()
+    station.set_initial_state(context)
+    simulator.Initialize()
+    reader = ForceTorqueReader(bridge, ArmKinematics(), 0.01, scenario.station.sensor.tare_time_s,
+                               clock=lambda: 0.0)  # a clock that stands still: never lost
+    reader_context = reader.CreateDefaultContext()
+    reading = Simulator(reader, reader_context)
+    ft = driver.GetSubsystemByName("ft_writer").get_output_port()
+    inner = driver.GetSubsystemByName("station")
+    v = 4.0 * np.linalg.solve(  # rad/s: K_m^-1 [4 N/s, 0, 0] at the seat (docs/hardware.md)
+        [[76.6, -77.04, -138.83], [2075.34, 3866.91, 2214.89], [7.57, 48.89, 49.89]], [1.0, 0, 0])
+    for k in range(1, 121):
+        t = 0.01 * k
+        lcm.Publish(scenario.robot.command_channel, jaco_command(
+            scenario.robot, k, robot_velocities(v if 0.3 <= t < 0.8 else np.zeros(3),
+                                                scenario.robot)).encode())
+        simulator.AdvanceTo(t)
+        inner_context = inner.GetMyContextFromRoot(context)
+        q = inner.GetOutputPort("joint_position_measured").Eval(inner_context)
+        if k == 1:
+            q_seat = q.copy()
+        reader.GetInputPort("ft").FixValue(reader_context, ft.Eval(
+            ft.get_system().GetMyContextFromRoot(context)))
+        reader.GetInputPort("joint_position_measured").FixValue(reader_context, q)
+        status = reading.AdvanceTo(t)
+        if reader.mounting_error(reader_context):
+            break
+    ours = inner.GetOutputPort("wrench_measured").Eval(inner_context)
+    theirs = reader.GetOutputPort("wrench_measured").Eval(reader_context)
+    return theirs, ours, reader, reader_context, q_seat, q, status
+
+
+def test_the_bridge_reads_the_plant_sensor_as_the_station_does_turned_and_weighed():
+    """A sensor tilted and turned on the tool (both sides told so) and the plant's 40 g
+    tool: settled at about 2 N, the bridge's [F_z, F_x, T_y] is the in-process station's
+    but for the tool's weight, which the bridge removes and the station's tared sensor
+    keeps: its change over the clamp's tool pitch change dphi, m g dphi on F_z (by hand,
+    the tool horizontal: the weight's component along the tool axis); F_x and T_y agree
+    to 5 mN and 1 mN m."""
+    theirs, ours, reader, context, q_seat, q, _ = _driver_against_bridge(TURNED, TURNED)
+    assert reader.mounting_error(context) is None
+    assert 1.5 < ours[0] < 2.5  # loaded
+    dphi = float(np.sum(q - q_seat))  # the planar tool's pitch is the joints' sum
+    assert 0.03 < abs(dphi) < 0.06
+    assert theirs[0] - ours[0] == pytest.approx(0.040 * G * abs(dphi), abs=3e-3)
+    assert abs(theirs[1] - ours[1]) < 5e-3 and abs(theirs[2] - ours[2]) < 1e-3
+
+
+def test_a_mounting_set_wrong_in_the_bridge_is_caught_before_the_clamp():
+    """The driver's sensor turned, the bridge told it is not: the in-plane load leaks into
+    F_y, and the reader stops the run with the line naming the field while F_z is still a
+    fraction of the 10 N clamp."""
+    theirs, ours, reader, context, *_, status = _driver_against_bridge(TURNED, {})
+    line = reader.mounting_error(context)
+    assert line is not None and "robot.sensor_to_contact_rpy_rad" in line
+    assert "robot.out_of_plane_fraction" in line and line in status.message()
+    assert ours[0] < 2.0
+
+
+def test_a_tool_mass_set_wrong_in_the_bridge_is_under_one_count_of_the_sensor():
+    """Twice the tool's mass in the bridge: the tare removes the weight at the seat, and the
+    clamp's pitch change moves the error by m g dphi only, under the sensor's 1/16 N: no
+    check can see it, and it does not matter (RobotConfig says so)."""
+    right, *_ = _driver_against_bridge({}, {})
+    wrong, _, reader, context, q_seat, q, _ = _driver_against_bridge({}, {"robot.tool_mass_kg": 0.080})
+    dphi = abs(float(np.sum(q - q_seat)))
+    assert wrong[0] - right[0] == pytest.approx(0.040 * G * dphi, abs=2e-3)
+    assert abs(wrong[0] - right[0]) < 1 / 16
+
+
 # ---- the loopback ---------------------------------------------------------------------------
 
 def _driver(lcm_url: str, duration_s: float, *settings):
@@ -301,9 +393,12 @@ class FakeArm:
     or a load comes at the same point of the run however long the driver took to start."""
 
     def __init__(self, port, offset_rad=(0.0, 0.0, 0.0), wrench=lambda t: (0.0, 0.0, 0.0),
-                 status_for_s=60.0, ft_for_s=60.0):
+                 status_for_s=60.0, ft_for_s=60.0, mounting=None):
         self.lcm = DrakeLcm(url(port))
         self.robot = RobotConfig()
+        # its sensor's mounting (``robot`` fields); the reading is made with messages'
+        # inverse conversion, so a client told otherwise misreads it
+        self.sensor = with_overrides(Scenario(), mounting or {}).robot
         station = Scenario().station
         self.kinematics = ArmKinematics()
         self.seat = initial_joint_angles(self.kinematics, station, station.tool_location_m, "x")
@@ -339,7 +434,7 @@ class FakeArm:
                 self.lcm.Publish(self.robot.status_channel, msg.encode())
             if t < self.ft_for:
                 r = sensor_reading(self.wrench(t), contact_rotation(self.kinematics, self.theta),
-                                   self.robot)
+                                   self.sensor)
                 ft = lcmt_force_torque()
                 ft.timestamp = stamp
                 ft.fx, ft.fy, ft.fz, ft.tx, ft.ty, ft.tz = (float(x) for x in r)
@@ -395,6 +490,22 @@ def test_a_lost_ft_stream_stops_the_run_within_the_bound_with_zero_velocity(tmp_
     # the stop: the last command (the third zero-velocity one, 20 ms after the first)
     lost_at = arm.first_command + 1.5
     assert arm.command_times[-1] - lost_at < LOSS_S + 0.1 + 0.02 + 0.1
+
+
+def test_a_wrong_mounting_stops_the_run_at_the_first_load_with_exit_2(tmp_path):
+    """The arm's sensor is turned a quarter turn about the tool axis (a bolt pattern off by
+    one hole pair), the client's robot section says it is not: at the first load, 2 N of
+    F_z and F_x, the client reads the F_x as F_y and the run stops with the mounting check's
+    line naming the field (exit 2, a user's setting) and commands zero velocity."""
+    load = lambda t: (0.0, 0.0, 0.0) if t < 1.5 else (2.0, 2.0, 0.0)  # noqa: E731
+    quarter = {"robot.sensor_to_contact_rpy_rad": [0.0, 0.0, np.pi / 2]}
+    with FakeArm(7746, wrench=load, mounting=quarter) as arm:
+        status, _, err = _learn(tmp_path, 7746)
+    assert status == 2, err
+    line = err.strip().splitlines()[-1]
+    assert line.startswith("drake-clamp: the F/T reading has F_y = ")
+    assert "robot.sensor_to_contact_rpy_rad" in line and "commanded zero velocity" in line
+    assert arm.last_velocity() == [0.0] * 6
 
 
 def test_a_driver_that_sends_nothing_is_refused(tmp_path):

@@ -42,6 +42,20 @@ class RobotConfig:
     a sensor mounted turned about the tool axis has a yaw).  The tool's weight,
     ``tool_mass_kg`` at ``tool_center_of_mass_m`` (in S), is removed from every reading at
     the arm's measured pose; the defaults are the station model's 40 g tool, 60 mm long.
+    ``out_of_plane_fraction``: the mounting check (``kinova.systems.ForceTorqueReader``):
+    the arm clamps in its plane, so after the tare a reading whose load out of it, |F_y|,
+    is over 0.5 N (eight standard deviations of the sensor's noise) plus this fraction of
+    the load in it stops the run, naming ``sensor_to_contact_rpy_rad``.  0.2: a mounting
+    turned about the tool axis or tilted about its x by more than asin(0.2) = 11.5 deg
+    from the one given; a workpiece aligned with the arm's plane by eye is within a few
+    degrees of it (our choice).  What it cannot see, and why: a mounting off by 180 deg
+    about the tool axis or tilted in the plane (it leaves the load in the plane), a wrong
+    ``contact_position_m`` (it moves T_y only), and a wrong tool mass or centre of mass:
+    the tare removes the weight at the seat, and a clamp turns the tool by about 0.04 rad,
+    which changes the weight's load by m g 0.04 = 16 mN at 40 g, under one count of the
+    sensor (1/16 N), so no check before or during a clamp can see it and it does not
+    matter to one (measured in tests/test_lcm_bridge.py).  Set the mounting from the
+    sensor's drawing; the driver (``sim-driver``) places its sensor by these fields.
 
     Safety: ``start_tolerance_rad``: the largest difference, on any station joint, between
     the arm's first reported pose and the seated pose at ``station.tool_location_m``; more
@@ -90,6 +104,7 @@ class RobotConfig:
         factory=lambda: [0.0, 0.0, TOOL_LENGTH_M], length3=": x, y, z in the sensor frame")
     sensor_to_contact_rpy_rad: list[float] = signed(
         factory=lambda: [0.0, 0.0, 0.0], length3=": roll, pitch, yaw")
+    out_of_plane_fraction: float = non_negative(0.2)
     start_tolerance_rad: float = positive(0.02)
     late_message_s: float = positive(0.05)
     stream_timeout_s: float = positive(0.15)

@@ -3,7 +3,8 @@ station behind that protocol, split by responsibility:
 
 * ``messages``: the joint mapping, the wrench conversion and the command messages (plain
   functions);
-* ``watchdog``: Ctrl-C, the streams' staleness test and ``StreamStopped``;
+* ``watchdog``: Ctrl-C, the streams' watchdog (late messages, lost streams) and
+  ``StreamStopped``;
 * ``systems``: the LeafSystems (status and F/T readers, the position streamer, the command
   writer);
 * ``interface``: the factory ``MakeClampStationInterface`` (``ClampStationInterface``), the
@@ -12,9 +13,10 @@ station behind that protocol, split by responsibility:
 """
 
 from drake_clamp.station.kinova.interface import (ClampStationInterface, MakeClampStationInterface,
-                                                  StartPoseError, lcm_station_factory,
-                                                  robot_station)
+                                                  SensorMountingError, StartPoseError,
+                                                  lcm_station_factory, robot_station)
 from drake_clamp.station.kinova.watchdog import StreamStopped
 
-__all__ = ["ClampStationInterface", "MakeClampStationInterface", "StartPoseError",
+__all__ = ["ClampStationInterface", "MakeClampStationInterface", "SensorMountingError",
+           "StartPoseError",
            "StreamStopped", "lcm_station_factory", "robot_station"]

@@ -85,6 +85,11 @@ class StartPoseError(UserError):
     """The arm is not where a run may start: refused before anything moves (exit 2)."""
 
 
+class SensorMountingError(UserError):
+    """The F/T sensor's mounting in ``robot`` is not the arm's (the mounting check,
+    ``ForceTorqueReader``): the run stopped at its first loaded increment (exit 2)."""
+
+
 @dataclass
 class ClampStationInterface:
     """The built interface: its Diagram and what a controller and the runner read of a
@@ -157,6 +162,9 @@ class ClampStationInterface:
             raise KeyboardInterrupt
         if failed:
             return
+        mounting = self.ft_reader.mounting_error(self.ft_reader.GetMyContextFromRoot(root_context))
+        if mounting:
+            raise SensorMountingError(f"{mounting}; commanded zero velocity and stopped the run")
         stopped = self.stream_stop(root_context)
         if stopped:
             error = StreamStopped(f"{stopped}; commanded zero velocity and stopped the run")

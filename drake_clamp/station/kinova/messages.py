@@ -15,6 +15,7 @@ from drake_clamp.scenario import RobotConfig
 from drake_clamp.station.arm import ArmKinematics
 
 GRAVITY_W = np.array([0.0, 0.0, -9.81])  # m/s^2, the plant's default gravity
+PLANAR = [2, 0, 4]  # the station's F_z, F_x, T_y among [F_x, F_y, F_z, T_x, T_y, T_z]
 
 
 def station_angles(q_robot, robot: RobotConfig) -> np.ndarray:
@@ -59,10 +60,11 @@ def contact_rotation(kinematics: ArmKinematics, theta) -> np.ndarray:
     return RotationMatrix.MakeYRotation(pitch + np.pi / 2).matrix()
 
 
-def contact_wrench(reading, R_WT, robot: RobotConfig) -> np.ndarray:
-    """[F_z, F_x, T_y] (N, N, N m) the tool applies to the workpiece, in the tool-contact
-    frame T, from a sensor ``reading`` [fx, fy, fz, tx, ty, tz] (the tool's load on the
-    sensor at S, in S) with the tool's weight removed at the orientation ``R_WT``."""
+def contact_wrench6(reading, R_WT, robot: RobotConfig) -> np.ndarray:
+    """[F_x, F_y, F_z, T_x, T_y, T_z] (N, N m) the tool applies to the workpiece, at the
+    tool-contact frame T's origin, in T, from a sensor ``reading`` [fx, fy, fz, tx, ty, tz]
+    (the tool's load on the sensor at S, in S) with the tool's weight removed at the
+    orientation ``R_WT``."""
     R_ST, p, c, m = _sensor_geometry(robot)
     reading = np.asarray(reading, dtype=float)
     g_S = (R_WT @ R_ST.T).T @ GRAVITY_W
@@ -70,7 +72,13 @@ def contact_wrench(reading, R_WT, robot: RobotConfig) -> np.ndarray:
     tau_c = reading[3:] - np.cross(c, m * g_S)
     f_push = R_ST.T @ -f_c
     tau_push = R_ST.T @ -(tau_c - np.cross(p, f_c))  # about the contact point
-    return np.array([f_push[2], f_push[0], tau_push[1]])
+    return np.r_[f_push, tau_push]
+
+
+def contact_wrench(reading, R_WT, robot: RobotConfig) -> np.ndarray:
+    """[F_z, F_x, T_y] (N, N, N m) of ``contact_wrench6``: the station's channels."""
+    return contact_wrench6(reading, R_WT, robot)[PLANAR]
+
 
 
 def sensor_reading(wrench, R_WT, robot: RobotConfig, bias=None) -> np.ndarray:

@@ -16,9 +16,15 @@ from pydrake.systems.framework import EventStatus, LeafSystem
 from drake_clamp.scenario import RobotConfig
 from drake_clamp.station.arm import ArmKinematics
 from drake_clamp.station.devices import deadband_step, rate_limit_step
-from drake_clamp.station.kinova.messages import (contact_rotation, contact_wrench, jaco_command,
-                                                 robot_angles, robot_velocities, station_angles)
+from drake_clamp.station.kinova.messages import (PLANAR, contact_rotation, contact_wrench6,
+                                                 jaco_command, robot_angles, robot_velocities,
+                                                 station_angles)
 from drake_clamp.station.kinova.watchdog import CTRL_C, STOPPED, StreamWatch
+
+# The mounting check's floor: eight standard deviations of the Mini45's F_y noise (its
+# resolution, 1/16 N): the noise of a correctly mounted sensor does not reach it in any
+# run (a chance under 1e-14 a sample, 100 samples a second).
+PLANE_FLOOR_N = 0.5
 
 
 class JacoStatusReader(LeafSystem):
@@ -84,9 +90,16 @@ class JacoStatusReader(LeafSystem):
 
 class ForceTorqueReader(LeafSystem):
     """Inputs ``ft`` (``lcmt_force_torque``) and ``joint_position_measured`` (rad); state
-    output ``wrench_measured`` ([F_z, F_x, T_y], ``contact_wrench`` at the measured pose,
-    tared until ``tare_time_s``), every ``period_s``.  Its stream watched as the status's
-    (the last message's wrench held while the next is late).
+    output ``wrench_measured`` ([F_z, F_x, T_y] of ``contact_wrench6`` at the measured
+    pose, tared until ``tare_time_s``), every ``period_s``.  Its stream watched as the
+    status's (the last message's wrench held while the next is late).
+
+    The mounting check: the arm clamps in its plane, so after the tare the load the tool
+    applies out of it, |F_y|, stays within ``PLANE_FLOOR_N`` + ``robot.out_of_plane_fraction``
+    times the load in it, |(F_x, F_z)|; a sensor turned about the tool axis or tilted
+    about its x, and set otherwise in ``robot.sensor_to_contact_rpy_rad``, reads a part of
+    the in-plane load as F_y.  Over it the reader latches ``mounting_error`` and ends the
+    simulation (ReachedTermination) at the first increment that loads the tool enough.
 
     .. pydrake_system::
 
@@ -109,31 +122,51 @@ class ForceTorqueReader(LeafSystem):
         self._ft = self.DeclareAbstractInputPort("ft", AbstractValue.Make(lcmt_force_torque()))
         self._q = self.DeclareVectorInputPort("joint_position_measured", 3)
         self._wrench = self.DeclareDiscreteState(3)
-        self._offset = self.DeclareDiscreteState(3)
+        self._offset = self.DeclareDiscreteState(6)
         self._watch_state = self.DeclareDiscreteState(StreamWatch.new_watch())
+        self._plane = self.DeclareDiscreteState(4)  # [tripped, |F_y|, |(F_x, F_z)|, t]
         self.DeclarePeriodicDiscreteUpdateEvent(period_s, 0.0, self._update)
         self.DeclareStateOutputPort("wrench_measured", self._wrench)
 
     def _update(self, context, discrete_state):
         msg = self._ft.Eval(context)
         watch = discrete_state.get_mutable_value(self._watch_state)
-        if watch[STOPPED]:
+        plane = discrete_state.get_mutable_value(self._plane)
+        if watch[STOPPED] or plane[0]:
             return EventStatus.DidNothing()
-        new, stopped = self._watch.fresh(watch, msg.timestamp, msg.timestamp != 0,
-                                         context.get_time())
+        t = context.get_time()
+        new, stopped = self._watch.fresh(watch, msg.timestamp, msg.timestamp != 0, t)
         if stopped:
             return EventStatus.ReachedTermination(self, stopped)
         if not new:
             return EventStatus.Succeeded()
         R_WT = contact_rotation(self._kinematics, self._q.Eval(context))
-        w = contact_wrench([msg.fx, msg.fy, msg.fz, msg.tx, msg.ty, msg.tz], R_WT, self._robot)
-        if context.get_time() <= self._tare_time + 1e-12:
+        w = contact_wrench6([msg.fx, msg.fy, msg.fz, msg.tx, msg.ty, msg.tz], R_WT, self._robot)
+        if t <= self._tare_time + 1e-12:
             discrete_state.set_value(self._offset, w)
             offset = w
         else:
             offset = context.get_discrete_state(self._offset).get_value()
-        discrete_state.set_value(self._wrench, w - offset)
+        w = w - offset
+        discrete_state.set_value(self._wrench, w[PLANAR])
+        out, within = abs(w[1]), float(np.hypot(w[0], w[2]))
+        if out > PLANE_FLOOR_N + self._robot.out_of_plane_fraction * within:
+            plane[:] = 1.0, out, within, t
+            return EventStatus.ReachedTermination(self, self._mounting_line(plane))
         return EventStatus.Succeeded()
+
+    def mounting_error(self, context) -> str | None:
+        """The mounting check's line, or None."""
+        plane = context.get_discrete_state(self._plane).get_value()
+        return self._mounting_line(plane) if plane[0] else None
+
+    def _mounting_line(self, plane) -> str:
+        fraction = self._robot.out_of_plane_fraction
+        return (f"the F/T reading has F_y = {plane[1]:.2f} N out of the arm's plane with "
+                f"{plane[2]:.2f} N in it at t = {plane[3]:.2f} s (more than {PLANE_FLOOR_N:g} N + "
+                f"{fraction:g} of it, robot.out_of_plane_fraction): the sensor's mounting is "
+                "not the one in robot.sensor_to_contact_rpy_rad (a sensor turned about the tool "
+                "axis or tilted reads in-plane load out of the plane)")
 
     def stopped(self, context) -> str | None:
         """What stopped the stream, in words, or None."""
