@@ -268,10 +268,11 @@ def test_a_mounting_set_wrong_in_the_bridge_is_caught_before_the_clamp():
     assert ours[0] < 2.0
 
 
-def test_a_tool_mass_set_wrong_in_the_bridge_is_under_one_count_of_the_sensor():
-    """Twice the tool's mass in the bridge: the tare removes the weight at the seat, and the
-    clamp's pitch change moves the error by m g dphi only, under the sensor's 1/16 N: no
-    check can see it, and it does not matter (RobotConfig says so)."""
+def test_a_tool_mass_set_wrong_in_the_bridge_moves_f_z_by_the_weight_change_only():
+    """Twice the tool's mass in the bridge: the tare removes the weight at the seat, so the
+    error is the extra mass's weight change over the clamp's pitch change, m g dphi (by
+    hand), at 2 N under one count of the sensor (1/16 N; RobotConfig says what it is at
+    10 N)."""
     right, *_ = _driver_against_bridge({}, {})
     wrong, _, reader, context, q_seat, q, _ = _driver_against_bridge({}, {"robot.tool_mass_kg": 0.080})
     dphi = abs(float(np.sum(q - q_seat)))

@@ -51,10 +51,11 @@ class RobotConfig:
     degrees of it (our choice).  What it cannot see, and why: a mounting off by 180 deg
     about the tool axis or tilted in the plane (it leaves the load in the plane), a wrong
     ``contact_position_m`` (it moves T_y only), and a wrong tool mass or centre of mass:
-    the tare removes the weight at the seat, and a clamp turns the tool by about 0.04 rad,
-    which changes the weight's load by m g 0.04 = 16 mN at 40 g, under one count of the
-    sensor (1/16 N), so no check before or during a clamp can see it and it does not
-    matter to one (measured in tests/test_lcm_bridge.py).  Set the mounting from the
+    the tare removes the weight at the seat, and its change as the tool turns over a clamp
+    is mixed with the contact's load.  It is small: the tool turns 0.21 rad over the
+    heuristic's clamp to 10 N, so 40 g too much or too little moves F_z by m g 0.21 =
+    82 mN there, 0.8% of the target (17 mN at 2 N, measured in tests/test_lcm_bridge.py).
+    Set the mounting from the
     sensor's drawing; the driver (``sim-driver``) places its sensor by these fields.
 
     Safety: ``start_tolerance_rad``: the largest difference, on any station joint, between
@@ -65,9 +66,11 @@ class RobotConfig:
     ``late_message_s`` after the one before is late: counted (``late_messages`` in the
     run's JSON) and ridden through, the last command held (the interface streams the
     position interface's generator, whose velocities depend on the set-point, not on the
-    message).  0.05 s: above the longest gap the run's own watchdog saw on this 2-core
-    machine with nothing added beside the driver and the client (41 ms in 61 s; 68 ms
-    with two busy processes beside them; docs/hardware.md, ``examples/stream_timing.py``),
+    message).  0.05 s: about the longest gap the run's own watchdog saw on this 2-core
+    machine with nothing added beside the driver and the client (41 and 53 ms in two
+    minute-long runs, 7 and 2 late messages of 12,000; the machine was shared with other
+    work, so not idle), against hundreds with two busy processes beside them (299 and 324;
+    docs/hardware.md, ``examples/stream_timing.py``),
     so a late message is one a load made.  No new message for longer than
     ``stream_timeout_s``: the stream is lost, the run stops and commands zero velocity
     (``stopped_on_stream_loss``).  0.15 s, from what blind motion does to the workpiece:
@@ -80,8 +83,9 @@ class RobotConfig:
     the defaults; a run so stopped still ends under a quarter of the Mini45's calibrated
     range, which the limits are well inside of): F_x's 6 N in 153 ms is the tightest (T_y's
     in 356 ms, F_z's in 4.3 s).  Along the clamp's own path (K_m^-1 along F_z) 150 ms at
-    8 mrad/s adds 27 mN of F_z, under half a count of the sensor.  It is 2.2 times the
-    longest gap measured under load (68 ms).  The figures are for 1x: a replay at s x
+    8 mrad/s adds 27 mN of F_z, under half a count of the sensor.  It is 1.7 times the
+    longest gap measured with two busy processes beside the driver and the client (68 and
+    88 ms in two runs).  The figures are for 1x: a replay at s x
     moves s times as far per ms.  ``connect_timeout_s``: how long to wait for the first
     status and F/T messages before refusing to start."""
 
