@@ -68,9 +68,9 @@ class RobotConfig:
     position interface's generator, whose velocities depend on the set-point, not on the
     message).  0.05 s: about the longest gap the run's own watchdog saw on this 2-core
     machine with nothing added beside the driver and the client (41 and 53 ms in two
-    minute-long runs, 7 and 2 late messages of 12,000; the machine was shared with other
-    work, so not idle), against hundreds with two busy processes beside them (299 and 324;
-    docs/hardware.md, ``examples/stream_timing.py``),
+    minute-long runs: 0 and 2 late messages of about 12,000; the machine was shared with
+    other work, so not idle), against 324 of 11,000 with two busy processes beside them
+    (docs/hardware.md, ``examples/stream_timing.py``),
     so a late message is one a load made.  No new message for longer than
     ``stream_timeout_s``: the stream is lost, the run stops and commands zero velocity
     (``stopped_on_stream_loss``).  0.15 s, from what blind motion does to the workpiece:
