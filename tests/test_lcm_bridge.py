@@ -197,7 +197,8 @@ def _driver_against_bridge(driver_fields: dict, bridge_fields: dict):
     direction of K_m at 4 N/s from 0.3 to 0.8 s and held to 1.2 s, its F/T messages read by
     the bridge's ``ForceTorqueReader`` (its own robot section, inputs fixed every period):
     (bridge's wrench, the station's own, the reader, its context, the station's measured
-    angles at the seat and at the end)."""
+    angles at the seat and at the end, the reader's last status, and the history of the
+    three: (n, 3) each)."""
     from drake_clamp.experiments.contact_stiffness import noise_free
     from drake_clamp.station.kinova.messages import jaco_command
     from drake_clamp.station.kinova.sim_driver import MakeSimDriver
@@ -220,6 +221,7 @@ def _driver_against_bridge(driver_fields: dict, bridge_fields: dict):
     inner = driver.GetSubsystemByName("station")
     v = 4.0 * np.linalg.solve(  # rad/s: K_m^-1 [4 N/s, 0, 0] at the seat (docs/hardware.md)
         [[76.6, -77.04, -138.83], [2075.34, 3866.91, 2214.89], [7.57, 48.89, 49.89]], [1.0, 0, 0])
+    history = []
     for k in range(1, 121):
         t = 0.01 * k
         lcm.Publish(scenario.robot.command_channel, jaco_command(
@@ -236,9 +238,12 @@ def _driver_against_bridge(driver_fields: dict, bridge_fields: dict):
         status = reading.AdvanceTo(t)
         if reader.mounting_error(reader_context):
             break
+        history.append((reader.GetOutputPort("wrench_measured").Eval(reader_context).copy(),
+                        inner.GetOutputPort("wrench_measured").Eval(inner_context).copy(), q))
     ours = inner.GetOutputPort("wrench_measured").Eval(inner_context)
     theirs = reader.GetOutputPort("wrench_measured").Eval(reader_context)
-    return theirs, ours, reader, reader_context, q_seat, q, status
+    return (theirs, ours, reader, reader_context, q_seat, q, status,
+            [np.array(column) for column in zip(*history)])
 
 
 def test_the_bridge_reads_the_plant_sensor_as_the_station_does_turned_and_weighed():
@@ -246,22 +251,25 @@ def test_the_bridge_reads_the_plant_sensor_as_the_station_does_turned_and_weighe
     tool: settled at about 2 N, the bridge's [F_z, F_x, T_y] is the in-process station's
     but for the tool's weight, which the bridge removes and the station's tared sensor
     keeps: its change over the clamp's tool pitch change dphi, m g dphi on F_z (by hand,
-    the tool horizontal: the weight's component along the tool axis); F_x and T_y agree
-    to 5 mN and 1 mN m."""
-    theirs, ours, reader, context, q_seat, q, _ = _driver_against_bridge(TURNED, TURNED)
+    the tool horizontal: the weight's component along the tool axis).  At every sample,
+    moving and settled, F_x and T_y agree to 1 mN and 0.1 mN m (the driver samples the
+    plant's reaction as the station's sensor does)."""
+    theirs, ours, reader, context, q_seat, q, _, (bridge, station, angles) = \
+        _driver_against_bridge(TURNED, TURNED)
     assert reader.mounting_error(context) is None
-    assert 1.5 < ours[0] < 2.5  # loaded
-    dphi = float(np.sum(q - q_seat))  # the planar tool's pitch is the joints' sum
-    assert 0.03 < abs(dphi) < 0.06
-    assert theirs[0] - ours[0] == pytest.approx(0.040 * G * abs(dphi), abs=3e-3)
-    assert abs(theirs[1] - ours[1]) < 5e-3 and abs(theirs[2] - ours[2]) < 1e-3
+    assert 1.5 < ours[0] < 2.5 and np.ptp(station[:, 1]) > 1.0  # loaded, F_x swinging
+    dphi = np.sum(angles - q_seat, axis=1)  # the planar tool's pitch is the joints' sum
+    assert 0.03 < abs(dphi[-1]) < 0.06
+    assert np.allclose(bridge[:, 0] - station[:, 0], 0.040 * G * np.abs(dphi), atol=1e-3)
+    assert np.max(np.abs(bridge[:, 1] - station[:, 1])) < 1e-3
+    assert np.max(np.abs(bridge[:, 2] - station[:, 2])) < 1e-4
 
 
 def test_a_mounting_set_wrong_in_the_bridge_is_caught_before_the_clamp():
     """The driver's sensor turned, the bridge told it is not: the in-plane load leaks into
     F_y, and the reader stops the run with the line naming the field while F_z is still a
     fraction of the 10 N clamp."""
-    theirs, ours, reader, context, *_, status = _driver_against_bridge(TURNED, {})
+    theirs, ours, reader, context, *_, status, _ = _driver_against_bridge(TURNED, {})
     line = reader.mounting_error(context)
     assert line is not None and "robot.sensor_to_contact_rpy_rad" in line
     assert "robot.out_of_plane_fraction" in line and line in status.message()
@@ -274,7 +282,7 @@ def test_a_tool_mass_set_wrong_in_the_bridge_moves_f_z_by_the_weight_change_only
     hand), at 2 N under one count of the sensor (1/16 N; RobotConfig says what it is at
     10 N)."""
     right, *_ = _driver_against_bridge({}, {})
-    wrong, _, reader, context, q_seat, q, _ = _driver_against_bridge({}, {"robot.tool_mass_kg": 0.080})
+    wrong, _, reader, context, q_seat, q, *_ = _driver_against_bridge({}, {"robot.tool_mass_kg": 0.080})
     dphi = abs(float(np.sum(q - q_seat)))
     assert wrong[0] - right[0] == pytest.approx(0.040 * G * dphi, abs=2e-3)
     assert abs(wrong[0] - right[0]) < 1 / 16

@@ -131,9 +131,12 @@ class JacoStatusWriter(LeafSystem):
 
 class ForceTorqueWriter(LeafSystem):
     """Inputs ``reaction_forces`` (the station plant's), ``wrench_measured`` and
-    ``wrench_true`` ([F_z, F_x, T_y], the station's); output ``ft``
-    (``lcmt_force_torque``): the raw reading [f; tau] of a sensor at frame S, in ATI's
-    convention (the load the tool applies to the sensor, at S's origin, in S).
+    ``wrench_true`` ([F_z, F_x, T_y], the station's); sampled every ``period_s`` (as the
+    station's sensor samples: the same instant of the plant's steps, whose reaction
+    ripples from one step to the next while the arm moves) into the state output ``ft``
+    (``lcmt_force_torque``, stamped with the sample's time): the raw reading [f; tau] of a
+    sensor at frame S, in ATI's convention (the load the tool applies to the sensor, at
+    S's origin, in S).
 
     The plant's reaction at the sensor joint (``joint_index``) is the force of the sensor
     body on the tool at the joint's child frame Jc, in Jc; the reading is minus it, shifted
@@ -152,7 +155,8 @@ class ForceTorqueWriter(LeafSystem):
         - ft
     """
 
-    def __init__(self, joint_index: int, X_JcS: RigidTransform, X_ST: RigidTransform, bias):
+    def __init__(self, joint_index: int, X_JcS: RigidTransform, X_ST: RigidTransform, bias,
+                 period_s: float):
         super().__init__()
         self._joint = int(joint_index)
         self._X_SJc = X_JcS.inverse()
@@ -162,15 +166,18 @@ class ForceTorqueWriter(LeafSystem):
             "reaction_forces", AbstractValue.Make([SpatialForce()]))
         self._measured = self.DeclareVectorInputPort("wrench_measured", 3)
         self._true = self.DeclareVectorInputPort("wrench_true", 3)
+        self._sample = self.DeclareDiscreteState(7)  # [reading (6), its time (s)]
+        self.DeclareInitializationDiscreteUpdateEvent(self._update)  # the reading at rest
+        self.DeclarePeriodicDiscreteUpdateEvent(period_s, 0.0, self._update)
         self.DeclareAbstractOutputPort("ft", lambda: AbstractValue.Make(lcmt_force_torque()),
-                                       self._calc)
+                                       self._calc, prerequisites_of_calc={self.xd_ticket()})
 
     @staticmethod
     def _at(F_B: SpatialForce, X_AB: RigidTransform) -> SpatialForce:
         """A spatial force at B's origin, in B, moved to A's origin and expressed in A."""
         return F_B.Rotate(X_AB.rotation()).Shift(-X_AB.translation())
 
-    def _calc(self, context, output):
+    def _update(self, context, discrete_state):
         F_Jc = self._reactions.Eval(context)[self._joint]  # the sensor body on the tool
         on_sensor = self._at(F_Jc, self._X_SJc)
         F_z, F_x, T_y = self._measured.Eval(context) - self._true.Eval(context)
@@ -178,9 +185,13 @@ class ForceTorqueWriter(LeafSystem):
         # The tool pushing e more loads the sensor by -e (the tool's statics).
         r = -np.r_[on_sensor.translational() + pushing.translational(),
                    on_sensor.rotational() + pushing.rotational()] + self._bias
+        discrete_state.set_value(self._sample, np.r_[r, context.get_time()])
+
+    def _calc(self, context, output):
+        sample = context.get_discrete_state(self._sample).get_value()
         msg = lcmt_force_torque()
-        msg.timestamp = int(round(1e6 * context.get_time()))
-        msg.fx, msg.fy, msg.fz, msg.tx, msg.ty, msg.tz = (float(x) for x in r)
+        msg.timestamp = int(round(1e6 * sample[6]))
+        msg.fx, msg.fy, msg.fz, msg.tx, msg.ty, msg.tz = (float(x) for x in sample[:6])
         output.set_value(msg)
 
 
@@ -218,7 +229,8 @@ def MakeSimDriver(scenario: Scenario, lcm):
         robot, plant.num_multibody_states(), velocity_index))
     X_JcS, X_ST = sensor_mounting(plant, robot)
     ft = builder.AddNamedSystem("ft_writer", ForceTorqueWriter(
-        plant.GetJointByName(SENSOR_JOINT).index(), X_JcS, X_ST, FT_BIAS))
+        plant.GetJointByName(SENSOR_JOINT).index(), X_JcS, X_ST, FT_BIAS,
+        config.sensor.sample_period_s))
     for name in ("joint_position_measured", "plant_state"):
         builder.Connect(station.diagram.GetOutputPort(name), status.GetInputPort(name))
     for name in ("reaction_forces", "wrench_measured", "wrench_true"):
