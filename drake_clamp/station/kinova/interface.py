@@ -26,7 +26,10 @@ driver streams velocities).  The position interface is streamed as velocities
 generator (``devices.rate_limit_step``: the arm's velocity and acceleration limits,
 synchronized joints) after its minimum-move deadband (``devices.deadband_step``,
 ``station.arm.min_joint_move_rad``; set it to 0 for none) on its own set-point and sends the
-generator's velocity, feed-forward.  Not a servo loop v = k (q_cmd - q_measured): the
+generator's velocity, feed-forward.  The deadband is the position interface's, not a
+second one on top of the arm's: appendix B measured it for commanded moves, the station
+models it on the position interface only, and the arm, sent velocities, never sees a
+position to apply its own to (docs/hardware.md).  Not a servo loop v = k (q_cmd - q_measured): the
 Gen2's angle sensors are on the actuators' outputs, past the joints' compliance, and a loop
 closed on them would push through the compliance that the controllers were written (and
 tuned) against, stiffening the arm and changing the force each increment makes.  The
@@ -43,7 +46,9 @@ the arm's kinematics), shifts the rest to the contact point p and expresses it i
 tool-contact frame: [F_z, F_x, T_y] of the force and moment the tool applies to the
 workpiece, as the station reports it.  Like the station's sensor, the result is tared on
 its own reading until ``sensor.tare_time_s`` (the sensor's offset, and any preload at the
-seat, removed).
+seat, removed).  After the tare a load out of the arm's plane over the mounting check's bound
+(``ForceTorqueReader``, ``robot.out_of_plane_fraction``) stops the run: ``finish`` then
+raises ``SensorMountingError`` (exit 2) naming ``robot.sensor_to_contact_rpy_rad``.
 
 **Timing and safety.**  The diagram runs at the wall clock's pace (``realtime_rate`` 1);
 ``LcmInterfaceSystem`` hands the received messages to the subscribers at every step.  Each
