@@ -1,8 +1,11 @@
 """The Kinova LCM bridge: the joint mapping and the F/T weight compensation by hand, the
-position interface streamed as velocities, the loopback against ``sim-driver`` (a short
-target, 1 N with 0.8 s settles, here; the full one in the slow set), and the safety
-behaviour on a fake arm: the stream stops, the start-pose refusal, the safety stop and
-Ctrl-C, each with its line and the zero-velocity command."""
+position interface streamed as velocities, the streams' watchdog alone on a fake clock,
+the driver's plant sensor against the bridge's conversion (a turned sensor, a wrong
+mounting, a wrong tool mass), the loopback against ``sim-driver`` (a short target, 1 N with
+0.8 s settles, through a relay that injects jitter, here; without it and the full one in
+the slow set), and the safety behaviour on a fake arm: a lost stream, the start-pose
+refusal, the safety stop, Ctrl-C (and, in the slow set, the mounting check), each with its
+line and the zero-velocity command."""
 
 import json
 import signal
@@ -357,33 +360,41 @@ def _same_run(summary, in_process):
     assert abs(summary["final_normal_force_N"] - in_process["final_normal_force_N"]) <= 0.5
 
 
-def test_loopback_reproduces_the_in_process_interaction_short(tmp_path):
-    """To 1 N with 0.8 s settles: 7 steps (3 increments, 4 corrections) in 5.7 s of the
-    wall clock, where 10% of the iterations means the same count."""
-    status, summary, in_process = _loopback(tmp_path, 7731, 1.0, settle_s=0.8)
-    assert status == 0
-    _same_run(summary, in_process)
-    # a robot's summary has every in-process key but the simulated world's, and the watchdog's
+def _robot_keys(summary, in_process, port: int):
+    """A robot's summary has every in-process key but the simulated world's, the
+    watchdog's, and a log in the simulated runs' format."""
     assert (set(in_process) - {"world"}) | {"log_path", "robot", "lcm_url", "late_messages",
                                             "longest_gap_s", "stopped_on_stream_loss"} <= set(summary)
     assert "world" not in summary
-    assert summary["robot"] == "lcm" and summary["lcm_url"] == url(7731)
-    assert summary["stopped_on_stream_loss"] is False and summary["longest_gap_s"] < 1.0
-    log = read_log(tmp_path / "robot" / "interaction_log.csv")  # the simulated runs' format
-    assert len(log.time_s) == summary["recorded_steps"]
+    assert summary["robot"] == "lcm" and summary["lcm_url"] == url(port)
 
 
 def test_late_messages_within_the_bound_are_ridden_through_to_the_same_result(tmp_path):
-    """Both streams held 0.3 s every 1.5 s (late: over 0.15 s; lost: over 1 s): the run
-    completes with the in-process result, each hold counted as a late message on both
-    streams, the longest gap the hold's."""
+    """The short loopback (to 1 N with 0.8 s settles: 7 steps in 5.7 s of the wall clock,
+    where 10% of the iterations means the same count) with both streams held 0.3 s every
+    1.5 s by the jitter relay (late: over 0.15 s; lost: over 1 s): the run completes with
+    the in-process result, each hold counted as a late message on both streams, the
+    longest gap the hold's.  (Without the relay: the next test, in the slow set.)"""
     status, summary, in_process = _loopback(tmp_path, 7733, 1.0, jitter=(1.5, 0.3), settle_s=0.8)
     assert status == 0
     _same_run(summary, in_process)
+    _robot_keys(summary, in_process, 7733)
     holds = int(summary["duration_s"] // 1.5) - 1  # the holds inside the run, at least
     assert summary["late_messages"] >= 2 * holds >= 4
     assert 0.3 <= summary["longest_gap_s"] < 1.0
     assert summary["stopped_on_stream_loss"] is False
+    log = read_log(tmp_path / "robot" / "interaction_log.csv")  # the simulated runs' format
+    assert len(log.time_s) == summary["recorded_steps"]
+
+
+@pytest.mark.slow
+def test_loopback_reproduces_the_in_process_interaction_short(tmp_path):
+    """The same short loopback without the relay."""
+    status, summary, in_process = _loopback(tmp_path, 7731, 1.0, settle_s=0.8)
+    assert status == 0
+    _same_run(summary, in_process)
+    _robot_keys(summary, in_process, 7731)
+    assert summary["stopped_on_stream_loss"] is False and summary["longest_gap_s"] < 1.0
 
 
 @pytest.mark.slow
@@ -501,6 +512,7 @@ def test_a_lost_ft_stream_stops_the_run_within_the_bound_with_zero_velocity(tmp_
     assert arm.command_times[-1] - lost_at < LOSS_S + 0.1 + 0.02 + 0.1
 
 
+@pytest.mark.slow  # the check itself: test_a_mounting_set_wrong_in_the_bridge_is_caught...
 def test_a_wrong_mounting_stops_the_run_at_the_first_load_with_exit_2(tmp_path):
     """The arm's sensor is turned a quarter turn about the tool axis (a bolt pattern off by
     one hole pair), the client's robot section says it is not: at the first load, 2 N of
