@@ -145,6 +145,13 @@ def test_the_watch_waits_connect_timeout_for_the_first_message():
     assert watch_of.fresh(watch, 0, False)[1] == "the F/T stream (F) sent nothing for 2.1 s"
 
 
+def test_a_late_bound_not_below_the_loss_bound_is_refused():
+    from drake_clamp.scenario import ScenarioError
+    with pytest.raises(ScenarioError, match="'robot.late_message_s': 0.2 s must be below "
+                                            "robot.stream_timeout_s = 0.15 s"):
+        with_overrides(Scenario(), {"robot.late_message_s": 0.2})
+
+
 def _status(stamp: int, theta, robot) -> lcmt_jaco_status:
     msg = lcmt_jaco_status()
     msg.utime, msg.num_joints = stamp, robot.num_joints
