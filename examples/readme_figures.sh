@@ -59,6 +59,9 @@ run drake-clamp fidelity --out "$OUT/fidelity" --json "$OUT/fidelity.json"
 run python "$HERE/examples/workpiece_range.py" --heuristic --out "$OUT/workpieces.md"
 # docs/hardware.md: the four commands on three stiffness logs.
 run python "$HERE/examples/hardware_round_trip.py" | tee "$OUT/hardware_round_trip.txt"
+# docs/hardware.md (the streams' timing): the watchdog's evidence, idle and under load.
+run python "$HERE/examples/stream_timing.py" | tee "$OUT/stream_timing_idle.txt"
+run python "$HERE/examples/stream_timing.py" --busy 2 | tee "$OUT/stream_timing_busy.txt"
 # docs/chapter5.md: a two-log map's largest predicted std at the midpoint, for each prior mean.
 for x in 315 415; do
   run drake-clamp learn --algorithm stiffness --out "$OUT/midpoint/learn_$x" --set station.tool_location_m=0.$x \
