@@ -71,23 +71,24 @@ class RobotConfig:
     minute-long runs: 0 and 2 late messages of about 12,000; the machine was shared with
     other work, so not idle), against 324 of 11,000 with two busy processes beside them
     (docs/hardware.md, ``examples/stream_timing.py``), so a late message is one a load
-    made.  No new message for longer than
-    ``stream_timeout_s``: the stream is lost, the run stops and commands zero velocity
-    (``stopped_on_stream_loss``).  0.15 s, from what blind motion does to the workpiece:
-    at 1x a clamp moves its joints at about 8 mrad/s, and the station's K_m at the seat
-    (``reference_joint_stiffness``, the thesis beam at 415 mm) has row norms of 176 N/rad (F_z), 4916 N/rad
-    (F_x) and 70 N m/rad (T_y): moving blind in the worst direction adds 1.4 mN of F_z,
-    39 mN of F_x and 0.56 mN m of T_y per ms.  Our budget is a fifth of each safety limit
-    past the point where the safety stop would have stopped the run (6 N, 6 N, 0.2 N m at
-    the defaults; a run so stopped still ends under a quarter of the Mini45's calibrated
-    range, which the limits are well inside of): F_x's 6 N in 153 ms is the tightest (T_y's
-    in 356 ms, F_z's in 4.3 s).  Over a clamp to 10 N the F_x row changes by about 2%
-    and the F_z row by up to 87% (docs/chapter4.md), which leaves F_x's the tightest.  Along the clamp's own path (K_m^-1 along F_z) 150 ms at
-    8 mrad/s adds 27 mN of F_z, under half a count of the sensor.  It is 1.7 times the
-    longest gap measured with two busy processes beside the driver and the client (68 and
-    88 ms in two runs).  The figures are for 1x: a replay at s x moves s times as far per
-    ms.  ``connect_timeout_s``: how long to wait for the first
-    status and F/T messages before refusing to start."""
+    made.  No new message for longer than ``stream_timeout_s``: the stream is lost, the
+    run stops and commands zero velocity (``stopped_on_stream_loss``).  0.15 s, from
+    what blind motion does to the workpiece: at 1x a clamp moves its joints at about 8
+    mrad/s, and the station's K_m at the seat (``reference_joint_stiffness``, the thesis
+    beam at 415 mm) has row norms of 176 N/rad (F_z), 4916 N/rad (F_x) and 70 N m/rad
+    (T_y): moving blind in the worst direction adds 1.4 mN of F_z, 39 mN of F_x and 0.56
+    mN m of T_y per ms.  Our budget is a fifth of each safety limit past the point where
+    the safety stop would have stopped the run (6 N, 6 N, 0.2 N m at the defaults; a run
+    so stopped still ends under a quarter of the Mini45's calibrated range, which the
+    limits are well inside of): F_x's 6 N in 153 ms is the tightest (T_y's in 356 ms,
+    F_z's in 4.3 s).  Over a clamp to 10 N the F_x row changes by about 2% and the F_z
+    row by up to 87% (docs/chapter4.md), which leaves F_x's the tightest.  Along the
+    clamp's own path (K_m^-1 along F_z) 150 ms at 8 mrad/s adds 27 mN of F_z, under half
+    a count of the sensor.  It is 1.7 times the longest gap measured with two busy
+    processes beside the driver and the client (68, 88 and 55 ms in three runs, the last
+    the full 10 N run).  The figures
+    are for 1x: a replay at s x moves s times as far per ms.  ``connect_timeout_s``: how
+    long to wait for the first status and F/T messages before refusing to start."""
 
     lcm_url: str = text("udpm://239.255.76.67:7667?ttl=0")
     command_channel: str = text("KINOVA_JACO_COMMAND")
