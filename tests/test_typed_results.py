@@ -377,9 +377,10 @@ def test_the_robot_commands_summaries_have_todays_keys(tmp_path, replayed):
                                    "/wrench", tmp_path / "bag.csv", location_m=0.415)
     assert imported.settled_steps == 5
     assert skeleton(as_json(imported)) == stored("import_bag")
-    on_robot = hardware.RobotReplay(replayed, "lcm", "udpm://239.255.76.67:7667?ttl=0")
+    streams = {"late_messages": 3, "longest_gap_s": 0.066, "stopped_on_stream_loss": False}
+    on_robot = hardware.RobotReplay(replayed, "lcm", "udpm://239.255.76.67:7667?ttl=0", streams)
     assert as_json(on_robot) == {**as_json(replayed), "robot": "lcm",
-                                 "lcm_url": "udpm://239.255.76.67:7667?ttl=0"}
+                                 "lcm_url": "udpm://239.255.76.67:7667?ttl=0", **streams}
 
 
 def _drill_run(method: str, through: bool):
