@@ -26,7 +26,10 @@ driver streams velocities).  The position interface is streamed as velocities
 generator (``devices.rate_limit_step``: the arm's velocity and acceleration limits,
 synchronized joints) after its minimum-move deadband (``devices.deadband_step``,
 ``station.arm.min_joint_move_rad``; set it to 0 for none) on its own set-point and sends the
-generator's velocity, feed-forward.  Not a servo loop v = k (q_cmd - q_measured): the
+generator's velocity, feed-forward.  The deadband is the position interface's, not a
+second one on top of the arm's: appendix B measured it for commanded moves, the station
+models it on the position interface only, and the arm, sent velocities, never sees a
+position to apply its own to (docs/hardware.md).  Not a servo loop v = k (q_cmd - q_measured): the
 Gen2's angle sensors are on the actuators' outputs, past the joints' compliance, and a loop
 closed on them would push through the compliance that the controllers were written (and
 tuned) against, stiffening the arm and changing the force each increment makes.  The
@@ -43,15 +46,21 @@ the arm's kinematics), shifts the rest to the contact point p and expresses it i
 tool-contact frame: [F_z, F_x, T_y] of the force and moment the tool applies to the
 workpiece, as the station reports it.  Like the station's sensor, the result is tared on
 its own reading until ``sensor.tare_time_s`` (the sensor's offset, and any preload at the
-seat, removed).
+seat, removed).  After the tare a load out of the arm's plane over the mounting check's bound
+(``ForceTorqueReader``, ``robot.out_of_plane_fraction``) stops the run: ``finish`` then
+raises ``SensorMountingError`` (exit 2) naming ``robot.sensor_to_contact_rpy_rad``.
 
 **Timing and safety.**  The diagram runs at the wall clock's pace (``realtime_rate`` 1);
-``LcmInterfaceSystem`` hands the received messages to the subscribers at every step.  A
-status or F/T stream with no new message for longer than ``robot.stream_timeout_s`` (by
-the wall clock, checked every period) ends the run there (``StreamStopped``); after any
-end of a run (done, safety stop, stream stop, Ctrl-C) ``finish`` commands zero velocity.
-Before anything is built the factory waits up to ``robot.connect_timeout_s`` for both
-streams and refuses a first pose more than ``robot.start_tolerance_rad`` from the seat
+``LcmInterfaceSystem`` hands the received messages to the subscribers at every step.  Each
+stream has a watchdog (``watchdog.StreamWatch``, checked every period by the wall clock): a
+message more than ``robot.late_message_s`` after the one before is late (counted; the run
+rides through it, holding the last command); no new message for longer than
+``robot.stream_timeout_s`` is a lost stream, and ends the run there (``StreamStopped``,
+``stopped_on_stream_loss``).  ``stream_report`` gives the run's JSON its
+``late_messages``, ``longest_gap_s`` and ``stopped_on_stream_loss``.  After any end of a
+run (done, safety stop, stream loss, Ctrl-C) ``finish`` commands zero velocity.  Before
+anything is built the factory waits up to ``robot.connect_timeout_s`` for both streams and
+refuses a first pose more than ``robot.start_tolerance_rad`` from the seat
 (``StartPoseError``).
 """
 
@@ -71,7 +80,7 @@ from drake_clamp.station.arm import ArmKinematics
 from drake_clamp.station.kinova.messages import robot_angles, station_angles, zero_command
 from drake_clamp.station.kinova.systems import (ForceTorqueReader, JacoCommandWriter,
                                                 JacoStatusReader, PositionStreamer)
-from drake_clamp.station.kinova.watchdog import CTRL_C, StreamStopped
+from drake_clamp.station.kinova.watchdog import CTRL_C, LATE, LONGEST, StreamStopped
 from drake_clamp.station.station import ClampStation, arm_joint_stiffness, initial_joint_angles
 
 ZERO_COMMANDS = 3  # zero-velocity commands sent at the end of a run, one a period
@@ -79,6 +88,11 @@ ZERO_COMMANDS = 3  # zero-velocity commands sent at the end of a run, one a peri
 
 class StartPoseError(UserError):
     """The arm is not where a run may start: refused before anything moves (exit 2)."""
+
+
+class SensorMountingError(UserError):
+    """The F/T sensor's mounting in ``robot`` is not the arm's (the mounting check,
+    ``ForceTorqueReader``): the run stopped at its first loaded increment (exit 2)."""
 
 
 @dataclass
@@ -113,12 +127,22 @@ class ClampStationInterface:
         return {"tool_pose": np.full((n, 3), np.nan), "beam_deflection": np.full((n, 3), np.nan)}
 
     def stream_stop(self, root_context) -> str | None:
-        """What stopped the run (``"the status stream (CHANNEL) stopped: ..."``), or None."""
+        """What stopped the run (``"the status stream (CHANNEL) was lost: ..."``), or None."""
         for reader in (self.status_reader, self.ft_reader):
             what = reader.stopped(reader.GetMyContextFromRoot(root_context))
             if what:
                 return what
         return None
+
+    def stream_report(self, root_context) -> dict:
+        """The run's JSON keys of the two streams' watchdogs: ``late_messages`` (both
+        streams' late messages), ``longest_gap_s`` (s, the longest gap between messages on
+        either, by the wall clock) and ``stopped_on_stream_loss``."""
+        watches = [reader.watch(reader.GetMyContextFromRoot(root_context))
+                   for reader in (self.status_reader, self.ft_reader)]
+        return {"late_messages": int(sum(w[LATE] for w in watches)),
+                "longest_gap_s": float(max(w[LONGEST] for w in watches)),
+                "stopped_on_stream_loss": self.stream_stop(root_context) is not None}
 
     def command_zero(self) -> None:
         """Publishes ``ZERO_COMMANDS`` zero-velocity commands, one a period."""
@@ -133,7 +157,8 @@ class ClampStationInterface:
     def finish(self, root_context, failed: bool = False) -> None:
         """After a run (however it ended): command zero velocity; then raise
         KeyboardInterrupt if Ctrl-C ended it (``CTRL_C``), and, unless the run is already
-        failing (``failed``: an exception), ``StreamStopped`` if a stream stopped it."""
+        failing (``failed``: an exception), ``StreamStopped`` if a stream was lost (its
+        ``summary``: the run's JSON then)."""
         try:
             self.command_zero()
         finally:
@@ -142,9 +167,16 @@ class ClampStationInterface:
             raise KeyboardInterrupt
         if failed:
             return
+        mounting = self.ft_reader.mounting_error(self.ft_reader.GetMyContextFromRoot(root_context))
+        if mounting:
+            raise SensorMountingError(f"{mounting}; commanded zero velocity and stopped the run")
         stopped = self.stream_stop(root_context)
         if stopped:
-            raise StreamStopped(f"{stopped}; commanded zero velocity and stopped the run")
+            error = StreamStopped(f"{stopped}; commanded zero velocity and stopped the run")
+            error.summary = {"succeeded": False, "failure_reason": str(error),
+                             **self.stream_report(root_context), "robot": "lcm",
+                             "lcm_url": self.lcm.get_lcm_url()}
+            raise error
 
 
 def wait_for_streams(lcm, robot: RobotConfig) -> tuple[lcmt_jaco_status, lcmt_force_torque]:
