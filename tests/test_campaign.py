@@ -100,6 +100,7 @@ stiffness:
 """
 
 
+@pytest.mark.slow  # two whole campaigns; the tasks' order and errors on a cluster: the tests above
 def test_a_campaign_on_a_dask_cluster_gives_the_same_table_as_on_joblib(cluster, tmp_path,
                                                                         monkeypatch, capsys):
     """Table 4.2's campaign (2 trials, the cell nearest 1 N of each method, both algorithms

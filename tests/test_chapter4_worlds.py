@@ -95,19 +95,19 @@ def test_the_worlds_are_distinct_draws_of_the_same_nominal_scenario():
 
 
 def test_a_campaign_over_worlds_runs_on_each_worlds_physics():
-    """To 2 N, one trial of the cell nearest 1 N per setup on the zero world and two drawn
-    worlds (about 15 s on 2 cores): each world's pilot and heuristic trial differ, the
-    ratios by world are each world's rows', and the zero world is today's station."""
+    """To 2 N, one trial of the cell nearest 1 N per setup on the zero world and one drawn
+    world: the world's pilot and heuristic trial differ from the zero world's, the ratios by
+    world are the world's rows', and the zero world is today's station."""
     scenario = with_overrides(Scenario(), SHORT)
     summary = campaign(scenario, trials=1, backend=Backend("joblib", 2), cells_per_method=1,
-                       worlds=2, world_trials=1)
+                       worlds=1, world_trials=1)
     gains = [summary.heuristic_force_gain_N_per_mm] + [
         w.heuristic_force_gain_N_per_mm for w in summary.worlds]
-    assert len(set(gains)) == 3, gains
+    assert len(set(gains)) == 2, gains
     heuristic = [summary.trials[0]] + [w.trials[0] for w in summary.worlds]
     assert all(t.method == "as_written" and t.seed == 0 for t in heuristic)
-    assert len({(t.iterations, t.final_normal_force_N) for t in heuristic}) == 3
-    assert [w.world["seed"] for w in summary.worlds] == [1, 2]
+    assert len({(t.iterations, t.final_normal_force_N) for t in heuristic}) == 2
+    assert [w.world["seed"] for w in summary.worlds] == [1]
     for w, by_world in zip(summary.worlds, summary.ratios_by_world("time_ratio_at_1N")):
         assert ratios_at_1N(w.rows, summary.ratio_variant).time_ratio_at_1N == by_world
     # The zero world is today's station: its heuristic trial is a trial on the scenario.

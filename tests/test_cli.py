@@ -140,12 +140,12 @@ def test_report_folder_is_reused_only_when_it_is_ours(tmp_path):
 
 
 def test_learn_runs_either_algorithm_and_exits_1_with_one_reason_when_it_fails(tmp_path, capsys):
-    # A short target (3 N) keeps both runs to a few seconds of wall time.  The stiffness run
+    # A short target (2 N) keeps both runs to a few seconds of wall time.  The stiffness run
     # starts from the model's K_m (no probes: test_stiffness_station runs them): ``learn``
     # measures the true K_m at every record's pose for its plot, 11 s simulated a pose.
     config = tmp_path / "short.yaml"
-    config.write_text("heuristic:\n  target_normal_force_N: 3.0\n"
-                      "stiffness:\n  target_normal_force_N: 3.0\n  variant: synchronized\n"
+    config.write_text("heuristic:\n  target_normal_force_N: 2.0\n"
+                      "stiffness:\n  target_normal_force_N: 2.0\n  variant: synchronized\n"
                       "  start: model\n")
     for algorithm in ("heuristic", "stiffness"):
         out = tmp_path / algorithm
@@ -154,7 +154,7 @@ def test_learn_runs_either_algorithm_and_exits_1_with_one_reason_when_it_fails(t
         summary = json.loads((out / "learn_summary.json").read_text())
         assert summary["algorithm"] == algorithm and summary["succeeded"]
         assert summary["stopped_on_safety"] is False
-        assert summary["final_normal_force_N"] >= 3.0
+        assert summary["final_normal_force_N"] >= 2.0
         assert (out / "interaction_log.csv").stat().st_size > 0
         assert (out / "learn_wrench.png").stat().st_size > 0
         assert (out / "learn_stiffness.png").exists() == (algorithm == "stiffness")

@@ -245,6 +245,7 @@ def test_on_the_shifted_contact_every_method_starts_from_what_it_knows(short):
 SHORT = {"target_N": 2.0, "hold_s": 1.5}
 
 
+@pytest.mark.slow  # the keys: test_typed_results; the methods' physics: the shifted contact above
 def test_compare_control_end_to_end_on_the_varied_station():
     """One held-out seed at 8x, to 2 N, on the training world and one drawn world (about 50 s
     on a loaded 2-core machine): the keys other tools read and what the physics says."""

@@ -109,6 +109,7 @@ def test_the_seated_compliance_predicts_the_simulated_wrench():
                                   @ arm6.jacobian(np.asarray(trace.station.initial_joint_angles)).T)[2, 2]
 
 
+@pytest.mark.slow  # an 80 s simulation; the keys: test_typed_results; a drilling run: the safety stop below
 def test_drill_command_a_thrust_above_the_clamp_unloads_the_held_foot_and_the_admittance_holds_it(
         tmp_path, capsys):
     """``drake-clamp drill`` with a 1 mm drill at 0.005 mm/rev (5.0 N of thrust) against a
