@@ -142,6 +142,15 @@ def _check_options(args, scenario) -> None:
     if args.command == "fidelity":
         from drake_clamp.experiments.fidelity import EFFECT_NAMES
         args.effects = args.effects or EFFECT_NAMES
+    if args.command == "identify":
+        from drake_clamp.experiments.identify import load_problem
+        if args.trials < 1 or args.morris < 0:
+            raise OptionError(f"--trials: must be at least 1 (got {args.trials})" if args.trials < 1
+                              else f"--morris: must be 0 or more trajectories (got {args.morris})")
+        if args.scenario:
+            from drake_clamp.report.output import check_output_file
+            check_output_file(args.scenario, "--scenario")
+        args.problem = load_problem(args.targets, scenario)
     sweep = (dict(params=args.param, values=args.values, run=args.run, plot_key=args.plot)
              if args.command == "sweep" else None)
     out = (args.out or args.from_dir) if args.command == "reproduce" else getattr(args, "out", None)
@@ -229,6 +238,10 @@ def run(args, scenario) -> tuple[object, int]:
         from drake_clamp.commands.fidelity import fidelity
         return fidelity(scenario, Path(args.out), args.effects, args.heuristic_trials,
                         args.backend_spec, args.worlds), 0
+    if command == "identify":
+        from drake_clamp.commands.identify import identify
+        return identify(scenario, args.problem, Path(args.out), args.trials, args.backend_spec,
+                        args.morris, args.scenario, args.seed), 0
     if command == "reproduce":
         from drake_clamp.commands.reproduce import read_learned_log, reproduce
         log = read_learned_log(Path(args.from_dir))
@@ -420,6 +433,24 @@ def build_parser() -> argparse.ArgumentParser:
                    help="the defaults row also on N drawn worlds (published tolerances, world "
                         "seeds 1..N), its mean and spread beside the scenario's own world "
                         "(default 3; 0: none)")
+    campaign_options(p)
+    p = add("identify", "fit the station's undocumented parameters (a problem file's, at most "
+            "five, each in its plausible range) to published figures or recorded interaction "
+            "logs with Optuna, resumable from its SQLite study; the fit and validation "
+            "targets, a Morris sensitivity screen and the identified scenario file")
+    p.add_argument("--targets", required=True, metavar="PROBLEM.yaml",
+                   help="the parameters and the fit and validation targets or logs, e.g. "
+                        "diagrams/thesis_targets.yaml (docs/identify.md)")
+    p.add_argument("--out", default="identify", help="folder for identify.db (the study), "
+                   "identify.md, identify.json and the plots (default: identify)")
+    p.add_argument("--trials", type=int, default=20, metavar="N",
+                   help="search trials in all, counting those of a resumed study (default 20)")
+    p.add_argument("--morris", type=int, default=0, metavar="R",
+                   help="a Morris sensitivity screen of R trajectories, R x (parameters + 1) "
+                        "candidates (default 0: none)")
+    p.add_argument("--scenario", metavar="FILE.yaml", help="where to write the identified "
+                   "scenario (default OUT/identified.yaml)")
+    p.add_argument("--seed", type=int, default=0, help="the optimizer's and the screen's seed")
     campaign_options(p)
     p = add("bench", "real-time factor of the station alone and with a Python controller")
     p.add_argument("--repeats", type=int, default=3, help="runs of each (the median is kept)")
