@@ -1,0 +1,258 @@
+"""drake-clamp identify: the problem file's checks, the fit/validation split, the study's
+resumption from SQLite, the re-simulation of a recorded log, the recovery of a hidden world
+parameter from the station's own recordings, and the identified scenario file."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from drake_clamp.cli import main
+from drake_clamp.experiments import identify as ident
+from drake_clamp.experiments.identify import (Evaluation, IdentifyError, load_problem,
+                                              log_sigma, open_study, resimulate_log, search)
+from drake_clamp.experiments.interaction import run_interaction
+from drake_clamp.learning.interaction_log import write_log
+from drake_clamp.report.identify import scenario_yaml
+from drake_clamp.scenario import Scenario, load_scenario, with_overrides
+from drake_clamp.scenario.world import draw_world
+
+DIAGRAMS = Path(__file__).resolve().parents[1] / "diagrams"
+PARAMETER = {"name": "damping", "field": "station.arm.joint_damping_ratio", "range": [0.3, 1.5],
+             "reason": "unpublished servo tuning"}
+TARGET = {"name": "n_i", "source": "Table 4.2", "role": "fit", "run": "heuristic",
+          "increment_N": 1.03, "figure": "iterations", "value": 47.42, "tolerance": 3.95}
+
+
+def _problem(tmp_path, parameters=None, targets=None, **extra):
+    data = {"parameters": parameters if parameters is not None else [PARAMETER],
+            "targets": targets if targets is not None else
+            [TARGET, {**TARGET, "name": "v", "role": "validation"}], **extra}
+    path = tmp_path / "problem.yaml"
+    path.write_text(yaml.safe_dump(data))
+    return path
+
+
+@pytest.mark.parametrize("change, where", [
+    (lambda p, t: p[0].update(field="station.arm.joint_damping"), "parameters[0].field"),
+    (lambda p, t: p[0].update(range=[1.5, 0.3]), "parameters[0].range"),
+    (lambda p, t: p[0].update(range=[0.8, 1.5]), "parameters[0].range"),  # misses 0.7
+    (lambda p, t: p[0].update(reason=" "), "parameters[0].reason"),
+    (lambda p, t: p[0].update(field="station.arm.velocity_time_constant_s", range=[0.01, 0.1]),
+     "parameters[0].scale"),
+    (lambda p, t: p[0].update(field="station.arm.velocity_time_constant_s", range=[0.01, 0.1],
+                              scale=[1.0, 1.0, 1.0]), "parameters[0].scale"),  # not 0.027
+    (lambda p, t: p.extend([{**PARAMETER, "name": f"p{k}"} for k in range(5)]), "parameters"),
+    (lambda p, t: p.append(dict(PARAMETER)), "parameters[].name"),
+    (lambda p, t: t[0].update(role="train"), "targets[0].role"),
+    (lambda p, t: t[0].update(tolerance=0.0), "targets[0].tolerance"),
+    (lambda p, t: t[0].update(figure="speed"), "targets[0].figure"),
+    (lambda p, t: t[0].pop("source"), "targets[0].source"),
+    (lambda p, t: t[0].update(units="count"), "targets[0].units"),
+    (lambda p, t: t[1].update(role="fit"), "targets[].role"),  # two fit, no validation
+])
+def test_a_bad_problem_file_is_one_line_naming_the_field(tmp_path, change, where):
+    parameters = [dict(PARAMETER)]
+    targets = [dict(TARGET), {**TARGET, "name": "v", "role": "validation"}]
+    change(parameters, targets)
+    path = _problem(tmp_path, parameters, targets)
+    with pytest.raises(IdentifyError) as error:
+        load_problem(path, Scenario())
+    message = str(error.value)
+    assert message.startswith(f"{path}: {where}: ") and "\n" not in message
+
+
+def test_the_command_line_refuses_a_bad_problem_before_anything_runs(tmp_path, capsys):
+    path = _problem(tmp_path, targets=[{**TARGET, "role": "train"}])
+    assert main(["identify", "--targets", str(path), "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and "targets[0].role: one of fit, validation" in err
+    assert not (tmp_path / "out" / "identify.db").exists()
+
+
+def test_a_log_without_commanded_angles_is_refused(tmp_path):
+    log = tmp_path / "bag.csv"
+    log.write_text("time_s,tool_location_m,F_z_N,F_x_N,T_y_Nm,theta_1_rad,theta_2_rad,"
+                   "theta_3_rad,kind,accepted\n0.3,0.415,0,0,0,-2.31,1.87,0.44,step,1\n")
+    path = _problem(tmp_path, targets=[], logs=[{"path": "bag.csv", "role": "fit"}])
+    with pytest.raises(IdentifyError, match=r"logs\[0\]\.path: .*no commanded angles"):
+        load_problem(path, Scenario())
+
+
+def test_only_the_fit_targets_enter_the_misfit(tmp_path):
+    targets = [TARGET, {**TARGET, "name": "share", "figure": "correction_share_percent",
+                        "value": 75.3, "tolerance": 6.64},
+               {**TARGET, "name": "v1", "role": "validation", "increment_N": 0.67,
+                "value": 59.85, "tolerance": 7.49},
+               {**TARGET, "name": "v2", "role": "validation", "run": "stiffness",
+                "increment_N": 1.0, "value": 11.42, "tolerance": 0.53}]
+    problem = load_problem(_problem(tmp_path, targets=targets), Scenario())
+    assert problem.runs == [("heuristic", 1.03), ("heuristic", 0.67), ("stiffness", 1.0)]
+    run = {"succeeded": True, "failure_reason": "", "normal_force_increment_N": 1.0}
+    results = [{**run, "iterations": 50.0, "correction_share_percent": 70.0},
+               {**run, "iterations": 500.0, "correction_share_percent": 0.0},  # far off
+               {**run, "iterations": 40.0, "correction_share_percent": 0.0}]
+    e = ident._figures(problem, Scenario(), results)
+    by_hand = ((50 - 47.42) / 3.95) ** 2 + ((70 - 75.3) / 6.64) ** 2  # 0.4266 + 0.6371
+    assert e.misfit == pytest.approx(by_hand) and e.misfit == pytest.approx(1.0637, abs=1e-3)
+    assert e.targets == {"n_i": 50.0, "share": 70.0, "v1": 500.0, "v2": 40.0}
+    failed = [{**results[0], "succeeded": False, "failure_reason": "T_y"}, *results[1:]]
+    assert ident._figures(problem, Scenario(), failed).misfit == math.inf
+
+
+def test_a_study_resumes_from_its_sqlite_file(tmp_path, monkeypatch):
+    """The optimizer's bookkeeping, on an analytic misfit (the damping ratio's distance
+    from 1.1) in place of the simulations: a second run adds only the trials missing, an
+    interrupted trial is run again, another problem's study is refused."""
+    problem = load_problem(_problem(tmp_path), Scenario())
+    asked = []
+
+    def fake(problem, base, candidates, gain, backend=None, description="", show_progress=True):
+        asked.extend(c["damping"] for c in candidates)
+        return [Evaluation({"n_i": c["damping"], "v": 0.0}, {}, {}, (c["damping"] - 1.1) ** 2, [])
+                for c in candidates]
+
+    monkeypatch.setattr(ident, "evaluate_many", fake)
+    storage = tmp_path / "identify.db"
+    search(problem, Scenario(), open_study(problem, storage), 3, 1.0)
+    assert len(asked) == 4 and asked[0] == pytest.approx(0.7)  # the defaults, then 3 trials
+    interrupted = open_study(problem, storage).ask(ident._distributions(problem))
+    left = interrupted.params["damping"]
+    study = open_study(problem, storage)  # fails the interrupted trial and queues it again
+    search(problem, Scenario(), study, 5, 1.0)
+    assert len(asked) == 6 and asked[4] == pytest.approx(left)
+    assert len(ident.evaluated(study, "search")) == 5 and len(ident.evaluated(study, "default")) == 1
+    other = load_problem(_problem(tmp_path, [{**PARAMETER, "range": [0.3, 1.4]}]), Scenario())
+    with pytest.raises(IdentifyError, match="another problem"):
+        open_study(other, storage)
+
+
+def _hidden_world(location_m: float, duration_s: float, free=("beam_thickness_tolerance_m",)):
+    """A station whose world draws only the ``free`` tolerances (seed 11), logging a
+    heuristic run of ``duration_s`` at ``location_m`` with its own sensor seed (7)."""
+    zero = {f"station.world.{n}": 0.0 for n in (
+        "beam_thickness_tolerance_m", "beam_width_tolerance_m",
+        "youngs_modulus_tolerance_fraction", "mount_stiffness_tolerance_fraction",
+        "clamp_length_tolerance_m", "guide_position_tolerance_m",
+        "servo_stiffness_tolerance_fraction") if n not in free}
+    return with_overrides(Scenario(), {
+        "variation.enabled": False, "station.world.tolerances": "published",
+        "station.world.seed": 11, "station.sensor.seed": 7, "station.tool_location_m": location_m,
+        "heuristic.max_duration_s": duration_s, **zero})
+
+
+def test_a_re_simulated_log_is_its_recording_up_to_the_sensor_noise():
+    """The log's commands, held from the previous row's time, reproduce the run: exactly
+    on the same noise seed, within the sensor's noise on another."""
+    recorded = _hidden_world(0.415, 3.8, free=())
+    log = run_interaction(recorded, "heuristic").log
+    assert len(log) == 3 and len(set(log.kinds)) == 3  # the seat, increments, corrections
+    same = resimulate_log(recorded, log)
+    np.testing.assert_allclose(same, log.wrench, atol=1e-6)
+    other = resimulate_log(with_overrides(recorded, {"station.sensor.seed": 0}), log)
+    z = (other - log.wrench) / log_sigma(recorded)
+    assert 0.3 < np.sqrt(np.mean(z ** 2)) < 2.0  # noise of std 1 in these units
+
+
+def _record(tmp_path, scenario_at):
+    for name, location in (("fit", 0.415), ("validation", 0.365)):
+        write_log(run_interaction(scenario_at(location), "heuristic").log, tmp_path / f"{name}.csv")
+    return [{"path": "fit.csv", "role": "fit"}, {"path": "validation.csv", "role": "validation"}]
+
+
+THICKNESS = {"name": "beam_thickness_m", "field": "station.beam.thickness_m",
+             "range": [0.00305, 0.00325], "reason": "the bar's +/- 0.1 mm"}
+MOUNT = {"name": "mount_N_per_m", "field": "station.beam.mount_axial_stiffness_N_per_m",
+         "range": [8096.0, 12144.0], "reason": "+/- 20%"}
+
+
+def _identify(tmp_path, parameters, logs, trials):
+    from drake_clamp.commands.identify import identify
+
+    path = _problem(tmp_path, parameters, targets=[], logs=logs)
+    base = with_overrides(Scenario(), {"variation.enabled": False})
+    return identify(base, load_problem(path, base), tmp_path / "out", trials), base
+
+
+def test_the_misfit_of_a_recording_is_least_at_its_hidden_thickness(tmp_path):
+    """The quick version of the round trip: a short log (three rows) of a station whose
+    beam thickness is drawn from its world, and the fit log's chi-square at three
+    thicknesses across the range; the parabola through them (chi-square is quadratic in
+    the thickness where the wrench is linear in it) has its vertex within 2 um of the
+    hidden value, against a range of 200 um."""
+    logs = _record(tmp_path, lambda x: _hidden_world(x, 3.8))
+    base = with_overrides(Scenario(), {"variation.enabled": False})
+    problem = load_problem(_problem(tmp_path, [THICKNESS], targets=[], logs=logs), base)
+    x = np.array([0.00307, 0.00315, 0.00323])
+    misfits = [e.misfit for e in ident.evaluate_many(
+        problem, base, [{"beam_thickness_m": v} for v in x], None, show_progress=False)]
+    a, b, _ = np.polyfit(x - x[1], misfits, 2)
+    truth = draw_world(base.station, _hidden_world(0.415, 3.8).station.world).station.beam.thickness_m
+    assert a > 0 and abs(truth - 0.00315) > 2e-5
+    assert abs(x[1] - b / (2 * a) - truth) < 2e-6
+
+
+@pytest.mark.slow
+def test_the_hidden_thickness_is_recovered_from_the_station_s_own_logs(tmp_path):
+    """Two short logs (three rows each, at 415 and 365 mm) of a station whose beam thickness
+    is drawn from its world; the identification sees only the logs and the nominal
+    scenario.  One search trial and the profile about the better of it and the defaults."""
+    logs = _record(tmp_path, lambda x: _hidden_world(x, 3.8))
+    result, base = _identify(tmp_path, [THICKNESS], logs, trials=1)
+    truth = draw_world(base.station, _hidden_world(0.415, 3.8).station.world).station.beam.thickness_m
+    found = result["parameters"]["beam_thickness_m"]
+    assert abs(truth - 0.00315) > 2e-5  # the drawn world is not the nominal one
+    assert found["uncertainty"] is not None and found["uncertainty"] < 1e-5  # 0.01 mm
+    assert abs(found["value"] - truth) <= 2 * found["uncertainty"]
+    validation = next(t for t in result["targets"] if t["role"] == "validation")
+    assert validation["within_tolerance"] and not validation["simulated_default"] < 2.0
+    loaded = load_scenario(result["scenario"])  # usable with --config
+    assert loaded.station.beam.thickness_m == pytest.approx(found["value"], rel=1e-12)
+    assert not loaded.variation.enabled
+
+
+@pytest.mark.slow
+def test_two_hidden_world_parameters_are_recovered_and_predict_another_location(tmp_path):
+    """The lab's round trip: a world drawing the beam's thickness and the mount's stiffness,
+    its two full-length logs (415 mm fitted, 365 mm held out), ten search trials."""
+    free = ("beam_thickness_tolerance_m", "mount_stiffness_tolerance_fraction")
+    logs = _record(tmp_path, lambda x: _hidden_world(x, 30.0, free))
+    result, base = _identify(tmp_path, [THICKNESS, MOUNT], logs, trials=10)
+    true = draw_world(base.station, _hidden_world(0.415, 30.0, free).station.world).station.beam
+    for name, value in (("beam_thickness_m", true.thickness_m),
+                        ("mount_N_per_m", true.mount_axial_stiffness_N_per_m)):
+        found = result["parameters"][name]
+        assert found["uncertainty"] is not None
+        assert abs(found["value"] - value) <= 2 * found["uncertainty"], (name, found, value)
+    assert result["validation_within_tolerance"] == 1.0
+
+
+def test_the_identified_scenario_file_loads_with_config(tmp_path):
+    problem = load_problem(_problem(tmp_path, [PARAMETER, {
+        "name": "tau", "field": "station.arm.velocity_time_constant_s", "scale": [1, 1, 0.675],
+        "range": [0.01, 0.16], "log": True, "reason": "unpublished bandwidth"}]), Scenario())
+    base = with_overrides(Scenario(), {"station.tool_location_m": 0.365})
+    result = {"parameters": {"damping": {"value": 1.2, "uncertainty": 0.1, "range": [0.3, 1.5],
+                                         "field": PARAMETER["field"]},
+                             "tau": {"value": 0.08, "uncertainty": None, "range": [0.01, 0.16],
+                                     "field": "station.arm.velocity_time_constant_s"}},
+              "evaluations": 3, "misfit_default": 2.0, "misfit_identified": 1.0}
+    path = tmp_path / "identified.yaml"
+    path.write_text(scenario_yaml(problem, base, result))
+    loaded = load_scenario(path)
+    assert loaded.station.arm.joint_damping_ratio == 1.2
+    assert loaded.station.arm.velocity_time_constant_s == pytest.approx([0.08, 0.08, 0.054])
+    assert loaded.station.tool_location_m == 0.365  # the base scenario's own changes kept
+    assert loaded.station.beam == Scenario().station.beam  # nothing else
+
+
+def test_the_shipped_problem_and_identified_scenario_load():
+    problem = load_problem(DIAGRAMS / "thesis_targets.yaml", Scenario())
+    roles = [t.role for t in problem.targets]
+    assert len(problem.parameters) <= 5 and roles.count("validation") >= roles.count("fit") >= 1
+    assert all(t.source.startswith("Table 4.2") for t in problem.targets)
+    load_scenario(DIAGRAMS / "thesis_identified.yaml")
