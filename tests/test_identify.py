@@ -256,3 +256,15 @@ def test_the_shipped_problem_and_identified_scenario_load():
     assert len(problem.parameters) <= 5 and roles.count("validation") >= roles.count("fit") >= 1
     assert all(t.source.startswith("Table 4.2") for t in problem.targets)
     load_scenario(DIAGRAMS / "thesis_identified.yaml")
+
+
+def test_the_profile_reads_a_bracketed_minimum_only():
+    """chi2 = 4 (x - 1.2)^2 + 3: the vertex 1.2 and 1/sqrt(4) = 0.5, worked by hand; a flat
+    side (a misfit of integer counts) or a falling one resolves nothing."""
+    f = lambda x: 4 * (x - 1.2) ** 2 + 3  # noqa: E731
+    got = ident.parabola([[1.15, f(1.15)], [1.0, f(1.0)], [1.3, f(1.3)]])  # bracketed
+    assert got["vertex"] == pytest.approx(1.2) and got["uncertainty"] == pytest.approx(0.5)
+    at_end = ident.parabola([[1.4, f(1.4)], [1.5, f(1.5)], [1.6, f(1.6)]])  # rising away
+    assert at_end["vertex"] == pytest.approx(1.2) and at_end["uncertainty"] == pytest.approx(0.5)
+    assert ident.parabola([[1.0, 157.5], [0.9, 157.5], [1.1, 182.2]])["uncertainty"] is None
+    assert ident.parabola([[1.0, 3.0], [0.9, 2.0], [1.1, 4.0]])["uncertainty"] is None

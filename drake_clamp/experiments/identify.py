@@ -589,9 +589,9 @@ def profile(problem: Problem, base: Scenario, study, gain: float,
     """A profile of the misfit about the best trial: per parameter two candidates
     ``PROFILE_STEP`` of its range to either side (both to one side at an end of the range),
     the others at the best; a parabola through the three misfits gives the curvature a and
-    the vertex.  Per parameter: ``uncertainty`` 1/sqrt(a) (Delta chi-square 1, the others
-    held at the best; None where the misfit does not curve up: the fit targets do not
-    resolve it), ``vertex`` and the three ``points`` (value, misfit).  Then the vertex
+    the vertex (``parabola``).  Per parameter: ``uncertainty`` 1/sqrt(a) (Delta chi-square 1,
+    the others held at the best; None where the points bracket no minimum: the fit targets
+    do not resolve it), ``vertex`` and the three ``points`` (value, misfit).  Then the vertex
     candidate (every resolved parameter at its vertex, in range) is evaluated; the best of
     all is the identified one.  Kept in the study (resumed, not repeated)."""
     best = _best(study)
@@ -617,16 +617,10 @@ def profile(problem: Problem, base: Scenario, study, gain: float,
         points = [(best.params[p.name], best.value)] + [
             (c[p.name], e.misfit) for c, e, name in zip(candidates, evaluations, where)
             if name == p.name]
-        x = np.array([v for v, _ in points])
-        y = np.array([m for _, m in points])
-        entry = {"points": [[float(a), float(b) if math.isfinite(b) else None] for a, b in points],
-                 "uncertainty": None, "vertex": None}
-        if np.all(np.isfinite(y)):
-            a, b, _ = np.polyfit(x - x[0], y, 2)
-            if a > 0:
-                entry["uncertainty"] = float(1.0 / math.sqrt(a))
-                entry["vertex"] = float(x[0] - b / (2 * a))
-                vertex[p.name] = float(min(max(entry["vertex"], p.low), p.high))
+        entry = {"points": [[float(a), float(b) if math.isfinite(b) else None] for a, b in points]}
+        entry.update(parabola(entry["points"]))
+        if entry["vertex"] is not None:
+            vertex[p.name] = float(min(max(entry["vertex"], p.low), p.high))
         out[p.name] = entry
     result = {"best_trial": best.number, "parameters": out}
     if vertex != dict(best.params):
@@ -634,6 +628,27 @@ def profile(problem: Problem, base: Scenario, study, gain: float,
         _record(study, vertex, e, "vertex")
     study.set_user_attr(key, result)
     return result
+
+
+def parabola(points) -> dict:
+    """The profile's reading of its three points [value, misfit] (the best first): the
+    parabola's ``vertex`` and ``uncertainty`` 1/sqrt(a) (Delta chi-square 1), or both None
+    unless the points bracket a minimum: both neighbours above the best (or, at an end of the
+    range, rising away from it).  A misfit of integer counts is flat in steps; a flat side
+    does not resolve the parameter."""
+    none = {"uncertainty": None, "vertex": None}
+    if len(points) != 3 or any(m is None for _, m in points):
+        return none
+    (x0, y0), (x1, y1), (x2, y2) = points
+    one_side = (x1 - x0) * (x2 - x0) > 0
+    rising = (y1 > y0 and y2 > y1) if abs(x2 - x0) > abs(x1 - x0) else (y2 > y0 and y1 > y2)
+    if not (rising if one_side else (y1 > y0 and y2 > y0)):
+        return none
+    x = np.array([x0, x1, x2]) - x0
+    a, b, _ = np.polyfit(x, [y0, y1, y2], 2)
+    if a <= 0:
+        return none
+    return {"uncertainty": float(1.0 / math.sqrt(a)), "vertex": float(x0 - b / (2 * a))}
 
 
 def _unit(p: Parameter, value: float) -> float:
@@ -659,6 +674,8 @@ def summary(problem: Problem, base: Scenario, study, profiled: dict) -> dict:
     parameters = {}
     for p in problem.parameters:
         prof = profiled.get("parameters", {}).get(p.name, {})
+        if prof:
+            prof = {"points": prof["points"], **parabola(prof["points"])}
         u, method = prof.get("uncertainty"), "profile (Delta chi-square 1, the others at the best)"
         if u is None:
             u, method = spread["uncertainty"][p.name], \
