@@ -85,7 +85,7 @@ def identify_plots(result: dict, problem, out: Path) -> list[Path]:
     ``identify_sensitivity.png``."""
     paths = []
     params = result["parameters"]
-    fig, ax = plt.subplots(figsize=(7, 0.6 + 0.55 * len(params)))
+    fig, ax = plt.subplots(figsize=(7.5, 1.8 + 0.55 * len(params)))
     for k, (name, p) in enumerate(params.items()):
         low, high = p["range"]
         span = (lambda x: (np.log(x) - np.log(low)) / (np.log(high) - np.log(low))) \
@@ -97,15 +97,18 @@ def identify_plots(result: dict, problem, out: Path) -> list[Path]:
             lo, hi = max(p["value"] - p["uncertainty"], low), min(p["value"] + p["uncertainty"], high)
             ax.plot([span(lo), span(hi)], [k, k], color="C0", lw=2)
         ax.plot(span(p["value"]), k, "o", color="C0", label="identified" if k == 0 else None)
-        ax.text(1.02, k, f"{p['value']:.3g} ({low:.3g}..{high:.3g})", va="center", fontsize=8)
-    ax.set_yticks(range(len(params)), list(params), fontsize=8)
-    ax.set_xlim(-0.02, 1.45)
+        u = "" if not p["uncertainty"] else f" +- {p['uncertainty']:.2g}"
+        ax.text(1.03, k, f"{p['value']:.4g}{u}", va="center", fontsize=8)
+    ax.set_yticks(range(len(params)), [f"{n}\n[{p['range'][0]:.3g}, {p['range'][1]:.3g}]"
+                                       for n, p in params.items()], fontsize=7)
+    ax.set_xlim(-0.02, 1.35)
+    ax.set_ylim(-0.6, len(params) - 0.4)
     ax.set_xlabel("position in the plausible range (log scale where the range is)")
-    ax.legend(loc="lower right", fontsize=8)
-    paths.append(_save(fig, out / "identify_parameters.png", "identified parameters"))
+    ax.legend(loc="lower center", bbox_to_anchor=(0.5, 1.0), ncol=2, fontsize=8, frameon=False)
+    paths.append(_save(fig, out / "identify_parameters.png", None))
 
     targets = result["targets"]
-    fig, ax = plt.subplots(figsize=(7, 0.8 + 0.5 * len(targets)))
+    fig, ax = plt.subplots(figsize=(7.5, 1.8 + 0.5 * len(targets)))
     for k, t in enumerate(targets):
         tol = t["tolerance"]
         for key, marker, color in (("simulated_default", "s", "C7"), ("simulated_identified", "o", "C0")):
@@ -116,8 +119,9 @@ def identify_plots(result: dict, problem, out: Path) -> list[Path]:
     ax.set_yticks(range(len(targets)), [f"{t['name']} ({t['role']})" for t in targets], fontsize=8)
     ax.axvline(0, color="k", lw=0.5)
     ax.set_xlabel("(simulated - measured) / tolerance")
-    ax.legend(fontsize=8)
-    paths.append(_save(fig, out / "identify_targets.png", "targets"))
+    ax.set_ylim(-0.6, len(targets) - 0.4)
+    ax.legend(loc="lower center", bbox_to_anchor=(0.5, 1.0), ncol=3, fontsize=8, frameon=False)
+    paths.append(_save(fig, out / "identify_targets.png", None))
 
     fig, ax = plt.subplots(figsize=(7, 3.5))
     history = [h for h in result["history"] if h["misfit"] is not None]
@@ -151,8 +155,9 @@ def identify_plots(result: dict, problem, out: Path) -> list[Path]:
     return paths
 
 
-def _save(fig, path: Path, title: str) -> Path:
-    fig.suptitle(title)
+def _save(fig, path: Path, title: str | None) -> Path:
+    if title:
+        fig.suptitle(title)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
