@@ -440,7 +440,7 @@ def build_parser() -> argparse.ArgumentParser:
             "targets, a Morris sensitivity screen and the identified scenario file")
     p.add_argument("--targets", required=True, metavar="PROBLEM.yaml",
                    help="the parameters and the fit and validation targets or logs, e.g. "
-                        "diagrams/thesis_targets.yaml (docs/identify.md)")
+                        "diagrams/identify/thesis_targets.yaml (docs/identify.md)")
     p.add_argument("--out", default="identify", help="folder for identify.db (the study), "
                    "identify.md, identify.json and the plots (default: identify)")
     p.add_argument("--trials", type=int, default=20, metavar="N",

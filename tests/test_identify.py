@@ -251,7 +251,7 @@ def test_the_identified_scenario_file_loads_with_config(tmp_path):
 
 
 def test_the_shipped_problem_and_identified_scenario_load():
-    problem = load_problem(DIAGRAMS / "thesis_targets.yaml", Scenario())
+    problem = load_problem(DIAGRAMS / "identify" / "thesis_targets.yaml", Scenario())
     roles = [t.role for t in problem.targets]
     assert len(problem.parameters) <= 5 and roles.count("validation") >= roles.count("fit") >= 1
     assert all(t.source.startswith("Table 4.2") for t in problem.targets)

@@ -1,7 +1,7 @@
 """Identifying the twin: station parameters no datasheet gives, fitted to measurements
 (``drake-clamp identify``).
 
-A *problem file* (YAML, ``diagrams/thesis_targets.yaml``) declares, before any fit:
+A *problem file* (YAML, ``diagrams/identify/thesis_targets.yaml``) declares, before any fit:
 
 * ``parameters`` (1 to ``MAX_PARAMETERS``): each a scenario field (a ``--set`` path) with a
   plausible ``range`` and the ``reason`` for it; a list field takes ``scale`` (its elements

@@ -1,4 +1,4 @@
-# The thesis's identification (drake-clamp identify --targets diagrams/thesis_targets.yaml).
+# The thesis's identification (drake-clamp identify --targets diagrams/identify/thesis_targets.yaml).
 # Declared before any fit: the free parameters with their plausible ranges and why, and the
 # thesis's figures, each a fit or a validation target.  Only the fit targets enter the
 # misfit; the validation targets are reported beside them (docs/identify.md).
