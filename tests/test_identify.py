@@ -268,3 +268,8 @@ def test_the_profile_reads_a_bracketed_minimum_only():
     assert at_end["vertex"] == pytest.approx(1.2) and at_end["uncertainty"] == pytest.approx(0.5)
     assert ident.parabola([[1.0, 157.5], [0.9, 157.5], [1.1, 182.2]])["uncertainty"] is None
     assert ident.parabola([[1.0, 3.0], [0.9, 2.0], [1.1, 4.0]])["uncertainty"] is None
+
+
+def test_a_problem_file_error_is_a_user_error():
+    from drake_clamp.errors import UserError
+    assert issubclass(IdentifyError, UserError) and issubclass(IdentifyError, ValueError)

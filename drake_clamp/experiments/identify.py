@@ -663,7 +663,9 @@ def summary(problem: Problem, base: Scenario, study, profiled: dict) -> dict:
     ``default``, ``range``, ``reason``, ``field``), every target and log (``targets``: name,
     source, role, measured, simulated at the default and the identified parameters,
     tolerance, within tolerance, and the closest any evaluated candidate came), the
-    fraction of validation entries within tolerance, the misfits and ``evaluations``."""
+    fraction of validation entries within tolerance, the misfits, ``evaluations`` and
+    ``study_span_s`` (s, from the first trial's start to the last's end, over every run of
+    the study: a resumed study's ``wall_time_s`` is its last run's alone)."""
     default = evaluated(study, "default")
     best = _best(study)
     if best is None:
@@ -725,6 +727,8 @@ def summary(problem: Problem, base: Scenario, study, profiled: dict) -> dict:
             "misfit_default": d["misfit"] if d else None, "misfit_identified": best.value,
             "identified_trial": best.number, "identified_kind": best.user_attrs["kind"],
             "trials_in_68_region": spread["trials_in_region"],
+            "study_span_s": (max(t.datetime_complete for t in trials)
+                             - min(t.datetime_start for t in trials)).total_seconds(),
             "evaluations": len(trials),
             "evaluations_by_kind": {k: len(evaluated(study, k))
                                     for k in ("default", "search", "profile", "vertex")},

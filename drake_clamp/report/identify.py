@@ -28,7 +28,8 @@ def identify_markdown(result: dict, problem) -> str:
     """``identify.md``: the parameters, every target, the sensitivity, what no candidate met."""
     lines = [f"# Identification of {problem.path}", "",
              f"{result['evaluations']} evaluations ({', '.join(f'{k} {v}' for k, v in result['evaluations_by_kind'].items())}), "
-             f"{result['wall_time_s']:.0f} s on {result['backend']}; study kept in "
+             f"{result['wall_time_s']:.0f} s on {result['backend']} (the study's trials "
+             f"span {result['study_span_s']:.0f} s over all its runs); study kept in "
              f"`{result['storage']}` (rerun to resume or add trials). Misfit (chi-square of "
              f"the fit entries): {_fmt(result['misfit_default'])} at the defaults, "
              f"{_fmt(result['misfit_identified'])} identified (trial "
