@@ -144,9 +144,10 @@ def _check_options(args, scenario) -> None:
         args.effects = args.effects or EFFECT_NAMES
     if args.command == "identify":
         from drake_clamp.experiments.identify import load_problem
-        if args.trials < 1 or args.morris < 0:
-            raise OptionError(f"--trials: must be at least 1 (got {args.trials})" if args.trials < 1
-                              else f"--morris: must be 0 or more trajectories (got {args.morris})")
+        if args.search_trials < 1 or args.morris < 0:
+            raise OptionError(f"--search-trials: must be at least 1 (got {args.search_trials})"
+                              if args.search_trials < 1 else
+                              f"--morris: must be 0 or more trajectories (got {args.morris})")
         if args.scenario:
             from drake_clamp.report.output import check_output_file
             check_output_file(args.scenario, "--scenario")
@@ -240,7 +241,7 @@ def run(args, scenario) -> tuple[object, int]:
                         args.backend_spec, args.worlds), 0
     if command == "identify":
         from drake_clamp.commands.identify import identify
-        return identify(scenario, args.problem, Path(args.out), args.trials, args.backend_spec,
+        return identify(scenario, args.problem, Path(args.out), args.search_trials, args.backend_spec,
                         args.morris, args.scenario, args.seed), 0
     if command == "reproduce":
         from drake_clamp.commands.reproduce import read_learned_log, reproduce
@@ -443,8 +444,9 @@ def build_parser() -> argparse.ArgumentParser:
                         "diagrams/identify/thesis_targets.yaml (docs/identify.md)")
     p.add_argument("--out", default="identify", help="folder for identify.db (the study), "
                    "identify.md, identify.json and the plots (default: identify)")
-    p.add_argument("--trials", type=int, default=20, metavar="N",
-                   help="search trials in all, counting those of a resumed study (default 20)")
+    p.add_argument("--search-trials", type=int, default=20, metavar="N",
+                   help="the optimizer's trials in all, counting those of a resumed study "
+                        "(default 20; the defaults and the profile come on top)")
     p.add_argument("--morris", type=int, default=0, metavar="R",
                    help="a Morris sensitivity screen of R trajectories, R x (parameters + 1) "
                         "candidates (default 0: none)")

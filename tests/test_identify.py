@@ -199,16 +199,30 @@ def test_the_misfit_of_a_recording_is_least_at_its_hidden_thickness(tmp_path):
 @pytest.mark.slow
 def test_the_hidden_thickness_is_recovered_from_the_station_s_own_logs(tmp_path):
     """Two short logs (three rows each, at 415 and 365 mm) of a station whose beam thickness
-    is drawn from its world; the identification sees only the logs and the nominal
+    is drawn from its world; ``drake-clamp identify`` sees only the logs and the nominal
     scenario.  One search trial and the profile about the better of it and the defaults."""
+    import json
+
     logs = _record(tmp_path, lambda x: _hidden_world(x, 3.8))
-    result, base = _identify(tmp_path, [THICKNESS], logs, trials=1)
+    path = _problem(tmp_path, [THICKNESS], targets=[], logs=logs)
+    out = tmp_path / "out"
+    assert main(["identify", "--targets", str(path), "--out", str(out), "--search-trials", "1",
+                 "--jobs", "1", "--no-variation", "--json", str(tmp_path / "id.json")]) == 0
+    result = json.loads((tmp_path / "id.json").read_text())
+    assert result == json.loads((out / "identify.json").read_text())
+    for key in ("parameters", "targets", "validation_within_tolerance", "evaluations",
+                "wall_time_s", "storage", "scenario"):
+        assert key in result, key
+    base = with_overrides(Scenario(), {"variation.enabled": False})
     truth = draw_world(base.station, _hidden_world(0.415, 3.8).station.world).station.beam.thickness_m
     found = result["parameters"]["beam_thickness_m"]
+    assert set(found) >= {"value", "uncertainty", "range", "reason"}
     assert abs(truth - 0.00315) > 2e-5  # the drawn world is not the nominal one
     assert found["uncertainty"] is not None and found["uncertainty"] < 1e-5  # 0.01 mm
     assert abs(found["value"] - truth) <= 2 * found["uncertainty"]
     validation = next(t for t in result["targets"] if t["role"] == "validation")
+    assert set(validation) >= {"name", "source", "role", "measured", "simulated_default",
+                               "simulated_identified", "tolerance", "within_tolerance"}
     assert validation["within_tolerance"] and not validation["simulated_default"] < 2.0
     loaded = load_scenario(result["scenario"])  # usable with --config
     assert loaded.station.beam.thickness_m == pytest.approx(found["value"], rel=1e-12)
@@ -259,15 +273,20 @@ def test_the_shipped_problem_and_identified_scenario_load():
 
 
 def test_the_profile_reads_a_bracketed_minimum_only():
-    """chi2 = 4 (x - 1.2)^2 + 3: the vertex 1.2 and 1/sqrt(4) = 0.5, worked by hand; a flat
-    side (a misfit of integer counts) or a falling one resolves nothing."""
+    """chi2 = 4 (x - 1.2)^2 + 3: the vertex 1.2 and 1/sqrt(4) = 0.5, worked by hand; points
+    that do not bracket the minimum give the vertex (a step towards it) and no uncertainty;
+    a flat side (a misfit of integer counts) or a straight line give neither."""
     f = lambda x: 4 * (x - 1.2) ** 2 + 3  # noqa: E731
     got = ident.parabola([[1.15, f(1.15)], [1.0, f(1.0)], [1.3, f(1.3)]])  # bracketed
     assert got["vertex"] == pytest.approx(1.2) and got["uncertainty"] == pytest.approx(0.5)
     at_end = ident.parabola([[1.4, f(1.4)], [1.5, f(1.5)], [1.6, f(1.6)]])  # rising away
     assert at_end["vertex"] == pytest.approx(1.2) and at_end["uncertainty"] == pytest.approx(0.5)
-    assert ident.parabola([[1.0, 157.5], [0.9, 157.5], [1.1, 182.2]])["uncertainty"] is None
-    assert ident.parabola([[1.0, 3.0], [0.9, 2.0], [1.1, 4.0]])["uncertainty"] is None
+    step = ident.parabola([[1.0, f(1.0)], [0.9, f(0.9)], [1.1, f(1.1)]])  # falling: a step
+    assert step["vertex"] == pytest.approx(1.2) and step["uncertainty"] is None
+    assert ident.parabola([[1.0, 157.5], [0.9, 157.5], [1.1, 182.2]]) == \
+        {"vertex": None, "uncertainty": None}
+    assert ident.parabola([[1.0, 3.0], [0.9, 2.0], [1.1, 4.0]]) == \
+        {"vertex": None, "uncertainty": None}
 
 
 def test_a_problem_file_error_is_a_user_error():

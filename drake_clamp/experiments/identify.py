@@ -584,22 +584,41 @@ def _best(study):
     return min(finite, key=lambda t: t.value) if finite else None
 
 
+PROFILE_ROUNDS = 3  # at most this many profiles, each about the best so far
+
+
 def profile(problem: Problem, base: Scenario, study, gain: float,
             backend: Backend = LOCAL) -> dict:
     """A profile of the misfit about the best trial: per parameter two candidates
     ``PROFILE_STEP`` of its range to either side (both to one side at an end of the range),
-    the others at the best; a parabola through the three misfits gives the curvature a and
-    the vertex (``parabola``).  Per parameter: ``uncertainty`` 1/sqrt(a) (Delta chi-square 1,
-    the others held at the best; None where the points bracket no minimum: the fit targets
-    do not resolve it), ``vertex`` and the three ``points`` (value, misfit).  Then the vertex
-    candidate (every resolved parameter at its vertex, in range) is evaluated; the best of
-    all is the identified one.  Kept in the study (resumed, not repeated)."""
+    the others at the best; a parabola through the three misfits (``parabola``).  The
+    candidate with every parameter at its parabola's vertex (in range) is evaluated too (a
+    Newton step); if it is the better, the profile is made again about it, up to
+    ``PROFILE_ROUNDS`` times.  Returns the last profile: per parameter its three ``points``
+    (value, misfit), ``uncertainty`` 1/sqrt(a) (Delta chi-square 1, the others held at the
+    best; None where the points bracket no minimum: the fit entries do not resolve it) and
+    ``vertex``.  Kept in the study (resumed, not repeated)."""
     best = _best(study)
     if best is None:
         return {}
     key = f"profile_of_{best.number}"
     if key in study.user_attrs:
         return study.user_attrs[key]
+    for _ in range(PROFILE_ROUNDS):
+        result, vertex = _profile_about(problem, base, study, best, gain, backend)
+        if vertex == dict(best.params):
+            break
+        e = evaluate_many(problem, base, [vertex], gain, backend, "profile vertex")[0]
+        _record(study, vertex, e, "vertex")
+        if not e.misfit < best.value:
+            break
+        best = _best(study)
+    study.set_user_attr(key, result)
+    return result
+
+
+def _profile_about(problem, base, study, best, gain, backend) -> tuple[dict, dict]:
+    """One profile about ``best`` (see ``profile``): its result and the vertex candidate."""
     candidates, where = [], []
     for p in problem.parameters:
         u0 = _unit(p, best.params[p.name])
@@ -622,33 +641,31 @@ def profile(problem: Problem, base: Scenario, study, gain: float,
         if entry["vertex"] is not None:
             vertex[p.name] = float(min(max(entry["vertex"], p.low), p.high))
         out[p.name] = entry
-    result = {"best_trial": best.number, "parameters": out}
-    if vertex != dict(best.params):
-        e = evaluate_many(problem, base, [vertex], gain, backend, "profile vertex")[0]
-        _record(study, vertex, e, "vertex")
-    study.set_user_attr(key, result)
-    return result
+    return {"best_trial": best.number, "parameters": out}, vertex
 
 
 def parabola(points) -> dict:
     """The profile's reading of its three points [value, misfit] (the best first): the
-    parabola's ``vertex`` and ``uncertainty`` 1/sqrt(a) (Delta chi-square 1), or both None
-    unless the points bracket a minimum: both neighbours above the best (or, at an end of the
-    range, rising away from it).  A misfit of integer counts is flat in steps; a flat side
-    does not resolve the parameter."""
-    none = {"uncertainty": None, "vertex": None}
+    parabola's ``vertex`` where it curves up through three different misfits, and its
+    ``uncertainty`` 1/sqrt(a) (Delta chi-square 1) only where the points also bracket a
+    minimum: both neighbours above the best (or, at an end of the range, rising away from
+    it).  A misfit of integer counts is flat in steps; a flat side resolves nothing."""
+    out = {"uncertainty": None, "vertex": None}
     if len(points) != 3 or any(m is None for _, m in points):
-        return none
+        return out
     (x0, y0), (x1, y1), (x2, y2) = points
-    one_side = (x1 - x0) * (x2 - x0) > 0
-    rising = (y1 > y0 and y2 > y1) if abs(x2 - x0) > abs(x1 - x0) else (y2 > y0 and y1 > y2)
-    if not (rising if one_side else (y1 > y0 and y2 > y0)):
-        return none
+    if len({y0, y1, y2}) < 3:
+        return out
     x = np.array([x0, x1, x2]) - x0
     a, b, _ = np.polyfit(x, [y0, y1, y2], 2)
-    if a <= 0:
-        return none
-    return {"uncertainty": float(1.0 / math.sqrt(a)), "vertex": float(x0 - b / (2 * a))}
+    if not a * np.max(x ** 2) > 1e-9 * max(abs(y0), abs(y1), abs(y2)):
+        return out
+    out["vertex"] = float(x0 - b / (2 * a))
+    one_side = (x1 - x0) * (x2 - x0) > 0
+    rising = (y1 > y0 and y2 > y1) if abs(x2 - x0) > abs(x1 - x0) else (y2 > y0 and y1 > y2)
+    if rising if one_side else (y1 > y0 and y2 > y0):
+        out["uncertainty"] = float(1.0 / math.sqrt(a))
+    return out
 
 
 def _unit(p: Parameter, value: float) -> float:
