@@ -292,3 +292,34 @@ def test_the_profile_reads_a_bracketed_minimum_only():
 def test_a_problem_file_error_is_a_user_error():
     from drake_clamp.errors import UserError
     assert issubclass(IdentifyError, UserError) and issubclass(IdentifyError, ValueError)
+
+
+def test_the_profile_s_cross_terms_give_the_marginal_uncertainty(tmp_path, monkeypatch):
+    """On an analytic misfit, chi2 = dx' A dx with A = [[400, 150], [150, 100]] about
+    (1.0, 1.5): the conditional profile gives 1/sqrt(400) = 0.05 and 1/sqrt(100) = 0.1, the
+    cross terms the marginal sqrt(diag(A^-1)) = sqrt(100/17500) = 0.0756 and
+    sqrt(400/17500) = 0.1512 (worked by hand)."""
+    settle = {"name": "settle", "field": "heuristic.settle_s", "range": [0.5, 3.0],
+              "reason": "a test's second parameter"}
+    problem = load_problem(_problem(tmp_path, [PARAMETER, settle]), Scenario())
+    A = np.array([[400.0, 150.0], [150.0, 100.0]])
+
+    def fake(problem, base, candidates, gain, backend=None, description="", show_progress=True):
+        out = []
+        for c in candidates:
+            dx = np.array([c["damping"] - 1.0, c["settle"] - 1.5])
+            out.append(Evaluation({"n_i": 0.0, "v": 0.0}, {}, {}, float(dx @ A @ dx), []))
+        return out
+
+    monkeypatch.setattr(ident, "evaluate_many", fake)
+    study = open_study(problem, tmp_path / "identify.db")
+    study.enqueue_trial({"damping": 1.0, "settle": 1.5})
+    search(problem, Scenario(), study, 1, 1.0)
+    profiled = ident.profile(problem, Scenario(), study, 1.0)
+    conditional = {n: profiled["parameters"][n]["uncertainty"] for n in ("damping", "settle")}
+    assert conditional == pytest.approx({"damping": 0.05, "settle": 0.1})
+    assert profiled["marginal"]["uncertainty"] == pytest.approx(
+        {"damping": math.sqrt(100 / 17500), "settle": math.sqrt(400 / 17500)})
+    found = ident.summary(problem, Scenario(), study, profiled)["parameters"]
+    assert found["settle"]["uncertainty"] == pytest.approx(0.1512, abs=1e-4)
+    assert "cross terms" in found["settle"]["uncertainty_method"]

@@ -613,8 +613,48 @@ def profile(problem: Problem, base: Scenario, study, gain: float,
         if not e.misfit < best.value:
             break
         best = _best(study)
+    result["marginal"] = _marginal(problem, base, study, best, result, gain, backend)
     study.set_user_attr(key, result)
     return result
+
+
+def _marginal(problem, base, study, best, result, gain, backend) -> dict:
+    """Per resolved parameter (a bracketed profile), its uncertainty with the other
+    resolved ones free: sqrt of the diagonal of A^-1, A the misfit's quadratic form about the
+    best (chi2 = chi2_min + dx' A dx), its diagonal from the profiles' parabolas and each
+    off-diagonal term from one more candidate, both parameters a profile step off the best.
+    Empty with fewer than two resolved parameters or an A that is not positive definite
+    (the conditional profile's uncertainty stands then)."""
+    entries = result["parameters"]
+    names = [p.name for p in problem.parameters if entries[p.name]["uncertainty"] is not None
+             and entries[p.name]["points"][0][0] == best.params[p.name]]
+    if len(names) < 2:
+        return {}
+    fits, steps = {}, {}
+    for name in names:
+        (x0, y0), (x1, _), _ = entries[name]["points"]
+        x = np.array([q[0] for q in entries[name]["points"]]) - x0
+        fits[name] = np.polyfit(x, [q[1] for q in entries[name]["points"]], 2)
+        steps[name] = x1 - x0
+    pairs = [(i, j) for a, i in enumerate(names) for j in names[a + 1:]]
+    candidates = [{**best.params, i: best.params[i] + steps[i], j: best.params[j] + steps[j]}
+                  for i, j in pairs]
+    evaluations = evaluate_many(problem, base, candidates, gain, backend, "profile cross terms")
+    for c, e in zip(candidates, evaluations):
+        _record(study, c, e, "profile")
+    A = np.diag([fits[n][0] for n in names])
+    for (i, j), e in zip(pairs, evaluations):
+        if not math.isfinite(e.misfit):
+            return {}
+        hi, hj = steps[i], steps[j]
+        rest = e.misfit - best.value - sum(fits[n][1] * steps[n] + fits[n][0] * steps[n] ** 2
+                                           for n in (i, j))
+        A[names.index(i), names.index(j)] = A[names.index(j), names.index(i)] = rest / (2 * hi * hj)
+    if np.any(np.linalg.eigvalsh(A) <= 0):
+        return {}
+    covariance = np.linalg.inv(A)
+    return {"parameters": names, "covariance": covariance.tolist(),
+            "uncertainty": {n: float(math.sqrt(covariance[k, k])) for k, n in enumerate(names)}}
 
 
 def _profile_about(problem, base, study, best, gain, backend) -> tuple[dict, dict]:
@@ -646,7 +686,7 @@ def _profile_about(problem, base, study, best, gain, backend) -> tuple[dict, dic
 
 def parabola(points) -> dict:
     """The profile's reading of its three points [value, misfit] (the best first): the
-    parabola's ``vertex`` where it curves up through three different misfits, and its
+    parabola's ``vertex`` where it curves up and neither side is flat, and its
     ``uncertainty`` 1/sqrt(a) (Delta chi-square 1) only where the points also bracket a
     minimum: both neighbours above the best (or, at an end of the range, rising away from
     it).  A misfit of integer counts is flat in steps; a flat side resolves nothing."""
@@ -654,7 +694,7 @@ def parabola(points) -> dict:
     if len(points) != 3 or any(m is None for _, m in points):
         return out
     (x0, y0), (x1, y1), (x2, y2) = points
-    if len({y0, y1, y2}) < 3:
+    if y1 == y0 or y2 == y0:  # a flat side
         return out
     x = np.array([x0, x1, x2]) - x0
     a, b, _ = np.polyfit(x, [y0, y1, y2], 2)
@@ -696,6 +736,10 @@ def summary(problem: Problem, base: Scenario, study, profiled: dict) -> dict:
         if prof:
             prof = {"points": prof["points"], **parabola(prof["points"])}
         u, method = prof.get("uncertainty"), "profile (Delta chi-square 1, the others at the best)"
+        marginal = (profiled.get("marginal") or {}).get("uncertainty", {})
+        if p.name in marginal:
+            u, method = marginal[p.name], "profile and cross terms (Delta chi-square 1, the " \
+                "other resolved parameters free)"
         if u is None:
             u, method = spread["uncertainty"][p.name], \
                 "spread of the trials within the 68% chi-square region"
