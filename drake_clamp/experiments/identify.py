@@ -594,7 +594,8 @@ def profile(problem: Problem, base: Scenario, study, gain: float,
     the others at the best; a parabola through the three misfits (``parabola``).  The
     candidate with every parameter at its parabola's vertex (in range) is evaluated too (a
     Newton step); if it is the better, the profile is made again about it, up to
-    ``PROFILE_ROUNDS`` times.  Returns the last profile: per parameter its three ``points``
+    ``PROFILE_ROUNDS`` profiles in all (the last without a step, so that it is about the
+    best).  Returns the last profile: per parameter its three ``points``
     (value, misfit), ``uncertainty`` 1/sqrt(a) (Delta chi-square 1, the others held at the
     best; None where the points bracket no minimum: the fit entries do not resolve it) and
     ``vertex``.  Kept in the study (resumed, not repeated)."""
@@ -604,10 +605,10 @@ def profile(problem: Problem, base: Scenario, study, gain: float,
     key = f"profile_of_{best.number}"
     if key in study.user_attrs:
         return study.user_attrs[key]
-    for _ in range(PROFILE_ROUNDS):
+    for round_ in range(PROFILE_ROUNDS):
         result, vertex = _profile_about(problem, base, study, best, gain, backend)
-        if vertex == dict(best.params):
-            break
+        if round_ == PROFILE_ROUNDS - 1 or vertex == dict(best.params):
+            break  # the last profile is about the best: no step after it
         e = evaluate_many(problem, base, [vertex], gain, backend, "profile vertex")[0]
         _record(study, vertex, e, "vertex")
         if not e.misfit < best.value:
