@@ -182,8 +182,8 @@ def test_the_misfit_of_a_recording_is_least_at_its_hidden_thickness(tmp_path):
     """The quick version of the round trip: a short log (three rows) of a station whose
     beam thickness is drawn from its world, and the fit log's chi-square at three
     thicknesses across the range; the parabola through them (chi-square is quadratic in
-    the thickness where the wrench is linear in it) has its vertex within 2 um of the
-    hidden value, against a range of 200 um."""
+    the thickness where the wrench is linear in it) resolves it to under 0.01 mm (a
+    range of 0.2 mm) and has its vertex within twice that width of the hidden value."""
     logs = _record(tmp_path, lambda x: _hidden_world(x, 3.8))
     base = with_overrides(Scenario(), {"variation.enabled": False})
     problem = load_problem(_problem(tmp_path, [THICKNESS], targets=[], logs=logs), base)
@@ -192,8 +192,9 @@ def test_the_misfit_of_a_recording_is_least_at_its_hidden_thickness(tmp_path):
         problem, base, [{"beam_thickness_m": v} for v in x], None, show_progress=False)]
     a, b, _ = np.polyfit(x - x[1], misfits, 2)
     truth = draw_world(base.station, _hidden_world(0.415, 3.8).station.world).station.beam.thickness_m
-    assert a > 0 and abs(truth - 0.00315) > 2e-5
-    assert abs(x[1] - b / (2 * a) - truth) < 2e-6
+    uncertainty = 1 / math.sqrt(a)  # Delta chi-square 1
+    assert abs(truth - 0.00315) > 2e-5 and uncertainty < 1e-5  # resolved to 0.01 mm
+    assert abs(x[1] - b / (2 * a) - truth) <= 2 * uncertainty
 
 
 @pytest.mark.slow

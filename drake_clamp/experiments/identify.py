@@ -20,7 +20,9 @@ targets as ``fit`` targets, and as many validation logs as fit logs.  The misfit
 chi-square: the sum over fit targets of ((simulated - value) / tolerance)^2, plus, per fit
 log, the sum over its rows and channels of ((simulated - measured) / sigma)^2 with sigma the
 sensor's resolution (its noise std) times sqrt(2) (the recording's noise and the
-re-simulation's).  Experiments write nothing: ``commands.identify`` runs the study and writes
+re-simulation's), each channel's mean residual removed first: the sensor is tared on its
+own noisy reading, so each run carries a constant error per channel, which no station
+parameter should absorb.  Experiments write nothing: ``commands.identify`` runs the study and writes
 the report.
 """
 
@@ -405,9 +407,11 @@ def _figures(problem: Problem, base: Scenario, results: list) -> Evaluation:
     logs, chi2 = {}, {}
     for r, simulated in zip(problem.recordings, results[len(problem.runs):]):
         z = (simulated - r.log.wrench) / sigma
+        z = z - z.mean(axis=0)  # each channel's constant: the two runs' tare errors
         c = float(np.sum(z ** 2)) if np.all(np.isfinite(z)) else math.inf
         chi2[r.name] = c
-        logs[r.name] = math.sqrt(c / z.size) if math.isfinite(c) else None
+        dof = z.size - z.shape[1]
+        logs[r.name] = math.sqrt(c / dof) if math.isfinite(c) and dof > 0 else None
         if not math.isfinite(c):
             failures.append(f"log {r.name}: the re-simulation stopped on a saturated reading")
         if r.role == "fit":
