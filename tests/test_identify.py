@@ -138,7 +138,9 @@ def _hidden_world(location_m: float, duration_s: float, free=("beam_thickness_to
         "beam_thickness_tolerance_m", "beam_width_tolerance_m",
         "youngs_modulus_tolerance_fraction", "mount_stiffness_tolerance_fraction",
         "clamp_length_tolerance_m", "guide_position_tolerance_m",
-        "servo_stiffness_tolerance_fraction") if n not in free}
+        "servo_stiffness_tolerance_fraction", "link_length_tolerance_m",
+        "joint_zero_offset_tolerance_rad", "sensor_mounting_tolerance_rad",
+        "tool_mass_tolerance_fraction") if n not in free}
     return with_overrides(Scenario(), {
         "variation.enabled": False, "station.world.tolerances": "published",
         "station.world.seed": 11, "station.sensor.seed": 7, "station.tool_location_m": location_m,
