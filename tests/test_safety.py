@@ -160,7 +160,7 @@ def test_the_spatial_wrench_is_bounded_on_its_larger_shear_and_torque_and_stops_
 def test_a_push_past_a_limit_stops_with_the_channel_named():
     """The scripted push with the defaults stops on T_y at the 1.0 N m limit (unstopped it
     reaches 1.885 N m); its summary names the channel."""
-    from drake_clamp.commands.push import safety_line
+    from drake_clamp.experiments.push import safety_line
     from drake_clamp.experiments.push import push_safety, push_summary, run_push
     from drake_clamp.scenario import Scenario
 

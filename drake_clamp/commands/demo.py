@@ -31,7 +31,7 @@ def demo(scenario: Scenario, out: Path, meshcat=None, full: bool = False,
     ``demo.control_speeds``), with ``report.md`` and ``summary.json``.  The campaigns run on
     ``backend`` (default ``demo.jobs`` local processes)."""
     backend = backend or Backend("joblib", scenario.demo.jobs)
-    from drake_clamp.commands.push import safety_line
+    from drake_clamp.experiments.push import safety_line
     from drake_clamp.experiments.push import push_safety, push_summary, run_push
     from drake_clamp.report import markdown
     from drake_clamp.report.plots import plot_deflection, plot_wrench

@@ -20,7 +20,7 @@ STATION_KINDS = ("planar", "spatial")  # the kinds of station it runs on (the pr
 def push(scenario: Scenario, meshcat=None) -> PushSummary:
     """The scripted push along the tool axis; its figures printed."""
     from drake_clamp.experiments.push import (SpatialPushSummary, push_safety, push_summary,
-                                              run_push)
+                                              run_push, safety_line)
 
     trace = run_push(scenario.station, scenario.push, meshcat,
                      recording_fps=scenario.visualization.recording_fps,
@@ -33,20 +33,6 @@ def push(scenario: Scenario, meshcat=None) -> PushSummary:
         say(push_line(summary))
     say(safety_line(summary))
     return summary
-
-
-def safety_line(summary) -> str:
-    """One line: where the safety stop ended the push, or that it ran to its end (with or
-    without the limits)."""
-    from drake_clamp.experiments.push import WITHOUT_LIMITS
-
-    stop = summary.safety_stop
-    if stop is not None:
-        return (f"push: safety stop at t = {stop['time_s']:.2f} s on {stop['channel']}: "
-                f"{stop['reason']}")
-    if not summary.safety_limits:
-        return f"push: {WITHOUT_LIMITS}; it ran to its end"
-    return "push: within the safety limits to its end"
 
 
 def push_line(summary: PushSummary) -> str:

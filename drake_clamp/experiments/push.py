@@ -138,3 +138,15 @@ def push_summary(trace: Trace, push: PushConfig):
         max_abs_torque_Nm=float(np.max(np.abs(true[:, 2]))),
         final_beam_deflection_m=float(trace["beam_deflection"][-1, 0]),
         realtime_factor=trace.realtime_factor, **guard)
+
+
+def safety_line(summary: PushSummary) -> str:
+    """One line: where the safety stop ended the push, or that it ran to its end (with or
+    without the limits)."""
+    stop = summary.safety_stop
+    if stop is not None:
+        return (f"push: safety stop at t = {stop['time_s']:.2f} s on {stop['channel']}: "
+                f"{stop['reason']}")
+    if not summary.safety_limits:
+        return f"push: {WITHOUT_LIMITS}; it ran to its end"
+    return "push: within the safety limits to its end"

@@ -6,6 +6,7 @@ from __future__ import annotations
 import numpy as np
 
 from drake_clamp.experiments.calibration import TARGETS_LOCATION_M, TARGETS_N_PER_MM
+from drake_clamp.experiments.push import safety_line
 from drake_clamp.methods import interaction
 
 CALIBRATION_LABELS = {
@@ -109,7 +110,7 @@ The tool moves {1e3 * scenario.push.distance_m:.1f} mm along its own axis over
 holds for {scenario.push.hold_s:.1f} s. There is no correction: the beam's tip rotates while the
 tool keeps its orientation, so torque and shear build up, and each 0.005 rad step of the
 minimum-move deadband shows as a jump in F_x. This is what the controlled interactions of
-chapters 3 and 4 correct.
+chapters 3 and 4 correct. `{safety_line(push)}`{" (the figures below are at the stop)" if push.safety_stop else ""}.
 
 | final F_z (N) | max abs F_x (N) | max abs T_y (N m) | guide deflection (mm) | real-time factor |
 |---|---|---|---|---|
