@@ -27,6 +27,12 @@ run python "$HERE/examples/discretization_study.py" > "$OUT/discretization.md"
 # run fails by design: exit status 1 is expected and reported in its JSON).
 run drake-clamp learn --out "$OUT/chapter3" --json "$OUT/learn.json"
 run drake-clamp reproduce --from "$OUT/chapter3" --json "$OUT/reproduce.json"
+# docs/chapter3.md and the README (over worlds): learning and the replays on three drawn worlds.
+for K in 1 2 3; do
+    W="--set station.world.tolerances=published --set station.world.seed=$K"
+    run drake-clamp learn $W --out "$OUT/chapter3_world_$K" --json "$OUT/learn_world_$K.json"
+    run drake-clamp reproduce $W --from "$OUT/chapter3_world_$K" --json "$OUT/reproduce_world_$K.json"
+done
 drake-clamp learn --config "$HERE/diagrams/heuristic_chapter3.yaml" --out "$OUT/chapter3_thesis_thresholds" \
     --json "$OUT/learn_chapter3_thresholds.json" || echo "(failed, as docs/chapter3.md says)"
 # docs/chapter4.md: Table 4.2 for both placements of the joint sensor.
