@@ -13,6 +13,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import yaml  # noqa: E402
 
+from drake_clamp.report.plots import _save  # noqa: E402  (titles, lays out, writes and closes)
 from drake_clamp.scenario import Scenario  # noqa: E402
 
 
@@ -154,15 +155,6 @@ def identify_plots(result: dict, problem, out: Path) -> list[Path]:
         ax.legend(fontsize=7)
         paths.append(_save(fig, out / "identify_sensitivity.png", "which parameter moves which target"))
     return paths
-
-
-def _save(fig, path: Path, title: str | None) -> Path:
-    if title:
-        fig.suptitle(title)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
 
 
 def _differences(value, default, prefix: str = "") -> dict:
