@@ -50,9 +50,10 @@ class StationPhysics:
     frame ``X_BC`` on ``contact_body``, at rest ``X_WC_rest``), gravity compensation and the
     workpiece's rest set-point connected; the servos' set-point ``servo_setpoint`` ([q, v],
     an input port of 2 x joints) left open.  ``initial_joint_angles`` are the seat as the arm
-    reports it; ``joint_zero_offsets_rad`` (true - reported, per joint; None: none) and
+    reports it; ``reported_joint_state`` (an output port: the arm's [q, v] as it reports
+    them, the true angles less the drawn world's zero offsets; None: the plant's own) and
     ``sensor_mounting`` (the F/T sensor's channels against the tool's, m x m; None: aligned)
-    are the drawn world's, for the sensors."""
+    are for the sensors."""
 
     plant: MultibodyPlant
     scene_graph: object
@@ -65,8 +66,16 @@ class StationPhysics:
     contact_body: object
     X_BC: RigidTransform
     X_WC_rest: RigidTransform
-    joint_zero_offsets_rad: np.ndarray | None = None
+    reported_joint_state: object = None
     sensor_mounting: np.ndarray | None = None
+
+
+def _offset_adder(builder: DiagramBuilder, offset: np.ndarray, name: str):
+    """An ``Adder`` named ``name`` whose second input is the constant ``offset``."""
+    adder = builder.AddNamedSystem(name, Adder(2, len(offset)))
+    constant = builder.AddNamedSystem(f"{name}_value", ConstantVectorSource(offset))
+    builder.Connect(constant.get_output_port(), adder.get_input_port(1))
+    return adder
 
 
 def with_offset(builder: DiagramBuilder, port, offset, name: str):
@@ -75,10 +84,8 @@ def with_offset(builder: DiagramBuilder, port, offset, name: str):
     offset = np.asarray(offset, dtype=float)
     if not offset.any():
         return port
-    adder = builder.AddNamedSystem(name, Adder(2, len(offset)))
+    adder = _offset_adder(builder, offset, name)
     builder.Connect(port, adder.get_input_port(0))
-    constant = builder.AddNamedSystem(f"{name}_value", ConstantVectorSource(offset))
-    builder.Connect(constant.get_output_port(), adder.get_input_port(1))
     return adder.get_output_port()
 
 
@@ -88,10 +95,8 @@ def offset_input(builder: DiagramBuilder, port, offset, name: str):
     offset = np.asarray(offset, dtype=float)
     if not offset.any():
         return port
-    adder = builder.AddNamedSystem(name, Adder(2, len(offset)))
+    adder = _offset_adder(builder, offset, name)
     builder.Connect(adder.get_output_port(), port)
-    constant = builder.AddNamedSystem(f"{name}_value", ConstantVectorSource(offset))
-    builder.Connect(constant.get_output_port(), adder.get_input_port(1))
     return adder.get_input_port(0)
 
 
@@ -115,18 +120,16 @@ class DeviceFigures:
 
 def add_sensors(builder: DiagramBuilder, plant: MultibodyPlant, arm: ModelInstanceIndex, motor,
                 joint_sensor: str, sensors: StationSensors, channels: int,
-                sample_period_s: float, joint_zero_offsets_rad=None) -> StationSensors:
+                sample_period_s: float, reported_joint_state=None) -> StationSensors:
     """Adds ``sensors`` (named ``sensors``) and its F/T white-noise source (``ft_noise``,
     ``channels`` Gaussians every ``sample_period_s``) to ``builder``, and feeds it the joint
-    state (the plant's link side less the joints' zero offsets ``joint_zero_offsets_rad``,
-    or the servos' set-point for a motor-side sensor, ``joint_sensor``, which is in the
-    arm's reported angles already) and the plant's reaction forces."""
+    state (the link side as the arm reports it, ``reported_joint_state``, default the
+    plant's own; or the servos' set-point for a motor-side sensor, ``joint_sensor``, which
+    is in the arm's reported angles already) and the plant's reaction forces."""
     sensors = builder.AddNamedSystem("sensors", sensors)
     if joint_sensor == "link":
-        zeros = np.zeros(plant.num_positions(arm)) if joint_zero_offsets_rad is None \
-            else np.asarray(joint_zero_offsets_rad, dtype=float)
-        sensed = with_offset(builder, plant.get_state_output_port(arm),
-                             np.r_[-zeros, np.zeros(plant.num_velocities(arm))], "joint_zeros")
+        sensed = plant.get_state_output_port(arm) if reported_joint_state is None \
+            else reported_joint_state
     else:
         sensed = motor.GetOutputPort("desired_state")
     builder.Connect(sensed, sensors.GetInputPort("joint_state"))
@@ -180,7 +183,7 @@ def add_devices(builder: DiagramBuilder, physics: StationPhysics, config: Statio
             per_channel(sensor_cfg.accuracy_95_fraction), per_channel(sensor_cfg.full_scale),
             sensor_cfg.calibration_seed), wrench_map=wrench_map,
         full_scale=per_channel(sensor_cfg.full_scale), mounting=physics.sensor_mounting),
-        figures.channels, sensor_cfg.sample_period_s, physics.joint_zero_offsets_rad)
+        figures.channels, sensor_cfg.sample_period_s, physics.reported_joint_state)
     observer = builder.AddNamedSystem("observer", figures.observer(
         int(tool_frame.body().index()), tool_frame.GetFixedPoseInBodyFrame(),
         int(physics.contact_body.index()), physics.X_BC, physics.X_WC_rest))

@@ -325,7 +325,7 @@ def _add_physics(builder: DiagramBuilder, config: StationConfig, trial: TrialDra
     builder.Connect(beam_rest.get_output_port(), plant.get_desired_state_input_port(beam.instance))
     return PlanarPhysics(plant, scene_graph, arm, tool_frame, kinematics, q0 - zeros, stiffness,
                          servo_setpoint, beam.guide_body, beam.X_BG, beam.X_WG_rest,
-                         joint_zero_offsets_rad=zeros,
+                         reported_joint_state=reported_state,
                          sensor_mounting=sensor_mounting_map(world.sensor_mounting_rad),
                          beam=beam)
 
