@@ -11,7 +11,12 @@ from drake_clamp.station.devices import ArmInterface
 
 
 def test_benchmark_reports_the_keys_other_tools_read_and_a_breakdown_that_adds_up():
+    """A short benchmark (one run of each, 1.5 s): ``drake-clamp bench --json``'s keys
+    (test_typed_results' skeleton of today's JSON) and its figures' relations."""
+    from test_typed_results import as_json, skeleton, stored
+
     summary = benchmark(Scenario(), duration_s=1.5, repeats=1)
+    assert skeleton(as_json(summary)) == stored("bench")
     # The cost ratios are the real-time factors' ratios (a speed is never asserted here).
     assert summary.closed_loop_cost_ratio == pytest.approx(
         summary.realtime_factor_bare_plant / summary.realtime_factor_closed_loop)

@@ -46,6 +46,32 @@ def test_closed_form_jacobian_equals_the_plants_at_random_poses(kinematics):
                            atol=1e-12, rtol=0)
 
 
+def test_closed_form_tool_pose_equals_the_plants_at_random_poses(kinematics):
+    """``tool_pose`` (the closed-form chain) against the plant's forward kinematics."""
+    from drake_clamp.station.arm import tool_pose_from_transform
+    plant, context = kinematics.plant, kinematics.plant.CreateDefaultContext()
+    for q in np.random.default_rng(11).uniform(-3.0, 3.0, (20, 3)):
+        plant.SetPositions(context, q)
+        exact = tool_pose_from_transform(kinematics.tool_frame.CalcPoseInWorld(context))
+        pose = kinematics.tool_pose(q)
+        assert np.allclose(pose[:2], exact[:2], atol=1e-12, rtol=0)
+        # The pitch is one angle, whatever turn of 2 pi each form reports it in.
+        assert abs(np.angle(np.exp(1j * (pose[2] - exact[2])))) < 1e-12
+
+
+def test_the_newton_solve_from_a_neighbour_finds_the_least_squares_pose(kinematics):
+    """``solve_pose_near`` from a neighbouring pose (a load path's step) reaches the
+    target to 1e-13 and is the pose ``solve_pose`` finds; from a start that would end elbow
+    down it falls back to ``solve_pose``."""
+    target = np.array([0.2834, 0.715, 0.0])
+    q_ls = kinematics.solve_pose(target)
+    q = kinematics.solve_pose_near(target, q_ls + [0.01, -0.02, 0.015])
+    assert np.abs(kinematics.tool_pose(q) - target).max() < 1e-13
+    assert np.allclose(q, q_ls, atol=1e-8)
+    mirrored = q_ls * [1.0, -1.0, 1.0]  # the elbow's other side
+    assert kinematics.solve_pose_near(target, mirrored)[1] > 0
+
+
 def test_solve_pose_reaches_target_and_refuses_the_unreachable(kinematics):
     target = np.array([0.2834, 0.715, 0.0])
     q = kinematics.solve_pose(target)

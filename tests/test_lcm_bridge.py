@@ -275,6 +275,20 @@ def test_the_bridge_reads_the_plant_sensor_as_the_station_does_turned_and_weighe
     assert np.max(np.abs(bridge[:, 2] - station[:, 2])) < 1e-4
 
 
+def test_on_a_drawn_world_the_driver_turns_the_sensor_as_the_station_does():
+    """World 3's F/T sensor sits 1.78 mrad off its drawing (``station.world``); the bridge
+    is not told (it reads the nominal mounting).  The driver adds the station's sensor errors
+    (its ``wrench_measured`` less its ``wrench_true``), the turn of
+    ``devices.sensor_mounting_map`` among them, so the bridge's F_x and T_y are the
+    in-process station's to 1 mN and 0.1 mN m at every sample; the turn itself,
+    sin(1.78 mrad) F_z, is several mN by the end."""
+    world = {"station.world.tolerances": "published", "station.world.seed": 3}
+    *_, (bridge, station, _) = _driver_against_bridge(world, {})
+    assert np.max(np.abs(bridge[:, 1] - station[:, 1])) < 1e-3
+    assert np.max(np.abs(bridge[:, 2] - station[:, 2])) < 1e-4
+    assert abs(np.sin(0.0017767) * station[-1, 0]) > 2e-3  # the turn is larger than the match
+
+
 def test_a_mounting_set_wrong_in_the_bridge_is_caught_before_the_clamp():
     """The driver's sensor turned, the bridge told it is not: the in-plane load leaks into
     F_y, and the reader stops the run with the line naming the field while F_z is still a
@@ -376,6 +390,8 @@ def _robot_keys(summary, in_process, port: int):
     assert summary["robot"] == "lcm" and summary["lcm_url"] == url(port)
 
 
+@pytest.mark.slow  # wall-clock paced, so it needs an unloaded machine; the logic: the watch
+# and the status reader alone (test_the_watch_alone_..., test_the_status_reader_holds_...)
 def test_late_messages_within_the_bound_are_ridden_through_to_the_same_result(tmp_path):
     """The short loopback (to 1 N with 0.8 s settles: 7 steps in 5.7 s of the wall clock,
     where 10% of the iterations means the same count) with both streams held 0.3 s every

@@ -297,6 +297,12 @@ def test_the_loaded_mean_is_the_kinematic_seat_displaced_by_the_nominal_complian
     assert big[1] == pytest.approx(drop - e * big[2], rel=0.15)
     with pytest.raises(ValueError, match="elastica"):
         loaded_guide_displacement(beam, x, [F], "cubic")
+    # The grid's one shooting over every (location, force) pair is each location's own.
+    from drake_clamp.station.beam import loaded_guide_displacement_grid
+    grid = loaded_guide_displacement_grid(beam, [0.315, x, 0.415], [0.0, 2.0, F, 10.0])
+    for row, location in zip(grid, [0.315, x, 0.415]):
+        one = loaded_guide_displacement(beam, location, [0.0, 2.0, F, 10.0])
+        assert np.allclose(row, one, rtol=0, atol=1e-12)
     # The tool follows the guide: forward kinematics of the loaded pose is the seat's tool
     # pose + [P_z, -P_x, P_theta] (tool z = world +x, tool x = world -z, both about world y).
     seat_q = kinematic_pose(scenario, x, kinematics)

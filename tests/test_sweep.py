@@ -109,9 +109,11 @@ def test_the_table_says_why_each_failed_point_stopped():
 
 
 def test_a_stiffness_sweep_reaches_each_target_and_a_thicker_beam_twists_more(tmp_path):
-    # 2 beam thicknesses x 2 targets, without trial variation: four short Algorithm-3 runs.
+    # 2 beam thicknesses x 2 targets, without trial variation: four short Algorithm-3 runs,
+    # on one job (a joblib pool's start-up is most of a run this short; two jobs:
+    # test_campaign's).
     out, json_path = tmp_path / "sweep", tmp_path / "sweep_copy.json"
-    assert main(["sweep", "--run", "stiffness", "--no-variation", "--jobs", "2",
+    assert main(["sweep", "--run", "stiffness", "--no-variation", "--jobs", "1",
                  "--param", THICKNESS, "--values", "0.00315,0.0045",
                  "--param", "stiffness.target_normal_force_N", "--values", "2,4",
                  "--out", str(out), "--json", str(json_path)]) == 0

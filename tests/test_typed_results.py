@@ -34,7 +34,6 @@ from drake_clamp.experiments.control import (CASES, JUDGINGS, CaseSummary, Contr
 from drake_clamp.experiments.control import METHODS as CONTROL_METHODS
 from drake_clamp.methods import CAMPAIGN_SETUPS
 from drake_clamp import hardware
-from drake_clamp.experiments.bench import benchmark
 from drake_clamp.experiments.fidelity import (EFFECTS, FidelityRow, FidelitySummary,
                                               HeuristicAt1N, LearningRun, defaults)
 from drake_clamp.experiments.interaction import run_interaction
@@ -342,11 +341,6 @@ def test_the_latency_study_has_todays_keys(speed_limits):
     study = LatencyStudy([LatencyRow(0.0, speed_limits), LatencyRow(0.02, speed_limits)],
                          speeds=[16, 64], gp_locations_m=[0.315])
     assert skeleton(as_json(study)) == stored("latency")
-
-
-def test_the_bench_summary_has_todays_keys():
-    """``drake-clamp bench --json`` of a short benchmark (one run of each, 1.5 s)."""
-    assert skeleton(as_json(benchmark(Scenario(), duration_s=1.5, repeats=1))) == stored("bench")
 
 
 def test_the_robot_commands_summaries_have_todays_keys(tmp_path, replayed):

@@ -94,7 +94,7 @@ from drake_clamp.scenario import START_POSES, Scenario, with_overrides
 from drake_clamp.scenario.world import draw_world, world_summary
 from drake_clamp.scenario.world_sections import WorldConfig
 from drake_clamp.station.arm import ArmKinematics, planar_arm_text
-from drake_clamp.station.beam import loaded_guide_displacement
+from drake_clamp.station.beam import loaded_guide_displacement, loaded_guide_displacement_grid
 from drake_clamp.station.station import arm_joint_stiffness, initial_joint_angles
 from drake_clamp.systems.pose_map_source import GpPoseMapTrajectorySource
 
@@ -148,27 +148,16 @@ def kinematic_prior_mean(scenario: Scenario, locations_m=None) -> TabulatedPrior
 
 
 # The loaded table's location step: at 5 mm (and 0.5 N) its bicubic spline is within 1e-7
-# rad of ``loaded_pose`` off the grid (measured over 311-419 mm, 0.3-11.3 N); about 2 s to
-# tabulate the default study's 305-425 mm.
+# rad of ``loaded_pose`` off the grid (measured over 311-419 mm, 0.3-11.3 N); 1.0 s to
+# tabulate the default study's 305-425 mm (6.7 s before the elastica was shot over every
+# location at once and the poses solved by Newton's method on the closed-form kinematics;
+# the same table to 1e-13 rad).
 LOADED_GRID_STEP_M = 0.005
 
 
-def _solve_near(kinematics: ArmKinematics, target: np.ndarray, q0: np.ndarray) -> np.ndarray:
-    """Inverse kinematics started from ``q0`` (the neighbouring pose along the load path);
-    ``ArmKinematics.solve_pose`` where that does not converge."""
-    from scipy.optimize import least_squares
-
-    plant = kinematics.plant
-    lower, upper = plant.GetPositionLowerLimits(), plant.GetPositionUpperLimits()
-    result = least_squares(lambda q: kinematics.tool_pose(q) - target, np.clip(q0, lower, upper),
-                           bounds=(lower, upper), xtol=1e-15, ftol=1e-15, gtol=1e-15)
-    if np.abs(kinematics.tool_pose(result.x) - target).max() < 1e-9 and result.x[1] > 0:
-        return result.x
-    return kinematics.solve_pose(target)
-
-
 def loaded_pose(scenario: Scenario, location_m, forces_N, kinematics: ArmKinematics | None = None,
-                model: str = "elastica", joint_stiffness=None) -> np.ndarray:
+                model: str = "elastica", joint_stiffness=None,
+                guide_displacement=None) -> np.ndarray:
     """The loaded pose (n, 3) rad at X_w = ``location_m`` for each of ``forces_N``: the joint
     angles the station's joint sensor reads with the tool seated at X_w and the normal force
     F_z applied with zero shear and zero torque, from the nominal model alone (no
@@ -183,7 +172,9 @@ def loaded_pose(scenario: Scenario, location_m, forces_N, kinematics: ArmKinemat
     motor-side sensor (``station.arm.joint_sensor: motor``) also reads the joints' own
     deflection under the load, K_theta^-1 J^T [F_z, 0, 0] (``arm_joint_stiffness``, as
     ``ClampStation.nominal_joint_stiffness`` composes it).  At F_z = 0 it is
-    ``kinematic_pose``.  Measured against noise-free station runs of the stiffness-based
+    ``kinematic_pose``.  ``guide_displacement``: the guide's displacements (n, 3) at
+    ``forces_N``, where they were computed already (``loaded_guide_displacement_grid``).
+    Measured against noise-free station runs of the stiffness-based
     interaction (its settled poses, shear under 0.8 N) at 315 / 365 / 415 mm, to 10.5 N: max
     error 0.0035 / 0.0094 / 0.0248 rad linear, 0.0029 / 0.0071 / 0.0197 incremental, 0.0025
     / 0.0040 / 0.0062 elastica (link-side sensor; the motor side in
@@ -193,15 +184,16 @@ def loaded_pose(scenario: Scenario, location_m, forces_N, kinematics: ArmKinemat
     forces = np.atleast_1d(np.asarray(forces_N, dtype=float)).ravel()
     seat_q = kinematic_pose(scenario, x, kinematics)
     seat = kinematics.tool_pose(seat_q)
-    P = loaded_guide_displacement(scenario.station.beam, x, forces, model)
+    P = loaded_guide_displacement(scenario.station.beam, x, forces, model) \
+        if guide_displacement is None else np.asarray(guide_displacement, dtype=float)
     motor = scenario.station.arm.joint_sensor == "motor"
     if motor and joint_stiffness is None:
         joint_stiffness = arm_joint_stiffness(kinematics, scenario.station)
     out = np.empty((len(forces), 3))
     q = seat_q
     for k in np.argsort(np.abs(forces), kind="stable"):  # warm starts outward from 0 N
-        q = seat_q if forces[k] == 0 else _solve_near(
-            kinematics, seat + np.array([P[k, 0], -P[k, 1], P[k, 2]]), q)
+        q = seat_q if forces[k] == 0 else kinematics.solve_pose_near(
+            seat + np.array([P[k, 0], -P[k, 1], P[k, 2]]), q)
         out[k] = q
         if motor:
             out[k] = q + kinematics.jacobian(q).T @ np.array([forces[k], 0.0, 0.0]) \
@@ -244,8 +236,10 @@ def loaded_prior_mean(scenario: Scenario, locations_m=None) -> TabulatedLoadedPr
         kinematics = ArmKinematics()
         stiffness = (arm_joint_stiffness(kinematics, scenario.station)
                      if scenario.station.arm.joint_sensor == "motor" else None)
-        table = np.array([loaded_pose(scenario, x, forces, kinematics, joint_stiffness=stiffness)
-                          for x in locations])
+        P = loaded_guide_displacement_grid(scenario.station.beam, locations, forces)
+        table = np.array([loaded_pose(scenario, x, forces, kinematics, joint_stiffness=stiffness,
+                                      guide_displacement=P_x)
+                          for x, P_x in zip(locations, P)])
         if len(_LOADED_TABLES) >= _LOADED_TABLES_KEPT:
             _LOADED_TABLES.pop(next(iter(_LOADED_TABLES)))  # the oldest
         _LOADED_TABLES[key] = table

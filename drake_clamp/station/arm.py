@@ -103,9 +103,27 @@ class ArmKinematics:
         self.plant.SetPositions(self._context, np.asarray(q, dtype=float))
 
     def tool_pose(self, q) -> np.ndarray:
-        """[x, z, pitch] of the tool tip in the world at joint angles q."""
-        self._set(q)
-        return tool_pose_from_transform(self.tool_frame.CalcPoseInWorld(self._context))
+        """[x, z, pitch] of the tool tip in the world at joint angles q, in closed form
+        (``_PlanarChain``; a test checks it against the plant's own forward kinematics)."""
+        return self._planar.tool_pose(np.asarray(q, dtype=float))
+
+    def solve_pose_near(self, target: np.ndarray, q0) -> np.ndarray:
+        """Joint angles that put the tool tip at ``target`` = [x, z, pitch], by Newton's
+        method from ``q0`` on the closed-form kinematics (the neighbouring pose of a path:
+        a few iterations); ``solve_pose`` where it does not converge within the joint limits
+        or ends elbow down."""
+        target = np.asarray(target, dtype=float)
+        lower = self.plant.GetPositionLowerLimits()
+        upper = self.plant.GetPositionUpperLimits()
+        q = np.clip(np.asarray(q0, dtype=float), lower, upper)
+        for _ in range(_NEWTON_ITERATIONS):
+            residual = target - self._planar.tool_pose(q)
+            if np.abs(residual).max() < _NEWTON_TOLERANCE:
+                if np.all(q >= lower) and np.all(q <= upper) and q[1] > 0:
+                    return q
+                break
+            q = q + np.linalg.solve(self._planar.world_jacobian(q), residual)
+        return self.solve_pose(target)
 
     def jacobian(self, q) -> np.ndarray:
         """3x3 planar Jacobian in the tool frame: rows dz, dx, dtheta_y; columns joints.
@@ -161,6 +179,13 @@ def joint_stiffness_for_tool_stiffness(jacobian: np.ndarray, normal_N_per_m: flo
     return np.array([1.0 / c[0], 1.0 / c[1], 1.0 / c[1]])
 
 
+# Newton's method on the closed-form kinematics (``ArmKinematics.solve_pose_near``): it
+# converges quadratically from a neighbouring pose; 1e-13 is a few ulps of a metre and a
+# radian, under the 1e-9 the least-squares solve accepts.
+_NEWTON_ITERATIONS = 20
+_NEWTON_TOLERANCE = 1e-13
+
+
 class _PlanarChain:
     """The arm as a serial chain of revolute joints about world y, read off the plant at
     q = 0: each joint's origin and axis sign s_j (+1 about +y), and the tool frame.  At q,
@@ -192,8 +217,14 @@ class _PlanarChain:
         self._tool_x0 = (float(R[0, 0]), float(R[2, 0]))
         self._tool_z0 = (float(R[0, 2]), float(R[2, 2]))
         self._tool_y_dot_y = float(R[1, 1])
+        self._base = (float(origins[0][0]), float(origins[0][2]))
+        self._pitch0 = float(tool_pose_from_transform(X_WT)[2])
+        if not np.allclose(np.abs(R[1]), [0.0, 1.0, 0.0], atol=1e-12):
+            raise ValueError("the tool frame's y axis is not world y: the arm is not planar")
 
-    def jacobian(self, q: np.ndarray) -> np.ndarray:
+    def _chain(self, q: np.ndarray):
+        """The joints' origins and the tool tip (x, z), relative to the base joint's origin,
+        and the tool's turn phi about world y at q."""
         # Rotation about world y by phi in the x-z plane: (x, z) -> (c x + s z, -s x + c z).
         x = z = phi = 0.0
         joints = []
@@ -202,6 +233,25 @@ class _PlanarChain:
             phi += sign * angle
             c, s = math.cos(phi), math.sin(phi)
             x, z = x + c * lx + s * lz, z - s * lx + c * lz
+        return joints, x, z, phi
+
+    def tool_pose(self, q: np.ndarray) -> np.ndarray:
+        """[x, z, pitch] of the tool tip in the world (``tool_pose_from_transform``'s): the
+        tool's z axis at q is its axis at q = 0 turned by phi, so the pitch is phi plus its
+        angle at q = 0."""
+        _, x, z, phi = self._chain(q)
+        return np.array([self._base[0] + x, self._base[1] + z, self._pitch0 + phi])
+
+    def world_jacobian(self, q: np.ndarray) -> np.ndarray:
+        """3x3 d[x, z, pitch]/dq of ``tool_pose``: column j is s_j (y x (p_T - p_j)) in
+        (x, z), and s_j for the pitch."""
+        joints, x, z, _ = self._chain(q)
+        return np.array([[sign * (z - jz) for (jx, jz), sign in zip(joints, self._signs)],
+                         [-sign * (x - jx) for (jx, jz), sign in zip(joints, self._signs)],
+                         list(self._signs)])
+
+    def jacobian(self, q: np.ndarray) -> np.ndarray:
+        joints, x, z, phi = self._chain(q)
         c, s = math.cos(phi), math.sin(phi)
         (ax, az), (bx, bz) = self._tool_x0, self._tool_z0
         tool_x = (c * ax + s * az, -s * ax + c * az)

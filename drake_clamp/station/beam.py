@@ -211,19 +211,36 @@ def loaded_guide_displacement(config: BeamConfig, tool_location_m: float, forces
     return out
 
 
-def _elastica_guide_displacement(config: BeamConfig, tool_location_m: float,
+def loaded_guide_displacement_grid(config: BeamConfig, locations_m, forces_N,
+                                   model: str = "elastica") -> np.ndarray:
+    """``loaded_guide_displacement`` at each of ``locations_m`` (m) for each of ``forces_N``
+    (nx, nf, 3); the elastica's shooting runs on every (location, force) pair at once (the
+    same numbers, a tenth of the time of one location at a time)."""
+    locations = np.atleast_1d(np.asarray(locations_m, dtype=float)).ravel()
+    forces = np.atleast_1d(np.asarray(forces_N, dtype=float)).ravel()
+    if model != "elastica":
+        return np.array([loaded_guide_displacement(config, x, forces, model) for x in locations])
+    pairs = _elastica_guide_displacement(config, np.repeat(locations, len(forces)),
+                                         np.tile(forces, len(locations)), 200)
+    return pairs.reshape(len(locations), len(forces), 3)
+
+
+def _elastica_guide_displacement(config: BeamConfig, tool_location_m,
                                  forces: np.ndarray, elements: int) -> np.ndarray:
     """See ``loaded_guide_displacement``.  psi(s): the beam's tangent angle from world +z
     towards +x at arc length s from the clamp; the internal force n(s) = f + the weight above
     s, f = F [cos psi_L, -sin psi_L] (world x, z) the follower force at the guide, which
     passes through the beam's axis (it is along the guide's normal, as the face's offset
     is), so the moment there is 0: EI psi'' = -(n_x cos psi - n_z sin psi), psi'(L) = 0,
-    psi(0) = 0.  Vectorized over the forces."""
-    L = config.free_length_m(tool_location_m)
+    psi(0) = 0.  Vectorized over the forces, and over ``tool_location_m`` where it is an
+    array of one location per force."""
+    x_w = np.asarray(tool_location_m, dtype=float)
+    L = np.vectorize(config.free_length_m, otypes=[float])(x_w) if x_w.ndim \
+        else config.free_length_m(float(x_w))
     EI = config.bending_rigidity_Nm2
     e = -(config.thickness_m / 2 + config.guide_thickness_m)  # the face's offset, world x
     per_m = config.density_kg_per_m3 * config.width_m * config.thickness_m
-    above = (config.length_m - tool_location_m) * per_m + config.guide_mass_kg
+    above = (config.length_m - x_w) * per_m + config.guide_mass_kg
     g = GRAVITY_M_PER_S2
     F = forces
     h = L / elements
@@ -258,12 +275,12 @@ def _elastica_guide_displacement(config: BeamConfig, tool_location_m: float,
         gb = shoot(b)[0]
     root, psi = shoot(b)
     if not np.all(np.abs(root) < 1e-9):
-        raise ValueError(f"the beam's elastica did not converge at X_w = {tool_location_m} m "
+        raise ValueError(f"the beam's elastica did not converge at X_w = {x_w} m "
                          f"(forces up to {np.abs(F).max():.3g} N)")
-    weights = np.full(elements + 1, h)
-    weights[0] = weights[-1] = h / 2  # trapezoid rule over the RK4 grid
-    u = weights @ np.sin(psi)  # the guide's axis point along world x
-    shortening = weights @ (1.0 - np.cos(psi))
+    weights = np.ones(elements + 1)
+    weights[0] = weights[-1] = 0.5  # trapezoid rule over the RK4 grid, times h
+    u = h * (weights @ np.sin(psi))  # the guide's axis point along world x
+    shortening = h * (weights @ (1.0 - np.cos(psi)))
     mount = -F * np.sin(b) / config.mount_axial_stiffness_N_per_m  # the slider, world z
     dx = u + e * (np.cos(b) - 1.0)
     dz = -shortening + mount - e * np.sin(b)

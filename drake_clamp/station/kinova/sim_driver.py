@@ -20,7 +20,8 @@ interface, the trial of ``scenario.variation`` drawn with ``sensor.seed``, as
   S is placed on the plant's tool by the mounting the scenario gives
   (``robot.contact_position_m``, ``robot.sensor_to_contact_rpy_rad``), and a constant
   offset ``FT_BIAS`` is added.  The station's sensor errors (noise, calibration error,
-  drift: its ``wrench_measured`` less its ``wrench_true``) are added as a load at the
+  drift, and the drawn world's mounting turn, ``station.world``: its ``wrench_measured``
+  less its ``wrench_true``) are added as a load at the
   contact, so that a run against the driver sees the station's noise.  Nothing here uses
   the bridge's conversion (``messages.contact_wrench``), so a sign, frame or weight error
   on either side shows.
