@@ -201,6 +201,15 @@ def loaded_pose(scenario: Scenario, location_m, forces_N, kinematics: ArmKinemat
     return out
 
 
+def loaded_poses(scenario: Scenario, locations_m, forces_N, kinematics: ArmKinematics,
+                 joint_stiffness=None) -> list[np.ndarray]:
+    """``loaded_pose`` (elastica) at each of ``locations_m`` for ``forces_N``, the guide's
+    displacements shot at every location at once (``loaded_guide_displacement_grid``)."""
+    P = loaded_guide_displacement_grid(scenario.station.beam, locations_m, forces_N)
+    return [loaded_pose(scenario, x, forces_N, kinematics, joint_stiffness=joint_stiffness,
+                        guide_displacement=P_x) for x, P_x in zip(locations_m, P)]
+
+
 def loaded_force_grid_N(scenario: Scenario) -> np.ndarray:
     """The forces the loaded prior mean is tabulated at: 0 to 1.5 times the stiffness target
     every ``pose_map.normal_force_increment_N`` (beyond it, linear)."""
@@ -236,10 +245,7 @@ def loaded_prior_mean(scenario: Scenario, locations_m=None) -> TabulatedLoadedPr
         kinematics = ArmKinematics()
         stiffness = (arm_joint_stiffness(kinematics, scenario.station)
                      if scenario.station.arm.joint_sensor == "motor" else None)
-        P = loaded_guide_displacement_grid(scenario.station.beam, locations, forces)
-        table = np.array([loaded_pose(scenario, x, forces, kinematics, joint_stiffness=stiffness,
-                                      guide_displacement=P_x)
-                          for x, P_x in zip(locations, P)])
+        table = np.array(loaded_poses(scenario, locations, forces, kinematics, stiffness))
         if len(_LOADED_TABLES) >= _LOADED_TABLES_KEPT:
             _LOADED_TABLES.pop(next(iter(_LOADED_TABLES)))  # the oldest
         _LOADED_TABLES[key] = table
@@ -367,14 +373,16 @@ def tolerance_study(scenario: Scenario) -> dict:
         # The world's own arm (its links and tool), read through its joints' zero offsets.
         true_kinematics = kinematics if world.arm_is_nominal else ArmKinematics(
             planar_arm_text(world.link_length_errors_m, world.tool_mass_factor))
-        for x in locations:
-            pose = loaded_pose(drawn, x + world.guide_offset_m, forces, true_kinematics,
-                               joint_stiffness=stiffness) - np.asarray(world.joint_zero_offsets_rad)
+        poses = loaded_poses(drawn, locations + world.guide_offset_m, forces, true_kinematics,
+                             joint_stiffness=stiffness)
+        for x, pose in zip(locations, poses):
+            pose = pose - np.asarray(world.joint_zero_offsets_rad)
             worst = np.maximum(worst, np.abs(pose - prior_at[x]).max(axis=0))
-    loaded = {x: loaded_pose(nominal, x, forces, kinematics) for x in locations}
+    loaded = dict(zip(locations, loaded_poses(nominal, locations, forces, kinematics)))
     dx = 1e-3
-    slope_x = np.max([np.abs(loaded_pose(nominal, x + dx, forces, kinematics) - loaded[x]).max(axis=0)
-                      / dx for x in locations], axis=0)
+    shifted = loaded_poses(nominal, locations + dx, forces, kinematics)
+    slope_x = np.max([np.abs(moved - loaded[x]).max(axis=0) / dx
+                      for x, moved in zip(locations, shifted)], axis=0)
     slope_F = np.max([np.abs(np.diff(loaded[x], axis=0)).max(axis=0) / np.diff(forces).min()
                       for x in locations], axis=0)
     if v.enabled:
