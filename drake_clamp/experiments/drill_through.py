@@ -1,19 +1,22 @@
-"""Clamp, then drill (issue 22 item 5; docs/spatial.md, "Clamp, then drill"): one diagram
-runs the spatial clamp (``systems.spatial_stiffness``) to its target; then a drill on a
-feed slide goes through the panel while the clamp is held, its thrust and torque applied as
-an external wrench between the end effector and the panel.
+"""Clamp, then drill (issue 22 item 5, issue 31 item 4; docs/spatial.md, "Clamp, then
+drill"): one diagram runs the spatial clamp (``systems.spatial_stiffness``) to its target;
+then a drill on a feed slide goes through the panel while the clamp is held, its thrust and
+torque applied as an external wrench between the end effector and the panel.
 
-The end effector: a pressure foot, bolted to the panel (the station's weld), on the F/T
-sensor's tool side, and the spindle on its feed slide mounted on the sensor's arm side (the
+The end effector: a pressure foot on the F/T sensor's tool side, seated on the panel as a
+one-sided contact with friction (``station.spatial.seat: foot``, ``spatial_station``): it
+can lift off.  The spindle on its feed slide is mounted on the sensor's arm side (the
 ``ft_sensor`` body).  The cut's thrust and torque are a pair between the spindle's mount and
 the panel at the hole; the loop closes around the sensor, which therefore measures the
-foot's own force on the panel: the clamp force.  With the foot and the sensor rigid (the
-weld's regularization is 1/dt^2-small at the spatial station's 1 ms), the pair moves
-nothing: the panel's total load stays, and the foot's share falls by the thrust.
+foot's own force on the panel: the clamp force.  Held still, the foot's share of the
+panel's load falls by the thrust.
 
 The drill's LeafSystems are in ``systems`` (``systems.drill.Drill``, ``systems.drill_rig``:
-``SlideFeed``, ``DrillWrenchApplier``); the clamp is the scenario's ``spatial_clamp``
-section to the ``drill`` section's target.  ``run_drill_through`` runs one location and
+``SlideFeed``, ``DrillWrenchApplier``; ``systems.breakthrough.BreakthroughDetector``); the
+clamp is the scenario's ``spatial_clamp`` section to the ``drill`` section's target.  The
+detector watches the spindle's torque; when it reports the breakthrough the slide feeds
+``drill.overtravel_m`` further and retracts (its reaction); the run ends
+``drill.after_exit_s`` after the slide is back.  ``run_drill_through`` runs one location and
 method (``DrillRun``, its ``DrillRunSummary``); ``run_drill_campaign`` the whole of
 ``drake-clamp drill`` (``DrillCampaign``, whose ``as_dict()`` is its JSON), on the station
 ``DRILL_STATION`` sets.
@@ -21,20 +24,26 @@ method (``DrillRun``, its ``DrillRunSummary``); ``run_drill_campaign`` the whole
 Methods (``METHODS``, the registry's ``DRILLS``), from the clamp's end:
 
 * ``hold``: no force feedback; the finished clamp holds its last command, and the clamp
-  force dips by the thrust (a foot would lift off if the thrust passed it: the weld would
-  hold it, so ``foot_lifted_off`` reports a clamp force below zero).
+  force dips by the thrust.
 * ``admittance``: ``SpatialAdmittance`` (six axes), through the clamp's learned stiffness,
   holds the clamp's last settled wrench, F_z at the target: the arm pushes harder by the
   thrust and backs off as the drill's lips exit.
 
-The breakthrough's figures (``breakthrough``), from ``wrench_true`` (noise-free): peaks of
-|F_x|, |F_y|, |T_x|, |T_y| from the tip's exit to ``after_exit_s`` after the last lip's;
-``normal_force_dip_N``, F_z over the second before the feed (``normal_force_before_N``;
-``wrench_before``, the whole wrench) less its minimum after; ``normal_force_after_N``, F_z
-over the run's last 0.25 s; ``within_thresholds``, the peaks under the clamp's thresholds
-(7.5 N, 0.15 N m).  A run succeeds if the clamp did, the drill got through, the clamp
-force stayed above zero and the shared safety stop (``systems.safety``, the scenario's
-``safety`` limits, on the six-axis wrench) did not end it.
+The breakthrough's figures (``breakthrough``), from ``wrench_true`` (noise-free) and the
+foot's contact: ``breakthrough_geometric_s``, when the drill's depth first reached the
+exit of its last lip (t + L_p), and ``breakthrough_detected_s``, when the detector reported
+it, both from the feed's start (``detection_delay_s`` the difference); peaks of |F_x|,
+|F_y|, |T_x|, |T_y| from the tip's exit to ``after_exit_s`` after the last lip's (the
+window, ``window_s``); ``clamp_force_min_fraction``, F_z's minimum from the feed's start
+to the run's end over the set-point (``drill.target_normal_force_N``); ``lifted_off``,
+the foot's contact lost (no point in contact, or no normal force) at any sample in that
+time; ``normal_force_dip_N``, F_z over the second before the feed
+(``normal_force_before_N``; ``wrench_before``, the whole wrench) less its minimum after;
+``within_thresholds``, the window's peaks under the clamp's thresholds (7.5 N, 0.15 N m).
+A run succeeds if the clamp did, the drill got through, the detector saw it, the clamp force
+stayed at or above ``drill.min_clamp_fraction`` of its set-point with no lift-off, the
+peaks were within the thresholds and the shared safety stop (``systems.safety``, the
+scenario's ``safety`` limits, on the six-axis wrench) did not end it.
 """
 
 from __future__ import annotations
@@ -44,20 +53,22 @@ from dataclasses import dataclass, field, replace
 from typing import Callable
 
 import numpy as np
-from pydrake.systems.primitives import LogVectorOutput
+from pydrake.systems.primitives import Adder, LogVectorOutput, MatrixGain
 
 from drake_clamp.errors import UserError
 from drake_clamp.experiments.results import Result
 from drake_clamp.experiments.runner import run_station
 from drake_clamp.experiments.spatial_clamp import ClampCounters
 from drake_clamp.methods import DRILLS, drill_method
-from drake_clamp.physics.cutting import DrillParameters
+from drake_clamp.physics.cutting import (THRUST_MODEL_SOURCE, DrillParameters,
+                                         catalogue_feed_range_m, full_engagement_wrench)
 from drake_clamp.scenario import DrillConfig, SafetyConfig, SpatialClampConfig, with_overrides
 from drake_clamp.station import arm6
 from drake_clamp.station.kinds import SPATIAL, station_kind
 from drake_clamp.station.workpieces import workpiece_kind
+from drake_clamp.systems.breakthrough import BreakthroughDetector
 from drake_clamp.systems.drill import Drill
-from drake_clamp.systems.drill_rig import DrillWrenchApplier, SlideFeed
+from drake_clamp.systems.drill_rig import DrillWrenchApplier, GuardedApproach, SlideFeed
 from drake_clamp.systems.spatial_admittance import SpatialAdmittance
 from drake_clamp.systems.spatial_stiffness import (SpatialStiffnessController,
                                                    add_spatial_stiffness_controller)
@@ -67,9 +78,10 @@ _SHEAR, _TORQUE = [0, 1], [3, 4]
 
 # What ``drake-clamp drill`` sets on the scenario's station, and why (said on the console
 # and in the JSON).
-DRILL_STATION = {"kind": "spatial", "spatial.workpiece": "panel",
+DRILL_STATION = {"kind": "spatial", "spatial.workpiece": "panel", "spatial.seat": "foot",
                  "arm.min_joint_move_rad": 0.0}
-DRILL_STATION_WHY = ("the spatial station's panel; the joint deadband off: with Kinova's "
+DRILL_STATION_WHY = ("the spatial station's panel under a pressure foot that can lift off; "
+                     "the joint deadband off: with Kinova's "
                      "0.005 rad one joint's smallest move puts ~24 N of shear on the panel "
                      "(docs/spatial.md)")
 
@@ -104,14 +116,21 @@ def _plain(value):
 
 @dataclass(frozen=True)
 class DrillFigures(Result):
-    """The drill's figures: its size, speed and feed, the plate, and the largest thrust
-    (N) and spindle torque (N m) of the run."""
+    """The drill's figures: its size, speed and feed, the catalogue's feed range for its
+    size (``feed_range_mm_per_rev``, ``cutting.catalogue_feed_range_m``) and whether the
+    feed is in it, the plate, the model's thrust (N) and torque (N m) at full engagement
+    and its source, and the largest thrust and spindle torque of the run."""
 
     diameter_mm: float
     spindle_speed_rpm: float
     feed_rate_mm_per_s: float
     feed_mm_per_rev: float
+    feed_range_mm_per_rev: list
+    feed_in_catalogue_range: bool
     plate_thickness_mm: float
+    thrust_N: float
+    torque_Nm: float
+    thrust_model_source: str
     peak_thrust_N: float
     peak_torque_Nm: float
 
@@ -132,7 +151,12 @@ class Breakthrough(Result):
     peak_abs_shear_while_drilling_N: list
     peak_abs_torque_while_drilling_Nm: list
     window_s: list
-    foot_lifted_off: bool
+    clamp_force_min_fraction: float
+    lifted_off: bool
+    foot_force_min_N: float
+    breakthrough_geometric_s: float
+    breakthrough_detected_s: float | None
+    detection_delay_s: float | None
     within_thresholds: bool
 
 
@@ -159,15 +183,29 @@ class DrillRunSummary(Result):
 
     OUTCOME = ("breakthrough", "succeeded", "failure_reason", "safety_stop", "stopped_on_safety",
                "safety_channel", "saturated_channels")
+    # issue 31's keys, flat in the campaign's JSON (other tools read them)
+    KEYS = ("clamp_force_min_fraction", "lifted_off", "breakthrough_detected_s",
+            "breakthrough_geometric_s")
+    DRILL_KEYS = {"feed_mm_per_rev": "feed_mm_per_rev", "drill_diameter_mm": "diameter_mm",
+                  "thrust_N": "thrust_N", "thrust_model_source": "thrust_model_source"}
 
     def as_dict(self) -> dict:
         return {key: _plain(value) for key, value in super().as_dict().items()
                 if value is not None or key in ("safety_stop", "safety_channel")}
 
+    def keys(self) -> dict:
+        """Issue 31's flat keys of this run (``KEYS`` from the breakthrough, None without
+        one; ``DRILL_KEYS`` from the drill's figures)."""
+        b = self.breakthrough
+        flat = {key: (getattr(b, key) if b is not None else None) for key in self.KEYS}
+        flat.update({key: getattr(self.drill, name) for key, name in self.DRILL_KEYS.items()})
+        return flat
+
     def outcome(self) -> dict:
-        """What the campaign's JSON keeps of a run (``OUTCOME``, those present)."""
+        """What the campaign's JSON keeps of a run (``OUTCOME``, those present, and
+        ``keys()``)."""
         d = self.as_dict()
-        return {key: d[key] for key in self.OUTCOME if key in d}
+        return {**self.keys(), **{key: d[key] for key in self.OUTCOME if key in d}}
 
 
 @dataclass
@@ -194,7 +232,19 @@ class DrillLocation(Result):
     succeeded: bool
 
     def as_dict(self) -> dict:
-        return {"location_m": list(self.location_m), "clamp": self.clamp.as_dict(),
+        """With issue 31's keys flat (``DrillRunSummary.keys``) over the methods: the
+        lowest ``clamp_force_min_fraction``, ``lifted_off`` if any lifted off, the latest
+        ``breakthrough_detected_s`` (None if one was not detected), the drill's."""
+        keys = [r.summary.keys() for r in self.runs.values()]
+        fractions = [k["clamp_force_min_fraction"] for k in keys]
+        detected = [k["breakthrough_detected_s"] for k in keys]
+        flat = dict(keys[0]) if keys else {}
+        if keys:
+            flat.update(
+                clamp_force_min_fraction=None if None in fractions else min(fractions),
+                lifted_off=any(bool(k["lifted_off"]) for k in keys),
+                breakthrough_detected_s=None if None in detected else max(detected))
+        return {"location_m": list(self.location_m), **flat, "clamp": self.clamp.as_dict(),
                 "methods": {m: r.summary.outcome() for m, r in self.runs.items()},
                 "succeeded": self.succeeded}
 
@@ -225,12 +275,17 @@ class DrillCampaign(Result):
 @dataclass(frozen=True)
 class DrillHandles:
     """What the drill's ``add_commander`` added: the clamp, the six-axis admittance, the
-    slide's feed and the drill's wrench log."""
+    slide's feed, the drill, the breakthrough detector and the logs of the drill's wrench,
+    the drill's state and the foot's contact."""
 
     controller: SpatialStiffnessController
     admittance: SpatialAdmittance
     feed: SlideFeed
+    drill: Drill
+    detector: BreakthroughDetector
     log: object
+    depth_log: object
+    foot_log: object
 
 
 def run_drill_through(station_config, drill: DrillConfig, method: str = "admittance",
@@ -238,11 +293,11 @@ def run_drill_through(station_config, drill: DrillConfig, method: str = "admitta
                       safety: SafetyConfig = SafetyConfig(),
                       clamp: SpatialClampConfig = SpatialClampConfig()) -> DrillRun:
     """Clamp, then drill (``drill``, the scenario's section) with ``method`` (``METHODS``)
-    on the panel of ``station_config`` (``kind: spatial``, ``spatial.workpiece: panel``) at
-    its ``spatial.location_*``; the clamp is ``clamp`` (the scenario's ``spatial_clamp``)
-    to the section's target.  ``safety``: the shared safety stop's limits (the scenario's
-    ``safety``), which end the run at the first sample over one, in the clamp or in the
-    drilling."""
+    on the panel of ``station_config`` (``kind: spatial``, ``spatial.workpiece: panel``,
+    ``spatial.seat: foot``) at its ``spatial.location_*``; the clamp is ``clamp`` (the
+    scenario's ``spatial_clamp``) to the section's target.  ``safety``: the shared safety
+    stop's limits (the scenario's ``safety``), which end the run at the first sample over
+    one, in the clamp or in the drilling."""
     feedback = drill_method(method).feedback
     if station_kind(station_config) is not SPATIAL:
         raise NotOnThePanelError("station.kind: the drill runs on the spatial station's panel "
@@ -250,9 +305,15 @@ def run_drill_through(station_config, drill: DrillConfig, method: str = "admitta
     if workpiece_kind(station_config).name != "panel":
         raise NotOnThePanelError("station.spatial.workpiece: the drill runs on the panel "
                                  f"(got {station_config.spatial.workpiece!r})")
+    if station_config.spatial.seat != "foot":
+        raise NotOnThePanelError("station.spatial.seat: the drill's clamp is a pressure foot "
+                                 f"(seat: foot, got {station_config.spatial.seat!r})")
     params = drill_parameters(drill, station_config.spatial.panel)
-    clamp = replace(clamp, target_normal_force_N=drill.target_normal_force_N)
+    tare = station_config.sensor.tare_time_s
+    clamp = replace(clamp, target_normal_force_N=drill.target_normal_force_N,
+                    start_s=tare + drill.approach_s)
     travel = travel_m(drill, params)
+    full_torque = full_engagement_wrench(params, params.feed_per_rev_m(drill.feed_rate_m_per_s))[1]
 
     def add_commander(builder, station) -> DrillHandles:
         arm = station.config.arm
@@ -262,16 +323,34 @@ def run_drill_through(station_config, drill: DrillConfig, method: str = "admitta
         admittance = builder.AddNamedSystem("admittance", SpatialAdmittance(
             period, drill.admittance_gain_per_period))
         diagram = station.diagram
+        q0 = station.initial_joint_angles  # the approach: along the tool's axis, nominally
+        approach = builder.AddNamedSystem("approach", GuardedApproach(
+            np.linalg.solve(station.kinematics.jacobian(q0), station.along_tool(1.0)),
+            drill.approach_speed_m_per_s, drill.preload_N, tare + period, period))
+        builder.Connect(diagram.GetOutputPort("wrench_measured"),
+                        approach.GetInputPort("wrench_measured"))
+        command = builder.AddNamedSystem("clamp_plus_approach", Adder(2, 6))
         builder.Connect(controller.GetOutputPort("joint_position_command"),
-                        admittance.GetInputPort("base_command"))
+                        command.get_input_port(0))
+        builder.Connect(approach.get_output_port(), command.get_input_port(1))
+        builder.Connect(command.get_output_port(), admittance.GetInputPort("base_command"))
         builder.Connect(diagram.GetOutputPort("wrench_measured"),
                         admittance.GetInputPort("wrench_measured"))
         builder.Connect(admittance.GetOutputPort("joint_position_command"),
                         diagram.GetInputPort("joint_position_command"))
-        feed = builder.AddNamedSystem("slide_feed", SlideFeed(drill.feed_rate_m_per_s,
-                                                              travel))
+        feed = builder.AddNamedSystem("slide_feed", SlideFeed(
+            drill.feed_rate_m_per_s, travel, period, drill.overtravel_m,
+            drill.retract_rate_m_per_s))
         drill_system = builder.AddNamedSystem("drill", Drill(params, period, -drill.gap_m))
-        builder.Connect(feed.get_output_port(), drill_system.GetInputPort("feed_rate_m_per_s"))
+        builder.Connect(feed.GetOutputPort("feed_rate_m_per_s"),
+                        drill_system.GetInputPort("feed_rate_m_per_s"))
+        detector = builder.AddNamedSystem("breakthrough_detector", BreakthroughDetector(
+            period, drill.breakthrough_arm_fraction * full_torque,
+            drill.breakthrough_release_fraction))
+        spindle = builder.AddNamedSystem("spindle_torque", MatrixGain(np.array([[0.0, 1.0]])))
+        builder.Connect(drill_system.GetOutputPort("drill_wrench"), spindle.get_input_port())
+        builder.Connect(spindle.get_output_port(), detector.GetInputPort("spindle_torque_Nm"))
+        builder.Connect(detector.GetOutputPort("breakthrough"), feed.GetInputPort("breakthrough"))
         plant = station.plant
         tool_frame = plant.GetFrameByName(arm6.TOOL_FRAME)
         mount = plant.GetJointByName(arm6.SENSOR_JOINT).parent_body()
@@ -283,14 +362,18 @@ def run_drill_through(station_config, drill: DrillConfig, method: str = "admitta
         builder.Connect(diagram.GetOutputPort("body_poses"), applier.GetInputPort("body_poses"))
         builder.Connect(applier.get_output_port(), diagram.GetInputPort("external_force"))
         log = LogVectorOutput(drill_system.GetOutputPort("drill_wrench"), builder, period)
-        return DrillHandles(controller, admittance, feed, log)
+        depth_log = LogVectorOutput(drill_system.GetOutputPort("state"), builder, period)
+        foot_log = LogVectorOutput(diagram.GetOutputPort("foot_contact"), builder, period)
+        return DrillHandles(controller, admittance, feed, drill_system, detector, log,
+                            depth_log, foot_log)
 
     def stop(root, handles: DrillHandles) -> bool:
         controller, feed = handles.controller, handles.feed
         feed_context = feed.GetMyMutableContextFromRoot(root)
         t, t0 = root.get_time(), feed.start(feed_context)
         if np.isfinite(t0):
-            return t >= t0 + travel / drill.feed_rate_m_per_s + drill.after_exit_s
+            done = feed.state(feed_context).done_s
+            return bool(np.isfinite(done) and t >= done + drill.after_exit_s)
         c = controller.GetMyContextFromRoot(root)
         if not controller.finished(c):
             return False
@@ -324,20 +407,37 @@ def run_drill_through(station_config, drill: DrillConfig, method: str = "admitta
                   if controller.finished(controller_context) else
                   f"the clamp did not finish in {max_duration_s} s")
         return DrillRun(replace(summary, failure_reason=reason), times, W, thrust)
-    v = drill.feed_rate_m_per_s
-    t_tip_exit = t0 + (drill.gap_m + params.workpiece_thickness_m) / v
-    t_exit = t0 + (drill.gap_m + params.exit_depth_m) / v
     before, during = (times >= t0 - drill.settle_s) & (times < t0), times >= t0
-    through = (times >= t_tip_exit) & (times <= t_exit + drill.after_exit_s)
     if not np.any(during):  # the safety stop ended the run before the feed started
         reason = f"safety stop: {trace.safety_stop['reason']}"
         return DrillRun(replace(summary, failure_reason=reason), times - t0, W, thrust)
-    if not np.any(through):  # ... or before the tip's exit: the peaks are the drilling's
+    depth = handles.depth_log.FindLog(trace.context)
+    depth_t, depth_m = depth.sample_times(), depth.data()[0]
+    foot = handles.foot_log.FindLog(trace.context)
+    foot_t, foot_N, foot_points = foot.sample_times(), foot.data()[0], foot.data()[1]
+
+    def first_reached(z):
+        hit = np.flatnonzero(depth_m >= z - 1e-12)
+        return float(depth_t[hit[0]]) if hit.size else np.inf
+
+    t_tip_exit, t_exit = first_reached(params.workpiece_thickness_m), first_reached(
+        params.exit_depth_m)
+    through_ok = np.isfinite(t_exit)
+    through = (times >= t_tip_exit) & (times <= t_exit + drill.after_exit_s)
+    if not np.any(through):  # the run ended before the tip's exit: the peaks are the drilling's
         through = during
+    detected_s = handles.detector.state(
+        handles.detector.GetMyContextFromRoot(trace.context)).detected_s
+    detected = bool(np.isfinite(detected_s))
     fz_before = float(np.mean(W[before, 2]))
     clamp_force_min = float(np.min(W[during, 2]))
+    fraction = clamp_force_min / clamp.target_normal_force_N
+    on = foot_t >= t0
+    lifted_off = bool(np.any(foot_points[on] < 1) or np.any(foot_N[on] <= 0.0))
     peak_abs_shear = np.max(np.abs(W[through][:, _SHEAR]), axis=0).tolist()
     peak_abs_torque = np.max(np.abs(W[through][:, _TORQUE]), axis=0).tolist()
+    within = bool(max(peak_abs_shear) < clamp.shear_threshold_N
+                  and max(peak_abs_torque) < clamp.torque_threshold_Nm)
     breakthrough = Breakthrough(
         peak_abs_shear_N=peak_abs_shear,
         peak_abs_torque_Nm=peak_abs_torque,
@@ -350,13 +450,21 @@ def run_drill_through(station_config, drill: DrillConfig, method: str = "admitta
         peak_abs_shear_while_drilling_N=np.max(np.abs(W[during][:, _SHEAR]), axis=0).tolist(),
         peak_abs_torque_while_drilling_Nm=np.max(np.abs(W[during][:, _TORQUE]), axis=0).tolist(),
         window_s=[t_tip_exit - t0, t_exit + drill.after_exit_s - t0],
-        foot_lifted_off=clamp_force_min <= 0.0,
-        within_thresholds=bool(max(peak_abs_shear) < clamp.shear_threshold_N
-                               and max(peak_abs_torque) < clamp.torque_threshold_Nm))
-    through_ok = times[-1] >= t_exit
+        clamp_force_min_fraction=fraction,
+        lifted_off=lifted_off,
+        foot_force_min_N=float(np.min(foot_N[on])),
+        breakthrough_geometric_s=t_exit - t0 if through_ok else None,
+        breakthrough_detected_s=detected_s - t0 if detected else None,
+        detection_delay_s=detected_s - t_exit if detected and through_ok else None,
+        within_thresholds=within)
     reasons = [text for bad, text in (
         (not through_ok, "the run ended before the drill was through"),
-        (clamp_force_min <= 0.0, "the clamp force fell to zero: the foot would lift off"),
+        (not detected, "no breakthrough detected"),
+        (fraction < drill.min_clamp_fraction,
+         f"the clamp force fell to {fraction:.0%} of its set-point (under "
+         f"{drill.min_clamp_fraction:.0%})"),
+        (lifted_off, "the foot lifted off"),
+        (not within, "the shear or torque passed the clamp's thresholds at the breakthrough"),
         (trace.stopped_on_safety,
          f"safety stop: {(trace.safety_stop or {}).get('reason')}")) if bad]
     summary = replace(summary, breakthrough=breakthrough, succeeded=not reasons,
@@ -365,11 +473,17 @@ def run_drill_through(station_config, drill: DrillConfig, method: str = "admitta
 
 
 def _drill_figures(drill: DrillConfig, params: DrillParameters, log) -> DrillFigures:
+    feed = params.feed_per_rev_m(drill.feed_rate_m_per_s)
+    low, high = catalogue_feed_range_m(params.diameter_m)
+    thrust, torque = full_engagement_wrench(params, feed)
     return DrillFigures(
         diameter_mm=params.diameter_m * 1e3, spindle_speed_rpm=params.spindle_speed_rpm,
         feed_rate_mm_per_s=drill.feed_rate_m_per_s * 1e3,
-        feed_mm_per_rev=params.feed_per_rev_m(drill.feed_rate_m_per_s) * 1e3,
+        feed_mm_per_rev=feed * 1e3, feed_range_mm_per_rev=[low * 1e3, high * 1e3],
+        feed_in_catalogue_range=bool(low - 1e-12 <= feed <= high + 1e-12),
         plate_thickness_mm=params.workpiece_thickness_m * 1e3,
+        thrust_N=float(thrust), torque_Nm=float(torque),
+        thrust_model_source=THRUST_MODEL_SOURCE,
         peak_thrust_N=float(np.max(log.data()[0])),
         peak_torque_Nm=float(np.max(log.data()[1])))
 

@@ -25,6 +25,18 @@ drill"):
   Aluminium wrought alloy, age-hardened ("cured", group 22, about 100 HB: 6061-T6, 2024-T3):
   k_c1 = 800 N/mm^2, m_c = 0.25 (``ALUMINIUM_WROUGHT_AGED``).
 
+Where the model is used: at a catalogue's feed.  Kienzle's constants are fitted on chips
+far thicker than a small drill's (turning data, h of tenths of a mm), so the model is used only
+where its maker applies it, at a feed a tool maker recommends for the drill and material
+(``catalogue_feed_range_m``): Protocutter, "Speed & Feed Rates: Feed Rates Light Metals"
+(protocutter.com/feed-rates-light-metals), "Feeds for Drilling", by drill diameter:
+0.001-0.003 in/rev up to 1/8 in, 0.002-0.006 to 1/4 in, 0.004-0.010 to 1/2 in, 0.007-0.015
+to 1 in, 0.010-0.025 above (the same 0.001 in/rev at the low end up to 1/8 in as the JET
+J-2221VS drill press manual's "Feeds for Drilling", which gives 0.001-0.002 in/rev under
+1/8 in for all materials).  At 0.001 in/rev the chip per lip is 11 um thick: still below
+Kienzle's fitted range, so the thrust is the catalogue's figure at its own feed, not a
+validated mechanistic one (docs/spatial.md, "The drill").
+
 Spindle speed n enters through the feed per revolution, f = 60 v_f / n for a feed rate v_f;
 the catalogue's formulas have no cutting-speed term of their own.
 
@@ -93,6 +105,30 @@ class DrillMaterial:
 # ISCAR Turning Tools catalogue (2017), material groups per DIN/ISO 513 and VDI 3323, no. 22.
 ALUMINIUM_WROUGHT_AGED = DrillMaterial(
     "aluminium wrought alloy, age-hardened (VDI 3323 group 22: 6061-T6, 2024-T3)", 800.0, 0.25)
+
+
+THRUST_MODEL_SOURCE = (
+    "ISCAR Rotating Tools catalogue (2017), User Guide 'General - Calculations' (drilling: "
+    "F_f = 0.63 (D/2) f k_c sin kappa); k_c = k_c1 h^-m_c, ISCAR Turning Tools catalogue "
+    "(2017), VDI 3323 group 22 (k_c1 800 N/mm^2, m_c 0.25); at a feed within Protocutter's "
+    "'Feeds for Drilling' (light metals)")
+
+_INCH = 0.0254
+# Protocutter, "Feed Rates Light Metals", "Feeds for Drilling": (largest drill diameter,
+# feed range), inches and inches per revolution.
+_LIGHT_METAL_FEEDS_IN = ((0.125, (0.001, 0.003)), (0.250, (0.002, 0.006)),
+                         (0.500, (0.004, 0.010)), (1.00, (0.007, 0.015)),
+                         (math.inf, (0.010, 0.025)))
+
+
+def catalogue_feed_range_m(diameter_m: float) -> tuple[float, float]:
+    """(lowest, highest) feed per revolution (m/rev) a tool maker recommends for drilling
+    light metals with a drill of ``diameter_m`` (module docstring: Protocutter's table)."""
+    _check("diameter_m", diameter_m, low=0.0)
+    for largest_in, (low, high) in _LIGHT_METAL_FEEDS_IN:
+        if diameter_m <= largest_in * _INCH + 1e-12:
+            return low * _INCH, high * _INCH
+    raise AssertionError("unreachable: the table ends at infinity")
 
 
 @dataclass(frozen=True)

@@ -748,21 +748,27 @@ def fidelity_markdown(summary) -> str:
 
 def drill_table(summary) -> str:
     """``drake-clamp drill``'s table (``summary``: the ``DrillCampaign`` of
-    ``experiments.drill_through``): per location and method, the clamp force before the
-    feed, the breakthrough's peaks (|F_x|, |F_y|, |T_x|, |T_y|) and the clamp force's dip
-    and minimum, and whether the run succeeded."""
+    ``experiments.drill_through``): per location and method, whether the run succeeded, the
+    clamp force before the feed, its minimum and that over the set-point, whether the foot
+    lifted off, the breakthrough's peaks (|F_x|, |F_y|, |T_x|, |T_y|) and its detection's
+    delay against the geometric exit."""
     d = summary.drill if summary.locations else None
     figures = ("diameter_mm", "spindle_speed_rpm", "feed_rate_mm_per_s", "feed_mm_per_rev",
-               "plate_thickness_mm", "peak_thrust_N", "peak_torque_Nm")
-    d = d.as_dict() if d is not None else dict.fromkeys(figures, 0)
+               "plate_thickness_mm", "thrust_N", "torque_Nm", "peak_thrust_N",
+               "peak_torque_Nm")
+    d = d.as_dict() if d is not None else {**dict.fromkeys(figures, 0),
+                                           "feed_range_mm_per_rev": [0, 0]}
+    low, high = d["feed_range_mm_per_rev"]
     lines = [f"Clamp, then drill: {d['diameter_mm']:g} mm drill at "
              f"{d['spindle_speed_rpm']:g} rpm, {d['feed_rate_mm_per_s']:g} mm/s "
-             f"({d['feed_mm_per_rev']:.3f} mm/rev) through "
-             f"{d['plate_thickness_mm']:g} mm; peak thrust "
-             f"{d['peak_thrust_N']:.2f} N, torque {d['peak_torque_Nm']:.4f} N m.",
-             "", "| (x, y) mm | method | succeeded | F_z before (N) | peak abs F_x, F_y (N) | "
-             "peak abs T_x, T_y (N m) | within 7.5 N, 0.15 N m | F_z dip (N) | F_z min (N) |",
-             "| --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+             f"({d['feed_mm_per_rev']:.4f} mm/rev; the catalogue's {low:.4f}-{high:.4f}) "
+             f"through {d['plate_thickness_mm']:g} mm; the model's thrust "
+             f"{d['thrust_N']:.2f} N and torque {d['torque_Nm']:.5f} N m (peaks in the run: "
+             f"{d['peak_thrust_N']:.2f} N, {d['peak_torque_Nm']:.5f} N m).",
+             "", "| (x, y) mm | method | succeeded | F_z before (N) | F_z min (N) | "
+             "min / set-point | lifted off | peak abs F_x, F_y (N) | "
+             "peak abs T_x, T_y (N m) | detected - exit (ms) |",
+             "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
     for location in summary.locations:
         x, y = (1e3 * v for v in location.location_m)
         for method, drill_run in location.runs.items():
@@ -770,14 +776,14 @@ def drill_table(summary) -> str:
             b = run.breakthrough
             if b is None:
                 lines.append(f"| ({x:.0f}, {y:.0f}) | {method} | no: {run.failure_reason} "
-                             "| | | | | | |")
+                             "| | | | | | | |")
                 continue
             shear = ", ".join(f"{v:.2f}" for v in b.peak_abs_shear_N)
             torque = ", ".join(f"{v:.3f}" for v in b.peak_abs_torque_Nm)
             ok = "yes" if run.succeeded else f"no: {run.failure_reason}"
+            delay = "-" if b.detection_delay_s is None else f"{1e3 * b.detection_delay_s:+.0f}"
             lines.append(f"| ({x:.0f}, {y:.0f}) | {method} | {ok} | "
-                         f"{b.normal_force_before_N:.2f} | {shear} | "
-                         f"{torque} | {'yes' if b.within_thresholds else 'no'} | "
-                         f"{b.normal_force_dip_N:.2f} | "
-                         f"{b.normal_force_min_N:.2f} |")
+                         f"{b.normal_force_before_N:.2f} | {b.normal_force_min_N:.2f} | "
+                         f"{b.clamp_force_min_fraction:.2f} | "
+                         f"{'yes' if b.lifted_off else 'no'} | {shear} | {torque} | {delay} |")
     return "\n".join(lines) + "\n"

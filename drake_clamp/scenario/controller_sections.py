@@ -559,25 +559,45 @@ class DrillConfig:
     The drill (``physics.cutting``: ISCAR's formulas, Kienzle k_c1 = 800 N/mm^2 and
     m_c = 0.25 for wrought aluminium): ``diameter_m``, ``point_angle_deg``,
     ``spindle_speed_rpm``; it goes through the panel (``station.spatial.panel.thickness_m``).
-    Its slide feeds at ``feed_rate_m_per_s`` from ``gap_m`` above the surface to
-    ``overtravel_m`` past the exit, ``settle_s`` after the clamp finishes; the run ends
-    ``after_exit_s`` after the last lip's exit.  0.5 mm/s at 6000 rpm is 0.005 mm/rev: a
-    thrust of 10.0 N with a 2 mm drill, as much as a 10 N clamp holds.
-    The clamp: the ``spatial_clamp`` section to ``target_normal_force_N`` (its thresholds: 7.5 N, 0.15 N m)
-    at each location (``locations_x_m``, ``locations_y_m``, pairwise: x along the panel from
-    its clamp, y across it).  ``admittance_gain_per_period``: the six-axis admittance's
+    Its slide feeds at ``feed_rate_m_per_s`` from ``gap_m`` above the surface,
+    ``settle_s`` after the clamp finishes.  2.54 mm/s at 6000 rpm is 0.0254 mm/rev
+    (0.001 in/rev), the low end of a tool maker's drilling feeds for light metals with drills
+    of 1/8 in or less (``cutting.catalogue_feed_range_m``): with a 0.5 mm drill, 8.5 N of
+    thrust.  The smallest catalogue feed with the smallest drill the MICO holds at a clamp
+    force the shared safety stop allows (docs/spatial.md, "Clamp, then drill").
+    The breakthrough (``systems.breakthrough``): detected once the spindle's torque has
+    reached ``breakthrough_arm_fraction`` of the catalogue's full cut and fallen to
+    ``breakthrough_release_fraction`` of its peak; then the slide feeds ``overtravel_m``
+    further and retracts at ``retract_rate_m_per_s``; the run ends ``after_exit_s`` after it
+    is back.  The clamp: the ``spatial_clamp`` section to ``target_normal_force_N`` (its
+    thresholds: 7.5 N, 0.15 N m), 20 N: the held clamp loses the whole thrust (8.5 N) and
+    keeps 57% of it, above ``min_clamp_fraction`` (50%) with the thrust 18% over the model's.
+    The foot seats with no force, and a clamp that probed there would pull it off: first a
+    guarded approach (``systems.drill_rig.GuardedApproach``) advances the tool along its
+    axis at ``approach_speed_m_per_s`` from the sensor's tare until F_z reaches
+    ``preload_N`` (10 N, the thesis's clamp force: the foot's friction then holds 4.7 N of
+    shear, above the probes' 3.75 N); the clamp starts ``approach_s`` after the tare.
+    The locations: ``locations_x_m``, ``locations_y_m``, pairwise (x along the panel from its
+    clamp, y across it).  ``admittance_gain_per_period``: the six-axis admittance's
     fraction of the error removed per 10 ms period (``systems.spatial_admittance``; 0.1 has
     a margin of 2: 0.2 still holds, 0.3 diverges)."""
 
-    diameter_m: float = positive(0.002)
+    diameter_m: float = positive(0.0005)
     point_angle_deg: float = positive(118.0)
     spindle_speed_rpm: float = positive(6000.0)
-    feed_rate_m_per_s: float = positive(0.0005)
+    feed_rate_m_per_s: float = positive(0.00254)
     gap_m: float = non_negative(1e-4)
     overtravel_m: float = non_negative(2e-4)
+    retract_rate_m_per_s: float = positive(0.01)
+    breakthrough_arm_fraction: float = positive(0.5)
+    breakthrough_release_fraction: float = positive(0.1)
+    preload_N: float = positive(10.0)
+    approach_speed_m_per_s: float = positive(0.002)
+    approach_s: float = positive(4.0)
     settle_s: float = positive(1.0)
     after_exit_s: float = positive(1.0)
-    target_normal_force_N: float = positive(10.0)
+    target_normal_force_N: float = positive(20.0)
+    min_clamp_fraction: float = positive(0.5)
     admittance_gain_per_period: float = positive(0.1)
     locations_x_m: list[float] = positive(factory=lambda: [0.375, 0.225, 0.175])
     locations_y_m: list[float] = signed(factory=lambda: [0.0, 0.025, -0.075])
@@ -589,6 +609,9 @@ class DrillConfig:
         if self.admittance_gain_per_period > 1.0:
             raise ScenarioError(prefix + "admittance_gain_per_period",
                                 f"must be at most 1 (got {self.admittance_gain_per_period})")
+        for name in ("breakthrough_release_fraction", "min_clamp_fraction"):
+            if getattr(self, name) >= 1.0:
+                raise ScenarioError(prefix + name, f"must be below 1 (got {getattr(self, name)})")
         if self.point_angle_deg >= 180.0:
             raise ScenarioError(prefix + "point_angle_deg",
                                 f"must be below 180 (got {self.point_angle_deg})")

@@ -308,6 +308,7 @@ class PanelConfig:
 
 STATION_KINDS = ("planar", "spatial")
 SPATIAL_WORKPIECES = ("panel", "beam")
+SPATIAL_SEATS = ("weld", "foot")
 
 
 def check_on_panel(name: str, panel, x: float, y: float) -> None:
@@ -336,7 +337,15 @@ class SpatialConfig:
       constraint whose near-rigid regularization makes it a spring of stiffness ~1/dt^2: at
       5 ms it is ~110 N/mm on the panel, soft beside the arm, and the seated F_x is 31% low;
       at 1 ms the seated forces are within 1% of 0.25 ms.  On the beam 1 ms is not converged
-      (docs/spatial.md, "The time step" and "Push")."""
+      (docs/spatial.md, "The time step" and "Push"), so ``check`` refuses the beam.
+    * ``seat``: how the tool holds the workpiece.  ``weld`` (the default): bolted, a SAP weld
+      constraint (thesis 3.1.1).  ``foot``: a pressure foot, a one-sided contact that can
+      lift off, with Coulomb friction for the shear (``station.spatial_station``): a ring
+      of ``foot_points`` point contacts of radius ``foot_radius_m`` about the tool's axis,
+      ``foot_stiffness_N_per_m`` in all (SAP's near-rigid regularization at the step caps
+      it, as it does the weld's), friction ``foot_friction``: 0.47, aluminium on mild
+      steel, dry, sliding (0.61 static; The Engineering ToolBox, "Friction and Friction
+      Coefficients"; SAP uses one coefficient, and the lower is the cautious one)."""
 
     workpiece: str = choice(SPATIAL_WORKPIECES, "panel")
     location_x_m: float = positive(0.375)
@@ -346,8 +355,17 @@ class SpatialConfig:
     panel: PanelConfig = field(default_factory=PanelConfig)
     panel_mass_fraction: float = positive(0.25)
     time_step_s: float = positive(0.001)
+    seat: str = choice(SPATIAL_SEATS, "weld")
+    foot_radius_m: float = positive(0.004)
+    foot_points: int = integer(4, minimum=3)
+    foot_stiffness_N_per_m: float = positive(1e7)
+    foot_friction: float = positive(0.47)
 
     def check(self, scenario, prefix: str) -> None:
+        if self.workpiece == "beam":
+            raise ScenarioError(prefix + "workpiece", "the 3-D beam is refused: its push has "
+                                "not converged at the 1 ms step (F_z 22% below 0.25 ms, the "
+                                "shear 4 times off; docs/spatial.md, \"Push\")")
         if len(self.calibration_x_m) != len(self.calibration_y_m):
             raise ScenarioError(prefix + "calibration_y_m",
                                 f"must list as many values as calibration_x_m "

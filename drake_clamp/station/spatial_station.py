@@ -70,9 +70,11 @@ from dataclasses import dataclass
 from typing import ClassVar
 
 import numpy as np
-from pydrake.geometry import Meshcat
+from pydrake.common.value import AbstractValue
+from pydrake.geometry import AddContactMaterial, Box, Meshcat, ProximityProperties, Sphere
 from pydrake.math import RigidTransform
-from pydrake.multibody.plant import MultibodyPlant
+from pydrake.multibody.plant import ContactResults, CoulombFriction, MultibodyPlant
+from pydrake.systems.framework import LeafSystem
 from pydrake.systems.controllers import InverseDynamics
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource
@@ -191,6 +193,65 @@ class SpatialPhysics(StationPhysics):
     gravity_model: MultibodyPlant | None = None
 
 
+FOOT_BALL_RADIUS_M = 1e-3  # each of the foot's contact points is a ball of this radius
+FOOT_PAD = "foot_pad"  # the workpiece's collision geometry under the foot
+
+
+def add_pressure_foot(plant: MultibodyPlant, spatial, tool_frame, contact_body,
+                      X_BC: RigidTransform) -> None:
+    """The ``foot`` seat (``station.spatial.seat``): ``spatial.foot_points`` balls of
+    ``FOOT_BALL_RADIUS_M`` on the tool body, evenly on a ring of ``spatial.foot_radius_m``
+    about the tool's axis, their lowest points in T's x-y plane, against a box on
+    ``contact_body`` whose face is C's x-y plane (``X_BC``; the material on C's +z side).
+    Point contact under SAP: one-sided (it pushes, never pulls), each point
+    ``foot_stiffness_N_per_m / foot_points`` stiff, Coulomb friction ``foot_friction``.
+    Seated, the tool frame T and the contact frame C coincide, so the foot just touches."""
+    n, rho = spatial.foot_points, FOOT_BALL_RADIUS_M
+    props = ProximityProperties()
+    AddContactMaterial(point_stiffness=spatial.foot_stiffness_N_per_m / n,
+                       friction=CoulombFriction(spatial.foot_friction, spatial.foot_friction),
+                       properties=props)
+    X_BT = tool_frame.GetFixedPoseInBodyFrame()
+    for k in range(n):
+        angle = 2 * np.pi * k / n
+        p_TBall = [spatial.foot_radius_m * np.cos(angle), spatial.foot_radius_m * np.sin(angle),
+                   -rho]
+        plant.RegisterCollisionGeometry(tool_frame.body(), X_BT @ RigidTransform(p_TBall),
+                                        Sphere(rho), f"foot_{k}", props)
+    side, depth = 4 * (spatial.foot_radius_m + rho), 1e-3
+    plant.RegisterCollisionGeometry(contact_body, X_BC @ RigidTransform([0, 0, depth / 2]),
+                                    Box(side, side, depth), FOOT_PAD, props)
+
+
+class FootContact(LeafSystem):
+    """The pressure foot's contact (``seat: foot``) from the plant's contact results.
+
+    .. pydrake_system::
+
+        name: FootContact
+        input_ports:
+        - contact_results
+        output_ports:
+        - foot_contact
+
+    ``foot_contact`` (2): [the normal force of every point contact there is, summed (N;
+    in this plant only the foot touches anything), the number of points in contact]."""
+
+    def __init__(self):
+        super().__init__()
+        self._results = self.DeclareAbstractInputPort("contact_results",
+                                                      AbstractValue.Make(ContactResults()))
+        self.DeclareVectorOutputPort("foot_contact", 2, self._calc)
+
+    def _calc(self, context, output):
+        results = self._results.Eval(context)
+        normal = 0.0
+        for i in range(results.num_point_pair_contacts()):
+            info = results.point_pair_contact_info(i)
+            normal += abs(float(np.dot(info.contact_force(), info.point_pair().nhat_BA_W)))
+        output.SetFromVector([normal, results.num_point_pair_contacts()])
+
+
 def _add_physics(builder: DiagramBuilder, config: StationConfig,
                  attach_tool: bool) -> SpatialPhysics:
     """Adds the spatial station's physics (C++ systems only) to ``builder``: the plant with
@@ -211,9 +272,11 @@ def _add_physics(builder: DiagramBuilder, config: StationConfig,
     X_WT = X_WB @ RigidTransform(arm6.forward_kinematics(q0))
     workpiece = workpiece_type.add(plant, config, X_WT)
     contact_body, X_BC = workpiece.contact_body, workpiece.X_BC
-    if attach_tool:
+    if attach_tool and spatial.seat == "weld":
         plant.AddWeldConstraint(tool_frame.body(), tool_frame.GetFixedPoseInBodyFrame(),
                                 contact_body, X_BC)
+    elif attach_tool:
+        add_pressure_foot(plant, spatial, tool_frame, contact_body, X_BC)
     arm6.set_servo_gains(plant, arm, stiffness, q0, arm_cfg.joint_damping_ratio)
     plant.Finalize()
     plant.SetDefaultPositions(arm, q0)
@@ -284,6 +347,11 @@ def MakeSpatialStation(config: StationConfig, meshcat: Meshcat | None = None,
         ft_drift_per_s=np.zeros(6), observer=SpatialObserver,
         wrench_map=contact_wrench_map6), arm6.SENSOR_JOINT)
     export_ports(builder, physics, devices, body_poses=True)
+    if attach_tool and config.spatial.seat == "foot":
+        foot = builder.AddNamedSystem("foot_contact", FootContact())
+        builder.Connect(physics.plant.get_contact_results_output_port(),
+                        foot.get_input_port())
+        builder.ExportOutput(foot.get_output_port(), "foot_contact")
     if meshcat is not None:
         add_visualizer(builder, physics, meshcat)
     diagram = builder.Build()
