@@ -7,8 +7,10 @@ import numpy as np
 import pytest
 
 from drake_clamp.physics.cutting import (ALUMINIUM_WROUGHT_AGED, DrillMaterial,
-                                          DrillParameters, drill_wrench, engaged_radii,
-                                          engagement, full_engagement_wrench)
+                                          DrillParameters, catalogue_feed_range_m,
+                                          drill_wrench, engaged_radii, engagement,
+                                          full_engagement_wrench)
+from drake_clamp.scenario import Scenario
 from drake_clamp.systems.drill import Drill
 
 # The hand-worked case: a 6 mm twist drill, 118 degree point, at 0.1 mm/rev and 3000 rpm
@@ -40,6 +42,33 @@ def test_hand_worked_case():
     # fully engaged, the wrench is the catalogue's
     assert drill_wrench(PARAMS, 0.0025, FEED_RATE) == pytest.approx([THRUST_N, TORQUE_NM],
                                                                     abs=1e-1)
+
+
+# The drill's case (the scenario's ``drill`` section): a 0.5 mm drill, 118 degree point, at
+# 0.001 in/rev = 0.0254 mm/rev (2.54 mm/s at 6000 rpm), the same material and formulas:
+#   h = 0.0127 * 0.85717 = 0.010886 mm
+#   h^0.25 = sqrt(sqrt(0.010886)) = sqrt(0.104336) = 0.32301, k_c = 800 / 0.32301 = 2476.7
+#   F_f = 0.63 * 0.25 * 0.0254 * 2476.7 * 0.85717 = 8.493 N
+#   M_c = (0.0254 * 2476.7 / 1000) * (0.25 / 8) * 0.85717 = 0.0016851 N m
+#   the tool maker's light-metal feeds for a drill of 1/8 in or less: 0.001-0.003 in/rev,
+#   0.0254-0.0762 mm/rev; for 10 mm (0.394 in, 1/4-1/2 in): 0.004-0.010, 0.1016-0.254 mm/rev
+
+
+def test_the_drills_case_is_at_a_catalogue_feed_by_hand():
+    drill = Scenario().drill
+    params = DrillParameters(diameter_m=drill.diameter_m, spindle_speed_rpm=drill.spindle_speed_rpm)
+    feed = params.feed_per_rev_m(drill.feed_rate_m_per_s)
+    assert feed == pytest.approx(0.0254e-3)
+    thrust, torque = full_engagement_wrench(params, feed)
+    assert thrust == pytest.approx(8.493, abs=2e-3)
+    assert torque == pytest.approx(0.0016851, abs=2e-7)
+    low, high = catalogue_feed_range_m(drill.diameter_m)
+    assert (low, high) == pytest.approx((0.0254e-3, 0.0762e-3))
+    assert low <= feed <= high
+    assert catalogue_feed_range_m(0.010) == pytest.approx((0.1016e-3, 0.254e-3))
+    # the clamp holds it held still: the set-point less the whole thrust keeps at least
+    # min_clamp_fraction of it
+    assert drill.target_normal_force_N - thrust >= drill.min_clamp_fraction * drill.target_normal_force_N
 
 
 def test_feed_scaling_and_no_cut_without_feed():

@@ -1,5 +1,6 @@
 """Clamp, then drill (experiments/drill_through.py) and its systems: the six-axis admittance
-(systems/spatial_admittance.py), the slide feed, the drill's wrench pair, and the seated
+(systems/spatial_admittance.py), the slide feed, the guarded approach, the breakthrough
+detector (systems/breakthrough.py), the drill's wrench pair, and the seated
 compliance of the statics (SpatialStation.seated_compliance), which the clamp's learned
 stiffness is tested against (tests/test_spatial_clamp.py)."""
 
@@ -15,13 +16,15 @@ from drake_clamp.cli import main
 from drake_clamp.experiments.drill_through import (NotOnThePanelError, drill_parameters,
                                                    run_drill_through)
 from drake_clamp.experiments.runner import run_station
-from drake_clamp.scenario import Scenario, StationConfig, with_overrides
+from drake_clamp.scenario import Scenario, ScenarioError, StationConfig, with_overrides
 from drake_clamp.station import arm6
 from drake_clamp.physics.cutting import drill_wrench
-from drake_clamp.systems.drill_rig import DrillWrenchApplier, SlideFeed
+from drake_clamp.systems.breakthrough import BreakthroughDetector
+from drake_clamp.systems.drill_rig import DrillWrenchApplier, GuardedApproach, SlideFeed
 from drake_clamp.systems.spatial_admittance import SpatialAdmittance
 
 SPATIAL = {"kind": "spatial", "arm.min_joint_move_rad": 0.0}
+FOOT = {**SPATIAL, "spatial.seat": "foot"}
 
 
 def test_admittance_moves_by_the_gain_through_the_inverse_stiffness():
@@ -48,15 +51,89 @@ def test_admittance_moves_by_the_gain_through_the_inverse_stiffness():
         system.engage(context, np.zeros((6, 6)), reference)
 
 
-def test_slide_feed_runs_for_its_travel_from_its_start():
-    feed = SlideFeed(0.5e-3, 1e-3)  # 2 s of feed
+def _advance(system, context, until_s, inputs=lambda t: None):
+    """Runs ``system``'s periodic update by hand (period 0.01 s) up to ``until_s``."""
+    while context.get_time() < until_s - 1e-9:
+        inputs(context.get_time())
+        context.SetDiscreteState(system.EvalUniquePeriodicDiscreteUpdate(context))
+        context.SetTime(round(context.get_time() / 0.01 + 1) * 0.01)
+
+
+def test_slide_feed_feeds_overtravels_after_the_breakthrough_then_retracts():
+    """1 mm/s from t = 0.1 s; the breakthrough at 0.5 s (0.4 mm in); 0.1 mm more, then back at
+    2 mm/s to 0, and stopped; without a breakthrough it retracts at its end of travel."""
+    feed = SlideFeed(1e-3, 1e-3, 0.01, overtravel_m=1e-4, retract_rate=2e-3)
     context = feed.CreateDefaultContext()
-    port = feed.get_output_port()
-    assert port.Eval(context)[0] == 0.0  # not started
-    feed.start_at(context, 1.0)
-    for t, rate in ((0.5, 0.0), (1.0, 0.5e-3), (2.9, 0.5e-3), (3.0, 0.0)):
-        context.SetTime(t)
-        assert port.Eval(context)[0] == rate
+    port = feed.GetOutputPort("feed_rate_m_per_s")
+    feed.GetInputPort("breakthrough").FixValue(context, [0.0])
+    assert port.Eval(context)[0] == 0.0  # idle: not started
+    feed.start_at(context, 0.1)
+    _advance(feed, context, 0.5)
+    assert port.Eval(context)[0] == 1e-3 and feed.state(context).phase == SlideFeed.FEED
+    assert feed.state(context).position_m == pytest.approx(0.39e-3)
+    feed.GetInputPort("breakthrough").FixValue(context, [1.0])
+    _advance(feed, context, 0.51)
+    assert feed.state(context).phase == SlideFeed.OVERTRAVEL
+    assert feed.state(context).overtravel_end_m == pytest.approx(0.5e-3)
+    _advance(feed, context, 0.62)
+    assert port.Eval(context)[0] == -2e-3  # 0.1 mm further, then back
+    _advance(feed, context, 1.0)
+    s = feed.state(context)
+    assert s.phase == SlideFeed.DONE and s.position_m == 0.0 and port.Eval(context)[0] == 0.0
+    assert 0.8 < s.done_s < 0.9  # 0.5 mm back at 2 mm/s: 0.25 s after 0.61 s
+    # no breakthrough: to the end of travel (1 mm, 1 s of feed), then back
+    feed2 = SlideFeed(1e-3, 1e-3, 0.01)
+    c2 = feed2.CreateDefaultContext()
+    feed2.GetInputPort("breakthrough").FixValue(c2, [0.0])
+    feed2.start_at(c2, 0.0)
+    _advance(feed2, c2, 1.05)
+    assert feed2.state(c2).phase == SlideFeed.RETRACT
+    # 1 mm at 1.00 s, then 0.04 s back at the feed rate (its default retract rate)
+    assert feed2.state(c2).position_m == pytest.approx(0.96e-3)
+
+
+def test_breakthrough_detector_on_a_hand_made_torque_trace():
+    """A torque that ramps up over 0.1 s to 2 mN m, holds, and falls over 0.1 s to 0 from
+    t = 1.0 s (the exit): armed at 1 mN m, it detects the first sample at or below 15% of
+    the peak, 0.3 mN m, which the ramp passes at 1.085 s: the sample at 1.09 s; a torque that never reaches the arming
+    level is never a breakthrough; once detected it latches."""
+    def torque(t):
+        return 2e-3 * float(np.clip(t / 0.1, 0, 1) * np.clip((1.1 - t) / 0.1, 0, 1))
+
+    detector = BreakthroughDetector(0.01, 1e-3, 0.15)
+    context = detector.CreateDefaultContext()
+    port = detector.GetInputPort("spindle_torque_Nm")
+    assert detector.GetOutputPort("breakthrough").Eval(context)[0] == 0.0
+    _advance(detector, context, 1.0, lambda t: port.FixValue(context, [torque(t)]))
+    s = detector.state(context)
+    assert s.armed and not s.detected and s.peak_Nm == pytest.approx(2e-3)
+    _advance(detector, context, 1.5, lambda t: port.FixValue(context, [torque(t)]))
+    s = detector.state(context)
+    assert s.detected and s.detected_s == pytest.approx(1.09)
+    assert detector.GetOutputPort("breakthrough").Eval(context)[0] == 1.0
+    _advance(detector, context, 1.6, lambda t: port.FixValue(context, [5e-3]))
+    assert detector.state(context).detected_s == pytest.approx(1.09)  # latched
+    weak = BreakthroughDetector(0.01, 1e-3, 0.1)
+    c2 = weak.CreateDefaultContext()
+    _advance(weak, c2, 1.5, lambda t: weak.get_input_port().FixValue(c2, [0.4 * torque(t)]))
+    assert not weak.state(c2).armed and not weak.state(c2).detected
+    with pytest.raises(ValueError, match="release_fraction"):
+        BreakthroughDetector(0.01, 1e-3, 1.0)
+
+
+def test_guarded_approach_advances_until_the_preload_then_holds():
+    approach = GuardedApproach(np.arange(6.0), 2e-3, 10.0, 0.1, 0.01)
+    context = approach.CreateDefaultContext()
+    port = approach.get_input_port()
+    port.FixValue(context, [0, 0, 3.0, 0, 0, 0])
+    _advance(approach, context, 0.1)
+    assert approach.advance_m(context) == 0.0  # before its start
+    _advance(approach, context, 0.6)
+    assert approach.advance_m(context) == pytest.approx(1e-3)  # 2 mm/s for 0.5 s
+    assert np.allclose(approach.get_output_port().Eval(context), 1e-3 * np.arange(6.0))
+    port.FixValue(context, [0, 0, 10.0, 0, 0, 0])
+    _advance(approach, context, 1.0)
+    assert approach.done(context) and approach.advance_m(context) == pytest.approx(1e-3)
 
 
 def test_the_drill_wrench_is_an_equal_and_opposite_pair_at_the_tool_tip():
@@ -169,7 +246,7 @@ def test_the_shared_safety_stop_ends_a_drilling_run_whose_admittance_diverges():
     second between the clamp's end and the feed's start, and the run fails with it."""
     scenario = with_overrides(Scenario(), {"drill.target_normal_force_N": 3.0,
                                            "drill.admittance_gain_per_period": 1.0})
-    station = with_overrides(scenario.station, SPATIAL)
+    station = with_overrides(scenario.station, FOOT)
     run = run_drill_through(station, scenario.drill, "admittance", max_duration_s=80.0,
                             safety=scenario.safety)
     s = run.summary
@@ -184,13 +261,16 @@ def test_the_shared_safety_stop_ends_a_drilling_run_whose_admittance_diverges():
     assert s.breakthrough is None and "breakthrough" not in s.as_dict()
 
 
-def test_the_drill_refuses_a_station_that_is_not_the_panel_naming_the_field():
+def test_the_drill_refuses_a_station_that_is_not_the_panel_under_a_foot_naming_the_field():
     scenario = Scenario()
     with pytest.raises(NotOnThePanelError, match=r"^station\.kind: "):
         run_drill_through(scenario.station, scenario.drill)
-    beam = with_overrides(scenario.station, {"kind": "spatial", "spatial.workpiece": "beam"})
-    with pytest.raises(NotOnThePanelError, match=r"^station\.spatial\.workpiece: "):
-        run_drill_through(beam, scenario.drill)
+    with pytest.raises(ScenarioError, match=r"station\.spatial\.workpiece.*not converged"):
+        with_overrides(Scenario(), {"station.kind": "spatial",
+                                    "station.spatial.workpiece": "beam"})
+    welded = with_overrides(scenario.station, SPATIAL)
+    with pytest.raises(NotOnThePanelError, match=r"^station\.spatial\.seat: "):
+        run_drill_through(welded, scenario.drill)
 
 
 def test_the_campaign_clamps_with_the_scenarios_spatial_clamp_section(monkeypatch):
@@ -211,6 +291,7 @@ def test_the_campaign_clamps_with_the_scenarios_spatial_clamp_section(monkeypatc
     assert [m for _, m, _, _ in seen] == list(drill_through.METHODS)
     assert all(c.probes_per_joint == 3 and s is scenario.safety for _, _, s, c in seen)
     assert all(st.kind == "spatial" and st.spatial.workpiece == "panel"
+               and st.spatial.seat == "foot"
                and st.spatial.location_x_m == 0.3 for st, _, _, _ in seen)
     assert campaign.succeeded and campaign.locations[0].location_m == [0.3, 0.05]
 
