@@ -154,3 +154,38 @@ def test_time_step_holds_the_weld_and_the_seated_wrench():
     assert max(force_error(W_coarse)) > 0.03  # the test can tell (5 ms: 12.7% in F_x)
     assert np.linalg.norm(offset_default) < 10e-6
     assert np.linalg.norm(offset_coarse) > 10 * np.linalg.norm(offset_default)
+
+
+def test_the_pressure_foot_pushes_slides_and_lifts_off_the_weld_is_unchanged(scenario):
+    """``spatial.seat: foot``: seated, the foot just touches (no force); pressed 2 mm along
+    the tool, it pushes, and the sensor's F_z is the foot's normal force (the contact's own
+    sum); its shear stays within the friction cone (mu = 0.47); pulled back past the seat,
+    no point touches and the wrench is zero: it lifted off, where the weld would pull.  The
+    default seat is still the weld, which has no ``foot_contact`` port."""
+    assert scenario.station.spatial.seat == "weld"
+    assert not MakeSpatialStation(scenario.station).diagram.HasOutputPort("foot_contact")
+    config = with_overrides(scenario.station, {"spatial.seat": "foot",
+                                               "arm.min_joint_move_rad": 0.0})
+    station = MakeSpatialStation(config)
+    d = station.diagram
+    context = station.create_initialized_context()
+    q0 = np.asarray(station.initial_joint_angles)
+    d.GetInputPort("external_force").FixValue(context, [])
+    command = d.GetInputPort("joint_position_command")
+    command.FixValue(context, q0)
+    simulator = Simulator(d, context)
+    simulator.AdvanceTo(0.5)
+    foot = d.GetOutputPort("foot_contact")
+    assert foot.Eval(context)[0] == pytest.approx(0.0, abs=1e-6)
+    dq = np.linalg.solve(arm6.jacobian(q0), station.along_tool(0.002))
+    command.FixValue(context, q0 + dq)
+    simulator.AdvanceTo(1.5)
+    normal, points = foot.Eval(context)
+    W = d.GetOutputPort("wrench_true").Eval(context)
+    assert normal > 1.0 and points >= 3
+    assert W[2] == pytest.approx(normal, rel=0.02)
+    assert np.hypot(W[0], W[1]) <= 0.47 * W[2] + 1e-6
+    command.FixValue(context, q0 - dq)
+    simulator.AdvanceTo(2.0)
+    assert list(foot.Eval(context)) == [0.0, 0.0]
+    assert np.abs(d.GetOutputPort("wrench_true").Eval(context)).max() < 1e-3  # the tool's own inertia

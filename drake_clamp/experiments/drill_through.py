@@ -74,6 +74,10 @@ from drake_clamp.systems.spatial_stiffness import (SpatialStiffnessController,
                                                    add_spatial_stiffness_controller)
 
 METHODS = tuple(DRILLS)  # the registry's (drake_clamp.methods)
+# What the admittance holds under the foot: F_z alone.  The shear and T_z are the foot's
+# friction's (a six-axis admittance that held them slid the foot: at (375, 0) mm |F_x| went
+# to 9.4 N at F_z 20.7 N, the friction cone, and the foot left the panel).
+ADMITTANCE_CHANNELS = (2,)
 _SHEAR, _TORQUE = [0, 1], [3, 4]
 
 # What ``drake-clamp drill`` sets on the scenario's station, and why (said on the console
@@ -385,7 +389,7 @@ def run_drill_through(station_config, drill: DrillConfig, method: str = "admitta
             reference[2] = clamp.target_normal_force_N
             admittance = handles.admittance
             admittance.engage(admittance.GetMyMutableContextFromRoot(root),
-                              controller.stiffness(c), reference)
+                              controller.stiffness(c), reference, channels=ADMITTANCE_CHANNELS)
         return False
 
     trace = run_station(station_config, add_commander, max_duration_s, stop=stop,

@@ -64,14 +64,18 @@ class SpatialAdmittance(LeafSystem):
         self.DeclareVectorOutputPort("joint_position_command", JOINTS, self._calc,
                                      {self.all_state_ticket(), self._base.ticket()})
 
-    def engage(self, context, stiffness, reference) -> None:
+    def engage(self, context, stiffness, reference, channels=None) -> None:
         """From now on, hold ``reference`` (6: W_ref) through ``stiffness`` (K, 6 x 6: dW per
         joint command change, rows [F_x, F_y, F_z, T_x, T_y, T_z], as the clamp estimates it).
-        Raises ValueError if K is singular."""
+        ``channels``: the wrench channels it holds (indices; None: all six); the others'
+        errors are left alone (K^-1's columns for them zero).  Raises ValueError if K is
+        singular."""
         try:
             A = np.linalg.inv(np.asarray(stiffness, dtype=float))
         except np.linalg.LinAlgError:
             raise ValueError("the stiffness is singular: the admittance cannot invert it") from None
+        if channels is not None:
+            A[:, [c for c in range(6) if c not in set(channels)]] = 0.0
         context.get_mutable_numeric_parameter(self._map).SetFromVector(A.reshape(-1))
         context.get_mutable_numeric_parameter(self._reference).SetFromVector(
             np.asarray(reference, dtype=float))
