@@ -74,10 +74,14 @@ from drake_clamp.systems.spatial_stiffness import (SpatialStiffnessController,
                                                    add_spatial_stiffness_controller)
 
 METHODS = tuple(DRILLS)  # the registry's (drake_clamp.methods)
-# What the admittance holds under the foot: F_z alone.  The shear and T_z are the foot's
-# friction's (a six-axis admittance that held them slid the foot: at (375, 0) mm |F_x| went
-# to 9.4 N at F_z 20.7 N, the friction cone, and the foot left the panel).
-ADMITTANCE_CHANNELS = (2,)
+# What the admittance holds under the foot: the forces [F_x, F_y, F_z], by the minimum-norm
+# move of K's force rows (``SpatialAdmittance.engage``'s ``channels``).  Under the foot the
+# tilts are soft (a 4 mm ring: K's T_x, T_y rows ~1-4 N m/rad against 10^3 N/rad for the
+# forces, singular values down to 0.03), and through K^-1 the torques' noise moved the arm
+# by mrad a period: at (375, 0) mm six axes slid the foot (|F_x| 9.4 N at F_z 20.7 N, its
+# friction cone) and it left the panel within a second; F_z alone (K^-1's column) built up
+# 8 N of F_y as it pushed.
+ADMITTANCE_CHANNELS = (0, 1, 2)
 _SHEAR, _TORQUE = [0, 1], [3, 4]
 
 # What ``drake-clamp drill`` sets on the scenario's station, and why (said on the console

@@ -67,15 +67,19 @@ class SpatialAdmittance(LeafSystem):
     def engage(self, context, stiffness, reference, channels=None) -> None:
         """From now on, hold ``reference`` (6: W_ref) through ``stiffness`` (K, 6 x 6: dW per
         joint command change, rows [F_x, F_y, F_z, T_x, T_y, T_z], as the clamp estimates it).
-        ``channels``: the wrench channels it holds (indices; None: all six); the others'
-        errors are left alone (K^-1's columns for them zero).  Raises ValueError if K is
-        singular."""
+        ``channels``: the wrench channels it holds (indices; None: all six, through K^-1);
+        with fewer, the move is the minimum-norm one for those rows of K (their
+        pseudo-inverse, as the clamp's own move), and the others' errors are left alone.
+        Raises ValueError if K (or its rows) is singular."""
+        K = np.asarray(stiffness, dtype=float)
+        rows = list(range(6)) if channels is None else sorted(set(channels))
+        A = np.zeros((JOINTS, 6))
         try:
-            A = np.linalg.inv(np.asarray(stiffness, dtype=float))
+            K_c = K[rows]
+            A[:, rows] = np.linalg.inv(K) if len(rows) == 6 else \
+                K_c.T @ np.linalg.inv(K_c @ K_c.T)
         except np.linalg.LinAlgError:
             raise ValueError("the stiffness is singular: the admittance cannot invert it") from None
-        if channels is not None:
-            A[:, [c for c in range(6) if c not in set(channels)]] = 0.0
         context.get_mutable_numeric_parameter(self._map).SetFromVector(A.reshape(-1))
         context.get_mutable_numeric_parameter(self._reference).SetFromVector(
             np.asarray(reference, dtype=float))
