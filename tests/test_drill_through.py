@@ -4,8 +4,6 @@ detector (systems/breakthrough.py), the drill's wrench pair, and the seated
 compliance of the statics (SpatialStation.seated_compliance), which the clamp's learned
 stiffness is tested against (tests/test_spatial_clamp.py)."""
 
-import json
-
 import numpy as np
 import pytest
 from pydrake.math import RigidTransform
@@ -186,49 +184,32 @@ def test_the_seated_compliance_predicts_the_simulated_wrench():
                                   @ arm6.jacobian(np.asarray(trace.station.initial_joint_angles)).T)[2, 2]
 
 
-@pytest.mark.slow  # an 80 s simulation; the keys: test_typed_results; a drilling run: the safety stop below
-def test_drill_command_a_thrust_above_the_clamp_unloads_the_held_foot_and_the_admittance_holds_it(
-        tmp_path, capsys):
-    """``drake-clamp drill`` with a 1 mm drill at 0.005 mm/rev (5.0 N of thrust) against a
-    4 N clamp at one location: exit 1, because held still the clamp force falls by the whole
-    thrust, below zero (a foot would lift off); with the six-axis admittance it dips by the
-    thrust's ramp (over the point, 0.6 s) times the loop's time constant (0.1 s) and some,
-    and is back at the target after the exit.  The JSON has the issue's keys."""
-    out, json_path = tmp_path / "drill", tmp_path / "drill.json"
-    settings = {"drill.target_normal_force_N": 4.0, "drill.diameter_m": 0.001,
-                "drill.locations_x_m": 0.3, "drill.locations_y_m": 0.05,
-                "drill.after_exit_s": 0.5}
-    args = ["drill", "--out", str(out), "--json", str(json_path)]
-    for name, value in settings.items():
-        args += ["--set", f"{name}={value}"]
-    assert main(args) == 1
-    assert "lift off" in capsys.readouterr().out
-    summary = json.loads(json_path.read_text())
-    assert {p.name for p in out.iterdir()} >= {"drill.json", "drill.md", "drill_0.png",
-                                               "drill.html"}
-    assert summary["succeeded"] is False
-    (location,) = summary["locations"]
-    assert location["location_m"] == [0.3, 0.05] and location["clamp"]["succeeded"]
-    hold, held = location["methods"]["hold"], location["methods"]["admittance"]
-    for run in (hold, held):
-        assert set(run["breakthrough"]) >= {"peak_abs_shear_N", "peak_abs_torque_Nm",
-                                            "normal_force_dip_N"}
-    params = drill_parameters(with_overrides(Scenario(), {"drill.diameter_m": 0.001}).drill,
-                              Scenario().station.spatial.panel)
-    thrust = summary["drill"]["peak_thrust_N"]
-    assert thrust == pytest.approx(drill_wrench(params, params.exit_depth_m / 2, 0.0005)[0])
-    b = hold["breakthrough"]
-    # the pair moves nothing: the clamp force falls by the whole thrust (below zero: the
-    # weld holds what a foot could not), and the shear does not change
-    assert b["normal_force_dip_N"] == pytest.approx(thrust, abs=0.1)
-    assert b["normal_force_min_N"] == pytest.approx(b["normal_force_before_N"] - thrust, abs=0.1)
-    assert b["foot_lifted_off"] and not hold["succeeded"] and "lift off" in hold["failure_reason"]
-    assert np.allclose(b["peak_abs_shear_N"], np.abs(b["wrench_before"][:2]), atol=0.1)
-    a = held["breakthrough"]
-    assert held["succeeded"], held["failure_reason"]
-    assert a["normal_force_dip_N"] < 0.4 * thrust
-    assert a["normal_force_after_N"] == pytest.approx(4.0, abs=0.3)
-    assert a["within_thresholds"]
+@pytest.mark.slow  # a 100 s simulation; the keys and the breakthrough: the default campaign
+def test_a_thrust_above_the_held_clamp_lifts_the_foot_off_and_the_run_fails():
+    """A 1 mm drill at the same catalogue feed (17.0 N of thrust, twice the default's: the
+    thrust scales with D) against a 15 N clamp, held still, the safety stop's floor off
+    (``safety.normal_floor_N: 0``) so that the run goes on: the clamp force falls by the
+    thrust, the foot lifts off (simulated: no point in contact), the run fails with it; the
+    breakthrough is still detected and the slide retracts."""
+    scenario = with_overrides(Scenario(), {"drill.diameter_m": 0.001,
+                                           "drill.target_normal_force_N": 15.0,
+                                           "drill.locations_x_m": [0.3],
+                                           "drill.locations_y_m": [0.05],
+                                           "safety.normal_floor_N": 0.0})
+    station = with_overrides(scenario.station, {**FOOT, "spatial.location_x_m": 0.3,
+                                                "spatial.location_y_m": 0.05})
+    run = run_drill_through(station, scenario.drill, "hold", safety=scenario.safety,
+                            clamp=scenario.spatial_clamp)
+    s = run.summary
+    assert s.clamp.succeeded, s.clamp.failure_reason
+    assert s.drill.thrust_N == pytest.approx(2 * 8.493, rel=1e-3)
+    b = s.breakthrough
+    assert b.lifted_off and b.foot_force_min_N == 0.0
+    assert b.clamp_force_min_fraction < 0.05
+    assert not s.succeeded and "the foot lifted off" in s.failure_reason
+    assert b.breakthrough_detected_s is not None
+    assert abs(b.detection_delay_s) <= 0.02  # within two samples of the geometric exit
+    assert b.normal_force_after_N == pytest.approx(b.normal_force_before_N, abs=1.0)
 
 
 def test_drill_command_refuses_a_location_off_the_panel(tmp_path, capsys):

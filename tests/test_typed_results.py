@@ -392,20 +392,22 @@ def _drill_run(method: str, through: bool):
     clamp = ClampCounters(succeeded=through, failure_reason="" if through else "x",
                           iterations=10, increments=10, corrections=0, probes=24,
                           filter_updates=10)
-    figures = DrillFigures(2.0, 6000.0, 0.5, 0.005, 3.15, 10.0, 0.008)
+    figures = DrillFigures(0.5, 6000.0, 2.54, 0.0254, [0.0254, 0.0762], True, 3.15, 8.49,
+                           0.0017, "ISCAR", 8.49, 0.0017)
     summary = DrillRunSummary(method=method, clamp=clamp, drill=figures, succeeded=False,
                               failure_reason="the clamp failed: x", safety_stop=None)
     if through:
         b = Breakthrough([0.3, 0.3], [0.005, 0.02], 10.1, [0.0] * 6, 10.0, 1.1, 9.0, 11.2,
-                         [0.3, 0.3], [0.005, 0.02], [6.5, 8.0], False, True)
+                         [0.3, 0.3], [0.005, 0.02], [6.5, 8.0], 0.9, False, 9.0, 1.36, 1.36,
+                         0.0, True)
         summary = replace(summary, breakthrough=b, succeeded=True, failure_reason="",
                           wall_s=12.0)
     return DrillRun(summary, np.zeros(1), np.zeros((1, 6)), np.zeros(1))
 
 
 def test_the_drill_summary_has_todays_keys():
-    """``drill.json`` (``DrillCampaign``, of the untyped ``jobs.drill`` at commit 40ac13b on
-    the defaults: tests/data/drill.keys) from hand-made runs through the same constructors;
+    """``drill.json`` (``DrillCampaign``: tests/data/drill.keys, the untyped ``jobs.drill``'s
+    at commit 40ac13b with issue 31's keys added) from hand-made runs through the same constructors;
     a run without a breakthrough leaves it (and its wall time) out, keeps ``safety_stop``."""
     from drake_clamp.experiments.drill_through import (DRILL_STATION, DRILL_STATION_WHY,
                                                        METHODS, DrillCampaign, DrillLocation)
@@ -421,7 +423,12 @@ def test_the_drill_summary_has_todays_keys():
     guard = {"safety_stop", "stopped_on_safety", "safety_channel", "saturated_channels"}
     assert set(as_json(failed)) == {"method", "clamp", "drill", "succeeded", "failure_reason",
                                     *guard}
-    assert set(failed.outcome()) == {"succeeded", "failure_reason", *guard}
+    issue31 = {"clamp_force_min_fraction", "lifted_off", "breakthrough_detected_s",
+               "breakthrough_geometric_s", "feed_mm_per_rev", "drill_diameter_mm", "thrust_N",
+               "thrust_model_source"}
+    assert set(failed.outcome()) == {"succeeded", "failure_reason", *guard, *issue31}
+    assert failed.outcome()["lifted_off"] is None  # no drilling, nothing to say
+    assert issue31 <= set(as_json(campaign)["locations"][0])  # per location, flat
     assert as_json(failed)["safety_channel"] is None and as_json(failed)["saturated_channels"] == []
     empty = replace(campaign, locations=(), drill=None, succeeded=True)
     assert as_json(empty)["drill"] == [] and as_json(empty)["locations"] == []

@@ -41,7 +41,11 @@ Design:
   ``SENSOR6_FROM_PLANAR``, ``per_channel``); the read-outs are ``devices.SpatialObserver``'s.
 * The tool attached to the workpiece as the planar station attaches it to the guide: a SAP
   weld constraint between the tool-contact frame and the workpiece's contact frame
-  (bolted-firm, thesis 3.1.1), solved implicitly.
+  (bolted-firm, thesis 3.1.1), solved implicitly (``spatial.seat: weld``, the default).
+  With ``spatial.seat: foot`` the tool is a pressure foot instead (``add_pressure_foot``):
+  a ring of point contacts against a pad on the workpiece, one-sided (it can lift off) with
+  Coulomb friction for the shear, and the station has one more output, ``foot_contact``
+  (``FootContact``: the foot's normal force, N, and its points in contact).
 * The panel (``spatial.workpiece: panel``): the work location (x, y) sits at the arm's
   seat, the panel's normal along world -x (facing the tool), its clamp edge below along
   world y (the panel's x is world +z).  In the station the panel is *condensed* to its work
@@ -334,6 +338,7 @@ def MakeSpatialStation(config: StationConfig, meshcat: Meshcat | None = None,
         - reaction_forces
         - body_poses
         - query_object
+        - foot_contact (seat: foot)
     """
     if trial is not None and (trial.contact_offset_m or any(trial.ft_drift_per_s)):
         raise ScenarioError("variation.enabled", "the spatial station has no trial variation yet")
