@@ -189,3 +189,13 @@ def test_the_pressure_foot_pushes_slides_and_lifts_off_the_weld_is_unchanged(sce
     simulator.AdvanceTo(2.0)
     assert list(foot.Eval(context)) == [0.0, 0.0]
     assert np.abs(d.GetOutputPort("wrench_true").Eval(context)).max() < 1e-3  # the tool's own inertia
+
+
+def test_the_scenario_refuses_the_3d_beam_naming_the_field():
+    """Issue 31 item 5: the 3-D beam's push is not converged at the station's 1 ms step, so
+    the scenario refuses it in one line that names the field and says why."""
+    from drake_clamp.scenario import ScenarioError
+    with pytest.raises(ScenarioError, match=r"station\.spatial\.workpiece.*not converged at "
+                                            r"the 1 ms step"):
+        with_overrides(load_scenario(None), {"station.kind": "spatial",
+                                             "station.spatial.workpiece": "beam"})
