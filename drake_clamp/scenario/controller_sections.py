@@ -76,8 +76,8 @@ class SafetyConfig:
       ``normal_floor_N + normal_floor_margin_N``): the tool has left the workpiece.  0.25 N
       is four standard deviations of the sensor's F_z noise (its resolution, 1/16 N), so
       the noise of a clamp held at any force the controllers aim for never reads below it,
-      and under it a contact cannot be told from none; the drill's hold, the lowest clamp
-      force of any run here (0.58 N at breakthrough), stays above it.  0 turns it off.
+      and under it a contact cannot be told from none; the drill's hold (10.7 N at its
+      lowest, through the breakthrough under the foot) stays above it.  0 turns it off.
     * ``normal_floor_margin_N``: 4.75 N, how far above the floor F_z must have been for
       the run to count as clamping (the floor arms at 5 N, half the thesis's 10 N target).
       Measured: with 1.0 N (arming at 1.25 N) the floor ended 6 of chapter 5's 44
