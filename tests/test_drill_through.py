@@ -14,7 +14,7 @@ from drake_clamp.cli import main
 from drake_clamp.experiments.drill_through import (NotOnThePanelError, drill_parameters,
                                                    run_drill_through)
 from drake_clamp.experiments.runner import run_station
-from drake_clamp.scenario import Scenario, ScenarioError, StationConfig, with_overrides
+from drake_clamp.scenario import Scenario, StationConfig, with_overrides
 from drake_clamp.station import arm6
 from drake_clamp.physics.cutting import drill_wrench
 from drake_clamp.systems.breakthrough import BreakthroughDetector
@@ -246,9 +246,9 @@ def test_the_drill_refuses_a_station_that_is_not_the_panel_under_a_foot_naming_t
     scenario = Scenario()
     with pytest.raises(NotOnThePanelError, match=r"^station\.kind: "):
         run_drill_through(scenario.station, scenario.drill)
-    with pytest.raises(ScenarioError, match=r"station\.spatial\.workpiece.*not converged"):
-        with_overrides(Scenario(), {"station.kind": "spatial",
-                                    "station.spatial.workpiece": "beam"})
+    beam = with_overrides(scenario.station, {"kind": "spatial", "spatial.workpiece": "beam"})
+    with pytest.raises(NotOnThePanelError, match=r"^station\.spatial\.workpiece: "):
+        run_drill_through(beam, scenario.drill)
     welded = with_overrides(scenario.station, SPATIAL)
     with pytest.raises(NotOnThePanelError, match=r"^station\.spatial\.seat: "):
         run_drill_through(welded, scenario.drill)

@@ -191,11 +191,13 @@ def test_the_pressure_foot_pushes_slides_and_lifts_off_the_weld_is_unchanged(sce
     assert np.abs(d.GetOutputPort("wrench_true").Eval(context)).max() < 1e-3  # the tool's own inertia
 
 
-def test_the_scenario_refuses_the_3d_beam_naming_the_field():
+def test_the_station_refuses_to_seat_the_tool_on_the_3d_beam_naming_the_field(scenario):
     """Issue 31 item 5: the 3-D beam's push is not converged at the station's 1 ms step, so
-    the scenario refuses it in one line that names the field and says why."""
+    seating the tool on it is refused in one line that names the field and says why; the
+    tool free of it (the calibration's probes of its statics) still builds."""
     from drake_clamp.scenario import ScenarioError
+    beam = with_overrides(scenario.station, {"spatial.workpiece": "beam"})
     with pytest.raises(ScenarioError, match=r"station\.spatial\.workpiece.*not converged at "
                                             r"the 1 ms step"):
-        with_overrides(load_scenario(None), {"station.kind": "spatial",
-                                             "station.spatial.workpiece": "beam"})
+        MakeSpatialStation(beam)
+    assert MakeSpatialStation(beam, attach_tool=False).contact_body is not None

@@ -337,7 +337,9 @@ class SpatialConfig:
       constraint whose near-rigid regularization makes it a spring of stiffness ~1/dt^2: at
       5 ms it is ~110 N/mm on the panel, soft beside the arm, and the seated F_x is 31% low;
       at 1 ms the seated forces are within 1% of 0.25 ms.  On the beam 1 ms is not converged
-      (docs/spatial.md, "The time step" and "Push"), so ``check`` refuses the beam.
+      (docs/spatial.md, "The time step" and "Push"), so the station refuses to seat the
+      tool on the beam (``spatial_station.BEAM_REFUSED``; the calibration's probes of the
+      beam's statics, with the tool free, still run).
     * ``seat``: how the tool holds the workpiece.  ``weld`` (the default): bolted, a SAP weld
       constraint (thesis 3.1.1).  ``foot``: a pressure foot, a one-sided contact that can
       lift off, with Coulomb friction for the shear (``station.spatial_station``): a ring
@@ -362,10 +364,6 @@ class SpatialConfig:
     foot_friction: float = positive(0.47)
 
     def check(self, scenario, prefix: str) -> None:
-        if self.workpiece == "beam":
-            raise ScenarioError(prefix + "workpiece", "the 3-D beam is refused: its push has "
-                                "not converged at the 1 ms step (F_z 22% below 0.25 ms, the "
-                                "shear 4 times off; docs/spatial.md, \"Push\")")
         if len(self.calibration_x_m) != len(self.calibration_y_m):
             raise ScenarioError(prefix + "calibration_y_m",
                                 f"must list as many values as calibration_x_m "

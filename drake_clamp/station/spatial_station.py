@@ -65,7 +65,9 @@ Design:
   1% of 0.25 ms (docs/spatial.md, "The time step").  The
   condensed panel's bodies carry the whole plate's inertia shape (scaled by their mass), which
   lowers w.  On the beam (light links) 1 ms is not converged: a 10 mm push's F_z is 22% below
-  0.25 ms.
+  0.25 ms, so the station refuses to seat the tool on it (``BEAM_REFUSED``, a
+  ``ScenarioError`` naming ``station.spatial.workpiece``); the beam's probes with the tool
+  free (``attach_tool=False``, the calibration's) still run.
 """
 
 from __future__ import annotations
@@ -197,6 +199,9 @@ class SpatialPhysics(StationPhysics):
     gravity_model: MultibodyPlant | None = None
 
 
+BEAM_REFUSED = ("the 3-D beam is refused with the tool seated: its push has not converged at "
+                "the 1 ms step (F_z 22% below 0.25 ms, the shear 4 times off; docs/spatial.md, "
+                "\"Push\")")
 FOOT_BALL_RADIUS_M = 1e-3  # each of the foot's contact points is a ball of this radius
 FOOT_PAD = "foot_pad"  # the workpiece's collision geometry under the foot
 
@@ -268,6 +273,8 @@ def _add_physics(builder: DiagramBuilder, config: StationConfig,
                             "the spatial station models no joint friction yet")
     spatial = config.spatial
     workpiece_type = workpiece_kind(config)
+    if attach_tool and workpiece_type.name == "beam":
+        raise ScenarioError("station.spatial.workpiece", BEAM_REFUSED)
     q0, X_WB = seat_pose(config)
     stiffness = spatial_joint_stiffness(config)
     plant, scene_graph = add_plant(builder, spatial.time_step_s)
