@@ -26,8 +26,8 @@ module branches on a method's name.
   case and replay method (``showcase``) are the run ``compare-control`` shows in Meshcat.
 * **Drilling methods** (``DRILLS``): how the spatial clamp is held while a drill goes
   through the panel (``experiments.drill_through``): ``hold``, the finished clamp's last
-  command; ``admittance``, the six-axis admittance (``systems/spatial_admittance.py``)
-  through the clamp's learned stiffness.
+  command; ``admittance``, the admittance on the three forces
+  (``systems/spatial_admittance.py``) through the clamp's learned stiffness.
 
 A new interaction controller is one module in ``systems/`` (its LeafSystem, a subclass of
 ``StepMachineController``, and its ``add_*_controller`` function), its config section in
@@ -123,8 +123,8 @@ class MapMethod:
 
 @dataclass(frozen=True)
 class DrillMethod:
-    """How the clamp is held while the drill goes through: ``feedback`` engages the six-axis
-    admittance at the clamp's end; without it the arm holds the clamp's last command."""
+    """How the clamp is held while the drill goes through: ``feedback`` engages the
+    admittance (on the forces) at the clamp's end; without it the arm holds the clamp's last command."""
 
     name: str
     label: str
@@ -194,7 +194,7 @@ CONTROL_CASES = {c.name: c for c in (LEARNED, UNMEASURED, SHIFTED)}
 
 DRILLS = {m.name: m for m in (
     DrillMethod("hold", "held still", "tab:gray", feedback=False),
-    DrillMethod("admittance", "six-axis admittance", "tab:blue", feedback=True))}
+    DrillMethod("admittance", "force admittance", "tab:blue", feedback=True))}
 
 
 def _lookup(table: dict, kind: str, name: str):

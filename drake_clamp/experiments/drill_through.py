@@ -25,9 +25,9 @@ Methods (``METHODS``, the registry's ``DRILLS``), from the clamp's end:
 
 * ``hold``: no force feedback; the finished clamp holds its last command, and the clamp
   force dips by the thrust.
-* ``admittance``: ``SpatialAdmittance`` (six axes), through the clamp's learned stiffness,
-  holds the clamp's last settled wrench, F_z at the target: the arm pushes harder by the
-  thrust and backs off as the drill's lips exit.
+* ``admittance``: ``SpatialAdmittance`` on the forces (``ADMITTANCE_CHANNELS``), through
+  the clamp's learned stiffness, holds the clamp's last settled forces, F_z at the target:
+  the arm pushes harder by the thrust and backs off as the drill's lips exit.
 
 The breakthrough's figures (``breakthrough``), from ``wrench_true`` (noise-free) and the
 foot's contact: ``breakthrough_geometric_s``, when the drill's depth first reached the
@@ -282,7 +282,7 @@ class DrillCampaign(Result):
 # ---- one run -------------------------------------------------------------------------------
 @dataclass(frozen=True)
 class DrillHandles:
-    """What the drill's ``add_commander`` added: the clamp, the six-axis admittance, the
+    """What the drill's ``add_commander`` added: the clamp, the admittance, the
     slide's feed, the drill, the breakthrough detector and the logs of the drill's wrench,
     the drill's state and the foot's contact."""
 

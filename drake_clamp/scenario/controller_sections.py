@@ -578,9 +578,10 @@ class DrillConfig:
     ``preload_N`` (10 N, the thesis's clamp force: the foot's friction then holds 4.7 N of
     shear, above the probes' 3.75 N); the clamp starts ``approach_s`` after the tare.
     The locations: ``locations_x_m``, ``locations_y_m``, pairwise (x along the panel from its
-    clamp, y across it).  ``admittance_gain_per_period``: the six-axis admittance's
-    fraction of the error removed per 10 ms period (``systems.spatial_admittance``; 0.1 has
-    a margin of 2: 0.2 still holds, 0.3 diverges)."""
+    clamp, y across it).  ``admittance_gain_per_period``: the admittance's
+    fraction of the error removed per 10 ms period (``systems.spatial_admittance``; 0.1 had
+    a margin of 2 on the weld: 0.2 still held, 0.3 diverged; under the foot 0.05 put 10.7 N
+    of shear on it at the exit at (375, 0) mm, 0.1 11.6 N)."""
 
     diameter_m: float = positive(0.0005)
     point_angle_deg: float = positive(118.0)
