@@ -184,7 +184,7 @@ def test_the_seated_compliance_predicts_the_simulated_wrench():
                                   @ arm6.jacobian(np.asarray(trace.station.initial_joint_angles)).T)[2, 2]
 
 
-@pytest.mark.slow  # a 100 s simulation; the keys and the breakthrough: the default campaign
+@pytest.mark.slow  # a 50 s simulation; the keys and the breakthrough: the default campaign
 def test_a_thrust_above_the_held_clamp_lifts_the_foot_off_and_the_run_fails():
     """A 1 mm drill at the same catalogue feed (17.0 N of thrust, twice the default's: the
     thrust scales with D) against a 15 N clamp, held still, the safety stop's floor off
