@@ -41,7 +41,11 @@ Design:
   ``SENSOR6_FROM_PLANAR``, ``per_channel``); the read-outs are ``devices.SpatialObserver``'s.
 * The tool attached to the workpiece as the planar station attaches it to the guide: a SAP
   weld constraint between the tool-contact frame and the workpiece's contact frame
-  (bolted-firm, thesis 3.1.1), solved implicitly.
+  (bolted-firm, thesis 3.1.1), solved implicitly (``spatial.seat: weld``, the default).
+  With ``spatial.seat: foot`` the tool is a pressure foot instead (``add_pressure_foot``):
+  a ring of point contacts against a pad on the workpiece, one-sided (it can lift off) with
+  Coulomb friction for the shear, and the station has one more output, ``foot_contact``
+  (``FootContact``: the foot's normal force, N, and its points in contact).
 * The panel (``spatial.workpiece: panel``): the work location (x, y) sits at the arm's
   seat, the panel's normal along world -x (facing the tool), its clamp edge below along
   world y (the panel's x is world +z).  In the station the panel is *condensed* to its work
@@ -61,7 +65,9 @@ Design:
   1% of 0.25 ms (docs/spatial.md, "The time step").  The
   condensed panel's bodies carry the whole plate's inertia shape (scaled by their mass), which
   lowers w.  On the beam (light links) 1 ms is not converged: a 10 mm push's F_z is 22% below
-  0.25 ms.
+  0.25 ms, so the station refuses to seat the tool on it (``BEAM_REFUSED``, a
+  ``ScenarioError`` naming ``station.spatial.workpiece``); the beam's probes with the tool
+  free (``attach_tool=False``, the calibration's) still run.
 """
 
 from __future__ import annotations
@@ -70,9 +76,11 @@ from dataclasses import dataclass
 from typing import ClassVar
 
 import numpy as np
-from pydrake.geometry import Meshcat
+from pydrake.common.value import AbstractValue
+from pydrake.geometry import AddContactMaterial, Box, Meshcat, ProximityProperties, Sphere
 from pydrake.math import RigidTransform
-from pydrake.multibody.plant import MultibodyPlant
+from pydrake.multibody.plant import ContactResults, CoulombFriction, MultibodyPlant
+from pydrake.systems.framework import LeafSystem
 from pydrake.systems.controllers import InverseDynamics
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource
@@ -191,6 +199,68 @@ class SpatialPhysics(StationPhysics):
     gravity_model: MultibodyPlant | None = None
 
 
+BEAM_REFUSED = ("the 3-D beam is refused with the tool seated: its push has not converged at "
+                "the 1 ms step (F_z 22% below 0.25 ms, the shear 4 times off; docs/spatial.md, "
+                "\"Push\")")
+FOOT_BALL_RADIUS_M = 1e-3  # each of the foot's contact points is a ball of this radius
+FOOT_PAD = "foot_pad"  # the workpiece's collision geometry under the foot
+
+
+def add_pressure_foot(plant: MultibodyPlant, spatial, tool_frame, contact_body,
+                      X_BC: RigidTransform) -> None:
+    """The ``foot`` seat (``station.spatial.seat``): ``spatial.foot_points`` balls of
+    ``FOOT_BALL_RADIUS_M`` on the tool body, evenly on a ring of ``spatial.foot_radius_m``
+    about the tool's axis, their lowest points in T's x-y plane, against a box on
+    ``contact_body`` whose face is C's x-y plane (``X_BC``; the material on C's +z side).
+    Point contact under SAP: one-sided (it pushes, never pulls), each point
+    ``foot_stiffness_N_per_m / foot_points`` stiff, Coulomb friction ``foot_friction``.
+    Seated, the tool frame T and the contact frame C coincide, so the foot just touches."""
+    n, rho = spatial.foot_points, FOOT_BALL_RADIUS_M
+    props = ProximityProperties()
+    AddContactMaterial(point_stiffness=spatial.foot_stiffness_N_per_m / n,
+                       friction=CoulombFriction(spatial.foot_friction, spatial.foot_friction),
+                       properties=props)
+    X_BT = tool_frame.GetFixedPoseInBodyFrame()
+    for k in range(n):
+        angle = 2 * np.pi * k / n
+        p_TBall = [spatial.foot_radius_m * np.cos(angle), spatial.foot_radius_m * np.sin(angle),
+                   -rho]
+        plant.RegisterCollisionGeometry(tool_frame.body(), X_BT @ RigidTransform(p_TBall),
+                                        Sphere(rho), f"foot_{k}", props)
+    side, depth = 4 * (spatial.foot_radius_m + rho), 1e-3
+    plant.RegisterCollisionGeometry(contact_body, X_BC @ RigidTransform([0, 0, depth / 2]),
+                                    Box(side, side, depth), FOOT_PAD, props)
+
+
+class FootContact(LeafSystem):
+    """The pressure foot's contact (``seat: foot``) from the plant's contact results.
+
+    .. pydrake_system::
+
+        name: FootContact
+        input_ports:
+        - contact_results
+        output_ports:
+        - foot_contact
+
+    ``foot_contact`` (2): [the normal force of every point contact there is, summed (N;
+    in this plant only the foot touches anything), the number of points in contact]."""
+
+    def __init__(self):
+        super().__init__()
+        self._results = self.DeclareAbstractInputPort("contact_results",
+                                                      AbstractValue.Make(ContactResults()))
+        self.DeclareVectorOutputPort("foot_contact", 2, self._calc)
+
+    def _calc(self, context, output):
+        results = self._results.Eval(context)
+        normal = 0.0
+        for i in range(results.num_point_pair_contacts()):
+            info = results.point_pair_contact_info(i)
+            normal += abs(float(np.dot(info.contact_force(), info.point_pair().nhat_BA_W)))
+        output.SetFromVector([normal, results.num_point_pair_contacts()])
+
+
 def _add_physics(builder: DiagramBuilder, config: StationConfig,
                  attach_tool: bool) -> SpatialPhysics:
     """Adds the spatial station's physics (C++ systems only) to ``builder``: the plant with
@@ -203,6 +273,8 @@ def _add_physics(builder: DiagramBuilder, config: StationConfig,
                             "the spatial station models no joint friction yet")
     spatial = config.spatial
     workpiece_type = workpiece_kind(config)
+    if attach_tool and workpiece_type.name == "beam":
+        raise ScenarioError("station.spatial.workpiece", BEAM_REFUSED)
     q0, X_WB = seat_pose(config)
     stiffness = spatial_joint_stiffness(config)
     plant, scene_graph = add_plant(builder, spatial.time_step_s)
@@ -211,9 +283,11 @@ def _add_physics(builder: DiagramBuilder, config: StationConfig,
     X_WT = X_WB @ RigidTransform(arm6.forward_kinematics(q0))
     workpiece = workpiece_type.add(plant, config, X_WT)
     contact_body, X_BC = workpiece.contact_body, workpiece.X_BC
-    if attach_tool:
+    if attach_tool and spatial.seat == "weld":
         plant.AddWeldConstraint(tool_frame.body(), tool_frame.GetFixedPoseInBodyFrame(),
                                 contact_body, X_BC)
+    elif attach_tool:
+        add_pressure_foot(plant, spatial, tool_frame, contact_body, X_BC)
     arm6.set_servo_gains(plant, arm, stiffness, q0, arm_cfg.joint_damping_ratio)
     plant.Finalize()
     plant.SetDefaultPositions(arm, q0)
@@ -271,6 +345,7 @@ def MakeSpatialStation(config: StationConfig, meshcat: Meshcat | None = None,
         - reaction_forces
         - body_poses
         - query_object
+        - foot_contact (seat: foot)
     """
     if trial is not None and (trial.contact_offset_m or any(trial.ft_drift_per_s)):
         raise ScenarioError("variation.enabled", "the spatial station has no trial variation yet")
@@ -284,6 +359,11 @@ def MakeSpatialStation(config: StationConfig, meshcat: Meshcat | None = None,
         ft_drift_per_s=np.zeros(6), observer=SpatialObserver,
         wrench_map=contact_wrench_map6), arm6.SENSOR_JOINT)
     export_ports(builder, physics, devices, body_poses=True)
+    if attach_tool and config.spatial.seat == "foot":
+        foot = builder.AddNamedSystem("foot_contact", FootContact())
+        builder.Connect(physics.plant.get_contact_results_output_port(),
+                        foot.get_input_port())
+        builder.ExportOutput(foot.get_output_port(), "foot_contact")
     if meshcat is not None:
         add_visualizer(builder, physics, meshcat)
     diagram = builder.Build()
