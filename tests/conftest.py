@@ -89,10 +89,11 @@ def default_calibration() -> dict:
 @pytest.fixture(scope="session")
 def spatial_clamp_3N():
     """``run_spatial_clamp`` on the six-joint station to 3 N (60 s at most, the shared safety
-    limits, the arm's minimum joint move off): (station config, SpatialClampResult).  Shared by
+    limits, the arm's defaults: its minimum joint move on, the clamp on the velocity
+    interface): (station config, SpatialClampResult).  Shared by
     test_spatial_clamp (the physics) and test_typed_results (the keys)."""
     from drake_clamp.experiments.spatial_clamp import run_spatial_clamp
     from drake_clamp.scenario import with_overrides
     scenario = with_overrides(Scenario(), {"spatial_clamp.target_normal_force_N": 3.0})
-    station = with_overrides(scenario.station, {"kind": "spatial", "arm.min_joint_move_rad": 0.0})
+    station = with_overrides(scenario.station, {"kind": "spatial"})
     return station, run_spatial_clamp(station, scenario.spatial_clamp, 60.0, scenario.safety)

@@ -9,6 +9,7 @@ from drake_clamp.station import arm6
 from drake_clamp.station.spatial_station import MakeSpatialStation
 from drake_clamp.systems.spatial_stiffness import (SpatialStiffnessController, probe_amplitudes,
                                                    spatial_moves)
+from drake_clamp.systems.velocity_stream import JointVelocityStream, stream_plan
 
 
 def test_the_commanded_move_solves_dW_equals_K_dtheta():
@@ -37,10 +38,12 @@ def test_the_commanded_move_solves_dW_equals_K_dtheta():
 
 
 def test_a_short_clamp_on_the_spatial_station_learns_the_statics_stiffness(spatial_clamp_3N):
-    """To 3 N within the thresholds at every settled point after the probes; the filter's K
+    """With the arm's 0.005 rad minimum move on (the default), streamed as joint velocities:
+    to 3 N within the thresholds at every settled point after the probes; the filter's K
     (regressed on the commands) is the seated statics' C^-1 J (``seated_compliance``) within
     20% (Frobenius, relative), and it was updated after every move."""
     station, r = spatial_clamp_3N
+    assert station.arm.min_joint_move_rad == 0.005
     assert r.succeeded, r.failure_reason
     assert r.final_F_z_N >= 3.0
     f_x, f_y, t_x, t_y = r.max_abs_after_probes
@@ -89,3 +92,40 @@ def test_later_probes_are_sized_to_half_the_thresholds_by_the_first_round():
     amplitudes = probe_amplitudes(dtheta @ K0.T, dtheta, d0, np.array([7.5] * 3 + [0.15] * 2),
                                   0.5, 0.005)
     np.testing.assert_allclose(amplitudes, [0.0004, 0.00075, 0.005, 0.00075, 0.00075, 0.00075])
+
+
+def test_a_stream_plan_moves_every_joint_together_and_none_below_the_deadband():
+    """Worked by hand: 0.01 rad at 0.5 rad/s and 2 rad/s^2 is a triangular move of
+    2 sqrt(0.01 / 2) = 0.1414 s, 15 periods of 10 ms: 0.01 / 0.15 = 0.0667 rad/s.  With a
+    deadband of 0.005 rad/s, 0.0001 rad (0.00067 rad/s over 15 periods) moves at
+    0.0001 / 2 periods = 0.005 rad/s; 0.00003 rad is under one period at the deadband
+    (0.00005 rad) and is held; -0.002 rad over 15 periods is -0.0133 rad/s."""
+    velocity, periods = stream_plan([0.01, 0.0001, 0.00003, 0.0, -0.002], 0.5, 2.0, 0.01, 0.005)
+    np.testing.assert_allclose(periods, [15, 2, 0, 0, 15])
+    np.testing.assert_allclose(velocity, [0.01 / 0.15, 0.005, 0.0, 0.0, -0.002 / 0.15])
+    velocity, periods = stream_plan([0.0001, 0.00003], 0.5, 2.0, 0.01)  # no deadband
+    np.testing.assert_allclose(periods, [2, 2])  # 2 sqrt(0.0001 / 2) = 0.0141 s: two periods
+    np.testing.assert_allclose(velocity, [0.005, 0.0015])
+
+
+def test_the_stream_alone_integrates_to_each_new_target():
+    """The system alone, its target fixed on a context and its update run by hand: the
+    velocities it sends integrate to the target (the first move, then a second from where
+    the first ended), within the limits, and then it sends zero."""
+    q0 = np.linspace(0.1, 0.6, 6)
+    limits = np.array([0.628, 0.628, 0.628, 0.838, 0.838, 0.838])
+    stream = JointVelocityStream(q0, 0.01, limits, 2.0)
+    context = stream.CreateDefaultContext()
+    port = stream.GetInputPort("joint_position_command")
+    sent = np.zeros(6)
+    for target in (q0 + [0.03, -0.001, 0.0, 0.0004, 0.0, -0.02], q0 + 0.0005):
+        port.FixValue(context, target)
+        for _ in range(40):  # 0.4 s: longer than either move (0.245 s, 0.032 s)
+            state = context.get_mutable_discrete_state()
+            stream._update(context, state)  # one period
+            v = stream.GetOutputPort("joint_velocity_command").Eval(context)
+            assert np.all(np.abs(v) <= limits + 1e-12)
+            sent += v * 0.01
+        np.testing.assert_allclose(q0 + sent, target, atol=1e-12)
+        np.testing.assert_allclose(stream.streamed(context), target, atol=1e-12)
+        assert not np.any(v)  # arrived: zero velocity

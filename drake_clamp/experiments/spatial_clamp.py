@@ -67,7 +67,9 @@ def run_spatial_clamp(station_config, config: SpatialClampConfig = SpatialClampC
                       safety: SafetyConfig = SafetyConfig()) -> SpatialClampResult:
     """Runs the controller with ``config`` (the scenario's ``spatial_clamp`` section) on the
     spatial station of ``station_config`` (a ``StationConfig`` with ``kind: spatial``)
-    until it finishes (or ``max_duration_s`` of simulated time) and summarizes it
+    on the arm's interface ``config.interface`` (default ``"velocity"``: each move streamed as
+    joint velocities, ``systems.velocity_stream``) until it finishes (or ``max_duration_s``
+    of simulated time) and summarizes it
     (``SpatialClampResult``).  ``safety``: the shared safety stop's limits (the scenario's
     ``safety``), for the controller and the run alike."""
 
@@ -78,7 +80,7 @@ def run_spatial_clamp(station_config, config: SpatialClampConfig = SpatialClampC
         return controller.finished(controller.GetMyContextFromRoot(root_context))
 
     trace = run_station(station_config, add_commander, max_duration_s, stop=finished,
-                        check_period_s=1.0, safety=safety)
+                        check_period_s=1.0, safety=safety, interface=config.interface)
     controller = trace.handles
     controller_context = controller.GetMyContextFromRoot(trace.context)
     times, kinds, W = controller.settled_points(controller_context)

@@ -20,6 +20,7 @@ PRIOR_MEANS = ("zero", "kinematic", "loaded")  # pose_map.prior_mean
 STOPPING_STDS = ("latent", "predictive")  # pose_map.stopping_std
 AMPLITUDE_BOUNDS = ("tolerance_study", "none")  # pose_map.amplitude_bounds
 SPATIAL_REGRESSORS = ("command", "measured")  # spatial_clamp.regressor
+SPATIAL_INTERFACES = ("velocity", "position")  # spatial_clamp.interface
 SPATIAL_CHANNELS = 6  # the spatial wrench's channels: F_x, F_y, F_z, T_x, T_y, T_z
 
 
@@ -510,7 +511,13 @@ class SpatialClampConfig:
     ``regressor``: ``"command"`` (dW regressed on the controller's own command) or
     ``"measured"`` (on the joint sensors' change, as the thesis's Algorithm 3);
     ``systems.spatial_stiffness``'s docstring says why the command is the default.
-    The joints' speed limits are the station's (``station.arm``).
+    ``interface``: ``"velocity"`` (the default) streams each move as joint velocities at
+    100 Hz (``systems.velocity_stream``), which the arm's 0.005 rad minimum move
+    (``station.arm.min_joint_move_rad``, a property of its position commands) does not
+    touch; ``"position"`` sends the moves as position commands, through that minimum move
+    (with it on, the clamp fails on the panel: one joint's smallest move is ~24 N of shear).
+    The joints' speed and acceleration limits and the velocity deadband are the station's
+    (``station.arm``).
     """
 
     target_normal_force_N: float = positive(10.0)
@@ -532,6 +539,7 @@ class SpatialClampConfig:
     max_steps: int = integer(100, minimum=1)
     torque_z_cap_Nm: float = positive(2.0)
     regressor: str = choice(SPATIAL_REGRESSORS, "command")
+    interface: str = choice(SPATIAL_INTERFACES, "velocity")
 
     def check(self, scenario, prefix: str) -> None:
         InteractionConfig.check(self, scenario, prefix)  # the target and thresholds below

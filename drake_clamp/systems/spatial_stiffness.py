@@ -24,8 +24,16 @@ dtheta (rad) to the change of the controlled wrench dW = [F_x, F_y, F_z, T_x, T_
   (``SpatialStation.seated_compliance``) and the clamp took 38 iterations, with |F_x| up to
   9 N after the probes; commanded, K is within about 10% of the statics and it takes 10,
   with 0.5 N.  The command is what the moves are made of, so it is K's natural input; it
-  is what the arm does only without a deadband (``station.arm.min_joint_move_rad: 0``), or
-  once a move is larger than it.
+  is what the arm does on the velocity interface (below), and on the position interface only
+  without its minimum move (``station.arm.min_joint_move_rad: 0``) or for moves larger than it.
+* **The interface.**  By default (``spatial_clamp.interface: velocity``) each move is
+  streamed as joint velocities at 100 Hz (``systems.velocity_stream``), Kinova's joint
+  velocity interface, which the arm's 0.005 rad minimum move (thesis appendix B, measured
+  for commanded position moves; the station models it on position commands only) does not
+  touch; the moves are planned with the stream's smallest move (one period at the arm's
+  velocity deadband, 0 by default).  On the position interface they pass through the
+  minimum move, and with it on the clamp fails on the panel: the first probes (0.0004 rad)
+  are held, and one joint's smallest move is ~24 N of shear.
 * **The move.**  At each settled point: within the thresholds and F_z at the target, done;
   within, raise the running target by ``normal_force_increment_N`` (capped at the target
   plus ``final_margin_N``); then solve K dtheta = dW_wanted with
@@ -63,6 +71,7 @@ from drake_clamp.learning.kalman import least_squares_estimate, matrix_kalman_up
 from drake_clamp.learning.record import Failure, Phase, StepKind
 from drake_clamp.scenario import SPATIAL_REGRESSORS, SafetyConfig, SpatialClampConfig
 from drake_clamp.systems.step_machine import MACHINE_FIELDS, StepMachineController
+from drake_clamp.systems.velocity_stream import add_joint_velocity_stream
 
 JOINTS = 6
 ROWS = (0, 1, 2, 3, 4, 5)  # the estimated channels: all of [F_x, F_y, F_z, T_x, T_y, T_z]
@@ -168,7 +177,9 @@ class SpatialStiffnessController(StepMachineController):
     T_z], N and N m, tool-contact frame); ``joint_position_command`` (6, rad, from
     ``initial_position``).  ``config``: the scenario's ``spatial_clamp`` section;
     ``velocity_limit_rad_per_s``: each joint's speed (rad/s, the station's; None: moves take
-    no time); ``min_move_rad``: the arm's deadband; ``safety``: the shared limits.
+    no time); ``min_move_rad``: the smallest joint move the arm's interface makes (the
+    position interface's minimum move, or the velocity stream's ``smallest_move_rad``);
+    ``safety``: the shared limits.
 
     Discrete state: ``machine`` (``State``: the step machine's ``phase``, ``decide_at``,
     ``failure``, ``kind``, then the counters), the command (6), K (36, row-major 6 x 6: all
@@ -318,19 +329,33 @@ def add_spatial_stiffness_controller(builder: DiagramBuilder, station,
                                      safety: SafetyConfig = SafetyConfig()
                                      ) -> SpatialStiffnessController:
     """Adds the controller named ``controller`` to ``builder`` and wires it to ``station`` (a
-    ``SpatialStation`` on the position interface, already in the builder); it starts from
-    the station's seat, moves at the station's joint speed limits and decides once per
-    command period.  ``config``: the scenario's ``spatial_clamp`` section;
-    ``connect_command=False`` leaves its ``joint_position_command`` for the caller (a system
-    in between); ``safety``: the shared limits (the scenario's ``safety`` section)."""
+    ``SpatialStation``, already in the builder); it starts from the station's seat, moves at
+    the station's joint speed limits and decides once per command period.
+
+    On a station built with ``interface="velocity"`` (``config.interface``, the default) its
+    moves go through a ``JointVelocityStream`` (named ``velocity_stream``) to the station's
+    ``joint_velocity_command``, and it plans them with the stream's smallest move (one period
+    at the arm's velocity deadband; 0 without one).  On the position interface they go to
+    ``joint_position_command``, through the arm's minimum move
+    (``station.arm.min_joint_move_rad``), which it plans with.  ``config``: the scenario's
+    ``spatial_clamp`` section; ``connect_command=False`` leaves its
+    ``joint_position_command`` for the caller (a system in between; on the velocity
+    interface the caller adds the stream, ``velocity_stream.add_joint_velocity_stream``);
+    ``safety``: the shared limits (the scenario's ``safety`` section)."""
     from drake_clamp.station.spatial_station import per_joint
     arm = station.config.arm
-    controller = builder.AddNamedSystem("controller", SpatialStiffnessController(
-        config, arm.command_period_s, station.initial_joint_angles,
-        float(np.max(arm.min_joint_move_rad)), safety,
-        velocity_limit_rad_per_s=per_joint(arm.joint_velocity_limit_rad_per_s)))
     diagram = station.diagram
-    if connect_command:
+    velocity = diagram.HasInputPort("joint_velocity_command")
+    stream = add_joint_velocity_stream(builder, station) if velocity and connect_command else None
+    min_move = (arm.velocity_deadband_rad_per_s * arm.command_period_s if velocity
+                else float(np.max(arm.min_joint_move_rad)))
+    controller = builder.AddNamedSystem("controller", SpatialStiffnessController(
+        config, arm.command_period_s, station.initial_joint_angles, min_move, safety,
+        velocity_limit_rad_per_s=per_joint(arm.joint_velocity_limit_rad_per_s)))
+    if stream is not None:
+        builder.Connect(controller.GetOutputPort("joint_position_command"),
+                        stream.GetInputPort("joint_position_command"))
+    elif connect_command:
         builder.Connect(controller.GetOutputPort("joint_position_command"),
                         diagram.GetInputPort("joint_position_command"))
     for name in ("joint_position_measured", "wrench_measured"):
