@@ -3,8 +3,8 @@ station"), with the arm's documented defaults (its 0.005 rad minimum move on) un
 column says otherwise: panels of 2, 3.15, 4 and 6 mm at three locations, targets of 5 and
 15 N, the moves as position commands (through the minimum move, and without it), a joint
 velocity deadband of 0.005 and 0.02 rad/s (assumptions: no joint-level figure is
-published), and K regressed on the measured joints; prints one table row each (about 7
-minutes on 2 cores).
+published), and K regressed on the measured joints; prints one table row each (about 11
+minutes on 2 shared cores).
 
     PYTHONPATH=. python examples/spatial_clamp_range.py
 """
@@ -37,8 +37,8 @@ CASES += [(0.004, 0.3, 0.05, MIN_MOVE, 0.0, clamp(regressor="measured"))]
 
 print("| panel mm | (x, y) mm | interface | minimum move rad | velocity deadband rad/s | "
       "target N | regressor | succeeded | iterations | final F_z N | max abs F_x, F_y N | "
-      "max abs T_x, T_y N m |")
-print("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |")
+      "max abs T_x, T_y N m | all settled points: max abs F_x, F_y N; T_x, T_y N m |")
+print("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |")
 for thickness, x, y, min_move, deadband, config in CASES:
     station = with_overrides(StationConfig(), {
         "kind": "spatial", "arm.min_joint_move_rad": min_move,
@@ -46,9 +46,10 @@ for thickness, x, y, min_move, deadband, config in CASES:
         "spatial.location_y_m": y, "spatial.panel.thickness_m": thickness})
     r = run_spatial_clamp(station, config, 200.0)
     f_x, f_y, t_x, t_y = r.max_abs_after_probes
+    a_x, a_y, b_x, b_y = r.max_abs_all
     ok = "yes" if r.succeeded else f"no: {r.failure_reason}"
-    figures = (f"{r.final_F_z_N:.2f} | {f_x:.2f}, {f_y:.2f} | {t_x:.3f}, {t_y:.3f}"
-               if r.succeeded else " | | ")
+    figures = (f"{r.final_F_z_N:.2f} | {f_x:.2f}, {f_y:.2f} | {t_x:.3f}, {t_y:.3f} | "
+               f"{a_x:.2f}, {a_y:.2f}; {b_x:.3f}, {b_y:.3f}" if r.succeeded else " | | | ")
     print(f"| {thickness * 1e3:g} | ({x * 1e3:.0f}, {y * 1e3:.0f}) | {config.interface} | "
           f"{min_move:g} | {deadband:g} | {config.target_normal_force_N:g} | "
           f"{config.regressor} | {ok} | {r.iterations} | {figures} |", flush=True)

@@ -94,13 +94,14 @@ def spatial_moves(K: np.ndarray, dW: np.ndarray, scale: np.ndarray, damping: flo
 
     With ``min_move_rad`` > 0 (the arm's deadband: a joint moves only for a change of at
     least this much), the move is then chosen along K's null direction n (the last right
-    singular vector; it turns only T_z, which is free): dtheta = d0 + alpha n, each joint's
+    singular vector; it turns only T_z, which is free): dtheta = d0 + alpha n (d0 the move
+    that takes T_z back to zero, when ``tz_row`` is given), each joint's
     share under ``min_move_rad`` set to 0 (it would be held), the alpha (0, or where a
     joint's share crosses the deadband) whose move best makes the wanted dW, nearest 0 on a
     tie, every share within ``max_joint_step_rad`` and the predicted T_z (``tz_now`` +
     ``tz_row`` . dtheta, N m) within ``tz_cap`` when ``tz_row`` (K's T_z row) is given.  Without it a small correction is held
     whole, and one joint's smallest move (joint 1: about 24 N of F_y) is larger than the
-    threshold.  Without a deadband and with ``tz_row``, alpha takes T_z back to zero
+    threshold.  With ``tz_row``, the null direction first takes T_z back to zero
     (T_z is free of the controller, but the F/T sensor saturates at its full scale, 5 N m
     on T_z, ATI's SI-145-5, and the shared safety stop ends a run at
     ``safety.torque_z_Nm``, 2.5 N m).
@@ -112,7 +113,7 @@ def spatial_moves(K: np.ndarray, dW: np.ndarray, scale: np.ndarray, damping: flo
     lam2 = (damping * sigma[0]) ** 2 if sigma[0] > 0 else 1.0
     dtheta = Ks.T @ np.linalg.solve(Ks @ Ks.T + lam2 * np.eye(len(dWs)), dWs)
     n = Vt[-1]
-    if tz_row is not None and min_move_rad <= 0.0 and abs(np.dot(tz_row, n)) > 0:
+    if tz_row is not None and abs(np.dot(tz_row, n)) > 0:
         # T_z is free, but the sensor saturates (5 N m) and the safety stop ends a run at
         # safety.torque_z_Nm (2.5 N m): the null direction takes it back
         # to zero (it changes the controlled rows by nothing, to first order).

@@ -53,9 +53,10 @@ def stream_plan(remaining, velocity_limit, acceleration_limit: float, period_s: 
         slow = np.abs(r) < deadband_rad_per_s * n * period_s * (1.0 - 1e-12)
         fewer = np.floor(np.abs(r) / (deadband_rad_per_s * period_s) + 1e-9)
         periods = np.where(slow, fewer, periods)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        velocity = np.where(periods > 0, r / (np.maximum(periods, 1.0) * period_s), 0.0)
-    return velocity, periods
+    velocity = r / (np.maximum(periods, 1.0) * period_s)
+    if deadband_rad_per_s > 0.0:  # at the deadband exactly, not a rounding below it
+        velocity = np.sign(r) * np.maximum(np.abs(velocity), deadband_rad_per_s)
+    return np.where(periods > 0, velocity, 0.0), periods
 
 
 class JointVelocityStream(LeafSystem):
