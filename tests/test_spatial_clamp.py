@@ -78,6 +78,21 @@ def test_moves_under_a_deadband_move_each_joint_by_at_least_its_smallest_move():
         assert residual <= np.linalg.norm(wanted / scale) + 1e-9
 
 
+def test_a_small_deadband_moves_as_no_deadband_does_taking_T_z_to_zero():
+    """A deadband far below the move's shares (the velocity stream's 0.05 mrad against
+    shares of mrad) changes nothing: the move is the one without a deadband, whose null
+    direction takes T_z (now 1.5 N m) back to zero, not one the T_z cap would refuse."""
+    rng = np.random.default_rng(11)
+    scale = np.array([7.5] * 3 + [0.15] * 2)
+    K = rng.normal(size=(6, 6)) * np.array([3e3, 3e3, 3e3, 100, 100, 1e3])[:, None]
+    wanted = np.array([0.5, -0.3, 3.0, 0.01, -0.02])
+    free = spatial_moves(K[:5], wanted, scale, 1e-3, 0.03, 0.0, K[5], 1.5, 2.0)
+    small = spatial_moves(K[:5], wanted, scale, 1e-3, 0.03, 1e-7, K[5], 1.5, 2.0)
+    assert np.min(np.abs(free)) > 1e-7
+    np.testing.assert_allclose(small, free, rtol=1e-9, atol=1e-15)
+    assert abs(1.5 + K[5] @ small) < 1e-9
+
+
 def test_later_probes_are_sized_to_half_the_thresholds_by_the_first_round():
     """A hand-made K0: joint 0 answers with 20 N of F_y per mrad (0.0004 rad: 8 N, over half
     of 7.5 N: kept at the first round's 0.0004), joint 1 with 0.1 N m of T_y per mrad
@@ -103,6 +118,8 @@ def test_a_stream_plan_moves_every_joint_together_and_none_below_the_deadband():
     velocity, periods = stream_plan([0.01, 0.0001, 0.00003, 0.0, -0.002], 0.5, 2.0, 0.01, 0.005)
     np.testing.assert_allclose(periods, [15, 2, 0, 0, 15])
     np.testing.assert_allclose(velocity, [0.01 / 0.15, 0.005, 0.0, 0.0, -0.002 / 0.15])
+    velocity, _ = stream_plan([0.0006], 0.5, 2.0, 0.01, 0.02)  # 0.0006 / 0.03 s, in floats
+    assert velocity[0] >= 0.02  # 0.019999999999999997 would be held by the arm's deadband
     velocity, periods = stream_plan([0.0001, 0.00003], 0.5, 2.0, 0.01)  # no deadband
     np.testing.assert_allclose(periods, [2, 2])  # 2 sqrt(0.0001 / 2) = 0.0141 s: two periods
     np.testing.assert_allclose(velocity, [0.005, 0.0015])
