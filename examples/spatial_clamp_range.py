@@ -33,7 +33,8 @@ CASES += [(0.00315, 0.375, 0.0, MIN_MOVE, 0.0, clamp(target_normal_force_N=5.0))
           (0.00315, 0.375, 0.0, 0.0, 0.0, POSITION)]
 CASES += [(0.00315, x, y, MIN_MOVE, deadband, DEFAULT) for deadband in (0.005, 0.02)
           for x, y in ((0.375, 0.0), (0.3, 0.05))]
-CASES += [(0.004, 0.3, 0.05, MIN_MOVE, 0.0, clamp(regressor="measured"))]
+CASES += [(0.004, 0.3, 0.05, MIN_MOVE, 0.0, clamp(regressor="measured")),
+          (0.004, 0.3, 0.05, 0.0, 0.0, clamp(regressor="measured", interface="position"))]
 
 print("| panel mm | (x, y) mm | interface | minimum move rad | velocity deadband rad/s | "
       "target N | regressor | succeeded | iterations | final F_z N | max abs F_x, F_y N | "

@@ -511,7 +511,8 @@ class SpatialClampConfig:
     ``regressor``: ``"command"`` (dW regressed on the controller's own command) or
     ``"measured"`` (on the joint sensors' change, as the thesis's Algorithm 3);
     ``systems.spatial_stiffness``'s docstring says why the command is the default.
-    ``interface``: ``"velocity"`` (the default) streams each move as joint velocities at
+    ``interface``: the arm interface ``run_spatial_clamp`` builds the station with.
+    ``"velocity"`` (the default) streams each move as joint velocities at
     100 Hz (``systems.velocity_stream``), which the arm's 0.005 rad minimum move
     (``station.arm.min_joint_move_rad``, a property of its position commands) does not
     touch; ``"position"`` sends the moves as position commands, through that minimum move
