@@ -3,8 +3,8 @@ station"), with the arm's documented defaults (its 0.005 rad minimum move on) un
 column says otherwise: panels of 2, 3.15, 4 and 6 mm at three locations, targets of 5 and
 15 N, the moves as position commands (through the minimum move, and without it), a joint
 velocity deadband of 0.005 and 0.02 rad/s (assumptions: no joint-level figure is
-published), and K regressed on the measured joints; prints one table row each (about 11
-minutes on 2 shared cores).
+published), and K regressed on the measured joints; then smaller first probes on the
+stiffer panels; prints one table row each (about 12 minutes on 2 shared cores).
 
     PYTHONPATH=. python examples/spatial_clamp_range.py
 """
@@ -54,3 +54,19 @@ for thickness, x, y, min_move, deadband, config in CASES:
     print(f"| {thickness * 1e3:g} | ({x * 1e3:.0f}, {y * 1e3:.0f}) | {config.interface} | "
           f"{min_move:g} | {deadband:g} | {config.target_normal_force_N:g} | "
           f"{config.regressor} | {ok} | {r.iterations} | {figures} |", flush=True)
+
+# Smaller first probes on the stiffer panels: (panel thickness m, x m, y m, probe_move_rad)
+PROBES = [(0.004, 0.3, 0.05, 0.0002), (0.006, 0.3, 0.05, 0.0001)]
+print("\n| panel mm | (x, y) mm | probe_move_rad | succeeded | iterations | final F_z N | "
+      "max abs F_x, F_y N; T_x, T_y N m after probes | all settled points |")
+print("| --- | --- | --- | --- | --- | --- | --- | --- |")
+for thickness, x, y, probe in PROBES:
+    station = with_overrides(StationConfig(), {
+        "kind": "spatial", "spatial.location_x_m": x, "spatial.location_y_m": y,
+        "spatial.panel.thickness_m": thickness})
+    r = run_spatial_clamp(station, clamp(probe_move_rad=probe), 200.0)
+    a, e = r.max_abs_after_probes, r.max_abs_all
+    print(f"| {thickness * 1e3:g} | ({x * 1e3:.0f}, {y * 1e3:.0f}) | {probe:g} | "
+          f"{'yes' if r.succeeded else 'no: ' + r.failure_reason} | {r.iterations} | "
+          f"{r.final_F_z_N:.2f} | {a[0]:.2f}, {a[1]:.2f}; {a[2]:.3f}, {a[3]:.3f} | "
+          f"{e[0]:.2f}, {e[1]:.2f}; {e[2]:.3f}, {e[3]:.3f} |", flush=True)
