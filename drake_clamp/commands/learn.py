@@ -8,6 +8,8 @@ from dataclasses import replace
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+import numpy as np
+
 from drake_clamp.report.output import (offline_meshcat, prepare_report_dir, say, write_json,
                                        write_meshcat_html)
 from drake_clamp.scenario import Scenario
@@ -15,6 +17,7 @@ from drake_clamp.scenario import Scenario
 if TYPE_CHECKING:
     from drake_clamp.experiments.interaction import InteractionSummary
 
+STATION_KINDS = ("planar", "spatial")  # the kinds of station it runs on (the preflight checks)
 LOG_NAME = "interaction_log.csv"  # the log ``learn`` writes and ``reproduce --from`` reads
 
 
@@ -37,6 +40,8 @@ def learn(scenario: Scenario, out: Path, algorithm: str = "heuristic", meshcat=N
     from drake_clamp.methods import interaction
     from drake_clamp.report.plots import plot_wrench
 
+    if scenario.station.kind == "spatial":
+        return learn_spatial(scenario, out, algorithm, robot)
     out = prepare_report_dir(out)
     on_robot, make_station = robot_station(scenario, robot, lcm_url)
     meshcat = None if on_robot else meshcat or offline_meshcat()
@@ -96,3 +101,41 @@ def robot_station(scenario: Scenario, robot: str | None, lcm_url: str | None):
     if on_robot:
         say(on_robot.pop("line"))
     return on_robot, make_station
+
+
+def learn_spatial(scenario: Scenario, out: Path, algorithm: str, robot: str | None):
+    """``learn`` on the spatial station (``station.kind: spatial``): the slow six-joint
+    Algorithm 3 at the panel location ``station.spatial.location_x_m``, ``location_y_m``
+    (``experiments.spatial_learn``), into ``out``: ``interaction_log.csv`` (with the
+    location's y and the six joints) and ``learn_summary.json``.  Only ``--algorithm
+    stiffness`` and the simulated station."""
+    from drake_clamp.errors import OptionError
+    from drake_clamp.experiments.spatial_learn import run_spatial_learn
+    from drake_clamp.learning.interaction_log import write_log
+
+    if algorithm != "stiffness":
+        raise OptionError(f"--algorithm {algorithm}: the spatial station has only the "
+                          "stiffness-based clamp (the six-joint Algorithm 3): use --algorithm "
+                          "stiffness")
+    if robot:
+        raise OptionError(f"--robot {robot}: learn on the spatial station runs on the simulated "
+                          "station only")
+    out = prepare_report_dir(out)
+    spatial = scenario.station.spatial
+    deadband = float(np.max(scenario.station.arm.min_joint_move_rad))
+    say(f"learning (stiffness, six joints) at (x, y) = ({1e3 * spatial.location_x_m:.1f}, "
+        f"{1e3 * spatial.location_y_m:.1f}) mm on the panel to "
+        f"{scenario.spatial_clamp.target_normal_force_N:g} N in "
+        f"{scenario.pose_map.normal_force_increment_N:g} N steps (the arm's deadband "
+        f"{deadband:g} rad) ...")
+    log, summary = run_spatial_learn(scenario)
+    log_path = write_log(log, out / LOG_NAME)
+    summary = replace(summary, log_path=str(log_path))
+    write_json(out / "learn_summary.json", summary)
+    state = "succeeded" if summary.succeeded else f"FAILED: {summary.failure_reason}"
+    say(f"learning (stiffness, six joints) {state}\n  {summary.iterations} steps "
+        f"({summary.increments} increments, {summary.corrections} corrections) after "
+        f"{summary.probes} probes in {summary.duration_s:.1f} s, final F_z "
+        f"{summary.final_normal_force_N:.2f} N, {summary.settled_poses} settled poses; "
+        f"log {log_path}")
+    return summary

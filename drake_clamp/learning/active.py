@@ -244,3 +244,159 @@ def learn_pose_map(measure: Callable[[float], tuple[np.ndarray, np.ndarray]], ca
         if stop:
             return run
         location = next_location(gp, unexplored, forces) if strategy == "active" else unexplored[0]
+
+
+# ---- over the panel's two dimensions (issue 31; docs/panel_map.md) ------------------------
+# The same Algorithm 4 on a ``learning.panel_map.PanelGpMap``: a location is [x, y] (m), the
+# map has six joints.  The 1-D functions above are unchanged.
+
+PANEL_STRATEGIES = ("active", "raster", "random")
+REGION_GRID_POINTS = 21  # the continuous search's first grid, per axis
+
+
+def panel_accumulated_variance(gp, location_m, forces) -> float:
+    """delta(x, y) of Eq. 5.8 (rad^2): trace(Sigma_u), the summed latent variance of every
+    joint's angle at the force levels at ``location_m`` [x, y] (the trace needs only the
+    diagonal: each variance)."""
+    return float(np.sum(gp.predict(forces, location_m, include_noise=False)[1] ** 2))
+
+
+def panel_sigma_bar(gp, unexplored, forces, stopping_std: str = "predictive") -> float:
+    """Eq. 5.11 (rad) over the unexplored [x, y] locations: the largest std of every joint
+    at every force level (``stopping_std``: ``latent`` or ``predictive``); 0 for none."""
+    if stopping_std not in STOPPING_STDS:
+        raise ValueError(f"stopping_std must be one of {STOPPING_STDS} (got {stopping_std!r})")
+    noisy = stopping_std == "predictive"
+    return float(max((gp.predict(forces, xy, include_noise=noisy)[1].max() for xy in unexplored),
+                     default=0.0))
+
+
+def panel_next_location(gp, unexplored, forces) -> list[float]:
+    """argmax of Eq. 5.8 over the unexplored [x, y] candidates (the first of equal maxima)."""
+    unexplored = [list(map(float, xy)) for xy in unexplored]
+    scores = [panel_accumulated_variance(gp, xy, forces) for xy in unexplored]
+    return unexplored[int(np.argmax(scores))]
+
+
+def search_region(gp, x_range_m, y_range_m, forces,
+                  stopping_std: str = "predictive") -> tuple[list[float], float]:
+    """The continuous search over the rectangle ``x_range_m`` x ``y_range_m`` (m; thesis
+    6.2): the maximum of delta(x, y) (Eq. 5.8) by a ``REGION_GRID_POINTS`` grid per axis and
+    a bounded L-BFGS-B refinement from its best point (scipy); returns ([x, y], sigma_bar
+    of ``stopping_std`` over that grid)."""
+    from scipy.optimize import minimize
+
+    xs = np.linspace(*x_range_m, REGION_GRID_POINTS)
+    ys = np.linspace(*y_range_m, REGION_GRID_POINTS)
+    grid = [[x, y] for x in xs for y in ys]
+    scores = [panel_accumulated_variance(gp, xy, forces) for xy in grid]
+    start = grid[int(np.argmax(scores))]
+    scale = np.array([np.ptp(xs), np.ptp(ys)])
+    scale[scale == 0] = 1.0
+    result = minimize(lambda u: -panel_accumulated_variance(gp, u * scale, forces),
+                      np.asarray(start) / scale, method="L-BFGS-B",
+                      bounds=[tuple(np.asarray(x_range_m) / scale[0]),
+                              tuple(np.asarray(y_range_m) / scale[1])])
+    best = result.x * scale if -result.fun >= max(scores) else np.asarray(start)
+    return [float(v) for v in best], panel_sigma_bar(gp, grid, forces, stopping_std)
+
+
+def raster_order(candidates_m) -> list[list[float]]:
+    """The 2-D linear positioning: the candidates row by row in x, y rising in the first row,
+    falling in the next (a serpentine, so that each next location is a neighbour, as linear
+    positioning's constant increment is)."""
+    rows: dict[float, list[float]] = {}
+    for x, y in candidates_m:
+        rows.setdefault(round(float(x), 9), []).append(float(y))
+    order = []
+    for k, x in enumerate(sorted(rows)):
+        ys = sorted(rows[x], reverse=bool(k % 2))
+        order += [[x, y] for y in ys]
+    return order
+
+
+@dataclass
+class PanelLearningRun:
+    """One strategy's run over the panel, per J = 1, 2, ...: ``measured_m`` ([x, y]),
+    sigma_bar over the unexplored candidates (``stopping_std``), the true max error over the
+    yardstick per joint (``true_max_error_rad``, J x 6) and over all joints
+    (``true_max_error_all_rad``), the 2-sigma coverage of the latent and the predictive std,
+    the fitted noise and per-trial offset stds; ``measurements_to_epsilon`` where Algorithm 4
+    stops (None: never within the run)."""
+
+    strategy: str
+    measured_m: list = field(default_factory=list)
+    sigma_bar_rad: list[float] = field(default_factory=list)
+    true_max_error_rad: list[list[float]] = field(default_factory=list)
+    true_max_error_all_rad: list[float] = field(default_factory=list)
+    coverage_2sigma: list[float] = field(default_factory=list)
+    coverage_2sigma_predictive: list[float] = field(default_factory=list)
+    noise_std_rad: list[list[float]] = field(default_factory=list)
+    trial_offset_std_rad: list[list[float]] = field(default_factory=list)
+    measurements_to_epsilon: int | None = None
+    stopping_std: str = "predictive"
+    maps: list = field(default_factory=list)
+
+
+def learn_panel_map(measure: Callable, candidates_m, forces_N, strategy: str, epsilon_rad: float,
+                    max_measurements: int, fit: Callable, truth: Callable | None = None,
+                    evaluation_m=None, seed: int = 0, stopping_std: str = "predictive",
+                    min_measurements_to_stop: int = MIN_MEASUREMENTS_TO_STOP,
+                    continue_to_max: bool = True, keep_maps: bool = False) -> PanelLearningRun:
+    """Algorithm 4 (``active``), the raster (``raster_order``) or random locations
+    (``random``: a uniform draw without replacement, ``seed``) over the [x, y] candidates,
+    every strategy from the first raster location.  ``measure([x, y]) -> (F (n,), theta
+    (n, 6))``; ``fit(F, XY, theta, groups) -> PanelGpMap`` (each measurement its own trial).
+    With ``evaluation_m`` and ``truth([x, y], forces) -> (len(forces), 6)``, each J scores
+    the map's true error and coverage there."""
+    if strategy not in PANEL_STRATEGIES:
+        raise ValueError(f"strategy must be one of {PANEL_STRATEGIES} (got {strategy!r})")
+    order = raster_order(candidates_m)
+    if strategy == "random":
+        rest = order[1:]
+        pick = np.random.default_rng(seed).permutation(len(rest))
+        order = [order[0]] + [rest[i] for i in pick]
+    forces = np.asarray(forces_N, dtype=float)
+    evaluation = [] if evaluation_m is None else [list(map(float, xy)) for xy in evaluation_m]
+    true_at = [np.asarray(truth(xy, forces), dtype=float) for xy in evaluation]
+    run = PanelLearningRun(strategy, stopping_std=stopping_std)
+    F_all, XY_all, theta_all, trial_all = [], [], [], []
+    location = order[0]
+    while True:
+        F, theta = measure(location)
+        F_all.append(np.asarray(F, dtype=float))
+        XY_all.append(np.tile(location, (len(F), 1)))
+        theta_all.append(np.asarray(theta, dtype=float))
+        trial_all.append(np.full(len(F), len(run.measured_m)))
+        run.measured_m.append(location)
+        gp = fit(np.concatenate(F_all), np.vstack(XY_all), np.vstack(theta_all),
+                 np.concatenate(trial_all))
+        if keep_maps:
+            run.maps.append(gp)
+        run.noise_std_rad.append(gp.noise_std_rad())
+        run.trial_offset_std_rad.append(gp.trial_offset_std_rad())
+        unexplored = [xy for xy in order if xy not in run.measured_m]
+        run.sigma_bar_rad.append(panel_sigma_bar(gp, unexplored, forces, stopping_std))
+        if evaluation:
+            errors, latent, noisy = [], [], []
+            for xy, true in zip(evaluation, true_at):
+                mean, std = gp.predict(forces, xy, include_noise=False)
+                errors.append(mean - true)
+                latent.append(std)
+                noisy.append(gp.predict(forces, xy, include_noise=True)[1])
+            errors, latent, noisy = (np.vstack(v) for v in (errors, latent, noisy))
+            run.true_max_error_rad.append(np.max(np.abs(errors), axis=0).tolist())
+            run.true_max_error_all_rad.append(float(np.max(np.abs(errors))))
+            run.coverage_2sigma.append(coverage(errors, latent))
+            run.coverage_2sigma_predictive.append(coverage(errors, noisy))
+        J = len(run.measured_m)
+        if run.measurements_to_epsilon is None and run.sigma_bar_rad[-1] <= epsilon_rad \
+                and (J >= min_measurements_to_stop or not unexplored):
+            run.measurements_to_epsilon = J
+        if J >= max_measurements or not unexplored or \
+                (run.measurements_to_epsilon is not None and not continue_to_max):
+            return run
+        if strategy == "active":
+            location = panel_next_location(gp, unexplored, forces)
+        else:
+            location = unexplored[0]

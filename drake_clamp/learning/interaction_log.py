@@ -37,6 +37,14 @@ column header.  No Drake here.
                                                  thesis's red points)
   ===================================== ======== ==========================================
 
+  **The six-joint station's columns** (``station.kind: spatial``; all optional, a planar
+  log has none and reads and writes exactly as before): ``location_y_m`` (m, the panel
+  location's y; ``tool_location_m`` is then its x, from the clamped edge), ``F_y_N``,
+  ``T_x_Nm``, ``T_z_Nm`` (the rest of the six-axis wrench, tool frame) and
+  ``theta_4_rad`` .. ``theta_6_rad``; in such a log ``theta_1_rad`` .. ``theta_6_rad`` are
+  the six DH joints (not MICO joints 2, 3, 5), and ``accepted`` means |F_x|, |F_y| and
+  |T_x|, |T_y| within the thresholds.  The three joint columns come together or not at all.
+
   The settled poses (the samples of a pose map) are the accepted rows of kind ``initial``,
   ``increment``, ``torque_correction``, ``shear_correction``, ``correction`` or ``step``
   (``InteractionLog.settled_poses``).  Algorithm 3 records each joint of an increment:
@@ -61,9 +69,14 @@ from drake_clamp.errors import UserError
 from drake_clamp.learning.record import (STEP_KINDS, THETA_CMD_FIELDS, THETA_FIELDS,
                                          WRENCH_FIELDS, is_pose)
 
+# The six-joint station's columns (appended, so a planar log's arrays are as before).
+SPATIAL_WRENCH_FIELDS = ("F_y_N", "T_x_Nm", "T_z_Nm")
+SPATIAL_THETA_FIELDS = ("theta_4_rad", "theta_5_rad", "theta_6_rad")
+SPATIAL_COLUMNS = ("location_y_m",) + SPATIAL_WRENCH_FIELDS + SPATIAL_THETA_FIELDS
 NUMERIC_COLUMNS = ("time_s", "tool_location_m") + WRENCH_FIELDS + THETA_FIELDS + THETA_CMD_FIELDS
-COLUMNS = NUMERIC_COLUMNS + ("kind", "accepted")
-OPTIONAL_COLUMNS = THETA_CMD_FIELDS
+ALL_NUMERIC_COLUMNS = NUMERIC_COLUMNS + SPATIAL_COLUMNS
+COLUMNS = ALL_NUMERIC_COLUMNS + ("kind", "accepted")
+OPTIONAL_COLUMNS = THETA_CMD_FIELDS + SPATIAL_COLUMNS
 REQUIRED_COLUMNS = tuple(c for c in COLUMNS if c not in OPTIONAL_COLUMNS)
 LOCATION_KEYS = ("X_w", "tool_location_m")  # metadata keys that give the tool location (m)
 TRUE_FLAGS, FALSE_FLAGS = ("1", "true"), ("0", "false")
@@ -84,13 +97,23 @@ class InteractionLog:
     kinds: np.ndarray
     accepted: np.ndarray
     metadata: dict
+    spatial: np.ndarray | None = None  # (n, 7) in SPATIAL_COLUMNS order; None: a planar log
+
+    def all_values(self) -> np.ndarray:
+        """(n, 18) in ALL_NUMERIC_COLUMNS order (NaN in the spatial columns of a planar log)."""
+        extra = self.spatial if self.spatial is not None else \
+            np.full((len(self.values), len(SPATIAL_COLUMNS)), np.nan)
+        return np.column_stack([self.values, extra])
 
     def column(self, name: str) -> np.ndarray:
+        if name in SPATIAL_COLUMNS:
+            return self.all_values()[:, ALL_NUMERIC_COLUMNS.index(name)]
         return self.values[:, NUMERIC_COLUMNS.index(name)]
 
     def columns(self, names) -> np.ndarray:
         """(n, len(names)) of the named numeric columns."""
-        return self.values[:, [NUMERIC_COLUMNS.index(name) for name in names]]
+        return np.column_stack([self.column(name) for name in names]) if names else \
+            np.zeros((len(self.values), 0))
 
     @property
     def time_s(self) -> np.ndarray:
@@ -117,9 +140,26 @@ class InteractionLog:
         return self.columns(WRENCH_FIELDS)
 
     @property
+    def joints(self) -> int:
+        """6 for a six-joint (spatial) log, with ``theta_4_rad`` .. ``theta_6_rad``; else 3."""
+        return 6 if not np.all(np.isnan(self.columns(SPATIAL_THETA_FIELDS))) else 3
+
+    @property
+    def location_m(self) -> list[float]:
+        """The panel location [x, y] (m): ``tool_location_m`` and ``location_y_m`` (0 when
+        the log has no ``location_y_m``, as a planar log)."""
+        y = self.column("location_y_m")
+        if np.all(np.isnan(y)):
+            return [self.tool_location_m, 0.0]
+        if np.ptp(y) > SAME_LOCATION_M:
+            raise ValueError(f"the log holds {len(np.unique(y))} y locations, not one")
+        return [self.tool_location_m, float(np.median(y))]
+
+    @property
     def theta(self) -> np.ndarray:
-        """(n, 3) measured joint angles (rad)."""
-        return self.columns(THETA_FIELDS)
+        """(n, 3) measured joint angles (rad); (n, 6) for a six-joint log (``joints``)."""
+        names = THETA_FIELDS + (SPATIAL_THETA_FIELDS if self.joints == 6 else ())
+        return self.columns(names)
 
     @property
     def theta_cmd(self) -> np.ndarray:
@@ -139,10 +179,14 @@ class InteractionLog:
 
 def rows_to_log(rows: list[dict], metadata: dict) -> InteractionLog:
     """From a list of row dicts (keys COLUMNS; the optional columns may be left out)."""
-    values = np.array([[float(r[c]) if c in r else np.nan for c in NUMERIC_COLUMNS]
-                       for r in rows]).reshape(-1, len(NUMERIC_COLUMNS))
-    return InteractionLog(values, np.array([r["kind"] for r in rows], dtype=object),
-                          np.array([bool(r["accepted"]) for r in rows]), metadata)
+    def table(names):
+        return np.array([[float(r[c]) if c in r else np.nan for c in names]
+                         for r in rows]).reshape(-1, len(names))
+
+    spatial = table(SPATIAL_COLUMNS) if any(c in r for r in rows for c in SPATIAL_COLUMNS) \
+        else None
+    return InteractionLog(table(NUMERIC_COLUMNS), np.array([r["kind"] for r in rows], dtype=object),
+                          np.array([bool(r["accepted"]) for r in rows]), metadata, spatial)
 
 
 def write_log(log: InteractionLog, path: str | Path) -> Path:
@@ -150,12 +194,13 @@ def write_log(log: InteractionLog, path: str | Path) -> Path:
     column that no row has (NaN throughout: commanded angles a recording lacks) is left out,
     as ``read_log`` reads a log without it."""
     path = Path(path)
-    keep = [i for i, c in enumerate(NUMERIC_COLUMNS)
-            if c not in OPTIONAL_COLUMNS or not np.all(np.isnan(log.values[:, i]))]
+    table = log.all_values()
+    keep = [i for i, c in enumerate(ALL_NUMERIC_COLUMNS)
+            if c not in OPTIONAL_COLUMNS or not np.all(np.isnan(table[:, i]))]
     with path.open("w", newline="") as f:
         writer = csv.writer(f)
-        writer.writerow([NUMERIC_COLUMNS[i] for i in keep] + ["kind", "accepted"])
-        for values, kind, accepted in zip(log.values, log.kinds, log.accepted):
+        writer.writerow([ALL_NUMERIC_COLUMNS[i] for i in keep] + ["kind", "accepted"])
+        for values, kind, accepted in zip(table, log.kinds, log.accepted):
             writer.writerow([repr(float(values[i])) for i in keep] + [kind, int(accepted)])
     path.with_suffix(".json").write_text(json.dumps(log.metadata, indent=2, sort_keys=True) + "\n")
     return path
@@ -248,7 +293,12 @@ def read_log(path: str | Path) -> InteractionLog:
         raise LogError(f"log '{path}' line {header_line}: missing column"
                        f"{'s' if len(missing) > 1 else ''} {', '.join(missing)}{hint}; "
                        f"a log needs {', '.join(REQUIRED_COLUMNS)}")
-    numeric = [c for c in NUMERIC_COLUMNS if c in fieldnames]
+    spatial_theta = [c for c in SPATIAL_THETA_FIELDS if c in fieldnames]
+    if spatial_theta and len(spatial_theta) != len(SPATIAL_THETA_FIELDS):
+        absent = [c for c in SPATIAL_THETA_FIELDS if c not in fieldnames]
+        raise LogError(f"log '{path}' line {header_line}: missing column {', '.join(absent)}; "
+                       f"a six-joint log has all of {', '.join(SPATIAL_THETA_FIELDS)}")
+    numeric = [c for c in ALL_NUMERIC_COLUMNS if c in fieldnames]
     index = {c: fieldnames.index(c) for c in fieldnames if c in COLUMNS}
     rows = []
     for line_number, text in enumerate(lines[number + 1:], start=header_line + 1):
@@ -296,6 +346,11 @@ def read_log(path: str | Path) -> InteractionLog:
                                "one log holds one tool location")
         else:
             row["tool_location_m"] = location
+        if "location_y_m" in row and rows and \
+                abs(row["location_y_m"] - rows[0]["location_y_m"]) > SAME_LOCATION_M:
+            raise LogError(f"log '{path}' line {line_number}: column location_y_m = "
+                           f"{row['location_y_m']} m differs from the first row's "
+                           f"{rows[0]['location_y_m']} m; one log holds one location")
         rows.append(row)
     if not rows:
         raise LogError(f"log '{path}': no rows")

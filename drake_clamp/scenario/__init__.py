@@ -41,7 +41,8 @@ from drake_clamp.scenario.controller_sections import (PRIOR_MEANS, SPATIAL_REGRE
                                                       STIFFNESS_VARIANTS, STOPPING_STDS,
                                                       AdmittanceConfig, DrillConfig,
                                                       HeuristicConfig, InteractionConfig,
-                                                      PoseMapConfig, PushConfig, ReplayConfig,
+                                                      PanelMapConfig, PoseMapConfig, PushConfig,
+                                                      ReplayConfig,
                                                       SafetyConfig, SpatialClampConfig,
                                                       StiffnessConfig)
 from drake_clamp.scenario.fields import (CHECK, LIST_SEPARATOR, PER_CHANNEL, PER_JOINT, Check,

@@ -594,3 +594,45 @@ class DrillConfig:
                                 f"must be below 180 (got {self.point_angle_deg})")
         for x, y in zip(self.locations_x_m, self.locations_y_m):
             check_on_panel(prefix + "locations_x_m", scenario.station.spatial.panel, x, y)
+
+
+@dataclass
+class PanelMapConfig:
+    """The GP pose map over the panel's two dimensions (issue 31 item 2; docs/panel_map.md):
+    ``drake-clamp panel-map`` on the spatial station.
+
+    Candidates: the grid ``candidate_x_m`` x ``candidate_y_m`` (m, on the panel; the
+    session's shared work region, 5 x 5 = 25 locations over x 175-375 mm, y -100-100 mm).
+    Each is measured by the slow spatial clamp (``experiments.spatial_learn``: Algorithm 3 on
+    six joints in ``pose_map.normal_force_increment_N`` steps to ``spatial_clamp``'s target);
+    the truth is the same clamp at the same location without sensor noise.  ``epsilon_rad``
+    and ``max_measurements`` stop Algorithm 4 (from the ``pose_map.min_measurements_to_stop``
+    -th measurement on, as the planar map); ``random_seed``: the random strategy's draw;
+    ``noise_seeds``: the sensor-noise seeds the study is repeated over (the spatial station
+    draws no world yet, so these are its only draws), each a measurement set of its own.
+    ``location_length_scale_floor_m``: the floor of both location length scales (m), the
+    panel's cell size (50 mm: the lattice's compliance is piecewise over cells, so no shorter
+    wiggle is the model's).  The residual's and the per-trial offset's amplitude bounds are
+    worked out from the nominal model (``experiments.panel_map.gp_bounds``).
+    ``prior_grid_step_m``: the grid (m) the prior mean is
+    tabulated on over the candidates' span, interpolated between (bicubic)."""
+
+    candidate_x_m: list[float] = positive(factory=lambda: [0.175, 0.225, 0.275, 0.325, 0.375])
+    candidate_y_m: list[float] = signed(factory=lambda: [-0.100, -0.050, 0.0, 0.050, 0.100])
+    epsilon_rad: float = positive(0.01)
+    max_measurements: int = integer(25, minimum=1)
+    random_seed: int = integer(0, minimum=0)
+    noise_seeds: list[int] = integer(minimum=0, factory=lambda: [0])
+    location_length_scale_floor_m: float = positive(0.05)
+    prior_grid_step_m: float = positive(0.025)
+
+    def check(self, scenario, prefix: str) -> None:
+        for name in ("candidate_x_m", "candidate_y_m"):
+            values = getattr(self, name)
+            if len(values) < 2 or any(b <= a for a, b in zip(values, values[1:])):
+                raise ScenarioError(prefix + name, f"must list at least 2 increasing values "
+                                    f"(got {values})")
+        panel = scenario.station.spatial.panel
+        for x in self.candidate_x_m:
+            for y in self.candidate_y_m:
+                check_on_panel(prefix + "candidate_x_m", panel, x, y)

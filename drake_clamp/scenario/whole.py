@@ -11,7 +11,7 @@ from drake_clamp.scenario import fields
 from drake_clamp.scenario.campaign_sections import (CompareConfig, ControlConfig, DemoConfig,
                                                     TrialVariationConfig, VisualizationConfig)
 from drake_clamp.scenario.controller_sections import (AdmittanceConfig, DrillConfig,
-                                                      HeuristicConfig, PoseMapConfig, PushConfig, ReplayConfig,
+                                                      HeuristicConfig, PanelMapConfig, PoseMapConfig, PushConfig, ReplayConfig,
                                                       SafetyConfig, SpatialClampConfig,
                                                       StiffnessConfig)
 from drake_clamp.scenario.robot_sections import RobotConfig
@@ -38,6 +38,7 @@ class Scenario:
     robot: RobotConfig = field(default_factory=RobotConfig)
     spatial_clamp: SpatialClampConfig = field(default_factory=SpatialClampConfig)
     drill: DrillConfig = field(default_factory=DrillConfig)
+    panel_map: PanelMapConfig = field(default_factory=PanelMapConfig)
 
 
 

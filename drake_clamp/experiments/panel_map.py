@@ -1,0 +1,242 @@
+"""The thesis's chapter-5 pipeline over the panel's two dimensions (issue 31 item 2;
+docs/panel_map.md): measurements at the 25 candidate locations of the shared work region,
+a GP pose map over (F_z, x, y) for six joints (``learning.panel_map``), and where to measure
+next by Algorithm 4, a raster (the 2-D linear positioning) and random locations
+(``learning.active.learn_panel_map``).
+
+* **A measurement** at (x, y): the slow spatial clamp there (``spatial_learn``, Algorithm 3
+  on six joints in 0.5 N steps), its settled accepted poses.  Each location gets its own
+  sensor-noise seed (the scenario's ``station.sensor.seed`` plus the noise seed times 1000
+  plus the location's index), as each clamping is its own.
+* **The truth** at (x, y): the same clamp without sensor noise (the F/T sensor's accuracy
+  and resolution terms 0, ``truth_scenario``): the station's own settled pose at each force
+  on the controller's path.  Why the clamp's pose and not the true world's statics: with six
+  joints and five controlled channels (T_z is free) the pose that gives a wrench is a
+  one-parameter family, and the map learns the one the clamp reaches; the noise-free clamp
+  is that pose without the sensor's noise.  The true error of every map, of every strategy
+  and every J, is scored at all 25 candidates against it: one fixed yardstick (the measured
+  candidates included, where a map is scored on a noisy measurement's location against the
+  noise-free pose).
+* **The deadband**: the run has the scenario's ``station.arm.min_joint_move_rad``; today the
+  spatial clamp needs it off (``experiments.spatial_clamp``), and the report says which.
+* **Worlds**: the scenario refuses ``station.world.tolerances`` other than ``none`` on the
+  spatial station (its panel and six joints have no tolerances yet), so the study is
+  repeated over sensor-noise seeds (``panel_map.noise_seeds``) instead, and says so.
+
+Measurements and truths are cached in an npz per noise seed (``cached_measurements``),
+keyed by everything they depend on.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+from drake_clamp.experiments.spatial_learn import run_spatial_learn
+from drake_clamp.scenario import Scenario, with_overrides
+
+
+def candidates_m(scenario: Scenario) -> list[list[float]]:
+    """The candidate grid [[x, y], ...] (m), x-major: x = candidate_x_m[0] first, y rising."""
+    c = scenario.panel_map
+    return [[float(x), float(y)] for x in c.candidate_x_m for y in c.candidate_y_m]
+
+
+def truth_scenario(scenario: Scenario) -> Scenario:
+    """The truth runs' scenario: the F/T sensor without noise (see the module)."""
+    return with_overrides(scenario, {"station.sensor.accuracy_95_fraction": [0.0, 0.0, 0.0],
+                                     "station.sensor.resolution": [0.0, 0.0, 0.0]},
+                          where="in the truth runs, with")
+
+
+def measure(scenario: Scenario, location_m, seed: int) -> dict:
+    """The slow spatial clamp at ``location_m`` [x, y] with sensor seed ``seed``: its settled
+    accepted poses (``force_N`` (n,), ``theta_rad`` (n, 6)) and whether it succeeded."""
+    x, y = (float(v) for v in location_m)
+    config = with_overrides(scenario, {"station.spatial.location_x_m": x,
+                                       "station.spatial.location_y_m": y,
+                                       "station.sensor.seed": int(seed)},
+                            where="measuring a panel location, with")
+    log, summary = run_spatial_learn(config)
+    keep = log.settled_poses
+    return {"location_m": [x, y], "force_N": log.column("F_z_N")[keep],
+            "theta_rad": log.theta[keep], "succeeded": summary.succeeded,
+            "failure_reason": summary.failure_reason, "wall_s": summary.wall_s}
+
+
+def measurements_key(scenario: Scenario, noise_seed: int) -> str:
+    """What one seed's measurements and truths depend on (JSON)."""
+    s = scenario.station
+    return json.dumps({"arm": vars(s.arm), "sensor": vars(s.sensor), "panel": vars(s.spatial.panel),
+                       "spatial": {k: v for k, v in vars(s.spatial).items()
+                                   if k not in ("location_x_m", "location_y_m", "panel")},
+                       "clamp": vars(scenario.spatial_clamp), "safety": vars(scenario.safety),
+                       "increment_N": scenario.pose_map.normal_force_increment_N,
+                       "candidates_m": candidates_m(scenario), "noise_seed": int(noise_seed)},
+                      sort_keys=True, default=str)
+
+
+def location_seed(scenario: Scenario, noise_seed: int, index: int) -> int:
+    """The sensor seed of candidate ``index`` in noise seed ``noise_seed`` (see the module)."""
+    return int(scenario.station.sensor.seed) + 1000 * int(noise_seed) + int(index)
+
+
+def cached_measurements(scenario: Scenario, noise_seed: int, path: Path,
+                        progress: Callable[[str], None] = lambda line: None,
+                        truth: dict | None = None) -> dict:
+    """Every candidate measured (noisy) and its truth (noise-free; ``truth``: reuse one
+    already made, the truth does not depend on the noise seed), read from ``path`` (npz) if
+    it holds them for the same ``measurements_key``, else run (a location at a time, saved
+    after each so that an interrupted run resumes) and written there.  Returns
+    ``{"measured": {i: (F, theta)}, "truth": {i: (F, theta)}, "succeeded": [...],
+    "truth_succeeded": [...]}`` keyed by candidate index."""
+    key = measurements_key(scenario, noise_seed)
+    stored = {}
+    if path.is_file():
+        with np.load(path, allow_pickle=False) as data:
+            if str(data["key"]) == key:
+                stored = {name: np.array(data[name]) for name in data.files}
+    candidates = candidates_m(scenario)
+    clean = truth_scenario(scenario)
+    for i, location in enumerate(candidates):
+        for prefix, config, seed in (("measured", scenario, location_seed(scenario, noise_seed, i)),
+                                     ("truth", clean, 0)):
+            if f"{prefix}_force_{i}" in stored:
+                continue
+            if prefix == "truth" and truth is not None:
+                stored[f"truth_force_{i}"], stored[f"truth_theta_{i}"] = truth["truth"][i]
+                stored[f"truth_ok_{i}"] = np.array(truth["truth_succeeded"][i])
+                continue
+            r = measure(config, location, seed)
+            stored[f"{prefix}_force_{i}"], stored[f"{prefix}_theta_{i}"] = r["force_N"], r["theta_rad"]
+            stored[f"{prefix}_ok_{i}"] = np.array(r["succeeded"])
+            progress(f"  ({1e3 * location[0]:.0f}, {1e3 * location[1]:.0f}) mm, {prefix}: "
+                     f"{'ok' if r['succeeded'] else 'FAILED: ' + r['failure_reason']}, "
+                     f"{len(r['force_N'])} poses, {r['wall_s']:.0f} s")
+            stored["key"] = np.array(key)
+            np.savez(path, **stored)
+    n = len(candidates)
+    return {"measured": {i: (stored[f"measured_force_{i}"], stored[f"measured_theta_{i}"])
+                         for i in range(n)},
+            "truth": {i: (stored[f"truth_force_{i}"], stored[f"truth_theta_{i}"]) for i in range(n)},
+            "succeeded": [bool(stored[f"measured_ok_{i}"]) for i in range(n)],
+            "truth_succeeded": [bool(stored[f"truth_ok_{i}"]) for i in range(n)]}
+
+
+# ---- the prior mean: the nominal plate through the nominal arm ------------------------------
+
+def panel_compliances(panel, locations_m) -> np.ndarray:
+    """The nominal lattice panel's 6 x 6 compliance at each location (n, 6, 6): at its
+    surface point facing the tool (the mid-surface point moved t/2 along the normal), as
+    [dp; dphi] (m, rad) per [F; T] (N, N m) on that point, in P.  One plant and one
+    stiffness for all (``station.panel``'s statics; ``panel_compliance`` builds one each)."""
+    from pydrake.multibody.plant import MultibodyPlant
+
+    from drake_clamp.station.panel import add_panel
+    from drake_clamp.station.statics import generalized_stiffness, point_compliance
+
+    plant = MultibodyPlant(0.0)
+    lattice = add_panel(plant, panel)
+    plant.Finalize()
+    context = plant.CreateDefaultContext()
+    K = generalized_stiffness(plant, context)
+    r = np.array([0.0, 0.0, panel.thickness_m / 2])  # mid-surface Q to the surface point C
+    cross = np.array([[0, -r[2], r[1]], [r[2], 0, -r[0]], [-r[1], r[0], 0]])
+    # [F; T_C] -> [F; T_Q] (T_Q = T_C + r x F); by duality [dp_C; dphi] = S^T [dp_Q; dphi].
+    S = np.block([[np.eye(3), np.zeros((3, 3))], [cross, np.eye(3)]])
+    order = [3, 4, 5, 0, 1, 2]  # [rotation; translation] -> [translation; rotation]
+    out = []
+    for x, y in np.atleast_2d(locations_m):
+        body, p_BQ = lattice.locate(float(x), float(y))
+        C = point_compliance(plant, context, body.body_frame(), p_BQ, K)[np.ix_(order, order)]
+        out.append(S.T @ C @ S)
+    return np.array(out)
+
+
+def pose_sensitivity(station, compliances_P) -> tuple[np.ndarray, np.ndarray]:
+    """The seated pose theta_0 (6,) rad and, per compliance (n, 6, 6) in P, the change of
+    the joint sensor's reading per unit wrench [F; T] (N, N m, in T) that the tool applies
+    (n, 6, 6; rad/N, rad/(N m)), all from the nominal model: the tool's frame follows the
+    panel's contact point (a displacement C_T W in T), so the link angles change by
+    J^-1 C_T W (the six joints span the tool's six motions); on a motor-side sensor
+    (``station.arm.joint_sensor``) the servos' own deflection K_q^-1 J^T W is added."""
+    from drake_clamp.station import arm6
+    from drake_clamp.station.spatial_station import seat_pose, spatial_joint_stiffness
+    from drake_clamp.station.workpieces import R_WP
+
+    q0, _ = seat_pose(station)
+    J = arm6.jacobian(q0)
+    R_WT = arm6.forward_kinematics(q0)[:3, :3]  # the base is only translated
+    rotate = np.kron(np.eye(2), R_WT.T @ R_WP.matrix())
+    servo = (J.T / spatial_joint_stiffness(station)[:, None]
+             if station.arm.joint_sensor == "motor" else np.zeros((6, 6)))
+    M = [np.linalg.solve(J, rotate @ C_P @ rotate.T) + servo for C_P in compliances_P]
+    return np.asarray(q0, dtype=float), np.array(M)
+
+
+NORMAL = 2  # F_z's column in the wrench [F_x, F_y, F_z, T_x, T_y, T_z]
+AMPLITUDE_FLOOR_RAD = 1e-5  # every amplitude's lower bound: a few encoder counts (2 urad each)
+TARE_SIGMAS = 3.0  # the tare's error bound, in the sensor's noise std
+
+
+def prior_grid(scenario: Scenario) -> tuple[np.ndarray, np.ndarray]:
+    """The prior mean's grid (x (nx,), y (ny,)) m: every ``panel_map.prior_grid_step_m``
+    over the candidates' span."""
+    c = scenario.panel_map
+
+    def grid(values):
+        lo, hi = min(values), max(values)
+        return np.linspace(lo, hi, int(round((hi - lo) / c.prior_grid_step_m)) + 1)
+
+    return grid(c.candidate_x_m), grid(c.candidate_y_m)
+
+
+def nominal_sensitivity(scenario: Scenario) -> tuple[np.ndarray, np.ndarray]:
+    """``pose_sensitivity`` of the nominal station over ``prior_grid`` ((6,), (nx, ny, 6, 6))."""
+    xs, ys = prior_grid(scenario)
+    points = [[x, y] for x in xs for y in ys]
+    q0, M = pose_sensitivity(scenario.station,
+                             panel_compliances(scenario.station.spatial.panel, points))
+    return q0, M.reshape(len(xs), len(ys), 6, 6)
+
+
+def gp_bounds(scenario: Scenario, sensitivity) -> dict:
+    """The amplitude bounds (rad, per joint) of ``PanelGpMap.fit``, from the nominal model
+    alone (``sensitivity``: ``nominal_sensitivity``):
+
+    * the residual about the plate prior: at most the pose change the prior predicts at the
+      target plus the margin, max over the grid of |F g_j|: a model whose error were larger
+      than the effect it models would be no model (the plate's point stiffness is within 2-4%
+      of a Morley FEM, docs/spatial.md);
+    * the per-trial offset: what the F/T sensor's tare leaves, taken once per clamping on a
+      noisy reading (``station.sensor.resolution`` the noise std per channel, six channels by
+      ``spatial_station.per_channel``): the controller zeroes the measured shear and torques,
+      so the true wrench is off by the tare's error, and the pose by M delta;
+      ``TARE_SIGMAS`` of it, max over the grid;
+    * lower bounds ``AMPLITUDE_FLOOR_RAD``."""
+    from drake_clamp.station.spatial_station import per_channel
+
+    _, M = sensitivity
+    force = scenario.spatial_clamp.target_normal_force_N + scenario.spatial_clamp.final_margin_N
+    residual = np.max(np.abs(force * M[..., NORMAL]), axis=(0, 1))
+    sigma = per_channel(scenario.station.sensor.resolution)
+    tare = TARE_SIGMAS * np.max(np.sqrt(np.sum((M * sigma) ** 2, axis=-1)), axis=(0, 1))
+    return {"residual_amplitude_bounds_rad": [(AMPLITUDE_FLOOR_RAD, max(h, AMPLITUDE_FLOOR_RAD))
+                                              for h in residual],
+            "trial_offset_bounds_rad": [(AMPLITUDE_FLOOR_RAD, max(h, AMPLITUDE_FLOOR_RAD))
+                                        for h in tare]}
+
+
+def plate_prior_mean(scenario: Scenario, sensitivity=None):
+    """The prior mean ``learning.panel_map.PanelPriorMean`` of the nominal station
+    (``scenario.station``: its panel, its arm): theta_0 + F_z g(x, y) with g the F_z column
+    of ``nominal_sensitivity`` (given, or worked out), tabulated over ``prior_grid``.  Reads
+    only the nominal model."""
+    from drake_clamp.learning.panel_map import PanelPriorMean
+
+    q0, M = sensitivity if sensitivity is not None else nominal_sensitivity(scenario)
+    xs, ys = prior_grid(scenario)
+    return PanelPriorMean(q0, xs, ys, M[..., NORMAL], kind="plate")
