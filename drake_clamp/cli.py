@@ -232,6 +232,9 @@ def run(args, scenario) -> tuple[object, int]:
     if command == "pose-map":
         from drake_clamp.commands.pose_map import pose_map
         return pose_map(scenario, Path(args.out), args.backend_spec), 0
+    if command == "panel-map":
+        from drake_clamp.commands.panel_map import panel_map
+        return panel_map(scenario, Path(args.out)), 0
     if command == "sweep":
         from drake_clamp.commands.sweep import sweep
         return sweep(args.plan, Path(args.out), args.backend_spec), 0
@@ -397,6 +400,9 @@ def build_parser() -> argparse.ArgumentParser:
             "nothing was measured (chapter 5)")
     p.add_argument("--out", default="pose_map", help="folder for the maps, plots and cache")
     campaign_options(p)
+    p = add("panel-map", "the GP pose map over the panel's (x, y) on the spatial station: "
+            "Algorithm 4 against a raster and random locations (issue 31)")
+    p.add_argument("--out", default="panel_map", help="folder for the summary and cache")
     p = add("compare-control", "heuristic, stiffness, map replay, admittance and map + "
             "admittance at the learned, an unmeasured and a shifted contact, against the "
             "time-optimal bound")

@@ -42,8 +42,8 @@ def test_a_word_far_from_every_choice_gets_no_guess(capsys):
     assert "did you mean" not in capsys.readouterr().err
 
 
-@pytest.mark.parametrize("command", [["pose-map"], ["compare-stiffness"], ["learn", "--out", "x"],
-                                     ["fidelity"], ["compare-control"]])
+@pytest.mark.parametrize("command", [["pose-map"], ["compare-stiffness"], ["fidelity"],
+                                     ["compare-control"]])
 def test_a_command_refuses_a_station_kind_it_does_not_run_on_before_anything_starts(
         command, capsys, tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
@@ -56,5 +56,14 @@ def test_a_command_refuses_a_station_kind_it_does_not_run_on_before_anything_sta
 
 def test_the_commands_of_both_stations_accept_the_spatial_one():
     from drake_clamp.commands import module
-    for name in ("calibrate", "push", "bench", "drill"):
+    for name in ("calibrate", "push", "bench", "drill", "learn"):
         assert module(name).STATION_KINDS == ("planar", "spatial")
+
+
+def test_panel_map_runs_on_the_spatial_station_only(capsys, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    assert main(["panel-map", "--out", "x"]) == 2
+    assert capsys.readouterr().err.strip().splitlines() == [
+        "drake-clamp: scenario field 'station.kind': drake-clamp panel-map runs on the spatial "
+        "station, not 'planar'"]
+    assert list(tmp_path.iterdir()) == []

@@ -240,3 +240,108 @@ def plate_prior_mean(scenario: Scenario, sensitivity=None):
     q0, M = sensitivity if sensitivity is not None else nominal_sensitivity(scenario)
     xs, ys = prior_grid(scenario)
     return PanelPriorMean(q0, xs, ys, M[..., NORMAL], kind="plate")
+
+
+# ---- the study: three strategies over the candidates ---------------------------------------
+
+def thin_poses(force_N, theta_rad, step_N: float) -> tuple[np.ndarray, np.ndarray]:
+    """The poses nearest every ``step_N`` of F_z from 0 to the largest (each pose once)."""
+    F = np.asarray(force_N, dtype=float)
+    levels = np.arange(0.0, F.max() + step_N / 2, step_N)
+    keep = sorted({int(np.argmin(np.abs(F - level))) for level in levels})
+    return F[keep], np.asarray(theta_rad)[keep]
+
+
+def true_pose(samples, forces_N) -> np.ndarray:
+    """The truth's angles (len(forces), 6) interpolated in F_z from its poses ``samples``
+    (F (n,), theta (n, 6))."""
+    F, theta = samples
+    order = np.argsort(F)
+    return np.column_stack([np.interp(forces_N, F[order], theta[order, j])
+                            for j in range(theta.shape[1])])
+
+
+def saving_percent(active: int | None, raster: int | None) -> float | None:
+    """100 (raster - active) / raster (None if either never reached epsilon)."""
+    if active is None or raster is None:
+        return None
+    return 100.0 * (raster - active) / raster
+
+
+def study(scenario: Scenario, data: dict, prior, bounds: dict,
+          progress: Callable[[str], None] = lambda line: None) -> dict:
+    """Active learning, the raster and random locations on one seed's ``data``
+    (``cached_measurements``) about the ``prior`` (``plate_prior_mean``) with ``bounds``
+    (``gp_bounds``), every map scored at every candidate against the noise-free truth.
+    Returns the JSON of ``drake-clamp panel-map`` for this seed."""
+    from drake_clamp.learning.active import (force_levels_N, learn_panel_map, search_region,
+                                             stopping_measurements)
+    from drake_clamp.learning.panel_map import PanelGpMap
+
+    c = scenario.panel_map
+    candidates = candidates_m(scenario)
+    index = {tuple(xy): i for i, xy in enumerate(candidates)}
+    forces = force_levels_N(scenario.spatial_clamp.target_normal_force_N,
+                            scenario.pose_map.normal_force_increment_N)
+
+    def measure(xy):
+        return thin_poses(*data["measured"][index[tuple(xy)]], c.fit_force_step_N)
+
+    def truth(xy, F):
+        return true_pose(data["truth"][index[tuple(xy)]], F)
+
+    def fit(F, XY, theta, groups):
+        return PanelGpMap.fit(F, XY, theta, prior_mean=prior, groups=groups,
+                              min_location_length_scale_m=c.location_length_scale_floor_m,
+                              restarts=c.restarts, **bounds)
+
+    prior_errors = np.vstack([np.abs(prior.at(forces, xy) - truth(xy, forces))
+                              for xy in candidates])
+    out = {"candidates_m": candidates, "force_levels_N": forces.tolist(),
+           "epsilon_rad": c.epsilon_rad,
+           "prior_only_max_error_rad": np.max(prior_errors, axis=0).tolist(),
+           "measured_all_succeeded": bool(all(data["succeeded"])),
+           "truth_all_succeeded": bool(all(data["truth_succeeded"])),
+           "bounds_rad": {k: [list(map(float, b)) for b in v] for k, v in bounds.items()}}
+    runs = {}
+    for strategy in ("active", "raster", "random"):
+        progress(f"  {strategy}: learning over {len(candidates)} candidates ...")
+        run = learn_panel_map(measure, candidates, forces, strategy, c.epsilon_rad,
+                              c.max_measurements, fit, truth, candidates, seed=c.random_seed,
+                              min_measurements_to_stop=scenario.pose_map.min_measurements_to_stop,
+                              keep_maps=strategy == "active")
+        runs[strategy] = run
+        out[strategy] = {
+            "measured_m": run.measured_m, "measurements_to_epsilon": run.measurements_to_epsilon,
+            "sigma_bar_rad": run.sigma_bar_rad, "true_max_error_rad": run.true_max_error_rad,
+            "true_max_error_all_rad": run.true_max_error_all_rad,
+            "coverage_2sigma": run.coverage_2sigma_predictive,
+            "coverage_2sigma_latent": run.coverage_2sigma,
+            "noise_std_rad": run.noise_std_rad, "trial_offset_std_rad": run.trial_offset_std_rad,
+            "measurements_to_epsilon_by_epsilon": {
+                f"{e:g}": stopping_measurements(run.sigma_bar_rad, e,
+                                                scenario.pose_map.min_measurements_to_stop,
+                                                len(candidates))
+                for e in (c.epsilon_rad, 1e-3, 5e-4, 2e-4)}}
+        progress(f"  {strategy}: epsilon at J = {run.measurements_to_epsilon}; true max error "
+                 f"{1e3 * run.true_max_error_all_rad[0]:.3f} mrad at J = 1, "
+                 f"{1e3 * run.true_max_error_all_rad[-1]:.3f} at J = {len(run.measured_m)}")
+    out["saving_vs_raster"] = saving_percent(out["active"]["measurements_to_epsilon"],
+                                             out["raster"]["measurements_to_epsilon"])
+    out["saving_vs_random"] = saving_percent(out["active"]["measurements_to_epsilon"],
+                                             out["random"]["measurements_to_epsilon"])
+    out["saving_vs_raster_by_epsilon"] = {
+        e: saving_percent(out["active"]["measurements_to_epsilon_by_epsilon"][e],
+                          out["raster"]["measurements_to_epsilon_by_epsilon"][e])
+        for e in out["active"]["measurements_to_epsilon_by_epsilon"]}
+    # The continuous search over the region (thesis 6.2), on active learning's maps.
+    xs, ys = (min(c.candidate_x_m), max(c.candidate_x_m)), (min(c.candidate_y_m),
+                                                             max(c.candidate_y_m))
+    search = []
+    for J, gp in enumerate(runs["active"].maps[:3], start=1):
+        chosen, sigma = search_region(gp, xs, ys, forces)
+        search.append({"J": J, "next_location_m": chosen, "sigma_bar_rad": sigma,
+                       "grid_choice_m": runs["active"].measured_m[J]
+                       if J < len(runs["active"].measured_m) else None})
+    out["continuous_search"] = search
+    return out

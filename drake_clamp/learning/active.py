@@ -254,11 +254,21 @@ PANEL_STRATEGIES = ("active", "raster", "random")
 REGION_GRID_POINTS = 21  # the continuous search's first grid, per axis
 
 
-def panel_accumulated_variance(gp, location_m, forces) -> float:
-    """delta(x, y) of Eq. 5.8 (rad^2): trace(Sigma_u), the summed latent variance of every
-    joint's angle at the force levels at ``location_m`` [x, y] (the trace needs only the
-    diagonal: each variance)."""
-    return float(np.sum(gp.predict(forces, location_m, include_noise=False)[1] ** 2))
+def _panel_stds(gp, locations, forces, include_noise: bool) -> np.ndarray:
+    """The std (len(locations), len(forces), joints) rad at every location and force level,
+    in one prediction."""
+    locations = np.atleast_2d(np.asarray(locations, dtype=float))
+    forces = np.asarray(forces, dtype=float)
+    _, std = gp.predict(np.tile(forces, len(locations)), np.repeat(locations, len(forces), axis=0),
+                        include_noise=include_noise)
+    return std.reshape(len(locations), len(forces), -1)
+
+
+def panel_accumulated_variance(gp, locations_m, forces) -> np.ndarray:
+    """delta(x, y) of Eq. 5.8 (rad^2) at each [x, y] of ``locations_m`` (n,): trace(Sigma_u),
+    the summed latent variance of every joint's angle at the force levels (the trace needs
+    only the diagonal: each variance)."""
+    return np.sum(_panel_stds(gp, locations_m, forces, False) ** 2, axis=(1, 2))
 
 
 def panel_sigma_bar(gp, unexplored, forces, stopping_std: str = "predictive") -> float:
@@ -266,16 +276,15 @@ def panel_sigma_bar(gp, unexplored, forces, stopping_std: str = "predictive") ->
     at every force level (``stopping_std``: ``latent`` or ``predictive``); 0 for none."""
     if stopping_std not in STOPPING_STDS:
         raise ValueError(f"stopping_std must be one of {STOPPING_STDS} (got {stopping_std!r})")
-    noisy = stopping_std == "predictive"
-    return float(max((gp.predict(forces, xy, include_noise=noisy)[1].max() for xy in unexplored),
-                     default=0.0))
+    if len(unexplored) == 0:
+        return 0.0
+    return float(_panel_stds(gp, unexplored, forces, stopping_std == "predictive").max())
 
 
 def panel_next_location(gp, unexplored, forces) -> list[float]:
     """argmax of Eq. 5.8 over the unexplored [x, y] candidates (the first of equal maxima)."""
     unexplored = [list(map(float, xy)) for xy in unexplored]
-    scores = [panel_accumulated_variance(gp, xy, forces) for xy in unexplored]
-    return unexplored[int(np.argmax(scores))]
+    return unexplored[int(np.argmax(panel_accumulated_variance(gp, unexplored, forces)))]
 
 
 def search_region(gp, x_range_m, y_range_m, forces,
@@ -289,11 +298,11 @@ def search_region(gp, x_range_m, y_range_m, forces,
     xs = np.linspace(*x_range_m, REGION_GRID_POINTS)
     ys = np.linspace(*y_range_m, REGION_GRID_POINTS)
     grid = [[x, y] for x in xs for y in ys]
-    scores = [panel_accumulated_variance(gp, xy, forces) for xy in grid]
+    scores = panel_accumulated_variance(gp, grid, forces)
     start = grid[int(np.argmax(scores))]
     scale = np.array([np.ptp(xs), np.ptp(ys)])
     scale[scale == 0] = 1.0
-    result = minimize(lambda u: -panel_accumulated_variance(gp, u * scale, forces),
+    result = minimize(lambda u: -panel_accumulated_variance(gp, [u * scale], forces)[0],
                       np.asarray(start) / scale, method="L-BFGS-B",
                       bounds=[tuple(np.asarray(x_range_m) / scale[0]),
                               tuple(np.asarray(y_range_m) / scale[1])])

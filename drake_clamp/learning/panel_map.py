@@ -27,7 +27,6 @@ import warnings
 import numpy as np
 from sklearn.exceptions import ConvergenceWarning
 from sklearn.gaussian_process.kernels import ConstantKernel, WhiteKernel
-from threadpoolctl import threadpool_limits
 
 from drake_clamp.learning.gp_pose_map import (FORCE_SCALE_N, LENGTH_SCALE_BOUNDS,
                                               LOCATION_SCALE_M, NO_TRIAL, NOISE_LEVEL_BOUNDS,
@@ -35,6 +34,16 @@ from drake_clamp.learning.gp_pose_map import (FORCE_SCALE_N, LENGTH_SCALE_BOUNDS
                                               ColumnRBF, JointGp, SameTrial, trial_codes)
 
 TRIAL_COLUMN = 3  # inputs [F_z, x, y, trial]
+_BLAS = []  # the process's ThreadpoolController, made once (finding the libraries takes 20 ms)
+
+
+def one_blas_thread():
+    """A context with one BLAS thread: a GP's solves are small, and several threads thrash
+    on a shared machine (30 ms an 18 x 18 triangular solve with two, 0.2 ms with one)."""
+    if not _BLAS:
+        from threadpoolctl import ThreadpoolController
+        _BLAS.append(ThreadpoolController())
+    return _BLAS[0].limit(limits=1, user_api="blas")
 
 
 def panel_inputs(force_N, location_m) -> np.ndarray:
@@ -135,7 +144,7 @@ class PanelGpMap:
         offsets = _per_joint(trial_offset_bounds_rad, joints)
         centred = prior_mean is None
         models = []
-        with warnings.catch_warnings(), threadpool_limits(limits=1, user_api="blas"):
+        with warnings.catch_warnings(), one_blas_thread():
             warnings.simplefilter("ignore", ConvergenceWarning)
             for j in range(joints):
                 _, scale = JointGp.target_units(theta[:, j], centred)
@@ -161,8 +170,9 @@ class PanelGpMap:
         ``include_noise`` the predictive one (a new clamping's pose)."""
         X = self._inputs(force_N, location_m)
         means, stds = [], []
-        for model in self.models:
-            mean, std = model.predict(X, return_std=True)
+        with one_blas_thread():
+            predictions = [model.predict(X, return_std=True) for model in self.models]
+        for model, (mean, std) in zip(self.models, predictions):
             if not include_noise:
                 std = np.sqrt(np.clip(std**2 - model.noise_variance(), 0.0, None))
             elif self.per_trial:

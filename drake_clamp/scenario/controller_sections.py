@@ -614,6 +614,11 @@ class PanelMapConfig:
     panel's cell size (50 mm: the lattice's compliance is piecewise over cells, so no shorter
     wiggle is the model's).  The residual's and the per-trial offset's amplitude bounds are
     worked out from the nominal model (``experiments.panel_map.gp_bounds``).
+    ``fit_force_step_N``: the map is fitted on each measurement's poses nearest every
+    ``fit_force_step_N`` of F_z (1 N: 11 of its 20 poses), for a GP's cost grows as the cube
+    of its samples (a fit of 25 locations' 500 poses took 117 s a joint set on this machine)
+    and the pose is near linear in F_z on a linear panel; ``restarts``: the optimizer's
+    restarts per joint.
     ``prior_grid_step_m``: the grid (m) the prior mean is
     tabulated on over the candidates' span, interpolated between (bicubic)."""
 
@@ -625,6 +630,8 @@ class PanelMapConfig:
     noise_seeds: list[int] = integer(minimum=0, factory=lambda: [0])
     location_length_scale_floor_m: float = positive(0.05)
     prior_grid_step_m: float = positive(0.025)
+    fit_force_step_N: float = positive(1.0)
+    restarts: int = integer(1, minimum=0)
 
     def check(self, scenario, prefix: str) -> None:
         for name in ("candidate_x_m", "candidate_y_m"):
