@@ -481,7 +481,9 @@ def build_parser() -> argparse.ArgumentParser:
     where.add_argument("--candidates", metavar="FIRST:LAST:STEP",
                        help="discrete candidate locations in m, e.g. 0.315:0.415:0.010")
     where.add_argument("--range", metavar="LOW,HIGH",
-                       help="a continuous range in m, e.g. 0.315,0.415 (thesis 6.2)")
+                       help="a continuous range in m, e.g. 0.315,0.415 (thesis 6.2); on the "
+                            "panel (six-joint logs) a region x0,x1:y0,y1, e.g. "
+                            "0.175,0.375:-0.1,0.1")
     p.add_argument("--epsilon", type=float, help="sigma_bar threshold in rad "
                    "(default pose_map.epsilon_rad, 0.01)")
     p.add_argument("--target", type=float, help="the highest force level in N (default "

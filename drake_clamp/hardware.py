@@ -219,6 +219,8 @@ def next_location(scenario: Scenario, log_paths, candidates: str | None = None,
 
     if (candidates is None) == (location_range is None):
         raise OptionError("give exactly one of --candidates first:last:step and --range low,high")
+    if location_range is not None and ":" in location_range:
+        return next_panel_location(scenario, log_paths, location_range, epsilon_rad, target_N)
     epsilon = _positive("--epsilon", scenario.pose_map.epsilon_rad if epsilon_rad is None
                         else epsilon_rad)
     target = _positive("--target", scenario.stiffness.target_normal_force_N if target_N is None
@@ -265,6 +267,71 @@ def next_location(scenario: Scenario, log_paths, candidates: str | None = None,
     else:
         say(f"no next location: {how}")
     return summary
+
+
+def parse_region(text: str) -> tuple[tuple[float, float], tuple[float, float]]:
+    """``x0,x1:y0,y1`` (m, on the panel) -> ((x0, x1), (y0, y1))."""
+    try:
+        (x0, x1), (y0, y1) = ((float(v) for v in part.split(",")) for part in text.split(":"))
+    except ValueError:
+        raise OptionError(f"--range: expected x0,x1:y0,y1 in m on the panel, e.g. "
+                          f"0.175,0.375:-0.1,0.1 (got {text!r})") from None
+    if not all(math.isfinite(v) for v in (x0, x1, y0, y1)) or not (0 < x0 < x1 and y0 < y1):
+        raise OptionError(f"--range {text}: needs 0 < x0 < x1 and y0 < y1")
+    return (x0, x1), (y0, y1)
+
+
+def next_panel_location(scenario: Scenario, log_paths, region: str,
+                        epsilon_rad: float | None = None,
+                        target_N: float | None = None) -> NextLocation:
+    """``next-location --range x0,x1:y0,y1``: the continuous search over a panel region
+    (``learning.active.search_region``) from six-joint logs (``learn`` on the spatial
+    station), the GP over (F_z, x, y) fitted as ``panel-map`` fits it (the plate prior of the
+    scenario's nominal station, each log one trial, ``experiments.panel_map.gp_bounds``);
+    sigma_bar (predictive) over the region's grid."""
+    from drake_clamp.experiments.panel_map import (gp_bounds, nominal_sensitivity,
+                                                   plate_prior_mean, thin_poses)
+    from drake_clamp.learning.active import MIN_MEASUREMENTS_TO_STOP, search_region
+    from drake_clamp.learning.panel_map import PanelGpMap
+
+    xs, ys = parse_region(region)
+    epsilon = _positive("--epsilon", scenario.panel_map.epsilon_rad if epsilon_rad is None
+                        else epsilon_rad)
+    target = _positive("--target", scenario.spatial_clamp.target_normal_force_N
+                       if target_N is None else target_N)
+    logs, names = _read_logs(log_paths)
+    for log, name in zip(logs, names):
+        if log.joints != 6:
+            raise OptionError(f"--log {name}: a {log.joints}-joint log; --range x0,x1:y0,y1 "
+                              "needs six-joint logs (learn on the spatial station)")
+    c = scenario.panel_map
+    F, XY, theta, trial = [], [], [], []
+    for k, log in enumerate(logs):
+        keep = log.settled_poses
+        f, th = thin_poses(log.column("F_z_N")[keep], log.theta[keep], c.fit_force_step_N)
+        F.append(f)
+        XY.append(np.tile(log.location_m, (len(f), 1)))
+        theta.append(th)
+        trial.append(np.full(len(f), k))
+    sensitivity = nominal_sensitivity(scenario)
+    gp = PanelGpMap.fit(np.concatenate(F), np.vstack(XY), np.vstack(theta),
+                        prior_mean=plate_prior_mean(scenario, sensitivity),
+                        groups=np.concatenate(trial),
+                        min_location_length_scale_m=c.location_length_scale_floor_m,
+                        restarts=c.restarts, **gp_bounds(scenario, sensitivity))
+    forces = force_levels_N(target, scenario.pose_map.normal_force_increment_N)
+    chosen, sigma = search_region(gp, xs, ys, forces, "predictive")
+    measured = [log.location_m for log in logs]
+    met = bool(sigma <= epsilon and len(measured) >= MIN_MEASUREMENTS_TO_STOP)
+    say(f"measured at {', '.join(f'({1e3 * x:.1f}, {1e3 * y:.1f})' for x, y in measured)} mm; "
+        f"sigma_bar = {sigma:.5f} rad (predictive std) over the region")
+    say(f"epsilon {epsilon:g} rad {'met: Algorithm 4 would stop here' if met else 'not met'}")
+    say(f"next location: ({1e3 * chosen[0]:.1f}, {1e3 * chosen[1]:.1f}) mm (the maximum of the "
+        "accumulated variance over the region: a grid and a bounded refinement)")
+    return NextLocation(next_location_m=chosen, sigma_bar_rad=sigma, epsilon_met=met,
+                        epsilon_rad=epsilon, measured_locations_m=measured,
+                        force_levels_N=forces.tolist(), stopping_std="predictive",
+                        mode="region")
 
 
 # ---- trajectory ----------------------------------------------------------------------------

@@ -207,3 +207,30 @@ def test_a_learning_run_on_the_six_joint_station(tmp_path):
     assert np.all(np.diff(F) > 0)
     prior = plate_prior_mean(scenario).at([F[-1]], [0.325, -0.05])[0]
     assert np.max(np.abs(back.theta[poses][-1] - prior)) < 1e-3
+
+
+def test_learn_on_the_spatial_station_needs_the_stiffness_clamp(capsys, tmp_path):
+    from drake_clamp.cli import main
+
+    assert main(["learn", "--out", str(tmp_path / "x"), "--set", "station.kind=spatial"]) == 2
+    assert capsys.readouterr().err.strip().splitlines() == [
+        "drake-clamp: --algorithm heuristic: the spatial station has only the stiffness-based "
+        "clamp (the six-joint Algorithm 3): use --algorithm stiffness"]
+
+
+def test_next_location_region_refuses_a_half_region_and_planar_logs(tmp_path):
+    from drake_clamp.errors import OptionError
+    from drake_clamp.hardware import next_location, parse_region
+    from drake_clamp.scenario import Scenario
+
+    assert parse_region("0.175,0.375:-0.1,0.1") == ((0.175, 0.375), (-0.1, 0.1))
+    with pytest.raises(OptionError, match="expected x0,x1:y0,y1"):
+        parse_region("0.175,0.375:-0.1")
+    with pytest.raises(OptionError, match="needs 0 < x0 < x1 and y0 < y1"):
+        parse_region("0.375,0.175:-0.1,0.1")
+    rows = [{"time_s": 0.0, "tool_location_m": 0.415, "F_z_N": 0.0, "F_x_N": 0.0, "T_y_Nm": 0.0,
+             "theta_1_rad": 1.0, "theta_2_rad": 2.0, "theta_3_rad": 3.0, "kind": "initial",
+             "accepted": True}]
+    path = write_log(rows_to_log(rows, {}), tmp_path / "planar.csv")
+    with pytest.raises(OptionError, match="a 3-joint log"):
+        next_location(Scenario(), [path], location_range="0.175,0.375:-0.1,0.1")

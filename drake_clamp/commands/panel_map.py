@@ -33,8 +33,7 @@ def panel_map(scenario: Scenario, out: Path) -> dict:
     study at the top level, every seed's under ``by_seed`` and the mean and spread over
     seeds)."""
     from drake_clamp.experiments.panel_map import (candidates_m, cached_measurements,
-                                                   gp_bounds, nominal_sensitivity,
-                                                   plate_prior_mean, study)
+                                                   nominal_sensitivity, study)
 
     start = time.perf_counter()
     out = prepare_report_dir(out)
@@ -44,15 +43,13 @@ def panel_map(scenario: Scenario, out: Path) -> dict:
         f"the arm's deadband {deadband:g} rad"
         + (" (off: the spatial clamp needs it off today)" if deadband == 0 else ""))
     sensitivity = nominal_sensitivity(scenario)
-    prior = plate_prior_mean(scenario, sensitivity)
-    bounds = gp_bounds(scenario, sensitivity)
     studies, truth = [], None
     for seed in c.noise_seeds:
         say(f"noise seed {seed}: measuring (cached in {out}/measurements_seed{seed}.npz) ...")
         data = cached_measurements(scenario, seed, out / f"measurements_seed{seed}.npz", say,
                                    truth)
         truth = data
-        studies.append({"noise_seed": seed, **study(scenario, data, prior, bounds, say)})
+        studies.append({"noise_seed": seed, **study(scenario, data, sensitivity, say)})
     summary = {**studies[0], "noise_seeds": list(c.noise_seeds),
                "min_joint_move_rad": deadband,
                "worlds": "none: the spatial station draws no world yet (the scenario refuses "

@@ -268,12 +268,56 @@ def saving_percent(active: int | None, raster: int | None) -> float | None:
     return 100.0 * (raster - active) / raster
 
 
-def study(scenario: Scenario, data: dict, prior, bounds: dict,
+def prior_means(scenario: Scenario, sensitivity) -> dict:
+    """The prior means of ``PANEL_PRIOR_MEANS`` from the nominal model: ``plate``
+    (``plate_prior_mean``), ``kinematic`` (the seated pose theta_0 at every force: g = 0) and
+    ``zero`` (None: the zero-mean GP)."""
+    from drake_clamp.learning.panel_map import PanelPriorMean
+
+    plate = plate_prior_mean(scenario, sensitivity)
+    kinematic = PanelPriorMean(plate.theta0_rad, plate.x_m, plate.y_m,
+                               np.zeros_like(plate.g_rad_per_N), kind="kinematic")
+    return {"plate": plate, "kinematic": kinematic, "zero": None}
+
+
+def study(scenario: Scenario, data: dict, sensitivity,
           progress: Callable[[str], None] = lambda line: None) -> dict:
+    """The three strategies about the plate prior (``strategies``) and, with
+    ``panel_map.compare_priors``, about the kinematic and the zero prior (``by_prior``:
+    each strategy's ``measurements_to_epsilon``, ``true_max_error_all_rad`` and coverage per
+    J, and the saving).  The bounds (``gp_bounds``) hold for every prior, except that the
+    zero prior's residual (the angles themselves, centred) is left free."""
+    priors = prior_means(scenario, sensitivity)
+    bounds = gp_bounds(scenario, sensitivity)
+    progress("  prior mean: plate")
+    out = strategies(scenario, data, priors["plate"], bounds, progress)
+    if scenario.panel_map.compare_priors:
+        out["by_prior"] = {}
+        for name in ("kinematic", "zero"):
+            progress(f"  prior mean: {name}")
+            b = bounds if name != "zero" else {k: v for k, v in bounds.items()
+                                               if k != "residual_amplitude_bounds_rad"}
+            r = strategies(scenario, data, priors[name], b, progress, search=False)
+            out["by_prior"][name] = {
+                "prior_only_max_error_rad": r["prior_only_max_error_rad"],
+                "saving_vs_raster": r["saving_vs_raster"],
+                "saving_vs_random": r["saving_vs_random"],
+                **{s: {k: r[s][k] for k in ("measured_m", "measurements_to_epsilon",
+                                            "measurements_to_epsilon_by_epsilon",
+                                            "true_max_error_all_rad", "true_max_error_rad",
+                                            "coverage_2sigma", "coverage_2sigma_latent",
+                                            "sigma_bar_rad")}
+                   for s in ("active", "raster", "random")}}
+    return out
+
+
+def strategies(scenario: Scenario, data: dict, prior, bounds: dict,
+               progress: Callable[[str], None] = lambda line: None,
+               search: bool = True) -> dict:
     """Active learning, the raster and random locations on one seed's ``data``
-    (``cached_measurements``) about the ``prior`` (``plate_prior_mean``) with ``bounds``
-    (``gp_bounds``), every map scored at every candidate against the noise-free truth.
-    Returns the JSON of ``drake-clamp panel-map`` for this seed."""
+    (``cached_measurements``) about ``prior`` (a ``PanelPriorMean`` or None) with ``bounds``
+    (``gp_bounds``), every map scored at every candidate against the noise-free truth; with
+    ``search``, the continuous search over the region on active learning's first maps."""
     from drake_clamp.learning.active import (force_levels_N, learn_panel_map, search_region,
                                              stopping_measurements)
     from drake_clamp.learning.panel_map import PanelGpMap
@@ -295,8 +339,8 @@ def study(scenario: Scenario, data: dict, prior, bounds: dict,
                               min_location_length_scale_m=c.location_length_scale_floor_m,
                               restarts=c.restarts, **bounds)
 
-    prior_errors = np.vstack([np.abs(prior.at(forces, xy) - truth(xy, forces))
-                              for xy in candidates])
+    prior_errors = np.vstack([np.abs((prior.at(forces, xy) if prior is not None else 0.0)
+                                     - truth(xy, forces)) for xy in candidates])
     out = {"candidates_m": candidates, "force_levels_N": forces.tolist(),
            "epsilon_rad": c.epsilon_rad,
            "prior_only_max_error_rad": np.max(prior_errors, axis=0).tolist(),
@@ -309,7 +353,7 @@ def study(scenario: Scenario, data: dict, prior, bounds: dict,
         run = learn_panel_map(measure, candidates, forces, strategy, c.epsilon_rad,
                               c.max_measurements, fit, truth, candidates, seed=c.random_seed,
                               min_measurements_to_stop=scenario.pose_map.min_measurements_to_stop,
-                              keep_maps=strategy == "active")
+                              keep_maps=search and strategy == "active")
         runs[strategy] = run
         out[strategy] = {
             "measured_m": run.measured_m, "measurements_to_epsilon": run.measurements_to_epsilon,
@@ -334,6 +378,8 @@ def study(scenario: Scenario, data: dict, prior, bounds: dict,
         e: saving_percent(out["active"]["measurements_to_epsilon_by_epsilon"][e],
                           out["raster"]["measurements_to_epsilon_by_epsilon"][e])
         for e in out["active"]["measurements_to_epsilon_by_epsilon"]}
+    if not search:
+        return out
     # The continuous search over the region (thesis 6.2), on active learning's maps.
     xs, ys = (min(c.candidate_x_m), max(c.candidate_x_m)), (min(c.candidate_y_m),
                                                              max(c.candidate_y_m))

@@ -596,6 +596,9 @@ class DrillConfig:
             check_on_panel(prefix + "locations_x_m", scenario.station.spatial.panel, x, y)
 
 
+PANEL_PRIOR_MEANS = ("plate", "kinematic", "zero")
+
+
 @dataclass
 class PanelMapConfig:
     """The GP pose map over the panel's two dimensions (issue 31 item 2; docs/panel_map.md):
@@ -615,23 +618,30 @@ class PanelMapConfig:
     wiggle is the model's).  The residual's and the per-trial offset's amplitude bounds are
     worked out from the nominal model (``experiments.panel_map.gp_bounds``).
     ``fit_force_step_N``: the map is fitted on each measurement's poses nearest every
-    ``fit_force_step_N`` of F_z (1 N: 11 of its 20 poses), for a GP's cost grows as the cube
+    ``fit_force_step_N`` of F_z (2 N: 6 of its 20 poses), for a GP's cost grows as the cube
     of its samples (a fit of 25 locations' 500 poses took 117 s a joint set on this machine)
     and the pose is near linear in F_z on a linear panel; ``restarts``: the optimizer's
-    restarts per joint.
+    restarts per joint.  ``max_measurements``: each strategy runs to this J (12), Algorithm
+    4's M; a strategy that has not reached epsilon by then has no count.
+    The prior mean is ``plate`` (the nominal plate through the nominal arm,
+    ``experiments.panel_map.plate_prior_mean``); ``compare_priors`` also learns about the
+    others of ``PANEL_PRIOR_MEANS`` on the same measurements (learning only): ``kinematic``
+    (the seated pose alone, what the unloaded kinematics know) and ``zero`` (the thesis's
+    zero-mean GP on the normalized angles).
     ``prior_grid_step_m``: the grid (m) the prior mean is
     tabulated on over the candidates' span, interpolated between (bicubic)."""
 
     candidate_x_m: list[float] = positive(factory=lambda: [0.175, 0.225, 0.275, 0.325, 0.375])
     candidate_y_m: list[float] = signed(factory=lambda: [-0.100, -0.050, 0.0, 0.050, 0.100])
     epsilon_rad: float = positive(0.01)
-    max_measurements: int = integer(25, minimum=1)
+    max_measurements: int = integer(12, minimum=1)
     random_seed: int = integer(0, minimum=0)
     noise_seeds: list[int] = integer(minimum=0, factory=lambda: [0])
     location_length_scale_floor_m: float = positive(0.05)
     prior_grid_step_m: float = positive(0.025)
-    fit_force_step_N: float = positive(1.0)
+    fit_force_step_N: float = positive(2.0)
     restarts: int = integer(1, minimum=0)
+    compare_priors: bool = flag(True)
 
     def check(self, scenario, prefix: str) -> None:
         for name in ("candidate_x_m", "candidate_y_m"):
