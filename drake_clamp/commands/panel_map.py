@@ -33,7 +33,7 @@ def panel_map(scenario: Scenario, out: Path) -> dict:
     study at the top level, every seed's under ``by_seed`` and the mean and spread over
     seeds)."""
     from drake_clamp.experiments.panel_map import (candidates_m, cached_measurements,
-                                                   nominal_sensitivity, study)
+                                                   nominal_sensitivity, replays, study)
 
     start = time.perf_counter()
     out = prepare_report_dir(out)
@@ -50,6 +50,16 @@ def panel_map(scenario: Scenario, out: Path) -> dict:
                                    truth)
         truth = data
         studies.append({"noise_seed": seed, **study(scenario, data, sensitivity, say)})
+    gp, measured = studies[0].pop("active_map_at_stop")
+    for other in studies[1:]:
+        other.pop("active_map_at_stop")
+    replay_locations = [[x, y] for x, y in zip(c.replay_x_m, c.replay_y_m)]
+    if c.replay_speeds and replay_locations:
+        say(f"replays from active learning's map of J = {len(measured)} (noise seed "
+            f"{c.noise_seeds[0]}) at {len(replay_locations)} locations never measured ...")
+        studies[0]["replays"] = replays(scenario, gp, replay_locations, c.replay_speeds,
+                                        measured, say)
+        studies[0]["replay_map_measured_m"] = measured
     summary = {**studies[0], "noise_seeds": list(c.noise_seeds),
                "min_joint_move_rad": deadband,
                "worlds": "none: the spatial station draws no world yet (the scenario refuses "
@@ -69,6 +79,10 @@ def panel_map(scenario: Scenario, out: Path) -> dict:
         say(f"{s}: epsilon {c.epsilon_rad:g} rad at J = {r['measurements_to_epsilon']}; "
             f"locations {', '.join(f'({1e3 * x:.0f}, {1e3 * y:.0f})' for x, y in r['measured_m'][:4])}"
             " ...")
+    for row in summary.get("replays", []):
+        say(f"replay at ({1e3 * row['location_m'][0]:.0f}, {1e3 * row['location_m'][1]:.0f}) "
+            f"mm: fastest acceptable {row['tracked']['fastest_acceptable_speed']}x tracked, "
+            f"{row['feedforward']['fastest_acceptable_speed']}x feed-forward")
     saving = summary["over_seeds"]["saving_vs_raster"]
     say(f"saving against the raster: {saving['values']} % (goal: at least 50%)")
     say(f"wrote {out / 'panel_map.json'} in {summary['wall_time_s']:.0f} s")

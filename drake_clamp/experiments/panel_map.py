@@ -378,6 +378,9 @@ def strategies(scenario: Scenario, data: dict, prior, bounds: dict,
         e: saving_percent(out["active"]["measurements_to_epsilon_by_epsilon"][e],
                           out["raster"]["measurements_to_epsilon_by_epsilon"][e])
         for e in out["active"]["measurements_to_epsilon_by_epsilon"]}
+    stop = runs["active"].measurements_to_epsilon or len(runs["active"].measured_m)
+    if search:  # active learning's map where it stopped, for the replays (not JSON)
+        out["active_map_at_stop"] = (runs["active"].maps[stop - 1], runs["active"].measured_m[:stop])
     if not search:
         return out
     # The continuous search over the region (thesis 6.2), on active learning's maps.
@@ -390,4 +393,101 @@ def strategies(scenario: Scenario, data: dict, prior, bounds: dict,
                        "grid_choice_m": runs["active"].measured_m[J]
                        if J < len(runs["active"].measured_m) else None})
     out["continuous_search"] = search
+    return out
+
+
+# ---- replays at locations never measured ---------------------------------------------------
+
+def map_at_location(gp, location_m, max_force_N: float, points: int = 201):
+    """The panel map at one [x, y] in the form ``PoseMapTrajectorySource`` reads (a
+    ``ForceGridMap``): its mean on a dense force grid over [0, ``max_force_N``]."""
+    from drake_clamp.learning.force_grid import ForceGridMap
+
+    grid = np.linspace(0.0, max_force_N, points)
+    return ForceGridMap(grid, gp.predict(grid, location_m)[0])
+
+
+def replay_at(scenario: Scenario, gp, location_m, speed: float, tracked: bool) -> dict:
+    """One replay of the map ``gp`` at ``location_m`` [x, y] on the spatial station's
+    velocity interface (the planar replay's source, ``PoseMapTrajectorySource``, on six
+    joints): the sigmoid to ``spatial_clamp``'s target over ``pose_map.measurement_duration_s
+    / speed``, from the seat (``replay.start_pose: kinematic``), tracked on the joint sensor
+    at ``replay.tracking_gain_per_s`` or (``tracked`` False) pure feed-forward.  Judged from
+    ``replay.start_s`` on: |F_x|, |F_y| within ``pose_map.shear_limit_N``, |T_x|, |T_y| within
+    ``pose_map.torque_limit_Nm`` (the chapter-5 replay limits; the thesis's chapter-3 ones,
+    ``replay.thesis_*``, beside them), F_z over the last second within
+    ``replay.final_force_tolerance`` of the target, and no safety stop."""
+    from drake_clamp.experiments.runner import run_station
+    from drake_clamp.learning.profile import SigmoidForceProfile
+    from drake_clamp.systems.pose_map_source import add_pose_map_source
+
+    r, c = scenario.replay, scenario.spatial_clamp
+    x, y = (float(v) for v in location_m)
+    station = with_overrides(scenario, {"station.spatial.location_x_m": x,
+                                        "station.spatial.location_y_m": y},
+                             where="at the replay's location").station
+    target = c.target_normal_force_N
+    profile = SigmoidForceProfile(target, scenario.pose_map.measurement_duration_s / speed,
+                                  r.sigmoid_steepness)
+    at = map_at_location(gp, [x, y], target + c.final_margin_N)
+
+    def add_commander(builder, plant_station):
+        return add_pose_map_source(builder, plant_station, at, profile, r.start_s, 0.0,
+                                   connect_to_map=False,
+                                   tracking_gain_per_s=r.tracking_gain_per_s if tracked else 0.0)
+
+    trace = run_station(station, add_commander, r.start_s + profile.duration_s + r.hold_s,
+                        interface="velocity", safety=scenario.safety)
+    wrench = trace["wrench_measured"]
+    after = wrench[trace.time_s >= r.start_s]
+    settled = wrench[trace.time_s >= trace.time_s[-1] - 1.0]
+    shear = float(np.max(np.abs(after[:, :2])))
+    torque = float(np.max(np.abs(after[:, 3:5])))
+    fraction = float(np.mean(settled[:, 2]) / target)
+    force_ok = bool(abs(fraction - 1) <= r.final_force_tolerance)
+
+    def ok(shear_limit, torque_limit):
+        return bool(shear <= shear_limit and torque <= torque_limit and force_ok
+                    and not trace.stopped_on_safety)
+
+    return {"speed": float(speed), "tracked": bool(tracked), "duration_s": profile.duration_s,
+            "max_abs_shear_N": shear, "max_abs_torque_Nm": torque,
+            "final_normal_force_fraction": fraction, "stopped_on_safety": trace.stopped_on_safety,
+            "safety_channel": trace.safety_channel,
+            "acceptable": ok(scenario.pose_map.shear_limit_N, scenario.pose_map.torque_limit_Nm),
+            "acceptable_thesis_limits": ok(r.thesis_shear_limit_N, r.thesis_torque_limit_Nm),
+            "wall_s": trace.wall_s}
+
+
+def replays(scenario: Scenario, gp, locations_m, speeds, measured_m,
+            progress: Callable[[str], None] = lambda line: None) -> list[dict]:
+    """Tracked and feed-forward replays of ``gp`` at each of ``locations_m`` (none of them in
+    ``measured_m``), at rising ``speeds`` until one is unacceptable; per location its
+    ``fastest_acceptable_speed`` (None: none) for each, under the chapter-5 limits and the
+    thesis's."""
+    out = []
+    for xy in locations_m:
+        if any(np.allclose(xy, m) for m in measured_m):
+            raise ValueError(f"replay location {xy} m was measured")
+        row = {"location_m": [float(v) for v in xy]}
+        for mode, tracked in (("tracked", True), ("feedforward", False)):
+            runs = []
+            for speed in speeds:
+                result = replay_at(scenario, gp, xy, speed, tracked)
+                runs.append(result)
+                progress(f"  replay ({1e3 * xy[0]:.0f}, {1e3 * xy[1]:.0f}) mm, {mode} {speed:g}x:"
+                         f" shear {result['max_abs_shear_N']:.2f} N, torque "
+                         f"{result['max_abs_torque_Nm']:.3f} N m, F_z "
+                         f"{100 * result['final_normal_force_fraction']:.0f}% -> "
+                         f"{'acceptable' if result['acceptable'] else 'unacceptable'}")
+                if not result["acceptable"]:
+                    break
+            row[mode] = {"runs": runs,
+                         "fastest_acceptable_speed": max((r["speed"] for r in runs
+                                                          if r["acceptable"]), default=None),
+                         "fastest_acceptable_speed_thesis_limits": max(
+                             (r["speed"] for r in runs if r["acceptable_thesis_limits"]),
+                             default=None)}
+        row["fastest_acceptable_speed"] = row["tracked"]["fastest_acceptable_speed"]
+        out.append(row)
     return out

@@ -623,6 +623,10 @@ class PanelMapConfig:
     and the pose is near linear in F_z on a linear panel; ``restarts``: the optimizer's
     restarts per joint.  ``max_measurements``: each strategy runs to this J (12), Algorithm
     4's M; a strategy that has not reached epsilon by then has no count.
+    ``replay_x_m``, ``replay_y_m``: the locations (pairwise, m) of the replays from active
+    learning's map where Algorithm 4 stopped (off the candidate grid, so never measured);
+    ``replay_speeds``: their speed factors (1x = ``pose_map.measurement_duration_s``), in
+    order until one is unacceptable (``[]``: no replays).
     The prior mean is ``plate`` (the nominal plate through the nominal arm,
     ``experiments.panel_map.plate_prior_mean``); ``compare_priors`` also learns about the
     others of ``PANEL_PRIOR_MEANS`` on the same measurements (learning only): ``kinematic``
@@ -639,11 +643,23 @@ class PanelMapConfig:
     noise_seeds: list[int] = integer(minimum=0, factory=lambda: [0])
     location_length_scale_floor_m: float = positive(0.05)
     prior_grid_step_m: float = positive(0.025)
+    replay_x_m: list[float] = positive(factory=lambda: [0.200, 0.250, 0.300, 0.350, 0.350])
+    replay_y_m: list[float] = signed(factory=lambda: [-0.075, 0.025, -0.025, 0.075, -0.075])
+    replay_speeds: list[float] = positive(factory=lambda: [8, 16, 32, 64])
     fit_force_step_N: float = positive(2.0)
     restarts: int = integer(1, minimum=0)
     compare_priors: bool = flag(True)
 
     def check(self, scenario, prefix: str) -> None:
+        if len(self.replay_x_m) != len(self.replay_y_m):
+            raise ScenarioError(prefix + "replay_y_m", f"must list as many values as "
+                                f"replay_x_m ({len(self.replay_x_m)})")
+        for x, y in zip(self.replay_x_m, self.replay_y_m):
+            check_on_panel(prefix + "replay_x_m", scenario.station.spatial.panel, x, y)
+            if any(abs(x - cx) < 1e-9 and abs(y - cy) < 1e-9 for cx in self.candidate_x_m
+                   for cy in self.candidate_y_m):
+                raise ScenarioError(prefix + "replay_x_m", f"({x}, {y}) m is a candidate: "
+                                    "a replay is at a location no map may have measured")
         for name in ("candidate_x_m", "candidate_y_m"):
             values = getattr(self, name)
             if len(values) < 2 or any(b <= a for a, b in zip(values, values[1:])):

@@ -21,7 +21,8 @@ class PoseMapTrajectorySource(LeafSystem):
     Input ``joint_position_measured`` (rad).  Outputs ``joint_velocity_command`` (rad/s),
     ``joint_position_reference`` (rad: what the sensed angles should be) and
     ``force_desired`` (N).  ``pose_map`` is any object with ``theta(F)`` and
-    ``dtheta_dforce(F)`` (e.g. ``LoessPoseMap``).
+    ``dtheta_dforce(F)`` (e.g. ``LoessPoseMap``); the joints are as many as its ``theta``
+    gives (3 on the planar station, 6 on the spatial one).
 
     Timeline: at ``start_s`` the source latches the sensed angles theta_start (its only
     state).  Over [start_s, start_s + connection_s] it moves by delta on a cosine velocity
@@ -53,12 +54,13 @@ class PoseMapTrajectorySource(LeafSystem):
         self._connect = bool(connect_to_map)
         self._gain = float(tracking_gain_per_s)
         self._theta_0 = np.asarray(pose_map.theta(profile.force(0.0)), dtype=float)
-        self._measured = self.DeclareVectorInputPort("joint_position_measured", 3)
-        # [latched (0/1), theta_start (3)]
-        self._latched = self.DeclareDiscreteState(4)
+        n = self._joints = self._theta_0.size
+        self._measured = self.DeclareVectorInputPort("joint_position_measured", n)
+        # [latched (0/1), theta_start (n)]
+        self._latched = self.DeclareDiscreteState(n + 1)
         self.DeclarePeriodicDiscreteUpdateEvent(period_s, 0.0, self._latch)
-        self.DeclareVectorOutputPort("joint_velocity_command", 3, self._calc_velocity)
-        self.DeclareVectorOutputPort("joint_position_reference", 3, self._calc_reference)
+        self.DeclareVectorOutputPort("joint_velocity_command", n, self._calc_velocity)
+        self.DeclareVectorOutputPort("joint_position_reference", n, self._calc_reference)
         self.DeclareVectorOutputPort("force_desired", 1, self._calc_force)
 
     @property
@@ -78,7 +80,7 @@ class PoseMapTrajectorySource(LeafSystem):
             return None
         theta_start = state[1:]
         t = context.get_time()
-        delta = self._theta_0 - theta_start if self._connect else np.zeros(3)
+        delta = self._theta_0 - theta_start if self._connect else np.zeros(self._joints)
         if self._connection > 0:
             u = np.clip((t - self._start) / self._connection, 0.0, 1.0)
             c = (1 - np.cos(np.pi * u)) / 2
@@ -94,7 +96,7 @@ class PoseMapTrajectorySource(LeafSystem):
     def _calc_velocity(self, context, output):
         reference = self._reference(context)
         if reference is None:
-            output.SetFromVector(np.zeros(3))
+            output.SetFromVector(np.zeros(self._joints))
             return
         theta, rate = reference
         output.SetFromVector(rate + self._gain * (theta - self._measured.Eval(context)))
@@ -137,7 +139,7 @@ class GpPoseMapTrajectorySource(PoseMapTrajectorySource):
                              f"X_w = {1e3 * pose_map.location_m:.1f} mm, above the bound "
                              f"{max_std_rad} rad: measure closer to this location first")
         super().__init__(pose_map, profile, start_s, **replay)
-        self.DeclareVectorOutputPort("predicted_std", 3, self._calc_std)
+        self.DeclareVectorOutputPort("predicted_std", self._joints, self._calc_std)
 
     def _calc_std(self, context, output):
         output.SetFromVector(self._map.std(self._profile.force(context.get_time()
