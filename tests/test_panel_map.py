@@ -234,3 +234,28 @@ def test_next_location_region_refuses_a_half_region_and_planar_logs(tmp_path):
     path = write_log(rows_to_log(rows, {}), tmp_path / "planar.csv")
     with pytest.raises(OptionError, match="a 3-joint log"):
         next_location(Scenario(), [path], location_range="0.175,0.375:-0.1,0.1")
+
+
+def test_the_replay_source_on_six_joints():
+    """``PoseMapTrajectorySource`` sized by its map: six joints.  A map theta(F) = F * s
+    (s_j = 0.001 j rad/N), latched at the start on a sensed pose of 0: at t, the reference is
+    s F_d(t) and the command dTheta/dF * dF_d/dt + gain (reference - sensed)."""
+    from drake_clamp.learning.force_grid import ForceGridMap
+    from drake_clamp.learning.profile import SigmoidForceProfile
+    from drake_clamp.systems.pose_map_source import PoseMapTrajectorySource
+
+    slope = 0.001 * np.arange(1, 7)
+    grid = np.linspace(0, 10, 11)
+    profile = SigmoidForceProfile(10.0, 10.0)
+    source = PoseMapTrajectorySource(ForceGridMap(grid, grid[:, None] * slope), profile,
+                                     start_s=0.0, tracking_gain_per_s=2.0)
+    from pydrake.systems.analysis import Simulator
+
+    simulator = Simulator(source)
+    context = simulator.get_mutable_context()
+    source.GetInputPort("joint_position_measured").FixValue(context, np.zeros(6))
+    simulator.AdvanceTo(5.0)  # the latch at t = 0, then nothing changes the state
+    reference = source.GetOutputPort("joint_position_reference").Eval(context)
+    velocity = source.GetOutputPort("joint_velocity_command").Eval(context)
+    assert reference.shape == (6,) and np.allclose(reference, slope * 5.0)  # F_d(T/2) = 5 N
+    assert np.allclose(velocity, slope * profile.rate(5.0) + 2.0 * slope * 5.0)
