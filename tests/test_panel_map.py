@@ -259,3 +259,12 @@ def test_the_replay_source_on_six_joints():
     velocity = source.GetOutputPort("joint_velocity_command").Eval(context)
     assert reference.shape == (6,) and np.allclose(reference, slope * 5.0)  # F_d(T/2) = 5 N
     assert np.allclose(velocity, slope * profile.rate(5.0) + 2.0 * slope * 5.0)
+
+
+def test_true_epsilon_is_where_the_error_stays_within():
+    from drake_clamp.experiments.panel_map import saving_percent, true_epsilon_measurements
+
+    assert true_epsilon_measurements([0.02, 0.009, 0.011, 0.008, 0.007], 0.01) == 4
+    assert true_epsilon_measurements([0.02, 0.03], 0.01) is None
+    assert saving_percent(5, 11) == pytest.approx(100 * 6 / 11)
+    assert saving_percent(None, 4) is None

@@ -69,7 +69,15 @@ def panel_map(scenario: Scenario, out: Path) -> dict:
                    **{f"{s}_measurements_to_epsilon": _spread(
                        [r[s]["measurements_to_epsilon"] for r in studies])
                       for s in ("active", "raster", "random")},
-                   "saving_vs_raster": _spread([r["saving_vs_raster"] for r in studies])},
+                   "saving_vs_raster": _spread([r["saving_vs_raster"] for r in studies]),
+                   **{f"{p}_saving_vs_raster": _spread(
+                       [r["by_prior"][p]["saving_vs_raster"] for r in studies])
+                      for p in ("kinematic", "zero") if "by_prior" in studies[0]},
+                   **{f"{p}_saving_vs_raster_true": _spread(
+                       [(r if p == "plate" else r["by_prior"][p])["saving_vs_raster_true"]
+                        for r in studies])
+                      for p in ("plate", "kinematic", "zero")
+                      if p == "plate" or "by_prior" in studies[0]}},
                "wall_time_s": time.perf_counter() - start}
     if len(studies) > 1:
         summary["by_seed"] = studies

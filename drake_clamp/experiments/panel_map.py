@@ -280,6 +280,17 @@ def prior_means(scenario: Scenario, sensitivity) -> dict:
     return {"plate": plate, "kinematic": kinematic, "zero": None}
 
 
+def true_epsilon_measurements(true_max_error_rad, epsilon_rad: float) -> int | None:
+    """The least J from which the map's true max error stays within ``epsilon_rad`` for
+    every later J of the run (None: not within the run): what the stopping rule should find,
+    judged on the truth instead of the map's own sigma_bar."""
+    errors = list(true_max_error_rad)
+    for J in range(1, len(errors) + 1):
+        if all(e <= epsilon_rad for e in errors[J - 1:]):
+            return J
+    return None
+
+
 def study(scenario: Scenario, data: dict, sensitivity,
           progress: Callable[[str], None] = lambda line: None) -> dict:
     """The three strategies about the plate prior (``strategies``) and, with
@@ -301,8 +312,10 @@ def study(scenario: Scenario, data: dict, sensitivity,
             out["by_prior"][name] = {
                 "prior_only_max_error_rad": r["prior_only_max_error_rad"],
                 "saving_vs_raster": r["saving_vs_raster"],
+                "saving_vs_raster_true": r["saving_vs_raster_true"],
                 "saving_vs_random": r["saving_vs_random"],
                 **{s: {k: r[s][k] for k in ("measured_m", "measurements_to_epsilon",
+                                            "measurements_to_true_epsilon",
                                             "measurements_to_epsilon_by_epsilon",
                                             "true_max_error_all_rad", "true_max_error_rad",
                                             "coverage_2sigma", "coverage_2sigma_latent",
@@ -362,6 +375,8 @@ def strategies(scenario: Scenario, data: dict, prior, bounds: dict,
             "coverage_2sigma": run.coverage_2sigma_predictive,
             "coverage_2sigma_latent": run.coverage_2sigma,
             "noise_std_rad": run.noise_std_rad, "trial_offset_std_rad": run.trial_offset_std_rad,
+            "measurements_to_true_epsilon": true_epsilon_measurements(
+                run.true_max_error_all_rad, c.epsilon_rad),
             "measurements_to_epsilon_by_epsilon": {
                 f"{e:g}": stopping_measurements(run.sigma_bar_rad, e,
                                                 scenario.pose_map.min_measurements_to_stop,
@@ -372,6 +387,8 @@ def strategies(scenario: Scenario, data: dict, prior, bounds: dict,
                  f"{1e3 * run.true_max_error_all_rad[-1]:.3f} at J = {len(run.measured_m)}")
     out["saving_vs_raster"] = saving_percent(out["active"]["measurements_to_epsilon"],
                                              out["raster"]["measurements_to_epsilon"])
+    out["saving_vs_raster_true"] = saving_percent(out["active"]["measurements_to_true_epsilon"],
+                                                  out["raster"]["measurements_to_true_epsilon"])
     out["saving_vs_random"] = saving_percent(out["active"]["measurements_to_epsilon"],
                                              out["random"]["measurements_to_epsilon"])
     out["saving_vs_raster_by_epsilon"] = {
