@@ -627,3 +627,78 @@ class DrillConfig:
                                 f"must be below 180 (got {self.point_angle_deg})")
         for x, y in zip(self.locations_x_m, self.locations_y_m):
             check_on_panel(prefix + "locations_x_m", scenario.station.spatial.panel, x, y)
+
+
+PANEL_PRIOR_MEANS = ("plate", "kinematic", "zero")
+
+
+@dataclass
+class PanelMapConfig:
+    """The GP pose map over the panel's two dimensions (issue 31 item 2; docs/panel_map.md):
+    ``drake-clamp panel-map`` on the spatial station.
+
+    Candidates: the grid ``candidate_x_m`` x ``candidate_y_m`` (m, on the panel; the
+    session's shared work region, 5 x 5 = 25 locations over x 175-375 mm, y -100-100 mm).
+    Each is measured by the slow spatial clamp (``experiments.spatial_learn``: Algorithm 3 on
+    six joints in ``pose_map.normal_force_increment_N`` steps to ``spatial_clamp``'s target);
+    the truth is the same clamp at the same location without sensor noise.  ``epsilon_rad``
+    and ``max_measurements`` stop Algorithm 4 (from the ``pose_map.min_measurements_to_stop``
+    -th measurement on, as the planar map); ``random_seed``: the random strategy's draw;
+    ``noise_seeds``: the sensor-noise seeds the study is repeated over (the spatial station
+    draws no world yet, so these are its only draws), each a measurement set of its own.
+    ``location_length_scale_floor_m``: the floor of both location length scales (m), the
+    panel's cell size (50 mm: the lattice's compliance is piecewise over cells, so no shorter
+    wiggle is the model's).  The residual's and the per-trial offset's amplitude bounds are
+    worked out from the nominal model (``experiments.panel_map.gp_bounds``).
+    ``fit_force_step_N``: the map is fitted on each measurement's poses nearest every
+    ``fit_force_step_N`` of F_z (2 N: 6 of its 20 poses), for a GP's cost grows as the cube
+    of its samples (a fit of 25 locations' 500 poses took 117 s a joint set on this machine)
+    and the pose is near linear in F_z on a linear panel; ``restarts``: the optimizer's
+    restarts per joint.  ``max_measurements``: each strategy runs to this J (12), Algorithm
+    4's M; a strategy that has not reached epsilon by then has no count.
+    ``replay_x_m``, ``replay_y_m``: the locations (pairwise, m) of the replays from active
+    learning's map where Algorithm 4 stopped (off the candidate grid, so never measured);
+    ``replay_speeds``: their speed factors (1x = ``pose_map.measurement_duration_s``), in
+    order until one is unacceptable (``[]``: no replays).
+    The prior mean is ``plate`` (the nominal plate through the nominal arm,
+    ``experiments.panel_map.plate_prior_mean``); ``compare_priors`` also learns about the
+    others of ``PANEL_PRIOR_MEANS`` on the same measurements (learning only): ``kinematic``
+    (the seated pose alone, what the unloaded kinematics know) and ``zero`` (the thesis's
+    zero-mean GP on the normalized angles).
+    ``prior_grid_step_m``: the grid (m) the prior mean is
+    tabulated on over the candidates' span, interpolated between (bicubic)."""
+
+    candidate_x_m: list[float] = positive(factory=lambda: [0.175, 0.225, 0.275, 0.325, 0.375])
+    candidate_y_m: list[float] = signed(factory=lambda: [-0.100, -0.050, 0.0, 0.050, 0.100])
+    epsilon_rad: float = positive(0.01)
+    max_measurements: int = integer(12, minimum=1)
+    random_seed: int = integer(0, minimum=0)
+    noise_seeds: list[int] = integer(minimum=0, factory=lambda: [0])
+    location_length_scale_floor_m: float = positive(0.05)
+    prior_grid_step_m: float = positive(0.025)
+    replay_x_m: list[float] = positive(factory=lambda: [0.200, 0.250, 0.300, 0.350, 0.350])
+    replay_y_m: list[float] = signed(factory=lambda: [-0.075, 0.025, -0.025, 0.075, -0.075])
+    replay_speeds: list[float] = positive(factory=lambda: [8, 16, 32, 64])
+    fit_force_step_N: float = positive(2.0)
+    restarts: int = integer(1, minimum=0)
+    compare_priors: bool = flag(True)
+
+    def check(self, scenario, prefix: str) -> None:
+        if len(self.replay_x_m) != len(self.replay_y_m):
+            raise ScenarioError(prefix + "replay_y_m", f"must list as many values as "
+                                f"replay_x_m ({len(self.replay_x_m)})")
+        for x, y in zip(self.replay_x_m, self.replay_y_m):
+            check_on_panel(prefix + "replay_x_m", scenario.station.spatial.panel, x, y)
+            if any(abs(x - cx) < 1e-9 and abs(y - cy) < 1e-9 for cx in self.candidate_x_m
+                   for cy in self.candidate_y_m):
+                raise ScenarioError(prefix + "replay_x_m", f"({x}, {y}) m is a candidate: "
+                                    "a replay is at a location no map may have measured")
+        for name in ("candidate_x_m", "candidate_y_m"):
+            values = getattr(self, name)
+            if len(values) < 2 or any(b <= a for a, b in zip(values, values[1:])):
+                raise ScenarioError(prefix + name, f"must list at least 2 increasing values "
+                                    f"(got {values})")
+        panel = scenario.station.spatial.panel
+        for x in self.candidate_x_m:
+            for y in self.candidate_y_m:
+                check_on_panel(prefix + "candidate_x_m", panel, x, y)
