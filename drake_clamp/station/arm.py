@@ -60,6 +60,45 @@ def planar_arm_text(link_length_errors_m=(0.0, 0.0, 0.0), tool_mass_factor: floa
     return ElementTree.tostring(root, encoding="unicode")
 
 
+TOOL_COMPLIANCE_JOINT = "tool_contact_compliance"
+_TOOL_MOUNT_LINK = "tool_mount"
+
+
+def split_tool(model_text: str | None = None) -> tuple[str, str]:
+    """The planar model's SDF (``model_text``, default models/mico_planar.sdf) cut at the
+    tool's root, for a compliant tool: (the arm, whose sensor weld ``ft_sensor_weld`` now
+    ends on a massless link ``tool_mount`` at the tool's pose on the sensor face; the tool,
+    link ``tool`` with its frame ``tool_tip``, an SDF model ``mico_tool`` of its own).
+    ``station.station`` joins the two by a revolute joint about y at the tool's root."""
+    import xml.etree.ElementTree as ElementTree
+    root = ElementTree.fromstring(model_text) if model_text is not None \
+        else ElementTree.parse(models_dir() / "mico_planar.sdf").getroot()
+    model = root.find("model")
+    tool = next(link for link in model.findall("link") if link.get("name") == _TOOL_LINK)
+    tip = next(frame for frame in model.findall("frame") if frame.get("name") == TOOL_FRAME)
+    model.remove(tool)
+    model.remove(tip)
+    mount = ElementTree.SubElement(model, "link", name=_TOOL_MOUNT_LINK)
+    pose = tool.find("pose")
+    ElementTree.SubElement(mount, "pose", relative_to=pose.get("relative_to")).text = pose.text
+    inertial = ElementTree.SubElement(mount, "inertial")
+    ElementTree.SubElement(inertial, "mass").text = "0"
+    moments = ElementTree.SubElement(inertial, "inertia")
+    for name in ("ixx", "iyy", "izz", "ixy", "ixz", "iyz"):
+        ElementTree.SubElement(moments, name).text = "0"
+    for joint in model.findall("joint"):
+        if joint.get("name") == SENSOR_JOINT:
+            joint.find("child").text = _TOOL_MOUNT_LINK
+    tool.remove(pose)
+    tip.set("attached_to", _TOOL_LINK)
+    tool_model = ElementTree.Element("model", name="mico_tool")
+    tool_model.extend([tool, tip])
+    tool_sdf = ElementTree.Element("sdf", version=root.get("version"))
+    tool_sdf.append(tool_model)
+    return (ElementTree.tostring(root, encoding="unicode"),
+            ElementTree.tostring(tool_sdf, encoding="unicode"))
+
+
 def add_arm(plant: MultibodyPlant, url: str = ARM_URL,
             X_WB: RigidTransform | None = None, model_text: str | None = None) -> ModelInstanceIndex:
     """Parses the arm (``url``, default the planar model; or the SDF ``model_text``, for a

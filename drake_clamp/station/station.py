@@ -58,17 +58,19 @@ from typing import ClassVar
 
 import numpy as np
 from pydrake.geometry import Meshcat
+from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import MultibodyPlant
-from pydrake.multibody.tree import ModelInstanceIndex, PdControllerGains
+from pydrake.multibody.tree import ModelInstanceIndex, PdControllerGains, RevoluteJoint
 from pydrake.systems.controllers import InverseDynamics
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import Adder, ConstantVectorSource, MatrixGain, Saturation
 
 from drake_clamp.scenario import ScenarioError, StationConfig
 from drake_clamp.scenario.world import draw_world
-from drake_clamp.station.arm import (ARM_JOINTS, SENSOR_JOINT, TOOL_FRAME, ArmKinematics,
-                                     add_arm, joint_stiffness_for_tool_stiffness,
-                                     planar_arm_text, tool_pose_from_transform)
+from drake_clamp.station.arm import (ARM_JOINTS, SENSOR_JOINT, TOOL_COMPLIANCE_JOINT,
+                                     TOOL_FRAME, ArmKinematics, add_arm,
+                                     joint_stiffness_for_tool_stiffness, planar_arm_text,
+                                     split_tool, tool_pose_from_transform)
 from drake_clamp.station.beam import Beam, add_beam, guide_rest_pose, tool_frame_stiffness
 from drake_clamp.station.base import (BarePlant, DeviceFigures, StationBase,
                                       StationPhysics, add_devices, add_plant, add_visualizer,
@@ -274,6 +276,26 @@ def _connect_friction(builder: DiagramBuilder, plant: MultibodyPlant, arm, confi
     return setpoint.get_input_port()
 
 
+def _add_compliant_tool(plant: MultibodyPlant, arm: ModelInstanceIndex, tool_text: str,
+                        compliance_rad_per_Nm: float, damping_ratio: float) -> ModelInstanceIndex:
+    """The tool (``split_tool``'s, a model instance of its own, so that the arm's state and
+    actuation keep their three joints) on a revolute joint about y at its root on the
+    sensor face, before Finalize.  The torsion spring k = 1 / compliance (N m/rad) is a
+    PD-controlled actuator with desired state zero, solved implicitly by SAP as the beam's
+    springs are; its damping 2 zeta sqrt(k I), I the tool's inertia about the joint, zeta
+    the servos' ``joint_damping_ratio`` (no published figure for either)."""
+    (tool,) = Parser(plant).AddModelsFromString(tool_text, "sdf")
+    body = plant.GetBodyByName("tool", tool)
+    mount = plant.GetBodyByName("tool_mount", arm)
+    joint = plant.AddJoint(RevoluteJoint(TOOL_COMPLIANCE_JOINT, mount.body_frame(),
+                                         body.body_frame(), [0.0, 1.0, 0.0]))
+    k = 1.0 / compliance_rad_per_Nm
+    inertia = body.default_spatial_inertia().CalcRotationalInertia().get_moments()[1]
+    plant.AddJointActuator(TOOL_COMPLIANCE_JOINT, joint).set_controller_gains(
+        PdControllerGains(p=k, d=2.0 * damping_ratio * np.sqrt(k * inertia)))
+    return tool
+
+
 def _add_physics(builder: DiagramBuilder, config: StationConfig, trial: TrialDraw,
                  attach_tool: bool) -> PlanarPhysics:
     """The plant of the true station that ``config.world`` draws about the nominal
@@ -294,9 +316,15 @@ def _add_physics(builder: DiagramBuilder, config: StationConfig, trial: TrialDra
     q0 = initial_joint_angles(true_kinematics, true, location, "station.tool_location_m")
     zeros = np.asarray(world.joint_zero_offsets_rad)  # true angle - reported angle
     plant, scene_graph = add_plant(builder, true.time_step_s)
-    arm = add_arm(plant, model_text=true_arm)
+    compliance = config.arm.tool_contact_compliance_rad_per_Nm
+    if compliance > 0:
+        arm_text, tool_text = split_tool(true_arm)
+        arm = add_arm(plant, model_text=arm_text)
+        tool = _add_compliant_tool(plant, arm, tool_text, compliance, config.arm.joint_damping_ratio)
+    else:
+        arm = tool = add_arm(plant, model_text=true_arm)
     beam = add_beam(plant, true.beam, location)
-    tool_frame = plant.GetFrameByName(TOOL_FRAME, arm)
+    tool_frame = plant.GetFrameByName(TOOL_FRAME, tool)
     if attach_tool:
         plant.AddWeldConstraint(tool_frame.body(), tool_frame.GetFixedPoseInBodyFrame(),
                                 beam.guide_body, beam.X_BG)
@@ -323,6 +351,9 @@ def _add_physics(builder: DiagramBuilder, config: StationConfig, trial: TrialDra
     beam_rest = builder.AddNamedSystem("beam_rest", ConstantVectorSource(
         np.zeros(2 * beam.num_springs)))
     builder.Connect(beam_rest.get_output_port(), plant.get_desired_state_input_port(beam.instance))
+    if tool != arm:
+        tool_rest = builder.AddNamedSystem("tool_compliance_rest", ConstantVectorSource(np.zeros(2)))
+        builder.Connect(tool_rest.get_output_port(), plant.get_desired_state_input_port(tool))
     return PlanarPhysics(plant, scene_graph, arm, tool_frame, kinematics, q0 - zeros, stiffness,
                          servo_setpoint, beam.guide_body, beam.X_BG, beam.X_WG_rest,
                          reported_joint_state=reported_state,

@@ -1,0 +1,103 @@
+"""The rotational compliance between the F/T sensor's tool side and the contact
+(``station.arm.tool_contact_compliance_rad_per_Nm``): rigid by default, the same plant as
+before; compliant, the probes measure it in series with the arm."""
+
+import numpy as np
+import pytest
+
+from pydrake.multibody.plant import MultibodyPlant
+from pydrake.multibody.tree import BodyIndex
+
+from drake_clamp.experiments.calibration import _probe
+from drake_clamp.scenario import StationConfig, with_overrides
+from drake_clamp.station.arm import (SENSOR_JOINT, TOOL_COMPLIANCE_JOINT, TOOL_FRAME, add_arm,
+                                     split_tool)
+from drake_clamp.station.station import MakeClampStation
+
+COMPLIANCE = 0.02  # rad/(N m): k_rot = 50 N m/rad
+LEVER_M = 0.060    # the tool's root (sensor face) to the contact, models/mico_planar.sdf
+
+
+def _compliant():
+    return with_overrides(StationConfig(), {"arm.tool_contact_compliance_rad_per_Nm": COMPLIANCE})
+
+
+def _structure(plant, instance=None):
+    """(instance, body, mass) of every body and (name, type, parent, child) of every joint,
+    of the model instance ``instance`` (default all)."""
+    body_indices = plant.GetBodyIndices(instance) if instance is not None \
+        else [BodyIndex(k) for k in range(1, plant.num_bodies())]  # not the world
+    joint_indices = plant.GetJointIndices(instance) if instance is not None \
+        else plant.GetJointIndices()
+    bodies = sorted((plant.GetModelInstanceName(b.model_instance()), b.name(), b.default_mass())
+                    for b in map(plant.get_body, body_indices))
+    joints = sorted((j.name(), j.type_name(), j.parent_body().name(), j.child_body().name())
+                    for j in map(plant.get_joint, joint_indices))
+    return bodies, joints, plant.num_positions(), plant.num_actuators()
+
+
+def test_the_default_tool_is_rigid_and_builds_the_same_plant():
+    """The default station's arm is models/mico_planar.sdf as it is (the tool welded to the
+    sensor), with nothing added for the tool: the same plant and Diagram as before the
+    field."""
+    station = MakeClampStation(StationConfig())
+    plant = station.plant
+    model = MultibodyPlant(0.0)
+    add_arm(model)
+    model.Finalize()
+    arm = plant.GetModelInstanceByName("mico_planar")
+    assert _structure(plant, arm)[:2] == _structure(model, model.GetModelInstanceByName("mico_planar"))[:2]
+    assert not plant.HasJointNamed(TOOL_COMPLIANCE_JOINT)
+    assert not plant.HasBodyNamed("tool_mount")
+    assert not plant.HasModelInstanceNamed("mico_tool")
+    weld = plant.GetJointByName(SENSOR_JOINT)
+    assert weld.type_name() == "weld" and weld.child_body().name() == "tool"
+    assert plant.GetFrameByName(TOOL_FRAME).body().name() == "tool"
+    names = [system.get_name() for system in station.diagram.GetSystems()]
+    assert "tool_compliance_rest" not in names
+    explicit = MakeClampStation(with_overrides(StationConfig(),
+                                               {"arm.tool_contact_compliance_rad_per_Nm": 0.0}))
+    assert _structure(explicit.plant) == _structure(plant)
+
+
+def test_a_compliant_tool_adds_one_joint_outside_the_arm_and_keeps_the_masses():
+    plant = MakeClampStation(_compliant()).plant
+    rigid = MakeClampStation(StationConfig()).plant
+    joint = plant.GetJointByName(TOOL_COMPLIANCE_JOINT)
+    assert joint.type_name() == "revolute"
+    assert np.allclose(joint.revolute_axis(), [0, 1, 0])
+    arm = plant.GetModelInstanceByName("mico_planar")
+    assert plant.num_positions(arm) == rigid.num_positions(rigid.GetModelInstanceByName("mico_planar")) == 3
+    assert plant.num_positions() == rigid.num_positions() + 1
+    assert plant.GetJointByName(SENSOR_JOINT).child_body().name() == "tool_mount"
+    # The sensor's child frame and the tool's origin coincide at rest: the sensor's fixed
+    # tool transform (its calibration) is the rigid tool's.
+    tool = plant.GetBodyByName("tool")
+    assert tool.default_mass() == pytest.approx(rigid.GetBodyByName("tool").default_mass())
+    assert plant.GetBodyByName("tool_mount").default_mass() == 0.0
+    arm_text, tool_text = split_tool()
+    assert "tool_tip" in tool_text and "tool_tip" not in arm_text
+
+
+def test_the_nominal_model_stays_rigid():
+    rigid, compliant = MakeClampStation(StationConfig()), MakeClampStation(_compliant())
+    assert not compliant.kinematics.plant.HasJointNamed(TOOL_COMPLIANCE_JOINT)
+    assert np.allclose(compliant.joint_stiffness_Nm_per_rad, rigid.joint_stiffness_Nm_per_rad)
+    assert np.allclose(compliant.nominal_joint_stiffness(), rigid.nominal_joint_stiffness())
+    assert np.allclose(compliant.initial_joint_angles, rigid.initial_joint_angles)
+
+
+def test_the_probe_measures_the_compliance_in_series_with_the_arm():
+    """A force F across the tool at the contact turns the spring by F L / k_rot and moves
+    the contact by F L^2 / k_rot on top of the arm's own deflection: 1 / k = 1 / k_arm +
+    L^2 / k_rot (k_rot / L^2 = 13.9 N/mm here, against the arm's 6.3 N/mm).  A force along
+    the tool axis passes through the joint's axis and does not turn it."""
+    across, normal = np.array([0.0, 0.0, -1.0]), np.array([1.0, 0.0, 0.0])
+    arm_shear = _probe(StationConfig(), "tool", across, 2.0).stiffness_N_per_mm
+    arm_normal = _probe(StationConfig(), "tool", normal, 2.0).stiffness_N_per_mm
+    spring_N_per_mm = 1.0 / COMPLIANCE / LEVER_M**2 * 1e-3
+    expected = 1.0 / (1.0 / arm_shear + 1.0 / spring_N_per_mm)
+    shear = _probe(_compliant(), "tool", across, 2.0).stiffness_N_per_mm
+    assert shear == pytest.approx(expected, rel=5e-3)
+    assert shear < 0.75 * arm_shear
+    assert _probe(_compliant(), "tool", normal, 2.0).stiffness_N_per_mm == pytest.approx(arm_normal, rel=2e-3)
