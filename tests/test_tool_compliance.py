@@ -5,11 +5,13 @@ before; compliant, the probes measure it in series with the arm."""
 import numpy as np
 import pytest
 
-from pydrake.multibody.plant import MultibodyPlant
+from pydrake.multibody.math import SpatialForce
+from pydrake.multibody.plant import ExternallyAppliedSpatialForce, MultibodyPlant
 from pydrake.multibody.tree import BodyIndex
+from pydrake.systems.analysis import Simulator
 
 from drake_clamp.experiments.calibration import _probe
-from drake_clamp.scenario import StationConfig, with_overrides
+from drake_clamp.scenario import ScenarioError, StationConfig, with_overrides
 from drake_clamp.station.arm import (SENSOR_JOINT, TOOL_COMPLIANCE_JOINT, TOOL_FRAME, add_arm,
                                      split_tool)
 from drake_clamp.station.station import MakeClampStation
@@ -18,8 +20,35 @@ COMPLIANCE = 0.02  # rad/(N m): k_rot = 50 N m/rad
 LEVER_M = 0.060    # the tool's root (sensor face) to the contact, models/mico_planar.sdf
 
 
-def _compliant():
-    return with_overrides(StationConfig(), {"arm.tool_contact_compliance_rad_per_Nm": COMPLIANCE})
+def _compliant(pivot_m: float = 0.0):
+    return with_overrides(StationConfig(), {"arm.tool_contact_compliance_rad_per_Nm": COMPLIANCE,
+                                            "arm.tool_contact_pivot_m": pivot_m})
+
+
+def _moment_probe(config, moment_Nm: float) -> float:
+    """The tool's steady pitch change (rad) under a moment about y at the contact, the tool
+    free of the guide (as ``calibration._probe`` loads a force)."""
+    station = MakeClampStation(config, attach_tool=False)
+    plant, diagram = station.plant, station.diagram
+    context = station.create_initialized_context()
+    diagram.GetInputPort("joint_position_command").FixValue(context, station.initial_joint_angles)
+    force_port = diagram.GetInputPort("external_force")
+    force_port.FixValue(context, [])
+    simulator = Simulator(diagram, context)
+    pitch = diagram.GetOutputPort("tool_pose")
+
+    def settled(until):
+        simulator.AdvanceTo(until)
+        return pitch.Eval(context)[2]
+
+    unloaded = settled(1.0)
+    frame = plant.GetFrameByName(TOOL_FRAME)
+    applied = ExternallyAppliedSpatialForce()
+    applied.body_index = frame.body().index()
+    applied.p_BoBq_B = frame.GetFixedPoseInBodyFrame().translation()
+    applied.F_Bq_W = SpatialForce([0.0, moment_Nm, 0.0], np.zeros(3))
+    force_port.FixValue(context, [applied])
+    return float(settled(4.0) - unloaded)
 
 
 def _structure(plant, instance=None):
@@ -87,8 +116,30 @@ def test_the_nominal_model_stays_rigid():
     assert np.allclose(compliant.initial_joint_angles, rigid.initial_joint_angles)
 
 
+def test_a_pivot_behind_the_tool_s_root_is_refused():
+    with pytest.raises(ScenarioError, match="station.arm.tool_contact_pivot_m"):
+        MakeClampStation(_compliant(pivot_m=0.07))
+
+
+def test_a_moment_at_the_contact_turns_the_tool_by_the_arm_s_and_the_spring_s_compliance():
+    """Pivot at the contact: a moment T about y turns the tool by T (c_arm + c), c_arm the
+    arm's rotational compliance at the tool, the (3, 3) entry of J K^-1 J^T (nominal
+    kinematics and joint stiffnesses: 0.0026 rad/(N m)); a force at the contact passes
+    through the pivot, so the thesis's stiffness probes do not see the spring."""
+    rigid = MakeClampStation(StationConfig())
+    J = rigid.kinematics.jacobian(rigid.initial_joint_angles)
+    c_arm = (J @ np.diag(1.0 / rigid.joint_stiffness_Nm_per_rad) @ J.T)[2, 2]
+    moment = 0.05
+    assert _moment_probe(StationConfig(), moment) == pytest.approx(moment * c_arm, rel=0.02)
+    assert _moment_probe(_compliant(), moment) == pytest.approx(moment * (c_arm + COMPLIANCE), rel=0.01)
+    across = np.array([0.0, 0.0, -1.0])
+    assert _probe(_compliant(), "tool", across, 2.0).stiffness_N_per_mm == pytest.approx(
+        _probe(StationConfig(), "tool", across, 2.0).stiffness_N_per_mm, rel=2e-3)
+
+
 def test_the_probe_measures_the_compliance_in_series_with_the_arm():
-    """A force F across the tool at the contact turns the spring by F L / k_rot and moves
+    """Pivot at the tool's root on the sensor face, L = 60 mm behind the contact.
+    A force F across the tool at the contact turns the spring by F L / k_rot and moves
     the contact by F L^2 / k_rot on top of the arm's own deflection: 1 / k = 1 / k_arm +
     L^2 / k_rot (k_rot / L^2 = 13.9 N/mm here, against the arm's 6.3 N/mm).  A force along
     the tool axis passes through the joint's axis and does not turn it."""
@@ -97,7 +148,8 @@ def test_the_probe_measures_the_compliance_in_series_with_the_arm():
     arm_normal = _probe(StationConfig(), "tool", normal, 2.0).stiffness_N_per_mm
     spring_N_per_mm = 1.0 / COMPLIANCE / LEVER_M**2 * 1e-3
     expected = 1.0 / (1.0 / arm_shear + 1.0 / spring_N_per_mm)
-    shear = _probe(_compliant(), "tool", across, 2.0).stiffness_N_per_mm
+    shear = _probe(_compliant(LEVER_M), "tool", across, 2.0).stiffness_N_per_mm
     assert shear == pytest.approx(expected, rel=5e-3)
     assert shear < 0.75 * arm_shear
-    assert _probe(_compliant(), "tool", normal, 2.0).stiffness_N_per_mm == pytest.approx(arm_normal, rel=2e-3)
+    assert _probe(_compliant(LEVER_M), "tool", normal, 2.0).stiffness_N_per_mm == pytest.approx(
+        arm_normal, rel=2e-3)

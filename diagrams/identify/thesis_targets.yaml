@@ -31,14 +31,19 @@ parameters:
       Harmonic-drive friction left uncompensated by the servo (kinova-ros issue 423
       reports its effect, not its size): 0 to 1 N m on the KA-75+, the sizes the fidelity
       study spans (about 3% of the KA-75+'s rated 30.5 N m at the top).
-  - name: mount_axial_stiffness_N_per_m
-    field: station.beam.mount_axial_stiffness_N_per_m
-    range: [8096.0, 12144.0]
+  - name: tool_contact_compliance_rad_per_Nm
+    field: station.arm.tool_contact_compliance_rad_per_Nm
+    range: [0.0, 0.3]
     reason: >-
-      A world parameter: the bolted mount's axial spring, the lab's fit to one stiffness
-      measurement (thesis 3.1.1, 10.12 N/mm); +/- 20% is the world's published tolerance
-      (station.world.mount_stiffness_tolerance_fraction), a clamp's preload changes it by
-      this order.
+      The rotational compliance between the wrist and the contact that docs/fidelity.md
+      names as the station's missing mechanism: the 3D-printed tool in the 3D-printed
+      guide (thesis 3.1.1), a fit with clearance and a plastic insert, about a pivot at the
+      contact (station.arm.tool_contact_pivot_m 0).  Unpublished.  From rigid (0, the
+      default) to 0.3 rad/(N m) (3.3 N m/rad, under a hundredth of the arm's own 380 N m/rad at
+      the tool): 2.6 degrees of play at the heuristic's 0.15 N m torque threshold, beyond
+      which the thesis's "firm connection" between the tool and the guide would not hold.
+      It replaces the mount's axial stiffness of the first identification, whose Morris
+      effect on every target was 0.
   - name: min_joint_move_rad
     field: station.arm.min_joint_move_rad
     range: [0.003, 0.005]

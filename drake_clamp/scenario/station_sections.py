@@ -199,15 +199,19 @@ class ArmConfig:
       assumptions, off (0) by default.
 
     ``tool_contact_compliance_rad_per_Nm``: a rotational compliance about the tool's y axis
-    between the F/T sensor's tool side and the contact (the 3D-printed tool and guide: a
-    bolted plastic tool, the guide's clearance and insert), lumped as a torsion spring of
-    stiffness 1 / compliance at the tool's root on the sensor face, 60 mm behind the contact
-    (``station.station``: the tool on a revolute joint there, a PD spring under SAP).  The
-    thesis gives no figure; 0 (the default) is rigid, the tool welded to the sensor.  The
-    physics reads it; the nominal model (the kinematics a controller uses, the joint
-    stiffnesses solved from the thesis's tool stiffness, Kinova's gravity compensation)
-    stays rigid, as Kinova's kinematics is, so the compliance comes on top of the joints'
-    in series and ``drake-clamp calibrate`` measures the tool softer across its axis.
+    between the F/T sensor's tool side and the contact (the 3D-printed tool and guide: the
+    guide's clearance and plastic insert, a bolted plastic tool), lumped as a torsion spring
+    of stiffness 1 / compliance about a pivot on the tool's axis ``tool_contact_pivot_m``
+    behind the contact: 0 (the default) at the contact, the tool/guide interface; 0.060 m
+    at the tool's root on the sensor face (``station.station``: the tool on a revolute
+    joint there, a PD spring under SAP).  The thesis gives no figure; a compliance of 0
+    (the default) is rigid, the tool welded to the sensor.  The physics reads it; the
+    nominal model (the kinematics a controller uses, the joint stiffnesses solved from the
+    thesis's tool stiffness, Kinova's gravity compensation) stays rigid, as Kinova's
+    kinematics is: the compliance comes on top of the joints' in series.  A force through
+    the pivot does not turn it, so the thesis's tool stiffness probes (forces at the
+    contact, ``drake-clamp calibrate``) see it only through the lever
+    ``tool_contact_pivot_m``: with the pivot at the contact, not at all.
     """
 
     tool_stiffness_normal_N_per_mm: float = positive(5.17)
@@ -235,6 +239,7 @@ class ArmConfig:
     joint_viscous_friction_Nm_s_per_rad: list[float] = non_negative(
         factory=lambda: [0.0, 0.0, 0.0], length3=PER_JOINT)
     tool_contact_compliance_rad_per_Nm: float = non_negative(0.0)
+    tool_contact_pivot_m: float = non_negative(0.0)
 
     def encoder_resolution_rad(self) -> list[float]:
         """Per joint, 2 pi / counts per turn (rad; 0 where the angle is read exactly)."""

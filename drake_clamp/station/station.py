@@ -58,9 +58,11 @@ from typing import ClassVar
 
 import numpy as np
 from pydrake.geometry import Meshcat
+from pydrake.math import RigidTransform
 from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import MultibodyPlant
-from pydrake.multibody.tree import ModelInstanceIndex, PdControllerGains, RevoluteJoint
+from pydrake.multibody.tree import (FixedOffsetFrame, ModelInstanceIndex, PdControllerGains,
+                                    RevoluteJoint)
 from pydrake.systems.controllers import InverseDynamics
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import Adder, ConstantVectorSource, MatrixGain, Saturation
@@ -277,22 +279,36 @@ def _connect_friction(builder: DiagramBuilder, plant: MultibodyPlant, arm, confi
 
 
 def _add_compliant_tool(plant: MultibodyPlant, arm: ModelInstanceIndex, tool_text: str,
-                        compliance_rad_per_Nm: float, damping_ratio: float) -> ModelInstanceIndex:
+                        config) -> ModelInstanceIndex:
     """The tool (``split_tool``'s, a model instance of its own, so that the arm's state and
-    actuation keep their three joints) on a revolute joint about y at its root on the
-    sensor face, before Finalize.  The torsion spring k = 1 / compliance (N m/rad) is a
+    actuation keep their three joints) on a revolute joint about y, before Finalize: the
+    pivot on the tool's axis ``config.tool_contact_pivot_m`` behind the contact (0: at the
+    contact, the tool/guide interface; the tool's length: its root on the sensor face).  The
+    torsion spring k = 1 / ``config.tool_contact_compliance_rad_per_Nm`` (N m/rad) is a
     PD-controlled actuator with desired state zero, solved implicitly by SAP as the beam's
-    springs are; its damping 2 zeta sqrt(k I), I the tool's inertia about the joint, zeta
+    springs are; its damping 2 zeta sqrt(k I), I the tool's inertia about the pivot, zeta
     the servos' ``joint_damping_ratio`` (no published figure for either)."""
     (tool,) = Parser(plant).AddModelsFromString(tool_text, "sdf")
     body = plant.GetBodyByName("tool", tool)
     mount = plant.GetBodyByName("tool_mount", arm)
-    joint = plant.AddJoint(RevoluteJoint(TOOL_COMPLIANCE_JOINT, mount.body_frame(),
-                                         body.body_frame(), [0.0, 1.0, 0.0]))
-    k = 1.0 / compliance_rad_per_Nm
-    inertia = body.default_spatial_inertia().CalcRotationalInertia().get_moments()[1]
+    tip = plant.GetFrameByName(TOOL_FRAME, tool).GetFixedPoseInBodyFrame().translation()
+    length = float(np.linalg.norm(tip))
+    pivot = config.tool_contact_pivot_m
+    if pivot > length + 1e-12:
+        raise ScenarioError("station.arm.tool_contact_pivot_m",
+                            f"{pivot} m is behind the tool's root: the pivot lies on the tool, "
+                            f"0 to its length {length:g} m behind the contact")
+    X_BP = RigidTransform(tip * (1.0 - pivot / length))  # the pivot, in the tool's frame
+    joint = plant.AddJoint(RevoluteJoint(
+        TOOL_COMPLIANCE_JOINT,
+        plant.AddFrame(FixedOffsetFrame("tool_pivot_on_mount", mount.body_frame(), X_BP)),
+        plant.AddFrame(FixedOffsetFrame("tool_pivot", body.body_frame(), X_BP)),
+        [0.0, 1.0, 0.0]))
+    k = 1.0 / config.tool_contact_compliance_rad_per_Nm
+    inertia = body.default_spatial_inertia().Shift(X_BP.translation()) \
+        .CalcRotationalInertia().get_moments()[1]
     plant.AddJointActuator(TOOL_COMPLIANCE_JOINT, joint).set_controller_gains(
-        PdControllerGains(p=k, d=2.0 * damping_ratio * np.sqrt(k * inertia)))
+        PdControllerGains(p=k, d=2.0 * config.joint_damping_ratio * np.sqrt(k * inertia)))
     return tool
 
 
@@ -316,11 +332,10 @@ def _add_physics(builder: DiagramBuilder, config: StationConfig, trial: TrialDra
     q0 = initial_joint_angles(true_kinematics, true, location, "station.tool_location_m")
     zeros = np.asarray(world.joint_zero_offsets_rad)  # true angle - reported angle
     plant, scene_graph = add_plant(builder, true.time_step_s)
-    compliance = config.arm.tool_contact_compliance_rad_per_Nm
-    if compliance > 0:
+    if config.arm.tool_contact_compliance_rad_per_Nm > 0:
         arm_text, tool_text = split_tool(true_arm)
         arm = add_arm(plant, model_text=arm_text)
-        tool = _add_compliant_tool(plant, arm, tool_text, compliance, config.arm.joint_damping_ratio)
+        tool = _add_compliant_tool(plant, arm, tool_text, config.arm)
     else:
         arm = tool = add_arm(plant, model_text=true_arm)
     beam = add_beam(plant, true.beam, location)
