@@ -31,7 +31,9 @@ velocity deadband and integration; the motor's velocity-tracking lag) -> PD
 (series-elastic) joints of the arm in a discrete MultibodyPlant (SAP), with an
 inverse-dynamics gravity feed-forward on a model of the arm and tool (Kinova's gravity
 compensation) and, where configured, the harmonic drives' friction; the tool welded to the
-beam's guide by a SAP weld constraint; ``StationSensors`` (encoders at Kinova's published
+beam's guide by a SAP weld constraint (and, where ``ArmConfig.tool_contact_compliance_rad_per_Nm``
+is set, turning against the sensor about a pivot on its axis on a torsion spring:
+``_add_compliant_tool``); ``StationSensors`` (encoders at Kinova's published
 resolution, the F/T sensor with its calibration error, seeded white noise and a tare on
 its own noisy reading); ``StationObserver`` (the kinematic read-outs, evaluated only on
 demand).
