@@ -326,3 +326,26 @@ def test_the_profile_s_cross_terms_give_the_marginal_uncertainty(tmp_path, monke
     found = ident.summary(problem, Scenario(), study, profiled)["parameters"]
     assert found["settle"]["uncertainty"] == pytest.approx(0.1512, abs=1e-4)
     assert "cross terms" in found["settle"]["uncertainty_method"]
+
+
+def test_each_candidate_runs_the_heuristic_at_the_dz_of_its_own_pilot(monkeypatch):
+    """Table 4.2's cells are the dF_z the hardware gave: a candidate runs the heuristic at
+    dz = increment / its own pilot gain (one pilot for its two cells), not at the defaults'
+    dz; Algorithm 3 takes dF_z itself."""
+    pilots, dz = [], []
+    monkeypatch.setattr(ident, "pilot_gain", lambda s: pilots.append(s) or
+                        (1000.0 if s.station.arm.tool_contact_compliance_rad_per_Nm else 500.0))
+
+    class Result:
+        iterations, correction_share_percent, normal_force_increment_N = 3, 0.0, 1.0
+        succeeded, failure_reason = True, ""
+
+    monkeypatch.setattr(ident, "trial", lambda s, run, step, seed: dz.append((run, step)) or Result())
+    ident._last_pilot[:] = [None, None]
+    compliant = with_overrides(Scenario(), {"station.arm.tool_contact_compliance_rad_per_Nm": 0.1})
+    for scenario in (Scenario(), compliant):
+        for case in (("heuristic", 1.0), ("heuristic", 0.5), ("stiffness", 1.0)):
+            ident.run_case(scenario, case)
+    assert len(pilots) == 2 and pilots[1] is compliant
+    assert dz == [("heuristic", 1.0 / 500), ("heuristic", 0.5 / 500), ("stiffness", 1.0),
+                  ("heuristic", 1.0 / 1000), ("heuristic", 0.5 / 1000), ("stiffness", 1.0)]

@@ -24,8 +24,8 @@ def identify(scenario: Scenario, problem, out: Path, trials: int, backend: Backe
     ``scenario``: ``trials`` search trials (the defaults' evaluation beside them), the
     profile about the best, a Morris screen of ``morris`` trajectories (0: none), all kept
     in ``out/identify.db``; then the report.  Returns ``identify.json``'s content."""
-    from drake_clamp.experiments.identify import (morris_screen, open_study, pilot_gain,
-                                                  profile, search, summary)
+    from drake_clamp.experiments.identify import (morris_screen, open_study, profile, search,
+                                                  summary)
     from drake_clamp.report.identify import identify_markdown, identify_plots, scenario_yaml
 
     out = prepare_report_dir(out)
@@ -33,14 +33,10 @@ def identify(scenario: Scenario, problem, out: Path, trials: int, backend: Backe
     scenario_path = Path(scenario_path) if scenario_path else out / "identified.yaml"
     start = time.perf_counter()
     study = open_study(problem, storage, seed)
-    gain = None
+    gain = None  # each candidate's heuristic dz from its own pilot run (``run_case``)
     if any(t.run == "heuristic" for t in problem.targets):
-        gain = study.user_attrs.get("pilot_gain_N_per_m")
-        if gain is None:
-            say("pilot: the base station's heuristic dF_z per mm of dz (one chapter-3 run) ...")
-            gain = pilot_gain(scenario)
-            study.set_user_attr("pilot_gain_N_per_m", gain)
-        say(f"pilot: {1e-3 * gain:.3f} N/mm (each heuristic target's dz = increment / gain)")
+        say("pilot: each candidate's heuristic dz = increment / its own dF_z per mm of dz "
+            "(one chapter-3 run per candidate)")
     search(problem, scenario, study, trials, gain, backend)
     profiled = profile(problem, scenario, study, gain, backend)
     screen = None
@@ -53,7 +49,7 @@ def identify(scenario: Scenario, problem, out: Path, trials: int, backend: Backe
     result = summary(problem, scenario, study, profiled)
     result.update({"sensitivity": screen, "storage": str(storage), "scenario": str(scenario_path),
                    "problem": problem.path, "trials_requested": trials, "seed": seed,
-                   "pilot_gain_N_per_mm": None if gain is None else 1e-3 * gain,
+                   "heuristic_dz": "each candidate's own pilot (one chapter-3 run)",
                    "backend": backend.description,
                    "wall_time_s": time.perf_counter() - start})
     scenario_path.write_text(scenario_yaml(problem, scenario, result))

@@ -334,15 +334,19 @@ def log_sigma(scenario: Scenario) -> np.ndarray:
     return np.sqrt(2.0) * np.maximum(np.asarray(scenario.station.sensor.resolution, float), 1e-9)
 
 
-def run_case(scenario: Scenario, case: tuple, gain_N_per_m: float):
+def run_case(scenario: Scenario, case: tuple, gain_N_per_m: float | None = None):
     """One simulation of a candidate: ``("log", log)`` re-simulates an interaction log
     (``resimulate_log``); ``(run, increment_N)`` one seeded trial (seed 0) of Table 4.2's
-    cell: the heuristic at dz = increment / ``gain_N_per_m`` (the base station's pilot gain,
-    as the lab sets its dz once), Algorithm 3 at dF_z = increment.  Returns the simulated
-    rows, or the trial's figures ({figure: value, "succeeded": bool})."""
+    cell: the heuristic at dz = increment / gain, Algorithm 3 at dF_z = increment.  The
+    gain is the candidate's own pilot (``pilot_gain``: a lab sets its dz on its own arm, and
+    Table 4.2's cells are the dF_z the hardware gave, so a twin runs the cell at the dz that
+    gives that dF_z on it), or ``gain_N_per_m`` where given.  Returns the simulated rows, or
+    the trial's figures ({figure: value, "succeeded": bool})."""
     if case[0] == "log":
         return resimulate_log(scenario, case[1])
     run, increment = case
+    if run == "heuristic" and gain_N_per_m is None:
+        gain_N_per_m = _own_pilot_gain(scenario)
     result = trial(scenario, run, increment / gain_N_per_m if run == "heuristic" else increment, 0)
     return {"iterations": float(result.iterations),
             "correction_share_percent": float(result.correction_share_percent),
@@ -351,8 +355,18 @@ def run_case(scenario: Scenario, case: tuple, gain_N_per_m: float):
 
 
 def pilot_gain(scenario: Scenario) -> float:
-    """The base station's heuristic dF_z per metre of dz (one chapter-3 run)."""
+    """The station's heuristic dF_z per metre of dz (one chapter-3 run)."""
     return heuristic_force_gain_N_per_m(scenario)
+
+
+_last_pilot: list = [None, None]  # (the scenario's repr, its gain): a candidate's two cells share it
+
+
+def _own_pilot_gain(scenario: Scenario) -> float:
+    key = repr(scenario)
+    if _last_pilot[0] != key:
+        _last_pilot[:] = [key, pilot_gain(scenario)]
+    return _last_pilot[1]
 
 
 @dataclass
@@ -485,7 +499,8 @@ def _fingerprint(problem: Problem) -> dict:
     """What a study was made for: resuming it on another problem is refused."""
     return {"parameters": {p.name: p.as_dict() for p in problem.parameters},
             "targets": [t.name for t in problem.targets],
-            "logs": [r.name for r in problem.recordings]}
+            "logs": [r.name for r in problem.recordings],
+            "heuristic_dz": "each candidate's own pilot"}
 
 
 def open_study(problem: Problem, storage_path: Path, seed: int = 0):
