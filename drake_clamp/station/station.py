@@ -31,7 +31,9 @@ velocity deadband and integration; the motor's velocity-tracking lag) -> PD
 (series-elastic) joints of the arm in a discrete MultibodyPlant (SAP), with an
 inverse-dynamics gravity feed-forward on a model of the arm and tool (Kinova's gravity
 compensation) and, where configured, the harmonic drives' friction; the tool welded to the
-beam's guide by a SAP weld constraint; ``StationSensors`` (encoders at Kinova's published
+beam's guide by a SAP weld constraint (and, where ``ArmConfig.tool_contact_compliance_rad_per_Nm``
+is set, turning against the sensor about a pivot on its axis on a torsion spring:
+``_add_compliant_tool``); ``StationSensors`` (encoders at Kinova's published
 resolution, the F/T sensor with its calibration error, seeded white noise and a tare on
 its own noisy reading); ``StationObserver`` (the kinematic read-outs, evaluated only on
 demand).
@@ -58,17 +60,21 @@ from typing import ClassVar
 
 import numpy as np
 from pydrake.geometry import Meshcat
+from pydrake.math import RigidTransform
+from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import MultibodyPlant
-from pydrake.multibody.tree import ModelInstanceIndex, PdControllerGains
+from pydrake.multibody.tree import (FixedOffsetFrame, ModelInstanceIndex, PdControllerGains,
+                                    RevoluteJoint)
 from pydrake.systems.controllers import InverseDynamics
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import Adder, ConstantVectorSource, MatrixGain, Saturation
 
 from drake_clamp.scenario import ScenarioError, StationConfig
 from drake_clamp.scenario.world import draw_world
-from drake_clamp.station.arm import (ARM_JOINTS, SENSOR_JOINT, TOOL_FRAME, ArmKinematics,
-                                     add_arm, joint_stiffness_for_tool_stiffness,
-                                     planar_arm_text, tool_pose_from_transform)
+from drake_clamp.station.arm import (ARM_JOINTS, SENSOR_JOINT, TOOL_COMPLIANCE_JOINT,
+                                     TOOL_FRAME, ArmKinematics, add_arm,
+                                     joint_stiffness_for_tool_stiffness, planar_arm_text,
+                                     split_tool, tool_pose_from_transform)
 from drake_clamp.station.beam import Beam, add_beam, guide_rest_pose, tool_frame_stiffness
 from drake_clamp.station.base import (BarePlant, DeviceFigures, StationBase,
                                       StationPhysics, add_devices, add_plant, add_visualizer,
@@ -274,6 +280,40 @@ def _connect_friction(builder: DiagramBuilder, plant: MultibodyPlant, arm, confi
     return setpoint.get_input_port()
 
 
+def _add_compliant_tool(plant: MultibodyPlant, arm: ModelInstanceIndex, tool_text: str,
+                        config) -> ModelInstanceIndex:
+    """The tool (``split_tool``'s, a model instance of its own, so that the arm's state and
+    actuation keep their three joints) on a revolute joint about y, before Finalize: the
+    pivot on the tool's axis ``config.tool_contact_pivot_m`` behind the contact (0: at the
+    contact, the tool/guide interface; the tool's length: its root on the sensor face).  The
+    torsion spring k = 1 / ``config.tool_contact_compliance_rad_per_Nm`` (N m/rad) is a
+    PD-controlled actuator with desired state zero, solved implicitly by SAP as the beam's
+    springs are; its damping 2 zeta sqrt(k I), I the tool's inertia about the pivot, zeta
+    the servos' ``joint_damping_ratio`` (no published figure for either)."""
+    (tool,) = Parser(plant).AddModelsFromString(tool_text, "sdf")
+    body = plant.GetBodyByName("tool", tool)
+    mount = plant.GetBodyByName("tool_mount", arm)
+    tip = plant.GetFrameByName(TOOL_FRAME, tool).GetFixedPoseInBodyFrame().translation()
+    length = float(np.linalg.norm(tip))
+    pivot = config.tool_contact_pivot_m
+    if pivot > length + 1e-12:
+        raise ScenarioError("station.arm.tool_contact_pivot_m",
+                            f"{pivot} m is behind the tool's root: the pivot lies on the tool, "
+                            f"0 to its length {length:g} m behind the contact")
+    X_BP = RigidTransform(tip * (1.0 - pivot / length))  # the pivot, in the tool's frame
+    joint = plant.AddJoint(RevoluteJoint(
+        TOOL_COMPLIANCE_JOINT,
+        plant.AddFrame(FixedOffsetFrame("tool_pivot_on_mount", mount.body_frame(), X_BP)),
+        plant.AddFrame(FixedOffsetFrame("tool_pivot", body.body_frame(), X_BP)),
+        [0.0, 1.0, 0.0]))
+    k = 1.0 / config.tool_contact_compliance_rad_per_Nm
+    inertia = body.default_spatial_inertia().Shift(X_BP.translation()) \
+        .CalcRotationalInertia().get_moments()[1]
+    plant.AddJointActuator(TOOL_COMPLIANCE_JOINT, joint).set_controller_gains(
+        PdControllerGains(p=k, d=2.0 * config.joint_damping_ratio * np.sqrt(k * inertia)))
+    return tool
+
+
 def _add_physics(builder: DiagramBuilder, config: StationConfig, trial: TrialDraw,
                  attach_tool: bool) -> PlanarPhysics:
     """The plant of the true station that ``config.world`` draws about the nominal
@@ -294,9 +334,14 @@ def _add_physics(builder: DiagramBuilder, config: StationConfig, trial: TrialDra
     q0 = initial_joint_angles(true_kinematics, true, location, "station.tool_location_m")
     zeros = np.asarray(world.joint_zero_offsets_rad)  # true angle - reported angle
     plant, scene_graph = add_plant(builder, true.time_step_s)
-    arm = add_arm(plant, model_text=true_arm)
+    if config.arm.tool_contact_compliance_rad_per_Nm > 0:
+        arm_text, tool_text = split_tool(true_arm)
+        arm = add_arm(plant, model_text=arm_text)
+        tool = _add_compliant_tool(plant, arm, tool_text, config.arm)
+    else:
+        arm = tool = add_arm(plant, model_text=true_arm)
     beam = add_beam(plant, true.beam, location)
-    tool_frame = plant.GetFrameByName(TOOL_FRAME, arm)
+    tool_frame = plant.GetFrameByName(TOOL_FRAME, tool)
     if attach_tool:
         plant.AddWeldConstraint(tool_frame.body(), tool_frame.GetFixedPoseInBodyFrame(),
                                 beam.guide_body, beam.X_BG)
@@ -323,6 +368,9 @@ def _add_physics(builder: DiagramBuilder, config: StationConfig, trial: TrialDra
     beam_rest = builder.AddNamedSystem("beam_rest", ConstantVectorSource(
         np.zeros(2 * beam.num_springs)))
     builder.Connect(beam_rest.get_output_port(), plant.get_desired_state_input_port(beam.instance))
+    if tool != arm:
+        tool_rest = builder.AddNamedSystem("tool_compliance_rest", ConstantVectorSource(np.zeros(2)))
+        builder.Connect(tool_rest.get_output_port(), plant.get_desired_state_input_port(tool))
     return PlanarPhysics(plant, scene_graph, arm, tool_frame, kinematics, q0 - zeros, stiffness,
                          servo_setpoint, beam.guide_body, beam.X_BG, beam.X_WG_rest,
                          reported_joint_state=reported_state,
