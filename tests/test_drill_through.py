@@ -21,7 +21,7 @@ from drake_clamp.systems.breakthrough import BreakthroughDetector
 from drake_clamp.systems.drill_rig import DrillWrenchApplier, GuardedApproach, SlideFeed
 from drake_clamp.systems.spatial_admittance import SpatialAdmittance
 
-SPATIAL = {"kind": "spatial", "arm.min_joint_move_rad": 0.0}
+SPATIAL = {"kind": "spatial"}  # the arm's defaults: its 0.005 rad minimum move on
 FOOT = {**SPATIAL, "spatial.seat": "foot"}
 
 
@@ -160,7 +160,9 @@ def test_the_seated_compliance_predicts_the_simulated_wrench():
     |F|, the torques within 0.01 N m (the geometric stiffness of the preload and gravity,
     left out of C, shows on T_z)."""
     wanted = np.array([1.0, -0.5, 3.0, 0.02, -0.02, 0.01])
-    station_config = with_overrides(StationConfig(), SPATIAL)
+    # the statics alone: a position step without the arm's minimum move, which would hold
+    # the joints whose share is under 0.005 rad
+    station_config = with_overrides(StationConfig(), {**SPATIAL, "arm.min_joint_move_rad": 0.0})
 
     def add(builder, station):
         context = station.plant.CreateDefaultContext()

@@ -41,7 +41,7 @@ def panel_map(scenario: Scenario, out: Path) -> dict:
     deadband = float(np.max(scenario.station.arm.min_joint_move_rad))
     say(f"panel map: {len(candidates_m(scenario))} candidates, noise seeds {c.noise_seeds}, "
         f"the arm's deadband {deadband:g} rad"
-        + (" (off: the spatial clamp needs it off today)" if deadband == 0 else ""))
+        + (" (off)" if deadband == 0 else " (on)"))
     sensitivity = nominal_sensitivity(scenario)
     studies, truth = [], None
     for seed in c.noise_seeds:

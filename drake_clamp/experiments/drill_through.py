@@ -72,6 +72,7 @@ from drake_clamp.systems.drill_rig import DrillWrenchApplier, GuardedApproach, S
 from drake_clamp.systems.spatial_admittance import SpatialAdmittance
 from drake_clamp.systems.spatial_stiffness import (SpatialStiffnessController,
                                                    add_spatial_stiffness_controller)
+from drake_clamp.systems.velocity_stream import add_joint_velocity_stream
 
 METHODS = tuple(DRILLS)  # the registry's (drake_clamp.methods)
 # What the admittance holds under the foot: the forces [F_x, F_y, F_z], by the minimum-norm
@@ -86,12 +87,10 @@ _SHEAR, _TORQUE = [0, 1], [3, 4]
 
 # What ``drake-clamp drill`` sets on the scenario's station, and why (said on the console
 # and in the JSON).
-DRILL_STATION = {"kind": "spatial", "spatial.workpiece": "panel", "spatial.seat": "foot",
-                 "arm.min_joint_move_rad": 0.0}
+DRILL_STATION = {"kind": "spatial", "spatial.workpiece": "panel", "spatial.seat": "foot"}
 DRILL_STATION_WHY = ("the spatial station's panel under a pressure foot that can lift off; "
-                     "the joint deadband off: with Kinova's "
-                     "0.005 rad one joint's smallest move puts ~24 N of shear on the panel "
-                     "(docs/spatial.md)")
+                     "the arm's 0.005 rad minimum move stays on: the clamp and the admittance "
+                     "stream joint velocities (spatial_clamp.interface)")
 
 
 class NotOnThePanelError(UserError):
@@ -344,8 +343,13 @@ def run_drill_through(station_config, drill: DrillConfig, method: str = "admitta
         builder.Connect(command.get_output_port(), admittance.GetInputPort("base_command"))
         builder.Connect(diagram.GetOutputPort("wrench_measured"),
                         admittance.GetInputPort("wrench_measured"))
-        builder.Connect(admittance.GetOutputPort("joint_position_command"),
-                        diagram.GetInputPort("joint_position_command"))
+        if diagram.HasInputPort("joint_velocity_command"):  # streamed as joint velocities
+            stream = add_joint_velocity_stream(builder, station)
+            builder.Connect(admittance.GetOutputPort("joint_position_command"),
+                            stream.GetInputPort("joint_position_command"))
+        else:
+            builder.Connect(admittance.GetOutputPort("joint_position_command"),
+                            diagram.GetInputPort("joint_position_command"))
         feed = builder.AddNamedSystem("slide_feed", SlideFeed(
             drill.feed_rate_m_per_s, travel, period, drill.overtravel_m,
             drill.retract_rate_m_per_s))
@@ -397,7 +401,8 @@ def run_drill_through(station_config, drill: DrillConfig, method: str = "admitta
         return False
 
     trace = run_station(station_config, add_commander, max_duration_s, stop=stop,
-                        check_period_s=0.1, meshcat=meshcat, safety=safety)
+                        check_period_s=0.1, meshcat=meshcat, safety=safety,
+                        interface=clamp.interface)
     handles: DrillHandles = trace.handles
     controller, feed = handles.controller, handles.feed
     controller_context = controller.GetMyContextFromRoot(trace.context)

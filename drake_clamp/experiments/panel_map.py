@@ -17,8 +17,10 @@ next by Algorithm 4, a raster (the 2-D linear positioning) and random locations
   and every J, is scored at all 25 candidates against it: one fixed yardstick (the measured
   candidates included, where a map is scored on a noisy measurement's location against the
   noise-free pose).
-* **The deadband**: the run has the scenario's ``station.arm.min_joint_move_rad``; today the
-  spatial clamp needs it off (``experiments.spatial_clamp``), and the report says which.
+* **The deadband**: the run has the scenario's ``station.arm.min_joint_move_rad`` (on by
+  default, the MICO's 0.005 rad): the spatial clamp streams its moves as joint velocities
+  (``spatial_clamp.interface: velocity``), which the minimum move does not hold, and the
+  report says which deadband the run had.
 * **Worlds**: the scenario refuses ``station.world.tolerances`` other than ``none`` on the
   spatial station (its panel and six joints have no tolerances yet), so the study is
   repeated over sensor-noise seeds (``panel_map.noise_seeds``) instead, and says so.

@@ -334,8 +334,9 @@ def add_spatial_stiffness_controller(builder: DiagramBuilder, station,
     the station's joint speed limits and decides once per command period.
 
     The station decides the interface (``run_spatial_clamp`` builds it with
-    ``config.interface``, by default ``"velocity"``; ``drake-clamp drill`` builds it on the
-    position interface).  On a station built with ``interface="velocity"`` its moves go through a ``JointVelocityStream`` (named ``velocity_stream``) to the station's
+    ``config.interface``, by default ``"velocity"``, and ``drake-clamp drill`` the same).  On
+    a station built with ``interface="velocity"`` its moves go through a
+    ``JointVelocityStream`` (named ``velocity_stream``) to the station's
     ``joint_velocity_command``, and it plans them with the stream's smallest move (one period
     at the arm's velocity deadband; 0 without one).  On the position interface they go to
     ``joint_position_command``, through the arm's minimum move
