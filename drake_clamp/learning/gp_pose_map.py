@@ -546,6 +546,22 @@ def trial_codes(groups, n: int) -> np.ndarray:
     return order[inverse.ravel()].astype(float)
 
 
+def joint_predictions(models, X, include_noise: bool) -> tuple[np.ndarray, np.ndarray]:
+    """(mean (n, joints), std (n, joints)) of one ``JointGp`` per joint at the inputs ``X``:
+    the latent std (the fitted white noise taken out), or with ``include_noise`` a new
+    measurement's (a per-trial model's new trial offset added)."""
+    means, stds = [], []
+    for model in models:
+        mean, std = model.predict(X, return_std=True)
+        if not include_noise:
+            std = np.sqrt(np.clip(std**2 - model.noise_variance(), 0.0, None))
+        elif model.per_trial:
+            std = np.sqrt(std**2 + model.trial_offset_variance())
+        means.append(mean)
+        stds.append(std)
+    return np.column_stack(means), np.column_stack(stds)
+
+
 class GpPoseMap:
     """theta_i(F_z, X_w) for i = 1..3.  ``fit`` it on measured poses; ``predict`` gives
     means and standard deviations (rad)."""
@@ -651,21 +667,12 @@ class GpPoseMap:
         uncertainty the training trials' unknown offsets leave included);
         ``include_noise=True`` gives that of a new measurement, the fitted white noise (and
         a new trial's offset variance) added."""
-        X = self._inputs(force_N, location_m)
-        means, stds = [], []
-        for model in self.models:
-            mean, std = model.predict(X, return_std=True)
-            if not include_noise:
-                std = np.sqrt(np.clip(std**2 - model.noise_variance(), 0.0, None))
-            elif model.per_trial:
-                std = np.sqrt(std**2 + model.trial_offset_variance())
-            means.append(mean)
-            stds.append(std)
-        mean = np.column_stack(means)
+        mean, std = joint_predictions(self.models, self._inputs(force_N, location_m),
+                                      include_noise)
         if self.prior_mean is not None:
             mean = mean + prior_values(self.prior_mean, _locations(force_N, location_m),
                                        _forces(force_N))
-        return mean, np.column_stack(stds)
+        return mean, std
 
     def noise_variance(self) -> np.ndarray:
         """The fitted white-noise variance sigma^2 of Eq. 5.4 per joint, in rad^2 (3,)."""

@@ -31,7 +31,8 @@ from sklearn.gaussian_process.kernels import ConstantKernel, WhiteKernel
 from drake_clamp.learning.gp_pose_map import (FORCE_SCALE_N, LENGTH_SCALE_BOUNDS,
                                               LOCATION_SCALE_M, NO_TRIAL, NOISE_LEVEL_BOUNDS,
                                               SIGNAL_LEVEL_BOUNDS, TRIAL_OFFSET_LEVEL_BOUNDS,
-                                              ColumnRBF, JointGp, SameTrial, trial_codes)
+                                              ColumnRBF, JointGp, SameTrial, joint_predictions,
+                                              trial_codes)
 
 TRIAL_COLUMN = 3  # inputs [F_z, x, y, trial]
 _BLAS = []  # the process's ThreadpoolController, made once (finding the libraries takes 20 ms)
@@ -168,21 +169,12 @@ class PanelGpMap:
                 include_noise: bool = False) -> tuple[np.ndarray, np.ndarray]:
         """(mean (n, J), std (n, J)) rad at the inputs: the latent std, or with
         ``include_noise`` the predictive one (a new clamping's pose)."""
-        X = self._inputs(force_N, location_m)
-        means, stds = [], []
         with one_blas_thread():
-            predictions = [model.predict(X, return_std=True) for model in self.models]
-        for model, (mean, std) in zip(self.models, predictions):
-            if not include_noise:
-                std = np.sqrt(np.clip(std**2 - model.noise_variance(), 0.0, None))
-            elif self.per_trial:
-                std = np.sqrt(std**2 + model.trial_offset_variance())
-            means.append(mean)
-            stds.append(std)
-        mean = np.column_stack(means)
+            mean, std = joint_predictions(self.models, self._inputs(force_N, location_m),
+                                          include_noise)
         if self.prior_mean is not None:
             mean = mean + self.prior_mean.at(force_N, location_m)
-        return mean, np.column_stack(stds)
+        return mean, std
 
     def noise_std_rad(self) -> list[float]:
         return [float(np.sqrt(m.noise_variance())) for m in self.models]
