@@ -88,7 +88,7 @@ run drake-clamp sweep --run stiffness --param station.beam.thickness_m --values 
 run drake-clamp calibrate --set station.kind=spatial --json "$OUT/calibrate_spatial.json"
 run python "$HERE/examples/spatial_clamp.py" > "$OUT/spatial_clamp.md"
 run python "$HERE/examples/spatial_clamp_range.py" > "$OUT/spatial_clamp_range.md"
-# (the drill exits 1: under the foot the admittance fails at two of the three locations)
+# (the drill exits 1: under the foot the admittance fails at (375, 0) mm)
 drake-clamp drill --out "$OUT/drill" --json "$OUT/drill.json" \
     || echo "(exit 1: the admittance fails at two locations, as docs/spatial.md says)"
 run drake-clamp drill --out "$OUT/drill_more" --json "$OUT/drill_more.json" \
