@@ -261,12 +261,25 @@ def next_location(scenario: Scenario, log_paths, candidates: str | None = None,
     say(f"measured at {', '.join(f'{1e3 * x:.1f}' for x in measured)} mm; sigma_bar = "
         f"{sigma:.4f} rad ({stopping_std} std) over the unexplored locations (F_z "
         f"0-{forces[-1]:g} N every {step:g} N)")
-    say(f"epsilon {epsilon:g} rad {'met: Algorithm 4 would stop here' if met else 'not met'}")
+    say(epsilon_verdict(epsilon, sigma, len(measured)))
     if chosen is not None:
         say(f"next location: {1e3 * chosen:.1f} mm ({how})")
     else:
         say(f"no next location: {how}")
     return summary
+
+
+def epsilon_verdict(epsilon_rad: float, sigma_bar_rad: float, measured: int) -> str:
+    """The console's line on Algorithm 4's stop: met, not met, or within epsilon but with
+    fewer locations than the rule's least (``learning.active.MIN_MEASUREMENTS_TO_STOP``)."""
+    from drake_clamp.learning.active import MIN_MEASUREMENTS_TO_STOP
+    if sigma_bar_rad > epsilon_rad:
+        return f"epsilon {epsilon_rad:g} rad not met"
+    if measured < MIN_MEASUREMENTS_TO_STOP:
+        return (f"epsilon {epsilon_rad:g} rad not met: sigma_bar is within it, but Algorithm 4 "
+                f"stops only with at least {MIN_MEASUREMENTS_TO_STOP} locations measured "
+                f"({measured} so far)")
+    return f"epsilon {epsilon_rad:g} rad met: Algorithm 4 would stop here"
 
 
 def parse_region(text: str) -> tuple[tuple[float, float], tuple[float, float]]:
@@ -325,7 +338,7 @@ def next_panel_location(scenario: Scenario, log_paths, region: str,
     met = bool(sigma <= epsilon and len(measured) >= MIN_MEASUREMENTS_TO_STOP)
     say(f"measured at {', '.join(f'({1e3 * x:.1f}, {1e3 * y:.1f})' for x, y in measured)} mm; "
         f"sigma_bar = {sigma:.5f} rad (predictive std) over the region")
-    say(f"epsilon {epsilon:g} rad {'met: Algorithm 4 would stop here' if met else 'not met'}")
+    say(epsilon_verdict(epsilon, sigma, len(measured)))
     say(f"next location: ({1e3 * chosen[0]:.1f}, {1e3 * chosen[1]:.1f}) mm (the maximum of the "
         "accumulated variance over the region: a grid and a bounded refinement)")
     return NextLocation(next_location_m=chosen, sigma_bar_rad=sigma, epsilon_met=met,

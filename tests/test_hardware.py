@@ -301,3 +301,12 @@ def test_example_round_trip_gp_at_an_unmeasured_location(tmp_path):
     assert r["next_location"]["next_location_m"] in parse_candidates("0.315:0.415:0.010")
     assert set(r["replay"]) == REPLAY_KEYS and r["replay_status"] == (0 if r["replay"]["acceptable"] else 1)
     assert r["replay"]["acceptable"]
+
+
+def test_the_epsilon_line_says_why_a_small_sigma_bar_does_not_stop_one_location():
+    """Within epsilon with one location is not a stop (Algorithm 4 needs two); over epsilon
+    is not met; within it with two is met."""
+    from drake_clamp.hardware import epsilon_verdict
+    assert epsilon_verdict(0.01, 0.0004, 1).startswith("epsilon 0.01 rad not met: sigma_bar is within")
+    assert epsilon_verdict(0.01, 0.02, 3) == "epsilon 0.01 rad not met"
+    assert epsilon_verdict(0.01, 0.0004, 2) == "epsilon 0.01 rad met: Algorithm 4 would stop here"
