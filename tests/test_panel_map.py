@@ -268,3 +268,36 @@ def test_true_epsilon_is_where_the_error_stays_within():
     assert true_epsilon_measurements([0.02, 0.03], 0.01) is None
     assert saving_percent(5, 11) == pytest.approx(100 * 6 / 11)
     assert saving_percent(None, 4) is None
+
+
+@pytest.mark.slow
+def test_panel_map_command_over_a_drawn_world(tmp_path):
+    """``drake-clamp panel-map`` end to end on a 2 x 2 grid to 2 N, on the zero world and
+    one drawn world: a study per world with the issue's keys, the drawn world's truth its
+    own (the prior, the nominal model's, is the same on both, its error is not), and the
+    measurements cached: a second run measures nothing."""
+    import json
+
+    from drake_clamp.cli import main
+    config = tmp_path / "small.yaml"
+    config.write_text("station: {kind: spatial}\n"
+                      "spatial_clamp: {target_normal_force_N: 2.0}\n"
+                      "panel_map: {candidate_x_m: [0.275, 0.375], candidate_y_m: [-0.05, 0.05],\n"
+                      "  world_seeds: [1], replay_speeds: [], max_measurements: 3,\n"
+                      "  compare_priors: false}\n")
+    args = ["panel-map", "--config", str(config), "--out", str(tmp_path / "pm"),
+            "--json", str(tmp_path / "pm.json")]
+    assert main(args) == 0
+    summary = json.loads((tmp_path / "pm.json").read_text())
+    assert summary["worlds"] == ["nominal", "world1"]
+    assert {"candidates_m", "active", "raster", "random", "saving_vs_raster"} <= set(summary)
+    assert {"measured_m", "measurements_to_epsilon", "true_max_error_rad",
+            "coverage_2sigma"} <= set(summary["active"])
+    nominal, drawn = summary["by_study"]
+    assert drawn["world"]["tolerances"] == "published" and drawn["world"]["parameters"]
+    assert nominal["prior_only_max_error_rad"] != drawn["prior_only_max_error_rad"]
+    cached = sorted(p.name for p in (tmp_path / "pm").glob("measurements_*.npz"))
+    assert cached == ["measurements_nominal_seed0.npz", "measurements_world1_seed0.npz"]
+    stamp = {p: p.stat().st_mtime_ns for p in (tmp_path / "pm").glob("*.npz")}
+    assert main(args) == 0
+    assert {p: p.stat().st_mtime_ns for p in stamp} == stamp

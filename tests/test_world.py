@@ -90,3 +90,23 @@ def test_an_arm_tolerance_out_of_its_range_names_its_field(name, value, reason):
     from drake_clamp.scenario import Scenario, ScenarioError, with_overrides
     with pytest.raises(ScenarioError, match=f"station.world.{name}.*{reason}"):
         with_overrides(Scenario(), {f"station.world.{name}": value})
+
+
+@pytest.mark.parametrize("seed", range(10))
+def test_the_spatial_world_draws_the_panel_and_six_joints_within_their_tolerances(seed):
+    """On the spatial station the world draws the panel's thickness, modulus and length, six
+    servo factors and six zero offsets, each within its tolerance; the arm's other errors
+    and the planar beam stay nominal."""
+    from drake_clamp.scenario import with_overrides
+    nominal = with_overrides(StationConfig(), {"kind": "spatial"})
+    world = draw_world(nominal, WorldConfig(tolerances="published", seed=seed))
+    panel, panel0 = world.station.spatial.panel, nominal.spatial.panel
+    assert 0 < abs(panel.thickness_m - panel0.thickness_m) <= 1.0e-4
+    assert 0 < abs(panel.youngs_modulus_Pa / panel0.youngs_modulus_Pa - 1) <= 0.02
+    assert 0 < abs(panel.length_m - panel0.length_m) <= 1.0e-3
+    assert panel.width_m == panel0.width_m and world.station.beam == nominal.beam
+    assert len(world.joint_stiffness_factors) == 6 and len(world.joint_zero_offsets_rad) == 6
+    assert all(abs(f - 1) <= 0.05 for f in world.joint_stiffness_factors)
+    assert all(0 < abs(z) <= 3.5e-3 for z in world.joint_zero_offsets_rad)
+    assert world.arm_is_nominal and world.sensor_mounting_rad == 0.0
+    assert draw_world(nominal, WorldConfig(tolerances="published", seed=seed)) == world

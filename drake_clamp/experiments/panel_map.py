@@ -21,9 +21,10 @@ next by Algorithm 4, a raster (the 2-D linear positioning) and random locations
   default, the MICO's 0.005 rad): the spatial clamp streams its moves as joint velocities
   (``spatial_clamp.interface: velocity``), which the minimum move does not hold, and the
   report says which deadband the run had.
-* **Worlds**: the scenario refuses ``station.world.tolerances`` other than ``none`` on the
-  spatial station (its panel and six joints have no tolerances yet), so the study is
-  repeated over sensor-noise seeds (``panel_map.noise_seeds``) instead, and says so.
+* **Worlds**: the physics runs on the scenario's world (``station.world``; on the spatial
+  station ``draw_spatial_world`` draws the panel and the six joints), the prior and the
+  GP's bounds on the nominal model; ``panel_map.world_seeds`` repeats the study on drawn
+  worlds, each with its own truth.
 
 Measurements and truths are cached in an npz per noise seed (``cached_measurements``),
 keyed by everything they depend on.
@@ -73,6 +74,7 @@ def measurements_key(scenario: Scenario, noise_seed: int) -> str:
     """What one seed's measurements and truths depend on (JSON)."""
     s = scenario.station
     return json.dumps({"arm": vars(s.arm), "sensor": vars(s.sensor), "panel": vars(s.spatial.panel),
+                       "world": vars(s.world),
                        "spatial": {k: v for k, v in vars(s.spatial).items()
                                    if k not in ("location_x_m", "location_y_m", "panel")},
                        "clamp": vars(scenario.spatial_clamp), "safety": vars(scenario.safety),

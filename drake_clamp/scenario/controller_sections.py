@@ -644,8 +644,10 @@ class PanelMapConfig:
     the truth is the same clamp at the same location without sensor noise.  ``epsilon_rad``
     and ``max_measurements`` stop Algorithm 4 (from the ``pose_map.min_measurements_to_stop``
     -th measurement on, as the planar map); ``random_seed``: the random strategy's draw;
-    ``noise_seeds``: the sensor-noise seeds the study is repeated over (the spatial station
-    draws no world yet, so these are its only draws), each a measurement set of its own.
+    ``noise_seeds``: the sensor-noise seeds the study is repeated over, each a measurement
+    set of its own; ``world_seeds``: the drawn worlds (``station.world.tolerances:
+    published``, one per seed, ``scenario.world.draw_spatial_world``) the study is repeated
+    on beside the scenario's own world, each with its own truth.
     ``location_length_scale_floor_m``: the floor of both location length scales (m), the
     panel's cell size (50 mm: the lattice's compliance is piecewise over cells, so no shorter
     wiggle is the model's).  The residual's and the per-trial offset's amplitude bounds are
@@ -674,6 +676,7 @@ class PanelMapConfig:
     max_measurements: int = integer(12, minimum=1)
     random_seed: int = integer(0, minimum=0)
     noise_seeds: list[int] = integer(minimum=0, factory=lambda: [0])
+    world_seeds: list[int] = integer(minimum=0, factory=list)
     location_length_scale_floor_m: float = positive(0.05)
     prior_grid_step_m: float = positive(0.025)
     replay_x_m: list[float] = positive(factory=lambda: [0.200, 0.250, 0.300, 0.350, 0.350])

@@ -424,10 +424,10 @@ class StationConfig:
             if getattr(world, name) >= 0.05:  # 3 deg: a misassembled arm, not a tolerance
                 raise ScenarioError(f"{prefix}world.{name}", "must be under 0.05 rad (3 deg: "
                                     f"beyond, the arm is misassembled; got {getattr(world, name)})")
-        if world.tolerances != "none" and self.kind != "planar":
-            raise ScenarioError(f"{prefix}world.tolerances", "the spatial station draws no "
-                                "world yet (its panel and six joints have no tolerances): use "
-                                "none")
+        if world.panel_thickness_tolerance_m >= 0.5 * self.spatial.panel.thickness_m:
+            raise ScenarioError(f"{prefix}world.panel_thickness_tolerance_m", "must be under "
+                                f"half the panel's thickness, {0.5 * self.spatial.panel.thickness_m:g}"
+                                f" (got {world.panel_thickness_tolerance_m})")
         for name, x_w in (("tool_location_m", self.tool_location_m),
                           ("arm.calibration_location_m", self.arm.calibration_location_m)):
             lowest = beam.clamp_length_m + 0.01

@@ -68,14 +68,17 @@ class World:
 
 def nominal_world(nominal: StationConfig) -> World:
     """The world that is the nominal station (``world.tolerances: none``)."""
-    return World(0, nominal, 0.0, (1.0,) * _NUM_JOINTS, {})
+    joints = _SPATIAL_JOINTS if nominal.kind == "spatial" else _NUM_JOINTS
+    return World(0, nominal, 0.0, (1.0,) * joints, {}, joint_zero_offsets_rad=(0.0,) * joints)
 
 
 def draw_world(nominal: StationConfig, world: WorldConfig) -> World:
     """The true station of ``world.seed`` about ``nominal`` (``nominal_world`` when
-    ``world.tolerances`` is ``none``)."""
+    ``world.tolerances`` is ``none``); on the spatial station, ``draw_spatial_world``."""
     if world.tolerances == "none":
         return nominal_world(nominal)
+    if nominal.kind == "spatial":
+        return draw_spatial_world(nominal, world)
     # A stream of its own: [seed, 2] never coincides with the trial's [seed, 1] or the noise's.
     rng = np.random.default_rng([int(world.seed), 2])
     overrides, drawn = {}, {}
@@ -104,6 +107,38 @@ def draw_world(nominal: StationConfig, world: WorldConfig) -> World:
     drawn = {k: v for k, v in drawn.items() if v["true"] != v["nominal"]}
     return World(int(world.seed), with_overrides(nominal, overrides), guide, factors, drawn,
                  links, zeros, mounting, 1.0 + mass)
+
+
+# The spatial station's drawn fields: (the world's tolerance field, the station field, relative?).
+_DRAWN_PANEL_FIELDS = (
+    ("panel_thickness_tolerance_m", "spatial.panel.thickness_m", False),
+    ("youngs_modulus_tolerance_fraction", "spatial.panel.youngs_modulus_Pa", True),
+    ("clamp_length_tolerance_m", "spatial.panel.length_m", False),
+)
+_SPATIAL_JOINTS = 6
+
+
+def draw_spatial_world(nominal: StationConfig, world: WorldConfig) -> World:
+    """The true spatial station of ``world.seed`` about ``nominal`` (``WorldConfig``'s
+    spatial paragraph): the panel's thickness, modulus and length, the six servos'
+    stiffness factors and the six joints' zero offsets, on a stream of its own ([seed, 3])."""
+    rng = np.random.default_rng([int(world.seed), 3])
+    overrides, drawn = {}, {}
+    for tolerance_name, field_name, relative in _DRAWN_PANEL_FIELDS:
+        section, sub, name = field_name.split(".")
+        x0 = float(getattr(getattr(getattr(nominal, section), sub), name))
+        u = float(rng.uniform(-1.0, 1.0)) * getattr(world, tolerance_name)
+        x = x0 * (1.0 + u) if relative else x0 + u
+        overrides[field_name] = x
+        drawn[f"station.{field_name}"] = {"true": x, "nominal": x0}
+    factors = tuple(1.0 + u for u in _uniform(rng, _SPATIAL_JOINTS,
+                                              world.servo_stiffness_tolerance_fraction))
+    zeros = _uniform(rng, _SPATIAL_JOINTS, world.joint_zero_offset_tolerance_rad)
+    drawn["joint_stiffness_factors"] = {"true": list(factors), "nominal": [1.0] * _SPATIAL_JOINTS}
+    drawn["joint_zero_offsets_rad"] = {"true": list(zeros), "nominal": [0.0] * _SPATIAL_JOINTS}
+    drawn = {k: v for k, v in drawn.items() if v["true"] != v["nominal"]}
+    return World(int(world.seed), with_overrides(nominal, overrides), 0.0, factors, drawn,
+                 joint_zero_offsets_rad=zeros)
 
 
 def _uniform(rng, n: int, tolerance: float) -> tuple[float, ...]:

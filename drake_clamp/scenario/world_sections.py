@@ -69,6 +69,16 @@ class WorldConfig:
       infill and wall thickness scatter its mass by this order, and the lab's model takes
       its mass from CAD.  Our assumption.  (The tare removes the tool's weight at the start;
       what remains is the gravity compensation's model error as the wrist turns.)
+
+    The spatial station (``station.kind: spatial``) draws its own world from the same
+    section, on a random stream of its own: the panel's thickness
+    (``panel_thickness_tolerance_m``: +/- 0.1 mm, ANSI H35.2's tolerance for 6061 sheet of
+    0.125 in, +/- 0.0045 in, on the 3.15 mm panel), its modulus
+    (``youngs_modulus_tolerance_fraction``, the same alloy), its cantilevered length
+    (``clamp_length_tolerance_m``: the clamped edge set by hand against the same rule), each
+    of the six servos' stiffnesses (``servo_stiffness_tolerance_fraction``) and the six
+    joints' zero offsets (``joint_zero_offset_tolerance_rad``).  Not drawn there yet: the
+    six-joint arm's link lengths, the F/T sensor's mounting and the tool's mass.
     """
 
     tolerances: str = choice(WORLD_TOLERANCES, "none")
@@ -84,3 +94,4 @@ class WorldConfig:
     joint_zero_offset_tolerance_rad: float = non_negative(3.5e-3)
     sensor_mounting_tolerance_rad: float = non_negative(2.5e-3)
     tool_mass_tolerance_fraction: float = non_negative(0.10)
+    panel_thickness_tolerance_m: float = non_negative(1.0e-4)

@@ -86,10 +86,11 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource
 
 from drake_clamp.scenario import ScenarioError, StationConfig
+from drake_clamp.scenario.world import draw_world
 from drake_clamp.station import arm6
 from drake_clamp.station.base import (BarePlant, DeviceFigures, StationBase, StationPhysics,
                                       add_devices, add_plant, add_visualizer, export_ports,
-                                      make_bare_plant)
+                                      make_bare_plant, offset_input, with_offset)
 from drake_clamp.station.devices import SpatialObserver, contact_wrench_map6
 from drake_clamp.station.panel import CondensedPanel
 from drake_clamp.station.statics import generalized_stiffness, point_compliance
@@ -275,22 +276,25 @@ def _add_physics(builder: DiagramBuilder, config: StationConfig,
     workpiece_type = workpiece_kind(config)
     if attach_tool and workpiece_type.name == "beam":
         raise ScenarioError("station.spatial.workpiece", BEAM_REFUSED)
-    q0, X_WB = seat_pose(config)
-    stiffness = spatial_joint_stiffness(config)
+    world = draw_world(config, config.world)  # only the physics reads it
+    zeros = np.asarray(world.joint_zero_offsets_rad)  # true angle - reported angle
+    q0, X_WB = seat_pose(config)  # the nominal seat, as the arm reports it
+    q0_true = q0 + zeros
+    stiffness = spatial_joint_stiffness(config) * np.asarray(world.joint_stiffness_factors)
     plant, scene_graph = add_plant(builder, spatial.time_step_s)
     arm = arm6.add_arm6(plant, X_WB)
     tool_frame = plant.GetFrameByName(arm6.TOOL_FRAME, arm)
-    X_WT = X_WB @ RigidTransform(arm6.forward_kinematics(q0))
-    workpiece = workpiece_type.add(plant, config, X_WT)
+    X_WT = X_WB @ RigidTransform(arm6.forward_kinematics(q0_true))  # where the tool really is
+    workpiece = workpiece_type.add(plant, world.station, X_WT)
     contact_body, X_BC = workpiece.contact_body, workpiece.X_BC
     if attach_tool and spatial.seat == "weld":
         plant.AddWeldConstraint(tool_frame.body(), tool_frame.GetFixedPoseInBodyFrame(),
                                 contact_body, X_BC)
     elif attach_tool:
         add_pressure_foot(plant, spatial, tool_frame, contact_body, X_BC)
-    arm6.set_servo_gains(plant, arm, stiffness, q0, arm_cfg.joint_damping_ratio)
+    arm6.set_servo_gains(plant, arm, stiffness, q0_true, arm_cfg.joint_damping_ratio)
     plant.Finalize()
-    plant.SetDefaultPositions(arm, q0)
+    plant.SetDefaultPositions(arm, q0_true)
     model = MultibodyPlant(0.0)
     arm6.add_arm6(model)
     model.Finalize()
@@ -303,9 +307,14 @@ def _add_physics(builder: DiagramBuilder, config: StationConfig,
     builder.Connect(rest.get_output_port(), plant.get_desired_state_input_port(workpiece.instance))
     X_WC_rest = plant.CalcRelativeTransform(plant.CreateDefaultContext(), plant.world_frame(),
                                             contact_body.body_frame()) @ X_BC
+    reported_state = with_offset(builder, plant.get_state_output_port(arm),
+                                 np.r_[-zeros, 0 * zeros], "reported_joint_state")
+    servo_setpoint = offset_input(builder, plant.get_desired_state_input_port(arm),
+                                  np.r_[zeros, 0 * zeros], "servo_zero_offsets")
     return SpatialPhysics(plant, scene_graph, arm, tool_frame, Arm6Kinematics(), q0, stiffness,
-                          plant.get_desired_state_input_port(arm), contact_body, X_BC,
-                          X_WC_rest, chain=workpiece.chain, gravity_model=model)
+                          servo_setpoint, contact_body, X_BC, X_WC_rest,
+                          reported_joint_state=reported_state, chain=workpiece.chain,
+                          gravity_model=model)
 
 
 def MakeSpatialBarePlant(config: StationConfig) -> BarePlant:
@@ -371,6 +380,6 @@ def MakeSpatialStation(config: StationConfig, meshcat: Meshcat | None = None,
     return SpatialStation(diagram=diagram, plant=physics.plant, config=config,
                           kinematics=physics.kinematics,
                           initial_joint_angles=physics.initial_joint_angles,
-                          joint_stiffness_Nm_per_rad=physics.joint_stiffness_Nm_per_rad,
+                          joint_stiffness_Nm_per_rad=spatial_joint_stiffness(config),
                           interface=interface, contact_body=physics.contact_body,
                           X_BC=physics.X_BC, gravity_model=physics.gravity_model)
