@@ -90,6 +90,20 @@ run python "$HERE/examples/spatial_clamp.py" > "$OUT/spatial_clamp.md"
 run python "$HERE/examples/spatial_clamp_range.py" > "$OUT/spatial_clamp_range.md"
 # (the drill exits 1: under the foot the admittance fails at (375, 0) mm)
 drake-clamp drill --out "$OUT/drill" --json "$OUT/drill.json" \
-    || echo "(exit 1: the admittance fails at two locations, as docs/spatial.md says)"
+    || echo "(exit 1: the admittance fails at (375, 0) mm, as docs/spatial.md says)"
 run drake-clamp drill --out "$OUT/drill_more" --json "$OUT/drill_more.json" \
     --set drill.locations_x_m=0.275/0.325 --set drill.locations_y_m=-0.05/0.1
+# docs/panel_map.md: chapter 5 over the panel, on the zero world over three noise seeds, and
+# on three drawn worlds.
+run drake-clamp panel-map --set station.kind=spatial --set panel_map.noise_seeds=0/1/2 \
+    --out "$OUT/panel_map" --json "$OUT/panel_map.json"
+run drake-clamp panel-map --set station.kind=spatial --set panel_map.world_seeds=1/2/3 \
+    --out "$OUT/panel_map_worlds" --json "$OUT/panel_map_worlds.json"
+# The README's "identified twin" column: the same commands on diagrams/thesis_identified.yaml.
+ID="--config $HERE/diagrams/thesis_identified.yaml"
+run drake-clamp calibrate $ID --json "$OUT/identified_calibrate.json"
+run drake-clamp learn $ID --out "$OUT/identified_chapter3" --json "$OUT/identified_learn.json"
+run drake-clamp reproduce $ID --from "$OUT/identified_chapter3" --json "$OUT/identified_reproduce.json"
+run drake-clamp compare-stiffness $ID --trials 2 --cells 1 --worlds 0 --out "$OUT/identified_chapter4" \
+    --json "$OUT/identified_compare_stiffness.json"
+run drake-clamp pose-map $ID --out "$OUT/identified_chapter5" --json "$OUT/identified_pose_map.json"
