@@ -85,7 +85,8 @@ def test_a_world_of_no_tolerances_builds_the_nominal_station(stations):
 
 
 def test_only_the_station_factory_draws_the_world():
-    """``draw_world`` is called in the station's factory and nowhere a learner lives; the one
+    """``draw_world`` is called in the stations' factories (the planar and the spatial) and
+    nowhere a learner lives; the one
     other caller is chapter 5's tolerance study, which draws worlds of its own reserved seeds
     (``pose_map.tolerance_study_seeds``, refused among the evaluated ``world_seeds``) from
     the published tolerances through the nominal model, as a lab can without the world."""
@@ -95,4 +96,5 @@ def test_only_the_station_factory_draws_the_world():
         for node in ast.walk(ast.parse(path.read_text())):
             if isinstance(node, ast.Call) and getattr(node.func, "id", None) == "draw_world":
                 callers.add(path.relative_to(package).as_posix())
-    assert callers == {"station/station.py", "scenario/world.py", "experiments/chapter5.py"}
+    assert callers == {"station/station.py", "station/spatial_station.py", "scenario/world.py",
+                       "experiments/chapter5.py"}
