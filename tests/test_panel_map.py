@@ -301,3 +301,17 @@ def test_panel_map_command_over_a_drawn_world(tmp_path):
     stamp = {p: p.stat().st_mtime_ns for p in (tmp_path / "pm").glob("*.npz")}
     assert main(args) == 0
     assert {p: p.stat().st_mtime_ns for p in stamp} == stamp
+
+
+def test_the_panel_map_plot_draws_every_prior_and_strategy(tmp_path):
+    """``plot_panel_map`` on two hand-made studies: one panel per prior, a PNG written."""
+    from drake_clamp.report.plots import plot_panel_map
+
+    def run(scale):
+        return {s: {"true_max_error_all_rad": [scale * 0.02 / J for J in (1, 2, 3)],
+                    "sigma_bar_rad": [scale * 0.01 / J for J in (1, 2, 3)]}
+                for s in ("active", "raster", "random")} | {"prior_only_max_error_rad": [scale * 0.03]}
+
+    studies = [{**run(k), "by_prior": {"kinematic": run(2 * k), "zero": run(3 * k)}} for k in (1, 2)]
+    path = plot_panel_map(studies, 0.01, tmp_path / "panel_map_error.png")
+    assert path.is_file() and path.stat().st_size > 10_000

@@ -53,6 +53,7 @@ def panel_map(scenario: Scenario, out: Path) -> dict:
     ``over_studies``)."""
     from drake_clamp.experiments.panel_map import (candidates_m, cached_measurements,
                                                    nominal_sensitivity, replays, study)
+    from drake_clamp.report.plots import plot_panel_map
     from drake_clamp.scenario.world import world_summary
 
     start = time.perf_counter()
@@ -111,6 +112,7 @@ def panel_map(scenario: Scenario, out: Path) -> dict:
     if len(studies) > 1:
         summary["by_study"] = studies
     write_json(out / "panel_map.json", summary)
+    say(f"wrote {plot_panel_map(studies, c.epsilon_rad, out / 'panel_map_error.png')}")
     for s in ("active", "raster", "random"):
         r = studies[0][s]
         say(f"{s}: epsilon {c.epsilon_rad:g} rad at J = {r['measurements_to_epsilon']}; "

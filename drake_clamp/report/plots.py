@@ -496,3 +496,39 @@ def plot_true_error_against_J(campaign, path: Path, epsilon_rad: float | None = 
     fig.savefig(path, dpi=120)
     plt.close(fig)
     return path
+
+
+def plot_panel_map(studies: list[dict], epsilon_rad: float, path: Path) -> Path:
+    """Chapter 5 over the panel (``drake-clamp panel-map``): per prior mean (a panel each:
+    the nominal plate's, the kinematic, the zero), the true max error at the 25 candidates
+    against J for each strategy (J = 0: the prior alone), the mean over the studies (worlds
+    and noise seeds) with their range shaded, and the map's own sigma_bar (dotted, the
+    stopping rule's predictive std over the unexplored candidates).  Log y axis, shared."""
+    priors = ["plate"] + [p for p in ("kinematic", "zero") if "by_prior" in studies[0]]
+    fig, axes = plt.subplots(1, len(priors), figsize=(4.6 * len(priors), 4.2), sharey=True,
+                             squeeze=False)
+    for ax, prior in zip(axes[0], priors):
+        for strategy, color in (("active", "C0"), ("raster", "C3"), ("random", "C2")):
+            runs = [(r if prior == "plate" else r["by_prior"][prior]) for r in studies]
+            errors = np.array([[float(np.max(run["prior_only_max_error_rad"]))]
+                               + list(run[strategy]["true_max_error_all_rad"]) for run in runs])
+            J = np.arange(errors.shape[1])
+            ax.semilogy(J, errors.mean(axis=0), "o-", color=color, ms=4,
+                        label=f"{strategy}: true max error")
+            ax.fill_between(J, errors.min(axis=0), errors.max(axis=0), color=color, alpha=0.15)
+            sigma = np.array([run[strategy]["sigma_bar_rad"] for run in runs]).mean(axis=0)
+            drawn = sigma > 0
+            ax.semilogy(J[1:][drawn], sigma[drawn], ":", color=color, lw=1.2,
+                        label=f"{strategy}: sigma_bar (the map's claim)")
+        ax.axhline(epsilon_rad, color="k", lw=0.8, ls="--", label="epsilon")
+        ax.set_xticks(J)
+        ax.set_title(f"{prior} prior mean")
+        ax.set_xlabel("measured locations J (J = 0: the prior alone)")
+        ax.grid(True, which="both", alpha=0.3)
+    axes[0][0].set_ylabel("rad (max over the six joints and 25 candidates)")
+    axes[0][0].legend(fontsize=7)
+    fig.suptitle(f"Panel map: mean (range shaded) over {len(studies)} studies", fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
