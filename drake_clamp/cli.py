@@ -210,7 +210,7 @@ def run(args, scenario) -> tuple[object, int]:
         return hardware.trajectory(scenario, args.map, args.location, args.speed, args.out_file,
                                    args.target, args.rate, args.max_std), 0
     if command == "replay":
-        return hardware.replay(scenario, args.trajectory, args.robot, args.lcm_url)
+        return hardware.replay(scenario, args.trajectory, args.robot, args.lcm_url, args.record)
     if command == "calibrate":
         from drake_clamp.commands.calibrate import calibrate
         return calibrate(scenario), 0
@@ -505,6 +505,9 @@ def build_parser() -> argparse.ArgumentParser:
             "replays are; exits 1 if it is unacceptable")
     p.add_argument("--trajectory", required=True, metavar="TRAJ.csv|TRAJ.json",
                    help="written by drake-clamp trajectory")
+    p.add_argument("--record", metavar="LOG.csv", help="write the replay's recording here: "
+                   "time, commanded and measured joint angles and the measured wrench every "
+                   "command period (identify re-simulates it: kind: replay)")
     robot_options(p)
     p = add("import-bag", "an interaction log from a ROS 2 bag (sqlite3 or MCAP): the settled "
             "steps of its JointState and WrenchStamped streams, for fit")

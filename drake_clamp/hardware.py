@@ -41,12 +41,12 @@ def _positive(name: str, value: float) -> float:
     return float(value)
 
 
-def _check_out(path, suffixes: tuple[str, ...]) -> Path:
+def _check_out(path, suffixes: tuple[str, ...], option: str = "--out") -> Path:
     from drake_clamp.report.output import check_output_file
     path = Path(path)
     if path.suffix not in suffixes:
-        raise OptionError(f"--out '{path}': must end in {' or '.join(suffixes)}")
-    return check_output_file(path, "--out")
+        raise OptionError(f"{option} '{path}': must end in {' or '.join(suffixes)}")
+    return check_output_file(path, option)
 
 
 def _read_logs(paths) -> tuple[list, list[str]]:
@@ -414,15 +414,23 @@ class RobotReplay(Result):
 
 
 def replay(scenario: Scenario, trajectory_path, robot: str | None = None,
-           lcm_url: str | None = None) -> tuple[ReplaySummary | RobotReplay, int]:
+           lcm_url: str | None = None, record=None) -> tuple[ReplaySummary | RobotReplay, int]:
     """``drake-clamp replay``: plays the trajectory file on the simulated station (or, with
     ``robot="lcm"``, on the arm at ``lcm_url``: ``station.kinova.robot_station``) and judges
-    it (``experiments.replay.judge``); status 0 if acceptable, 1 if not."""
+    it (``experiments.replay.judge``); status 0 if acceptable, 1 if not.  ``record``: the
+    replay's recording (``learning.replay_log``, CSV) is written there, on the station or
+    the arm alike (planar station only)."""
     from drake_clamp.station.kinova import robot_station
     from drake_clamp.experiments.replay import replay_limits
-    from drake_clamp.experiments.trajectory_replay import replay_trajectory
+    from drake_clamp.experiments.trajectory_replay import replay_recording, replay_trajectory
+    from drake_clamp.learning.replay_log import write_replay_log
     from drake_clamp.learning.trajectory import read_trajectory
 
+    if record is not None:
+        record = _check_out(record, (".csv",), "--record")
+        if scenario.station.kind != "planar":
+            raise OptionError(f"--record: records the planar station's replays (this scenario's "
+                              f"station.kind is {scenario.station.kind})")
     tr = read_trajectory(trajectory_path)
     signature = tr.metadata.get("signature") or {}
     station = signature.get("station")
@@ -440,8 +448,16 @@ def replay(scenario: Scenario, trajectory_path, robot: str | None = None,
     on_robot, make_station = robot_station(scenario.robot, robot, lcm_url)
     if on_robot:
         say(on_robot.pop("line"))
-    result = replay_trajectory(scenario, tr, make_station=make_station)
+    result = replay_trajectory(scenario, tr, make_station=make_station,
+                               log_reference=record is not None)
     s = result.summary
+    if record is not None:
+        where = f"{on_robot['robot']} at {on_robot['lcm_url']}" if on_robot \
+            else "drake-clamp simulated station"
+        recording = replay_recording(scenario, tr, result, str(trajectory_path), where)
+        write_replay_log(recording, record)
+        say(f"  recorded {len(recording)} samples at "
+            f"{1 / scenario.station.arm.command_period_s:g} Hz to {record}")
     verdict = "acceptable" if s.acceptable else f"unacceptable ({', '.join(s.failed_on)})"
     say(f"  max |F_x| {s.max_abs_shear_N:.2f} N (limit {shear:g}), max |T_y| "
         f"{s.max_abs_torque_Nm:.3f} N m (limit {torque:g}), F_z "

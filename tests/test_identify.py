@@ -349,3 +349,80 @@ def test_each_candidate_runs_the_heuristic_at_the_dz_of_its_own_pilot(monkeypatc
     assert len(pilots) == 2 and pilots[1] is compliant
     assert dz == [("heuristic", 1.0 / 500), ("heuristic", 0.5 / 500), ("stiffness", 1.0),
                   ("heuristic", 1.0 / 1000), ("heuristic", 0.5 / 1000), ("stiffness", 1.0)]
+
+
+def _short_trajectory(path, location_m=0.415):
+    """A hand-made trajectory file: 1 s of a steady joint velocity (rad/s) at X_w =
+    ``location_m``, relative to the pose at the start (``replay.start_pose: kinematic``)."""
+    from drake_clamp.learning.trajectory import (TRAJECTORY_FORMAT, TRAJECTORY_VERSION,
+                                                 JointTrajectory, write_trajectory)
+    t = np.arange(101) / 100.0
+    velocity = np.array([0.003, -0.002, 0.0])
+    metadata = {"format": TRAJECTORY_FORMAT, "version": TRAJECTORY_VERSION,
+                "tool_location_m": location_m, "speed": 1.0, "target_normal_force_N": 2.0}
+    return write_trajectory(JointTrajectory(t, 2.0 * t, np.outer(t, velocity),
+                                            np.tile(velocity, (len(t), 1)),
+                                            np.zeros((len(t), 3)), metadata), path)
+
+
+def test_a_re_simulated_replay_recording_is_its_recording_up_to_the_sensor_noise(tmp_path):
+    """``replay --record`` on a station (its own sensor seed, 7): the recording, read back
+    through a problem file's ``kind: replay`` entry and replayed again on the same station,
+    gives its wrench back exactly; on another noise seed, within the sensor's noise."""
+    from drake_clamp.hardware import replay
+    from drake_clamp.learning.replay_log import read_replay_log
+
+    recorded = _hidden_world(0.415, 3.8, free=())
+    traj = _short_trajectory(tmp_path / "traj.csv")
+    replay(recorded, traj, record=tmp_path / "replay.csv")
+    recording = read_replay_log(tmp_path / "replay.csv")
+    period = recorded.station.arm.command_period_s
+    assert np.allclose(np.diff(recording.time_s), period)  # one row per command period
+    assert recording.metadata["trajectory"] == str(traj) and recording.tool_location_m == 0.415
+    assert np.ptp(recording.wrench[:, 0]) > 0.1  # the replay moved the beam
+    latched = recording.theta_cmd[recording.time_s >= recorded.replay.start_s + period][0]
+    np.testing.assert_allclose(recording.theta_cmd[-1] - latched, [0.003, -0.002, 0.0],
+                               atol=1e-9)  # Theta_ref's travel: the file's, from the start
+    entry = {"path": "replay.csv", "role": "fit", "kind": "replay", "trajectory": "traj.csv"}
+    (tmp_path / "held_out.csv").write_text((tmp_path / "replay.csv").read_text())
+    logs = [entry, {**entry, "path": "held_out.csv", "role": "validation"}]
+    problem = load_problem(_problem(tmp_path, targets=[], logs=logs), Scenario())
+    r = problem.recordings[0]
+    assert r.kind == "replay" and ident.cases(problem)[0][0] == "replay"
+    same = ident.resimulate_replay(recorded, r.log, r.trajectory)
+    np.testing.assert_allclose(same, recording.wrench, atol=1e-6)
+    other = ident.resimulate_replay(with_overrides(recorded, {"station.sensor.seed": 0}),
+                                    r.log, r.trajectory)
+    z = (other - recording.wrench) / log_sigma(recorded)
+    z = z[recording.time_s >= recorded.station.sensor.tare_time_s]
+    assert 0.3 < np.sqrt(np.mean((z - z.mean(axis=0)) ** 2)) < 2.0  # noise of std 1
+
+
+def test_a_replay_entry_without_its_trajectory_or_recording_is_refused(tmp_path):
+    """A ``kind: replay`` entry needs ``trajectory``; its ``path`` must be a replay
+    recording (an interaction log is not); the trajectory must be the one replayed."""
+    _short_trajectory(tmp_path / "traj.csv")
+    _short_trajectory(tmp_path / "elsewhere.csv", 0.365)
+    write_log(run_interaction(_hidden_world(0.415, 0.5, free=()), "heuristic").log,
+              tmp_path / "interaction.csv")
+    cases = [({"path": "interaction.csv", "kind": "replay"}, r"logs\[0\]\.trajectory: missing"),
+             ({"path": "interaction.csv", "kind": "replay", "trajectory": "traj.csv"},
+              r"logs\[0\]\.path: .*not a replay recording"),
+             ({"path": "interaction.csv", "kind": "replays"}, r"logs\[0\]\.kind: one of"),
+             ({"path": "interaction.csv", "trajectory": "traj.csv"},
+              r"logs\[0\]\.trajectory: only a kind: replay")]
+    for entry, message in cases:
+        path = _problem(tmp_path, targets=[], logs=[{**entry, "role": "fit"}])
+        with pytest.raises(IdentifyError, match=message) as error:
+            load_problem(path, Scenario())
+        assert str(error.value).startswith(f"{path}: ") and "\n" not in str(error.value)
+
+
+def test_replay_record_refuses_a_bad_path_in_one_line(tmp_path, capsys):
+    traj = str(_short_trajectory(tmp_path / "traj.csv"))
+    for bad, why in ((tmp_path / "none" / "r.csv", "does not exist"),
+                     (tmp_path / "r.txt", "must end in .csv"), (tmp_path / "d.csv", "is a folder")):
+        (tmp_path / "d.csv").mkdir(exist_ok=True)
+        assert main(["replay", "--trajectory", traj, "--record", str(bad)]) == 2
+        err = capsys.readouterr().err.strip()
+        assert err.count("\n") == 0 and "--record" in err and why in err, err

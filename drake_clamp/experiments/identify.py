@@ -11,9 +11,13 @@ A *problem file* (YAML, ``diagrams/identify/thesis_targets.yaml``) declares, bef
   ``role`` (``fit`` or ``validation``) and the run that measures it (``run``: a heuristic or
   stiffness-based interaction at ``increment_N``, one seeded trial of Table 4.2's cell;
   ``figure``: one of ``FIGURES``);
-* ``logs``: interaction logs (``learning.interaction_log``, what ``fit`` reads; a ROS 2 bag
-  through ``import-bag``), each with its ``role``: every log is re-simulated with its own
-  commanded joint angles (``resimulate_log``) and compared row by row on [F_z, F_x, T_y].
+* ``logs``: recordings, each with its ``role`` and ``kind``: ``interaction`` (the default)
+  an interaction log (``learning.interaction_log``, what ``fit`` reads; a ROS 2 bag through
+  ``import-bag``), re-simulated with its own commanded joint angles (``resimulate_log``);
+  ``replay`` a replay recording (``learning.replay_log``, ``drake-clamp replay --record``)
+  with the ``trajectory`` file that was replayed (relative to the problem file, as ``path``),
+  re-simulated by replaying that file on the candidate's station with the recording's replay
+  settings (``resimulate_replay``).  Either is compared row by row on [F_z, F_x, T_y].
 
 Only the ``fit`` entries enter the misfit; there must be at least as many ``validation``
 targets as ``fit`` targets, and as many validation logs as fit logs.  The misfit is a
@@ -39,7 +43,10 @@ from drake_clamp.errors import UserError
 from drake_clamp.experiments.campaign import LOCAL, Backend, run_tasks
 from drake_clamp.experiments.chapter4 import heuristic_force_gain_N_per_m, trial
 from drake_clamp.experiments.runner import run_station
+from drake_clamp.experiments.trajectory_replay import replay_trajectory, replayed_as_recorded
 from drake_clamp.learning.interaction_log import InteractionLog, read_log
+from drake_clamp.learning.replay_log import ReplayRecording, read_replay_log
+from drake_clamp.learning.trajectory import JointTrajectory, read_trajectory
 from drake_clamp.scenario import Scenario, ScenarioError, with_overrides
 from drake_clamp.scenario.fields import field_type
 
@@ -115,14 +122,22 @@ class Target:
         return (self.run, self.increment_N)
 
 
+LOG_KINDS = ("interaction", "replay")
+
+
 @dataclass(frozen=True)
 class Recording:
-    """An interaction log and its role; ``name`` its file's stem."""
+    """A recorded log and its role; ``name`` its file's stem; ``kind`` one of
+    ``LOG_KINDS``: ``log`` an ``InteractionLog``, or a ``ReplayRecording`` of the
+    ``trajectory`` (read from ``trajectory_path``)."""
 
     name: str
     path: str
     role: str
-    log: InteractionLog = field(repr=False)
+    log: InteractionLog | ReplayRecording = field(repr=False)
+    kind: str = "interaction"
+    trajectory: JointTrajectory | None = field(default=None, repr=False)
+    trajectory_path: str | None = None
 
 
 @dataclass(frozen=True)
@@ -233,10 +248,48 @@ def _target(path, where: str, entry) -> Target:
                      f"one of {', '.join(FIGURES)}"))
 
 
+def _replay_recording(path, where: str, entry, file: str, role: str) -> Recording:
+    """A ``kind: replay`` entry: its recording and trajectory file, checked to belong
+    together (X_w, speed, duration)."""
+    if "trajectory" not in entry:
+        raise IdentifyError(path, f"{where}.trajectory", "missing: a replay recording is "
+                            "re-simulated by replaying its trajectory file")
+    traj = _need(path, where, entry, "trajectory", str, bool, "must not be empty")
+    log_path, traj_path = Path(path).parent / file, Path(path).parent / traj
+    for key, p in (("path", log_path), ("trajectory", traj_path)):
+        if not p.is_file():
+            raise IdentifyError(path, f"{where}.{key}", f"{p} not found")
+    try:
+        log = read_replay_log(log_path)
+    except UserError as error:
+        raise IdentifyError(path, f"{where}.path", str(error)) from None
+    try:
+        trajectory = read_trajectory(traj_path)
+    except UserError as error:
+        raise IdentifyError(path, f"{where}.trajectory", str(error)) from None
+    for name, ours, theirs in (("X_w", log.tool_location_m, trajectory.tool_location_m),
+                               ("speed", float(log.metadata["speed"]), trajectory.speed),
+                               ("duration_s", float(log.metadata["duration_s"]),
+                                trajectory.duration_s)):
+        if not math.isclose(ours, theirs, rel_tol=1e-9, abs_tol=1e-9):
+            raise IdentifyError(path, f"{where}.trajectory", f"{traj_path} is not the "
+                                f"trajectory {log_path} replayed ({name} {theirs:g}, the "
+                                f"recording's {ours:g})")
+    return Recording(Path(file).stem, str(log_path), role, log, "replay", trajectory,
+                     str(traj_path))
+
+
 def _recording(path, where: str, entry) -> Recording:
-    _known_keys(path, where, entry, ("path", "role"))
+    _known_keys(path, where, entry, ("path", "role", "kind", "trajectory"))
     file = _need(path, where, entry, "path", str, bool, "must not be empty")
     role = _need(path, where, entry, "role", str, lambda r: r in ROLES, f"one of {', '.join(ROLES)}")
+    kind = entry.get("kind", "interaction")
+    if kind not in LOG_KINDS:
+        raise IdentifyError(path, f"{where}.kind", f"one of {', '.join(LOG_KINDS)} (got {kind!r})")
+    if kind == "replay":
+        return _replay_recording(path, where, entry, file, role)
+    if "trajectory" in entry:
+        raise IdentifyError(path, f"{where}.trajectory", "only a kind: replay entry has one")
     log_path = Path(path).parent / file
     if not log_path.is_file():
         raise IdentifyError(path, f"{where}.path", f"{log_path} not found")
@@ -320,12 +373,28 @@ def resimulate_log(scenario: Scenario, log: InteractionLog) -> np.ndarray:
         source = builder.AddNamedSystem("log_commands", TrajectorySource(hold))
         builder.Connect(source.get_output_port(), st.diagram.GetInputPort("joint_position_command"))
 
-    trace = run_station(station, add_commander, end, check_period_s=1.0)
+    return _wrench_at(run_station(station, add_commander, end, check_period_s=1.0), t)
+
+
+def _wrench_at(trace, t) -> np.ndarray:
+    """(n, 3) the trace's measured wrench at times ``t`` (s; its first sample at or after
+    each); NaN past a run that stopped early (on saturation or the safety stop)."""
     index = np.clip(np.searchsorted(trace.time_s, t - 1e-9), 0, len(trace.time_s) - 1)
     simulated = trace["wrench_measured"][index]
-    if len(trace.time_s) and trace.time_s[-1] < t[-1] - 1e-6:  # stopped on saturation
+    if len(trace.time_s) and trace.time_s[-1] < t[-1] - 1e-6:  # stopped early
         simulated[trace.time_s[index] < t - 1e-6] = np.nan
     return simulated
+
+
+def resimulate_replay(scenario: Scenario, recording: ReplayRecording,
+                      trajectory: JointTrajectory) -> np.ndarray:
+    """The replay recording's samples on ``scenario``'s station: (n, 3) simulated
+    [F_z, F_x, T_y] (N, N, N m, tool frame) at each of the recording's times, the
+    ``trajectory`` replayed as ``drake-clamp replay`` plays it (``replay_trajectory``: its
+    X_w, start pose and tracking law) with the recording's replay settings
+    (``replayed_as_recorded``); NaN past a run that stopped early."""
+    result = replay_trajectory(replayed_as_recorded(scenario, recording), trajectory)
+    return _wrench_at(result.trace, recording.time_s)
 
 
 def log_sigma(scenario: Scenario) -> np.ndarray:
@@ -336,7 +405,8 @@ def log_sigma(scenario: Scenario) -> np.ndarray:
 
 def run_case(scenario: Scenario, case: tuple, gain_N_per_m: float | None = None):
     """One simulation of a candidate: ``("log", log)`` re-simulates an interaction log
-    (``resimulate_log``); ``(run, increment_N)`` one seeded trial (seed 0) of Table 4.2's
+    (``resimulate_log``), ``("replay", recording, trajectory)`` a replay recording
+    (``resimulate_replay``); ``(run, increment_N)`` one seeded trial (seed 0) of Table 4.2's
     cell: the heuristic at dz = increment / gain, Algorithm 3 at dF_z = increment.  The
     gain is the candidate's own pilot (``pilot_gain``: a lab sets its dz on its own arm, and
     Table 4.2's cells are the dF_z the hardware gave, so a twin runs the cell at the dz that
@@ -344,6 +414,8 @@ def run_case(scenario: Scenario, case: tuple, gain_N_per_m: float | None = None)
     the trial's figures ({figure: value, "succeeded": bool})."""
     if case[0] == "log":
         return resimulate_log(scenario, case[1])
+    if case[0] == "replay":
+        return resimulate_replay(scenario, case[1], case[2])
     run, increment = case
     if run == "heuristic" and gain_N_per_m is None:
         gain_N_per_m = _own_pilot_gain(scenario)
@@ -389,7 +461,8 @@ class Evaluation:
 
 def cases(problem: Problem) -> list[tuple]:
     """Every simulation one candidate needs: the targets' runs, then each log."""
-    return [*problem.runs, *[("log", r.log) for r in problem.recordings]]
+    return [*problem.runs, *[("replay", r.log, r.trajectory) if r.kind == "replay"
+                             else ("log", r.log) for r in problem.recordings]]
 
 
 def evaluate_many(problem: Problem, base: Scenario, candidates: list[dict], gain: float,
@@ -738,7 +811,7 @@ def summary(problem: Problem, base: Scenario, study, profiled: dict) -> dict:
     """The identification's figures (``identify.json``, less what the command adds): the
     ``parameters`` (per name: ``value``, ``uncertainty`` with its ``uncertainty_method``,
     ``default``, ``range``, ``reason``, ``field``), every target and log (``targets``: name,
-    source, role, measured, simulated at the default and the identified parameters,
+    source, role, a log's ``log_kind`` (``interaction`` or ``replay``), measured, simulated at the default and the identified parameters,
     tolerance, within tolerance, and the closest any evaluated candidate came), the
     fraction of validation entries within tolerance, the misfits, ``evaluations`` and
     ``study_span_s`` (s, from the first trial's start to the last's end, over every run of
@@ -790,8 +863,10 @@ def summary(problem: Problem, base: Scenario, study, profiled: dict) -> dict:
         values = [e.user_attrs["evaluation"]["logs"][r.name] for e in trials]
         sim = b["logs"][r.name]
         closest = min((v for v in values if v is not None), default=None)
-        entries.append({"name": r.name, "kind": "log", "source": r.path, "role": r.role,
-                        "run": f"re-simulation of {len(r.log)} rows",
+        run = f"re-simulation of {len(r.log)} rows" if r.kind == "interaction" else \
+            f"replay of {r.trajectory_path}, {len(r.log)} samples"
+        entries.append({"name": r.name, "kind": "log", "log_kind": r.kind, "source": r.path,
+                        "role": r.role, "run": run,
                         "figure": "RMS residual of [F_z, F_x, T_y] in noise stds",
                         "measured": 0.0, "tolerance": LOG_TOLERANCE,
                         "simulated_default": d["logs"][r.name] if d else None,
@@ -819,4 +894,5 @@ def summary(problem: Problem, base: Scenario, study, profiled: dict) -> dict:
 
 __all__ = ["open_study", "summary", "search", "profile", "evaluated", "FIGURES", "IdentifyError", "MAX_PARAMETERS", "Parameter", "Problem", "Recording",
            "Target", "candidate_scenario", "cases", "evaluate_many", "load_problem",
-           "log_sigma", "morris_screen", "pilot_gain", "resimulate_log", "uncertainties"]
+           "log_sigma", "morris_screen", "pilot_gain", "resimulate_log", "resimulate_replay",
+           "uncertainties"]

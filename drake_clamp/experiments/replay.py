@@ -12,6 +12,7 @@ from dataclasses import asdict, dataclass
 from typing import Callable
 
 import numpy as np
+from pydrake.systems.primitives import LogVectorOutput
 
 from drake_clamp.experiments.results import Result
 from drake_clamp.experiments.runner import Trace, run_station
@@ -20,6 +21,7 @@ from drake_clamp.scenario import Scenario, with_overrides
 from drake_clamp.systems.pose_map_source import PoseMapTrajectorySource, add_pose_map_source
 
 SETTLED_WINDOW_S = 1.0  # the final normal force is the mean over the replay's last second
+REFERENCE_LOG = "joint_position_reference_log"  # the logger of the source's Theta_ref
 
 
 @dataclass(frozen=True)
@@ -62,12 +64,15 @@ class ReplaySummary(Result):
 @dataclass
 class ReplayResult:
     """One replay: its ``summary``, ``trace`` the run; ``profile`` the force profile, which
-    started at ``profile_start_s`` (s of simulated time)."""
+    started at ``profile_start_s`` (s of simulated time); ``reference`` the source's
+    ``joint_position_reference`` (rad) at each of ``trace.time_s``, where the replay was
+    asked to log it (``log_reference``), else None."""
 
     summary: ReplaySummary
     trace: Trace
     profile: SigmoidForceProfile
     profile_start_s: float
+    reference: np.ndarray | None = None  # (n, joints) rad, the source's Theta_ref, if logged
 
     @property
     def acceptable(self) -> bool:
@@ -99,7 +104,7 @@ def replay(scenario: Scenario, pose_map, duration_s: float, speed: float,
            tool_location_m: float, meshcat=None, limits: tuple[float, float] | None = None,
            make_source=PoseMapTrajectorySource, target_N: float | None = None,
            profile=None, seed: int | None = None, trial=None,
-           make_station=None) -> ReplayResult:
+           make_station=None, log_reference: bool = False) -> ReplayResult:
     """One replay of ``pose_map`` at ``speed`` (a profile of ``duration_s / speed``) on the
     velocity interface, tracked on the joint sensor and started from
     ``scenario.replay.start_pose`` (see ``ReplayConfig``).
@@ -114,7 +119,8 @@ def replay(scenario: Scenario, pose_map, duration_s: float, speed: float,
     over ``duration_s / speed``.  ``seed`` seeds the sensor noise (default the scenario's)
     and ``trial`` is the station's trial variation (a ``TrialDraw``; default the nominal
     station, as every replay of chapters 3 and 5 runs); ``make_station``: the station's
-    factory (``run_station``'s; e.g. a real arm's interface)."""
+    factory (``run_station``'s; e.g. a real arm's interface); ``log_reference``: also log
+    the source's commanded positions (``ReplayResult.reference``)."""
     config = with_overrides(scenario, {"station.tool_location_m": tool_location_m},
                             where="at the replay's location").station
     r = scenario.replay
@@ -123,10 +129,14 @@ def replay(scenario: Scenario, pose_map, duration_s: float, speed: float,
         profile = SigmoidForceProfile(target, duration_s / speed, r.sigmoid_steepness)
 
     def add_commander(builder, station):
-        return add_pose_map_source(
+        source = add_pose_map_source(
             builder, station, pose_map, profile, r.start_s, r.connection_s,
             connect_to_map=r.start_pose == "map", tracking_gain_per_s=r.tracking_gain_per_s,
             source_class=make_source)
+        if log_reference:
+            LogVectorOutput(source.GetOutputPort("joint_position_reference"), builder,
+                            station.config.arm.command_period_s).set_name(REFERENCE_LOG)
+        return source
 
     trace = run_station(config, add_commander,
                         r.start_s + r.connection_s + profile.duration_s + r.hold_s,
@@ -137,7 +147,12 @@ def replay(scenario: Scenario, pose_map, duration_s: float, speed: float,
     profile_start_s = trace.handles.profile_start_s  # the source add_commander returned
     summary = judge(scenario, trace, profile, profile_start_s, speed, target,
                     limits or replay_limits(scenario))
-    return ReplayResult(summary, trace, profile, profile_start_s)
+    reference = None
+    if log_reference:
+        log = trace.diagram.GetSubsystemByName(REFERENCE_LOG).FindLog(trace.context)
+        reference = log.data().T.copy()
+        assert np.array_equal(log.sample_times(), trace.time_s), "the two loggers' samples"
+    return ReplayResult(summary, trace, profile, profile_start_s, reference)
 
 
 def judge(scenario: Scenario, trace: Trace, profile: SigmoidForceProfile, profile_start_s: float,

@@ -214,6 +214,22 @@ def _header_value(value: str):
         return value
 
 
+def read_header(lines: list[str]) -> tuple[list[tuple[str, object, int]], int]:
+    """The ``# key: value`` lines before a CSV's column row: [(key, value (a number where it
+    reads as one), line number from 1)], and the index in ``lines`` of the column row (blank
+    lines and ``# text`` comments skipped; ``len(lines)`` if there is none)."""
+    header, number = [], 0
+    while number < len(lines) and (lines[number].startswith("#") or not lines[number].strip()):
+        text = lines[number].lstrip("#").strip()
+        number += 1
+        if ":" not in text:
+            continue
+        key, value = (part.strip() for part in text.split(":", 1))
+        if key:
+            header.append((key, _header_value(value), number))
+    return header, number
+
+
 def _read_sidecar(path: Path) -> dict:
     sidecar = path.with_suffix(".json")
     if not sidecar.is_file():
@@ -260,22 +276,15 @@ def read_log(path: str | Path) -> InteractionLog:
     except UnicodeDecodeError:
         raise LogError(f"log '{path}': not a text (CSV) file") from None
     # Header lines (# key: value) before the column row.
-    metadata, where, number = _read_sidecar(path), {}, 0
+    metadata, where = _read_sidecar(path), {}
     sidecar = dict(metadata)
-    while number < len(lines) and (lines[number].startswith("#") or not lines[number].strip()):
-        text = lines[number].lstrip("#").strip()
-        number += 1
-        if ":" not in text:
-            continue
-        key, value = (part.strip() for part in text.split(":", 1))
-        if not key:
-            continue
-        value = _header_value(value)
+    header, number = read_header(lines)
+    for key, value, line in header:
         if key in sidecar and sidecar[key] != value:
-            raise LogError(f"log '{path}' line {number}: header {key} = {value!r} disagrees "
+            raise LogError(f"log '{path}' line {line}: header {key} = {value!r} disagrees "
                            f"with the sidecar's {sidecar[key]!r}")
         metadata[key] = value
-        where[key] = f"line {number}"
+        where[key] = f"line {line}"
     if number == len(lines):
         raise LogError(f"log '{path}': no column row (expected {', '.join(REQUIRED_COLUMNS)})")
     header_line = number + 1
