@@ -426,3 +426,34 @@ def test_replay_record_refuses_a_bad_path_in_one_line(tmp_path, capsys):
         assert main(["replay", "--trajectory", traj, "--record", str(bad)]) == 2
         err = capsys.readouterr().err.strip()
         assert err.count("\n") == 0 and "--record" in err and why in err, err
+
+
+@pytest.mark.slow
+def test_the_identified_thickness_predicts_a_replay_it_was_not_fitted_on(tmp_path):
+    """The lab's round trip with a replay held out: a station whose world draws the beam's
+    thickness (seed 11) logs a 60 s heuristic run at 415 mm (the fit log); ``fit`` maps it,
+    ``trajectory`` makes the 8x file to 7 N and ``replay --record`` records it on the same
+    station (the validation log, ``kind: replay``).  ``identify`` (one search trial and the
+    profile) sees the logs and the nominal scenario; the held-out replay's RMS residual
+    falls from the nominal station's (1.74 noise stds, measured) to about 1 (0.97 at the
+    true thickness)."""
+    from drake_clamp import hardware
+
+    hidden = _hidden_world(0.415, 60.0)
+    write_log(run_interaction(hidden, "heuristic").log, tmp_path / "fit.csv")
+    hardware.fit(hidden, [tmp_path / "fit.csv"], tmp_path / "map.json")
+    hardware.trajectory(hidden, tmp_path / "map.json", 0.415, 8.0, tmp_path / "traj.csv",
+                        target_N=7.0)
+    hardware.replay(hidden, tmp_path / "traj.csv", record=tmp_path / "replay.csv")
+    logs = [{"path": "fit.csv", "role": "fit"},
+            {"path": "replay.csv", "role": "validation", "kind": "replay",
+             "trajectory": "traj.csv"}]
+    result, base = _identify(tmp_path, [THICKNESS], logs, trials=1)
+    truth = draw_world(base.station, hidden.station.world).station.beam.thickness_m
+    found = result["parameters"]["beam_thickness_m"]
+    assert abs(truth - 0.00315) > 2e-5 and found["uncertainty"] is not None
+    assert abs(found["value"] - truth) <= 2 * found["uncertainty"], (found, truth)
+    fit, held_out = result["targets"]
+    assert (fit["log_kind"], held_out["log_kind"]) == ("interaction", "replay")
+    assert held_out["role"] == "validation" and held_out["simulated_default"] > 1.5
+    assert abs(held_out["simulated_identified"] - 1.0) < 0.2 and held_out["within_tolerance"]
