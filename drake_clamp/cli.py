@@ -443,7 +443,7 @@ def build_parser() -> argparse.ArgumentParser:
     campaign_options(p)
     p = add("identify", "fit the station's undocumented parameters (a problem file's, at most "
             "five, each in its plausible range) to published figures or recorded interaction "
-            "logs with Optuna, resumable from its SQLite study; the fit and validation "
+            "logs and replay recordings with Optuna, resumable from its SQLite study; the fit and validation "
             "targets, a Morris sensitivity screen and the identified scenario file")
     p.add_argument("--targets", required=True, metavar="PROBLEM.yaml",
                    help="the parameters and the fit and validation targets or logs, e.g. "
