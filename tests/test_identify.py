@@ -411,6 +411,15 @@ def test_a_replay_entry_without_its_trajectory_or_recording_is_refused(tmp_path)
              ({"path": "interaction.csv", "kind": "replays"}, r"logs\[0\]\.kind: one of"),
              ({"path": "interaction.csv", "trajectory": "traj.csv"},
               r"logs\[0\]\.trajectory: only a kind: replay")]
+    from drake_clamp.hardware import replay
+    replay(with_overrides(Scenario(), {"replay.hold_s": 0.1}), tmp_path / "traj.csv",
+           record=tmp_path / "replay.csv")
+    text = (tmp_path / "replay.csv").read_text()
+    (tmp_path / "bad.csv").write_text(text.replace("# start_pose: kinematic", "# start_pose: x"))
+    replay_entry = {"path": "replay.csv", "kind": "replay", "trajectory": "traj.csv"}
+    cases += [({**replay_entry, "trajectory": "elsewhere.csv"},
+               r"logs\[0\]\.trajectory: .*elsewhere.csv is not the trajectory .*X_w 0.365"),
+              ({**replay_entry, "path": "bad.csv"}, r"logs\[0\]\.path: .*start_pose")]
     for entry, message in cases:
         path = _problem(tmp_path, targets=[], logs=[{**entry, "role": "fit"}])
         with pytest.raises(IdentifyError, match=message) as error:

@@ -275,6 +275,10 @@ def _replay_recording(path, where: str, entry, file: str, role: str) -> Recordin
             raise IdentifyError(path, f"{where}.trajectory", f"{traj_path} is not the "
                                 f"trajectory {log_path} replayed ({name} {theirs:g}, the "
                                 f"recording's {ours:g})")
+    try:
+        replayed_as_recorded(Scenario(), log)
+    except ScenarioError as error:
+        raise IdentifyError(path, f"{where}.path", f"{log_path}: {error}") from None
     return Recording(Path(file).stem, str(log_path), role, log, "replay", trajectory,
                      str(traj_path))
 
@@ -572,7 +576,8 @@ def _fingerprint(problem: Problem) -> dict:
     """What a study was made for: resuming it on another problem is refused."""
     return {"parameters": {p.name: p.as_dict() for p in problem.parameters},
             "targets": [t.name for t in problem.targets],
-            "logs": [r.name for r in problem.recordings],
+            "logs": [r.name if r.kind == "interaction" else f"{r.name} ({r.kind})"
+                     for r in problem.recordings],
             "heuristic_dz": "each candidate's own pilot"}
 
 
