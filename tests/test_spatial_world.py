@@ -45,12 +45,13 @@ def test_a_far_world_changes_the_physics_and_nothing_a_learner_reads():
     np.testing.assert_allclose(q_far, q_nominal, atol=2e-4)
     assert np.max(np.abs(world.joint_zero_offsets_rad)) > 0.01
     # the prior and the GP's bounds read only the nominal model
-    for a, b in zip(nominal_sensitivity(nominal_scenario), nominal_sensitivity(far_scenario)):
+    sensitivity = nominal_sensitivity(nominal_scenario)
+    far_sensitivity = nominal_sensitivity(far_scenario)
+    for a, b in zip(sensitivity, far_sensitivity):
         np.testing.assert_array_equal(a, b)
-    np.testing.assert_array_equal(plate_prior_mean(nominal_scenario).g_rad_per_N,
-                                  plate_prior_mean(far_scenario).g_rad_per_N)
-    assert gp_bounds(nominal_scenario, nominal_sensitivity(nominal_scenario)) == \
-        gp_bounds(far_scenario, nominal_sensitivity(far_scenario))
+    np.testing.assert_array_equal(plate_prior_mean(nominal_scenario, sensitivity).g_rad_per_N,
+                                  plate_prior_mean(far_scenario, far_sensitivity).g_rad_per_N)
+    assert gp_bounds(nominal_scenario, sensitivity) == gp_bounds(far_scenario, far_sensitivity)
     # the physics reads the world: the tool truly sits elsewhere (by the zeros through the
     # arm's 0.6 m reach, millimetres), its panel mounted where it is
     assert np.linalg.norm(X_far[:3] - X_nominal[:3]) > 1e-3
