@@ -315,3 +315,31 @@ def test_the_panel_map_plot_draws_every_prior_and_strategy(tmp_path):
     studies = [{**run(k), "by_prior": {"kinematic": run(2 * k), "zero": run(3 * k)}} for k in (1, 2)]
     path = plot_panel_map(studies, 0.01, tmp_path / "panel_map_error.png")
     assert path.is_file() and path.stat().st_size > 10_000
+
+
+def test_the_replay_source_leads_its_setpoint_by_the_joints_deflection():
+    """``PoseMapTrajectorySource`` with ``setpoint_lead_rad_per_N`` s (FixValue): the
+    velocity is the map's rate plus s dF_d/dt, and the reference (what the sensed angles
+    should be) is the map's, unchanged; before the start it commands nothing."""
+    from drake_clamp.learning.force_grid import ForceGridMap
+    from drake_clamp.learning.profile import SigmoidForceProfile
+    from drake_clamp.systems.pose_map_source import PoseMapTrajectorySource
+
+    grid = np.linspace(0.0, 11.0, 12)
+    gmap = ForceGridMap(grid, np.outer(grid, np.arange(1, 7) * 1e-3))
+    profile = SigmoidForceProfile(10.0, 4.0, 10.0)
+    lead = np.array([0.0, -6e-4, 0.0, 1e-5, 0.0, 2e-4])
+    plain = PoseMapTrajectorySource(gmap, profile, start_s=0.5)
+    led = PoseMapTrajectorySource(gmap, profile, start_s=0.5, setpoint_lead_rad_per_N=lead)
+    out = {}
+    for name, source in (("plain", plain), ("led", led)):
+        context = source.CreateDefaultContext()
+        source.get_input_port().FixValue(context, np.zeros(6))
+        context.SetDiscreteState(np.r_[1.0, np.zeros(6)])  # latched at the seat
+        context.SetTime(2.5)  # mid-profile
+        out[name] = (source.GetOutputPort("joint_velocity_command").Eval(context).copy(),
+                     source.GetOutputPort("joint_position_reference").Eval(context).copy())
+    rate = float(profile.rate(2.0))
+    assert rate > 1.0
+    np.testing.assert_allclose(out["led"][0] - out["plain"][0], lead * rate, rtol=1e-12)
+    np.testing.assert_array_equal(out["led"][1], out["plain"][1])

@@ -419,6 +419,23 @@ def strategies(scenario: Scenario, data: dict, prior, bounds: dict,
 
 # ---- replays at locations never measured ---------------------------------------------------
 
+def setpoint_lead(station) -> np.ndarray:
+    """How far the servos' set-point leads the joint sensor's reading per newton of F_z
+    (rad/N, six joints), from the nominal model: the joints' deflection K_q^-1 J^T e_z at
+    the seat (the nominal joint stiffnesses and Jacobian, the wrench the tool applies along
+    z_T, as ``pose_sensitivity``'s servo term) on a link-side sensor, which reads the angles
+    after that deflection; 0 on a motor-side one, which reads the set-point's side.  On the
+    panel (3-26 N/mm against the arm's 5-6 N/mm) a map of sensed angles commanded as
+    set-points would leave the contact short by the arm's own share of the deflection."""
+    from drake_clamp.station import arm6
+    from drake_clamp.station.spatial_station import seat_pose, spatial_joint_stiffness
+
+    if station.arm.joint_sensor == "motor":
+        return np.zeros(6)
+    q0, _ = seat_pose(station)
+    return (arm6.jacobian(q0).T / spatial_joint_stiffness(station)[:, None])[:, NORMAL]
+
+
 def map_at_location(gp, location_m, max_force_N: float, points: int = 201):
     """The panel map at one [x, y] in the form ``PoseMapTrajectorySource`` reads (a
     ``ForceGridMap``): its mean on a dense force grid over [0, ``max_force_N``]."""
@@ -433,8 +450,9 @@ def replay_at(scenario: Scenario, gp, location_m, speed: float, tracked: bool) -
     velocity interface (the planar replay's source, ``PoseMapTrajectorySource``, on six
     joints): the sigmoid to ``spatial_clamp``'s target over ``pose_map.measurement_duration_s
     / speed``, from the seat (``replay.start_pose: kinematic``), tracked on the joint sensor
-    at ``replay.tracking_gain_per_s`` or (``tracked`` False) pure feed-forward.  Judged from
-    ``replay.start_s`` on: |F_x|, |F_y| within ``pose_map.shear_limit_N``, |T_x|, |T_y| within
+    at ``replay.tracking_gain_per_s`` or (``tracked`` False) pure feed-forward, the
+    set-point led by ``setpoint_lead`` (the joints' deflection, from the nominal model) in
+    both.  Judged from ``replay.start_s`` on: |F_x|, |F_y| within ``pose_map.shear_limit_N``, |T_x|, |T_y| within
     ``pose_map.torque_limit_Nm`` (the chapter-5 replay limits; the thesis's chapter-3 ones,
     ``replay.thesis_*``, beside them), F_z over the last second within
     ``replay.final_force_tolerance`` of the target, and no safety stop."""
@@ -451,11 +469,13 @@ def replay_at(scenario: Scenario, gp, location_m, speed: float, tracked: bool) -
     profile = SigmoidForceProfile(target, scenario.pose_map.measurement_duration_s / speed,
                                   r.sigmoid_steepness)
     at = map_at_location(gp, [x, y], target + c.final_margin_N)
+    lead = setpoint_lead(scenario.station)  # the nominal model's, not the world's
 
     def add_commander(builder, plant_station):
         return add_pose_map_source(builder, plant_station, at, profile, r.start_s, 0.0,
                                    connect_to_map=False,
-                                   tracking_gain_per_s=r.tracking_gain_per_s if tracked else 0.0)
+                                   tracking_gain_per_s=r.tracking_gain_per_s if tracked else 0.0,
+                                   setpoint_lead_rad_per_N=lead)
 
     trace = run_station(station, add_commander, r.start_s + profile.duration_s + r.hold_s,
                         interface="velocity", safety=scenario.safety)

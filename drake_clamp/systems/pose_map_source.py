@@ -29,8 +29,12 @@ class PoseMapTrajectorySource(LeafSystem):
     profile: delta = Theta(F_0) - theta_start with ``connect_to_map`` (the map's own start
     pose), 0 without.  The force profile then runs from t_1 = start_s + connection_s:
     Theta_ref(t) = theta_start + delta c(t) + Theta(F_d(t - t_1)) - Theta(F_0), and
-    v = d Theta_ref/dt + ``tracking_gain_per_s`` (Theta_ref - theta_sensed).  Before
-    ``start_s`` it commands nothing.
+    v = d Theta_ref/dt + s dF_d/dt + ``tracking_gain_per_s`` (Theta_ref - theta_sensed).
+    Before ``start_s`` it commands nothing.  s = ``setpoint_lead_rad_per_N`` (rad/N per
+    joint, default 0): how far the servos' set-point must lead the sensed angles per newton
+    of F_z, the joints' own deflection under the load (a link-side sensor reads the angles
+    after it, so a map of sensed angles commanded as set-points falls short by it); the
+    caller works it out from its nominal model (``experiments.panel_map.setpoint_lead``).
 
     .. pydrake_system::
 
@@ -45,7 +49,8 @@ class PoseMapTrajectorySource(LeafSystem):
 
     def __init__(self, pose_map, profile: SigmoidForceProfile, start_s: float,
                  connection_s: float = 0.0, connect_to_map: bool = False,
-                 tracking_gain_per_s: float = 0.0, period_s: float = 0.01):
+                 tracking_gain_per_s: float = 0.0, period_s: float = 0.01,
+                 setpoint_lead_rad_per_N=None):
         super().__init__()
         self._map = pose_map
         self._profile = profile
@@ -55,6 +60,8 @@ class PoseMapTrajectorySource(LeafSystem):
         self._gain = float(tracking_gain_per_s)
         self._theta_0 = np.asarray(pose_map.theta(profile.force(0.0)), dtype=float)
         n = self._joints = self._theta_0.size
+        self._lead = (np.zeros(n) if setpoint_lead_rad_per_N is None
+                      else np.asarray(setpoint_lead_rad_per_N, dtype=float).reshape(n))
         self._measured = self.DeclareVectorInputPort("joint_position_measured", n)
         # [latched (0/1), theta_start (n)]
         self._latched = self.DeclareDiscreteState(n + 1)
@@ -93,13 +100,18 @@ class PoseMapTrajectorySource(LeafSystem):
         rate = delta * dc + self._map.dtheta_dforce(force) * self._profile.rate(local)
         return theta, rate
 
+    def _setpoint_lead_rate(self, context) -> np.ndarray:
+        """s dF_d/dt (rad/s): the set-point's lead over the sensed angles, as a rate."""
+        return self._lead * self._profile.rate(context.get_time() - self.profile_start_s)
+
     def _calc_velocity(self, context, output):
         reference = self._reference(context)
         if reference is None:
             output.SetFromVector(np.zeros(self._joints))
             return
         theta, rate = reference
-        output.SetFromVector(rate + self._gain * (theta - self._measured.Eval(context)))
+        output.SetFromVector(rate + self._setpoint_lead_rate(context)
+                             + self._gain * (theta - self._measured.Eval(context)))
 
     def _calc_reference(self, context, output):
         reference = self._reference(context)
@@ -149,7 +161,8 @@ class GpPoseMapTrajectorySource(PoseMapTrajectorySource):
 def add_pose_map_source(builder, station, pose_map, profile: SigmoidForceProfile,
                         start_s: float, connection_s: float, connect_to_map: bool,
                         tracking_gain_per_s: float, source_class=PoseMapTrajectorySource,
-                        name: str = "pose_map_source", drive_station: bool = True):
+                        name: str = "pose_map_source", drive_station: bool = True,
+                        setpoint_lead_rad_per_N=None):
     """Adds a ``source_class`` (``PoseMapTrajectorySource`` or ``GpPoseMapTrajectorySource``)
     of ``pose_map`` along ``profile`` named ``name`` to ``builder``, decides at ``station``'s
     command period and reads the station's ``joint_position_measured`` (rad).  With
@@ -159,7 +172,8 @@ def add_pose_map_source(builder, station, pose_map, profile: SigmoidForceProfile
     source."""
     source = builder.AddNamedSystem(name, source_class(
         pose_map, profile, start_s, connection_s=connection_s, connect_to_map=connect_to_map,
-        tracking_gain_per_s=tracking_gain_per_s, period_s=station.config.arm.command_period_s))
+        tracking_gain_per_s=tracking_gain_per_s, period_s=station.config.arm.command_period_s,
+        setpoint_lead_rad_per_N=setpoint_lead_rad_per_N))
     if drive_station:
         builder.Connect(source.GetOutputPort("joint_velocity_command"),
                         station.diagram.GetInputPort("joint_velocity_command"))
