@@ -21,8 +21,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from drake_clamp.experiments.results import Result
-from drake_clamp.experiments.spatial_clamp import SpatialClampResult, run_spatial_clamp
+from drake_clamp.experiments.spatial_clamp import (ClampCounters, SpatialClampResult,
+                                                  run_spatial_clamp)
 from drake_clamp.learning.interaction_log import InteractionLog, rows_to_log
 from drake_clamp.learning.record import StepKind
 from drake_clamp.scenario import Scenario, with_overrides
@@ -32,7 +32,7 @@ _THETA_COLUMNS = tuple(f"theta_{i}_rad" for i in range(1, 7))
 
 
 @dataclass(frozen=True)
-class SpatialLearnSummary(Result):
+class SpatialLearnSummary(ClampCounters):
     """``learn`` on the spatial station: the ``location_m`` [x, y] (m, on the panel), the
     final settled ``joints`` (6, rad, measured), the planar keys that apply (``algorithm``,
     ``succeeded``, ``failure_reason``, ``iterations``, ``increments``, ``corrections``,
@@ -42,16 +42,9 @@ class SpatialLearnSummary(Result):
     ``wall_s``); ``min_joint_move_rad`` the arm's deadband the run had and
     ``normal_force_increment_N`` the increment it rose by."""
 
-    algorithm: str
+    algorithm: str  # the counters (succeeded .. filter_updates): ClampCounters'
     location_m: list[float]
     joints: list[float]
-    succeeded: bool
-    failure_reason: str
-    iterations: int
-    increments: int
-    corrections: int
-    probes: int
-    filter_updates: int
     duration_s: float
     final_normal_force_N: float
     settled_poses: int
