@@ -180,6 +180,7 @@ def _identify(tmp_path, parameters, logs, trials):
     return identify(base, load_problem(path, base), tmp_path / "out", trials), base
 
 
+@pytest.mark.slow  # the command's own round trip below (default set) recovers the same value
 def test_the_misfit_of_a_recording_is_least_at_its_hidden_thickness(tmp_path):
     """The quick version of the round trip: a short log (three rows) of a station whose
     beam thickness is drawn from its world, and the fit log's chi-square at three
@@ -199,11 +200,11 @@ def test_the_misfit_of_a_recording_is_least_at_its_hidden_thickness(tmp_path):
     assert abs(x[1] - b / (2 * a) - truth) <= 2 * uncertainty
 
 
-@pytest.mark.slow
 def test_the_hidden_thickness_is_recovered_from_the_station_s_own_logs(tmp_path):
     """Two short logs (three rows each, at 415 and 365 mm) of a station whose beam thickness
     is drawn from its world; ``drake-clamp identify`` sees only the logs and the nominal
-    scenario.  One search trial and the profile about the better of it and the defaults."""
+    scenario.  One search trial and the profile about the better of it and the defaults: the
+    short identification of the default set (a few evaluations, the lab's round trip)."""
     import json
 
     logs = _record(tmp_path, lambda x: _hidden_world(x, 3.8))
