@@ -141,7 +141,7 @@ def _check_options(args, scenario) -> None:
             raise OptionError("--meshcat/--html: a run on a robot has no simulated scene to show")
     if args.command == "fidelity":
         from drake_clamp.experiments.fidelity import EFFECT_NAMES
-        args.effects = args.effects or EFFECT_NAMES
+        args.effects = EFFECT_NAMES if args.effects is None else args.effects
     if args.command == "identify":
         from drake_clamp.experiments.identify import load_problem
         if args.search_trials < 1 or args.morris < 0:
@@ -273,8 +273,11 @@ def run(args, scenario) -> tuple[object, int]:
 
 
 def _effect_names(text: str) -> tuple[str, ...]:
-    """``--effects``: comma-separated names from ``experiments.fidelity.EFFECT_NAMES``."""
+    """``--effects``: comma-separated names from ``experiments.fidelity.EFFECT_NAMES``, or
+    ``none`` (no effect's rows: the ideal, defaults and all-together rows alone)."""
     from drake_clamp.experiments.fidelity import EFFECT_NAMES
+    if text.strip() == "none":
+        return ()
     names = tuple(n.strip() for n in text.split(",") if n.strip())
     unknown = [n for n in names if n not in EFFECT_NAMES]
     if unknown or not names:
@@ -433,7 +436,8 @@ def build_parser() -> argparse.ArgumentParser:
             "procedure")
     p.add_argument("--out", default="fidelity", help="folder for fidelity.md and fidelity.json")
     p.add_argument("--effects", type=_effect_names, metavar="NAME,...",
-                   help="only these effects' rows (default: every effect)")
+                   help="only these effects' rows (default: every effect; none: the "
+                        "ideal, defaults and all-together rows alone)")
     p.add_argument("--heuristic-trials", type=int, default=3, metavar="N",
                    help="seeded trials of the heuristic at about 1 N per row (default 3)")
     p.add_argument("--worlds", type=int, default=3, metavar="N",

@@ -70,6 +70,19 @@ def test_the_command_refuses_an_unknown_effect(capsys, tmp_path):
     assert not (tmp_path / "f").exists()
 
 
+def test_effects_none_runs_the_ideal_and_defaults_rows_alone():
+    """``--effects none``: no effect's rows and no all-together row (it would be the
+    defaults again); one documented effect alone adds its three sizes and no all row."""
+    from drake_clamp.cli import build_parser
+
+    args = build_parser().parse_args(["fidelity", "--effects", "none"])
+    assert args.effects == ()
+    assert [name for name, _, _ in study_cases(Scenario(), ())] == ["ideal", "defaults"]
+    documented = next(e for e in EFFECTS if e.documented is not None)
+    rows = [name for name, _, _ in study_cases(Scenario(), (documented.name,))]
+    assert rows == ["ideal"] + [documented.name] * len(documented.sizes) + ["defaults"]
+
+
 def test_the_table_says_where_slow_replays_fail_and_fast_ones_pass():
     from drake_clamp.experiments.chapter4 import ThresholdProcedure
     from drake_clamp.experiments.fidelity import (FidelityRow, FidelitySummary, HeuristicAt1N,

@@ -179,7 +179,8 @@ def defaults(scenario: Scenario | None = None) -> list[DefaultEffect]:
 def study_cases(scenario: Scenario, names=EFFECT_NAMES) -> list[tuple[str, float | None, Scenario]]:
     """(effect, size, scenario) of every row: ``ideal``, each effect in ``names`` alone at
     each of its sizes, ``defaults`` (``scenario`` itself) and ``all`` (the defaults plus
-    every assumed effect at its middle size)."""
+    every assumed effect in ``names`` at its middle size; left out when ``names`` holds no
+    assumed effect, where it would be the defaults row again)."""
     base = ideal(scenario)
     cases = [("ideal", None, base)]
     for e in EFFECTS:
@@ -188,8 +189,9 @@ def study_cases(scenario: Scenario, names=EFFECT_NAMES) -> list[tuple[str, float
     cases.append(("defaults", None, scenario))
     assumed = {name: value for e in EFFECTS if e.documented is None and e.name in names
                for name, value in e.fields(e.sizes[1]).items()}
-    cases.append(("all", None, with_overrides(scenario, assumed,
-                                              where="with every assumed effect at its middle size:")))
+    if assumed:
+        cases.append(("all", None, with_overrides(
+            scenario, assumed, where="with every assumed effect at its middle size:")))
     return cases
 
 
