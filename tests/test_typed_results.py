@@ -395,7 +395,7 @@ def _drill_run(method: str, through: bool):
                          [0.3, 0.3], [0.005, 0.02], [6.5, 8.0], 0.9, False, 9.0, 1.36, 1.36,
                          0.0, True)
         summary = replace(summary, breakthrough=b, succeeded=True, failure_reason="",
-                          wall_s=12.0)
+                          wall_s=12.0, clamp_time_s=21.1, cycle_time_s=25.5)
     return DrillRun(summary, np.zeros(1), np.zeros((1, 6)), np.zeros(1))
 
 

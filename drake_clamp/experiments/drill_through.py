@@ -173,8 +173,10 @@ class DrillRunSummary(Result):
     figures, ``succeeded``, ``failure_reason``, ``safety_stop`` (None or the shared stop's
     ``reason``, ``time_s``, ``channel``, ``wrench``, ...), ``stopped_on_safety``,
     ``safety_channel`` (the channel that stopped it, or None), ``saturated_channels``, and
-    once the feed has run the ``breakthrough`` and
-    the run's ``wall_s`` (left out of the JSON while None)."""
+    once the feed has run the ``breakthrough``, the run's ``wall_s``, ``clamp_time_s`` (s,
+    simulated, from the sensor's tare to the clamp's end as the drill saw it: the feed's
+    start less ``drill.settle_s``) and ``cycle_time_s`` (from the tare to the slide back
+    after the retract: clamp, settle, drill, retract; left out of the JSON while None)."""
 
     method: str
     clamp: ClampCounters
@@ -187,9 +189,11 @@ class DrillRunSummary(Result):
     saturated_channels: list = field(default_factory=list)
     breakthrough: Breakthrough | None = None
     wall_s: float | None = None
+    clamp_time_s: float | None = None
+    cycle_time_s: float | None = None
 
     OUTCOME = ("breakthrough", "succeeded", "failure_reason", "safety_stop", "stopped_on_safety",
-               "safety_channel", "saturated_channels")
+               "safety_channel", "saturated_channels", "clamp_time_s", "cycle_time_s")
     # issue 31's keys, flat in the campaign's JSON (other tools read them)
     KEYS = ("clamp_force_min_fraction", "lifted_off", "breakthrough_detected_s",
             "breakthrough_geometric_s")
@@ -241,7 +245,8 @@ class DrillLocation(Result):
     def as_dict(self) -> dict:
         """With issue 31's keys flat (``DrillRunSummary.keys``) over the methods: the
         lowest ``clamp_force_min_fraction``, ``lifted_off`` if any lifted off, the latest
-        ``breakthrough_detected_s`` (None if one was not detected), the drill's."""
+        ``breakthrough_detected_s`` (None if one was not detected), the drill's; the first
+        method's ``clamp_time_s`` and ``cycle_time_s`` (each method's in ``methods``)."""
         keys = [r.summary.keys() for r in self.runs.values()]
         fractions = [k["clamp_force_min_fraction"] for k in keys]
         detected = [k["breakthrough_detected_s"] for k in keys]
@@ -251,7 +256,10 @@ class DrillLocation(Result):
                 clamp_force_min_fraction=None if None in fractions else min(fractions),
                 lifted_off=any(bool(k["lifted_off"]) for k in keys),
                 breakthrough_detected_s=None if None in detected else max(detected))
-        return {"location_m": list(self.location_m), **flat, "clamp": self.clamp.as_dict(),
+        first = next(iter(self.runs.values())).summary if self.runs else None
+        times = {key: getattr(first, key, None) for key in ("clamp_time_s", "cycle_time_s")}
+        return {"location_m": list(self.location_m), **flat, **times,
+                "clamp": self.clamp.as_dict(),
                 "methods": {m: r.summary.outcome() for m, r in self.runs.items()},
                 "succeeded": self.succeeded}
 
@@ -261,7 +269,9 @@ class DrillCampaign(Result):
     """``drake-clamp drill``'s summary (its JSON): per location (``locations``) the
     ``DrillLocation``; the ``drill``'s figures (the last location's first method's; [] with
     no location); the ``station_overrides`` (``DRILL_STATION``) and why; ``succeeded``
-    (every run); the wall time (s)."""
+    (every run); the wall time (s); ``clamp_method`` (``drill.clamp``) and, with the map,
+    ``map_learning`` (``DrillMap.as_dict``: its learning runs, their simulated time) and
+    ``comparison`` (``compare_cycles``; None without the spatial clamp's runs beside)."""
 
     locations: tuple
     drill: DrillFigures | None
@@ -269,23 +279,184 @@ class DrillCampaign(Result):
     station_overrides_why: str
     succeeded: bool
     wall_time_s: float
+    clamp_method: str = "spatial"
+    map_learning: dict | None = None
+    comparison: dict | None = None
 
     def as_dict(self) -> dict:
         return {"locations": _plain(self.locations),
                 "drill": _plain(self.drill) if self.locations else [],
                 "station_overrides": self.station_overrides,
                 "station_overrides_why": self.station_overrides_why,
-                "succeeded": self.succeeded, "wall_time_s": self.wall_time_s}
+                "succeeded": self.succeeded, "wall_time_s": self.wall_time_s,
+                "clamp_method": self.clamp_method, "map_learning": _plain(self.map_learning),
+                "comparison": _plain(self.comparison)}
+
+
+# ---- the clamp phase -----------------------------------------------------------------------
+class SpatialClampPhase:
+    """The spatial clamp's phase as the drill sees it (``SpatialClamp.add``): the guarded
+    approach and the controller, their sum the joint position command ``command`` (an
+    output port, rad).  ``finished``, ``counters``, ``stiffness`` (K, for the admittance)
+    and ``held_wrench`` (the last settled wrench) at a root context."""
+
+    def __init__(self, controller: SpatialStiffnessController, approach: GuardedApproach,
+                 command):
+        self.controller, self.approach, self.command = controller, approach, command
+
+    def _context(self, root):
+        return self.controller.GetMyContextFromRoot(root)
+
+    def finished(self, root) -> bool:
+        return self.controller.finished(self._context(root))
+
+    def counters(self, root) -> dict:
+        return self.controller.counters(self._context(root))
+
+    def stiffness(self, root) -> np.ndarray:
+        return self.controller.stiffness(self._context(root))
+
+    def held_wrench(self, root) -> np.ndarray:
+        return self.controller.settled_points(self._context(root))[2][-1].copy()
+
+
+@dataclass(frozen=True)
+class SpatialClamp:
+    """The drill's clamp by ``drake-clamp drill`` (``drill.clamp: spatial``): the guarded
+    approach to ``drill.preload_N``, then the spatial clamp (Algorithm 3 on six joints) to
+    the target, its moves and the approach's summed into one joint position command."""
+
+    name: str = "spatial"
+
+    def add(self, builder, station, drill: DrillConfig, clamp: SpatialClampConfig,
+            safety: SafetyConfig) -> SpatialClampPhase:
+        period = station.config.arm.command_period_s
+        tare = station.config.sensor.tare_time_s
+        controller = add_spatial_stiffness_controller(builder, station, clamp,
+                                                      connect_command=False, safety=safety)
+        q0 = station.initial_joint_angles  # the approach: along the tool's axis, nominally
+        approach = builder.AddNamedSystem("approach", GuardedApproach(
+            np.linalg.solve(station.kinematics.jacobian(q0), station.along_tool(1.0)),
+            drill.approach_speed_m_per_s, drill.preload_N, tare + period, period))
+        builder.Connect(station.diagram.GetOutputPort("wrench_measured"),
+                        approach.GetInputPort("wrench_measured"))
+        command = builder.AddNamedSystem("clamp_plus_approach", Adder(2, 6))
+        builder.Connect(controller.GetOutputPort("joint_position_command"),
+                        command.get_input_port(0))
+        builder.Connect(approach.get_output_port(), command.get_input_port(1))
+        return SpatialClampPhase(controller, approach, command.get_output_port())
+
+
+MAP_JUDGED_OVER_S = 0.5  # the map clamp's end is judged on the mean wrench over this (s)
+
+
+class MapClampPhase:
+    """A pose map's clamp as the drill sees it (``MapClamp.add``): the map's source, its
+    velocity integrated into the joint position command ``command``.  Finished at the
+    profile's end (``end_s``), judged then (once) on the measured wrench's mean over the
+    last ``MAP_JUDGED_OVER_S``: F_z within ``tolerance`` of ``target_N``, |F_x|, |F_y| under
+    the clamp's shear threshold, |T_x|, |T_y| under its torque threshold, the spatial
+    clamp's own thresholds.  ``stiffness``: the nominal model's K given (for the
+    admittance); ``held_wrench``: the judged mean."""
+
+    def __init__(self, source, integrator, log, end_s: float, target_N: float,
+                 tolerance: float, clamp: SpatialClampConfig, stiffness):
+        self.source, self.integrator, self.log = source, integrator, log
+        self.command = integrator.get_output_port()
+        self.end_s, self.target_N, self.tolerance = float(end_s), float(target_N), tolerance
+        self.shear_N, self.torque_Nm = clamp.shear_threshold_N, clamp.torque_threshold_Nm
+        self._stiffness = np.asarray(stiffness, dtype=float)
+        self._judged: dict | None = None
+
+    def finished(self, root) -> bool:
+        if root.get_time() < self.end_s - 1e-9:
+            return False
+        if self._judged is None:
+            log = self.log.FindLog(root)
+            t, W = log.sample_times(), log.data().T
+            wrench = np.mean(W[t >= t[-1] - MAP_JUDGED_OVER_S + 1e-9], axis=0)
+            self._judged = {"wrench": wrench, **judge_map_clamp(
+                wrench, self.target_N, self.tolerance, self.shear_N, self.torque_Nm)}
+        return True
+
+    def counters(self, root) -> dict:
+        judged = self._judged if self.finished(root) else {
+            "succeeded": False, "failure_reason": "the map's profile did not end"}
+        return {"succeeded": judged["succeeded"], "failure_reason": judged["failure_reason"],
+                "iterations": 0, "increments": 0, "corrections": 0, "probes": 0,
+                "filter_updates": 0}
+
+    def stiffness(self, root) -> np.ndarray:
+        return self._stiffness.copy()
+
+    def held_wrench(self, root) -> np.ndarray:
+        return np.array(self._judged["wrench"], dtype=float)
+
+
+def judge_map_clamp(wrench, target_N: float, tolerance: float, shear_N: float,
+                    torque_Nm: float) -> dict:
+    """Whether a map's clamp got there: ``wrench`` (6: [F; T], N, N m, T) with F_z within
+    ``tolerance`` (a fraction) of ``target_N``, |F_x|, |F_y| under ``shear_N`` and |T_x|,
+    |T_y| under ``torque_Nm``.  ``{"succeeded", "failure_reason"}``."""
+    W = np.asarray(wrench, dtype=float)
+    reasons = []
+    if abs(W[2] / target_N - 1.0) > tolerance:
+        reasons.append(f"F_z {W[2]:.2f} N is not within {tolerance:.0%} of {target_N:g} N")
+    if max(abs(W[0]), abs(W[1])) >= shear_N:
+        reasons.append(f"shear {max(abs(W[0]), abs(W[1])):.2f} N over {shear_N:g} N")
+    if max(abs(W[3]), abs(W[4])) >= torque_Nm:
+        reasons.append(f"torque {max(abs(W[3]), abs(W[4])):.3f} N m over {torque_Nm:g} N m")
+    return {"succeeded": not reasons, "failure_reason": "; ".join(reasons)}
+
+
+@dataclass(frozen=True)
+class MapClamp:
+    """The drill's clamp by a pose map (``drill.clamp: map``) at one hole: ``pose_map`` (a
+    ``ForceGridMap`` there, ``panel_map.map_at_location``) along ``profile`` (the sigmoid
+    to the target), from ``start_s`` (s, simulated, after the sensor's tare), tracked on the
+    joint sensor at ``tracking_gain_per_s``, the set-point led by ``setpoint_lead_rad_per_N``
+    (``panel_map.setpoint_lead``); ``stiffness``: the nominal K there
+    (``panel_map.command_stiffness``) for the admittance; ``tolerance``: the final F_z's
+    (``replay.final_force_tolerance``).  No approach and no probes: the map's path from
+    the seat is the approach."""
+
+    pose_map: object
+    profile: object
+    start_s: float
+    tracking_gain_per_s: float
+    setpoint_lead_rad_per_N: np.ndarray
+    stiffness: np.ndarray
+    tolerance: float
+    name: str = "map"
+
+    def add(self, builder, station, drill: DrillConfig, clamp: SpatialClampConfig,
+            safety: SafetyConfig) -> MapClampPhase:
+        from drake_clamp.systems.pose_map_source import (JointCommandIntegrator,
+                                                         add_pose_map_source)
+        period = station.config.arm.command_period_s
+        source = add_pose_map_source(builder, station, self.pose_map, self.profile,
+                                     self.start_s, 0.0, connect_to_map=False,
+                                     tracking_gain_per_s=self.tracking_gain_per_s,
+                                     drive_station=False,
+                                     setpoint_lead_rad_per_N=self.setpoint_lead_rad_per_N)
+        integrator = builder.AddNamedSystem("map_command", JointCommandIntegrator(
+            station.initial_joint_angles, period))
+        builder.Connect(source.GetOutputPort("joint_velocity_command"),
+                        integrator.get_input_port())
+        log = LogVectorOutput(station.diagram.GetOutputPort("wrench_measured"), builder, period)
+        return MapClampPhase(source, integrator, log,
+                             source.profile_start_s + self.profile.duration_s,
+                             drill.target_normal_force_N, self.tolerance, clamp, self.stiffness)
 
 
 # ---- one run -------------------------------------------------------------------------------
 @dataclass(frozen=True)
 class DrillHandles:
-    """What the drill's ``add_commander`` added: the clamp, the admittance, the
-    slide's feed, the drill, the breakthrough detector and the logs of the drill's wrench,
-    the drill's state and the foot's contact."""
+    """What the drill's ``add_commander`` added: the clamp's phase (``SpatialClampPhase`` or
+    ``MapClampPhase``), the admittance, the slide's feed, the drill, the breakthrough
+    detector and the logs of the drill's wrench, the drill's state and the foot's contact."""
 
-    controller: SpatialStiffnessController
+    clamp: object
     admittance: SpatialAdmittance
     feed: SlideFeed
     drill: Drill
@@ -295,17 +466,7 @@ class DrillHandles:
     foot_log: object
 
 
-def run_drill_through(station_config, drill: DrillConfig, method: str = "admittance",
-                      max_duration_s: float = 200.0, meshcat=None,
-                      safety: SafetyConfig = SafetyConfig(),
-                      clamp: SpatialClampConfig = SpatialClampConfig()) -> DrillRun:
-    """Clamp, then drill (``drill``, the scenario's section) with ``method`` (``METHODS``)
-    on the panel of ``station_config`` (``kind: spatial``, ``spatial.workpiece: panel``,
-    ``spatial.seat: foot``) at its ``spatial.location_*``; the clamp is ``clamp`` (the
-    scenario's ``spatial_clamp``) to the section's target.  ``safety``: the shared safety
-    stop's limits (the scenario's ``safety``), which end the run at the first sample over
-    one, in the clamp or in the drilling."""
-    feedback = drill_method(method).feedback
+def _check_drill_station(station_config) -> None:
     if station_kind(station_config) is not SPATIAL:
         raise NotOnThePanelError("station.kind: the drill runs on the spatial station's panel "
                                  f"(station.kind: spatial, got {station_config.kind!r})")
@@ -315,32 +476,44 @@ def run_drill_through(station_config, drill: DrillConfig, method: str = "admitta
     if station_config.spatial.seat != "foot":
         raise NotOnThePanelError("station.spatial.seat: the drill's clamp is a pressure foot "
                                  f"(seat: foot, got {station_config.spatial.seat!r})")
+
+
+def drill_clamp_config(station_config, drill: DrillConfig,
+                       clamp: SpatialClampConfig) -> SpatialClampConfig:
+    """The spatial clamp the drill runs: ``clamp`` to ``drill.target_normal_force_N``,
+    started ``drill.approach_s`` after the sensor's tare."""
+    return replace(clamp, target_normal_force_N=drill.target_normal_force_N,
+                   start_s=station_config.sensor.tare_time_s + drill.approach_s)
+
+
+def run_drill_through(station_config, drill: DrillConfig, method: str = "admittance",
+                      max_duration_s: float = 200.0, meshcat=None,
+                      safety: SafetyConfig = SafetyConfig(),
+                      clamp: SpatialClampConfig = SpatialClampConfig(),
+                      clamper=SpatialClamp()) -> DrillRun:
+    """Clamp, then drill (``drill``, the scenario's section) with ``method`` (``METHODS``)
+    on the panel of ``station_config`` (``kind: spatial``, ``spatial.workpiece: panel``,
+    ``spatial.seat: foot``) at its ``spatial.location_*``; the clamp is ``clamper``'s
+    (``SpatialClamp``: ``clamp``, the scenario's ``spatial_clamp``, to the section's target;
+    or ``MapClamp``), and whichever got the foot there the drilling is the same.
+    ``safety``: the shared safety stop's limits (the scenario's ``safety``), which end the
+    run at the first sample over one, in the clamp or in the drilling."""
+    feedback = drill_method(method).feedback
+    _check_drill_station(station_config)
     params = drill_parameters(drill, station_config.spatial.panel)
     tare = station_config.sensor.tare_time_s
-    clamp = replace(clamp, target_normal_force_N=drill.target_normal_force_N,
-                    start_s=tare + drill.approach_s)
+    clamp = drill_clamp_config(station_config, drill, clamp)
     travel = travel_m(drill, params)
     full_torque = full_engagement_wrench(params, params.feed_per_rev_m(drill.feed_rate_m_per_s))[1]
 
     def add_commander(builder, station) -> DrillHandles:
         arm = station.config.arm
         period = arm.command_period_s
-        controller = add_spatial_stiffness_controller(builder, station, clamp,
-                                                      connect_command=False, safety=safety)
+        phase = clamper.add(builder, station, drill, clamp, safety)
         admittance = builder.AddNamedSystem("admittance", SpatialAdmittance(
             period, drill.admittance_gain_per_period))
         diagram = station.diagram
-        q0 = station.initial_joint_angles  # the approach: along the tool's axis, nominally
-        approach = builder.AddNamedSystem("approach", GuardedApproach(
-            np.linalg.solve(station.kinematics.jacobian(q0), station.along_tool(1.0)),
-            drill.approach_speed_m_per_s, drill.preload_N, tare + period, period))
-        builder.Connect(diagram.GetOutputPort("wrench_measured"),
-                        approach.GetInputPort("wrench_measured"))
-        command = builder.AddNamedSystem("clamp_plus_approach", Adder(2, 6))
-        builder.Connect(controller.GetOutputPort("joint_position_command"),
-                        command.get_input_port(0))
-        builder.Connect(approach.get_output_port(), command.get_input_port(1))
-        builder.Connect(command.get_output_port(), admittance.GetInputPort("base_command"))
+        builder.Connect(phase.command, admittance.GetInputPort("base_command"))
         builder.Connect(diagram.GetOutputPort("wrench_measured"),
                         admittance.GetInputPort("wrench_measured"))
         if diagram.HasInputPort("joint_velocity_command"):  # streamed as joint velocities
@@ -376,38 +549,37 @@ def run_drill_through(station_config, drill: DrillConfig, method: str = "admitta
         log = LogVectorOutput(drill_system.GetOutputPort("drill_wrench"), builder, period)
         depth_log = LogVectorOutput(drill_system.GetOutputPort("state"), builder, period)
         foot_log = LogVectorOutput(diagram.GetOutputPort("foot_contact"), builder, period)
-        return DrillHandles(controller, admittance, feed, drill_system, detector, log,
+        return DrillHandles(phase, admittance, feed, drill_system, detector, log,
                             depth_log, foot_log)
 
     def stop(root, handles: DrillHandles) -> bool:
-        controller, feed = handles.controller, handles.feed
+        phase, feed = handles.clamp, handles.feed
         feed_context = feed.GetMyMutableContextFromRoot(root)
         t, t0 = root.get_time(), feed.start(feed_context)
         if np.isfinite(t0):
             done = feed.state(feed_context).done_s
             return bool(np.isfinite(done) and t >= done + drill.after_exit_s)
-        c = controller.GetMyContextFromRoot(root)
-        if not controller.finished(c):
+        if not phase.finished(root):
             return False
-        if not controller.counters(c)["succeeded"]:
+        if not phase.counters(root)["succeeded"]:
             return True
         feed.start_at(feed_context, t + drill.settle_s)
         if feedback:  # hold the clamp's last settled wrench, F_z at the target
-            reference = controller.settled_points(c)[2][-1].copy()
+            reference = phase.held_wrench(root)
             reference[2] = clamp.target_normal_force_N
             admittance = handles.admittance
             admittance.engage(admittance.GetMyMutableContextFromRoot(root),
-                              controller.stiffness(c), reference, channels=ADMITTANCE_CHANNELS)
+                              phase.stiffness(root), reference, channels=ADMITTANCE_CHANNELS)
         return False
 
     trace = run_station(station_config, add_commander, max_duration_s, stop=stop,
                         check_period_s=0.1, meshcat=meshcat, safety=safety,
                         interface=clamp.interface)
     handles: DrillHandles = trace.handles
-    controller, feed = handles.controller, handles.feed
-    controller_context = controller.GetMyContextFromRoot(trace.context)
-    counters = ClampCounters(**controller.counters(controller_context))
+    phase, feed = handles.clamp, handles.feed
+    counters = ClampCounters(**phase.counters(trace.context))
     t0 = feed.start(feed.GetMyContextFromRoot(trace.context))
+    done = feed.state(feed.GetMyContextFromRoot(trace.context)).done_s
     times, W = trace.time_s, trace["wrench_true"]
     log = handles.log.FindLog(trace.context)
     thrust = np.interp(times, log.sample_times(), log.data()[0], left=0.0, right=0.0)
@@ -417,7 +589,7 @@ def run_drill_through(station_config, drill: DrillConfig, method: str = "admitta
                               **trace.safety_keys())
     if not np.isfinite(t0):
         reason = (f"the clamp failed: {counters.failure_reason}"
-                  if controller.finished(controller_context) else
+                  if phase.finished(trace.context) else
                   f"the clamp did not finish in {max_duration_s} s")
         return DrillRun(replace(summary, failure_reason=reason), times, W, thrust)
     before, during = (times >= t0 - drill.settle_s) & (times < t0), times >= t0
@@ -481,7 +653,9 @@ def run_drill_through(station_config, drill: DrillConfig, method: str = "admitta
         (trace.stopped_on_safety,
          f"safety stop: {(trace.safety_stop or {}).get('reason')}")) if bad]
     summary = replace(summary, breakthrough=breakthrough, succeeded=not reasons,
-                      failure_reason="; ".join(reasons), wall_s=trace.wall_s)
+                      failure_reason="; ".join(reasons), wall_s=trace.wall_s,
+                      clamp_time_s=float(t0 - drill.settle_s - tare),
+                      cycle_time_s=float(done - tare) if np.isfinite(done) else None)
     return DrillRun(summary, times - t0, W, thrust)
 
 
@@ -507,26 +681,22 @@ def drill_station(station_config):
     return with_overrides(station_config, DRILL_STATION)
 
 
-def run_drill_campaign(scenario, meshcat=None,
-                       progress: Callable[[str], None] = lambda line: None) -> DrillCampaign:
-    """``drake-clamp drill``'s runs: clamp, then drill, at each of ``drill.locations_*``
-    with each method (``METHODS``), on the scenario's station with ``DRILL_STATION`` set, the
-    clamp the scenario's ``spatial_clamp``, the safety stop its ``safety``.  The first
-    location's runs with feedback are recorded into ``meshcat`` (if given).  ``progress``
-    gets one line per run (and one per failed run)."""
+def _drill_at(scenario, station, clamper_at, meshcat, progress, label: str = "") -> list:
+    """Every run of the campaign at ``drill.locations_*``: each location with each method
+    (``METHODS``), the clamp ``clamper_at([x, y])`` (None: ``run_drill_through``'s default,
+    the spatial clamp) (``DrillLocation`` each)."""
     c = scenario.drill
-    station = drill_station(scenario.station)
-    progress(f"clamp, then drill: the station with {DRILL_STATION} ({DRILL_STATION_WHY})")
-    start = time.perf_counter()
-    locations, first = [], None
+    locations = []
     for k, (x, y) in enumerate(zip(c.locations_x_m, c.locations_y_m)):
         here = with_overrides(station, {"spatial.location_x_m": x, "spatial.location_y_m": y})
+        clamper = clamper_at([x, y]) if clamper_at is not None else None
         runs = {}
         for method in METHODS:
-            progress(f"  ({1e3 * x:.0f}, {1e3 * y:.0f}) mm, {method} ...")
+            progress(f"  ({1e3 * x:.0f}, {1e3 * y:.0f}) mm, {label}{method} ...")
+            extra = {"clamper": clamper} if clamper is not None else {}
             runs[method] = run_drill_through(
                 here, c, method, meshcat=meshcat if (k == 0 and drill_method(method).feedback)
-                else None, safety=scenario.safety, clamp=scenario.spatial_clamp)
+                else None, safety=scenario.safety, clamp=scenario.spatial_clamp, **extra)
             summary = runs[method].summary
             if not summary.succeeded:
                 progress(f"    failed: {summary.failure_reason}")
@@ -534,8 +704,240 @@ def run_drill_campaign(scenario, meshcat=None,
         locations.append(DrillLocation(
             location_m=[x, y], clamp=first.clamp, runs=runs,
             succeeded=all(r.summary.succeeded for r in runs.values())))
+    return locations
+
+
+def run_drill_campaign(scenario, meshcat=None,
+                       progress: Callable[[str], None] = lambda line: None) -> DrillCampaign:
+    """``drake-clamp drill``'s runs: clamp, then drill, at each of ``drill.locations_*``
+    with each method (``METHODS``), on the scenario's station with ``DRILL_STATION`` set, the
+    clamp ``drill.clamp``'s (``spatial``: the scenario's ``spatial_clamp``; ``map``: first
+    ``learn_drill_map``, then its ``MapClamp`` at every hole and, with
+    ``drill.map_compare_spatial``, the spatial clamp's runs at the same holes for
+    ``compare_cycles``), the safety stop its ``safety``.  The first location's runs with
+    feedback are recorded into ``meshcat`` (if given).  ``progress`` gets one line per run
+    (and one per failed run)."""
+    c = scenario.drill
+    station = drill_station(scenario.station)
+    progress(f"clamp, then drill: the station with {DRILL_STATION} ({DRILL_STATION_WHY})")
+    start = time.perf_counter()
+    learned = comparison = None
+    if c.clamp == "map":
+        learned = learn_drill_map(scenario, progress)
+        locations = _drill_at(scenario, station, lambda xy: map_clamper(scenario, learned, xy),
+                              meshcat, progress, "map clamp, ")
+        if c.map_compare_spatial:
+            spatial = _drill_at(scenario, station, None, None, progress, "spatial clamp, ")
+            comparison = compare_cycles(locations, spatial, learned.map_learning_time_s)
+            progress(comparison["summary"])
+    else:
+        locations = _drill_at(scenario, station, None, meshcat, progress)
+    first = locations[-1].runs[METHODS[0]].summary if locations else None
     return DrillCampaign(locations=tuple(locations), drill=first.drill if first else None,
                          station_overrides=DRILL_STATION,
                          station_overrides_why=DRILL_STATION_WHY,
                          succeeded=all(loc.succeeded for loc in locations),
-                         wall_time_s=time.perf_counter() - start)
+                         wall_time_s=time.perf_counter() - start, clamp_method=c.clamp,
+                         map_learning=learned, comparison=comparison)
+
+
+# ---- the clamp by the map ------------------------------------------------------------------
+@dataclass(frozen=True)
+class FootLearnSummary:
+    """One learning run under the foot (``run_foot_learn``): whether the clamp succeeded,
+    why not, its wall time (s) and ``duration_s`` (s, simulated, from the sensor's tare to
+    the clamp's end)."""
+
+    succeeded: bool
+    failure_reason: str
+    wall_s: float
+    duration_s: float
+
+
+FOOT_LEARN_MAX_DURATION_S = 400.0  # simulated: as spatial_learn's
+
+
+def run_foot_learn(scenario) -> tuple:
+    """One learning run on the drill's station (``station.spatial.seat: foot``, at its
+    ``spatial.location_*``): the drill's clamp (``SpatialClamp``: the approach, then the
+    spatial clamp to ``drill.target_normal_force_N``) slowed to
+    ``pose_map.normal_force_increment_N`` (``spatial_learn.learning_scenario``), until it
+    finishes.  Its interaction log (``spatial_learn.clamp_log``) with the seat two periods
+    after the tare as the ``initial`` row (F_z ~ 0: the foot seats with no force), and a
+    ``FootLearnSummary``; ``experiments.panel_map.measure``'s ``learn``."""
+    from types import SimpleNamespace
+
+    from drake_clamp.experiments.spatial_learn import clamp_log, learning_scenario
+
+    scenario = learning_scenario(scenario)
+    config, drill = scenario.station, scenario.drill
+    _check_drill_station(config)
+    clamp = drill_clamp_config(config, drill, scenario.spatial_clamp)
+    tare = config.sensor.tare_time_s
+
+    def add_commander(builder, station) -> SpatialClampPhase:
+        phase = SpatialClamp().add(builder, station, drill, clamp, scenario.safety)
+        if station.diagram.HasInputPort("joint_velocity_command"):
+            stream = add_joint_velocity_stream(builder, station)
+            builder.Connect(phase.command, stream.GetInputPort("joint_position_command"))
+        else:
+            builder.Connect(phase.command, station.diagram.GetInputPort("joint_position_command"))
+        return phase
+
+    trace = run_station(config, add_commander, FOOT_LEARN_MAX_DURATION_S,
+                        stop=lambda root, phase: phase.finished(root), check_period_s=0.1,
+                        safety=scenario.safety, interface=clamp.interface)
+    phase: SpatialClampPhase = trace.handles
+    counters = phase.counters(trace.context)
+    settled = phase.controller.settled_points(phase.controller.GetMyContextFromRoot(trace.context))
+    location = [config.spatial.location_x_m, config.spatial.location_y_m]
+    log = clamp_log(SimpleNamespace(settled=settled), trace.time_s,
+                    trace["joint_position_measured"], trace["wrench_measured"], location,
+                    tare + 2 * config.arm.command_period_s,
+                    (clamp.shear_threshold_N, clamp.torque_threshold_Nm))
+    reason = counters["failure_reason"]
+    if not phase.finished(trace.context):
+        reason = (f"safety stop: {trace.safety_stop['reason']}" if trace.stopped_on_safety
+                  else f"the clamp did not finish in {FOOT_LEARN_MAX_DURATION_S} s")
+    return log, FootLearnSummary(
+        succeeded=bool(counters["succeeded"]) and not trace.stopped_on_safety,
+        failure_reason=reason, wall_s=trace.wall_s,
+        duration_s=float(trace.context.get_time() - tare))
+
+
+class MapLearningError(RuntimeError):
+    """No learning run of the drill's map succeeded: there is no map to clamp by."""
+
+
+@dataclass(frozen=True)
+class DrillMap(Result):
+    """The drill's panel map (``learn_drill_map``): the measured ``locations_m`` [[x, y]],
+    each run's ``succeeded`` and settled ``poses``, ``learning_runs`` (how many),
+    ``map_learning_time_s`` (s, simulated, the runs' sum, each from the tare to the clamp's
+    end) and ``learning_wall_s``; the replay's ``replay_speed`` and ``profile_duration_s``;
+    ``gp`` (the ``PanelGpMap``, not in the JSON)."""
+
+    locations_m: list
+    succeeded: list
+    poses: list
+    learning_runs: int
+    map_learning_time_s: float
+    learning_wall_s: float
+    replay_speed: float
+    profile_duration_s: float
+    gp: object = field(repr=False, default=None)
+
+    def as_dict(self) -> dict:
+        d = super().as_dict()
+        del d["gp"]
+        return d
+
+
+def map_scenario(scenario):
+    """The drill map's scenario: the drill's station (``DRILL_STATION``) and the spatial
+    clamp's target the drill's, as what the map (its prior, its bounds) is learned to."""
+    return with_overrides(scenario, {
+        **{f"station.{k}": v for k, v in DRILL_STATION.items()},
+        "spatial_clamp.target_normal_force_N": scenario.drill.target_normal_force_N},
+        where="the drill's map, with")
+
+
+def learn_drill_map(scenario, progress: Callable[[str], None] = lambda line: None) -> DrillMap:
+    """The panel map of ``drill.clamp: map``: a learning run (``run_foot_learn`` through
+    ``panel_map.measure``, the sensor seed ``panel_map.location_seed``'s) at each of
+    ``drill.map_locations_*`` on the (possibly drawn) world's physics, and the GP fitted on
+    the succeeded ones (``panel_map.map_fitter`` about the nominal plate prior, its bounds
+    ``gp_bounds``; ``fit_measurements`` on every ``drill.map_fit_force_step_N``).  Raises ``MapLearningError`` if none succeeded."""
+    from drake_clamp.experiments.panel_map import (fit_measurements, gp_bounds, location_seed,
+                                                   map_fitter, measure, nominal_sensitivity,
+                                                   plate_prior_mean)
+
+    c = scenario.drill
+    learn = map_scenario(scenario)
+    measurements = []
+    for i, xy in enumerate(zip(c.map_locations_x_m, c.map_locations_y_m)):
+        progress(f"  learning the map at ({1e3 * xy[0]:.0f}, {1e3 * xy[1]:.0f}) mm ...")
+        m = measure(learn, xy, location_seed(learn, 0, i), learn=run_foot_learn)
+        progress(f"    {'ok' if m['succeeded'] else 'FAILED: ' + m['failure_reason']}, "
+                 f"{len(m['force_N'])} poses, {m['duration_s']:.1f} s simulated, "
+                 f"{m['wall_s']:.0f} s wall")
+        measurements.append(m)
+    good = [m for m in measurements if m["succeeded"]]
+    if not good:
+        raise MapLearningError("no learning run of the drill's map succeeded: "
+                               + "; ".join(m["failure_reason"] for m in measurements))
+    sensitivity = nominal_sensitivity(learn)
+    fit = map_fitter(learn, plate_prior_mean(learn, sensitivity), gp_bounds(learn, sensitivity))
+    gp = fit_measurements(good, fit, c.map_fit_force_step_N)
+    return DrillMap(locations_m=[list(m["location_m"]) for m in measurements],
+                    succeeded=[bool(m["succeeded"]) for m in measurements],
+                    poses=[int(len(m["force_N"])) for m in measurements],
+                    learning_runs=len(measurements),
+                    map_learning_time_s=float(sum(m["duration_s"] for m in measurements)),
+                    learning_wall_s=float(sum(m["wall_s"] for m in measurements)),
+                    replay_speed=c.map_replay_speed,
+                    profile_duration_s=scenario.pose_map.measurement_duration_s
+                    / c.map_replay_speed, gp=gp)
+
+
+def map_clamper(scenario, learned: DrillMap, location_m) -> MapClamp:
+    """The ``MapClamp`` at ``location_m`` [x, y] from ``learned``'s map and the nominal
+    model alone (``map_scenario``'s station, the world's draw unread): the map there over
+    [0, target + ``spatial_clamp.final_margin_N``], the sigmoid to the drill's target over
+    ``pose_map.measurement_duration_s / drill.map_replay_speed`` (steepness
+    ``replay.sigmoid_steepness``) from ``replay.start_s``, ``replay.tracking_gain_per_s``,
+    ``setpoint_lead`` and ``command_stiffness`` there."""
+    from drake_clamp.experiments.panel_map import (command_stiffness, map_at_location,
+                                                   setpoint_lead)
+    from drake_clamp.learning.profile import SigmoidForceProfile
+
+    x, y = (float(v) for v in location_m)
+    here = with_overrides(map_scenario(scenario).station,
+                          {"spatial.location_x_m": x, "spatial.location_y_m": y})
+    target, r = scenario.drill.target_normal_force_N, scenario.replay
+    profile = SigmoidForceProfile(target, learned.profile_duration_s, r.sigmoid_steepness)
+    return MapClamp(pose_map=map_at_location(learned.gp, [x, y],
+                                             target + scenario.spatial_clamp.final_margin_N),
+                    profile=profile, start_s=r.start_s, tracking_gain_per_s=r.tracking_gain_per_s,
+                    setpoint_lead_rad_per_N=setpoint_lead(here),
+                    stiffness=command_stiffness(here, [x, y]),
+                    tolerance=r.final_force_tolerance)
+
+
+def compare_cycles(map_locations, spatial_locations, learning_time_s: float) -> dict:
+    """The map's cycle per hole against the spatial clamp's at the same holes, per method:
+    each hole's ``cycle_time_s`` both ways, their means (s, simulated), the saving per hole
+    and ``payoff_holes``, the holes after which the saving has paid ``learning_time_s`` (the
+    map's learning runs, simulated; None if the map saves nothing), and how many runs
+    succeeded each way; ``summary``, one line."""
+    out, lines = {"map_learning_time_s": learning_time_s}, []
+    for method in METHODS:
+        def times(locations, key="cycle_time_s"):
+            return [loc.runs[method].summary.as_dict().get(key) for loc in locations]
+
+        mapped, spatial = times(map_locations), times(spatial_locations)
+        ok = [m is not None and s is not None for m, s in zip(mapped, spatial)]
+        m_mean = float(np.mean([m for m, k in zip(mapped, ok) if k])) if any(ok) else None
+        s_mean = float(np.mean([s for s, k in zip(spatial, ok) if k])) if any(ok) else None
+        saving = s_mean - m_mean if any(ok) else None
+        payoff = (int(np.ceil(learning_time_s / saving - 1e-9))
+                  if saving is not None and saving > 0 else None)
+        out[method] = {
+            "map_cycle_time_s": mapped, "spatial_cycle_time_s": spatial,
+            "map_clamp_time_s": times(map_locations, "clamp_time_s"),
+            "spatial_clamp_time_s": times(spatial_locations, "clamp_time_s"),
+            "map_cycle_time_per_hole_s": m_mean, "spatial_cycle_time_per_hole_s": s_mean,
+            "saving_per_hole_s": saving, "payoff_holes": payoff,
+            "map_succeeded": sum(loc.runs[method].summary.succeeded for loc in map_locations),
+            "spatial_succeeded": sum(loc.runs[method].summary.succeeded
+                                     for loc in spatial_locations),
+            "holes": len(map_locations)}
+        if saving is None:
+            lines.append(f"{method}: no hole with both cycles")
+        else:
+            lines.append(f"{method}: {m_mean:.1f} s a hole by the map against {s_mean:.1f} s by "
+                         f"the spatial clamp, " + (f"the map's {learning_time_s:.0f} s of "
+                                                   f"learning paid after {payoff} holes"
+                                                   if payoff else "the map saves nothing"))
+    out["summary"] = "cycle time per hole: " + "; ".join(lines)
+    return out

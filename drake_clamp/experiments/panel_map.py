@@ -55,19 +55,23 @@ def truth_scenario(scenario: Scenario) -> Scenario:
                           where="in the truth runs, with")
 
 
-def measure(scenario: Scenario, location_m, seed: int) -> dict:
+def measure(scenario: Scenario, location_m, seed: int, learn=run_spatial_learn) -> dict:
     """The slow spatial clamp at ``location_m`` [x, y] with sensor seed ``seed``: its settled
-    accepted poses (``force_N`` (n,), ``theta_rad`` (n, 6)) and whether it succeeded."""
+    accepted poses (``force_N`` (n,), ``theta_rad`` (n, 6)), whether it succeeded and its
+    simulated ``duration_s`` (the summary's).  ``learn(scenario) -> (InteractionLog,
+    summary)``: the learning run (default ``run_spatial_learn``, the welded seat; the drill's
+    map, ``drill_through.run_foot_learn``, under the foot)."""
     x, y = (float(v) for v in location_m)
     config = with_overrides(scenario, {"station.spatial.location_x_m": x,
                                        "station.spatial.location_y_m": y,
                                        "station.sensor.seed": int(seed)},
                             where="measuring a panel location, with")
-    log, summary = run_spatial_learn(config)
+    log, summary = learn(config)
     keep = log.settled_poses
     return {"location_m": [x, y], "force_N": log.column("F_z_N")[keep],
             "theta_rad": log.theta[keep], "succeeded": summary.succeeded,
-            "failure_reason": summary.failure_reason, "wall_s": summary.wall_s}
+            "failure_reason": summary.failure_reason, "wall_s": summary.wall_s,
+            "duration_s": summary.duration_s}
 
 
 def measurements_key(scenario: Scenario, noise_seed: int) -> str:
@@ -328,6 +332,36 @@ def study(scenario: Scenario, data: dict, sensitivity,
     return out
 
 
+def map_fitter(scenario: Scenario, prior, bounds: dict):
+    """``fit(F, XY, theta, groups) -> PanelGpMap`` about ``prior`` (a ``PanelPriorMean`` or
+    None) with ``bounds`` (``gp_bounds``), the scenario's ``panel_map`` length-scale floor
+    and restarts: the one fit of the study and of the drill's map (each measurement its own
+    trial, ``groups``)."""
+    from drake_clamp.learning.panel_map import PanelGpMap
+
+    c = scenario.panel_map
+
+    def fit(F, XY, theta, groups):
+        return PanelGpMap.fit(F, XY, theta, prior_mean=prior, groups=groups,
+                              min_location_length_scale_m=c.location_length_scale_floor_m,
+                              restarts=c.restarts, **bounds)
+
+    return fit
+
+
+def fit_measurements(measurements, fit, step_N: float):
+    """The map ``fit`` (``map_fitter``) makes of ``measurements`` (``measure``'s dicts), each
+    thinned to every ``step_N`` of F_z (``thin_poses``) and its own trial."""
+    F, XY, theta, groups = [], [], [], []
+    for k, m in enumerate(measurements):
+        f, th = thin_poses(m["force_N"], m["theta_rad"], step_N)
+        F.append(f)
+        XY.append(np.tile(m["location_m"], (len(f), 1)))
+        theta.append(th)
+        groups.append(np.full(len(f), k))
+    return fit(np.concatenate(F), np.vstack(XY), np.vstack(theta), np.concatenate(groups))
+
+
 def strategies(scenario: Scenario, data: dict, prior, bounds: dict,
                progress: Callable[[str], None] = lambda line: None,
                search: bool = True) -> dict:
@@ -337,7 +371,6 @@ def strategies(scenario: Scenario, data: dict, prior, bounds: dict,
     ``search``, the continuous search over the region on active learning's first maps."""
     from drake_clamp.learning.active import (force_levels_N, learn_panel_map, search_region,
                                              stopping_measurements)
-    from drake_clamp.learning.panel_map import PanelGpMap
 
     c = scenario.panel_map
     candidates = candidates_m(scenario)
@@ -351,11 +384,7 @@ def strategies(scenario: Scenario, data: dict, prior, bounds: dict,
     def truth(xy, F):
         return true_pose(data["truth"][index[tuple(xy)]], F)
 
-    def fit(F, XY, theta, groups):
-        return PanelGpMap.fit(F, XY, theta, prior_mean=prior, groups=groups,
-                              min_location_length_scale_m=c.location_length_scale_floor_m,
-                              restarts=c.restarts, **bounds)
-
+    fit = map_fitter(scenario, prior, bounds)
     prior_errors = np.vstack([np.abs((prior.at(forces, xy) if prior is not None else 0.0)
                                      - truth(xy, forces)) for xy in candidates])
     out = {"candidates_m": candidates, "force_levels_N": forces.tolist(),
@@ -434,6 +463,17 @@ def setpoint_lead(station) -> np.ndarray:
         return np.zeros(6)
     q0, _ = seat_pose(station)
     return (arm6.jacobian(q0).T / spatial_joint_stiffness(station)[:, None])[:, NORMAL]
+
+
+def command_stiffness(station, location_m) -> np.ndarray:
+    """K (6 x 6: dW per joint command change, N/rad and N m/rad, rows [F; T] in T) at
+    ``location_m`` [x, y] from the nominal model alone: the inverse of the command's
+    compliance, the panel's through J^-1 plus the servos' K_q^-1 J^T (``pose_sensitivity``
+    as on a motor-side sensor, which reads the command's side).  What the drill's admittance
+    holds through after a map's clamp, which learns no K."""
+    motor = with_overrides(station, {"arm.joint_sensor": "motor"})
+    _, M = pose_sensitivity(motor, panel_compliances(station.spatial.panel, [location_m]))
+    return np.linalg.inv(M[0])
 
 
 def map_at_location(gp, location_m, max_force_N: float, points: int = 201):

@@ -786,4 +786,29 @@ def drill_table(summary) -> str:
                          f"{b.normal_force_before_N:.2f} | {b.normal_force_min_N:.2f} | "
                          f"{b.clamp_force_min_fraction:.2f} | "
                          f"{'yes' if b.lifted_off else 'no'} | {shear} | {torque} | {delay} |")
+    if getattr(summary, "clamp_method", "spatial") == "map":
+        lines += _drill_map_lines(summary)
     return "\n".join(lines) + "\n"
+
+
+def _drill_map_lines(summary) -> list[str]:
+    """The map clamp's lines under the drill's table: its learning, each run's clamp and
+    cycle times, and the comparison with the spatial clamp (if run)."""
+    m = summary.map_learning
+    lines = ["", f"Clamped by the map: {m.learning_runs} learning runs under the foot at "
+             + ", ".join(f"({1e3 * x:.0f}, {1e3 * y:.0f})" for x, y in m.locations_m)
+             + f" mm, {m.map_learning_time_s:.1f} s simulated ({m.learning_wall_s:.0f} s wall);"
+             f" the sigmoid at {m.replay_speed:g}x, {m.profile_duration_s:.2f} s.", "",
+             "| (x, y) mm | method | clamp (s) | cycle (s) |", "| --- | --- | --- | --- |"]
+
+    def seconds(v):
+        return "-" if v is None else f"{v:.2f}"
+
+    for location in summary.locations:
+        x, y = (1e3 * v for v in location.location_m)
+        for method, run in location.runs.items():
+            lines.append(f"| ({x:.0f}, {y:.0f}) | {method} | {seconds(run.summary.clamp_time_s)}"
+                         f" | {seconds(run.summary.cycle_time_s)} |")
+    if summary.comparison is not None:
+        lines += ["", summary.comparison["summary"] + "."]
+    return lines

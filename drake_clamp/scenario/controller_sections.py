@@ -560,6 +560,9 @@ class SpatialClampConfig:
                                 "planned move would reach the stop")
 
 
+DRILL_CLAMPS = ("spatial", "map")  # drill.clamp: how the drill's clamp gets to its target
+
+
 @dataclass
 class DrillConfig:
     """Clamp, then drill, on the spatial station's panel (``drake-clamp drill``;
@@ -590,7 +593,18 @@ class DrillConfig:
     clamp, y across it).  ``admittance_gain_per_period``: the admittance's
     fraction of the error removed per 10 ms period (``systems.spatial_admittance``; 0.1 had
     a margin of 2 on the weld: 0.2 still held, 0.3 diverged; under the foot 0.05 put 10.7 N
-    of shear on it at the exit at (375, 0) mm, 0.1 11.6 N)."""
+    of shear on it at the exit at (375, 0) mm, 0.1 11.6 N).
+    ``clamp`` (``DRILL_CLAMPS``): ``spatial``, the approach and the spatial clamp at every
+    hole; ``map``, a panel map learned first on the drill's station (the slow spatial clamp
+    under the foot, in ``pose_map.normal_force_increment_N`` steps to the target, at
+    ``map_locations_x_m``, ``map_locations_y_m``, pairwise, none of them a hole), then at
+    every hole its sigmoid to the target over ``pose_map.measurement_duration_s /
+    map_replay_speed``, tracked (``replay.tracking_gain_per_s``), with no probes; the map
+    fitted on each run's poses nearest every ``map_fit_force_step_N`` (0.5 N: every settled
+    pose; at (275, 0) mm the 2 N of ``panel_map.fit_force_step_N`` left the replay 10 N of
+    shear, the foot at its friction cone, where every pose held it);
+    ``map_compare_spatial``: also the spatial clamp at the same holes, for the cycle times
+    side by side (docs/spatial.md, "From the map")."""
 
     diameter_m: float = positive(0.0005)
     point_angle_deg: float = positive(118.0)
@@ -611,11 +625,31 @@ class DrillConfig:
     admittance_gain_per_period: float = positive(0.1)
     locations_x_m: list[float] = positive(factory=lambda: [0.375, 0.225, 0.175])
     locations_y_m: list[float] = signed(factory=lambda: [0.0, 0.025, -0.075])
+    clamp: str = choice(DRILL_CLAMPS, "spatial")
+    map_locations_x_m: list[float] = positive(factory=lambda: [0.175, 0.275, 0.375])
+    map_locations_y_m: list[float] = signed(factory=lambda: [-0.025, 0.0, 0.025])
+    map_replay_speed: float = positive(16.0)
+    map_fit_force_step_N: float = positive(0.5)
+    map_compare_spatial: bool = flag(True)
 
     def check(self, scenario, prefix: str) -> None:
-        if len(self.locations_x_m) != len(self.locations_y_m):
-            raise ScenarioError(prefix + "locations_y_m", f"must list as many values as "
-                                f"locations_x_m ({len(self.locations_x_m)})")
+        for name in ("locations", "map_locations"):
+            xs, ys = getattr(self, name + "_x_m"), getattr(self, name + "_y_m")
+            if len(xs) != len(ys):
+                raise ScenarioError(prefix + name + "_y_m", f"must list as many values as "
+                                    f"{name}_x_m ({len(xs)})")
+        for x, y in zip(self.map_locations_x_m, self.map_locations_y_m):
+            check_on_panel(prefix + "map_locations_x_m", scenario.station.spatial.panel, x, y)
+        if self.clamp == "map":
+            if not self.map_locations_x_m:
+                raise ScenarioError(prefix + "map_locations_x_m",
+                                    "must list at least one location to learn the map at")
+            for x, y in zip(self.locations_x_m, self.locations_y_m):
+                if any(abs(x - mx) < 1e-9 and abs(y - my) < 1e-9
+                       for mx, my in zip(self.map_locations_x_m, self.map_locations_y_m)):
+                    raise ScenarioError(prefix + "map_locations_x_m", (
+                        f"({1e3 * x:g}, {1e3 * y:g}) mm is a drill hole (drill.locations_*): "
+                        "the map clamps at holes it never measured"))
         if self.admittance_gain_per_period > 1.0:
             raise ScenarioError(prefix + "admittance_gain_per_period",
                                 f"must be at most 1 (got {self.admittance_gain_per_period})")

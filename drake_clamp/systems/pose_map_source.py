@@ -180,3 +180,34 @@ def add_pose_map_source(builder, station, pose_map, profile: SigmoidForceProfile
     builder.Connect(station.diagram.GetOutputPort("joint_position_measured"),
                     source.GetInputPort("joint_position_measured"))
     return source
+
+
+class JointCommandIntegrator(LeafSystem):
+    """A velocity command as a position command: q_cmd += ``period_s`` v each period, from
+    ``initial_position`` (rad), so that a velocity source (``PoseMapTrajectorySource``)
+    can drive what a position command drives (the drill's admittance and its
+    ``JointVelocityStream``).
+
+    .. pydrake_system::
+
+        name: JointCommandIntegrator
+        input_ports:
+        - joint_velocity_command
+        output_ports:
+        - joint_position_command
+
+    Input ``joint_velocity_command`` (rad/s); output ``joint_position_command`` (rad), its
+    discrete state: the sum of the velocities sampled so far times the period."""
+
+    def __init__(self, initial_position, period_s: float):
+        super().__init__()
+        q0 = np.asarray(initial_position, dtype=float)
+        self._h = float(period_s)
+        self._velocity = self.DeclareVectorInputPort("joint_velocity_command", q0.size)
+        self._position = self.DeclareDiscreteState(q0)
+        self.DeclarePeriodicDiscreteUpdateEvent(self._h, 0.0, self._update)
+        self.DeclareStateOutputPort("joint_position_command", self._position)
+
+    def _update(self, context, discrete_state):
+        q = context.get_discrete_state(self._position).get_value()
+        discrete_state.set_value(self._position, q + self._h * self._velocity.Eval(context))
