@@ -4,16 +4,15 @@ scenario's refusal of a hole that was measured, the map's clamp under the foot f
 nominal model's map, and one slow ``drake-clamp drill --set drill.clamp=map``."""
 
 import json
-from dataclasses import replace
 
 import numpy as np
 import pytest
 
 from drake_clamp.cli import main
 from drake_clamp.experiments import drill_through
-from drake_clamp.experiments.drill_through import (DrillLocation, DrillRun, DrillRunSummary,
-                                                   MapClamp, compare_cycles, drill_station,
-                                                   judge_map_clamp, run_drill_through)
+from drake_clamp.experiments.drill_through import (DrillFigures, DrillLocation, DrillRun,
+                                                   DrillRunSummary, compare_cycles,
+                                                   drill_station, judge_map_clamp)
 from drake_clamp.experiments.spatial_clamp import ClampCounters
 from drake_clamp.scenario import Scenario, ScenarioError, with_overrides
 from drake_clamp.systems.pose_map_source import JointCommandIntegrator
@@ -45,7 +44,9 @@ def test_the_map_clamp_is_judged_by_the_target_and_the_clamps_thresholds():
 
 def _location(cycles: dict, succeeded=True) -> DrillLocation:
     counters = ClampCounters(True, "", 0, 0, 0, 0, 0)
-    runs = {m: DrillRun(DrillRunSummary(method=m, clamp=counters, drill=None,
+    figures = DrillFigures(0.5, 6000.0, 2.54, 0.0254, [0.0254, 0.0762], True, 3.15, 8.49,
+                           0.0017, "ISCAR", 8.49, 0.0017)
+    runs = {m: DrillRun(DrillRunSummary(method=m, clamp=counters, drill=figures,
                                         succeeded=succeeded, failure_reason="",
                                         safety_stop=None, clamp_time_s=c - 3.0,
                                         cycle_time_s=c), None, None, None)
@@ -69,6 +70,14 @@ def test_compare_cycles_by_hand():
     assert hold["spatial_succeeded"] == 2 and hold["holes"] == 2
     assert c["admittance"]["saving_per_hole_s"] == -10.0 and c["admittance"]["payoff_holes"] is None
     assert "paid after 5 holes" in c["summary"] and "saves nothing" in c["summary"]
+    assert [loc["location_m"] for loc in c["spatial_locations"]] == [[0.3, 0.0]] * 2
+    undrilled = _location({"hold": 9.0, "admittance": 9.0})
+    for run in undrilled.runs.values():  # a map clamp that failed: no cycle
+        object.__setattr__(run.summary, "cycle_time_s", None)
+    c = compare_cycles([undrilled], spatial, 100.0)
+    assert c["hold"]["map_cycle_time_per_hole_s"] is None and c["hold"]["payoff_holes"] is None
+    assert c["hold"]["spatial_cycle_time_per_hole_s"] == 32.0
+    assert "the map clamp no cycle, the spatial clamp 32.0 s a hole" in c["summary"]
 
 
 def test_the_map_clamp_refuses_a_hole_it_measured_naming_the_field(tmp_path, capsys):
@@ -87,3 +96,100 @@ def test_the_map_clamp_refuses_a_hole_it_measured_naming_the_field(tmp_path, cap
                  "drill.map_locations_y_m=0.025"]) == 2
     assert "drill.map_locations_x_m" in capsys.readouterr().err
     assert not out.exists()
+
+
+def _prior_map_clamper(scenario, xy, speed):
+    """A ``MapClamp`` at ``xy`` from the nominal model's map alone (the plate prior, no
+    learning run: ``learn_drill_map``'s map with no data)."""
+    from drake_clamp.experiments.panel_map import nominal_sensitivity, plate_prior_mean
+    from drake_clamp.learning.force_grid import ForceGridMap
+
+    learn = drill_through.map_scenario(scenario)
+    prior = plate_prior_mean(learn, nominal_sensitivity(learn))
+    grid = np.linspace(0.0, 25.0, 101)
+
+    class PriorOnly:  # what map_clamper reads of a PanelGpMap: predict(F, xy) -> (mean, std)
+        def predict(self, F, at):
+            return prior.at(F, at), np.zeros((len(F), 6))
+
+    learned = drill_through.DrillMap(
+        locations_m=[], succeeded=[], poses=[], learning_runs=0, map_learning_time_s=0.0,
+        learning_wall_s=0.0, replay_speed=speed,
+        profile_duration_s=scenario.pose_map.measurement_duration_s / speed, gp=PriorOnly())
+    clamper = drill_through.map_clamper(scenario, learned, xy)
+    assert isinstance(clamper.pose_map, ForceGridMap)
+    assert np.allclose(clamper.pose_map.theta(grid[:3]), prior.at(grid[:3], xy))
+    return clamper
+
+
+def test_the_map_clamp_alone_pushes_the_foot_along_the_sigmoid_with_no_probes():
+    """The clamp phase alone (``MapClamp.add``, streamed as the drill streams it) under the
+    foot at (300, 25) mm from the nominal model's map at 32x (2.9 s): F_z follows the
+    sigmoid (half the target at its middle, within 25%), the phase finishes at the
+    profile's end and is judged on the mean wrench of its last 0.5 s, with no probe and no
+    iteration; the foot stays down."""
+    from pydrake.systems.primitives import LogVectorOutput
+
+    from drake_clamp.experiments.runner import run_station
+    from drake_clamp.systems.velocity_stream import add_joint_velocity_stream
+
+    scenario = Scenario()
+    xy = [0.3, 0.025]
+    clamper = _prior_map_clamper(scenario, xy, 32.0)
+    station = with_overrides(drill_station(scenario.station),
+                             {"spatial.location_x_m": xy[0], "spatial.location_y_m": xy[1]})
+    clamp = drill_through.drill_clamp_config(station, scenario.drill, scenario.spatial_clamp)
+
+    def add_commander(builder, plant_station):
+        phase = clamper.add(builder, plant_station, scenario.drill, clamp, scenario.safety)
+        stream = add_joint_velocity_stream(builder, plant_station)
+        builder.Connect(phase.command, stream.GetInputPort("joint_position_command"))
+        return phase, LogVectorOutput(plant_station.diagram.GetOutputPort("foot_contact"),
+                                      builder, 0.01)
+
+    trace = run_station(station, add_commander, 10.0,
+                        stop=lambda root, handles: handles[0].finished(root),
+                        check_period_s=0.1, safety=scenario.safety, interface="velocity")
+    phase, foot_log = trace.handles
+    end = clamper.start_s + clamper.profile.duration_s
+    assert phase.end_s == pytest.approx(end)
+    assert end <= trace.time_s[-1] <= end + 0.11 and not trace.stopped_on_safety
+    t, W = trace.time_s, trace["wrench_measured"]
+    middle = W[np.argmin(np.abs(t - (clamper.start_s + clamper.profile.duration_s / 2))), 2]
+    assert middle == pytest.approx(10.0, rel=0.25)
+    counters = phase.counters(trace.context)
+    assert counters["probes"] == 0 and counters["iterations"] == 0
+    held = phase.held_wrench(trace.context)
+    assert np.allclose(held, np.mean(W[t >= t[-1] - 0.5 + 1e-9], axis=0), atol=1e-9)
+    assert counters == {**counters, **judge_map_clamp(held, 20.0, 0.1, 7.5, 0.15)}
+    assert held[2] == pytest.approx(20.0, rel=0.1)
+    foot = foot_log.FindLog(trace.context)
+    assert np.all(foot.data()[1][foot.sample_times() > end - 1.0] >= 1)  # the foot is down
+
+
+@pytest.mark.slow  # one learning run (40 s) and two map-clamped drills (12 s each)
+def test_drill_command_clamps_from_the_map(tmp_path):
+    """``drake-clamp drill --set drill.clamp=map`` on short settings: one learning run at
+    (275, 0) mm, one hole at (300, 25) mm never measured; the JSON says the clamp, the
+    map's learning (its simulated time, its run) and each run's clamp and cycle times: the
+    clamp is the profile (6 s at 16x, to the first check after it), the cycle more."""
+    out = tmp_path / "drill"
+    status = main(["drill", "--out", str(out), "--set", "drill.clamp=map",
+                   "--set", "drill.map_locations_x_m=0.275", "--set", "drill.map_locations_y_m=0",
+                   "--set", "drill.locations_x_m=0.3", "--set", "drill.locations_y_m=0.025",
+                   "--set", "drill.map_compare_spatial=false"])
+    d = json.loads((out / "drill.json").read_text())
+    assert status == (0 if d["succeeded"] else 1)
+    assert d["clamp_method"] == "map" and d["comparison"] is None
+    m = d["map_learning"]
+    assert m["learning_runs"] == 1 and m["succeeded"] == [True] and m["poses"][0] >= 10
+    assert 20.0 < m["map_learning_time_s"] < 120.0
+    assert m["profile_duration_s"] == pytest.approx(93.0 / 16)
+    location = d["locations"][0]
+    assert location["clamp"]["probes"] == 0 and location["location_m"] == [0.3, 0.025]
+    end = 0.3 + 93.0 / 16 - 0.1  # the profile's end from the sensor's tare (s)
+    for run in location["methods"].values():
+        if "clamp_time_s" in run:  # the clamp judged at the first check after its end
+            assert end - 1e-9 <= run["clamp_time_s"] <= end + 0.1 + 1e-9
+            assert run["cycle_time_s"] > run["clamp_time_s"] + 2.0
+    assert "Clamped by the map" in (out / "drill.md").read_text()

@@ -588,10 +588,11 @@ def run_drill_through(station_config, drill: DrillConfig, method: str = "admitta
                               failure_reason="", safety_stop=trace.safety_stop,
                               **trace.safety_keys())
     if not np.isfinite(t0):
-        reason = (f"the clamp failed: {counters.failure_reason}"
-                  if phase.finished(trace.context) else
+        finished = phase.finished(trace.context)  # a failed clamp ends the run where it ends
+        reason = (f"the clamp failed: {counters.failure_reason}" if finished else
                   f"the clamp did not finish in {max_duration_s} s")
-        return DrillRun(replace(summary, failure_reason=reason), times, W, thrust)
+        return DrillRun(replace(summary, failure_reason=reason, clamp_time_s=float(
+            trace.context.get_time() - tare) if finished else None), times, W, thrust)
     before, during = (times >= t0 - drill.settle_s) & (times < t0), times >= t0
     if not np.any(during):  # the safety stop ended the run before the feed started
         reason = f"safety stop: {trace.safety_stop['reason']}"
@@ -906,20 +907,25 @@ def map_clamper(scenario, learned: DrillMap, location_m) -> MapClamp:
 
 def compare_cycles(map_locations, spatial_locations, learning_time_s: float) -> dict:
     """The map's cycle per hole against the spatial clamp's at the same holes, per method:
-    each hole's ``cycle_time_s`` both ways, their means (s, simulated), the saving per hole
+    each hole's ``cycle_time_s`` both ways (None: the run did not drill), their means over
+    the holes that have one (s, simulated), the saving per hole
     and ``payoff_holes``, the holes after which the saving has paid ``learning_time_s`` (the
     map's learning runs, simulated; None if the map saves nothing), and how many runs
-    succeeded each way; ``summary``, one line."""
+    succeeded each way; ``summary``, one line; ``spatial_locations``, the spatial clamp's
+    ``DrillLocation``s (their JSON) to judge them by."""
     out, lines = {"map_learning_time_s": learning_time_s}, []
     for method in METHODS:
         def times(locations, key="cycle_time_s"):
             return [loc.runs[method].summary.as_dict().get(key) for loc in locations]
 
         mapped, spatial = times(map_locations), times(spatial_locations)
-        ok = [m is not None and s is not None for m, s in zip(mapped, spatial)]
-        m_mean = float(np.mean([m for m, k in zip(mapped, ok) if k])) if any(ok) else None
-        s_mean = float(np.mean([s for s, k in zip(spatial, ok) if k])) if any(ok) else None
-        saving = s_mean - m_mean if any(ok) else None
+
+        def mean(values):
+            done = [v for v in values if v is not None]
+            return float(np.mean(done)) if done else None
+
+        m_mean, s_mean = mean(mapped), mean(spatial)
+        saving = s_mean - m_mean if m_mean is not None and s_mean is not None else None
         payoff = (int(np.ceil(learning_time_s / saving - 1e-9))
                   if saving is not None and saving > 0 else None)
         out[method] = {
@@ -933,11 +939,14 @@ def compare_cycles(map_locations, spatial_locations, learning_time_s: float) -> 
                                      for loc in spatial_locations),
             "holes": len(map_locations)}
         if saving is None:
-            lines.append(f"{method}: no hole with both cycles")
+            lines.append(f"{method}: " + ", ".join(
+                f"the {name} clamp {'no cycle' if v is None else f'{v:.1f} s a hole'}"
+                for name, v in (("map", m_mean), ("spatial", s_mean))))
         else:
             lines.append(f"{method}: {m_mean:.1f} s a hole by the map against {s_mean:.1f} s by "
                          f"the spatial clamp, " + (f"the map's {learning_time_s:.0f} s of "
                                                    f"learning paid after {payoff} holes"
                                                    if payoff else "the map saves nothing"))
     out["summary"] = "cycle time per hole: " + "; ".join(lines)
+    out["spatial_locations"] = [loc.as_dict() for loc in spatial_locations]
     return out
