@@ -99,26 +99,22 @@ def test_the_map_clamp_refuses_a_hole_it_measured_naming_the_field(tmp_path, cap
 
 
 def _prior_map_clamper(scenario, xy, speed):
-    """A ``MapClamp`` at ``xy`` from the nominal model's map alone (the plate prior, no
-    learning run: ``learn_drill_map``'s map with no data)."""
+    """A ``MapClamp`` at ``xy`` from the nominal model's map alone (``drill.map_prior_only``:
+    the plate prior, no learning run)."""
     from drake_clamp.experiments.panel_map import nominal_sensitivity, plate_prior_mean
     from drake_clamp.learning.force_grid import ForceGridMap
 
-    learn = drill_through.map_scenario(scenario)
-    prior = plate_prior_mean(learn, nominal_sensitivity(learn))
-    grid = np.linspace(0.0, 25.0, 101)
-
-    class PriorOnly:  # what map_clamper reads of a PanelGpMap: predict(F, xy) -> (mean, std)
-        def predict(self, F, at):
-            return prior.at(F, at), np.zeros((len(F), 6))
-
-    learned = drill_through.DrillMap(
-        locations_m=[], succeeded=[], poses=[], learning_runs=0, map_learning_time_s=0.0,
-        learning_wall_s=0.0, replay_speed=speed,
-        profile_duration_s=scenario.pose_map.measurement_duration_s / speed, gp=PriorOnly())
+    scenario = with_overrides(scenario, {"drill.clamp": "map", "drill.map_prior_only": True,
+                                         "drill.map_replay_speed": speed})
+    learned = drill_through.learn_drill_map(scenario)
+    assert learned.learning_runs == 0 and learned.map_learning_time_s == 0.0
+    assert learned.profile_duration_s == pytest.approx(93.0 / speed)
     clamper = drill_through.map_clamper(scenario, learned, xy)
+    prior = plate_prior_mean(drill_through.map_scenario(scenario),
+                             nominal_sensitivity(drill_through.map_scenario(scenario)))
+    forces = np.array([0.0, 10.0, 20.0])
     assert isinstance(clamper.pose_map, ForceGridMap)
-    assert np.allclose(clamper.pose_map.theta(grid[:3]), prior.at(grid[:3], xy))
+    assert np.allclose(clamper.pose_map.theta(forces), prior.at(forces, xy), atol=1e-12)
     return clamper
 
 

@@ -834,6 +834,19 @@ class DrillMap(Result):
         return d
 
 
+class NominalPoseMap:
+    """The map with no measurement (``drill.map_prior_only``): the nominal plate prior
+    ``prior`` (a ``PanelPriorMean``) as a map's ``predict(force_N, location_m)`` -> (mean
+    (n, 6) rad, std 0)."""
+
+    def __init__(self, prior):
+        self.prior = prior
+
+    def predict(self, force_N, location_m):
+        force = np.atleast_1d(np.asarray(force_N, dtype=float)).ravel()
+        return self.prior.at(force, location_m), np.zeros((len(force), len(self.prior.theta0_rad)))
+
+
 def map_scenario(scenario):
     """The drill map's scenario: the drill's station (``DRILL_STATION``) and the spatial
     clamp's target the drill's, as what the map (its prior, its bounds) is learned to."""
@@ -848,7 +861,9 @@ def learn_drill_map(scenario, progress: Callable[[str], None] = lambda line: Non
     ``panel_map.measure``, the sensor seed ``panel_map.location_seed``'s) at each of
     ``drill.map_locations_*`` on the (possibly drawn) world's physics, and the GP fitted on
     the succeeded ones (``panel_map.map_fitter`` about the nominal plate prior, its bounds
-    ``gp_bounds``; ``fit_measurements`` on every ``drill.map_fit_force_step_N``).  Raises ``MapLearningError`` if none succeeded."""
+    ``gp_bounds``; ``fit_measurements`` on every ``drill.map_fit_force_step_N``); with
+    ``drill.map_prior_only`` no run, the prior alone (``NominalPoseMap``).  Raises
+    ``MapLearningError`` if no run succeeded."""
     from drake_clamp.experiments.panel_map import (fit_measurements, gp_bounds, location_seed,
                                                    map_fitter, measure, nominal_sensitivity,
                                                    plate_prior_mean)
@@ -856,6 +871,15 @@ def learn_drill_map(scenario, progress: Callable[[str], None] = lambda line: Non
     c = scenario.drill
     learn = map_scenario(scenario)
     measurements = []
+    sensitivity = nominal_sensitivity(learn)
+    prior = plate_prior_mean(learn, sensitivity)
+    profile_s = scenario.pose_map.measurement_duration_s / c.map_replay_speed
+    if c.map_prior_only:
+        progress("  the map: the nominal model's alone (drill.map_prior_only), no learning run")
+        return DrillMap(locations_m=[], succeeded=[], poses=[], learning_runs=0,
+                        map_learning_time_s=0.0, learning_wall_s=0.0,
+                        replay_speed=c.map_replay_speed, profile_duration_s=profile_s,
+                        gp=NominalPoseMap(prior))
     for i, xy in enumerate(zip(c.map_locations_x_m, c.map_locations_y_m)):
         progress(f"  learning the map at ({1e3 * xy[0]:.0f}, {1e3 * xy[1]:.0f}) mm ...")
         m = measure(learn, xy, location_seed(learn, 0, i), learn=run_foot_learn)
@@ -867,8 +891,7 @@ def learn_drill_map(scenario, progress: Callable[[str], None] = lambda line: Non
     if not good:
         raise MapLearningError("no learning run of the drill's map succeeded: "
                                + "; ".join(m["failure_reason"] for m in measurements))
-    sensitivity = nominal_sensitivity(learn)
-    fit = map_fitter(learn, plate_prior_mean(learn, sensitivity), gp_bounds(learn, sensitivity))
+    fit = map_fitter(learn, prior, gp_bounds(learn, sensitivity))
     gp = fit_measurements(good, fit, c.map_fit_force_step_N)
     return DrillMap(locations_m=[list(m["location_m"]) for m in measurements],
                     succeeded=[bool(m["succeeded"]) for m in measurements],
@@ -876,9 +899,7 @@ def learn_drill_map(scenario, progress: Callable[[str], None] = lambda line: Non
                     learning_runs=len(measurements),
                     map_learning_time_s=float(sum(m["duration_s"] for m in measurements)),
                     learning_wall_s=float(sum(m["wall_s"] for m in measurements)),
-                    replay_speed=c.map_replay_speed,
-                    profile_duration_s=scenario.pose_map.measurement_duration_s
-                    / c.map_replay_speed, gp=gp)
+                    replay_speed=c.map_replay_speed, profile_duration_s=profile_s, gp=gp)
 
 
 def map_clamper(scenario, learned: DrillMap, location_m) -> MapClamp:

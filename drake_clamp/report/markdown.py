@@ -795,10 +795,12 @@ def _drill_map_lines(summary) -> list[str]:
     """The map clamp's lines under the drill's table: its learning, each run's clamp and
     cycle times, and the comparison with the spatial clamp (if run)."""
     m = summary.map_learning
-    lines = ["", f"Clamped by the map: {m.learning_runs} learning runs under the foot at "
-             + ", ".join(f"({1e3 * x:.0f}, {1e3 * y:.0f})" for x, y in m.locations_m)
-             + f" mm, {m.map_learning_time_s:.1f} s simulated ({m.learning_wall_s:.0f} s wall);"
-             f" the sigmoid at {m.replay_speed:g}x, {m.profile_duration_s:.2f} s.", "",
+    learned = (f"{m.learning_runs} learning runs under the foot at "
+               + ", ".join(f"({1e3 * x:.0f}, {1e3 * y:.0f})" for x, y in m.locations_m)
+               + f" mm, {m.map_learning_time_s:.1f} s simulated ({m.learning_wall_s:.0f} s "
+               "wall)") if m.learning_runs else "the nominal model's map alone, no learning run"
+    lines = ["", f"Clamped by the map: {learned}; the sigmoid at {m.replay_speed:g}x, "
+             f"{m.profile_duration_s:.2f} s.", "",
              "| (x, y) mm | method | clamp (s) | cycle (s) |", "| --- | --- | --- | --- |"]
 
     def seconds(v):

@@ -604,7 +604,9 @@ class DrillConfig:
     pose; at (275, 0) mm the 2 N of ``panel_map.fit_force_step_N`` left the replay 10 N of
     shear, the foot at its friction cone, where every pose held it);
     ``map_compare_spatial``: also the spatial clamp at the same holes, for the cycle times
-    side by side (docs/spatial.md, "From the map")."""
+    side by side (docs/spatial.md, "From the map"); ``map_prior_only``: no learning run, the
+    map the nominal model's alone (the plate prior through the nominal arm), to say what the
+    learning adds."""
 
     diameter_m: float = positive(0.0005)
     point_angle_deg: float = positive(118.0)
@@ -631,6 +633,7 @@ class DrillConfig:
     map_replay_speed: float = positive(16.0)
     map_fit_force_step_N: float = positive(0.5)
     map_compare_spatial: bool = flag(True)
+    map_prior_only: bool = flag(False)
 
     def check(self, scenario, prefix: str) -> None:
         for name in ("locations", "map_locations"):
@@ -640,7 +643,7 @@ class DrillConfig:
                                     f"{name}_x_m ({len(xs)})")
         for x, y in zip(self.map_locations_x_m, self.map_locations_y_m):
             check_on_panel(prefix + "map_locations_x_m", scenario.station.spatial.panel, x, y)
-        if self.clamp == "map":
+        if self.clamp == "map" and not self.map_prior_only:
             if not self.map_locations_x_m:
                 raise ScenarioError(prefix + "map_locations_x_m",
                                     "must list at least one location to learn the map at")
