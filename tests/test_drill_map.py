@@ -101,17 +101,18 @@ def test_the_map_clamp_refuses_a_hole_it_measured_naming_the_field(tmp_path, cap
 def _prior_map_clamper(scenario, xy, speed):
     """A ``MapClamp`` at ``xy`` from the nominal model's map alone (``drill.map_prior_only``:
     the plate prior, no learning run)."""
-    from drake_clamp.experiments.panel_map import nominal_sensitivity, plate_prior_mean
     from drake_clamp.learning.force_grid import ForceGridMap
 
+    # the prior on a 50 mm grid (5 x 5 compliances, not 9 x 9: 3 s, not 10)
     scenario = with_overrides(scenario, {"drill.clamp": "map", "drill.map_prior_only": True,
-                                         "drill.map_replay_speed": speed})
+                                         "drill.map_replay_speed": speed,
+                                         "panel_map.prior_grid_step_m": 0.05})
     learned = drill_through.learn_drill_map(scenario)
     assert learned.learning_runs == 0 and learned.map_learning_time_s == 0.0
     assert learned.profile_duration_s == pytest.approx(93.0 / speed)
     clamper = drill_through.map_clamper(scenario, learned, xy)
-    prior = plate_prior_mean(drill_through.map_scenario(scenario),
-                             nominal_sensitivity(drill_through.map_scenario(scenario)))
+    prior = learned.gp.prior
+    assert prior.kind == "plate" and len(prior.x_m) == 5
     forces = np.array([0.0, 10.0, 20.0])
     assert isinstance(clamper.pose_map, ForceGridMap)
     assert np.allclose(clamper.pose_map.theta(forces), prior.at(forces, xy), atol=1e-12)

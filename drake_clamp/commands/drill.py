@@ -1,5 +1,6 @@
 """``drake-clamp drill``: clamp, then drill through the panel on the spatial station, with and
-without force feedback, at ``drill.locations_*``.  Its preflight: the common one
+without force feedback, at ``drill.locations_*``; the clamp ``drill.clamp``'s (the spatial
+clamp, or a panel map learned first under the foot).  Its preflight: the common one
 (``commands.preflight``).  The campaign and its summary are the experiment's
 (``experiments.drill_through.run_drill_campaign``); this writes them."""
 
