@@ -43,11 +43,22 @@ run drake-clamp compare-stiffness --config "$HERE/diagrams/joint_sensor_motor.ya
 # heuristic needs its iterations.
 run drake-clamp compare-stiffness --trials 2 --cells 6 --worlds 3 --world-trials 1 \
     --out "$OUT/chapter4_worlds" --json "$OUT/compare_stiffness_worlds.json"
+# The README's threshold and heuristic rows: seven trials of the cell nearest 1 N on the zero
+# world and two on each of three drawn worlds; the threshold procedure on each drawn world.
+run drake-clamp compare-stiffness --trials 7 --cells 1 --worlds 3 --world-trials 2 \
+    --out "$OUT/chapter4_worlds_7" --json "$OUT/compare_stiffness_worlds_7.json"
+for K in 1 2 3; do
+    run drake-clamp compare-stiffness --set station.world.tolerances=published --set station.world.seed=$K \
+        --trials 2 --cells 1 --worlds 0 --out "$OUT/chapter4_world_$K" --json "$OUT/compare_stiffness_world_$K.json"
+done
 run python "$HERE/examples/heuristic_corrections.py" 1.16 0 | tee "$OUT/heuristic_corrections.txt"
 # docs/chapter4.md: how the true K_m changes along a clamping (the filter's process noise).
 run python "$HERE/examples/stiffness_drift.py" | tee "$OUT/stiffness_drift.md"
 # docs/chapter5.md: the GP pose map and the three prior means.
 run drake-clamp pose-map --out "$OUT/chapter5" --json "$OUT/pose_map.json"
+# docs/chapter5.md and the README: the replays at 360 mm in the drawn worlds too.
+run drake-clamp pose-map --set pose_map.replay_worlds=all --set pose_map.compare_priors=false \
+    --out "$OUT/chapter5_replay_worlds" --json "$OUT/pose_map_replay_worlds.json"
 run python "$HERE/examples/prior_mean_study.py" --truth "$OUT/chapter5/ground_truth.npz" \
     --json "$OUT/prior_mean_study.json"
 # docs/control.md: admittance control, map + admittance, the time-optimal bound.
@@ -61,6 +72,9 @@ run python "$HERE/examples/trial_spread.py" | tee "$OUT/trial_spread.txt"
 run python "$HERE/examples/latency_sensitivity.py" --json "$OUT/latency.json"
 # docs/fidelity.md: each effect alone, the defaults, all together.
 run drake-clamp fidelity --out "$OUT/fidelity" --json "$OUT/fidelity.json"
+# docs/fidelity.md: the defaults row over three drawn worlds, at the least cost.
+run drake-clamp fidelity --effects none --worlds 3 --out "$OUT/fidelity_worlds" \
+    --json "$OUT/fidelity_worlds.json"
 # docs/studies.md (Other workpieces) and docs/workpieces.md, the full table.
 run python "$HERE/examples/workpiece_range.py" --heuristic --out "$OUT/workpieces.md"
 # docs/hardware.md: the four commands on three stiffness logs.
@@ -93,6 +107,14 @@ drake-clamp drill --out "$OUT/drill" --json "$OUT/drill.json" \
     || echo "(exit 1: the admittance fails at (375, 0) mm, as docs/spatial.md says)"
 run drake-clamp drill --out "$OUT/drill_more" --json "$OUT/drill_more.json" \
     --set drill.locations_x_m=0.275/0.325 --set drill.locations_y_m=-0.05/0.1
+# docs/spatial.md (From the map): the clamp by a map learned under the foot, by the nominal
+# model's map alone, and the learned map at 4x (each exits 1: some of its clamps fail).
+drake-clamp drill --set drill.clamp=map --out "$OUT/drill_map" --json "$OUT/drill_map.json" \
+    || echo "(exit 1: the learned map fails its clamp under the foot, as docs/spatial.md says)"
+drake-clamp drill --set drill.clamp=map --set drill.map_prior_only=true --set drill.map_compare_spatial=false \
+    --out "$OUT/drill_map_prior" --json "$OUT/drill_map_prior.json" || echo "(exit 1: as docs/spatial.md says)"
+drake-clamp drill --set drill.clamp=map --set drill.map_replay_speed=4 --set drill.map_compare_spatial=false \
+    --out "$OUT/drill_map_4x" --json "$OUT/drill_map_4x.json" || echo "(exit 1: as docs/spatial.md says)"
 # docs/panel_map.md: chapter 5 over the panel, on the zero world over three noise seeds, and
 # on three drawn worlds.
 run drake-clamp panel-map --set station.kind=spatial --set panel_map.noise_seeds=0/1/2 \
