@@ -25,7 +25,7 @@ import time
 from pathlib import Path
 
 from drake_clamp import __version__
-from drake_clamp.errors import OptionError, UserError
+from drake_clamp.errors import OptionError, RunFailed, UserError
 from drake_clamp.experiments.campaign import Backend, SchedulerError
 from drake_clamp.diagnosis import STIFFNESS_CONTROLLER
 from drake_clamp.experiments.sweep import RUNS
@@ -572,6 +572,8 @@ def main(argv=None) -> int:
         return _report(error, 2, args.command)
     except SimulationDiverged as error:  # not the user's input: the simulation's state
         return _report(error, 3, args.command)
+    except RunFailed as error:  # a run that could not make its result, like one that fails
+        return _report(error, 1, args.command)
     except KeyboardInterrupt:  # a robot's run has commanded zero velocity by now
         robot = args.command in ("learn", "replay", "sim-driver") and \
             (args.command == "sim-driver" or args.robot is not None)

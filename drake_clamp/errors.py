@@ -14,7 +14,9 @@ Not user errors (they subclass other bases, and the command line reports each in
 with its own status): ``experiments.runner.SimulationDiverged`` (the simulation's state went
 non-finite; status 3) and ``experiments.campaign.SchedulerError`` (a Dask scheduler that is
 malformed or does not answer; the preflight turns one at ``--scheduler`` into an
-``OptionError``, and one lost during a run exits 2 as well).
+``OptionError``, and one lost during a run exits 2 as well); ``RunFailed`` (a run that
+could not make the result it exists for, for example no learning run of the drill's map
+succeeded; status 1, as a run that fails).
 """
 
 from __future__ import annotations
@@ -47,4 +49,9 @@ class OptionError(UserError):
     one line)."""
 
 
-__all__ = ["OptionError", "UserError"]
+class RunFailed(RuntimeError):
+    """A run that could not make the result it exists for (not the user's input, not a
+    diverged simulation): the command line prints its one line and exits 1."""
+
+
+__all__ = ["OptionError", "RunFailed", "UserError"]

@@ -346,6 +346,9 @@ def test_every_user_error_is_one_base_and_the_rest_are_not():
         assert issubclass(error, UserError) and issubclass(error, ValueError), error
     assert not issubclass(SimulationDiverged, UserError)
     assert not issubclass(SchedulerError, UserError)
+    from drake_clamp.errors import RunFailed
+    from drake_clamp.experiments.drill_through import MapLearningError
+    assert issubclass(MapLearningError, RunFailed) and not issubclass(RunFailed, UserError)
 
 
 def test_hardware_does_not_import_the_commands_layer():

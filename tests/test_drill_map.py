@@ -98,6 +98,25 @@ def test_the_map_clamp_refuses_a_hole_it_measured_naming_the_field(tmp_path, cap
     assert not out.exists()
 
 
+def test_a_map_with_no_successful_learning_run_exits_1_in_one_line(tmp_path, capsys,
+                                                                    monkeypatch):
+    """Every learning run of the drill's map failed (here: the measurement replaced by a
+    failed one): no map, so no hole is drilled; one line naming why, exit 1 (a run that
+    fails), not a traceback."""
+    from drake_clamp.experiments import panel_map
+
+    def failed(scenario, location_m, seed, learn=None):
+        return {"succeeded": False, "failure_reason": "the foot left the panel",
+                "location_m": list(location_m), "force_N": np.zeros(0), "duration_s": 2.0,
+                "wall_s": 0.0}
+
+    monkeypatch.setattr(panel_map, "measure", failed)
+    assert main(["drill", "--out", str(tmp_path / "drill"), "--set", "drill.clamp=map"]) == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "no learning run of the drill's map succeeded" in err[0]
+    assert "the foot left the panel" in err[0]
+
+
 def _prior_map_clamper(scenario, xy, speed):
     """A ``MapClamp`` at ``xy`` from the nominal model's map alone (``drill.map_prior_only``:
     the plate prior, no learning run)."""

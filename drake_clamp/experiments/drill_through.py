@@ -55,7 +55,7 @@ from typing import Callable
 import numpy as np
 from pydrake.systems.primitives import Adder, LogVectorOutput, MatrixGain
 
-from drake_clamp.errors import UserError
+from drake_clamp.errors import RunFailed, UserError
 from drake_clamp.experiments.results import Result
 from drake_clamp.experiments.runner import run_station
 from drake_clamp.experiments.spatial_clamp import ClampCounters
@@ -806,7 +806,7 @@ def run_foot_learn(scenario) -> tuple:
         duration_s=float(trace.context.get_time() - tare))
 
 
-class MapLearningError(RuntimeError):
+class MapLearningError(RunFailed):
     """No learning run of the drill's map succeeded: there is no map to clamp by."""
 
 
