@@ -54,15 +54,18 @@ def fixed_gp_map() -> GpPoseMap:
 
 
 @pytest.fixture(scope="session")
-def learned_4N():
+def learned_4N(shared):
     """(scenario, InteractionResult): the heuristic learning run at X_w = 415 mm to 4 N
     (30 steps, 36.5 s simulated), the thresholds and everything else the defaults.  Made
-    once per worker: its trace holds the Diagram, which does not pickle."""
+    once per test run: its ``trace`` is dropped (None; it holds the Diagram, which does not
+    pickle), its log and summary kept."""
+    from dataclasses import replace
+
     scenario = Scenario()
     for config in (scenario.heuristic, scenario.stiffness):
         config.target_normal_force_N = 4.0
     scenario.heuristic.max_duration_s = 120.0
-    return scenario, learn(scenario)
+    return scenario, shared("learned_4N", lambda _: replace(learn(scenario), trace=None))
 
 
 REPRODUCE_4N = """

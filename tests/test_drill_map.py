@@ -49,7 +49,7 @@ def _location(cycles: dict, succeeded=True) -> DrillLocation:
     runs = {m: DrillRun(DrillRunSummary(method=m, clamp=counters, drill=figures,
                                         succeeded=succeeded, failure_reason="",
                                         safety_stop=None, clamp_time_s=c - 3.0,
-                                        cycle_time_s=c), None, None, None)
+                                        cycle_time_s=c), None, None, None, None)
             for m, c in cycles.items()}
     return DrillLocation(location_m=[0.3, 0.0], clamp=counters, runs=runs, succeeded=succeeded)
 
@@ -181,6 +181,61 @@ def test_the_map_clamp_alone_pushes_the_foot_along_the_sigmoid_with_no_probes():
     assert held[2] == pytest.approx(20.0, rel=0.1)
     foot = foot_log.FindLog(trace.context)
     assert np.all(foot.data()[1][foot.sample_times() > end - 1.0] >= 1)  # the foot is down
+
+
+def test_the_shared_safety_stop_ends_a_drilling_run_whose_admittance_diverges():
+    """After a map clamp (the nominal model's map at 32x under the foot at (300, 25) mm), an
+    admittance that removes the whole error each period (gain 1, past its margin of 2 over
+    the arm's lag) diverges once it is engaged; the shared safety stop (the scenario's
+    limits, on the six-axis wrench) ends the run at the first sample over one, within the
+    second between the clamp's end and the feed's start, and the run fails with it.  (The
+    same after the spatial clamp: tests/test_drill_through.py, the slow set.)"""
+    # The shear's hold off: the admittance engaged at the clamp's end, as after the spatial
+    # clamp (on, it would diverge in the clamp, from the profile's start).
+    scenario = with_overrides(Scenario(), {"drill.admittance_gain_per_period": 1.0,
+                                           "drill.map_shear_hold": False})
+    xy = [0.3, 0.025]
+    clamper = _prior_map_clamper(scenario, xy, 32.0)
+    station = with_overrides(drill_station(scenario.station),
+                             {"spatial.location_x_m": xy[0], "spatial.location_y_m": xy[1]})
+    run = drill_through.run_drill_through(station, scenario.drill, "admittance",
+                                          max_duration_s=20.0, safety=scenario.safety,
+                                          clamper=clamper)
+    s = run.summary
+    assert s.clamp.succeeded and not s.succeeded
+    assert s.safety_stop is not None and "safety stop" in s.failure_reason
+    limits = scenario.safety
+    limit = {"F_z": limits.normal_N, "F_x": limits.shear_N, "F_y": limits.shear_N,
+             "T_x": limits.torque_Nm, "T_y": limits.torque_Nm, "T_z": limits.torque_z_Nm}
+    channel, value = s.safety_stop["channel"], s.safety_stop["value"]
+    assert abs(value) > limit[channel] or (channel == "F_z" and value < limits.normal_floor_N)
+    assert -scenario.drill.settle_s < run.time_s[-1] < 0.0  # from the feed's start: never fed
+    assert s.breakthrough is None and "breakthrough" not in s.as_dict()
+
+
+def test_the_shear_hold_moves_the_map_clamp_off_the_friction_and_then_holds_still():
+    """``drill.map_shear_hold`` (the default): the map clamp untracked, the admittance on
+    F_x, F_y alone from the profile's start, through the nominal K's force rows; held still
+    after the clamp (``hold``), it keeps the offset it made and moves no further.  One
+    hold-still drill at (300, 25) mm from the nominal model's map at 32x."""
+    scenario = Scenario()
+    assert scenario.drill.map_shear_hold
+    xy = [0.3, 0.025]
+    clamper = _prior_map_clamper(scenario, xy, 32.0)
+    assert clamper.hold_shear and clamper.tracking_gain_per_s == 0.0
+    station = with_overrides(drill_station(scenario.station),
+                             {"spatial.location_x_m": xy[0], "spatial.location_y_m": xy[1]})
+    run = drill_through.run_drill_through(station, scenario.drill, "hold", max_duration_s=20.0,
+                                          safety=scenario.safety, clamper=clamper)
+    s = run.summary
+    assert s.clamp.succeeded and s.clamp.probes == 0, s.failure_reason
+    # It moved the joints while the map pushed (and only then: held still after), each
+    # period by the minimum-norm move of K's shear rows, so the sum lies in their row space.
+    offset = run.admittance_offset_rad
+    assert 1e-5 < np.abs(offset).max() < 0.05
+    rows = clamper.stiffness[[0, 1]]
+    assert np.allclose(offset, rows.T @ np.linalg.solve(rows @ rows.T, rows @ offset),
+                       atol=1e-12)
 
 
 @pytest.mark.slow  # one learning run (40 s) and two map-clamped drills (12 s each)

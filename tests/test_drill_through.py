@@ -47,6 +47,12 @@ def test_admittance_moves_by_the_gain_through_the_inverse_stiffness():
         SpatialAdmittance(0.01, 1.5)
     with pytest.raises(ValueError, match="singular"):
         system.engage(context, np.zeros((6, 6)), reference)
+    # Disengaged, it keeps the offset it has made and moves no further.
+    system.disengage(context)
+    assert not system.engaged(context)
+    still = system.EvalUniquePeriodicDiscreteUpdate(context).get_vector().get_value()
+    assert np.array_equal(still, move)
+    assert np.allclose(system.GetOutputPort("joint_position_command").Eval(context), base + move)
 
 
 def _advance(system, context, until_s, inputs=lambda t: None):
@@ -222,6 +228,8 @@ def test_drill_command_refuses_a_location_off_the_panel(tmp_path, capsys):
     assert not out.exists()
 
 
+@pytest.mark.slow  # the spatial clamp's 24 probes first (34 s simulated); the same stop after
+# a map clamp (2.9 s) is in the default set (tests/test_drill_map.py)
 def test_the_shared_safety_stop_ends_a_drilling_run_whose_admittance_diverges():
     """An admittance that removes the whole error each period (gain 1, past its margin of 2
     over the arm's lag) diverges once it is engaged; the shared safety stop (the scenario's

@@ -396,7 +396,7 @@ def _drill_run(method: str, through: bool):
                          0.0, True)
         summary = replace(summary, breakthrough=b, succeeded=True, failure_reason="",
                           wall_s=12.0, clamp_time_s=21.1, cycle_time_s=25.5)
-    return DrillRun(summary, np.zeros(1), np.zeros((1, 6)), np.zeros(1))
+    return DrillRun(summary, np.zeros(1), np.zeros((1, 6)), np.zeros(1), np.zeros(6))
 
 
 def test_the_drill_summary_has_todays_keys():

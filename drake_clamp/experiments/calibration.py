@@ -142,10 +142,10 @@ def measure_stiffness(config: StationConfig) -> Calibration:
 
 # --- the spatial station (station.kind: spatial) ----------------------------------------
 
-def _spatial_probes(station, body, X_BF, wrenches_F, output="tool_pose"):
+def _spatial_probes(station, body, X_BF, wrenches_F, hold_s: float = HOLD_S):
     """Static probes on a spatial station (tool free): each of ``wrenches_F`` (6-vectors
     [F; T] at the frame F at ``X_BF`` on ``body``, expressed in F's rest orientation) held
-    for ``HOLD_S`` after the previous one, in one run; returns the steady displacements of
+    for ``hold_s`` (s, at least ``AVERAGE_S``) after the previous one, in one run; returns the steady displacements of
     F, [dp; rotation vector] in F's rest frame, one row per wrench (6 x n)."""
     from pydrake.math import RigidTransform
 
@@ -176,7 +176,7 @@ def _spatial_probes(station, body, X_BF, wrenches_F, output="tool_pose"):
         applied.p_BoBq_B = X_BF.translation()
         applied.F_Bq_W = SpatialForce(R @ w[3:], R @ w[:3])
         force_port.FixValue(context, [applied])
-        _, samples = settled(SETTLE_S + (k + 1) * HOLD_S)
+        _, samples = settled(SETTLE_S + (k + 1) * hold_s)
         d = []
         for X in samples:
             X_rel = X_rest.inverse() @ X
@@ -217,6 +217,10 @@ WITHOUT_SAFETY_STOP = ("the probes run without the safety stop: the tool is free
 
 TOOL_PROBE_FORCE_N = 2.0
 TOOL_PROBE_TORQUE_NM = 0.05
+# The tool probe's hold (s): the arm alone settles within it.  Held 2 s against 6 s, the
+# six-joint tool stiffness came out the same to 2e-6 (relative, every diagonal entry); the
+# 3-D beam's normal probe did not (0.3%), so the workpiece probes keep ``HOLD_S``.
+TOOL_PROBE_HOLD_S = 2.0
 
 
 def tool_stiffness_probe(config: StationConfig) -> np.ndarray:
@@ -224,7 +228,8 @@ def tool_stiffness_probe(config: StationConfig) -> np.ndarray:
     station = MakeSpatialStation(config, attach_tool=False)
     frame = station.plant.GetFrameByName(arm6.TOOL_FRAME)
     loads = np.diag([TOOL_PROBE_FORCE_N] * 3 + [TOOL_PROBE_TORQUE_NM] * 3)
-    D = _spatial_probes(station, frame.body(), frame.GetFixedPoseInBodyFrame(), loads)
+    D = _spatial_probes(station, frame.body(), frame.GetFixedPoseInBodyFrame(), loads,
+                        TOOL_PROBE_HOLD_S)
     compliance = D @ np.linalg.inv(loads)
     return np.linalg.inv((compliance + compliance.T) / 2)
 

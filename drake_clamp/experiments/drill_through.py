@@ -223,12 +223,14 @@ class DrillRunSummary(Result):
 class DrillRun:
     """One clamp-then-drill run: ``summary`` (``DrillRunSummary``) and the traces for plots:
     ``time_s`` (s, from the feed's start), ``wrench`` (n x 6, ``wrench_true``), ``thrust_N``
-    (n)."""
+    (n); ``admittance_offset_rad`` (6): what the admittance had added to the clamp's joint
+    command by the run's end (the map clamp's shear hold, then the drilling's hold)."""
 
     summary: DrillRunSummary
     time_s: np.ndarray
     wrench: np.ndarray
     thrust_N: np.ndarray
+    admittance_offset_rad: np.ndarray
 
 
 @dataclass(frozen=True)
@@ -298,7 +300,10 @@ class SpatialClampPhase:
     """The spatial clamp's phase as the drill sees it (``SpatialClamp.add``): the guarded
     approach and the controller, their sum the joint position command ``command`` (an
     output port, rad).  ``finished``, ``counters``, ``stiffness`` (K, for the admittance)
-    and ``held_wrench`` (the last settled wrench) at a root context."""
+    and ``held_wrench`` (the last settled wrench) at a root context.  It holds no shear by
+    the admittance while it clamps (``shear_hold_from_s`` None): the clamp does."""
+
+    shear_hold_from_s = None
 
     def __init__(self, controller: SpatialStiffnessController, approach: GuardedApproach,
                  command):
@@ -357,16 +362,20 @@ class MapClampPhase:
     last ``MAP_JUDGED_OVER_S``: F_z within ``tolerance`` of ``target_N``, |F_x|, |F_y| under
     the clamp's shear threshold, |T_x|, |T_y| under its torque threshold, the spatial
     clamp's own thresholds.  ``stiffness``: the nominal model's K given (for the
-    admittance); ``held_wrench``: the judged mean."""
+    admittance); ``held_wrench``: the judged mean; ``shear_hold_from_s``: when the drill's
+    admittance starts holding F_x, F_y at zero (s, simulated: the profile's start), or None
+    (``hold_shear`` off)."""
 
     def __init__(self, source, integrator, log, end_s: float, target_N: float,
-                 tolerance: float, clamp: SpatialClampConfig, stiffness):
+                 tolerance: float, clamp: SpatialClampConfig, stiffness,
+                 hold_shear: bool = False):
         self.source, self.integrator, self.log = source, integrator, log
         self.command = integrator.get_output_port()
         self.end_s, self.target_N, self.tolerance = float(end_s), float(target_N), tolerance
         self.shear_N, self.torque_Nm = clamp.shear_threshold_N, clamp.torque_threshold_Nm
         self._stiffness = np.asarray(stiffness, dtype=float)
         self._judged: dict | None = None
+        self.shear_hold_from_s = float(source.profile_start_s) if hold_shear else None
 
     def finished(self, root) -> bool:
         if root.get_time() < self.end_s - 1e-9:
@@ -417,7 +426,9 @@ class MapClamp:
     joint sensor at ``tracking_gain_per_s``, the set-point led by ``setpoint_lead_rad_per_N``
     (``panel_map.setpoint_lead``); ``stiffness``: the nominal K there
     (``panel_map.command_stiffness``) for the admittance; ``tolerance``: the final F_z's
-    (``replay.final_force_tolerance``).  No approach and no probes: the map's path from
+    (``replay.final_force_tolerance``); ``hold_shear``: the drill's admittance holds F_x,
+    F_y at zero through ``stiffness`` from the profile's start to its end
+    (``MapClampPhase.shear_hold_from_s``).  No approach and no probes: the map's path from
     the seat is the approach."""
 
     pose_map: object
@@ -427,6 +438,7 @@ class MapClamp:
     setpoint_lead_rad_per_N: np.ndarray
     stiffness: np.ndarray
     tolerance: float
+    hold_shear: bool = False
     name: str = "map"
 
     def add(self, builder, station, drill: DrillConfig, clamp: SpatialClampConfig,
@@ -446,7 +458,8 @@ class MapClamp:
         log = LogVectorOutput(station.diagram.GetOutputPort("wrench_measured"), builder, period)
         return MapClampPhase(source, integrator, log,
                              source.profile_start_s + self.profile.duration_s,
-                             drill.target_normal_force_N, self.tolerance, clamp, self.stiffness)
+                             drill.target_normal_force_N, self.tolerance, clamp, self.stiffness,
+                             self.hold_shear)
 
 
 # ---- one run -------------------------------------------------------------------------------
@@ -559,7 +572,14 @@ def run_drill_through(station_config, drill: DrillConfig, method: str = "admitta
         if np.isfinite(t0):
             done = feed.state(feed_context).done_s
             return bool(np.isfinite(done) and t >= done + drill.after_exit_s)
+        admittance = handles.admittance
+        admittance_context = admittance.GetMyMutableContextFromRoot(root)
         if not phase.finished(root):
+            hold_from = phase.shear_hold_from_s
+            if (hold_from is not None and t >= hold_from
+                    and not admittance.engaged(admittance_context)):
+                admittance.engage(admittance_context, phase.stiffness(root), np.zeros(6),
+                                  channels=_SHEAR)
             return False
         if not phase.counters(root)["succeeded"]:
             return True
@@ -567,9 +587,10 @@ def run_drill_through(station_config, drill: DrillConfig, method: str = "admitta
         if feedback:  # hold the clamp's last settled wrench, F_z at the target
             reference = phase.held_wrench(root)
             reference[2] = clamp.target_normal_force_N
-            admittance = handles.admittance
-            admittance.engage(admittance.GetMyMutableContextFromRoot(root),
-                              phase.stiffness(root), reference, channels=ADMITTANCE_CHANNELS)
+            admittance.engage(admittance_context, phase.stiffness(root), reference,
+                              channels=ADMITTANCE_CHANNELS)
+        else:  # hold still: keep what the shear's hold moved, if anything
+            admittance.disengage(admittance_context)
         return False
 
     trace = run_station(station_config, add_commander, max_duration_s, stop=stop,
@@ -581,6 +602,7 @@ def run_drill_through(station_config, drill: DrillConfig, method: str = "admitta
     t0 = feed.start(feed.GetMyContextFromRoot(trace.context))
     done = feed.state(feed.GetMyContextFromRoot(trace.context)).done_s
     times, W = trace.time_s, trace["wrench_true"]
+    offset = handles.admittance.offset(handles.admittance.GetMyContextFromRoot(trace.context))
     log = handles.log.FindLog(trace.context)
     thrust = np.interp(times, log.sample_times(), log.data()[0], left=0.0, right=0.0)
     summary = DrillRunSummary(method=method, clamp=counters,
@@ -592,11 +614,11 @@ def run_drill_through(station_config, drill: DrillConfig, method: str = "admitta
         reason = (f"the clamp failed: {counters.failure_reason}" if finished else
                   f"the clamp did not finish in {max_duration_s} s")
         return DrillRun(replace(summary, failure_reason=reason, clamp_time_s=float(
-            trace.context.get_time() - tare) if finished else None), times, W, thrust)
+            trace.context.get_time() - tare) if finished else None), times, W, thrust, offset)
     before, during = (times >= t0 - drill.settle_s) & (times < t0), times >= t0
     if not np.any(during):  # the safety stop ended the run before the feed started
         reason = f"safety stop: {trace.safety_stop['reason']}"
-        return DrillRun(replace(summary, failure_reason=reason), times - t0, W, thrust)
+        return DrillRun(replace(summary, failure_reason=reason), times - t0, W, thrust, offset)
     depth = handles.depth_log.FindLog(trace.context)
     depth_t, depth_m = depth.sample_times(), depth.data()[0]
     foot = handles.foot_log.FindLog(trace.context)
@@ -657,7 +679,7 @@ def run_drill_through(station_config, drill: DrillConfig, method: str = "admitta
                       failure_reason="; ".join(reasons), wall_s=trace.wall_s,
                       clamp_time_s=float(t0 - drill.settle_s - tare),
                       cycle_time_s=float(done - tare) if np.isfinite(done) else None)
-    return DrillRun(summary, times - t0, W, thrust)
+    return DrillRun(summary, times - t0, W, thrust, offset)
 
 
 def _drill_figures(drill: DrillConfig, params: DrillParameters, log) -> DrillFigures:
@@ -907,8 +929,10 @@ def map_clamper(scenario, learned: DrillMap, location_m) -> MapClamp:
     model alone (``map_scenario``'s station, the world's draw unread): the map there over
     [0, target + ``spatial_clamp.final_margin_N``], the sigmoid to the drill's target over
     ``pose_map.measurement_duration_s / drill.map_replay_speed`` (steepness
-    ``replay.sigmoid_steepness``) from ``replay.start_s``, ``replay.tracking_gain_per_s``,
-    ``setpoint_lead`` and ``command_stiffness`` there."""
+    ``replay.sigmoid_steepness``) from ``replay.start_s``, ``setpoint_lead`` and
+    ``command_stiffness`` there; with ``drill.map_shear_hold`` the shear held at zero by the
+    admittance while it pushes and the profile untracked, without it tracked at
+    ``replay.tracking_gain_per_s``."""
     from drake_clamp.experiments.panel_map import (command_stiffness, map_at_location,
                                                    setpoint_lead)
     from drake_clamp.learning.profile import SigmoidForceProfile
@@ -918,12 +942,14 @@ def map_clamper(scenario, learned: DrillMap, location_m) -> MapClamp:
                           {"spatial.location_x_m": x, "spatial.location_y_m": y})
     target, r = scenario.drill.target_normal_force_N, scenario.replay
     profile = SigmoidForceProfile(target, learned.profile_duration_s, r.sigmoid_steepness)
+    hold_shear = scenario.drill.map_shear_hold
     return MapClamp(pose_map=map_at_location(learned.gp, [x, y],
                                              target + scenario.spatial_clamp.final_margin_N),
-                    profile=profile, start_s=r.start_s, tracking_gain_per_s=r.tracking_gain_per_s,
+                    profile=profile, start_s=r.start_s,
+                    tracking_gain_per_s=0.0 if hold_shear else r.tracking_gain_per_s,
                     setpoint_lead_rad_per_N=setpoint_lead(here),
                     stiffness=command_stiffness(here, [x, y]),
-                    tolerance=r.final_force_tolerance)
+                    tolerance=r.final_force_tolerance, hold_shear=hold_shear)
 
 
 def compare_cycles(map_locations, spatial_locations, learning_time_s: float) -> dict:

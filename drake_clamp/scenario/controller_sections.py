@@ -606,7 +606,12 @@ class DrillConfig:
     ``map_compare_spatial``: also the spatial clamp at the same holes, for the cycle times
     side by side (docs/spatial.md, "From the map"); ``map_prior_only``: no learning run, the
     map the nominal model's alone (the plate prior through the nominal arm), to say what the
-    learning adds."""
+    learning adds; ``map_shear_hold``: while the map pushes, the admittance holds F_x, F_y
+    at zero (through the nominal K's force rows, as it holds the drilling) and the map's
+    profile runs feed-forward, untracked (the tracker on the sensed angles and the shear's
+    hold pull the same joints to different poses: at (225, 25) mm both together overshot
+    F_z to 22.6 N); off, the map's tracked profile alone, which the foot's friction left
+    8.9 N of shear at (375, 0) mm (docs/spatial.md, "From the map")."""
 
     diameter_m: float = positive(0.0005)
     point_angle_deg: float = positive(118.0)
@@ -634,6 +639,7 @@ class DrillConfig:
     map_fit_force_step_N: float = positive(0.5)
     map_compare_spatial: bool = flag(True)
     map_prior_only: bool = flag(False)
+    map_shear_hold: bool = flag(True)
 
     def check(self, scenario, prefix: str) -> None:
         for name in ("locations", "map_locations"):

@@ -85,6 +85,10 @@ class SpatialAdmittance(LeafSystem):
             np.asarray(reference, dtype=float))
         context.get_mutable_numeric_parameter(self._engaged).SetAtIndex(0, 1.0)
 
+    def disengage(self, context) -> None:
+        """From now on, hold the offset so far (no more updates)."""
+        context.get_mutable_numeric_parameter(self._engaged).SetAtIndex(0, 0.0)
+
     def engaged(self, context) -> bool:
         return context.get_numeric_parameter(self._engaged).GetAtIndex(0) > 0.5
 
