@@ -107,14 +107,27 @@ drake-clamp drill --out "$OUT/drill" --json "$OUT/drill.json" \
     || echo "(exit 1: the admittance fails at (375, 0) mm, as docs/spatial.md says)"
 run drake-clamp drill --out "$OUT/drill_more" --json "$OUT/drill_more.json" \
     --set drill.locations_x_m=0.275/0.325 --set drill.locations_y_m=-0.05/0.1
-# docs/spatial.md (From the map): the clamp by a map learned under the foot, by the nominal
-# model's map alone, and the learned map at 4x (each exits 1: some of its clamps fail).
-drake-clamp drill --set drill.clamp=map --out "$OUT/drill_map" --json "$OUT/drill_map.json" \
-    || echo "(exit 1: the learned map fails its clamp under the foot, as docs/spatial.md says)"
-drake-clamp drill --set drill.clamp=map --set drill.map_prior_only=true --set drill.map_compare_spatial=false \
-    --out "$OUT/drill_map_prior" --json "$OUT/drill_map_prior.json" || echo "(exit 1: as docs/spatial.md says)"
-drake-clamp drill --set drill.clamp=map --set drill.map_replay_speed=4 --set drill.map_compare_spatial=false \
-    --out "$OUT/drill_map_4x" --json "$OUT/drill_map_4x.json" || echo "(exit 1: as docs/spatial.md says)"
+# docs/spatial.md (From the map): the clamp by a map learned under the foot with the shear's
+# hold, by the nominal model's map alone, on the 4 mm panel, on drawn worlds, and without the
+# hold (that one exits 1: every clamp fails).
+run drake-clamp drill --set drill.clamp=map --out "$OUT/drill_map" --json "$OUT/drill_map.json"
+run drake-clamp drill --set drill.clamp=map --set drill.map_prior_only=true --set drill.map_compare_spatial=false \
+    --out "$OUT/drill_map_prior" --json "$OUT/drill_map_prior.json"
+run drake-clamp drill --set drill.clamp=map --set drill.map_prior_only=true --set drill.map_compare_spatial=false \
+    --set station.spatial.panel.thickness_m=0.004 --set drill.locations_x_m=0.3 --set drill.locations_y_m=0.0 \
+    --out "$OUT/drill_map_4mm" --json "$OUT/drill_map_4mm.json"
+for k in 1 2 3; do
+    drake-clamp drill --set drill.clamp=map --set drill.map_prior_only=true --set drill.map_compare_spatial=false \
+        --set station.world.tolerances=published --set station.world.seed=$k \
+        --out "$OUT/drill_map_prior_world$k" --json "$OUT/drill_map_prior_world$k.json" \
+        || echo "(exit 1: as docs/spatial.md says)"
+done
+drake-clamp drill --set drill.clamp=map --set drill.map_compare_spatial=false \
+    --set station.world.tolerances=published --set station.world.seed=1 \
+    --out "$OUT/drill_map_world1" --json "$OUT/drill_map_world1.json" || echo "(exit 1: as docs/spatial.md says)"
+drake-clamp drill --set drill.clamp=map --set drill.map_shear_hold=false --set drill.map_compare_spatial=false \
+    --out "$OUT/drill_map_no_hold" --json "$OUT/drill_map_no_hold.json" \
+    || echo "(exit 1: without the shear's hold the learned map fails its clamps, as docs/spatial.md says)"
 # docs/panel_map.md: chapter 5 over the panel, on the zero world over three noise seeds, and
 # on three drawn worlds.
 run drake-clamp panel-map --set station.kind=spatial --set panel_map.noise_seeds=0/1/2 \

@@ -99,7 +99,7 @@ def test_a_campaign_over_worlds_runs_on_each_worlds_physics():
     world: the world's pilot and heuristic trial differ from the zero world's, the ratios by
     world are the world's rows', and the zero world is today's station."""
     scenario = with_overrides(Scenario(), SHORT)
-    summary = campaign(scenario, trials=1, backend=Backend("joblib", 2), cells_per_method=1,
+    summary = campaign(scenario, trials=1, backend=Backend("joblib", 1), cells_per_method=1,
                        worlds=1, world_trials=1)
     gains = [summary.heuristic_force_gain_N_per_mm] + [
         w.heuristic_force_gain_N_per_mm for w in summary.worlds]
