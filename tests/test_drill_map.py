@@ -238,6 +238,23 @@ def test_the_shear_hold_moves_the_map_clamp_off_the_friction_and_then_holds_stil
                        atol=1e-12)
 
 
+def test_a_safety_stop_in_the_map_clamp_is_the_run_s_reason():
+    """With the shear's hold on, the admittance runs from the profile's start: at gain 1 it
+    diverges in the clamp itself, the shared safety stop ends the run there, and the run's
+    reason says so (not that the clamp ran out of time)."""
+    scenario = with_overrides(Scenario(), {"drill.admittance_gain_per_period": 1.0})
+    xy = [0.3, 0.025]
+    clamper = _prior_map_clamper(scenario, xy, 32.0)
+    station = with_overrides(drill_station(scenario.station),
+                             {"spatial.location_x_m": xy[0], "spatial.location_y_m": xy[1]})
+    run = drill_through.run_drill_through(station, scenario.drill, "hold", max_duration_s=20.0,
+                                          safety=scenario.safety, clamper=clamper)
+    s = run.summary
+    assert not s.clamp.succeeded and s.safety_stop is not None
+    assert s.safety_stop["time_s"] < clamper.start_s + clamper.profile.duration_s
+    assert s.failure_reason == f"safety stop in the clamp: {s.safety_stop['reason']}"
+
+
 @pytest.mark.slow  # one learning run (40 s) and two map-clamped drills (12 s each)
 def test_drill_command_clamps_from_the_map(tmp_path):
     """``drake-clamp drill --set drill.clamp=map`` on short settings: one learning run at

@@ -611,8 +611,12 @@ def run_drill_through(station_config, drill: DrillConfig, method: str = "admitta
                               **trace.safety_keys())
     if not np.isfinite(t0):
         finished = phase.finished(trace.context)  # a failed clamp ends the run where it ends
-        reason = (f"the clamp failed: {counters.failure_reason}" if finished else
-                  f"the clamp did not finish in {max_duration_s} s")
+        if finished:
+            reason = f"the clamp failed: {counters.failure_reason}"
+        elif trace.stopped_on_safety:
+            reason = f"safety stop in the clamp: {trace.safety_stop['reason']}"
+        else:
+            reason = f"the clamp did not finish in {max_duration_s} s"
         return DrillRun(replace(summary, failure_reason=reason, clamp_time_s=float(
             trace.context.get_time() - tare) if finished else None), times, W, thrust, offset)
     before, during = (times >= t0 - drill.settle_s) & (times < t0), times >= t0
