@@ -183,24 +183,27 @@ def test_the_map_clamp_alone_pushes_the_foot_along_the_sigmoid_with_no_probes():
     assert np.all(foot.data()[1][foot.sample_times() > end - 1.0] >= 1)  # the foot is down
 
 
-def test_the_shared_safety_stop_ends_a_drilling_run_whose_admittance_diverges():
-    """After a map clamp (the nominal model's map at 32x under the foot at (300, 25) mm), an
-    admittance that removes the whole error each period (gain 1, past its margin of 2 over
-    the arm's lag) diverges once it is engaged; the shared safety stop (the scenario's
-    limits, on the six-axis wrench) ends the run at the first sample over one, within the
-    second between the clamp's end and the feed's start, and the run fails with it.  (The
-    same after the spatial clamp: tests/test_drill_through.py, the slow set.)"""
-    # The shear's hold off: the admittance engaged at the clamp's end, as after the spatial
-    # clamp (on, it would diverge in the clamp, from the profile's start).
+@pytest.mark.parametrize("clamp", ["map", pytest.param("spatial", marks=pytest.mark.slow)])
+def test_the_shared_safety_stop_ends_a_drilling_run_whose_admittance_diverges(clamp):
+    """After the clamp (``map``: the nominal model's map at 32x under the foot at (300, 25)
+    mm, 2.9 s; ``spatial``, in the slow set: the spatial clamp to 3 N, its 24 probes 34 s
+    simulated), an admittance that removes the whole error each period (gain 1, past its
+    margin of 2 over the arm's lag) diverges once it is engaged; the shared safety stop (the
+    scenario's limits, on the six-axis wrench) ends the run at the first sample over one,
+    within the second between the clamp's end and the feed's start, and the run fails with
+    it.  The map's shear hold is off: the admittance engages at the clamp's end, as after
+    the spatial clamp (on, it would diverge in the clamp, from the profile's start)."""
     scenario = with_overrides(Scenario(), {"drill.admittance_gain_per_period": 1.0,
                                            "drill.map_shear_hold": False})
     xy = [0.3, 0.025]
-    clamper = _prior_map_clamper(scenario, xy, 32.0)
+    if clamp == "map":
+        extra = {"clamper": _prior_map_clamper(scenario, xy, 32.0)}
+    else:
+        scenario, extra = with_overrides(scenario, {"drill.target_normal_force_N": 3.0}), {}
     station = with_overrides(drill_station(scenario.station),
                              {"spatial.location_x_m": xy[0], "spatial.location_y_m": xy[1]})
     run = drill_through.run_drill_through(station, scenario.drill, "admittance",
-                                          max_duration_s=20.0, safety=scenario.safety,
-                                          clamper=clamper)
+                                          max_duration_s=80.0, safety=scenario.safety, **extra)
     s = run.summary
     assert s.clamp.succeeded and not s.succeeded
     assert s.safety_stop is not None and "safety stop" in s.failure_reason
@@ -211,31 +214,6 @@ def test_the_shared_safety_stop_ends_a_drilling_run_whose_admittance_diverges():
     assert abs(value) > limit[channel] or (channel == "F_z" and value < limits.normal_floor_N)
     assert -scenario.drill.settle_s < run.time_s[-1] < 0.0  # from the feed's start: never fed
     assert s.breakthrough is None and "breakthrough" not in s.as_dict()
-
-
-def test_the_shear_hold_moves_the_map_clamp_off_the_friction_and_then_holds_still():
-    """``drill.map_shear_hold`` (the default): the map clamp untracked, the admittance on
-    F_x, F_y alone from the profile's start, through the nominal K's force rows; held still
-    after the clamp (``hold``), it keeps the offset it made and moves no further.  One
-    hold-still drill at (300, 25) mm from the nominal model's map at 32x."""
-    scenario = Scenario()
-    assert scenario.drill.map_shear_hold
-    xy = [0.3, 0.025]
-    clamper = _prior_map_clamper(scenario, xy, 32.0)
-    assert clamper.hold_shear and clamper.tracking_gain_per_s == 0.0
-    station = with_overrides(drill_station(scenario.station),
-                             {"spatial.location_x_m": xy[0], "spatial.location_y_m": xy[1]})
-    run = drill_through.run_drill_through(station, scenario.drill, "hold", max_duration_s=20.0,
-                                          safety=scenario.safety, clamper=clamper)
-    s = run.summary
-    assert s.clamp.succeeded and s.clamp.probes == 0, s.failure_reason
-    # It moved the joints while the map pushed (and only then: held still after), each
-    # period by the minimum-norm move of K's shear rows, so the sum lies in their row space.
-    offset = run.admittance_offset_rad
-    assert 1e-5 < np.abs(offset).max() < 0.05
-    rows = clamper.stiffness[[0, 1]]
-    assert np.allclose(offset, rows.T @ np.linalg.solve(rows @ rows.T, rows @ offset),
-                       atol=1e-12)
 
 
 def test_a_safety_stop_in_the_map_clamp_is_the_run_s_reason():

@@ -228,30 +228,6 @@ def test_drill_command_refuses_a_location_off_the_panel(tmp_path, capsys):
     assert not out.exists()
 
 
-@pytest.mark.slow  # the spatial clamp's 24 probes first (34 s simulated); the same stop after
-# a map clamp (2.9 s) is in the default set (tests/test_drill_map.py)
-def test_the_shared_safety_stop_ends_a_drilling_run_whose_admittance_diverges():
-    """An admittance that removes the whole error each period (gain 1, past its margin of 2
-    over the arm's lag) diverges once it is engaged; the shared safety stop (the scenario's
-    limits, on the six-axis wrench) ends the run at the first sample over one, within the
-    second between the clamp's end and the feed's start, and the run fails with it."""
-    scenario = with_overrides(Scenario(), {"drill.target_normal_force_N": 3.0,
-                                           "drill.admittance_gain_per_period": 1.0})
-    station = with_overrides(scenario.station, FOOT)
-    run = run_drill_through(station, scenario.drill, "admittance", max_duration_s=80.0,
-                            safety=scenario.safety)
-    s = run.summary
-    assert s.clamp.succeeded and not s.succeeded
-    assert s.safety_stop is not None and "safety stop" in s.failure_reason
-    limits = scenario.safety
-    limit = {"F_z": limits.normal_N, "F_x": limits.shear_N, "F_y": limits.shear_N,
-             "T_x": limits.torque_Nm, "T_y": limits.torque_Nm, "T_z": limits.torque_z_Nm}
-    channel, value = s.safety_stop["channel"], s.safety_stop["value"]
-    assert abs(value) > limit[channel] or (channel == "F_z" and value < limits.normal_floor_N)
-    assert -1.0 < run.time_s[-1] < 0.0  # time from the feed's start: it never started
-    assert s.breakthrough is None and "breakthrough" not in s.as_dict()
-
-
 def test_the_drill_refuses_a_station_that_is_not_the_panel_under_a_foot_naming_the_field():
     scenario = Scenario()
     with pytest.raises(NotOnThePanelError, match=r"^station\.kind: "):
