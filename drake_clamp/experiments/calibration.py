@@ -221,6 +221,10 @@ TOOL_PROBE_TORQUE_NM = 0.05
 # six-joint tool stiffness came out the same to 2e-6 (relative, every diagonal entry); the
 # 3-D beam's normal probe did not (0.3%), so the workpiece probes keep ``HOLD_S``.
 TOOL_PROBE_HOLD_S = 2.0
+# The 3-D beam's torsion probe's holds (s): its twist settles within them (11.887254 N m/rad
+# held 2 s, 11.887252 held 6 s); the normal load before it, whose displacement the torsion
+# does not read, does not (0.3%: the beam's normal probe keeps ``HOLD_S``).
+TORSION_PROBE_HOLD_S = 2.0
 
 
 def tool_stiffness_probe(config: StationConfig) -> np.ndarray:
@@ -234,16 +238,17 @@ def tool_stiffness_probe(config: StationConfig) -> np.ndarray:
     return np.linalg.inv((compliance + compliance.T) / 2)
 
 
-def workpiece_probe(config: StationConfig, force_N: float = 0.5,
-                    torque_Nm: float = 0.0) -> np.ndarray:
+def workpiece_probe(config: StationConfig, force_N: float = 0.5, torque_Nm: float = 0.0,
+                    hold_s: float = HOLD_S) -> np.ndarray:
     """The displacement of the spatial station's workpiece contact frame (tool free) under a
     normal force (into it, +z of the contact frame) and, if given, a torque about the
-    contact frame's x (the beam's axis at the guide: x_T is world -z), in one run: 6 x n."""
+    contact frame's x (the beam's axis at the guide: x_T is world -z), each held ``hold_s``
+    (s), in one run: 6 x n."""
     station = MakeSpatialStation(config, attach_tool=False)
     loads = [[0, 0, force_N, 0, 0, 0]]
     if torque_Nm:
         loads.append([0, 0, 0, torque_Nm, 0, 0])
-    return _spatial_probes(station, station.contact_body, station.X_BC, np.array(loads))
+    return _spatial_probes(station, station.contact_body, station.X_BC, np.array(loads), hold_s)
 
 
 def measure_spatial_stiffness(config: StationConfig) -> SpatialCalibration:
@@ -263,7 +268,7 @@ def measure_spatial_stiffness(config: StationConfig) -> SpatialCalibration:
     theory = workpiece.normal_stiffness_theory_N_per_mm(config, locations)
     beam_config = with_overrides(config, {"spatial.workpiece": "beam"})
     torque = 0.05
-    d = workpiece_probe(beam_config, 0.5, torque)
+    d = workpiece_probe(beam_config, 0.5, torque, TORSION_PROBE_HOLD_S)
     torsion = torque / abs(d[3, 1])
     return SpatialCalibration(
         tool_stiffness_N_per_m=K_tool.tolist(),
