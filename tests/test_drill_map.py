@@ -54,6 +54,28 @@ def _location(cycles: dict, succeeded=True) -> DrillLocation:
     return DrillLocation(location_m=[0.3, 0.0], clamp=counters, runs=runs, succeeded=succeeded)
 
 
+def test_the_drill_report_says_how_the_map_clamped():
+    """drill.md's map lines name the learning and how the profile ran: with the shear's hold,
+    feed-forward and the shear held by the admittance; without, tracked, no force feedback."""
+    from types import SimpleNamespace
+
+    from drake_clamp.report.markdown import _drill_map_lines
+
+    for hold, how in ((True, "feed-forward, the shear held at zero by the admittance"),
+                      (False, "tracked on the joint sensor, no force feedback")):
+        m = drill_through.DrillMap(locations_m=[[0.275, 0.0]], succeeded=[True], poses=[65],
+                                   learning_runs=1, map_learning_time_s=112.4,
+                                   learning_wall_s=62.0, replay_speed=16.0,
+                                   profile_duration_s=93.0 / 16, shear_hold=hold)
+        assert "shear_hold" in m.as_dict() and "gp" not in m.as_dict()
+        summary = SimpleNamespace(map_learning=m, locations=[_location({"hold": 8.89})],
+                                  comparison=None)
+        text = "\n".join(_drill_map_lines(summary))
+        assert ("Clamped by the map: 1 learning runs under the foot at (275, 0) mm, 112.4 s "
+                f"simulated (62 s wall); the sigmoid at 16x, 5.81 s, {how}.") in text
+        assert "| (300, 0) | hold | 5.89 | 8.89 |" in text
+
+
 def test_compare_cycles_by_hand():
     """hold: the map 9 and 11 s a hole (mean 10), the spatial clamp 30 and 34 (mean 32):
     22 s saved a hole, 100 s of learning paid after ceil(100 / 22) = 5 holes.  admittance:
@@ -250,7 +272,7 @@ def test_drill_command_clamps_from_the_map(tmp_path):
     m = d["map_learning"]
     assert m["learning_runs"] == 1 and m["succeeded"] == [True] and m["poses"][0] >= 10
     assert 20.0 < m["map_learning_time_s"] < 120.0
-    assert m["profile_duration_s"] == pytest.approx(93.0 / 16)
+    assert m["profile_duration_s"] == pytest.approx(93.0 / 16) and m["shear_hold"] is True
     location = d["locations"][0]
     assert location["clamp"]["probes"] == 0 and location["location_m"] == [0.3, 0.025]
     end = 0.3 + 93.0 / 16 - 0.1  # the profile's end from the sensor's tare (s)
@@ -259,3 +281,4 @@ def test_drill_command_clamps_from_the_map(tmp_path):
             assert end - 1e-9 <= run["clamp_time_s"] <= end + 0.1 + 1e-9
             assert run["cycle_time_s"] > run["clamp_time_s"] + 2.0
     assert "Clamped by the map" in (out / "drill.md").read_text()
+    assert "the shear held at zero by the admittance" in (out / "drill.md").read_text()

@@ -842,7 +842,8 @@ class DrillMap(Result):
     each run's ``succeeded`` and settled ``poses``, ``learning_runs`` (how many),
     ``map_learning_time_s`` (s, simulated, the runs' sum, each from the tare to the clamp's
     end) and ``learning_wall_s``; the replay's ``replay_speed`` and ``profile_duration_s``;
-    ``gp`` (the ``PanelGpMap``, not in the JSON)."""
+    ``shear_hold`` (``drill.map_shear_hold``: the shear held at zero by the admittance while
+    the map pushes, the profile untracked); ``gp`` (the ``PanelGpMap``, not in the JSON)."""
 
     locations_m: list
     succeeded: list
@@ -852,6 +853,7 @@ class DrillMap(Result):
     learning_wall_s: float
     replay_speed: float
     profile_duration_s: float
+    shear_hold: bool = False
     gp: object = field(repr=False, default=None)
 
     def as_dict(self) -> dict:
@@ -905,7 +907,7 @@ def learn_drill_map(scenario, progress: Callable[[str], None] = lambda line: Non
         return DrillMap(locations_m=[], succeeded=[], poses=[], learning_runs=0,
                         map_learning_time_s=0.0, learning_wall_s=0.0,
                         replay_speed=c.map_replay_speed, profile_duration_s=profile_s,
-                        gp=NominalPoseMap(prior))
+                        shear_hold=c.map_shear_hold, gp=NominalPoseMap(prior))
     for i, xy in enumerate(zip(c.map_locations_x_m, c.map_locations_y_m)):
         progress(f"  learning the map at ({1e3 * xy[0]:.0f}, {1e3 * xy[1]:.0f}) mm ...")
         m = measure(learn, xy, location_seed(learn, 0, i), learn=run_foot_learn)
@@ -925,7 +927,8 @@ def learn_drill_map(scenario, progress: Callable[[str], None] = lambda line: Non
                     learning_runs=len(measurements),
                     map_learning_time_s=float(sum(m["duration_s"] for m in measurements)),
                     learning_wall_s=float(sum(m["wall_s"] for m in measurements)),
-                    replay_speed=c.map_replay_speed, profile_duration_s=profile_s, gp=gp)
+                    replay_speed=c.map_replay_speed, profile_duration_s=profile_s,
+                    shear_hold=c.map_shear_hold, gp=gp)
 
 
 def map_clamper(scenario, learned: DrillMap, location_m) -> MapClamp:

@@ -799,8 +799,10 @@ def _drill_map_lines(summary) -> list[str]:
                + ", ".join(f"({1e3 * x:.0f}, {1e3 * y:.0f})" for x, y in m.locations_m)
                + f" mm, {m.map_learning_time_s:.1f} s simulated ({m.learning_wall_s:.0f} s "
                "wall)") if m.learning_runs else "the nominal model's map alone, no learning run"
+    how = ("feed-forward, the shear held at zero by the admittance" if m.shear_hold
+           else "tracked on the joint sensor, no force feedback")
     lines = ["", f"Clamped by the map: {learned}; the sigmoid at {m.replay_speed:g}x, "
-             f"{m.profile_duration_s:.2f} s.", "",
+             f"{m.profile_duration_s:.2f} s, {how}.", "",
              "| (x, y) mm | method | clamp (s) | cycle (s) |", "| --- | --- | --- | --- |"]
 
     def seconds(v):
