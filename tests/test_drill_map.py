@@ -165,7 +165,9 @@ def test_the_map_clamp_alone_pushes_the_foot_along_the_sigmoid_with_no_probes():
     foot at (300, 25) mm from the nominal model's map at 32x (2.9 s): F_z follows the
     sigmoid (half the target at its middle, within 25%), the phase finishes at the
     profile's end and is judged on the mean wrench of its last 0.5 s, with no probe and no
-    iteration; the foot stays down."""
+    iteration; the foot stays down.  The phase alone runs the profile feed-forward (with
+    ``drill.map_shear_hold``, the default, untracked); the shear's hold is the drill's
+    admittance, not wired here."""
     from pydrake.systems.primitives import LogVectorOutput
 
     from drake_clamp.experiments.runner import run_station
