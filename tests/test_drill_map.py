@@ -93,13 +93,23 @@ def test_compare_cycles_by_hand():
     assert c["admittance"]["saving_per_hole_s"] == -10.0 and c["admittance"]["payoff_holes"] is None
     assert "paid after 5 holes" in c["summary"] and "saves nothing" in c["summary"]
     assert [loc["location_m"] for loc in c["spatial_locations"]] == [[0.3, 0.0]] * 2
+    assert hold["paired_holes"] == 2
     undrilled = _location({"hold": 9.0, "admittance": 9.0})
     for run in undrilled.runs.values():  # a map clamp that failed: no cycle
         object.__setattr__(run.summary, "cycle_time_s", None)
-    c = compare_cycles([undrilled], spatial, 100.0)
+    # Only the holes drilled both ways are compared: the first hole, 9 s against 30 s.
+    c = compare_cycles([mapped[0], undrilled], spatial, 100.0)
+    assert c["hold"]["paired_holes"] == 1 and c["hold"]["map_cycle_time_s"] == [9.0, None]
+    assert c["hold"]["map_cycle_time_per_hole_s"] == 9.0
+    assert c["hold"]["spatial_cycle_time_per_hole_s"] == 30.0
+    assert c["hold"]["saving_per_hole_s"] == 21.0 and c["hold"]["payoff_holes"] == 5
+    c = compare_cycles([undrilled], spatial[:1], 100.0)
     assert c["hold"]["map_cycle_time_per_hole_s"] is None and c["hold"]["payoff_holes"] is None
-    assert c["hold"]["spatial_cycle_time_per_hole_s"] == 32.0
-    assert "the map clamp no cycle, the spatial clamp 32.0 s a hole" in c["summary"]
+    assert c["hold"]["paired_holes"] == 0
+    assert ("no hole drilled both ways; the map clamp no cycle, the spatial clamp 30.0 s a "
+            "hole") in c["summary"]
+    with pytest.raises(ValueError, match="must be the same"):
+        compare_cycles([undrilled], spatial, 100.0)
 
 
 def test_the_map_clamp_refuses_a_hole_it_measured_naming_the_field(tmp_path, capsys):

@@ -960,26 +960,31 @@ def map_clamper(scenario, learned: DrillMap, location_m) -> MapClamp:
 
 
 def compare_cycles(map_locations, spatial_locations, learning_time_s: float) -> dict:
-    """The map's cycle per hole against the spatial clamp's at the same holes, per method:
-    each hole's ``cycle_time_s`` both ways (None: the run did not drill), their means over
-    the holes that have one (s, simulated), the saving per hole
-    and ``payoff_holes``, the holes after which the saving has paid ``learning_time_s`` (the
-    map's learning runs, simulated; None if the map saves nothing), and how many runs
-    succeeded each way; ``summary``, one line; ``spatial_locations``, the spatial clamp's
-    ``DrillLocation``s (their JSON) to judge them by."""
+    """The map's cycle per hole against the spatial clamp's at the same holes (the two lists
+    in the same order), per method: each hole's ``cycle_time_s`` both ways (None: the run
+    did not drill), their means over the holes where both have one (``paired_holes``; s,
+    simulated; None without such a hole), the saving per hole and ``payoff_holes``, the
+    holes after which the saving has paid ``learning_time_s`` (the map's learning runs,
+    simulated; None if the map saves nothing), and how many runs succeeded each way;
+    ``summary``, one line; ``spatial_locations``, the spatial clamp's ``DrillLocation``s
+    (their JSON) to judge them by."""
+    if len(map_locations) != len(spatial_locations):
+        raise ValueError(f"the map's holes ({len(map_locations)}) and the spatial clamp's "
+                         f"({len(spatial_locations)}) must be the same")
     out, lines = {"map_learning_time_s": learning_time_s}, []
     for method in METHODS:
         def times(locations, key="cycle_time_s"):
             return [loc.runs[method].summary.as_dict().get(key) for loc in locations]
 
         mapped, spatial = times(map_locations), times(spatial_locations)
+        pairs = [(m, s) for m, s in zip(mapped, spatial) if m is not None and s is not None]
 
         def mean(values):
             done = [v for v in values if v is not None]
             return float(np.mean(done)) if done else None
 
-        m_mean, s_mean = mean(mapped), mean(spatial)
-        saving = s_mean - m_mean if m_mean is not None and s_mean is not None else None
+        m_mean, s_mean = (mean([p[k] for p in pairs]) for k in (0, 1))
+        saving = s_mean - m_mean if pairs else None
         payoff = (int(np.ceil(learning_time_s / saving - 1e-9))
                   if saving is not None and saving > 0 else None)
         out[method] = {
@@ -987,15 +992,15 @@ def compare_cycles(map_locations, spatial_locations, learning_time_s: float) -> 
             "map_clamp_time_s": times(map_locations, "clamp_time_s"),
             "spatial_clamp_time_s": times(spatial_locations, "clamp_time_s"),
             "map_cycle_time_per_hole_s": m_mean, "spatial_cycle_time_per_hole_s": s_mean,
-            "saving_per_hole_s": saving, "payoff_holes": payoff,
+            "paired_holes": len(pairs), "saving_per_hole_s": saving, "payoff_holes": payoff,
             "map_succeeded": sum(loc.runs[method].summary.succeeded for loc in map_locations),
             "spatial_succeeded": sum(loc.runs[method].summary.succeeded
                                      for loc in spatial_locations),
             "holes": len(map_locations)}
-        if saving is None:
-            lines.append(f"{method}: " + ", ".join(
+        if saving is None:  # no hole drilled both ways: each clamp's own cycles
+            lines.append(f"{method}: no hole drilled both ways; " + ", ".join(
                 f"the {name} clamp {'no cycle' if v is None else f'{v:.1f} s a hole'}"
-                for name, v in (("map", m_mean), ("spatial", s_mean))))
+                for name, v in (("map", mean(mapped)), ("spatial", mean(spatial)))))
         else:
             lines.append(f"{method}: {m_mean:.1f} s a hole by the map against {s_mean:.1f} s by "
                          f"the spatial clamp, " + (f"the map's {learning_time_s:.0f} s of "
