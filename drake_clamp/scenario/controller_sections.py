@@ -599,10 +599,11 @@ class DrillConfig:
     under the foot, in ``pose_map.normal_force_increment_N`` steps to the target, at
     ``map_locations_x_m``, ``map_locations_y_m``, pairwise, none of them a hole), then at
     every hole its sigmoid to the target over ``pose_map.measurement_duration_s /
-    map_replay_speed``, tracked (``replay.tracking_gain_per_s``), with no probes; the map
-    fitted on each run's poses nearest every ``map_fit_force_step_N`` (0.5 N: every settled
-    pose; at (275, 0) mm the 2 N of ``panel_map.fit_force_step_N`` left the replay 10 N of
-    shear, the foot at its friction cone, where every pose held it);
+    map_replay_speed``, with no probes (the shear held, or tracked: ``map_shear_hold``);
+    the map fitted on each run's poses nearest every ``map_fit_force_step_N`` (0.5 N: every
+    settled pose; without the shear's hold, at (275, 0) mm the 2 N of
+    ``panel_map.fit_force_step_N`` left the replay 10 N of shear, the foot at its friction
+    cone, where every pose held it);
     ``map_compare_spatial``: also the spatial clamp at the same holes, for the cycle times
     side by side (docs/spatial.md, "From the map"); ``map_prior_only``: no learning run, the
     map the nominal model's alone (the plate prior through the nominal arm), to say what the
