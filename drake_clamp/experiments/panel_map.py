@@ -140,17 +140,11 @@ def panel_compliances(panel, locations_m) -> np.ndarray:
     """The nominal lattice panel's 6 x 6 compliance at each location (n, 6, 6): at its
     surface point facing the tool (the mid-surface point moved t/2 along the normal), as
     [dp; dphi] (m, rad) per [F; T] (N, N m) on that point, in P.  One plant and one
-    stiffness for all (``station.panel``'s statics; ``panel_compliance`` builds one each)."""
-    from pydrake.multibody.plant import MultibodyPlant
+    stiffness for all (``station.panel.panel_statics``)."""
+    from drake_clamp.station.panel import panel_statics
+    from drake_clamp.station.statics import point_compliance
 
-    from drake_clamp.station.panel import add_panel
-    from drake_clamp.station.statics import generalized_stiffness, point_compliance
-
-    plant = MultibodyPlant(0.0)
-    lattice = add_panel(plant, panel)
-    plant.Finalize()
-    context = plant.CreateDefaultContext()
-    K = generalized_stiffness(plant, context)
+    plant, context, lattice, K = panel_statics(panel)
     r = np.array([0.0, 0.0, panel.thickness_m / 2])  # mid-surface Q to the surface point C
     cross = np.array([[0, -r[2], r[1]], [r[2], 0, -r[0]], [-r[1], r[0], 0]])
     # [F; T_C] -> [F; T_Q] (T_Q = T_C + r x F); by duality [dp_C; dphi] = S^T [dp_Q; dphi].

@@ -7,6 +7,7 @@ model of Kinova's gravity compensation.
 
 from __future__ import annotations
 
+import functools
 import math
 from importlib import resources
 from pathlib import Path
@@ -106,11 +107,20 @@ def add_arm(plant: MultibodyPlant, url: str = ARM_URL,
     the network) and welds its base to the world at ``X_WB`` (default the origin)."""
     parser = Parser(plant)
     parser.package_map().AddPackageXml(str(models_dir() / "package.xml"))
-    (arm,) = parser.AddModels(url=url) if model_text is None \
-        else parser.AddModelsFromString(model_text, "sdf")
+    if model_text is None:
+        model_text = _model_file_text(parser.package_map().ResolveUrl(url))
+    (arm,) = parser.AddModelsFromString(model_text, "sdf")
     plant.WeldFrames(plant.world_frame(), plant.GetFrameByName("base", arm),
                      RigidTransform() if X_WB is None else X_WB)
     return arm
+
+
+@functools.lru_cache(maxsize=None)
+def _model_file_text(path: str) -> str:
+    """A model file's text, read once per process.  Drake parses an SDFormat string in about
+    1.5 ms and the same model from its file in about 55 ms (sdformat's per-file set-up, measured
+    on the planar arm), and the stations parse the arm every time they are built."""
+    return Path(path).read_text()
 
 
 def tool_pose_from_transform(X_WT: RigidTransform) -> np.ndarray:
@@ -119,6 +129,12 @@ def tool_pose_from_transform(X_WT: RigidTransform) -> np.ndarray:
     R = X_WT.rotation().matrix()
     p = X_WT.translation()
     return np.array([p[0], p[2], np.arctan2(R[0, 2], R[2, 2]) - np.pi / 2])
+
+
+# ``ArmKinematics.solve_pose``'s solutions by (model text, target): a station's build solves
+# its seat, and a reach check every location of a range, each about 10 ms of least squares.
+_SOLVED_POSES: dict[tuple, np.ndarray] = {}
+_SOLVED_POSES_MAX = 100_000
 
 
 class ArmKinematics:
@@ -131,6 +147,7 @@ class ArmKinematics:
 
     def __init__(self, model_text: str | None = None):
         """The model's arm, or the arm of the SDF ``model_text`` (``planar_arm_text``)."""
+        self._model_text = model_text
         self.plant = MultibodyPlant(0.0)
         self.arm = add_arm(self.plant, model_text=model_text)
         self.plant.Finalize()
@@ -180,7 +197,17 @@ class ArmKinematics:
     def solve_pose(self, target: np.ndarray) -> np.ndarray:
         """Joint angles that put the tool tip at ``target`` = [x, z, pitch] (elbow up).
 
-        Raises ValueError when no joint angles within the limits reach it."""
+        Raises ValueError when no joint angles within the limits reach it.  A pure function
+        of the arm's model and the target, solved once per process (``_SOLVED_POSES``)."""
+        key = (self._model_text, tuple(np.asarray(target, dtype=float).tolist()))
+        q = _SOLVED_POSES.get(key)
+        if q is None:
+            q = self._solve_pose(np.asarray(target, dtype=float))
+            if len(_SOLVED_POSES) < _SOLVED_POSES_MAX:
+                _SOLVED_POSES[key] = q
+        return q.copy()
+
+    def _solve_pose(self, target: np.ndarray) -> np.ndarray:
         lower = self.plant.GetPositionLowerLimits()
         upper = self.plant.GetPositionUpperLimits()
         best = None

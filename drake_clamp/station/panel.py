@@ -154,11 +154,7 @@ def add_panel(plant: MultibodyPlant, config: PanelConfig,
 def point_stiffness_N_per_m(config: PanelConfig, locations_m) -> np.ndarray:
     """The Drake model's stiffness normal to the panel (N/m) at each work location (x, y)
     (m, in P), by linear statics (``statics.point_compliance``) about the rest pose."""
-    plant = MultibodyPlant(0.0)
-    panel = add_panel(plant, config)
-    plant.Finalize()
-    context = plant.CreateDefaultContext()
-    K = generalized_stiffness(plant, context)
+    plant, context, panel, K = panel_statics(config)
     out = []
     for x, y in np.atleast_2d(locations_m):
         body, p_BQ = panel.locate(x, y)
@@ -172,13 +168,31 @@ def panel_compliance(config, x_m: float, y_m: float) -> np.ndarray:
     """The lattice panel's 6x6 compliance at the work location (x, y) on its mid-surface,
     [rotation; translation] per [torque; force], in the panel's frame P (``panel.py``'s
     linear statics)."""
+    plant, context, panel, K = panel_statics(config)
+    body, p_BQ = panel.locate(x_m, y_m)
+    return point_compliance(plant, context, body.body_frame(), p_BQ, K)
+
+
+# The lattice's stiffness by panel (``repr`` of its PanelConfig, every field): 2 x 288
+# force-element evaluations, about 0.3 s, the same at every work location of one panel.
+_LATTICE_STIFFNESS: dict[str, np.ndarray] = {}
+
+
+def panel_statics(config: PanelConfig):
+    """The lattice panel alone at rest, for linear statics: (plant, context, panel, K), K its
+    generalized stiffness (``statics.generalized_stiffness``, read-only), computed once per
+    process for each panel and shared by every location's compliance."""
     plant = MultibodyPlant(0.0)
     panel = add_panel(plant, config)
     plant.Finalize()
     context = plant.CreateDefaultContext()
-    body, p_BQ = panel.locate(x_m, y_m)
-    return point_compliance(plant, context, body.body_frame(), p_BQ,
-                            generalized_stiffness(plant, context))
+    key = repr(config)
+    K = _LATTICE_STIFFNESS.get(key)
+    if K is None:
+        K = generalized_stiffness(plant, context)
+        K.setflags(write=False)
+        _LATTICE_STIFFNESS[key] = K
+    return plant, context, panel, K
 
 
 @dataclass(frozen=True)
