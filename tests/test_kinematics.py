@@ -80,6 +80,22 @@ def test_solve_pose_reaches_target_and_refuses_the_unreachable(kinematics):
         kinematics.solve_pose(np.array([0.9, 0.9, 0.0]))
 
 
+def test_solve_pose_solves_a_target_once_and_hands_out_copies(kinematics, monkeypatch):
+    """The second solve of a target (by any ArmKinematics of the same model) is the first's
+    answer without a least-squares solve; what the caller gets is its own copy."""
+    target = np.array([0.2901, 0.7042, -0.05])
+    first = kinematics.solve_pose(target)
+    calls = []
+    monkeypatch.setattr(ArmKinematics, "_solve_pose",
+                        lambda self, t: calls.append(t) or np.zeros(3))
+    first[:] = 99.0  # the caller's copy, not the stored one
+    again = ArmKinematics().solve_pose(target.tolist())
+    assert calls == [] and np.allclose(kinematics.tool_pose(again), target, atol=1e-9)
+    # Another target is solved (here by the stand-in).
+    assert np.array_equal(kinematics.solve_pose(target + [0.001, 0.0, 0.0]), np.zeros(3))
+    assert len(calls) == 1
+
+
 def test_joint_stiffness_gives_requested_tool_compliance():
     J = np.array([[0.3, -0.1, 0.0], [0.1, 0.3, 0.2], [1.0, 1.0, 1.0]])
     k = joint_stiffness_for_tool_stiffness(J, 5000.0, 6000.0)

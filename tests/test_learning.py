@@ -30,6 +30,24 @@ def test_loess_recovers_a_line_exactly_and_holds_its_ends():
     assert np.allclose(pose_map.dtheta_dforce(12.0), 0.0)
 
 
+def test_a_force_grid_map_s_slope_is_the_grid_s_and_the_grids_are_its_own():
+    """theta = F^2 on [0, 2] N every 0.5 N: the slope is numpy's second-order gradient of
+    the grid (1, 1, 2, 3, 3.5 at the nodes; linear between, 0 outside); the map copies the
+    arrays it was given and keeps them read-only, so its stored slope cannot go stale."""
+    from drake_clamp.learning.force_grid import ForceGridMap
+
+    force = np.arange(0.0, 2.01, 0.5)
+    theta = np.column_stack([force ** 2, -force, np.zeros_like(force)])
+    grid_map = ForceGridMap(force, theta)
+    assert np.allclose(grid_map.dtheta_dforce(force)[:, 0], [0.5, 1.0, 2.0, 3.0, 3.5])
+    assert np.allclose(grid_map.dtheta_dforce(0.75), [1.5, -1.0, 0.0])
+    assert np.allclose(grid_map.dtheta_dforce([-0.1, 2.1]), 0.0)
+    theta[:] = 7.0  # the caller's array
+    assert grid_map.theta(1.0)[0] == 1.0
+    with pytest.raises(ValueError, match="read-only"):
+        grid_map.theta_grid_rad[0, 0] = 1.0
+
+
 def test_loess_matches_statsmodels_on_noisy_curved_data():
     rng = np.random.default_rng(1)
     force = np.sort(rng.uniform(0, 10, 40))

@@ -49,6 +49,26 @@ def test_condensed_panel_is_the_lattice_in_bending(scenario):
     np.testing.assert_allclose(np.diag(chain), np.diag(C), rtol=1e-9)
 
 
+def test_the_lattice_stiffness_is_computed_once_per_panel(scenario):
+    """``panel_statics`` computes the lattice's K once per panel (every field of its config):
+    the same read-only array for the same panel, a stiffer one for a thicker sheet, and the
+    compliance from it equal to a fresh ``generalized_stiffness``'s."""
+    from dataclasses import replace
+
+    from drake_clamp.station.panel import panel_statics
+    from drake_clamp.station.statics import generalized_stiffness, point_compliance
+
+    panel = scenario.station.spatial.panel
+    plant, context, lattice, K = panel_statics(panel)
+    assert panel_statics(replace(panel))[3] is K and not K.flags.writeable
+    thicker = panel_statics(replace(panel, thickness_m=2 * panel.thickness_m))[3]
+    assert thicker is not K and np.trace(thicker) > np.trace(K)
+    body, p_BQ = lattice.locate(0.225, 0.025)
+    fresh = point_compliance(plant, context, body.body_frame(), p_BQ,
+                             generalized_stiffness(plant, context))
+    assert np.array_equal(panel_compliance(panel, 0.225, 0.025), fresh)
+
+
 def test_calibrate_json_keys(scenario):
     from drake_clamp.experiments.calibration import measure_spatial_stiffness
     config = with_overrides(scenario.station, {"spatial.calibration_x_m": [0.375],

@@ -15,8 +15,13 @@ class ForceGridMap:
     theta_grid_rad: np.ndarray
 
     def __init__(self, force_grid_N, theta_grid_rad):
-        self.force_grid_N = np.asarray(force_grid_N, dtype=float)
-        self.theta_grid_rad = np.asarray(theta_grid_rad, dtype=float)
+        self.force_grid_N = np.array(force_grid_N, dtype=float)
+        self.theta_grid_rad = np.array(theta_grid_rad, dtype=float)
+        # The slope on the grid, once (a replay reads it every command period); the grids
+        # are read-only so that it cannot go stale.
+        self._slope_grid = np.gradient(self.theta_grid_rad, self.force_grid_N, axis=0)
+        for grid in (self.force_grid_N, self.theta_grid_rad, self._slope_grid):
+            grid.setflags(write=False)
 
     def _interp(self, force_N, grid) -> np.ndarray:
         f = np.asarray(force_N, dtype=float)
@@ -30,6 +35,5 @@ class ForceGridMap:
     def dtheta_dforce(self, force_N) -> np.ndarray:
         """d theta / d F_z (rad/N), zero outside the grid."""
         f = np.asarray(force_N, dtype=float)
-        slope = np.gradient(self.theta_grid_rad, self.force_grid_N, axis=0)
         inside = (f >= self.force_grid_N[0]) & (f <= self.force_grid_N[-1])
-        return np.where(inside[..., None], self._interp(f, slope), 0.0)
+        return np.where(inside[..., None], self._interp(f, self._slope_grid), 0.0)
