@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 from pydrake.multibody.tree import JacobianWrtVariable
 
+from drake_clamp.station import arm
 from drake_clamp.station.arm import ArmKinematics, joint_stiffness_for_tool_stiffness
 
 
@@ -94,6 +95,12 @@ def test_solve_pose_solves_a_target_once_and_hands_out_copies(kinematics, monkey
     # Another target is solved (here by the stand-in).
     assert np.array_equal(kinematics.solve_pose(target + [0.001, 0.0, 0.0]), np.zeros(3))
     assert len(calls) == 1
+    # A full store drops its oldest solution first.
+    monkeypatch.setattr(arm, "_SOLVED_POSES", {})
+    monkeypatch.setattr(arm, "_SOLVED_POSES_MAX", 2)
+    for dx in (0.0, 0.001, 0.002):
+        kinematics.solve_pose(target + [dx, 0.0, 0.0])
+    assert [key[1][0] for key in arm._SOLVED_POSES] == [target[0] + 0.001, target[0] + 0.002]
 
 
 def test_joint_stiffness_gives_requested_tool_compliance():

@@ -133,8 +133,9 @@ def tool_pose_from_transform(X_WT: RigidTransform) -> np.ndarray:
 
 # ``ArmKinematics.solve_pose``'s solutions by (model text, target): a station's build solves
 # its seat, and a reach check every location of a range, each about 10 ms of least squares.
+# At most 10,000 (a drawn arm's text is about 5 kB), the oldest dropped first.
 _SOLVED_POSES: dict[tuple, np.ndarray] = {}
-_SOLVED_POSES_MAX = 100_000
+_SOLVED_POSES_MAX = 10_000
 
 
 class ArmKinematics:
@@ -203,8 +204,9 @@ class ArmKinematics:
         q = _SOLVED_POSES.get(key)
         if q is None:
             q = self._solve_pose(np.asarray(target, dtype=float))
-            if len(_SOLVED_POSES) < _SOLVED_POSES_MAX:
-                _SOLVED_POSES[key] = q
+            if len(_SOLVED_POSES) >= _SOLVED_POSES_MAX:  # the oldest goes
+                _SOLVED_POSES.pop(next(iter(_SOLVED_POSES)))
+            _SOLVED_POSES[key] = q
         return q.copy()
 
     def _solve_pose(self, target: np.ndarray) -> np.ndarray:

@@ -174,8 +174,11 @@ def panel_compliance(config, x_m: float, y_m: float) -> np.ndarray:
 
 
 # The lattice's stiffness by panel (``repr`` of its PanelConfig, every field): 2 x 288
-# force-element evaluations, about 0.3 s, the same at every work location of one panel.
+# force-element evaluations, about 0.3 s, the same at every work location of one panel.  At
+# most 32 panels (0.66 MB each; a campaign over drawn worlds draws one a world), the oldest
+# dropped first.
 _LATTICE_STIFFNESS: dict[str, np.ndarray] = {}
+_LATTICE_STIFFNESS_MAX = 32
 
 
 def panel_statics(config: PanelConfig):
@@ -191,6 +194,8 @@ def panel_statics(config: PanelConfig):
     if K is None:
         K = generalized_stiffness(plant, context)
         K.setflags(write=False)
+        if len(_LATTICE_STIFFNESS) >= _LATTICE_STIFFNESS_MAX:
+            _LATTICE_STIFFNESS.pop(next(iter(_LATTICE_STIFFNESS)))
         _LATTICE_STIFFNESS[key] = K
     return plant, context, panel, K
 
