@@ -42,7 +42,7 @@ def test_the_map_clamp_is_judged_by_the_target_and_the_clamps_thresholds():
                                      "over 7.5 N; torque 0.160 N m over 0.15 N m")
 
 
-def _location(cycles: dict, succeeded=True) -> DrillLocation:
+def _location(cycles: dict, succeeded=True, location_m=(0.3, 0.0)) -> DrillLocation:
     counters = ClampCounters(True, "", 0, 0, 0, 0, 0)
     figures = DrillFigures(0.5, 6000.0, 2.54, 0.0254, [0.0254, 0.0762], True, 3.15, 8.49,
                            0.0017, "ISCAR", 8.49, 0.0017)
@@ -51,7 +51,8 @@ def _location(cycles: dict, succeeded=True) -> DrillLocation:
                                         safety_stop=None, clamp_time_s=c - 3.0,
                                         cycle_time_s=c), None, None, None, None)
             for m, c in cycles.items()}
-    return DrillLocation(location_m=[0.3, 0.0], clamp=counters, runs=runs, succeeded=succeeded)
+    return DrillLocation(location_m=list(location_m), clamp=counters, runs=runs,
+                         succeeded=succeeded)
 
 
 def test_the_drill_report_says_how_the_map_clamped():
@@ -110,6 +111,9 @@ def test_compare_cycles_by_hand():
             "hole") in c["summary"]
     with pytest.raises(ValueError, match="must be the same"):
         compare_cycles([undrilled], spatial, 100.0)
+    elsewhere = _location({"hold": 30.0, "admittance": 30.0}, location_m=(0.25, -0.05))
+    with pytest.raises(ValueError, match=r"\[\[0.25, -0.05\]\] must be the same"):
+        compare_cycles([undrilled], [elsewhere], 100.0)
 
 
 def test_the_map_clamp_refuses_a_hole_it_measured_naming_the_field(tmp_path, capsys):

@@ -968,9 +968,11 @@ def compare_cycles(map_locations, spatial_locations, learning_time_s: float) -> 
     simulated; None if the map saves nothing), and how many runs succeeded each way;
     ``summary``, one line; ``spatial_locations``, the spatial clamp's ``DrillLocation``s
     (their JSON) to judge them by."""
-    if len(map_locations) != len(spatial_locations):
-        raise ValueError(f"the map's holes ({len(map_locations)}) and the spatial clamp's "
-                         f"({len(spatial_locations)}) must be the same")
+    holes = [[list(loc.location_m) for loc in locations]
+             for locations in (map_locations, spatial_locations)]
+    if holes[0] != holes[1]:
+        raise ValueError(f"the map's holes {holes[0]} and the spatial clamp's {holes[1]} "
+                         "must be the same, in the same order")
     out, lines = {"map_learning_time_s": learning_time_s}, []
     for method in METHODS:
         def times(locations, key="cycle_time_s"):
